@@ -1,0 +1,41 @@
+# Two commands on a fresh machine: `make demo` (the main job) and `make test` (the tests).
+# Everything lives in .venv, built on first use from requirements*.txt.
+PYTHON ?= $(shell command -v python3.11 || command -v python3)
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+PRESET ?= fig4
+DURATION ?= 10
+PYTEST_ARGS ?=
+
+# DDS stays on this machine; the wheels keep their ament index inside the venv.
+export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
+export AMENT_PREFIX_PATH := $(abspath $(VENV))$(if $(AMENT_PREFIX_PATH),:$(AMENT_PREFIX_PATH))
+export PYTHONDONTWRITEBYTECODE := 1
+
+.PHONY: venv demo test lint reproduce colcon clean
+
+venv: $(STAMP)
+
+$(STAMP): requirements.txt requirements-dev.txt setup.py setup.cfg package.xml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check --upgrade pip
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -r requirements-dev.txt
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-deps -e .
+	touch $@
+
+# The main job: plant and controller in closed loop over DDS, on the paper's defaults.
+demo: $(STAMP)
+	$(BIN)/planar_arm demo --preset $(PRESET) --duration $(DURATION) $(if $(RECORD),--record $(RECORD))
+
+test: $(STAMP)
+	$(BIN)/python -m pytest -p no:cacheprovider $(PYTEST_ARGS)
+
+lint: $(STAMP)
+	$(BIN)/flake8 planar_arm_sim controllers test
+
+reproduce: $(STAMP)
+	$(BIN)/planar_arm reproduce --out out/reproduce
+
+clean:
+	rm -rf $(VENV) build install log out

@@ -1,0 +1,18 @@
+# Fig. 3: PD + gravity compensation, gains (105a), (105b). Converges, slower peaks.
+# Both nodes' parameters; q0 = [0, 0] deg, q_d = [90, -45] deg (link angles) = joint [pi/2, -3pi/4].
+#   ros2 run planar_arm_sim plant --ros-args --params-file config/paper/fig3.yaml
+#   ros2 run planar_arm_sim controller --ros-args --params-file config/paper/fig3.yaml
+# Kp, Kv: 2x2 row-major, acting on the absolute-angle error phi = q - q_d (the paper's convention).
+planar_arm_plant:
+  ros__parameters:
+    initial_positions: [0.0, 0.0]      # joint coordinates, rad
+    initial_velocities: [0.0, 0.0]     # rad/s
+    dt: 0.001                          # s
+    mode: lockstep
+planar_arm_controller:
+  ros__parameters:
+    control_law: pd_gravity
+    kp: [-2.0, 1.0, 1.0, -2.0]
+    kv: [-2.0, 1.0, 1.0, -2.0]
+    q_desired: [1.5707963267948966, -2.356194490192345]   # joint coordinates, rad
+    enforce_conditions: true

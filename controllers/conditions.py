@@ -1,0 +1,348 @@
+"""The gain conditions of SPEC §3 (stability + uniqueness of q_d), and the closed loop's equilibria.
+
+The validator refuses on the paper's (sufficient) conditions only. Beyond the paper it also finds
+the equilibria of the closed loop exactly (multi-start root finding) and classifies each from the
+linearization; that is reported, never a reason to refuse.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+import json
+import math
+from typing import Any, Sequence
+
+import numpy as np
+from scipy import optimize
+
+from planar_arm_sim.model import ArmModel, D
+from planar_arm_sim.controllers.laws import (
+    augmented_omega, check_law_name, ControlLaw, LawError, LAW_NAMES)
+
+SYMMETRY_TOL = 1e-9
+N_DOF = 2
+
+# law -> (equation of the Kp condition, equation of the Kv condition)
+EQUATIONS = {
+    'pd_gravity': ('21a', '21b'),
+    'pd_desired_gravity': ('54a', '54b'),
+    'computed_torque': ('64a', '64b'),
+    'augmented_pd': ('100a', '100b'),
+}
+
+
+class GainError(ValueError):
+    """The input is not a well-formed request: not numbers, wrong size, unknown law."""
+
+
+def parse_matrix(value: Any, name: str) -> np.ndarray:
+    """Four numbers, row-major (or a 2x2 nesting), as a finite 2x2 float matrix."""
+    if isinstance(value, str):
+        text = value.strip()
+        try:
+            value = json.loads(text) if text.startswith('[') else text.split(',')
+        except json.JSONDecodeError as err:
+            raise GainError(f'{name}: not a JSON list of 4 numbers: {value!r} ({err.msg})')
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    if not isinstance(value, (list, tuple)):
+        raise GainError(f'{name} must be 4 numbers (a 2x2 matrix, row-major); got {value!r}')
+    flat = [x for row in value for x in row] if all(
+        isinstance(row, (list, tuple)) for row in value) and value else list(value)
+    if len(flat) != N_DOF * N_DOF:
+        raise GainError(f'{name} must have exactly 4 numbers (a 2x2 matrix, row-major); '
+                        f'got {len(flat)}: {flat!r}')
+    numbers = []
+    for i, x in enumerate(flat):
+        if isinstance(x, str):
+            try:
+                x = float(x.strip())
+            except ValueError:
+                raise GainError(f'{name}[{i}] is not a number: {x.strip()!r}') from None
+        if isinstance(x, bool) or not isinstance(x, (int, float, np.floating, np.integer)):
+            raise GainError(f'{name}[{i}] is not a number: {x!r}')
+        if not math.isfinite(float(x)):
+            raise GainError(f'{name}[{i}] must be finite; got {float(x)}')
+        numbers.append(float(x))
+    return np.array(numbers).reshape(2, 2)
+
+
+def parse_vector(value: Any, name: str, length: int = 2) -> np.ndarray:
+    if isinstance(value, str):
+        text = value.strip()
+        try:
+            value = json.loads(text) if text.startswith('[') else text.split(',')
+        except json.JSONDecodeError as err:
+            raise GainError(f'{name}: not a JSON list of {length} numbers: {value!r} ({err.msg})')
+    if not isinstance(value, (list, tuple, np.ndarray)) or len(value) != length:
+        raise GainError(f'{name} must be {length} numbers; got {value!r}')
+    out = []
+    for i, x in enumerate(value):
+        try:
+            if isinstance(x, bool):
+                raise ValueError
+            f = float(x.strip() if isinstance(x, str) else x)
+        except (TypeError, ValueError):
+            raise GainError(f'{name}[{i}] is not a number: {x!r}') from None
+        if not math.isfinite(f):
+            raise GainError(f'{name}[{i}] must be finite; got {f}')
+        out.append(f)
+    return np.array(out)
+
+
+# --- the constants of Property 3 and eq. (93)-(94) ------------------------------------------
+
+@dataclass(frozen=True)
+class Constant:
+    value: float
+    method: str
+    alternative: float | None = None  # the looser bound the paper states, for reference
+
+
+def gravity_lipschitz(model: ArmModel) -> Constant:
+    """k_g = max_q ||dG/dq||_2 (eq. 7, exact here: dG/dq is diagonal), with eq. (6) for reference."""
+    # dG/dq = diag(-g(m1 a1 + m2 l1) sin q1, -g m2 a2 sin q2): its 2-norm peaks at |sin| = 1.
+    g1 = model.g * (model.m1 * model.a1 + model.m2 * model.l1)
+    g2 = model.g * model.m2 * model.a2
+    exact = max(abs(g1), abs(g2))
+    eq6 = N_DOF * exact  # n max_ij |dG_i/dq_j|, eq. (6): what the paper states, twice too large
+    return Constant(exact, 'eq. (7): max over q of the spectral norm of dG/dq (exact)', eq6)
+
+
+def coriolis_bound(model: ArmModel, velocity_bound: float) -> Constant:
+    """k_c = n^2 max |H_ij| for |q'| <= velocity_bound, eq. (94)."""
+    if not (math.isfinite(velocity_bound) and velocity_bound > 0):
+        raise GainError(f'velocity_bound must be a positive finite number of rad/s; '
+                        f'got {velocity_bound}')
+    value = N_DOF ** 2 * model.c * velocity_bound
+    return Constant(value, f'eq. (94): n^2 m2 l1 a2 |q\'|max with |q\'| <= {velocity_bound:g} '
+                           'rad/s (the paper leaves the velocity bound implicit)')
+
+
+# --- checks ------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Check:
+    """One condition: ``value < bound`` (or ``<=`` for symmetry) must hold."""
+
+    equation: str
+    condition: str
+    holds: bool
+    value: float | None
+    bound: float | None
+    margin: float | None  # bound - value: > 0 where it holds
+    reason: str
+
+
+@dataclass(frozen=True)
+class Equilibrium:
+    q_link: list[float]
+    q_link_deg: list[float]
+    q_link_deg_wrapped: list[float]
+    q_joint_deg: list[float]
+    is_desired: bool
+    stable: bool
+    max_real_eigenvalue: float
+
+
+@dataclass
+class ValidationResult:
+    accepted: bool
+    law: str
+    reason: str
+    checks: list[Check]
+    k_g: float
+    k_g_method: str
+    k_g_eq6: float
+    k_c: float
+    k_c_method: str
+    velocity_bound: float
+    kp_eigenvalues: list[float]
+    kv_eigenvalues: list[float]
+    kv_bound: float | None
+    equilibria: list[Equilibrium] | None = None
+    notes: list[str] = field(default_factory=list)
+
+    def failed(self) -> list[Check]:
+        return [c for c in self.checks if not c.holds]
+
+    def to_dict(self) -> dict[str, Any]:
+        out = asdict(self)
+        return out
+
+
+def _fmt(x: float) -> str:
+    # A typographic minus, as the paper prints it.
+    return f'{x:.4f}'.replace('-', '\u2212')
+
+
+def _symmetry_check(k: np.ndarray, label: str, eq: str, law: str, tol: float) -> Check:
+    asym = float(np.abs(k - k.T).max())
+    holds = asym <= tol
+    reason = '' if holds else (
+        f'{law} needs {label} = {label}^T (eq. {eq}); got |{label} - {label}^T|max = '
+        f'{asym:.4g} > tolerance {tol:g}')
+    return Check(eq, f'{label} = {label}^T', holds, asym, tol, tol - asym, reason)
+
+
+def _upper_check(value: float, bound: float, what: str, bound_text: str, eq: str,
+                 law: str) -> Check:
+    holds = value < bound
+    reason = '' if holds else f'{law} needs {what} < {bound_text} (eq. {eq}); got {_fmt(value)}'
+    return Check(eq, f'{what} < {bound_text}', holds, value, bound, bound - value, reason)
+
+
+def validate(law: str, kp: Any, kv: Any, model: ArmModel | None = None,
+             velocity_bound: float = 1.0, symmetry_tol: float = SYMMETRY_TOL,
+             q_desired: Sequence[float] | None = None, equilibria: bool = False,
+             plant: ArmModel | None = None) -> ValidationResult:
+    """Check the conditions of SPEC §3 for ``law`` with gains ``kp``, ``kv`` (paper convention).
+
+    Raises :class:`GainError` for malformed input (not a refusal). ``q_desired`` (link
+    coordinates, rad; default the paper's eq. 102) is only used when ``equilibria`` is true.
+    """
+    try:
+        law = check_law_name(law)
+    except LawError as err:
+        raise GainError(str(err)) from None
+    model = model or ArmModel()
+    kp_m = parse_matrix(kp, 'kp')
+    kv_m = parse_matrix(kv, 'kv')
+    if not (isinstance(velocity_bound, (int, float)) and not isinstance(velocity_bound, bool)):
+        raise GainError(f'velocity_bound must be a number; got {velocity_bound!r}')
+    kg = gravity_lipschitz(model)
+    kc = coriolis_bound(model, float(velocity_bound))
+    eq_p, eq_v = EQUATIONS[law]
+    kp_s = 0.5 * (kp_m + kp_m.T)
+    kv_s = 0.5 * (kv_m + kv_m.T)
+    lp = np.linalg.eigvalsh(kp_s)  # ascending: lp[0] = lambda_min, lp[-1] = lambda_max
+    lv = np.linalg.eigvalsh(kv_s)
+    checks = [_symmetry_check(kp_m, 'Kp', eq_p, law, symmetry_tol)]
+    if law == 'pd_desired_gravity':
+        checks.append(_upper_check(lp[-1], -kg.value, 'λmax(Kp)', f'−k_g = {_fmt(-kg.value)}',
+                                   eq_p, law))
+    else:
+        checks.append(_upper_check(lp[-1], 0.0, 'λmax(Kp)', '0', eq_p, law))
+    checks.append(_symmetry_check(kv_m, 'Kv', eq_v, law, symmetry_tol))
+    kv_bound: float | None = None
+    if law == 'augmented_pd':
+        if lp[-1] < 0:
+            kv_bound = -kc.value * lp[0] / lp[-1]
+            checks.append(_upper_check(
+                lv[-1], kv_bound, 'λmax(Kv)',
+                f'−k_c·λmin(Kp)/λmax(Kp) = {_fmt(kv_bound)}', eq_v, law))
+        else:
+            checks.append(Check(
+                eq_v, 'λmax(Kv) < −k_c·λmin(Kp)/λmax(Kp)', False, float(lv[-1]), None, None,
+                f'{law}: the bound of eq. {eq_v} on Kv is undefined because Kp is not negative '
+                f'definite (eq. {eq_p}); got λmax(Kp) = {_fmt(lp[-1])}'))
+    else:
+        checks.append(_upper_check(lv[-1], 0.0, 'λmax(Kv)', '0', eq_v, law))
+    failed = [c for c in checks if not c.holds]
+    if failed:
+        reason = '; '.join(c.reason for c in failed)
+    else:
+        eqs = ', '.join(sorted({c.equation for c in checks}, key=lambda e: (len(e), e)))
+        reason = f'{law}: the gains meet every condition (eq. {eqs})'
+    result = ValidationResult(
+        accepted=not failed, law=law, reason=reason, checks=checks,
+        k_g=kg.value, k_g_method=kg.method, k_g_eq6=float(kg.alternative),
+        k_c=kc.value, k_c_method=kc.method, velocity_bound=float(velocity_bound),
+        kp_eigenvalues=[float(x) for x in lp], kv_eigenvalues=[float(x) for x in lv],
+        kv_bound=kv_bound)
+    if law == 'augmented_pd':
+        result.notes.append(
+            'at rest H(q, 0) = 0, so eq. (84) reduces to Kp phi = 0: the uniqueness condition '
+            '(100b) is sufficient but not needed for this arm')
+    if law == 'computed_torque':
+        diag = np.allclose(kp_m, np.diag(np.diag(kp_m))) and np.allclose(kv_m, np.diag(np.diag(kv_m)))
+        w = np.sqrt(np.clip(-np.diag(kp_m), 0, None))
+        if diag and np.all(w > 0) and np.allclose(-np.diag(kv_m), 2 * w):
+            result.notes.append(f'the gains follow the pole design of eq. (70) with w = '
+                                f'{[round(float(x), 6) for x in w]}')
+    if equilibria:
+        q_d = np.array([math.pi / 2, -math.pi / 4]) if q_desired is None else np.asarray(
+            q_desired, dtype=float)
+        try:
+            ctrl = ControlLaw(law, kp_m, kv_m, q_d, model)
+        except LawError as err:
+            result.notes.append(f'equilibria not computed: {err}')
+        else:
+            result.equilibria = find_equilibria(ctrl, plant or model)
+    return result
+
+
+# --- equilibria (beyond the paper) ------------------------------------------------------------
+
+def closed_loop_rhs(law: ControlLaw, plant: ArmModel, x: np.ndarray) -> np.ndarray:
+    q, dq = x[:2], x[2:]
+    return np.concatenate([dq, plant.forward_dynamics(q, dq, law(q, dq))])
+
+
+def _static_residual(law: ControlLaw, plant: ArmModel, q: np.ndarray) -> np.ndarray:
+    # At rest: D U(q, 0) = G(q) (eq. 1 with q' = q'' = 0).
+    return D @ law(q, np.zeros(2)) - plant.gravity(q)
+
+
+def _search_radius(law: ControlLaw, plant: ArmModel) -> float:
+    """A radius around q_d outside which no rest point can exist.
+
+    Every law's static term is (something bounded) + A Kp phi with A = I or M(q), and gravity is
+    bounded, so |phi| <= (|G_ctrl|max + |G_plant|max) / (sigma_min(A) sigma_min(Kp)).
+    """
+    gmax = sum(math.hypot(m._g1, m._g2) for m in (law.model, plant))
+    smin_kp = float(np.linalg.svd(law.kp, compute_uv=False)[-1])
+    smin_a = 1.0
+    if law.name == 'computed_torque':
+        m = law.model
+        smin_a = min(1.0, 0.5 * (m._m11 + m._m22 - math.hypot(m._m11 - m._m22, 2 * m.c)))
+    if smin_kp <= 1e-12 or smin_a <= 0:
+        return 6 * math.pi
+    return min(6 * math.pi, max(math.pi, gmax / (smin_a * smin_kp)))
+
+
+def find_equilibria(law: ControlLaw, plant: ArmModel | None = None,
+                    starts_per_axis: int | None = None) -> list[Equilibrium]:
+    """Every rest point of the closed loop (q' = 0), from a grid of starts, deduplicated."""
+    plant = plant or law.model
+    radius = _search_radius(law, plant)
+    n = starts_per_axis or int(min(41, max(13, math.ceil(2 * radius / 0.4))))
+    axis = np.linspace(-radius, radius, n)
+    found: list[np.ndarray] = []
+    for a in axis:
+        for b in axis:
+            sol = optimize.root(lambda q: _static_residual(law, plant, q),
+                                law.q_desired + np.array([a, b]), method='hybr', tol=1e-13)
+            if not sol.success or np.abs(_static_residual(law, plant, sol.x)).max() > 1e-9:
+                continue
+            if any(np.abs(sol.x - f).max() < 1e-6 for f in found):
+                continue
+            found.append(sol.x)
+    out = []
+    for q in sorted(found, key=lambda v: float(np.abs(v - law.q_desired).max())):
+        lam = _linearized_eigenvalues(law, plant, q)
+        deg = np.degrees(q)
+        wrapped = (deg + 180.0) % 360.0 - 180.0
+        out.append(Equilibrium(
+            q_link=[float(x) for x in q], q_link_deg=[float(x) for x in deg],
+            q_link_deg_wrapped=[float(x) for x in wrapped],
+            q_joint_deg=[float(deg[0]), float(deg[1] - deg[0])],
+            is_desired=bool(np.abs(q - law.q_desired).max() < 1e-6),
+            stable=bool(lam.real.max() < -1e-9), max_real_eigenvalue=float(lam.real.max())))
+    return out
+
+
+def _linearized_eigenvalues(law: ControlLaw, plant: ArmModel, q: np.ndarray) -> np.ndarray:
+    x0 = np.concatenate([q, np.zeros(2)])
+    h = 1e-6
+    jac = np.empty((4, 4))
+    for i in range(4):
+        e = np.zeros(4)
+        e[i] = h
+        jac[:, i] = (closed_loop_rhs(law, plant, x0 + e) - closed_loop_rhs(law, plant, x0 - e)) / (2 * h)
+    return np.linalg.eigvals(jac)
+
+
+__all__ = ['Check', 'Constant', 'coriolis_bound', 'Equilibrium', 'find_equilibria', 'GainError',
+           'gravity_lipschitz', 'LAW_NAMES', 'parse_matrix', 'parse_vector', 'validate',
+           'ValidationResult', 'augmented_omega']

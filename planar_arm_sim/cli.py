@@ -1,0 +1,281 @@
+"""``planar_arm``: the offline tools (validate, simulate, reproduce) and the ROS demo.
+
+Exit codes: 0 success / accepted, 1 refused by the gain conditions, 2 bad input,
+3 the simulation stopped (non-finite state).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from typing import Any, Sequence
+
+import numpy as np
+
+from planar_arm_sim.controllers.conditions import GainError, parse_matrix, parse_vector, validate
+from planar_arm_sim.controllers.laws import ControlLaw, LAW_NAMES, LawError
+from planar_arm_sim.integrate import DEFAULT_DT, simulate, SimulationError
+from planar_arm_sim.metrics import run_metrics
+from planar_arm_sim.model import ArmModel, joint_to_link, link_to_joint, ModelError
+from planar_arm_sim.presets import load_case, PRESETS
+
+EXIT_OK, EXIT_REFUSED, EXIT_BAD_INPUT, EXIT_DIVERGED = 0, 1, 2, 3
+PAPER_Q0_JOINT_DEG = (0.0, 0.0)
+PAPER_QD_JOINT_DEG = (90.0, -135.0)
+
+
+class UsageError(Exception):
+    """Bad input from the command line: printed as one line, exit code 2."""
+
+
+def _json_default(obj: Any) -> Any:
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, (np.floating, np.integer)):
+        return obj.item()
+    raise TypeError(f'not JSON serializable: {type(obj).__name__}')
+
+
+def dump_json(obj: Any) -> str:
+    return json.dumps(obj, default=_json_default, indent=2, allow_nan=False)
+
+
+def _model(path: str | None, label: str = '--model') -> ArmModel:
+    if path is None:
+        return ArmModel()
+    try:
+        return ArmModel.from_yaml(path)
+    except FileNotFoundError:
+        raise UsageError(f'{label}: no such file: {path}') from None
+    except (ModelError, TypeError) as err:
+        raise UsageError(f'{label} {path}: {err}') from None
+
+
+def _velocity_bound(value: float) -> float:
+    if not (math.isfinite(value) and value > 0):
+        raise UsageError(f'--velocity-bound must be a positive finite number of rad/s; '
+                         f'got {value}')
+    return value
+
+
+# --- validate ----------------------------------------------------------------------------------
+
+def validation_dict(result) -> dict[str, Any]:
+    out = result.to_dict()
+    if out['equilibria'] is None:
+        out.pop('equilibria')
+    return out
+
+
+def print_validation(result) -> None:
+    verdict = 'ACCEPTED' if result.accepted else 'REFUSED'
+    print(f'{verdict}: {result.reason}')
+    print(f'  k_g = {result.k_g:.4f}  [{result.k_g_method}; eq. (6) would give '
+          f'{result.k_g_eq6:.4f}]')
+    print(f'  k_c = {result.k_c:.4f}  [{result.k_c_method}]')
+    print(f'  eig(Kp) = {np.round(result.kp_eigenvalues, 4).tolist()}, '
+          f'eig(Kv) = {np.round(result.kv_eigenvalues, 4).tolist()}')
+    if result.kv_bound is not None:
+        print(f'  Kv bound (100b): λmax(Kv) < {result.kv_bound:.4f}')
+    for c in result.checks:
+        mark = 'ok  ' if c.holds else 'FAIL'
+        value = 'n/a' if c.value is None else f'{c.value:.4f}'
+        bound = 'n/a' if c.bound is None else f'{c.bound:.4g}'
+        margin = 'n/a' if c.margin is None else f'{c.margin:+.4f}'
+        print(f'  [{mark}] eq. ({c.equation}) {c.condition}: value {value}, bound {bound}, '
+              f'margin {margin}')
+    for note in result.notes:
+        print(f'  note: {note}')
+    if result.equilibria is not None:
+        print(f'  equilibria of the closed loop (q\' = 0), {len(result.equilibria)} found:')
+        for e in result.equilibria:
+            tag = ' (q_d)' if e.is_desired else ''
+            print(f'    q = {np.round(e.q_link_deg, 4).tolist()} deg (link){tag}: '
+                  f'{"locally stable" if e.stable else "NOT stable"} '
+                  f'(max Re λ = {e.max_real_eigenvalue:.4f})')
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    law, kp, kv, qd_joint_deg = _law_and_gains(args)
+    q_d = joint_to_link(np.radians(qd_joint_deg))
+    result = validate(law, kp, kv, _model(args.model), _velocity_bound(args.velocity_bound),
+                      q_desired=q_d, equilibria=True)
+    if args.json:
+        print(dump_json(validation_dict(result)))
+    else:
+        print_validation(result)
+    return EXIT_OK if result.accepted else EXIT_REFUSED
+
+
+def _law_and_gains(args: argparse.Namespace) -> tuple[str, np.ndarray, np.ndarray, np.ndarray]:
+    case = load_case(args.preset) if getattr(args, 'preset', None) else None
+    law = args.law or (case.law if case else None)
+    if law is None:
+        raise UsageError('--law is required (or --preset)')
+    if law not in LAW_NAMES:
+        raise UsageError(f'unknown law {law!r}; allowed: {", ".join(LAW_NAMES)}')
+    kp = args.kp if args.kp is not None else (list(case.kp) if case else None)
+    kv = args.kv if args.kv is not None else (list(case.kv) if case else None)
+    if kp is None or kv is None:
+        raise UsageError('--kp and --kv are required (or --preset)')
+    qd = args.qd_deg if args.qd_deg is not None else (
+        np.degrees(case.q_desired_joint) if case else PAPER_QD_JOINT_DEG)
+    return law, parse_matrix(kp, 'kp'), parse_matrix(kv, 'kv'), parse_vector(qd, '--qd-deg')
+
+
+# --- simulate ----------------------------------------------------------------------------------
+
+def run_case(law: str, kp: np.ndarray, kv: np.ndarray, q0_joint: np.ndarray,
+             qd_joint: np.ndarray, duration: float, dt: float = DEFAULT_DT,
+             plant: ArmModel | None = None, controller_model: ArmModel | None = None,
+             dq0_joint: np.ndarray | None = None):
+    """Closed loop from joint-coordinate inputs (rad); returns (trajectory, metrics)."""
+    plant = plant or ArmModel()
+    q_d = joint_to_link(qd_joint)
+    ctrl = ControlLaw(law, kp, kv, q_d, controller_model or plant)
+    dq0 = joint_to_link(dq0_joint if dq0_joint is not None else np.zeros(2))
+    traj = simulate(plant, ctrl, joint_to_link(q0_joint), dq0, duration, dt)
+    return traj, run_metrics(traj.t, traj.q, traj.dq, traj.u, q_d)
+
+
+def write_csv(path: str, traj) -> None:
+    theta = (traj.q @ np.array([[1.0, -1.0], [0.0, 1.0]]))  # rows: [q1, q2 - q1]
+    data = np.column_stack([traj.t, traj.q, traj.dq, theta, traj.u])
+    header = ('t_s,q1_link_rad,q2_link_rad,dq1_link_rad_s,dq2_link_rad_s,'
+              'theta1_joint_rad,theta2_joint_rad,u1_Nm,u2_Nm')
+    np.savetxt(path, data, delimiter=',', header=header, comments='', fmt='%.12g')
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    law, kp, kv, qd_deg = _law_and_gains(args)
+    case = load_case(args.preset) if args.preset else None
+    q0_deg = parse_vector(args.q0_deg, '--q0-deg') if args.q0_deg is not None else (
+        np.degrees(case.initial_positions) if case else np.array(PAPER_Q0_JOINT_DEG))
+    dt = args.dt if args.dt is not None else (case.dt if case else DEFAULT_DT)
+    if not (math.isfinite(dt) and 0 < dt <= 0.1):
+        raise UsageError(f'--dt must be in (0, 0.1] s; got {dt}')
+    if not (math.isfinite(args.duration) and 0 <= args.duration <= 3600):
+        raise UsageError(f'--duration must be in [0, 3600] s; got {args.duration}')
+    enforce = not args.no_enforce and (case.enforce_conditions if case else True)
+    plant = _model(args.model)
+    ctrl_model = _model(args.controller_model, '--controller-model') if args.controller_model \
+        else plant
+    result = validate(law, kp, kv, ctrl_model, _velocity_bound(args.velocity_bound))
+    if not result.accepted and enforce:
+        print(f'refused: {result.reason} (pass --no-enforce to run it anyway)', file=sys.stderr)
+        return EXIT_REFUSED
+    if not result.accepted:
+        print(f'warning: conditions broken, running anyway: {result.reason}', file=sys.stderr)
+    try:
+        traj, metrics = run_case(law, kp, kv, np.radians(q0_deg), np.radians(qd_deg),
+                                 args.duration, dt, plant, ctrl_model)
+    except LawError as err:
+        raise UsageError(str(err)) from None
+    except SimulationError as err:
+        print(f'simulation stopped: {err}', file=sys.stderr)
+        return EXIT_DIVERGED
+    out = {'accepted': result.accepted, 'reason': result.reason, 'law': law,
+           'kp': kp.ravel().tolist(), 'kv': kv.ravel().tolist(), 'dt': dt,
+           'duration': args.duration, 'q0_joint_deg': list(map(float, q0_deg)),
+           'qd_joint_deg': list(map(float, qd_deg)), **metrics}
+    if args.csv:
+        write_csv(args.csv, traj)
+    if args.json:
+        print(dump_json(out))
+    else:
+        print_run_summary(out)
+    return EXIT_OK
+
+
+def print_run_summary(out: dict[str, Any]) -> None:
+    r = lambda v: np.round(v, 4).tolist()  # noqa: E731
+    print(f'{out["law"]}: {"accepted" if out["accepted"] else "REFUSED"} - {out["reason"]}')
+    print(f'  t = {out["t_final"]:.3f} s: q = {r(out["q_final_link_deg"])} deg (link), '
+          f'q_d = {r(out["q_desired_link_deg"])} deg, error = '
+          f'{r(out["final_error_link_deg"])} deg')
+    print(f'  joint angles {r(out["q_final_joint_deg"])} deg; u_final = {r(out["u_final"])} N m')
+    print(f'  peaks: dq max {r(out["dq_max_link_deg_s"])} / min {r(out["dq_min_link_deg_s"])} '
+          f'deg/s; u max {r(out["u_max"])} / min {r(out["u_min"])} N m')
+    settle = out['settle_time_s']
+    print('  settle time (2 deg band): ' + ('never settles' if settle is None
+                                           else f'{settle:.3f} s'))
+
+
+# --- reproduce, demo: separate modules (matplotlib, rclpy are imported only there) ------------
+
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    from planar_arm_sim.reproduce import reproduce
+    return reproduce(args.out, dt=args.dt, figures=not args.no_figures)
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    from planar_arm_sim.demo import run_demo
+    return run_demo(args)
+
+
+def _add_gain_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument('--preset', choices=PRESETS, help='load a paper case (config/paper/NAME.yaml)')
+    p.add_argument('--law', help=f'one of {", ".join(LAW_NAMES)}')
+    p.add_argument('--kp', help='Kp, 4 numbers row-major: --kp=-20,5,5,-10 or --kp=\'[...]\'')
+    p.add_argument('--kv', help='Kv, 4 numbers row-major (negative definite, paper sign)')
+    p.add_argument('--qd-deg', help='desired joint position, deg (default 90,-135)')
+    p.add_argument('--velocity-bound', type=float, default=1.0,
+                   help='|q\'| bound for k_c of eq. (94), rad/s (default 1.0)')
+    p.add_argument('--model', help='params file with the model (default: Table 1)')
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog='planar_arm', description='The planar two-link arm of the paper: validate gains, '
+        'simulate the closed loop, reproduce Figs. 2-8, run the ROS demo.')
+    sub = parser.add_subparsers(dest='command', required=True)
+
+    p = sub.add_parser('validate', help='check gains against the conditions of SPEC §3')
+    _add_gain_args(p)
+    p.add_argument('--json', action='store_true')
+    p.set_defaults(func=cmd_validate)
+
+    p = sub.add_parser('simulate', help='closed loop offline (RK4, zero-order hold)')
+    _add_gain_args(p)
+    p.add_argument('--controller-model', help='params file for the controller\'s model '
+                   '(model mismatch); default: the plant\'s')
+    p.add_argument('--q0-deg', help='initial joint position, deg (default 0,0)')
+    p.add_argument('--duration', type=float, default=20.0, help='s (default 20)')
+    p.add_argument('--dt', type=float, default=None, help='integration step, s (default 0.001)')
+    p.add_argument('--no-enforce', action='store_true', help='run gains the validator refuses')
+    p.add_argument('--json', action='store_true')
+    p.add_argument('--csv', help='write the trajectory to this CSV file')
+    p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser('reproduce', help='the seven paper cases: table and figures')
+    p.add_argument('--out', default='out/reproduce', help='output directory')
+    p.add_argument('--dt', type=float, default=DEFAULT_DT)
+    p.add_argument('--no-figures', action='store_true', help='skip the PNG figures')
+    p.set_defaults(func=cmd_reproduce)
+
+    p = sub.add_parser('demo', help='plant + controller nodes in closed loop over DDS')
+    p.add_argument('--preset', choices=PRESETS, default='fig4')
+    p.add_argument('--duration', type=float, default=10.0, help='sim seconds (default 10)')
+    p.add_argument('--record', help='also record the run to this rosbag2 directory')
+    p.add_argument('--domain-id', type=int, help='ROS_DOMAIN_ID (default: a free one)')
+    p.set_defaults(func=cmd_demo)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except (UsageError, GainError, ModelError, LawError, ValueError) as err:
+        print(f'planar_arm {args.command}: error: {err}', file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except FileNotFoundError as err:
+        print(f'planar_arm {args.command}: error: {err}', file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+
+if __name__ == '__main__':
+    sys.exit(main())

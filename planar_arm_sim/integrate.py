@@ -1,0 +1,94 @@
+"""Fixed-step RK4 with the command held over each step (zero-order hold), and the closed loop.
+
+The ROS plant uses :func:`rk4_step` too, so a lockstep ROS run and :func:`simulate` agree
+sample by sample (SPEC §6: the command is computed at the start of a step and held).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+from typing import Callable
+
+import numpy as np
+
+from planar_arm_sim.model import ArmModel
+
+State = tuple[float, float, float, float]  # q1, q2, q1', q2' (link coordinates)
+Law = Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+DEFAULT_DT = 1e-3
+
+
+class SimulationError(RuntimeError):
+    """The state or the command stopped being finite; the message says when and where."""
+
+
+def rk4_step(model: ArmModel, x: State, u1: float, u2: float, dt: float) -> State:
+    """One classical RK4 step of eq. (1) with U held constant over [t, t + dt]."""
+    q1, q2, w1, w2 = x
+    acc = model.accel
+    a1, b1 = acc(q1, q2, w1, w2, u1, u2)
+    h = 0.5 * dt
+    k2q1, k2q2 = w1 + h * a1, w2 + h * b1
+    a2, b2 = acc(q1 + h * w1, q2 + h * w2, k2q1, k2q2, u1, u2)
+    k3q1, k3q2 = w1 + h * a2, w2 + h * b2
+    a3, b3 = acc(q1 + h * k2q1, q2 + h * k2q2, k3q1, k3q2, u1, u2)
+    k4q1, k4q2 = w1 + dt * a3, w2 + dt * b3
+    a4, b4 = acc(q1 + dt * k3q1, q2 + dt * k3q2, k4q1, k4q2, u1, u2)
+    s = dt / 6.0
+    return (
+        q1 + s * (w1 + 2.0 * k2q1 + 2.0 * k3q1 + k4q1),
+        q2 + s * (w2 + 2.0 * k2q2 + 2.0 * k3q2 + k4q2),
+        w1 + s * (a1 + 2.0 * a2 + 2.0 * a3 + a4),
+        w2 + s * (b1 + 2.0 * b2 + 2.0 * b3 + b4),
+    )
+
+
+def is_finite_state(x: State) -> bool:
+    return all(math.isfinite(v) for v in x)
+
+
+@dataclass
+class Trajectory:
+    """Samples k = 0..N in link coordinates; ``u[k]`` is the command at state k
+    (held over [t_k, t_k+1]; the last one is the command the final state asks for)."""
+
+    t: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    u: np.ndarray
+
+
+def simulate(plant: ArmModel, law: Law, q0: np.ndarray, dq0: np.ndarray,
+             duration: float, dt: float = DEFAULT_DT) -> Trajectory:
+    """Closed loop: U_k = law(q_k, q'_k), x_{k+1} = RK4(x_k, U_k, dt). Link coordinates."""
+    if not (math.isfinite(dt) and dt > 0):
+        raise SimulationError(f'dt must be a positive finite number of seconds; got {dt}')
+    if not (math.isfinite(duration) and duration >= 0):
+        raise SimulationError(f'duration must be a finite number >= 0 s; got {duration}')
+    steps = int(round(duration / dt))
+    t = np.arange(steps + 1) * dt
+    xs = np.empty((steps + 1, 4))
+    us = np.empty((steps + 1, 2))
+    x: State = (float(q0[0]), float(q0[1]), float(dq0[0]), float(dq0[1]))
+    if not is_finite_state(x):
+        raise SimulationError(f'initial state is not finite: {x}')
+    for k in range(steps + 1):
+        xs[k] = x
+        u = law(xs[k, :2], xs[k, 2:])
+        u1, u2 = float(u[0]), float(u[1])
+        if not (math.isfinite(u1) and math.isfinite(u2)):
+            raise SimulationError(
+                f'the control law returned a non-finite command {[u1, u2]} at t = {t[k]:.6g} s '
+                f'(step {k}), state q = {list(x[:2])} rad, dq = {list(x[2:])} rad/s')
+        us[k] = (u1, u2)
+        if k == steps:
+            break
+        nxt = rk4_step(plant, x, u1, u2, dt)
+        if not is_finite_state(nxt) or max(abs(v) for v in nxt[2:]) > 1e6:
+            raise SimulationError(
+                f'the state stopped being finite (or |dq| > 1e6 rad/s) after t = {t[k]:.6g} s '
+                f'(step {k}); last finite state q = {list(x[:2])} rad, dq = {list(x[2:])} rad/s')
+        x = nxt
+    return Trajectory(t=t, q=xs[:, :2].copy(), dq=xs[:, 2:].copy(), u=us)

@@ -1,0 +1,57 @@
+"""The run metrics ``planar_arm simulate --json`` prints (and ``planar_arm analyze`` rebuilds).
+
+Inputs are in the paper's link coordinates, radians; outputs name their units.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+SETTLE_BAND_DEG = 2.0
+
+
+def settle_time(t: np.ndarray, q: np.ndarray, q_d: np.ndarray,
+                band_deg: float = SETTLE_BAND_DEG) -> float | None:
+    """Last time a link angle is outside a band around q_d; None if it ends outside."""
+    outside = np.any(np.abs(np.degrees(q - q_d)) > band_deg, axis=1)
+    if not outside.any():
+        return 0.0
+    last = int(np.flatnonzero(outside)[-1])
+    if last == len(t) - 1:
+        return None
+    return float(t[last])
+
+
+def run_metrics(t: np.ndarray, q: np.ndarray, dq: np.ndarray, u: np.ndarray,
+                q_d: np.ndarray) -> dict[str, Any]:
+    """Final state, u_inf, peaks and settle time of one run (link coordinates in, SI)."""
+    t = np.asarray(t, dtype=float)
+    q = np.asarray(q, dtype=float)
+    dq = np.asarray(dq, dtype=float)
+    u = np.asarray(u, dtype=float)
+    q_d = np.asarray(q_d, dtype=float)
+    q_final = np.degrees(q[-1])
+    dq_deg = np.degrees(dq)
+    return {
+        't_final': float(t[-1]),
+        'samples': int(len(t)),
+        'q_final_link_deg': _list(q_final),
+        'q_final_joint_deg': _list([q_final[0], q_final[1] - q_final[0]]),
+        'q_desired_link_deg': _list(np.degrees(q_d)),
+        'final_error_link_deg': _list(q_final - np.degrees(q_d)),
+        'dq_final_link_deg_s': _list(dq_deg[-1]),
+        'u_final': _list(u[-1]),
+        'dq_max_link_deg_s': _list(dq_deg.max(axis=0)),
+        'dq_min_link_deg_s': _list(dq_deg.min(axis=0)),
+        'u_max': _list(u.max(axis=0)),
+        'u_min': _list(u.min(axis=0)),
+        'settle_time_s': settle_time(t, q, q_d),
+        'settle_band_deg': SETTLE_BAND_DEG,
+    }
+
+
+def _list(values: Any) -> list[float]:
+    return [float(v) if math.isfinite(float(v)) else None for v in values]

@@ -1,0 +1,178 @@
+"""The planar two-link arm of the paper: eq. (1) with the matrices of eq. (101), Table 1.
+
+Coordinates (SPEC §1, §5): ``q = [q1, q2]`` are the paper's **absolute link angles** from the
+horizontal; the wire and URDF use **relative joint angles** ``theta = [q1, q2 - q1]``.
+``U = [u1, u2]`` are the joint motor torques, mapped to generalized forces on ``q`` by ``D``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, fields
+import math
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+import yaml
+
+# Input matrix of eq. (101d): the elbow motor acts on both links.
+D = np.array([[1.0, -1.0], [0.0, 1.0]])
+D_INV = np.array([[1.0, 1.0], [0.0, 1.0]])
+# theta -> q (q = T theta); constant, so it maps velocities and accelerations too.
+JOINT_TO_LINK = np.array([[1.0, 0.0], [1.0, 1.0]])
+LINK_TO_JOINT = np.array([[1.0, 0.0], [-1.0, 1.0]])
+
+JOINT_NAMES = ('joint1', 'joint2')
+
+# name: (description, may be zero)
+PARAMETER_DOC = {
+    'm1': ('mass of link 1 [kg]', False),
+    'a1': ('distance from joint 1 to the CoM of link 1 [m]', True),
+    'm2': ('mass of link 2 [kg]', False),
+    'a2': ('distance from joint 2 to the CoM of link 2 [m]', True),
+    'l1': ('length of link 1 [m]', False),
+    'I1': ('moment of inertia of link 1 about its CoM [kg m^2]', False),
+    'l2': ('length of link 2 [m] (kinematics only)', False),
+    'I2': ('moment of inertia of link 2 about its CoM [kg m^2]', False),
+    'g': ('gravitational acceleration [m/s^2]', True),
+}
+
+
+class ModelError(ValueError):
+    """A model parameter is missing, not a number, or out of its range."""
+
+
+@dataclass(frozen=True)
+class ArmModel:
+    """Table 1 parameters and the dynamics of eq. (101). Arrays in, arrays out."""
+
+    m1: float = 2.0
+    a1: float = 0.375
+    m2: float = 1.0
+    a2: float = 0.25
+    l1: float = 0.5
+    I1: float = 0.02
+    l2: float = 0.4
+    I2: float = 0.01
+    g: float = 9.81
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ModelError(f'model parameter {f.name} must be a number; got {value!r}')
+            if not math.isfinite(value):
+                raise ModelError(f'model parameter {f.name} must be finite; got {value}')
+            may_be_zero = PARAMETER_DOC[f.name][1]
+            if value < 0 or (value == 0 and not may_be_zero):
+                limit = '>= 0' if may_be_zero else '> 0'
+                raise ModelError(f'model parameter {f.name} must be {limit}; got {value}')
+            object.__setattr__(self, f.name, float(value))
+        # Constants of eq. (101), precomputed for the integrator's scalar kernel.
+        object.__setattr__(self, '_m11', self.m1 * self.a1 ** 2 + self.m2 * self.l1 ** 2 + self.I1)
+        object.__setattr__(self, '_m22', self.m2 * self.a2 ** 2 + self.I2)
+        object.__setattr__(self, '_g1', self.g * (self.m1 * self.a1 + self.m2 * self.l1))
+        object.__setattr__(self, '_g2', self.g * self.m2 * self.a2)
+
+    @property
+    def c(self) -> float:
+        """The coupling constant m2 l1 a2 of eq. (101a, b)."""
+        return self.m2 * self.l1 * self.a2
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any]) -> 'ArmModel':
+        unknown = sorted(set(values) - set(PARAMETER_DOC))
+        if unknown:
+            raise ModelError(
+                f'unknown model parameter(s) {unknown}; allowed: {sorted(PARAMETER_DOC)}')
+        return cls(**dict(values))
+
+    @classmethod
+    def from_yaml(cls, path: str | Path) -> 'ArmModel':
+        """Read a ROS 2 params file (``/**: ros__parameters: model: {...}``) or a plain mapping."""
+        with open(path, encoding='utf-8') as stream:
+            doc = yaml.safe_load(stream) or {}
+        return cls.from_mapping(extract_model_mapping(doc))
+
+    def to_dict(self) -> dict[str, float]:
+        return asdict(self)
+
+    # --- dynamics, eq. (101) ---------------------------------------------------------------
+
+    def inertia(self, q: np.ndarray) -> np.ndarray:
+        """M(q) of eq. (101a)."""
+        m12 = self.c * math.cos(q[0] - q[1])
+        return np.array([[self._m11, m12], [m12, self._m22]])
+
+    def coriolis(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """H(q, q') of eq. (101b); H(q, q') q' is the centrifugal/Coriolis vector."""
+        s = self.c * math.sin(q[0] - q[1])
+        return np.array([[0.0, s * dq[1]], [-s * dq[0], 0.0]])
+
+    def gravity(self, q: np.ndarray) -> np.ndarray:
+        """G(q) of eq. (101c)."""
+        return np.array([self._g1 * math.cos(q[0]), self._g2 * math.cos(q[1])])
+
+    def gravity_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """dG/dq: diagonal for this arm (Property 3, eq. 5-7)."""
+        return np.diag([-self._g1 * math.sin(q[0]), -self._g2 * math.sin(q[1])])
+
+    def forward_dynamics(self, q: np.ndarray, dq: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """q'' from eq. (1): M q'' = D U - H q' - G."""
+        rhs = D @ np.asarray(u, dtype=float) - self.coriolis(q, dq) @ dq - self.gravity(q)
+        return np.linalg.solve(self.inertia(q), rhs)
+
+    def accel(self, q1: float, q2: float, w1: float, w2: float,
+              u1: float, u2: float) -> tuple[float, float]:
+        """forward_dynamics on floats, the 2x2 solve in closed form (the integrator's hot path)."""
+        delta = q1 - q2
+        s = self.c * math.sin(delta)
+        m12 = self.c * math.cos(delta)
+        r1 = (u1 - u2) - s * w2 * w2 - self._g1 * math.cos(q1)
+        r2 = u2 + s * w1 * w1 - self._g2 * math.cos(q2)
+        det = self._m11 * self._m22 - m12 * m12
+        return (self._m22 * r1 - m12 * r2) / det, (self._m11 * r2 - m12 * r1) / det
+
+    def holding_torque(self, q: np.ndarray) -> np.ndarray:
+        """U = D^-1 G(q): the effort that holds the arm still at q (SPEC §2)."""
+        return D_INV @ self.gravity(q)
+
+    def energy(self, q: np.ndarray, dq: np.ndarray) -> float:
+        """Kinetic plus potential energy (the potential P_e of eq. 25, zero at q = 0)."""
+        kinetic = 0.5 * dq @ self.inertia(q) @ dq
+        potential = self._g1 * math.sin(q[0]) + self._g2 * math.sin(q[1])
+        return float(kinetic + potential)
+
+    # --- kinematics ------------------------------------------------------------------------
+
+    def elbow(self, q: np.ndarray) -> np.ndarray:
+        return self.l1 * np.array([math.cos(q[0]), math.sin(q[0])])
+
+    def tip(self, q: np.ndarray) -> np.ndarray:
+        return self.elbow(q) + self.l2 * np.array([math.cos(q[1]), math.sin(q[1])])
+
+
+def extract_model_mapping(doc: Any) -> dict[str, Any]:
+    """The ``model`` mapping of a params file: under any node key, or at the top level."""
+    if not isinstance(doc, dict):
+        raise ModelError('a model file must be a YAML mapping')
+    if 'model' in doc and isinstance(doc['model'], dict):
+        return doc['model']
+    for value in doc.values():
+        if isinstance(value, dict):
+            params = value.get('ros__parameters', value)
+            if isinstance(params, dict) and isinstance(params.get('model'), dict):
+                return params['model']
+    if set(doc) <= set(PARAMETER_DOC):
+        return doc
+    raise ModelError('no "model" mapping found in the file')
+
+
+def joint_to_link(theta: np.ndarray) -> np.ndarray:
+    """Joint (URDF) angles or rates -> the paper's absolute link angles or rates."""
+    return JOINT_TO_LINK @ np.asarray(theta, dtype=float)
+
+
+def link_to_joint(q: np.ndarray) -> np.ndarray:
+    """The paper's absolute link angles or rates -> joint (URDF) angles or rates."""
+    return LINK_TO_JOINT @ np.asarray(q, dtype=float)

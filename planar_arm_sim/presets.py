@@ -1,0 +1,91 @@
+"""The shipped files: ``config/arm.yaml`` (Table 1) and the paper's cases ``config/paper/figN.yaml``."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import os
+from pathlib import Path
+import sys
+
+import numpy as np
+import yaml
+
+from planar_arm_sim.model import ArmModel, joint_to_link
+
+PACKAGE = 'planar_arm_sim'
+PRESETS = ('fig2', 'fig3', 'fig4', 'fig5', 'fig6', 'fig7', 'fig8')
+PLANT_NODE = 'planar_arm_plant'
+CONTROLLER_NODE = 'planar_arm_controller'
+
+
+def share_dir() -> Path:
+    """Where config/ and urdf/ live: the source tree, the ament index, or <prefix>/share."""
+    source = Path(__file__).resolve().parent.parent
+    if (source / 'config' / 'arm.yaml').is_file():
+        return source
+    candidates = []
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        candidates.append(Path(get_package_share_directory(PACKAGE)))
+    except Exception:  # not on an ament index: fall back to the install prefix
+        pass
+    candidates += [Path(p) / 'share' / PACKAGE
+                   for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
+    candidates.append(Path(sys.prefix) / 'share' / PACKAGE)
+    for c in candidates:
+        if (c / 'config' / 'arm.yaml').is_file():
+            return c
+    raise FileNotFoundError(f'cannot find the {PACKAGE} share directory (config/arm.yaml); '
+                            f'looked in {[str(c) for c in [source, *candidates]]}')
+
+
+def preset_path(name: str) -> Path:
+    if name not in PRESETS:
+        raise ValueError(f'unknown preset {name!r}; allowed: {", ".join(PRESETS)}')
+    return share_dir() / 'config' / 'paper' / f'{name}.yaml'
+
+
+@dataclass(frozen=True)
+class Case:
+    """One paper case, in the units of the params file (joint coordinates, rad)."""
+
+    name: str
+    law: str
+    kp: tuple[float, ...]
+    kv: tuple[float, ...]
+    q_desired_joint: tuple[float, float]
+    initial_positions: tuple[float, float]
+    initial_velocities: tuple[float, float]
+    dt: float
+    enforce_conditions: bool
+
+    @property
+    def q_desired_link(self) -> np.ndarray:
+        return joint_to_link(self.q_desired_joint)
+
+    @property
+    def q0_link(self) -> np.ndarray:
+        return joint_to_link(self.initial_positions)
+
+    @property
+    def dq0_link(self) -> np.ndarray:
+        return joint_to_link(self.initial_velocities)
+
+
+def load_case(name: str) -> Case:
+    with open(preset_path(name), encoding='utf-8') as stream:
+        doc = yaml.safe_load(stream)
+    plant = doc[PLANT_NODE]['ros__parameters']
+    ctrl = doc[CONTROLLER_NODE]['ros__parameters']
+    return Case(
+        name=name, law=ctrl['control_law'], kp=tuple(ctrl['kp']), kv=tuple(ctrl['kv']),
+        q_desired_joint=tuple(ctrl['q_desired']),
+        initial_positions=tuple(plant.get('initial_positions', (0.0, 0.0))),
+        initial_velocities=tuple(plant.get('initial_velocities', (0.0, 0.0))),
+        dt=float(plant.get('dt', 1e-3)),
+        enforce_conditions=bool(ctrl.get('enforce_conditions', True)))
+
+
+def default_model() -> ArmModel:
+    """Table 1, read from the shipped config/arm.yaml."""
+    return ArmModel.from_yaml(share_dir() / 'config' / 'arm.yaml')
