@@ -55,3 +55,23 @@ def run_metrics(t: np.ndarray, q: np.ndarray, dq: np.ndarray, u: np.ndarray,
 
 def _list(values: Any) -> list[float]:
     return [float(v) if math.isfinite(float(v)) else None for v in values]
+
+
+def metrics_from_joint_states(stamps_s: np.ndarray, positions: np.ndarray,
+                              velocities: np.ndarray, efforts: np.ndarray,
+                              q_d_joint: np.ndarray,
+                              last_command: np.ndarray | None = None) -> dict[str, Any]:
+    """The same metrics from /joint_states samples (joint coordinates, as on the wire).
+
+    The effort of sample k is what was applied over the step that ENDED at k, so the command of
+    sample k is the effort of sample k + 1; the last sample's command is ``last_command`` (the
+    last /effort_controller/commands message) when known, else the last applied effort.
+    """
+    t2j = np.array([[1.0, 0.0], [1.0, 1.0]])  # joint -> link (q = T theta), applied row-wise
+    q = np.asarray(positions, dtype=float) @ t2j.T
+    dq = np.asarray(velocities, dtype=float) @ t2j.T
+    eff = np.asarray(efforts, dtype=float)
+    tail = eff[-1:] if last_command is None else np.asarray(last_command, dtype=float)[None, :]
+    u = np.vstack([eff[1:], tail])
+    return run_metrics(np.asarray(stamps_s, dtype=float), q, dq, u,
+                       t2j @ np.asarray(q_d_joint, dtype=float))

@@ -1,0 +1,130 @@
+"""The controller node's logic without ROS: parameter sets -> a checked law, joint states -> U.
+
+Parameters use the wire's conventions (joint coordinates, rad); gains act on the paper's
+absolute-angle error (SPEC §5), so the law runs in link coordinates.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from planar_arm_sim.controllers.conditions import validate, ValidationResult
+from planar_arm_sim.controllers.laws import check_law_name, ControlLaw, LawError
+from planar_arm_sim.model import ArmModel, JOINT_NAMES, joint_to_link, ModelError
+
+MODEL_PREFIX = 'model.'
+
+
+class ConfigError(ValueError):
+    """A parameter has the wrong shape or value; the message names it and what is allowed."""
+
+
+def float_list(value: Any, name: str, length: int) -> list[float]:
+    """A parameter value as ``length`` finite floats, or ConfigError naming what is wrong."""
+    items = list(value.tolist() if hasattr(value, 'tolist') else value) \
+        if isinstance(value, (list, tuple)) or hasattr(value, 'tolist') else None
+    if items is None:
+        raise ConfigError(f'{name} must be an array of {length} doubles; got {value!r}')
+    if len(items) != length:
+        raise ConfigError(f'{name} must have {length} elements; got {len(items)}: {items}')
+    for i, x in enumerate(items):
+        if isinstance(x, bool) or not isinstance(x, (int, float)):
+            raise ConfigError(f'{name}[{i}] must be a double; got {x!r}')
+        if not math.isfinite(x):
+            raise ConfigError(f'{name}[{i}] must be finite; got {x}')
+    return [float(x) for x in items]
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    law: str
+    kp: np.ndarray
+    kv: np.ndarray
+    q_desired_joint: np.ndarray
+    enforce: bool
+    velocity_bound: float
+    model: ArmModel
+
+    @classmethod
+    def from_values(cls, values: Mapping[str, Any]) -> 'ControllerConfig':
+        """From the node's parameter values (names as declared); raises ConfigError."""
+        try:
+            law = check_law_name(values['control_law'])
+        except LawError as err:
+            raise ConfigError(f'control_law: {err}') from None
+        kp = np.array(float_list(values['kp'], 'kp', 4)).reshape(2, 2)
+        kv = np.array(float_list(values['kv'], 'kv', 4)).reshape(2, 2)
+        q_d = np.array(float_list(values['q_desired'], 'q_desired', 2))
+        vb = values['velocity_bound']
+        if isinstance(vb, bool) or not isinstance(vb, (int, float)) or not (
+                math.isfinite(vb) and vb > 0):
+            raise ConfigError(f'velocity_bound must be a positive finite double (rad/s); '
+                              f'got {vb!r}')
+        try:
+            model = ArmModel.from_mapping({k[len(MODEL_PREFIX):]: v for k, v in values.items()
+                                           if k.startswith(MODEL_PREFIX)})
+        except (ModelError, TypeError) as err:
+            raise ConfigError(str(err)) from None
+        return cls(law, kp, kv, q_d, bool(values['enforce_conditions']), float(vb), model)
+
+    def validation(self) -> ValidationResult:
+        return validate(self.law, self.kp, self.kv, self.model, self.velocity_bound)
+
+    def control_law(self) -> ControlLaw:
+        return ControlLaw(self.law, self.kp, self.kv, joint_to_link(self.q_desired_joint),
+                          self.model)
+
+
+@dataclass(frozen=True)
+class Decision:
+    """Whether a parameter set may be applied, why, and (if so) what to apply."""
+
+    successful: bool
+    reason: str
+    config: ControllerConfig | None = None
+    result: ValidationResult | None = None
+    law: ControlLaw | None = None
+
+
+def decide(values: Mapping[str, Any]) -> Decision:
+    """The on-set check: well-formed, and (if enforced) meeting the law's conditions."""
+    try:
+        cfg = ControllerConfig.from_values(values)
+    except ConfigError as err:
+        return Decision(False, str(err))
+    result = cfg.validation()
+    if not result.accepted and cfg.enforce:
+        return Decision(False, f'{result.reason} (set enforce_conditions to false to apply '
+                               'it anyway)', cfg, result)
+    try:
+        law = cfg.control_law()
+    except LawError as err:
+        return Decision(False, str(err), cfg, result)
+    reason = '' if result.accepted else f'conditions broken, applied anyway: {result.reason}'
+    return Decision(True, reason, cfg, result, law)
+
+
+def read_joint_state(names: Sequence[str], positions: Sequence[float],
+                     velocities: Sequence[float]) -> tuple[np.ndarray, np.ndarray] | str:
+    """JointState arrays -> (q, q') in link coordinates, mapped by name; or why not."""
+    names = list(names)
+    if len(positions) != len(names) or len(velocities) != len(names):
+        return (f'array lengths differ: {len(names)} names, {len(positions)} positions, '
+                f'{len(velocities)} velocities')
+    missing = [j for j in JOINT_NAMES if j not in names]
+    if missing:
+        unknown = [n for n in names if n not in JOINT_NAMES]
+        return f'missing joint(s) {missing}' + (f'; unknown names {unknown}' if unknown else '')
+    dup = [j for j in JOINT_NAMES if names.count(j) > 1]
+    if dup:
+        return f'joint(s) {dup} listed more than once'
+    idx = [names.index(j) for j in JOINT_NAMES]
+    theta = [positions[i] for i in idx]
+    dtheta = [velocities[i] for i in idx]
+    if not all(math.isfinite(v) for v in theta + dtheta):
+        return f'non-finite state: positions {theta}, velocities {dtheta}'
+    return joint_to_link(theta), joint_to_link(dtheta)

@@ -1,0 +1,178 @@
+"""``ros2 run planar_arm_sim controller``: one of the paper's four laws (node ``planar_arm_controller``).
+
+Subscribes ``/joint_states`` (mapped by name), publishes ``/effort_controller/commands`` once per
+state. Every change of the law, the gains, the velocity bound or the model goes through the gain
+validator first: with ``enforce_conditions`` (default) a change that breaks the law's conditions
+is refused with the validator's reason and nothing changes. ``~/validate_gains``
+(SetParametersAtomically) answers the same question without applying anything.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import ParameterType, SetParametersResult
+from rcl_interfaces.srv import SetParametersAtomically
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from planar_arm_sim.controller import decide, Decision, read_joint_state
+from planar_arm_sim.controllers.laws import LAW_NAMES
+from planar_arm_sim.ros_common import (
+    COMMAND_QOS, COMMANDS_TOPIC, current_values, declare_model_parameters, default_use_sim_time,
+    describe, DIAGNOSTICS_TOPIC, JOINT_STATES_TOPIC, run, STATE_QOS, StartupError, steady_clock)
+
+NODE_NAME = 'planar_arm_controller'
+WARN_PERIOD_S = 2.0
+# The paper's Fig. 4 case (eq. 107) and set-point (eq. 102) in joint coordinates.
+DEFAULT_LAW = 'pd_desired_gravity'
+DEFAULT_KP = [-15.0, -1.0, -1.0, -20.0]
+DEFAULT_KV = [-2.0, -1.0, -1.0, -6.0]
+DEFAULT_Q_DESIRED = [math.pi / 2, -3 * math.pi / 4]
+
+
+class ControllerNode(Node):
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(NODE_NAME, **kwargs)
+        inherited = set(self._parameters)
+        array = ParameterType.PARAMETER_DOUBLE_ARRAY
+        self.declare_parameter('control_law', DEFAULT_LAW, describe(
+            'the law: pd_gravity (eq. 11), pd_desired_gravity (eq. 22), computed_torque '
+            '(eq. 55-56), augmented_pd (eq. 71)', constraints=' | '.join(LAW_NAMES)))
+        self.declare_parameter('kp', DEFAULT_KP, describe(
+            'Kp, 2x2 row-major, NEGATIVE definite (paper sign), acting on the absolute link '
+            'angle error phi = q - q_d', type_=array))
+        self.declare_parameter('kv', DEFAULT_KV, describe(
+            'Kv, 2x2 row-major, NEGATIVE definite (paper sign), acting on q\'', type_=array))
+        self.declare_parameter('q_desired', DEFAULT_Q_DESIRED, describe(
+            'set-point in joint coordinates [theta1, theta2], rad (paper: [pi/2, -3pi/4])',
+            type_=array))
+        self.declare_parameter('enforce_conditions', True, describe(
+            'refuse law/gain/model changes that break the paper\'s conditions (eq. 21, 54, 64, '
+            '100); false: apply them with a warning'))
+        self.declare_parameter('velocity_bound', 1.0, describe(
+            '|q\'| bound used for k_c of eq. (94), rad/s', low=1e-6, high=1e3))
+        self.declare_parameter('diagnostics_period', 1.0, describe(
+            'period of /diagnostics, wall-clock s', read_only=True, low=0.01, high=3600.0))
+        declare_model_parameters(self)
+        self._param_names = [n for n in self._parameters if n not in inherited]
+        default_use_sim_time(self, True)
+
+        decision = decide(self._values())
+        if not decision.successful:
+            raise StartupError(f'{NODE_NAME}: refusing to start: {decision.reason}')
+        self._apply(decision)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_post_set_parameters_callback(self._on_parameters_set)
+
+        self._cmd_pub = self.create_publisher(Float64MultiArray, COMMANDS_TOPIC, COMMAND_QOS)
+        self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
+        self.create_subscription(JointState, JOINT_STATES_TOPIC, self._on_state, STATE_QOS)
+        self.create_service(SetParametersAtomically, '~/validate_gains', self._on_validate)
+        self.stats = {'states': 0, 'commands': 0, 'invalid_states': 0, 'refused_changes': 0}
+        self.create_timer(self.get_parameter('diagnostics_period').value,
+                          self._publish_diagnostics, clock=steady_clock())
+        cfg = decision.config
+        self.get_logger().info(
+            f'controller: law {cfg.law}, Kp {cfg.kp.ravel().tolist()}, Kv '
+            f'{cfg.kv.ravel().tolist()}, q_desired {cfg.q_desired_joint.tolist()} rad (joint), '
+            f'enforce_conditions {cfg.enforce}; {decision.result.reason}')
+
+    # --- parameters ------------------------------------------------------------------------
+
+    def _values(self, changes: Sequence[Parameter] = ()) -> dict:
+        values = current_values(self, self._param_names)
+        values.update({p.name: p.value for p in changes})
+        return values
+
+    def _apply(self, decision: Decision) -> None:
+        self.decision = decision
+        if decision.reason:
+            self.get_logger().warning(decision.reason)
+
+    def _on_set_parameters(self, params: Sequence[Parameter]) -> SetParametersResult:
+        # Validate only: no side effects here (the change may still be refused by another check).
+        decision = decide(self._values(params))
+        if not decision.successful:
+            self.stats['refused_changes'] += 1
+        return SetParametersResult(successful=decision.successful, reason=decision.reason)
+
+    def _on_parameters_set(self, params: Sequence[Parameter]) -> None:
+        decision = decide(self._values())
+        self._apply(decision)
+        changed = ', '.join(f'{p.name}={p.value}' for p in params)
+        self.get_logger().info(f'applied {changed}; {decision.result.reason}')
+
+    def _on_validate(self, request: SetParametersAtomically.Request,
+                     response: SetParametersAtomically.Response
+                     ) -> SetParametersAtomically.Response:
+        """Dry run: the answer a SetParametersAtomically with these parameters would get."""
+        try:
+            changes = [Parameter.from_parameter_msg(p) for p in request.parameters]
+        except Exception as err:  # a malformed request message: say so, don't crash
+            response.result = SetParametersResult(successful=False,
+                                                  reason=f'malformed parameters: {err}')
+            return response
+        unknown = [p.name for p in changes if p.name not in self._param_names]
+        if unknown:
+            response.result = SetParametersResult(
+                successful=False, reason=f'unknown parameter(s) {unknown}; allowed: '
+                                         f'{sorted(self._param_names)}')
+            return response
+        decision = decide(self._values(changes))
+        response.result = SetParametersResult(
+            successful=decision.successful,
+            reason=decision.reason or (decision.result.reason if decision.result else ''))
+        return response
+
+    # --- the loop ----------------------------------------------------------------------------
+
+    def _on_state(self, msg: JointState) -> None:
+        self.stats['states'] += 1
+        state = read_joint_state(msg.name, msg.position, msg.velocity)
+        if isinstance(state, str):
+            self.stats['invalid_states'] += 1
+            self.get_logger().warning(f'joint state ignored: {state}',
+                                      throttle_duration_sec=WARN_PERIOD_S)
+            return
+        u = self.decision.law(*state)
+        if not (math.isfinite(u[0]) and math.isfinite(u[1])):
+            self.get_logger().error(f'law returned a non-finite command {u.tolist()}: '
+                                    'not published', throttle_duration_sec=WARN_PERIOD_S)
+            return
+        self._cmd_pub.publish(Float64MultiArray(data=[float(u[0]), float(u[1])]))
+        self.stats['commands'] += 1
+
+    def _publish_diagnostics(self) -> None:
+        result = self.decision.result
+        cfg = self.decision.config
+        status = DiagnosticStatus(name=f'{NODE_NAME}: gain conditions',
+                                  hardware_id='planar_arm')
+        status.level = DiagnosticStatus.OK if result.accepted else DiagnosticStatus.WARN
+        status.message = result.reason
+        values = {'control_law': cfg.law, 'conditions_met': result.accepted,
+                  'enforce_conditions': cfg.enforce, 'kp': cfg.kp.ravel().tolist(),
+                  'kv': cfg.kv.ravel().tolist(), 'kp_eigenvalues': result.kp_eigenvalues,
+                  'kv_eigenvalues': result.kv_eigenvalues, 'k_g': result.k_g, 'k_c': result.k_c}
+        for c in result.checks:
+            values[f'eq. {c.equation}: {c.condition}'] = (
+                f'{"holds" if c.holds else "BROKEN"}; value {c.value}, bound {c.bound}, '
+                f'margin {c.margin}')
+        values.update(self.stats)
+        status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self._diag_pub.publish(msg)
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    return run(ControllerNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

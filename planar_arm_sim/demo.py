@@ -1,0 +1,176 @@
+"""``make demo`` / ``planar_arm demo``: the plant and a controller as two processes over DDS.
+
+Starts ``plant`` and ``controller`` (the installed executables, as ``ros2 run`` would) on a paper
+preset, in lockstep, on loopback only and a domain of their own; watches ``/joint_states`` until
+the requested sim time has run; prints the final state against q_d and the settle time; stops
+both with SIGINT and reports their exit codes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+from planar_arm_sim.localhost import claim_domain_id, local_ros_env
+from planar_arm_sim.metrics import metrics_from_joint_states
+from planar_arm_sim.model import JOINT_NAMES
+from planar_arm_sim.presets import load_case, preset_path
+
+STARTUP_TIMEOUT_S = 60.0
+STOP_TIMEOUT_S = 15.0
+
+
+def executable(name: str) -> list[str]:
+    """The installed console script next to this interpreter, else ``python -m``."""
+    script = Path(sys.executable).parent / name
+    if script.is_file() and os.access(script, os.X_OK):
+        return [str(script)]
+    found = shutil.which(name)
+    if found:
+        return [found]
+    module = {'plant': 'plant_node', 'controller': 'controller_node',
+              'recorder': 'recorder'}[name]
+    return [sys.executable, '-m', f'planar_arm_sim.{module}']
+
+
+def start(name: str, args: list[str], env: dict[str, str]) -> subprocess.Popen:
+    # Own process group: a backgrounded child ignores SIGINT otherwise.
+    return subprocess.Popen(executable(name) + args, env=env, start_new_session=True)
+
+
+def stop(procs: dict[str, subprocess.Popen]) -> dict[str, int | None]:
+    """SIGINT each child we started (by PID), wait, escalate to SIGKILL only on a hang."""
+    for p in procs.values():
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+    codes: dict[str, int | None] = {}
+    for name, p in procs.items():
+        try:
+            codes[name] = p.wait(timeout=STOP_TIMEOUT_S)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+            codes[name] = None
+    return codes
+
+
+class Monitor:
+    """Collects /joint_states and the last command in the demo's own process."""
+
+    def __init__(self, domain: int) -> None:
+        import rclpy
+        from sensor_msgs.msg import JointState
+        from std_msgs.msg import Float64MultiArray
+        from planar_arm_sim.ros_common import COMMANDS_TOPIC, JOINT_STATES_TOPIC, RECORD_QOS
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain)
+        self.node = rclpy.create_node('planar_arm_demo_monitor', context=self.context)
+        self.samples: list[tuple[float, list, list, list]] = []
+        self.last_command = None
+        self.node.create_subscription(JointState, JOINT_STATES_TOPIC, self._on_state, RECORD_QOS)
+        self.node.create_subscription(Float64MultiArray, COMMANDS_TOPIC, self._on_command,
+                                      RECORD_QOS)
+        from rclpy.executors import SingleThreadedExecutor
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def _on_state(self, msg) -> None:
+        idx = [list(msg.name).index(j) for j in JOINT_NAMES]
+        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        self.samples.append((t, [msg.position[i] for i in idx], [msg.velocity[i] for i in idx],
+                             [msg.effort[i] for i in idx]))
+
+    def _on_command(self, msg) -> None:
+        self.last_command = list(msg.data)
+
+    def sim_time(self) -> float:
+        return self.samples[-1][0] if self.samples else -1.0
+
+    def spin_once(self) -> None:
+        self.executor.spin_once(timeout_sec=0.05)
+
+    def close(self) -> None:
+        import rclpy
+        self.executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+def run_demo(args: argparse.Namespace) -> int:
+    case = load_case(args.preset)
+    params = str(preset_path(args.preset))
+    lock = None
+    if args.domain_id is None:
+        domain, lock = claim_domain_id()
+    else:
+        domain = args.domain_id
+    env = local_ros_env(domain)
+    print(f'demo: preset {args.preset} ({case.law}), {args.duration:g} s of sim time, lockstep, '
+          f'ROS_DOMAIN_ID={domain}, discovery LOCALHOST', flush=True)
+    monitor = Monitor(domain)
+    procs: dict[str, subprocess.Popen] = {}
+    code = 0
+    wall0 = time.monotonic()
+    try:
+        if args.record:
+            procs['recorder'] = start('recorder', ['-o', args.record], env)
+        ros_args = ['--ros-args', '--params-file', params]
+        procs['plant'] = start('plant', ros_args, env)
+        procs['controller'] = start('controller', ros_args, env)
+        deadline = time.monotonic() + STARTUP_TIMEOUT_S
+        first_wall = None
+        while monitor.sim_time() < args.duration - 1e-9:
+            monitor.spin_once()
+            dead = {n: p.returncode for n, p in procs.items() if p.poll() is not None}
+            if dead:
+                print(f'demo: process exited early: {dead}', file=sys.stderr)
+                code = 1
+                break
+            if monitor.samples and first_wall is None:
+                first_wall = time.monotonic()
+            if first_wall is None and time.monotonic() > deadline:
+                print('demo: no /joint_states within '
+                      f'{STARTUP_TIMEOUT_S:g} s', file=sys.stderr)
+                code = 1
+                break
+        wall = time.monotonic() - (first_wall or wall0)
+    finally:
+        codes = stop(procs)
+        for _ in range(10):  # drain what is still queued
+            monitor.spin_once()
+        monitor.close()
+        if lock is not None:
+            lock.close()
+    if not monitor.samples:
+        return code or 1
+    t, pos, vel, eff = (np.array(x) for x in zip(*monitor.samples))
+    m = metrics_from_joint_states(t, pos, vel, eff, np.array(case.q_desired_joint),
+                                  monitor.last_command)
+    r = lambda v: np.round(v, 4).tolist()  # noqa: E731
+    steps = int(round(t[-1] / case.dt))
+    missed = steps + 1 - len(t)
+    print(f'demo: {steps} lockstep steps in {wall:.2f} s wall = {steps / max(wall, 1e-9):.0f} '
+          f'steps/s ({t[-1] / max(wall, 1e-9):.2f}x real time)'
+          + (f'; the monitor missed {missed} states' if missed else ''))
+    print(f'  final t = {t[-1]:.3f} s: q = {r(m["q_final_link_deg"])} deg (link), '
+          f'q_d = {r(m["q_desired_link_deg"])} deg, error = {r(m["final_error_link_deg"])} deg')
+    print(f'  joint angles {r(m["q_final_joint_deg"])} deg; u = {r(m["u_final"])} N m')
+    settle = m['settle_time_s']
+    print('  settle time (2 deg band): ' + ('never settles' if settle is None
+                                           else f'{settle:.3f} s'))
+    converged = max(abs(e) for e in m['final_error_link_deg']) < 0.01
+    print(f'  {"converged to q_d" if converged else "did NOT reach q_d"}'
+          + ('' if converged or case.enforce_conditions else
+             ' (expected: this preset breaks the uniqueness condition on purpose)'))
+    print(f'  exit codes: {codes}')
+    if any(c != 0 for c in codes.values()):
+        code = code or 1
+    return code

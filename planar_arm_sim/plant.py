@@ -1,0 +1,94 @@
+"""The simulated arm as the plant node runs it, without ROS: state, stepping, command checks.
+
+State is kept in the paper's link coordinates; the wire sees joint coordinates (SPEC §5).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+from typing import Sequence
+
+import numpy as np
+
+from planar_arm_sim.integrate import is_finite_state, rk4_step, State
+from planar_arm_sim.model import ArmModel, joint_to_link, link_to_joint
+
+# |q'| beyond this is not a simulation any more: stop and wait for a reset.
+MAX_SPEED = 1.0e4
+
+
+@dataclass(frozen=True)
+class Command:
+    """A parsed effort command: ``efforts`` set, or ``reason`` why it was refused."""
+
+    efforts: tuple[float, float] | None
+    reason: str = ''
+    no_command: bool = False  # all-NaN: "no command" (JointGroupEffortController semantics)
+
+
+def parse_command(data: Sequence[float], n_joints: int = 2) -> Command:
+    """Check a Float64MultiArray's data: exactly n finite numbers, or all NaN (= no command)."""
+    values = list(data)
+    if len(values) != n_joints:
+        return Command(None, f'expected {n_joints} efforts [u1, u2], got {len(values)}: '
+                             f'{values[:8]}')
+    if all(isinstance(v, float) and math.isnan(v) for v in values):
+        return Command(None, 'all-NaN command: no command', no_command=True)
+    bad = [i for i, v in enumerate(values) if not math.isfinite(v)]
+    if bad:
+        return Command(None, f'efforts must be finite; got {values} (bad index {bad})')
+    return Command((float(values[0]), float(values[1])))
+
+
+def saturate(u: tuple[float, float], limit: Sequence[float]) -> tuple[float, float]:
+    """Clip each joint effort to +-limit (N m)."""
+    return (min(max(u[0], -limit[0]), limit[0]), min(max(u[1], -limit[1]), limit[1]))
+
+
+class PlantCore:
+    """Integrates eq. (1) step by step with RK4, the command held over each step."""
+
+    def __init__(self, model: ArmModel, dt: float, q0_joint: Sequence[float],
+                 dq0_joint: Sequence[float], effort_limit: Sequence[float] = (1e3, 1e3)):
+        self.model = model
+        self.dt = float(dt)
+        self.dt_ns = int(round(self.dt * 1e9))
+        self.effort_limit = tuple(float(x) for x in effort_limit)
+        self.k = 0  # steps taken since start; sim time never goes back, not even on reset
+        self.applied: tuple[float, float] = (0.0, 0.0)
+        self.diverged = ''
+        self.reset(q0_joint, dq0_joint)
+
+    def reset(self, q0_joint: Sequence[float], dq0_joint: Sequence[float]) -> None:
+        q = joint_to_link(q0_joint)
+        dq = joint_to_link(dq0_joint)
+        self.x: State = (float(q[0]), float(q[1]), float(dq[0]), float(dq[1]))
+        self.applied = (0.0, 0.0)
+        self.diverged = ''
+
+    @property
+    def sim_time_ns(self) -> int:
+        return self.k * self.dt_ns
+
+    def joint_state(self) -> tuple[list[float], list[float]]:
+        """(positions, velocities) in joint coordinates."""
+        theta = link_to_joint(np.array(self.x[:2]))
+        dtheta = link_to_joint(np.array(self.x[2:]))
+        return theta.tolist(), dtheta.tolist()
+
+    def step(self, u: tuple[float, float]) -> tuple[float, float]:
+        """Apply ``u`` (saturated) over one step; returns what was applied. No-op once diverged."""
+        if self.diverged:
+            return (0.0, 0.0)
+        applied = saturate(u, self.effort_limit)
+        nxt = rk4_step(self.model, self.x, applied[0], applied[1], self.dt)
+        self.k += 1
+        if not is_finite_state(nxt) or max(abs(nxt[2]), abs(nxt[3])) > MAX_SPEED:
+            self.diverged = (f'state stopped being finite or |dq| > {MAX_SPEED:g} rad/s at '
+                             f't = {self.sim_time_ns * 1e-9:.6f} s; holding the last finite '
+                             f'state q = {list(self.x[:2])} (link, rad); call ~/reset')
+            return (0.0, 0.0)
+        self.x = nxt
+        self.applied = applied
+        return applied

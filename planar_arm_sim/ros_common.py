@@ -1,0 +1,104 @@
+"""What the plant and controller nodes share: topic names, QoS, model parameters, the main loop."""
+
+from __future__ import annotations
+
+import sys
+from typing import Callable, Sequence
+
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
+import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from planar_arm_sim.model import ArmModel, ModelError, PARAMETER_DOC
+
+JOINT_STATES_TOPIC = '/joint_states'
+COMMANDS_TOPIC = '/effort_controller/commands'
+CLOCK_TOPIC = '/clock'
+DIAGNOSTICS_TOPIC = '/diagnostics'
+
+# Reliable + volatile (what `ros2 bag record` and ros2_control expect by default), keep-last 100
+# so a slower reader (a recorder, a monitor) does not lose states at 1 kHz.
+STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                       reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.VOLATILE)
+COMMAND_QOS = STATE_QOS
+# Readers that must see every sample (the demo's monitor, the recorder).
+RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.VOLATILE)
+CLOCK_QOS = STATE_QOS  # reliable publisher: matches rclpy's best-effort /clock reader too
+MODEL_PREFIX = 'model.'
+MAX_MODEL_VALUE = 1.0e6
+
+
+class StartupError(Exception):
+    """The node cannot start with the parameters it was given (exit code 1)."""
+
+
+def steady_clock() -> Clock:
+    """Wall-clock timers that never wait on /clock (the plant owns sim time)."""
+    return Clock(clock_type=ClockType.STEADY_TIME)
+
+
+def describe(description: str, *, read_only: bool = False, low: float | None = None,
+             high: float | None = None, constraints: str = '',
+             type_: int = ParameterType.PARAMETER_NOT_SET) -> ParameterDescriptor:
+    desc = ParameterDescriptor(description=description, read_only=read_only,
+                               additional_constraints=constraints, type=type_)
+    if low is not None and high is not None:
+        desc.floating_point_range = [FloatingPointRange(from_value=low, to_value=high, step=0.0)]
+    return desc
+
+
+def declare_model_parameters(node: Node, read_only: bool = False) -> None:
+    """model.m1 ... model.g, defaults Table 1, positive ranges (a1, a2, g may be zero)."""
+    defaults = ArmModel()
+    for name, (doc, may_be_zero) in PARAMETER_DOC.items():
+        low = 0.0 if may_be_zero else 1e-9
+        node.declare_parameter(
+            MODEL_PREFIX + name, getattr(defaults, name),
+            describe(f'{doc} (Table 1 default)', read_only=read_only, low=low,
+                     high=MAX_MODEL_VALUE,
+                     constraints=f'{">=" if may_be_zero else ">"} 0'))
+
+
+def model_from(values: dict[str, object]) -> ArmModel:
+    """An ArmModel from ``{'model.m1': 2.0, ...}``; raises ModelError with a reason."""
+    return ArmModel.from_mapping({k[len(MODEL_PREFIX):]: v for k, v in values.items()
+                                  if k.startswith(MODEL_PREFIX)})
+
+
+def current_values(node: Node, names: Sequence[str]) -> dict[str, object]:
+    return {n: node.get_parameter(n).value for n in names}
+
+
+def default_use_sim_time(node: Node, value: bool) -> None:
+    """Make ``use_sim_time`` default to ``value`` unless the user set it (-p or params file)."""
+    # rclpy keeps the command-line and params-file overrides here; a user's value must win.
+    if 'use_sim_time' not in node._parameter_overrides:
+        node.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, value)])
+
+
+def run(node_factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
+    """rclpy.init, spin, exit 0 on SIGINT/SIGTERM with no traceback; StartupError -> 1."""
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = node_factory()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (StartupError, ModelError, ParameterException) as err:
+        print(f'[FATAL] {err}', file=sys.stderr, flush=True)
+        code = 1
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code

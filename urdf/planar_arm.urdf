@@ -1,0 +1,104 @@
+<?xml version="1.0"?>
+<!--
+  The planar two-link arm of the paper, Table 1 (SI units: m, kg, kg m^2, rad).
+
+  Conventions:
+  - The arm moves in the vertical x-z plane of base_link; gravity is -z (standard, 9.81 m/s^2).
+  - Both joints turn about -y, so a positive angle lifts +x toward +z: joint1 = 90 deg is link 1
+    straight up, as the paper's q1.
+  - joint2 is RELATIVE (theta2 = q2 - q1 of the paper's absolute link angles); /joint_states uses
+    these joint angles (SPEC section 5).
+  - Each link frame sits at its proximal joint with +x along the link: CoM at x = a_i, inertia
+    about the CoM with iyy = I_i (the axis of rotation; the only term the planar dynamics see),
+    izz = I_i and a tiny ixx so the tensor satisfies the triangle inequality.
+  - Table 1: m1 = 2, a1 = 0.375, l1 = 0.5, I1 = 0.02; m2 = 1, a2 = 0.25, l2 = 0.4, I2 = 0.01.
+  - base_link and tip carry no inertia (the base is fixed; tip is a frame at l2 along link 2).
+  test/test_pinocchio.py checks this file against planar_arm_sim/model.py.
+-->
+<robot name="planar_arm">
+  <material name="grey">
+    <color rgba="0.6 0.6 0.6 1.0"/>
+  </material>
+  <material name="blue">
+    <color rgba="0.2 0.4 0.8 1.0"/>
+  </material>
+  <material name="orange">
+    <color rgba="0.9 0.5 0.1 1.0"/>
+  </material>
+
+  <link name="base_link">
+    <!-- A small post under joint 1, drawn only. -->
+    <visual>
+      <origin xyz="0 0 -0.05" rpy="0 0 0"/>
+      <geometry>
+        <cylinder radius="0.04" length="0.1"/>
+      </geometry>
+      <material name="grey"/>
+    </visual>
+  </link>
+
+  <joint name="joint1" type="continuous">
+    <parent link="base_link"/>
+    <child link="link1"/>
+    <origin xyz="0 0 0" rpy="0 0 0"/>
+    <axis xyz="0 -1 0"/>
+  </joint>
+
+  <link name="link1">
+    <inertial>
+      <origin xyz="0.375 0 0" rpy="0 0 0"/>
+      <mass value="2.0"/>
+      <inertia ixx="1e-6" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.02"/>
+    </inertial>
+    <!-- Cylinders lie along +x: rotate the URDF cylinder (along z) by 90 deg about y. -->
+    <visual>
+      <origin xyz="0.25 0 0" rpy="0 1.5707963267948966 0"/>
+      <geometry>
+        <cylinder radius="0.02" length="0.5"/>
+      </geometry>
+      <material name="blue"/>
+    </visual>
+    <collision>
+      <origin xyz="0.25 0 0" rpy="0 1.5707963267948966 0"/>
+      <geometry>
+        <cylinder radius="0.02" length="0.5"/>
+      </geometry>
+    </collision>
+  </link>
+
+  <joint name="joint2" type="continuous">
+    <parent link="link1"/>
+    <child link="link2"/>
+    <origin xyz="0.5 0 0" rpy="0 0 0"/>
+    <axis xyz="0 -1 0"/>
+  </joint>
+
+  <link name="link2">
+    <inertial>
+      <origin xyz="0.25 0 0" rpy="0 0 0"/>
+      <mass value="1.0"/>
+      <inertia ixx="1e-6" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/>
+    </inertial>
+    <visual>
+      <origin xyz="0.2 0 0" rpy="0 1.5707963267948966 0"/>
+      <geometry>
+        <cylinder radius="0.015" length="0.4"/>
+      </geometry>
+      <material name="orange"/>
+    </visual>
+    <collision>
+      <origin xyz="0.2 0 0" rpy="0 1.5707963267948966 0"/>
+      <geometry>
+        <cylinder radius="0.015" length="0.4"/>
+      </geometry>
+    </collision>
+  </link>
+
+  <joint name="tip_joint" type="fixed">
+    <parent link="link2"/>
+    <child link="tip"/>
+    <origin xyz="0.4 0 0" rpy="0 0 0"/>
+  </joint>
+
+  <link name="tip"/>
+</robot>
