@@ -31,6 +31,7 @@ setup(
             'planar_arm = planar_arm_sim.cli:main',
             'plant = planar_arm_sim.plant_node:main',
             'controller = planar_arm_sim.controller_node:main',
+            'recorder = planar_arm_sim.recorder:main',
         ],
     },
 )

@@ -47,8 +47,16 @@ def parse_matrix(value: Any, name: str) -> np.ndarray:
         value = value.tolist()
     if not isinstance(value, (list, tuple)):
         raise GainError(f'{name} must be 4 numbers (a 2x2 matrix, row-major); got {value!r}')
-    flat = [x for row in value for x in row] if all(
-        isinstance(row, (list, tuple)) for row in value) and value else list(value)
+    nested = [isinstance(row, (list, tuple)) for row in value]
+    if any(nested):
+        # A nesting must be the 2x2 matrix itself: two rows of two, not any 4 numbers.
+        if not all(nested) or len(value) != N_DOF or any(len(row) != N_DOF for row in value):
+            shape = [len(row) if isinstance(row, (list, tuple)) else 'number' for row in value]
+            raise GainError(f'{name} as nested rows must be 2 rows of 2 numbers (a 2x2 matrix); '
+                            f'got rows {shape}: {value!r}')
+        flat = [x for row in value for x in row]
+    else:
+        flat = list(value)
     if len(flat) != N_DOF * N_DOF:
         raise GainError(f'{name} must have exactly 4 numbers (a 2x2 matrix, row-major); '
                         f'got {len(flat)}: {flat!r}')

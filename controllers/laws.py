@@ -7,6 +7,7 @@ Every law returns the joint motor torques U = [u1, u2] (N m).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+import math
 from typing import Callable
 
 import numpy as np
@@ -64,9 +65,20 @@ _LAWS: dict[str, Callable[..., np.ndarray]] = {
 
 
 def check_law_name(name: object) -> str:
-    if name not in _LAWS:
+    if not isinstance(name, str) or name not in _LAWS:
         raise LawError(f'unknown control law {name!r}; allowed: {", ".join(LAW_NAMES)}')
     return str(name)
+
+
+def _as_array(value: object, label: str, shape: tuple[int, ...], what: str) -> np.ndarray:
+    # numpy's own errors (cannot reshape, could not convert) do not say which input was wrong.
+    try:
+        out = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise LawError(f'{label} must be {what}; got {value!r}') from None
+    if out.size != math.prod(shape):
+        raise LawError(f'{label} must be {what}; got {value!r}')
+    return out.reshape(shape)
 
 
 @dataclass(frozen=True)
@@ -85,11 +97,12 @@ class ControlLaw:
     def __post_init__(self) -> None:
         check_law_name(self.name)
         for label in ('kp', 'kv'):
-            value = np.array(getattr(self, label), dtype=float).reshape(2, 2)
+            value = _as_array(getattr(self, label), label, (2, 2),
+                              '4 numbers (a 2x2 matrix, row-major)')
             if not np.all(np.isfinite(value)):
                 raise LawError(f'{label} must be finite; got {value.ravel().tolist()}')
             object.__setattr__(self, label, value)
-        q_d = np.array(self.q_desired, dtype=float).reshape(2)
+        q_d = _as_array(self.q_desired, 'q_desired', (2,), '2 numbers (link angles, rad)')
         if not np.all(np.isfinite(q_d)):
             raise LawError(f'q_desired must be finite; got {q_d.tolist()}')
         object.__setattr__(self, 'q_desired', q_d)

@@ -13,6 +13,7 @@ import sys
 from typing import Any, Sequence
 
 import numpy as np
+import yaml
 
 from planar_arm_sim.controllers.conditions import GainError, parse_matrix, parse_vector, validate
 from planar_arm_sim.controllers.laws import ControlLaw, LAW_NAMES, LawError
@@ -49,6 +50,13 @@ def _model(path: str | None, label: str = '--model') -> ArmModel:
         return ArmModel.from_yaml(path)
     except FileNotFoundError:
         raise UsageError(f'{label}: no such file: {path}') from None
+    except OSError as err:  # a directory, no permission
+        raise UsageError(f'{label} {path}: cannot read it: {err.strerror}') from None
+    except yaml.YAMLError as err:
+        problem, mark = getattr(err, 'problem', None), getattr(err, 'problem_mark', None)
+        where = f' at line {mark.line + 1}, column {mark.column + 1}' if mark else ''
+        raise UsageError(f'{label} {path}: not valid YAML: {problem or type(err).__name__}'
+                         f'{where}') from None
     except (ModelError, TypeError) as err:
         raise UsageError(f'{label} {path}: {err}') from None
 
@@ -181,7 +189,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
            'duration': args.duration, 'q0_joint_deg': list(map(float, q0_deg)),
            'qd_joint_deg': list(map(float, qd_deg)), **metrics}
     if args.csv:
-        write_csv(args.csv, traj)
+        try:
+            write_csv(args.csv, traj)
+        except OSError as err:
+            raise UsageError(f'--csv {args.csv}: cannot write it: {err.strerror}') from None
     if args.json:
         print(dump_json(out))
     else:
@@ -272,7 +283,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (UsageError, GainError, ModelError, LawError, ValueError) as err:
         print(f'planar_arm {args.command}: error: {err}', file=sys.stderr)
         return EXIT_BAD_INPUT
-    except FileNotFoundError as err:
+    except OSError as err:  # a file named on the command line: missing, a directory, ...
         print(f'planar_arm {args.command}: error: {err}', file=sys.stderr)
         return EXIT_BAD_INPUT
 

@@ -77,6 +77,11 @@ class PlantCore:
         dtheta = link_to_joint(np.array(self.x[2:]))
         return theta.tolist(), dtheta.tolist()
 
+    def hold(self) -> None:
+        """Let one step of sim time pass with the state held (after a reset), nothing applied."""
+        self.k += 1
+        self.applied = (0.0, 0.0)
+
     def step(self, u: tuple[float, float]) -> tuple[float, float]:
         """Apply ``u`` (saturated) over one step; returns what was applied. No-op once diverged."""
         if self.diverged:

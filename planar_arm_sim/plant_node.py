@@ -90,6 +90,7 @@ class PlantNode(Node):
                       'invalid_commands': 0, 'overruns': 0, 'resets': 0}
         self._last_cmd: tuple[tuple[float, float], float] | None = None  # (efforts, wall time)
         self._awaiting = False
+        self._reset_pending = False
         self._started = False
         self._sent_at = 0.0
         self._peers_since: float | None = None
@@ -166,6 +167,13 @@ class PlantNode(Node):
         return None
 
     def _advance(self, u: tuple[float, float]) -> None:
+        if self._reset_pending:
+            # The command in flight was computed for the state before the reset: discard it
+            # and publish the reset state as the next sample, so the loop stays in step.
+            self._reset_pending = False
+            self.core.hold()
+            self._publish_state()
+            return
         self.core.step(u)
         self.stats['steps'] += 1
         if self.core.diverged:
@@ -242,7 +250,10 @@ class PlantNode(Node):
                             f't = {self.core.sim_time_ns * 1e-9:.6f} s')
         self.get_logger().info(response.message)
         if self.mode == 'lockstep' and self._started:
-            self._publish_state()
+            if self._awaiting:
+                self._reset_pending = True
+            else:  # integration had stopped (diverged): restart the loop from here
+                self._publish_state()
         return response
 
     def _publish_diagnostics(self) -> None:

@@ -81,7 +81,7 @@ PAPER_PEAKS = {
              ('u1_max', 'u_max', 0, 16.0, 'around 16'),
              ('u2_max', 'u_max', 1, 3.0, '3')],
 }
-PEAK_LABELS = {'dq1_max': ('q1\' max', 'deg/s'), 'dq2_min': ('q2\' min', 'deg/s'),
+PEAK_LABELS = {'dq1_max': ("q1' max", 'deg/s'), 'dq2_min': ("q2' min", 'deg/s'),
                'u1_max': ('u1 max', 'N m'), 'u2_min': ('u2 min', 'N m'),
                'u2_max': ('u2 max', 'N m')}
 # (case, paper value in s, the paper's words, where)
@@ -154,12 +154,17 @@ def run_one(name: str, dt: float, duration: float = DURATION,
     law = ControlLaw(case.law, kp, kv, q_d, plant)
     # Every case runs, the refused fig5 included (its preset turns enforcement off on purpose).
     sampled = simulate(plant, law, case.q0_link, case.dq0_link, duration, dt)
+    # Same span as the sampled run (its last instant is round(duration / dt) * dt).
+    t_end = float(sampled.t[-1])
     step = min(dt, REFERENCE_GRID)
-    grid = np.arange(int(round(duration / step)) + 1) * step
-    continuous, sol = continuous_run(plant, law, case.q0_link, case.dq0_link, duration, grid)
+    grid = np.minimum(np.arange(int(round(t_end / step)) + 1) * step, t_end)
+    continuous, sol = continuous_run(plant, law, case.q0_link, case.dq0_link, t_end, grid)
     # The hold's effect: both loops compared at the sampled loop's own instants.
-    x_ref = sol.sol(sampled.t).T
-    u_ref = np.array([law(x[:2], x[2:]) for x in x_ref])
+    if len(grid) == len(sampled.t) and np.allclose(grid, sampled.t, rtol=0, atol=1e-12):
+        x_ref, u_ref = np.hstack([continuous.q, continuous.dq]), continuous.u
+    else:
+        x_ref = sol.sol(sampled.t).T
+        u_ref = np.array([law(x[:2], x[2:]) for x in x_ref])
     hold = {
         'q_deg': float(np.degrees(np.abs(sampled.q - x_ref[:, :2])).max()),
         'dq_deg_s': float(np.degrees(np.abs(sampled.dq - x_ref[:, 2:])).max()),
@@ -241,12 +246,12 @@ def build_rows(runs: dict[str, CaseRun], plant: ArmModel) -> list[dict[str, Any]
             label = 'Kp' if mat == 'kp' else 'Kv'
             for which, k in (('λmin', 0), ('λmax', 1)):
                 rows.append(_row(f'{name}.{mat}_eig{k}', name, f'{which}({label})', values[k],
-                                 f'{values[k]:.4f}'.replace('-', '−'), ref, eig[k],
+                                 _num(values[k]), ref, eig[k],
                                  kind='validator'))
         for case, bound, ref in PAPER_KV_BOUNDS:
             if case == name:
                 rows.append(_row(f'{name}.kv_bound', name, 'Kv bound of (100b): Kv < b·I, b',
-                                 bound, f'{bound:.4f}'.replace('-', '−'), ref, res.kv_bound,
+                                 bound, _num(bound), ref, res.kv_bound,
                                  kind='validator'))
         eqs = sorted({c.equation for c in res.checks}, key=lambda e: (len(e), e))
         rows.append(_row(f'{name}.verdict', name, f'validator verdict for {run.case.law}',
@@ -260,26 +265,28 @@ def build_rows(runs: dict[str, CaseRun], plant: ArmModel) -> list[dict[str, Any]
                              'refused', 'refused ("(112) was not verified")',
                              'text before (114)', _verdict(r105.accepted), kind='verdict',
                              note=r105.reason))
+        t_end = ms['t_final']
         converged = (_converged(ms), _converged(mc))
         rows.append(_row(f'{name}.converges', name,
-                         f'reaches q_d (|q − q_d| < {CONVERGED_DEG}°, |q\'| < '
-                         f'{CONVERGED_DEG_S}°/s at t = {ms["t_final"]:g} s)',
+                         f"reaches q_d (|q − q_d| < {CONVERGED_DEG}°, |q'| < "
+                         f'{CONVERGED_DEG_S}°/s at t = {t_end:g} s)',
                          'yes' if paper.converges else 'no', 'yes' if paper.converges else 'no',
                          f'Fig. {name[3:]}', 'yes' if converged[0] else 'no',
                          'yes' if converged[1] else 'no', kind='verdict'))
         if paper.converges:
             for i, qd in enumerate((90.0, -45.0)):
-                rows.append(_row(f'{name}.q{i + 1}_final', name, f'q{i + 1}(t = 20 s)', qd,
-                                 f'{qd:g} (q_d)', '(102)', ms['q_final_link_deg'][i],
-                                 mc['q_final_link_deg'][i], 'deg'))
+                rows.append(_row(f'{name}.q{i + 1}_final', name, f'q{i + 1}(t = {t_end:g} s)',
+                                 qd, _minus(f'{qd:g} (q_d)'), '(102)',
+                                 ms['q_final_link_deg'][i], mc['q_final_link_deg'][i], 'deg'))
             for i in range(2):
-                rows.append(_row(f'{name}.u{i + 1}_inf', name, f'u{i + 1}(t = 20 s)',
+                rows.append(_row(f'{name}.u{i + 1}_inf', name, f'u{i + 1}(t = {t_end:g} s)',
                                  PAPER_U_INF, '1.7342', f'Fig. {name[3:]}(c) text, Discussion',
                                  ms['u_final'][i], mc['u_final'][i], 'N m'))
         else:
             for i, qinf in enumerate(PAPER_Q_INF_FIG5):
-                rows.append(_row(f'{name}.q{i + 1}_inf', name, f'q∞{i + 1} (state at t = 20 s)',
-                                 qinf, f'{qinf:.4f}', 'text after Fig. 5',
+                rows.append(_row(f'{name}.q{i + 1}_inf', name,
+                                 f'q∞{i + 1} (state at t = {t_end:g} s)', qinf, _num(qinf),
+                                 'text after Fig. 5',
                                  ms['q_final_link_deg'][i], mc['q_final_link_deg'][i], 'deg'))
             stable = [e for e in res.equilibria or [] if e.stable and not e.is_desired]
             near = min(stable, key=lambda e: float(np.abs(
@@ -287,7 +294,7 @@ def build_rows(runs: dict[str, CaseRun], plant: ArmModel) -> list[dict[str, Any]
             for i, qinf in enumerate(PAPER_Q_INF_FIG5):
                 rows.append(_row(f'{name}.q{i + 1}_inf_equilibrium', name,
                                  f'q∞{i + 1} (stable equilibrium, validator)', qinf,
-                                 f'{qinf:.4f}', 'text after Fig. 5',
+                                 _num(qinf), 'text after Fig. 5',
                                  None if near is None else near.q_link_deg[i], kind='validator',
                                  unit='deg'))
         for key, field, i, value, words in PAPER_PEAKS.get(name, []):
@@ -307,6 +314,10 @@ def build_rows(runs: dict[str, CaseRun], plant: ArmModel) -> list[dict[str, Any]
     return rows
 
 
+def _minus(text: str) -> str:
+    return text.replace('-', '−')
+
+
 def _explain(row: dict[str, Any], runs: dict[str, CaseRun]) -> str:
     rid = row['id']
     if rid == 'k_g_eq6':
@@ -315,23 +326,30 @@ def _explain(row: dict[str, Any], runs: dict[str, CaseRun]) -> str:
         bands = runs[row['case']].settle_by_band['continuous']
         listed = ', '.join(f'{b}°: {"never" if t is None else f"{t:.2f} s"}'
                            for b, t in bands.items())
-        return ('the paper does not define "stabilized" and reads it off the plot; ours is the '
-                f'last time either link is outside a {SETTLE_BAND_DEG:g}° band around q_d. '
-                f'Continuous loop by band: {listed}.')
+        timed = {b: t for b, t in bands.items() if t is not None}
+        closest = min(timed, key=lambda b: abs(timed[b] - row['paper']), default=None)
+        near = '' if closest is None else (
+            f'; the {closest}° band comes closest to the paper\'s {row["paper"]:g} s')
+        return ('the paper does not define "stabilized" and judges it by eye; ours is the last '
+                f'time either link is outside a {SETTLE_BAND_DEG:g}° band around q_d. '
+                f'Continuous loop by band: {listed}{near}.')
     if row['note'].startswith('this extreme is the command at t = 0'):
-        return (f'{row["note"]}: a closed form ({row["sampled"]:.4f}), so the paper\'s '
+        return (f'{row["note"]}, exactly {_num(row["sampled"])} N m: the paper\'s '
                 f'"{row["paper_text"]}" is a read-off from its plot.')
     if row['kind'] == 'simulation' and row.get('hold_effect') is not None:
-        share = row['hold_effect']
-        dev = row['deviation_sampled']
-        hold = (f'the zero-order hold accounts for {share:+.4g} of the {dev:+.4g}'
-                if dev else 'no hold effect')
+        shift = _minus(f'{row["hold_effect"]:+.3g}')
+        hold = f'the zero-order hold shifts it by {shift} {row["unit"]}'
+        cont = _minus(f'{row["deviation_continuous_rel"] * 100:+.1f} %')
         if rid.startswith('fig5.q'):
-            return (f'{hold}; our final state matches the validator\'s exact equilibrium; the '
-                    'paper\'s value is off in the 4th significant digit (its run length or '
-                    'tolerances; the figure cannot show it).')
+            i = int(rid[len('fig5.q')]) - 1
+            eq = [e.q_link_deg[i] for e in runs['fig5'].validation.equilibria or []
+                  if e.stable and not e.is_desired]
+            gap = min((abs(row['sampled'] - e) for e in eq), default=math.nan)
+            return (f"our final state equals the validator's exact equilibrium to {gap:.1g}°; "
+                    "the paper's value differs in the 3rd decimal (its run length or "
+                    'tolerances are not stated); no figure can show it.')
         return (f'the paper reads "{row["paper_text"]}" off its plot; {hold}; the continuous '
-                f'loop is off by {row["deviation_continuous_rel"] * 100:+.1f} %.')
+                f"loop (the paper's) is off by {cont}.")
     return row['note'] or 'rounding of the printed value.'
 
 
@@ -339,8 +357,8 @@ def worst_deviations(rows: list[dict[str, Any]], runs: dict[str, CaseRun],
                      count: int = 10) -> list[dict[str, Any]]:
     scored = []
     for row in rows:
-        rel = [abs(row.get(k) or 0.0) for k in ('deviation_sampled_rel',
-                                               'deviation_continuous_rel')]
+        keys = ('deviation_sampled_rel', 'deviation_continuous_rel')
+        rel = [abs(row.get(k) or 0.0) for k in keys]
         if row['kind'] != 'verdict' and max(rel) > 0:
             scored.append((max(rel), row))
     scored.sort(key=lambda s: -s[0])
@@ -356,8 +374,7 @@ def _num(value: Any, unit: str = '', digits: int = 4) -> str:
         return '—'
     if isinstance(value, str):
         return value
-    text = f'{value:.{digits}f}'.replace('-', '−')
-    return text
+    return _minus(f'{value:.{digits}f}')
 
 
 def _dev(row: dict[str, Any]) -> str:
@@ -368,23 +385,28 @@ def _dev(row: dict[str, Any]) -> str:
         dev, rel = row[f'deviation_{label}'], row[f'deviation_{label}_rel']
         if dev is None:
             continue
+        if abs(dev) < 1e-9:
+            parts.append('0')
+            continue
         txt = f'{dev:+.4g}'
         if rel is not None:
-            txt += f' ({rel * 100:+.2g} %)'
-        parts.append(txt.replace('-', '−'))
+            txt += f' ({rel * 100:+.3g} %)'
+        parts.append(_minus(txt))
     return ' / '.join(parts) if parts else '—'
 
 
 def write_markdown(path: Path, doc: dict[str, Any]) -> None:
     dt_ms = doc['dt'] * 1e3
     out = [
-        '# The paper\'s seven cases, reproduced',
+        "# The paper's seven cases, reproduced",
         '',
-        f'Generated by `planar_arm reproduce` in {doc["runtime_s"]:.1f} s. Every case runs '
+        f'Generated by `planar_arm reproduce` in {doc["runtime_s"]:.1f} s ({doc["cpu_s"]:.1f} s '
+        f'CPU). Every case runs '
         f'{doc["duration"]:g} s from q0 = [0°, 0°] to q_d = [90°, −45°] (link angles), twice:',
         '',
-        f'- **sampled**: this project\'s loop, RK4 with the command held over each step '
-        f'(zero-order hold), dt = {dt_ms:g} ms — what `planar_arm simulate` and the ROS nodes run;',
+        f"- **sampled**: this project's loop, RK4 with the command held over each step "
+        f'(zero-order hold), dt = {dt_ms:g} ms — what `planar_arm simulate` and the ROS nodes '
+        'run;',
         f'- **continuous**: the law evaluated inside the ODE, scipy `solve_ivp` {ODE_METHOD}, '
         f'rtol = atol = {ODE_TOL:g}, read every {doc["reference_grid"] * 1e3:g} ms — the loop '
         'the paper simulated (SPEC §6).',
@@ -401,26 +423,27 @@ def write_markdown(path: Path, doc: dict[str, Any]) -> None:
     for row in doc['rows']:
         unit = f' {row["unit"]}' if row['unit'] else ''
         hold = row.get('hold_effect')
-        out.append(
-            f'| {row["case"]} | {row["quantity"]}{unit} | {row["paper_text"]} {row["ref"]} | '
-            f'{_num(row["sampled"])} | {_num(row["continuous"])} | {_dev(row)} | '
-            f'{"—" if hold is None else f"{hold:+.4g}".replace("-", "−")} |')
+        hold_text = '—' if hold is None else ('0' if hold == 0 else _minus(f'{hold:+.3g}'))
+        cells = [row['case'], f'{row["quantity"]}{unit}', f'{row["paper_text"]} [{row["ref"]}]',
+                 _num(row['sampled']), _num(row['continuous']), _dev(row), hold_text]
+        # A literal | would split the cell.
+        out.append('| ' + ' | '.join(c.replace('|', '\\|') for c in cells) + ' |')
     out += ['', '## Worst deviations', '',
-            'The largest relative deviations from the paper\'s printed numbers (the larger of '
+            "The largest relative deviations from the paper's printed numbers (the larger of "
             'sampled and continuous), with the reason:', '']
     for w in doc['worst_deviations']:
         out.append(f'- **{w["case"]} {w["quantity"]}** ({w["relative_deviation"] * 100:.1f} %): '
                    f'{w["why"]}')
-    out += ['', '## The zero-order hold\'s effect on the trajectories', '',
+    out += ['', "## The zero-order hold's effect on the trajectories", '',
             f'max over the run of |sampled − continuous| at the sample instants (dt = {dt_ms:g} '
-            'ms):', '', '| case | law | q [deg] | q\' [deg/s] | u [N m] | ODE evaluations |',
+            'ms):', '', "| case | law | q [deg] | q' [deg/s] | u [N m] | ODE evaluations |",
             '|---|---|---|---|---|---|']
     for name, c in doc['cases'].items():
         h = c['hold_effect']
         out.append(f'| {name} | {c["law"]} | {h["q_deg"]:.3g} | {h["dq_deg_s"]:.3g} | '
                    f'{h["u_Nm"]:.3g} | {c["continuous_nfev"]} |')
     out += ['', '## Settle time by band (continuous loop)', '',
-            'The last time either link angle is outside the band around q_d; the paper\'s '
+            "The last time either link angle is outside the band around q_d; the paper's "
             'values are read off its plots.', '',
             '| case | ' + ' | '.join(f'{b:g}°' for b in SETTLE_BANDS_DEG) + ' |',
             '|---|' + '---|' * len(SETTLE_BANDS_DEG)]
@@ -428,25 +451,33 @@ def write_markdown(path: Path, doc: dict[str, Any]) -> None:
         cells = ['never' if t is None else f'{t:.2f} s'
                  for t in c['settle_by_band']['continuous'].values()]
         out.append(f'| {name} | ' + ' | '.join(cells) + ' |')
-    out += ['', '## Equilibria of Fig. 5\'s loop (validator, beyond the paper)', '',
-            'Kp (108) breaks (54a), so q_d need not be the only rest point. The validator\'s '
-            'multi-start search on the torus, classified by the linearization:', '',
-            '| q (link, deg) | q (joint, deg) | is q_d | locally stable | max Re λ |',
-            '|---|---|---|---|---|']
-    for e in doc['fig5_equilibria']:
-        out.append(f'| {_pair(e["q_link_deg"])} | {_pair(e["q_joint_deg"])} | '
-                   f'{"yes" if e["is_desired"] else "no"} | {"yes" if e["stable"] else "no"} | '
-                   f'{e["max_real_eigenvalue"]:.4f} |')
-    out += ['', 'From q0 = [0°, 0°] the arm falls into the one at '
-            f'{_pair(doc["cases"]["fig5"]["sampled"]["q_final_link_deg"])}, the paper\'s q∞.',
-            '']
+    if 'fig5' in doc['cases']:
+        out += ['', "## Equilibria of Fig. 5's loop (validator, beyond the paper)", '',
+                "Kp (108) breaks (54a), so q_d need not be the only rest point. The validator's "
+                'multi-start search on the torus, classified by the linearization:', '',
+                '| q (link, deg) | q (joint, deg) | is q_d | locally stable | max Re λ |',
+                '|---|---|---|---|---|']
+        for e in doc['fig5_equilibria']:
+            stable = 'yes' if e['stable'] else 'no'
+            out.append(f'| {_pair(e["q_link_deg"])} | {_pair(e["q_joint_deg"])} | '
+                       f'{"yes" if e["is_desired"] else "no"} | {stable} | '
+                       f'{_num(e["max_real_eigenvalue"])} |')
+        q_end = np.array(doc['cases']['fig5']['sampled']['q_final_link_deg'])
+        if doc['fig5_equilibria']:
+            gaps = [float(np.abs(q_end - np.array(e['q_link_deg'])).max())
+                    for e in doc['fig5_equilibria']]
+            k = int(np.argmin(gaps))
+            out += ['', f'From q0 = [0°, 0°] the sampled run ends at {_pair(q_end)}, '
+                    f'{gaps[k]:.1g}° from the equilibrium '
+                    f'{_pair(doc["fig5_equilibria"][k]["q_link_deg"])}; the paper gives '
+                    f'q∞ = {_pair(PAPER_Q_INF_FIG5)}.', '']
     if doc['figures']:
         out += ['## Figures', '', ' '.join(f'[{n}]({n}.png)' for n in doc['cases']), '']
     path.write_text('\n'.join(out), encoding='utf-8')
 
 
 def _pair(values: Sequence[float]) -> str:
-    return '[' + ', '.join(f'{v:.4f}'.replace('-', '−') for v in values) + ']'
+    return '[' + ', '.join(_minus(f'{v:.4f}') for v in values) + ']'
 
 
 def draw_figure(path: Path, name: str, run: CaseRun, dt: float) -> None:
@@ -457,6 +488,8 @@ def draw_figure(path: Path, name: str, run: CaseRun, dt: float) -> None:
     q_d = np.degrees(case.q_desired_link)
     title, law_eq = LAW_TITLES[case.law]
     fig = Figure(figsize=(7.0, 9.0), dpi=100, layout='constrained')
+    # Keep a strip at the bottom for the footnote (constrained layout ignores fig.text).
+    fig.get_layout_engine().set(rect=(0.0, 0.025, 1.0, 0.975))
     axes = fig.subplots(3, 1, sharex=True)
     colors = ('tab:blue', 'tab:red')
     q, dq = np.degrees(traj.q), np.degrees(traj.dq)
@@ -471,8 +504,9 @@ def draw_figure(path: Path, name: str, run: CaseRun, dt: float) -> None:
                         label=f'$u_\\infty$ = {PAPER_U_INF}')
     else:
         q_end = run.sampled_metrics['q_final_link_deg']
-        axes[0].text(0.98, 0.5, f'$q_\\infty$ = [{q_end[0]:.4f}°, {q_end[1]:.4f}°]',
-                     transform=axes[0].transAxes, ha='right', va='center')
+        axes[0].text(0.98, 0.65, f'$q_\\infty$ = [{q_end[0]:.4f}°, {q_end[1]:.4f}°]',
+                     transform=axes[0].transAxes, ha='right', va='center',
+                     bbox={'facecolor': 'white', 'edgecolor': 'none', 'alpha': 0.8})
     for ax, label, unit in zip(axes, ('(a)', '(b)', '(c)'), ('deg', 'deg/s', 'N m')):
         ax.set_ylabel(f'{label}  [{unit}]')
         ax.grid(True, alpha=0.3)
@@ -503,16 +537,15 @@ def reproduce(out_dir: str | Path, dt: float = DEFAULT_DT, figures: bool = True,
     if not (isinstance(dt, (int, float)) and math.isfinite(dt) and 0 < dt <= 0.1):
         raise ValueError(f'--dt must be in (0, 0.1] s; got {dt}')
     unknown = [c for c in cases if c not in PRESETS]
-    if unknown or 'fig5' not in cases:
-        raise ValueError(f'cases must be among {", ".join(PRESETS)} and include fig5 '
-                         f'(its equilibria are reported); got {list(cases)}')
+    if unknown or not cases:
+        raise ValueError(f'cases must be among {", ".join(PRESETS)}; got {list(cases)}')
     out = Path(out_dir)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as err:
         print(f'planar_arm reproduce: cannot create {out}: {err}')
         return EXIT_BAD_INPUT
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), time.process_time()
     plant = ArmModel()
     runs: dict[str, CaseRun] = {}
     try:
@@ -523,7 +556,7 @@ def reproduce(out_dir: str | Path, dt: float = DEFAULT_DT, figures: bool = True,
         return EXIT_DIVERGED
     rows = build_rows(runs, plant)
     worst = worst_deviations(rows, runs)
-    fig5 = runs['fig5'].validation.equilibria or []
+    fig5 = (runs['fig5'].validation.equilibria or []) if 'fig5' in runs else []
     if figures:
         for name, run in runs.items():
             draw_figure(out / f'{name}.png', name, run, dt)
@@ -532,7 +565,7 @@ def reproduce(out_dir: str | Path, dt: float = DEFAULT_DT, figures: bool = True,
         'continuous': {'method': ODE_METHOD, 'rtol': ODE_TOL, 'atol': ODE_TOL},
         'settle_definition': f'last sample at which either link angle is more than '
                              f'{SETTLE_BAND_DEG:g}° from q_d (planar_arm_sim.metrics.settle_time)',
-        'converged_definition': f'|q − q_d| < {CONVERGED_DEG}° and |q\'| < {CONVERGED_DEG_S}°/s '
+        'converged_definition': f"|q − q_d| < {CONVERGED_DEG}° and |q'| < {CONVERGED_DEG_S}°/s "
                                 'on both links at the end of the run',
         'figures': bool(figures),
         'rows': rows,
@@ -548,6 +581,7 @@ def reproduce(out_dir: str | Path, dt: float = DEFAULT_DT, figures: bool = True,
         } for name, r in runs.items()},
     }
     doc['runtime_s'] = time.perf_counter() - start
+    doc['cpu_s'] = time.process_time() - cpu_start  # wall time depends on the machine's load
     write_markdown(out / 'reproduce.md', doc)
     (out / 'reproduce.json').write_text(dump_json(doc) + '\n', encoding='utf-8')
     disagree = [r for r in rows if r['kind'] == 'verdict' and not r['agrees']]

@@ -102,6 +102,48 @@ def ros() -> Iterator[RosHarness]:
         harness.close()
 
 
+class ColconInstall:
+    """A `colcon build` of this repo: ``prefix`` is install/planar_arm_sim."""
+
+    def __init__(self, prefix: Path) -> None:
+        self.prefix = prefix
+
+    def executable(self, name: str) -> Path:
+        return self.prefix / 'lib' / 'planar_arm_sim' / name
+
+    def env(self) -> dict[str, str]:
+        """What sourcing install/setup.bash provides: PYTHONPATH and AMENT_PREFIX_PATH."""
+        py = f'python{sys.version_info.major}.{sys.version_info.minor}'
+        env = dict(os.environ)
+        env['PYTHONPATH'] = str(self.prefix / 'lib' / py / 'site-packages')
+        env['AMENT_PREFIX_PATH'] = os.pathsep.join(
+            p for p in (str(self.prefix), os.environ.get('AMENT_PREFIX_PATH', '')) if p)
+        env['PYTHONUNBUFFERED'] = '1'
+        return env
+
+
+@pytest.fixture(scope='session')
+def colcon_install(tmp_path_factory) -> ColconInstall:
+    """Build the package with the venv's colcon into a temp dir, once per session."""
+    import subprocess
+    colcon = VENV_BIN / 'colcon'
+    if not colcon.is_file():
+        pytest.fail(f'{colcon} missing: run `make venv` first')
+    tmp = tmp_path_factory.mktemp('colcon')
+    before = {d: (REPO / d).exists() for d in ('build', 'install', 'log')}
+    # --log-base is a global option (before the verb); cwd=tmp catches anything colcon drops there.
+    cmd = [str(colcon), '--log-base', str(tmp / 'log'), 'build', '--base-paths', str(REPO),
+           '--build-base', str(tmp / 'build'), '--install-base', str(tmp / 'install')]
+    env = dict(os.environ)
+    env.pop('PYTHONPATH', None)
+    proc = subprocess.run(cmd, cwd=tmp, env=env, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, f'colcon build failed:\n{proc.stdout}\n{proc.stderr}'
+    assert 'Finished <<< planar_arm_sim' in proc.stdout, proc.stdout
+    for d, existed in before.items():  # the build must not litter the source tree
+        assert existed or not (REPO / d).exists(), f'colcon created {REPO / d}'
+    return ColconInstall(tmp / 'install' / 'planar_arm_sim')
+
+
 @pytest.fixture(scope='session')
 def ros_env() -> dict[str, str]:
     """The environment for subprocesses that talk ROS: same domain, loopback only."""

@@ -1,0 +1,321 @@
+"""``ros2 run planar_arm_sim recorder``: topics to a rosbag2 bag (node ``planar_arm_recorder``).
+
+For set-ups without rosbag2 (the PyPI wheels): the same directory ``ros2 bag record`` writes on
+Jazzy — metadata version 9, MCAP by default (or sqlite3), the serialized CDR bytes exactly as DDS
+delivered them (raw subscriptions, no deserialize/serialize round trip), the publishers' offered
+QoS profiles and the message definitions with their RIHS01 type hashes (``rosbags`` library).
+
+Timestamps are the receive time on the node's clock, as in ``ros2 bag record``: system (wall)
+time by default, sim time from ``/clock`` with ``--use-sim-time`` (or ``-p use_sim_time:=true``).
+The messages' own header stamps are untouched (the plant stamps ``/joint_states`` in sim time).
+
+The four default topics have known types and are subscribed at once, so a lockstep run started
+after the recorder loses nothing; any other topic is subscribed once it appears on the graph, by
+the type its publishers announce. SIGINT/SIGTERM: drain what DDS still holds, close the bag
+(index, summary and metadata.yaml written), print the messages written per topic, exit 0.
+Exit 2: bad arguments or an output directory that already exists (a bag is never overwritten).
+"""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import dataclass
+import datetime
+import importlib
+import os
+from pathlib import Path
+import signal
+import sys
+import time
+from typing import Any, Sequence
+
+from rosbags.interfaces import (
+    Nodetype, Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime)
+from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
+from rosbags.typesys import get_types_from_msg, get_typestore, Stores, TypesysError
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+from rclpy.utilities import remove_ros_args
+
+from planar_arm_sim.ros_common import (
+    CLOCK_TOPIC, COMMANDS_TOPIC, JOINT_STATES_TOPIC, RECORD_QOS, steady_clock)
+
+NODE_NAME = 'planar_arm_recorder'
+PARAMETER_EVENTS_TOPIC = '/parameter_events'
+DEFAULT_TOPICS = (JOINT_STATES_TOPIC, COMMANDS_TOPIC, CLOCK_TOPIC, PARAMETER_EVENTS_TOPIC)
+# Types of the topics this package publishes: subscribed before any publisher exists.
+KNOWN_TYPES = {
+    JOINT_STATES_TOPIC: 'sensor_msgs/msg/JointState',
+    COMMANDS_TOPIC: 'std_msgs/msg/Float64MultiArray',
+    CLOCK_TOPIC: 'rosgraph_msgs/msg/Clock',
+    PARAMETER_EVENTS_TOPIC: 'rcl_interfaces/msg/ParameterEvent',
+}
+STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
+BAG_VERSION = 9  # what rosbag2 on Jazzy writes
+DISCOVERY_PERIOD_S = 0.1
+DRAIN_IDLE_S = 0.25  # after a stop signal: keep writing until the topics are quiet this long
+DRAIN_MAX_S = 3.0
+EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
+
+
+@dataclass
+class Recorded:
+    """One topic: its subscription, the bag connection (made at the first message), the count."""
+
+    topic: str
+    msgtype: str
+    subscription: Any = None
+    connection: Any = None
+    count: int = 0
+
+
+def bag_qos(profile: QoSProfile) -> Qos:
+    """An rclpy QoS profile as rosbags' Qos (the enums share rmw's numbering)."""
+    def span(duration: Any) -> QosTime:
+        sec, nsec = divmod(int(duration.nanoseconds), 1_000_000_000)
+        return QosTime(sec, nsec)
+    return Qos(QosHistory(int(profile.history)), int(profile.depth),
+               QosReliability(int(profile.reliability)), QosDurability(int(profile.durability)),
+               span(profile.deadline), span(profile.lifespan),
+               QosLiveliness(int(profile.liveliness)), span(profile.liveliness_lease_duration),
+               bool(profile.avoid_ros_namespace_conventions))
+
+
+def message_class(msgtype: str) -> type:
+    """``pkg/msg/Name`` -> the generated Python class."""
+    pkg, kind, name = msgtype.split('/')
+    return getattr(importlib.import_module(f'{pkg}.{kind}'), name)
+
+
+def ensure_type(typestore: Any, msgtype: str) -> None:
+    """Register ``msgtype`` (and what it uses) from the installed .msg files if unknown.
+
+    The Jazzy typestore covers the standard interfaces; a project's own messages come from
+    ``share/<pkg>/msg/<Name>.msg`` on AMENT_PREFIX_PATH, as rosbag2 would find them.
+    """
+    found: dict[str, Any] = {}
+    pending = [msgtype]
+    while pending:
+        name = pending.pop()
+        if name in typestore.fielddefs or name in found:
+            continue
+        pkg, _, short = name.split('/')
+        for prefix in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep):
+            path = Path(prefix) / 'share' / pkg / 'msg' / f'{short}.msg'
+            if prefix and path.is_file():
+                break
+        else:
+            raise TypesysError(f'no definition found for {name} (not in the Jazzy typestore, '
+                               f'no share/{pkg}/msg/{short}.msg on AMENT_PREFIX_PATH)')
+        types = get_types_from_msg(path.read_text(), name)
+        found.update(types)
+        for _, fields in types.values():
+            pending.extend(_referenced(fields))
+    if found:
+        typestore.register(found)
+
+
+def _referenced(fields: Any) -> list[str]:
+    """Message type names a rosbags field list refers to (nested, arrays, sequences)."""
+    out = []
+    for _, (kind, detail) in fields:
+        if kind == Nodetype.NAME:
+            out.append(detail)
+        elif kind in (Nodetype.ARRAY, Nodetype.SEQUENCE) and detail[0][0] == Nodetype.NAME:
+            out.append(detail[0][1])
+    return out
+
+
+class RecorderNode(Node):
+
+    def __init__(self, writer: Writer, topics: Sequence[str], **kwargs: Any) -> None:
+        super().__init__(NODE_NAME, **kwargs)
+        self.writer = writer
+        self.typestore = get_typestore(Stores.ROS2_JAZZY)
+        self.records: dict[str, Recorded] = {}
+        self.pending = [t for t in topics if t not in KNOWN_TYPES]
+        self.total = 0
+        for topic in topics:
+            if topic in KNOWN_TYPES:
+                self._subscribe(topic, KNOWN_TYPES[topic], RECORD_QOS)
+        if self.pending:
+            self._discover()
+            self.create_timer(DISCOVERY_PERIOD_S, self._discover, clock=steady_clock())
+
+    def _subscribe(self, topic: str, msgtype: str, qos: QoSProfile) -> None:
+        try:
+            cls = message_class(msgtype)
+            ensure_type(self.typestore, msgtype)
+        except (ImportError, AttributeError, ValueError, TypesysError) as err:
+            self.get_logger().error(f'{topic}: cannot record {msgtype}: {err}')
+            return
+        rec = Recorded(topic, msgtype)
+        # raw: the CDR bytes as DDS delivered them, which is what rosbag2 stores.
+        rec.subscription = self.create_subscription(
+            cls, topic, lambda data, rec=rec: self._on_message(rec, data), qos, raw=True)
+        self.records[topic] = rec
+
+    def _discover(self) -> None:
+        """Subscribe to requested topics that have appeared, by their publishers' type and QoS."""
+        if not self.pending:
+            return
+        graph = dict(self.get_topic_names_and_types())
+        for topic in list(self.pending):
+            types = graph.get(topic)
+            if not types:
+                continue
+            if len(types) > 1:
+                self.get_logger().warning(f'{topic} has several types {types}: recording '
+                                          f'{types[0]}')
+            self.pending.remove(topic)
+            self._subscribe(topic, types[0], self._adapted_qos(topic))
+
+    def _adapted_qos(self, topic: str) -> QoSProfile:
+        """Reliable / transient-local only if every publisher offers it (as rosbag2 adapts)."""
+        offered = [i.qos_profile for i in self.get_publishers_info_by_topic(topic)]
+        reliable = all(p.reliability == ReliabilityPolicy.RELIABLE for p in offered)
+        latched = bool(offered) and all(
+            p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in offered)
+        return QoSProfile(
+            history=HistoryPolicy.KEEP_LAST, depth=RECORD_QOS.depth,
+            reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+
+    def _connect(self, rec: Recorded) -> None:
+        # At the first message the publishers are known: their QoS is what the bag must offer
+        # again on `ros2 bag play`.
+        offered = [bag_qos(i.qos_profile) for i in self.get_publishers_info_by_topic(rec.topic)]
+        rec.connection = self.writer.add_connection(
+            rec.topic, rec.msgtype, typestore=self.typestore, offered_qos_profiles=offered)
+
+    def _on_message(self, rec: Recorded, data: bytes) -> None:
+        if rec.connection is None:
+            self._connect(rec)
+        self.writer.write(rec.connection, self.get_clock().now().nanoseconds, data)
+        rec.count += 1
+        self.total += 1
+
+    def finish(self) -> None:
+        """Topics that got no message still appear in the bag, with a count of 0."""
+        for rec in self.records.values():
+            if rec.connection is None:
+                self._connect(rec)
+
+
+def default_output() -> str:
+    return datetime.datetime.now().strftime('rosbag2_%Y_%m_%d-%H_%M_%S')
+
+
+def topic_name(text: str) -> str:
+    if not text or any(c.isspace() for c in text):
+        raise argparse.ArgumentTypeError(f'not a topic name: {text!r}')
+    return text if text.startswith('/') else '/' + text
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog='recorder', description='Record topics to a rosbag2 bag (MCAP or sqlite3, metadata '
+        'version 9), like `ros2 bag record`. Ctrl-C closes the bag.')
+    p.add_argument('topics', nargs='*', type=topic_name, metavar='TOPIC',
+                   help=f'topics to record (default: {" ".join(DEFAULT_TOPICS)})')
+    p.add_argument('-o', '--output', help='bag directory to create (must not exist; default '
+                   'rosbag2_YYYY_MM_DD-HH_MM_SS)')
+    p.add_argument('-s', '--storage', choices=sorted(STORAGES), default='mcap',
+                   help='storage plugin (default mcap, as on Jazzy)')
+    p.add_argument('--use-sim-time', action='store_true',
+                   help='timestamp messages with /clock time instead of system time')
+    return p
+
+
+class _Stop:
+    """SIGINT/SIGTERM set a flag; the loop then drains and closes the bag itself."""
+
+    def __init__(self) -> None:
+        self.signal: int | None = None
+        self.count = 0
+
+    def __call__(self, signum: int, _frame: Any) -> None:
+        self.signal = signum
+        self.count += 1
+
+
+def _spin(executor: SingleThreadedExecutor, node: RecorderNode, stop: _Stop) -> None:
+    while stop.signal is None:
+        executor.spin_once(timeout_sec=0.1)
+    # DDS may still hold messages published before the signal: write them too.
+    deadline = time.monotonic() + DRAIN_MAX_S
+    last_total, quiet_since = node.total, time.monotonic()
+    while stop.count < 2 and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.05)
+        if node.total != last_total:
+            last_total, quiet_since = node.total, time.monotonic()
+        elif time.monotonic() - quiet_since >= DRAIN_IDLE_S:
+            break
+
+
+def report(node: RecorderNode, path: Path, storage: str, wall_s: float) -> None:
+    total = sum(r.count for r in node.records.values())
+    print(f'recorder: closed {path} ({storage}, rosbag2 metadata version {BAG_VERSION}): '
+          f'{total} messages in {wall_s:.2f} s', flush=True)
+    width = max([len(t) for t in node.records] + [5])
+    for rec in node.records.values():
+        print(f'  {rec.topic:<{width}}  {rec.count:>8}  {rec.msgtype}', flush=True)
+    for topic in node.pending:
+        print(f'  {topic:<{width}}  {0:>8}  (never appeared: not in the bag)', flush=True)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv if argv is None else ['recorder', *argv])
+    args = build_parser().parse_args(remove_ros_args(args=argv)[1:])
+    topics = list(dict.fromkeys(args.topics or DEFAULT_TOPICS))
+    path = Path(args.output or default_output())
+    if path.exists():
+        print(f'recorder: error: output directory {path} already exists; bags are never '
+              'overwritten: choose a new -o', file=sys.stderr)
+        return EXIT_USAGE
+    writer = Writer(path, version=BAG_VERSION, storage_plugin=STORAGES[args.storage])
+    try:
+        writer.open()
+    except (WriterError, OSError) as err:
+        print(f'recorder: error: cannot create {path}: {err}', file=sys.stderr)
+        return EXIT_USAGE
+    stop = _Stop()
+    signal.signal(signal.SIGINT, stop)
+    signal.signal(signal.SIGTERM, stop)
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    node = None
+    code = EXIT_OK
+    wall0 = time.monotonic()
+    try:
+        node = RecorderNode(writer, topics)
+        if args.use_sim_time:
+            node.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, True)])
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        clock = 'sim time (/clock)' if node.get_parameter('use_sim_time').value else 'system time'
+        print(f'recorder: recording {" ".join(topics)} to {path} ({args.storage}), receive '
+              f'time on {clock}; Ctrl-C to stop', flush=True)
+        _spin(executor, node, stop)
+    except ExternalShutdownException:
+        pass
+    except Exception as err:  # the bag must still be closed and readable
+        print(f'recorder: error: {type(err).__name__}: {err}', file=sys.stderr, flush=True)
+        code = EXIT_FAILED
+    finally:
+        if node is not None:
+            node.finish()
+        writer.close()
+        if node is not None:
+            report(node, path, args.storage, time.monotonic() - wall0)
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,390 @@
+"""`planar_arm validate` and `planar_arm simulate`: exit codes, JSON, CSV, presets, bad input."""
+
+from contextlib import redirect_stdout
+import io
+import json
+import math
+from pathlib import Path
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from planar_arm_sim.cli import main
+from planar_arm_sim.controllers.conditions import validate
+from planar_arm_sim.presets import load_case
+
+Q_D_LINK_DEG = [90.0, -45.0]
+U_HOLD = 9.81 * 0.25 * math.cos(math.pi / 4)  # D^-1 G(q_d), both entries
+CONVERGING = ['fig2', 'fig3', 'fig4', 'fig6', 'fig7', 'fig8']
+FIG4_GAINS = ['--law', 'pd_desired_gravity', '--kp=-15,-1,-1,-20', '--kv=-2,-1,-1,-6']
+FIG5_GAINS = ['--law', 'pd_desired_gravity', '--kp=-10,-1,-1,-20', '--kv=-2,-1,-1,-6']
+Q_INF_DEG = np.array([27.2468, -42.1061])  # the paper's Fig. 5 end point
+
+
+def run(argv, capsys):
+    """main() in-process: (exit code, stdout, stderr). argparse's own errors exit via SystemExit."""
+    try:
+        code = main(argv)
+    except SystemExit as exc:
+        code = exc.code
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def run_json(argv, capsys, expect=0):
+    code, out, err = run(argv + ['--json'], capsys)
+    assert code == expect, err
+    return json.loads(out), err
+
+
+def one_line_error(err, command):
+    """Our own errors: exactly one line on stderr, prefixed, no traceback."""
+    assert 'Traceback' not in err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith(f'planar_arm {command}: error: ')
+    return lines[0]
+
+
+def planar_arm_exe():
+    exe = Path(sys.executable).parent / 'planar_arm'
+    return str(exe) if exe.exists() else shutil.which('planar_arm')
+
+
+# --- validate ------------------------------------------------------------------------------
+
+def test_validate_accepts_fig4_json(capsys):
+    doc, _ = run_json(['validate'] + FIG4_GAINS, capsys, expect=0)
+    for key in ('accepted', 'law', 'reason', 'k_g', 'k_c', 'kp_eigenvalues', 'kv_eigenvalues',
+                'kv_bound', 'checks', 'equilibria'):
+        assert key in doc, key
+    assert doc['accepted'] is True and doc['law'] == 'pd_desired_gravity'
+    assert doc['k_g'] == pytest.approx(12.2625, abs=1e-12)
+    assert doc['k_c'] == pytest.approx(0.5, abs=1e-12)
+    np.testing.assert_allclose(doc['kp_eigenvalues'], [-20.1926, -14.8074], atol=1e-4)
+    assert doc['kv_bound'] is None  # only augmented_pd has one
+    assert {c['equation'] for c in doc['checks']} == {'54a', '54b'}
+    for c in doc['checks']:
+        assert set(c) >= {'equation', 'holds', 'value', 'bound'}
+        assert c['holds'] is True
+    kp_check = [c for c in doc['checks'] if c['equation'] == '54a' and 'λmax' in c['condition']]
+    assert kp_check[0]['value'] == pytest.approx(-14.8074, abs=1e-4)
+    assert kp_check[0]['bound'] == pytest.approx(-12.2625, abs=1e-12)
+    assert len(doc['equilibria']) == 1
+    assert doc['equilibria'][0]['stable'] is True
+    np.testing.assert_allclose(doc['equilibria'][0]['q_link_deg'], Q_D_LINK_DEG, atol=1e-9)
+
+
+def test_validate_refuses_fig5(capsys):
+    doc, _ = run_json(['validate'] + FIG5_GAINS, capsys, expect=1)
+    assert doc['accepted'] is False
+    assert '54a' in doc['reason'] and '9.9010' in doc['reason'] and '12.2625' in doc['reason']
+    failed = [c for c in doc['checks'] if not c['holds']]
+    assert [c['equation'] for c in failed] == ['54a']
+    # The equilibria: q_d (not stable) and the paper's q_inf (stable), among others.
+    ends = [e for e in doc['equilibria']
+            if np.abs(np.array(e['q_link_deg']) - Q_INF_DEG).max() < 0.01]
+    assert len(ends) == 1 and ends[0]['stable'] is True
+    desired = [e for e in doc['equilibria']
+               if np.abs(np.array(e['q_link_deg']) - Q_D_LINK_DEG).max() < 1e-9]
+    assert len(desired) == 1 and desired[0]['stable'] is False
+
+
+def test_validate_augmented_json_has_the_kv_bound(capsys):
+    doc, _ = run_json(['validate', '--law', 'augmented_pd', '--kp=-20,5,5,-10',
+                       '--kv=-10,5,5,-20'], capsys)
+    assert doc['kv_bound'] == pytest.approx(-1.3918, abs=1e-4)
+    doc, _ = run_json(['validate', '--law', 'augmented_pd', '--kp=-20,5,5,-10',
+                       '--kv=-10,5,5,-20', '--velocity-bound', '2'], capsys)
+    assert doc['k_c'] == pytest.approx(1.0) and doc['kv_bound'] == pytest.approx(-2.7836,
+                                                                                 abs=1e-4)
+    doc, _ = run_json(['validate', '--law', 'augmented_pd', '--kp=-2,1,1,-2', '--kv=-2,1,1,-2'],
+                      capsys, expect=1)
+    assert '100b' in doc['reason']
+
+
+def test_validate_gain_syntaxes_agree(capsys):
+    plain, _ = run_json(['validate', '--law', 'pd_gravity', '--kp=-20,5,5,-10',
+                         '--kv=-10,5,5,-20'], capsys)
+    as_json, _ = run_json(['validate', '--law', 'pd_gravity', '--kp=[-20, 5, 5, -10]',
+                           '--kv=[[-10, 5], [5, -20]]'], capsys)
+    spaced, _ = run_json(['validate', '--law', 'pd_gravity', '--kp', '[-20, 5, 5, -10]',
+                          '--kv= -10, 5, 5, -20'], capsys)
+    assert plain == as_json == spaced
+    np.testing.assert_allclose(plain['kp_eigenvalues'], [-22.0711, -7.9289], atol=1e-4)
+
+
+@pytest.mark.parametrize('preset, code', [('fig4', 0), ('fig5', 1), ('fig8', 0)])
+def test_validate_preset_and_text_output(capsys, preset, code):
+    rc, out, err = run(['validate', '--preset', preset], capsys)
+    assert rc == code, err
+    first = out.splitlines()[0]
+    assert first.startswith('ACCEPTED: ' if code == 0 else 'REFUSED: ')
+    c = load_case(preset)
+    assert first[first.index(' ') + 1:] == validate(c.law, c.kp, c.kv).reason
+    assert 'k_g = 12.2625' in out and 'k_c = 0.5000' in out
+    assert 'equilibria of the closed loop' in out
+
+
+# --- simulate ------------------------------------------------------------------------------
+
+@pytest.fixture(scope='module')
+def converged(tmp_path_factory):
+    """Each converging preset run for 30 s with the trajectory in a CSV: the 20 s sample is the
+    default run's end, and the 30 s end shows u_inf (fig2/fig7 have a slow mode, 0.48 1/s)."""
+    out = {}
+    tmp = tmp_path_factory.mktemp('runs')
+    for name in CONVERGING:
+        path = tmp / f'{name}.csv'
+        buf = io.StringIO()  # capsys is per test; this fixture is per module
+        with redirect_stdout(buf):
+            code = main(['simulate', '--preset', name, '--duration', '30', '--json',
+                         '--csv', str(path)])
+        assert code == 0
+        header = path.read_text().split('\n', 1)[0].split(',')
+        columns = np.loadtxt(path, delimiter=',', skiprows=1)
+        data = {key: columns[:, i] for i, key in enumerate(header)}
+        data['header'] = header
+        out[name] = (json.loads(buf.getvalue()), data)
+    return out
+
+
+@pytest.mark.parametrize('name', CONVERGING)
+def test_converging_preset_ends_at_q_d(converged, name):
+    doc, data = converged[name]
+    assert doc['accepted'] is True
+    # At the default 20 s the arm is within 0.01 deg of q_d.
+    k20 = int(np.flatnonzero(np.isclose(data['t_s'], 20.0))[0])
+    q20 = np.degrees([data['q1_link_rad'][k20], data['q2_link_rad'][k20]])
+    assert np.abs(q20 - Q_D_LINK_DEG).max() < 0.01, q20
+    # The paper's u_inf = 1.7342 (4 decimals) for both motors, and the closed form.
+    assert [round(u, 4) for u in doc['u_final']] == [1.7342, 1.7342]
+    np.testing.assert_allclose(doc['u_final'], [U_HOLD, U_HOLD], atol=5e-5)
+    assert np.abs(np.array(doc['q_final_link_deg']) - Q_D_LINK_DEG).max() < 1e-3
+    np.testing.assert_allclose(doc['q_final_joint_deg'], [90.0, -135.0], atol=1e-3)
+    assert doc['settle_time_s'] is not None and 0 < doc['settle_time_s'] < 20
+
+
+@pytest.mark.parametrize('name', CONVERGING)
+def test_simulate_json_agrees_with_its_csv(converged, name):
+    doc, data = converged[name]
+    assert tuple(data['header']) == ('t_s', 'q1_link_rad', 'q2_link_rad', 'dq1_link_rad_s',
+                                'dq2_link_rad_s', 'theta1_joint_rad', 'theta2_joint_rad',
+                                'u1_Nm', 'u2_Nm')
+    assert len(data['t_s']) == 30001 and doc['samples'] == 30001
+    assert doc['t_final'] == pytest.approx(30.0) and data['t_s'][-1] == pytest.approx(30.0)
+    q = np.column_stack([data['q1_link_rad'], data['q2_link_rad']])
+    dq = np.column_stack([data['dq1_link_rad_s'], data['dq2_link_rad_s']])
+    u = np.column_stack([data['u1_Nm'], data['u2_Nm']])
+    np.testing.assert_allclose(data['theta1_joint_rad'], q[:, 0], atol=1e-11)
+    np.testing.assert_allclose(data['theta2_joint_rad'], q[:, 1] - q[:, 0], atol=1e-11)
+    np.testing.assert_allclose(doc['q_final_link_deg'], np.degrees(q[-1]), atol=1e-8)
+    np.testing.assert_allclose(doc['dq_max_link_deg_s'], np.degrees(dq.max(axis=0)), rtol=1e-9)
+    np.testing.assert_allclose(doc['dq_min_link_deg_s'], np.degrees(dq.min(axis=0)), rtol=1e-9)
+    np.testing.assert_allclose(doc['u_max'], u.max(axis=0), rtol=1e-9)
+    np.testing.assert_allclose(doc['u_min'], u.min(axis=0), rtol=1e-9)
+    # settle_time_s: the last sample outside the 2 deg band.
+    outside = np.flatnonzero(np.abs(np.degrees(q) - Q_D_LINK_DEG).max(axis=1) > 2.0)
+    assert doc['settle_time_s'] == pytest.approx(data['t_s'][outside[-1]], abs=1e-9)
+
+
+def test_simulate_default_run_fields(capsys):
+    doc, _ = run_json(['simulate', '--preset', 'fig4'], capsys)
+    for key in ('accepted', 't_final', 'q_final_link_deg', 'q_final_joint_deg', 'u_final',
+                'dq_max_link_deg_s', 'dq_min_link_deg_s', 'u_max', 'u_min', 'settle_time_s'):
+        assert key in doc, key
+    assert doc['t_final'] == pytest.approx(20.0) and doc['dt'] == 0.001
+    assert doc['q0_joint_deg'] == [0.0, 0.0]
+    np.testing.assert_allclose(doc['qd_joint_deg'], [90.0, -135.0], atol=1e-12)
+    # Same as giving the gains by hand.
+    by_hand, _ = run_json(['simulate'] + FIG4_GAINS, capsys)
+    assert by_hand['q_final_link_deg'] == doc['q_final_link_deg']
+    assert by_hand['u_max'] == doc['u_max']
+
+
+def test_simulate_positions_are_joint_coordinates(capsys):
+    doc, _ = run_json(['simulate', '--preset', 'fig6', '--qd-deg=45,30', '--q0-deg=-10,20',
+                       '--duration', '15'], capsys)
+    np.testing.assert_allclose(doc['q_final_joint_deg'], [45.0, 30.0], atol=1e-6)
+    np.testing.assert_allclose(doc['q_final_link_deg'], [45.0, 75.0], atol=1e-6)
+    # Holding there: D^-1 G(q) at the link angles [45, 75] deg.
+    g1, g2 = 9.81 * 1.25 * math.cos(math.radians(45)), 9.81 * 0.25 * math.cos(math.radians(75))
+    np.testing.assert_allclose(doc['u_final'], [g1 + g2, g2], atol=1e-6)
+
+
+def test_simulate_fig5_refused_unless_no_enforce(capsys):
+    code, out, err = run(['simulate'] + FIG5_GAINS + ['--json'], capsys)
+    assert code == 1 and out == ''
+    assert err.startswith('refused: ') and '54a' in err and '--no-enforce' in err
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_simulate_fig5_ends_at_the_validators_equilibrium(capsys):
+    # The preset ships enforce_conditions: false, so --preset fig5 alone runs.
+    doc, err = run_json(['simulate', '--preset', 'fig5'], capsys)
+    assert doc['accepted'] is False and 'warning: conditions broken' in err
+    forced, _ = run_json(['simulate', '--no-enforce'] + FIG5_GAINS, capsys)
+    assert forced['q_final_link_deg'] == doc['q_final_link_deg']
+    end = np.array(doc['q_final_link_deg'])
+    val, _ = run_json(['validate', '--preset', 'fig5'], capsys, expect=1)
+    listed = [e for e in val['equilibria'] if np.abs(np.array(e['q_link_deg']) - end).max()
+              < 0.01]
+    assert len(listed) == 1 and listed[0]['stable'] is True
+    assert np.abs(end - Q_INF_DEG).max() < 0.01
+    assert np.abs(end - Q_D_LINK_DEG).max() > 50
+    assert doc['settle_time_s'] is None  # never inside the 2 deg band of q_d
+
+
+def test_simulate_with_controller_model_mismatch(capsys, tmp_path):
+    model = tmp_path / 'ctrl.yaml'
+    model.write_text('model:\n  m2: 1.3\n')
+    doc, _ = run_json(['simulate', '--preset', 'fig4', '--duration', '10',
+                       '--controller-model', str(model)], capsys)
+    # The wrong G(q_d) offsets the rest point by about a degree.
+    err = np.abs(np.array(doc['q_final_link_deg']) - Q_D_LINK_DEG).max()
+    assert 0.5 < err < 5
+
+
+def test_simulate_diverging_run_exit_3(capsys):
+    code, out, err = run(['simulate', '--law', 'pd_gravity', '--kp=1e6,0,0,1e6',
+                          '--kv=1e6,0,0,1e6', '--no-enforce', '--duration', '2'], capsys)
+    assert code == 3 and out == ''
+    assert 'simulation stopped: ' in err and 'Traceback' not in err
+
+
+def test_simulate_text_summary(capsys):
+    code, out, _ = run(['simulate', '--preset', 'fig6', '--duration', '8'], capsys)
+    assert code == 0
+    assert out.startswith('computed_torque: accepted')
+    assert 'settle time (2 deg band): ' in out
+
+
+# --- bad input: exit 2, one specific line, no traceback -------------------------------------
+
+BAD_OWN = [
+    (['validate', '--law', 'pd_gravity', '--kp=-20,5,5,abc', '--kv=-1,0,0,-1'],
+     "kp[3] is not a number: 'abc'"),
+    (['validate', '--law', 'pd_gravity', '--kp=-20,5,5', '--kv=-1,0,0,-1'],
+     'kp must have exactly 4 numbers (a 2x2 matrix, row-major); got 3'),
+    (['validate', '--law', 'pd_gravity', '--kp=-20,5,5,-10', '--kv=-1,0,0,nan'],
+     'kv[3] must be finite; got nan'),
+    (['validate', '--law', 'pd_gravity', '--kp=[-20, 5, 5', '--kv=-1,0,0,-1'],
+     'kp: not a JSON list of 4 numbers'),
+    (['validate', '--kp=-20,5,5,-10', '--kv=-1,0,0,-1'], '--law is required (or --preset)'),
+    (['validate', '--law', 'pd_gravity'], '--kp and --kv are required (or --preset)'),
+    (['validate', '--law', 'pid', '--kp=-1,0,0,-1', '--kv=-1,0,0,-1'],
+     "unknown law 'pid'; allowed: pd_gravity, pd_desired_gravity, computed_torque, "
+     'augmented_pd'),
+    (['validate', '--preset', 'fig4', '--velocity-bound', '0'],
+     '--velocity-bound must be a positive finite number of rad/s; got 0.0'),
+    (['validate', '--preset', 'fig4', '--velocity-bound', 'nan'],
+     '--velocity-bound must be a positive finite number of rad/s; got nan'),
+    (['validate', '--preset', 'fig4', '--qd-deg=90'], '--qd-deg must be 2 numbers'),
+    (['simulate', '--preset', 'fig4', '--dt=-0.001'], '--dt must be in (0, 0.1] s; got -0.001'),
+    (['simulate', '--preset', 'fig4', '--dt=0'], '--dt must be in (0, 0.1] s; got 0.0'),
+    (['simulate', '--preset', 'fig4', '--dt=inf'], '--dt must be in (0, 0.1] s; got inf'),
+    (['simulate', '--preset', 'fig4', '--duration=-1'],
+     '--duration must be in [0, 3600] s; got -1.0'),
+    (['simulate', '--preset', 'fig4', '--duration=nan'],
+     '--duration must be in [0, 3600] s; got nan'),
+    (['simulate', '--preset', 'fig4', '--q0-deg=1,2,3'], '--q0-deg must be 2 numbers'),
+    (['simulate', '--preset', 'fig4', '--q0-deg=1,x'], "--q0-deg[1] is not a number: 'x'"),
+    (['simulate', '--preset', 'fig4', '--qd-deg=1,inf'], '--qd-deg[1] must be finite; got inf'),
+    (['simulate', '--preset', 'fig4', '--model', '/nonexistent/arm.yaml'],
+     '--model: no such file: /nonexistent/arm.yaml'),
+    (['simulate', '--preset', 'fig4', '--controller-model', '/nonexistent/arm.yaml'],
+     '--controller-model: no such file: /nonexistent/arm.yaml'),
+]
+
+
+@pytest.mark.parametrize('argv, message', BAD_OWN, ids=[' '.join(a[1:]) for a, _ in BAD_OWN])
+def test_bad_input_exit_2(capsys, argv, message):
+    code, out, err = run(argv, capsys)
+    assert code == 2
+    assert out == ''
+    line = one_line_error(err, argv[0])
+    assert message in line
+
+
+def test_singular_kv_for_augmented_pd_exit_2(capsys):
+    # Refused by (100b); with --no-enforce the law itself cannot be built (Omega = Kv^-1 Kp).
+    code, _, err = run(['simulate', '--law', 'augmented_pd', '--kp=-20,5,5,-10',
+                        '--kv=-1,-1,-1,-1'], capsys)
+    assert code == 1 and '100b' in err
+    code, out, err = run(['simulate', '--law', 'augmented_pd', '--kp=-20,5,5,-10',
+                          '--kv=-1,-1,-1,-1', '--no-enforce'], capsys)
+    assert code == 2 and out == '' and 'Traceback' not in err
+    warning, error = err.strip().splitlines()
+    assert warning.startswith('warning: conditions broken, running anyway: ')
+    assert error.startswith('planar_arm simulate: error: augmented_pd needs an invertible Kv')
+
+
+@pytest.mark.parametrize('content, message', [
+    ('model:\n  m1: -2.0\n', 'model parameter m1 must be > 0; got -2.0'),
+    ('model:\n  m1: heavy\n', "model parameter m1 must be a number; got 'heavy'"),
+    ('model:\n  m3: 1.0\n', "unknown model parameter(s) ['m3']"),
+    ('model: [1\n', 'not valid YAML'),
+    ('- 1\n- 2\n', 'a model file must be a YAML mapping'),
+    ('node:\n  ros__parameters:\n    dt: 0.1\n', 'no "model" mapping found'),
+])
+def test_bad_model_file_exit_2(capsys, tmp_path, content, message):
+    path = tmp_path / 'arm.yaml'
+    path.write_text(content)
+    code, out, err = run(['validate', '--preset', 'fig4', '--model', str(path)], capsys)
+    assert code == 2 and out == ''
+    line = one_line_error(err, 'validate')
+    assert message in line and str(path) in line
+
+
+def test_model_path_is_a_directory_exit_2(capsys, tmp_path):
+    code, _, err = run(['simulate', '--preset', 'fig4', '--model', str(tmp_path)], capsys)
+    assert code == 2
+    assert 'cannot read it: Is a directory' in one_line_error(err, 'simulate')
+
+
+def test_csv_path_unwritable_exit_2(capsys, tmp_path):
+    code, _, err = run(['simulate', '--preset', 'fig4', '--duration', '0.01', '--csv',
+                        str(tmp_path / 'missing' / 'x.csv')], capsys)
+    assert code == 2
+    assert 'cannot write it: No such file or directory' in one_line_error(err, 'simulate')
+
+
+@pytest.mark.parametrize('argv, message', [
+    (['simulate', '--preset', 'fig9'], "argument --preset: invalid choice: 'fig9'"),
+    (['validate', '--preset', 'fig9'], "argument --preset: invalid choice: 'fig9'"),
+    (['simulate', '--preset', 'fig4', '--dt', 'fast'], "argument --dt: invalid float value"),
+    (['simulate', '--kp', '-20,5,5,-10'], 'argument --kp: expected one argument'),
+    (['validate', '--preset', 'fig4', '--bogus'], 'unrecognized arguments: --bogus'),
+    (['frobnicate'], "argument command: invalid choice: 'frobnicate'"),
+    ([], 'the following arguments are required: command'),
+])
+def test_argparse_errors_exit_2(capsys, argv, message):
+    """argparse's own errors: the usage, then one specific error line, no traceback."""
+    code, out, err = run(argv, capsys)
+    assert code == 2 and out == ''
+    assert 'Traceback' not in err
+    errors = [line for line in err.splitlines() if ': error: ' in line]
+    assert len(errors) == 1 and message in errors[0]
+    assert err.startswith('usage: planar_arm')
+
+
+# --- the installed console script ----------------------------------------------------------
+
+@pytest.mark.skipif(planar_arm_exe() is None, reason='planar_arm console script not installed')
+@pytest.mark.parametrize('argv, code', [
+    (['validate', '--preset', 'fig4', '--json'], 0),
+    (['validate', '--law', 'pd_desired_gravity', '--kp=-10,-1,-1,-20', '--kv=-2,-1,-1,-6'], 1),
+    (['simulate', '--preset', 'fig4', '--dt=-1'], 2),
+    (['simulate', '--preset', 'fig4', '--model', '/nonexistent.yaml'], 2),
+])
+def test_console_script_exit_codes(argv, code):
+    proc = subprocess.run([planar_arm_exe()] + argv, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == code, proc.stderr
+    assert 'Traceback' not in proc.stderr
+    if code == 0:
+        assert json.loads(proc.stdout)['accepted'] is True
+    if code == 2:
+        assert len(proc.stderr.strip().splitlines()) == 1
