@@ -90,7 +90,7 @@ def print_validation(result) -> None:
     for c in result.checks:
         mark = 'ok  ' if c.holds else 'FAIL'
         value = 'n/a' if c.value is None else f'{c.value:.4f}'
-        bound = 'n/a' if c.bound is None else f'{c.bound:.4g}'
+        bound = 'n/a' if c.bound is None else f'{c.bound:.6g}'
         margin = 'n/a' if c.margin is None else f'{c.margin:+.4f}'
         print(f'  [{mark}] eq. ({c.equation}) {c.condition}: value {value}, bound {bound}, '
               f'margin {margin}')

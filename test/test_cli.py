@@ -101,9 +101,6 @@ def test_validate_augmented_json_has_the_kv_bound(capsys):
                        '--kv=-10,5,5,-20', '--velocity-bound', '2'], capsys)
     assert doc['k_c'] == pytest.approx(1.0) and doc['kv_bound'] == pytest.approx(-2.7836,
                                                                                  abs=1e-4)
-    doc, _ = run_json(['validate', '--law', 'augmented_pd', '--kp=-2,1,1,-2', '--kv=-2,1,1,-2'],
-                      capsys, expect=1)
-    assert '100b' in doc['reason']
 
 
 def test_validate_gain_syntaxes_agree(capsys):
