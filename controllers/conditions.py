@@ -1,4 +1,4 @@
-"""The gain conditions of SPEC §3 (stability + uniqueness of q_d), and the closed loop's equilibria.
+"""The gain conditions of SPEC §3 (stability + uniqueness of q_d), and the closed-loop equilibria.
 
 The validator refuses on the paper's (sufficient) conditions only. Beyond the paper it also finds
 the equilibria of the closed loop exactly (multi-start root finding) and classifies each from the
@@ -108,7 +108,7 @@ class Constant:
 
 
 def gravity_lipschitz(model: ArmModel) -> Constant:
-    """k_g = max_q ||dG/dq||_2 (eq. 7, exact here: dG/dq is diagonal), with eq. (6) for reference."""
+    """k_g = max_q ||dG/dq||_2 (eq. 7; exact: dG/dq is diagonal), with eq. (6) for reference."""
     # dG/dq = diag(-g(m1 a1 + m2 l1) sin q1, -g m2 a2 sin q2): its 2-norm peaks at |sin| = 1.
     g1 = model.g * (model.m1 * model.a1 + model.m2 * model.l1)
     g2 = model.g * model.m2 * model.a2
@@ -123,7 +123,7 @@ def coriolis_bound(model: ArmModel, velocity_bound: float) -> Constant:
         raise GainError(f'velocity_bound must be a positive finite number of rad/s; '
                         f'got {velocity_bound}')
     value = N_DOF ** 2 * model.c * velocity_bound
-    return Constant(value, f'eq. (94): n^2 m2 l1 a2 |q\'|max with |q\'| <= {velocity_bound:g} '
+    return Constant(value, f"eq. (94): n^2 m2 l1 a2 |q'|max with |q'| <= {velocity_bound:g} "
                            'rad/s (the paper leaves the velocity bound implicit)')
 
 
@@ -263,7 +263,7 @@ def validate(law: str, kp: Any, kv: Any, model: ArmModel | None = None,
             'at rest H(q, 0) = 0, so eq. (84) reduces to Kp phi = 0: the uniqueness condition '
             '(100b) is sufficient but not needed for this arm')
     if law == 'computed_torque':
-        diag = np.allclose(kp_m, np.diag(np.diag(kp_m))) and np.allclose(kv_m, np.diag(np.diag(kv_m)))
+        diag = all(np.allclose(k, np.diag(np.diag(k))) for k in (kp_m, kv_m))
         w = np.sqrt(np.clip(-np.diag(kp_m), 0, None))
         if diag and np.all(w > 0) and np.allclose(-np.diag(kv_m), 2 * w):
             result.notes.append(f'the gains follow the pole design of eq. (70) with w = '
@@ -347,7 +347,8 @@ def _linearized_eigenvalues(law: ControlLaw, plant: ArmModel, q: np.ndarray) -> 
     for i in range(4):
         e = np.zeros(4)
         e[i] = h
-        jac[:, i] = (closed_loop_rhs(law, plant, x0 + e) - closed_loop_rhs(law, plant, x0 - e)) / (2 * h)
+        rhs_plus = closed_loop_rhs(law, plant, x0 + e)
+        jac[:, i] = (rhs_plus - closed_loop_rhs(law, plant, x0 - e)) / (2 * h)
     return np.linalg.eigvals(jac)
 
 

@@ -19,7 +19,7 @@ from planar_arm_sim.controllers.conditions import GainError, parse_matrix, parse
 from planar_arm_sim.controllers.laws import ControlLaw, LAW_NAMES, LawError
 from planar_arm_sim.integrate import DEFAULT_DT, simulate, SimulationError
 from planar_arm_sim.metrics import run_metrics
-from planar_arm_sim.model import ArmModel, joint_to_link, link_to_joint, ModelError
+from planar_arm_sim.model import ArmModel, joint_to_link, ModelError
 from planar_arm_sim.presets import load_case, PRESETS
 
 EXIT_OK, EXIT_REFUSED, EXIT_BAD_INPUT, EXIT_DIVERGED = 0, 1, 2, 3
@@ -97,7 +97,7 @@ def print_validation(result) -> None:
     for note in result.notes:
         print(f'  note: {note}')
     if result.equilibria is not None:
-        print(f'  equilibria of the closed loop (q\' = 0), {len(result.equilibria)} found:')
+        print(f"  equilibria of the closed loop (q' = 0), {len(result.equilibria)} found:")
         for e in result.equilibria:
             tag = ' (q_d)' if e.is_desired else ''
             print(f'    q = {np.round(e.q_link_deg, 4).tolist()} deg (link){tag}: '
@@ -210,8 +210,8 @@ def print_run_summary(out: dict[str, Any]) -> None:
     print(f'  peaks: dq max {r(out["dq_max_link_deg_s"])} / min {r(out["dq_min_link_deg_s"])} '
           f'deg/s; u max {r(out["u_max"])} / min {r(out["u_min"])} N m')
     settle = out['settle_time_s']
-    print('  settle time (2 deg band): ' + ('never settles' if settle is None
-                                           else f'{settle:.3f} s'))
+    settle_text = 'never settles' if settle is None else f'{settle:.3f} s'
+    print(f'  settle time (2 deg band): {settle_text}')
 
 
 # --- reproduce, demo: separate modules (matplotlib, rclpy are imported only there) ------------
@@ -229,11 +229,11 @@ def cmd_demo(args: argparse.Namespace) -> int:
 def _add_gain_args(p: argparse.ArgumentParser) -> None:
     p.add_argument('--preset', choices=PRESETS, help='load a paper case (config/paper/NAME.yaml)')
     p.add_argument('--law', help=f'one of {", ".join(LAW_NAMES)}')
-    p.add_argument('--kp', help='Kp, 4 numbers row-major: --kp=-20,5,5,-10 or --kp=\'[...]\'')
+    p.add_argument('--kp', help="Kp, 4 numbers row-major: --kp=-20,5,5,-10 or --kp='[...]'")
     p.add_argument('--kv', help='Kv, 4 numbers row-major (negative definite, paper sign)')
     p.add_argument('--qd-deg', help='desired joint position, deg (default 90,-135)')
     p.add_argument('--velocity-bound', type=float, default=1.0,
-                   help='|q\'| bound for k_c of eq. (94), rad/s (default 1.0)')
+                   help="|q'| bound for k_c of eq. (94), rad/s (default 1.0)")
     p.add_argument('--model', help='params file with the model (default: Table 1)')
 
 
@@ -250,8 +250,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser('simulate', help='closed loop offline (RK4, zero-order hold)')
     _add_gain_args(p)
-    p.add_argument('--controller-model', help='params file for the controller\'s model '
-                   '(model mismatch); default: the plant\'s')
+    p.add_argument('--controller-model', help="params file for the controller's model "
+                   "(model mismatch); default: the plant's")
     p.add_argument('--q0-deg', help='initial joint position, deg (default 0,0)')
     p.add_argument('--duration', type=float, default=20.0, help='s (default 20)')
     p.add_argument('--dt', type=float, default=None, help='integration step, s (default 0.001)')

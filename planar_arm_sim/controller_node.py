@@ -1,4 +1,4 @@
-"""``ros2 run planar_arm_sim controller``: one of the paper's four laws (node ``planar_arm_controller``).
+"""``ros2 run planar_arm_sim controller``: the paper's four laws (``planar_arm_controller``).
 
 Subscribes ``/joint_states`` (mapped by name), publishes ``/effort_controller/commands`` once per
 state. Every change of the law, the gains, the velocity bound or the model goes through the gain
@@ -48,15 +48,15 @@ class ControllerNode(Node):
             'Kp, 2x2 row-major, NEGATIVE definite (paper sign), acting on the absolute link '
             'angle error phi = q - q_d', type_=array))
         self.declare_parameter('kv', DEFAULT_KV, describe(
-            'Kv, 2x2 row-major, NEGATIVE definite (paper sign), acting on q\'', type_=array))
+            "Kv, 2x2 row-major, NEGATIVE definite (paper sign), acting on q'", type_=array))
         self.declare_parameter('q_desired', DEFAULT_Q_DESIRED, describe(
             'set-point in joint coordinates [theta1, theta2], rad (paper: [pi/2, -3pi/4])',
             type_=array))
         self.declare_parameter('enforce_conditions', True, describe(
-            'refuse law/gain/model changes that break the paper\'s conditions (eq. 21, 54, 64, '
+            "refuse law/gain/model changes that break the paper's conditions (eq. 21, 54, 64, "
             '100); false: apply them with a warning'))
         self.declare_parameter('velocity_bound', 1.0, describe(
-            '|q\'| bound used for k_c of eq. (94), rad/s', low=1e-6, high=1e3))
+            "|q'| bound used for k_c of eq. (94), rad/s", low=1e-6, high=1e3))
         self.declare_parameter('diagnostics_period', 1.0, describe(
             'period of /diagnostics, wall-clock s', read_only=True, low=0.01, high=3600.0))
         declare_model_parameters(self)

@@ -164,8 +164,8 @@ def run_demo(args: argparse.Namespace) -> int:
           f'q_d = {r(m["q_desired_link_deg"])} deg, error = {r(m["final_error_link_deg"])} deg')
     print(f'  joint angles {r(m["q_final_joint_deg"])} deg; u = {r(m["u_final"])} N m')
     settle = m['settle_time_s']
-    print('  settle time (2 deg band): ' + ('never settles' if settle is None
-                                           else f'{settle:.3f} s'))
+    settle_text = 'never settles' if settle is None else f'{settle:.3f} s'
+    print(f'  settle time (2 deg band): {settle_text}')
     converged = max(abs(e) for e in m['final_error_link_deg']) < 0.01
     print(f'  {"converged to q_d" if converged else "did NOT reach q_d"}'
           + ('' if converged or case.enforce_conditions else

@@ -1,4 +1,4 @@
-"""The shipped files: ``config/arm.yaml`` (Table 1) and the paper's cases ``config/paper/figN.yaml``."""
+"""The shipped files: config/arm.yaml (Table 1) and the paper's cases config/paper/figN.yaml."""
 
 from __future__ import annotations
 
