@@ -226,6 +226,11 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return run_demo(args)
 
 
+def cmd_analyze(args: argparse.Namespace) -> int:
+    from planar_arm_sim.analyze import run_analyze
+    return run_analyze(args)
+
+
 def _add_gain_args(p: argparse.ArgumentParser) -> None:
     p.add_argument('--preset', choices=PRESETS, help='load a paper case (config/paper/NAME.yaml)')
     p.add_argument('--law', help=f'one of {", ".join(LAW_NAMES)}')
@@ -272,6 +277,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--record', help='also record the run to this rosbag2 directory')
     p.add_argument('--domain-id', type=int, help='ROS_DOMAIN_ID (default: a free one)')
     p.set_defaults(func=cmd_demo)
+
+    p = sub.add_parser('analyze', help='metrics, parameter changes and figure of a rosbag2 bag')
+    p.add_argument('bag', metavar='BAG_DIR', help='rosbag2 directory (MCAP or sqlite3)')
+    p.add_argument('--json', action='store_true', help='the simulate --json fields, and more')
+    p.add_argument('--plot', metavar='FILE.png', help="draw q, q' and U against sim time")
+    p.add_argument('--qd-deg', help="set-point, joint deg (default: the controller's "
+                   'q_desired from /parameter_events, else 90,-135)')
+    p.set_defaults(func=cmd_analyze)
     return parser
 
 

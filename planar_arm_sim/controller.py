@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
-from typing import Any, Mapping, Sequence
+from typing import Any, Callable, Iterable, Mapping, Sequence
 
 import numpy as np
 
@@ -17,6 +17,9 @@ from planar_arm_sim.controllers.laws import check_law_name, ControlLaw, LawError
 from planar_arm_sim.model import ArmModel, JOINT_NAMES, joint_to_link, ModelError
 
 MODEL_PREFIX = 'model.'
+# Beyond this the validator's eigenvalues overflow to nan and the law's torques to inf; no real
+# gain for this arm comes near it (Table 1 torques are tens of N m).
+MAX_GAIN = 1.0e6
 
 
 class ConfigError(ValueError):
@@ -58,6 +61,10 @@ class ControllerConfig:
             raise ConfigError(f'control_law: {err}') from None
         kp = np.array(float_list(values['kp'], 'kp', 4)).reshape(2, 2)
         kv = np.array(float_list(values['kv'], 'kv', 4)).reshape(2, 2)
+        for name, k in (('kp', kp), ('kv', kv)):
+            if np.abs(k).max() > MAX_GAIN:
+                raise ConfigError(f'{name} entries must lie within +-{MAX_GAIN:g}; got '
+                                  f'{k.ravel().tolist()}')
         q_d = np.array(float_list(values['q_desired'], 'q_desired', 2))
         vb = values['velocity_bound']
         if isinstance(vb, bool) or not isinstance(vb, (int, float)) or not (
@@ -106,6 +113,40 @@ def decide(values: Mapping[str, Any]) -> Decision:
         return Decision(False, str(err), cfg, result)
     reason = '' if result.accepted else f'conditions broken, applied anyway: {result.reason}'
     return Decision(True, reason, cfg, result, law)
+
+
+def descriptor_refusal(params: Iterable[Any], declared: Callable[[str], bool],
+                       describe: Callable[[str], Any]) -> str:
+    """Why the descriptors (read-only, range, type) refuse ``params`` (rclpy Parameters), or ''.
+
+    rclpy refuses these itself, but its type reason names neither the parameter nor the value
+    ("Wrong parameter type, expected 'Type.DOUBLE_ARRAY' got 'Type.INTEGER_ARRAY'"), and a dry
+    run (~/validate_gains) must give the same answer without setting anything.
+    """
+    for p in params:
+        if not declared(p.name):
+            continue  # rclpy raises ParameterNotDeclaredException, as before
+        d = describe(p.name)
+        value = p.value.tolist() if hasattr(p.value, 'tolist') else p.value  # array.array
+        if d.read_only:
+            return (f'{p.name} is read-only: set it at start (-p {p.name}:=... or '
+                    f'--params-file); refused {value!r}')
+        allowed = '; '.join(x for x in (d.description, d.additional_constraints) if x)
+        allowed = f' ({allowed})' if allowed else ''
+        if d.floating_point_range and isinstance(value, float):
+            low, high = d.floating_point_range[0].from_value, d.floating_point_range[0].to_value
+            if not low <= value <= high:  # nan too
+                return f'{p.name} must lie in [{low:g}, {high:g}]{allowed}; got {value!r}'
+        if d.dynamic_typing or p.type_.value in (0, d.type):  # 0: NOT_SET, left to rclpy
+            continue
+        expected = type(p.type_)(d.type).name.lower()
+        got = p.type_.name.lower()
+        hint = ''
+        if got.startswith('integer') and expected.startswith('double'):
+            hint = ': write the numbers with a decimal point (2.0, not 2)'
+        return (f'{p.name} must be of type {expected}{allowed}; got {got} {value!r}'
+                f'{hint}')
+    return ''
 
 
 def read_joint_state(names: Sequence[str], positions: Sequence[float],

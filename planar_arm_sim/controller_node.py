@@ -20,7 +20,7 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from planar_arm_sim.controller import decide, Decision, read_joint_state
+from planar_arm_sim.controller import decide, Decision, descriptor_refusal, read_joint_state
 from planar_arm_sim.controllers.laws import LAW_NAMES
 from planar_arm_sim.ros_common import (
     COMMAND_QOS, COMMANDS_TOPIC, current_values, declare_model_parameters, default_use_sim_time,
@@ -35,10 +35,22 @@ DEFAULT_KV = [-2.0, -1.0, -1.0, -6.0]
 DEFAULT_Q_DESIRED = [math.pi / 2, -3 * math.pi / 4]
 
 
+def refusal_reason(params: Sequence[Parameter], decision: Decision) -> str:
+    """decide()'s reason; a well-formed change the conditions refuse also says which it was."""
+    if decision.successful or decision.config is None:
+        return decision.reason  # ConfigError: names the parameter already
+    values = [(p.name, p.value.tolist() if hasattr(p.value, 'tolist') else p.value)
+              for p in params]
+    changed = ', '.join(f'{name} = {value!r}' for name, value in values)
+    return f'{changed} refused: {decision.reason}'
+
+
 class ControllerNode(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__(NODE_NAME, **kwargs)
+        self.stats = {'states': 0, 'commands': 0, 'invalid_states': 0, 'nonfinite_commands': 0,
+                      'refused_changes': 0}
         inherited = set(self._parameters)
         array = ParameterType.PARAMETER_DOUBLE_ARRAY
         self.declare_parameter('control_law', DEFAULT_LAW, describe(
@@ -74,7 +86,6 @@ class ControllerNode(Node):
         self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
         self.create_subscription(JointState, JOINT_STATES_TOPIC, self._on_state, STATE_QOS)
         self.create_service(SetParametersAtomically, '~/validate_gains', self._on_validate)
-        self.stats = {'states': 0, 'commands': 0, 'invalid_states': 0, 'refused_changes': 0}
         self.create_timer(self.get_parameter('diagnostics_period').value,
                           self._publish_diagnostics, clock=steady_clock())
         cfg = decision.config
@@ -95,12 +106,26 @@ class ControllerNode(Node):
         if decision.reason:
             self.get_logger().warning(decision.reason)
 
+    def set_parameters(self, parameter_list: Sequence[Parameter]) -> list[SetParametersResult]:
+        # One at a time, as rclpy does, but through the check below.
+        return [self.set_parameters_atomically([p]) for p in parameter_list]
+
+    def set_parameters_atomically(self, parameter_list: Sequence[Parameter]
+                                  ) -> SetParametersResult:
+        # The /set_parameters services land here too: refuse type and read-only errors with a
+        # reason naming the parameter and the value (rclpy's own names neither).
+        reason = descriptor_refusal(parameter_list, self.has_parameter, self.describe_parameter)
+        result = SetParametersResult(successful=False, reason=reason) if reason else \
+            super().set_parameters_atomically(list(parameter_list))
+        if not result.successful:
+            self.stats['refused_changes'] += 1
+        return result
+
     def _on_set_parameters(self, params: Sequence[Parameter]) -> SetParametersResult:
         # Validate only: no side effects here (the change may still be refused by another check).
         decision = decide(self._values(params))
-        if not decision.successful:
-            self.stats['refused_changes'] += 1
-        return SetParametersResult(successful=decision.successful, reason=decision.reason)
+        return SetParametersResult(successful=decision.successful,
+                                   reason=refusal_reason(params, decision))
 
     def _on_parameters_set(self, params: Sequence[Parameter]) -> None:
         decision = decide(self._values())
@@ -124,10 +149,15 @@ class ControllerNode(Node):
                 successful=False, reason=f'unknown parameter(s) {unknown}; allowed: '
                                          f'{sorted(self._param_names)}')
             return response
+        reason = descriptor_refusal(changes, self.has_parameter, self.describe_parameter)
+        if reason:
+            response.result = SetParametersResult(successful=False, reason=reason)
+            return response
         decision = decide(self._values(changes))
         response.result = SetParametersResult(
             successful=decision.successful,
-            reason=decision.reason or (decision.result.reason if decision.result else ''))
+            reason=refusal_reason(changes, decision) or (
+                decision.result.reason if decision.result else ''))
         return response
 
     # --- the loop ----------------------------------------------------------------------------
@@ -142,6 +172,7 @@ class ControllerNode(Node):
             return
         u = self.decision.law(*state)
         if not (math.isfinite(u[0]) and math.isfinite(u[1])):
+            self.stats['nonfinite_commands'] += 1
             self.get_logger().error(f'law returned a non-finite command {u.tolist()}: '
                                     'not published', throttle_duration_sec=WARN_PERIOD_S)
             return

@@ -122,6 +122,11 @@ def run_demo(args: argparse.Namespace) -> int:
     try:
         if args.record:
             procs['recorder'] = start('recorder', ['-o', args.record], env)
+            # Volatile QoS: the recorder must be subscribed before the plant's first state.
+            until = time.monotonic() + STARTUP_TIMEOUT_S
+            while (monitor.node.count_subscribers('/joint_states') < 2
+                   and procs['recorder'].poll() is None and time.monotonic() < until):
+                monitor.spin_once()
         ros_args = ['--ros-args', '--params-file', params]
         procs['plant'] = start('plant', ros_args, env)
         procs['controller'] = start('controller', ros_args, env)

@@ -27,8 +27,18 @@ class Command:
     no_command: bool = False  # all-NaN: "no command" (JointGroupEffortController semantics)
 
 
-def parse_command(data: Sequence[float], n_joints: int = 2) -> Command:
-    """Check a Float64MultiArray's data: exactly n finite numbers, or all NaN (= no command)."""
+def parse_command(data: Sequence[float], n_joints: int = 2, dims: Sequence[int] = (),
+                  data_offset: int = 0) -> Command:
+    """Check a Float64MultiArray: exactly n finite numbers, or all NaN (= no command).
+
+    ``dims`` (the layout's dim sizes) and ``data_offset``: an empty layout, or one dimension
+    of n, as ``ros2 topic pub`` and ros2_control send; anything else says the sender means
+    another shape, so it is refused rather than guessed at.
+    """
+    if data_offset or (dims and (len(dims) != 1 or dims[0] != n_joints)):
+        return Command(None, f'layout must be empty or one dimension of size {n_joints} with '
+                             f'data_offset 0; got dim sizes {list(dims)}, data_offset '
+                             f'{data_offset}')
     values = list(data)
     if len(values) != n_joints:
         return Command(None, f'expected {n_joints} efforts [u1, u2], got {len(values)}: '

@@ -25,7 +25,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
-from planar_arm_sim.controller import float_list
+from planar_arm_sim.controller import descriptor_refusal, float_list
 from planar_arm_sim.model import JOINT_NAMES, ModelError
 from planar_arm_sim.plant import parse_command, PlantCore
 from planar_arm_sim.ros_common import (
@@ -124,6 +124,19 @@ class PlantNode(Node):
             raise ValueError(f'effort_limit must be > 0 N m per joint; got {limits}')
         model_from(values)
 
+    def set_parameters(self, parameter_list: Sequence[Parameter]) -> list[SetParametersResult]:
+        # One at a time, as rclpy does, but through the check below.
+        return [self.set_parameters_atomically([p]) for p in parameter_list]
+
+    def set_parameters_atomically(self, parameter_list: Sequence[Parameter]
+                                  ) -> SetParametersResult:
+        # Also what the /set_parameters services call: type and read-only refusals with a
+        # reason naming the parameter and the value (rclpy's own names neither).
+        reason = descriptor_refusal(parameter_list, self.has_parameter, self.describe_parameter)
+        if reason:
+            return SetParametersResult(successful=False, reason=reason)
+        return super().set_parameters_atomically(list(parameter_list))
+
     def _on_set_parameters(self, params: Sequence[Parameter]) -> SetParametersResult:
         values = self._values()
         values.update({p.name: p.value for p in params})
@@ -145,7 +158,9 @@ class PlantNode(Node):
     # --- commands and stepping ---------------------------------------------------------------
 
     def _on_command(self, msg: Float64MultiArray) -> None:
-        cmd = parse_command(msg.data)
+        layout = msg.layout
+        cmd = parse_command(msg.data, dims=[d.size for d in layout.dim],
+                            data_offset=layout.data_offset)
         if cmd.efforts is None:
             if cmd.no_command:
                 self._last_cmd = None

@@ -278,20 +278,21 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f'recorder: error: output directory {path} already exists; bags are never '
               'overwritten: choose a new -o', file=sys.stderr)
         return EXIT_USAGE
+    # Handlers first: a Ctrl-C from here on ends in a closed bag, never in a traceback.
+    stop = _Stop()
+    signal.signal(signal.SIGINT, stop)
+    signal.signal(signal.SIGTERM, stop)
     writer = Writer(path, version=BAG_VERSION, storage_plugin=STORAGES[args.storage])
     try:
         writer.open()
     except (WriterError, OSError) as err:
         print(f'recorder: error: cannot create {path}: {err}', file=sys.stderr)
         return EXIT_USAGE
-    stop = _Stop()
-    signal.signal(signal.SIGINT, stop)
-    signal.signal(signal.SIGTERM, stop)
-    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     code = EXIT_OK
     wall0 = time.monotonic()
     try:
+        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
         node = RecorderNode(writer, topics)
         if args.use_sim_time:
             node.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, True)])
@@ -307,13 +308,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f'recorder: error: {type(err).__name__}: {err}', file=sys.stderr, flush=True)
         code = EXIT_FAILED
     finally:
-        if node is not None:
-            node.finish()
-        writer.close()
-        if node is not None:
-            report(node, path, args.storage, time.monotonic() - wall0)
-            node.destroy_node()
-        rclpy.try_shutdown()
+        try:
+            if node is not None:
+                node.finish()
+        finally:
+            writer.close()
+            if node is not None:
+                report(node, path, args.storage, time.monotonic() - wall0)
+                node.destroy_node()
+            rclpy.try_shutdown()
     return code
 
 

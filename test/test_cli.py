@@ -25,7 +25,7 @@ Q_INF_DEG = np.array([27.2468, -42.1061])  # the paper's Fig. 5 end point
 
 
 def run(argv, capsys):
-    """main() in-process: (exit code, stdout, stderr). argparse's own errors exit via SystemExit."""
+    """main() in-process: (exit code, stdout, stderr); argparse's errors exit via SystemExit."""
     try:
         code = main(argv)
     except SystemExit as exc:
@@ -168,9 +168,9 @@ def test_converging_preset_ends_at_q_d(converged, name):
 @pytest.mark.parametrize('name', CONVERGING)
 def test_simulate_json_agrees_with_its_csv(converged, name):
     doc, data = converged[name]
-    assert tuple(data['header']) == ('t_s', 'q1_link_rad', 'q2_link_rad', 'dq1_link_rad_s',
-                                'dq2_link_rad_s', 'theta1_joint_rad', 'theta2_joint_rad',
-                                'u1_Nm', 'u2_Nm')
+    assert tuple(data['header']) == (
+        't_s', 'q1_link_rad', 'q2_link_rad', 'dq1_link_rad_s', 'dq2_link_rad_s',
+        'theta1_joint_rad', 'theta2_joint_rad', 'u1_Nm', 'u2_Nm')
     assert len(data['t_s']) == 30001 and doc['samples'] == 30001
     assert doc['t_final'] == pytest.approx(30.0) and data['t_s'][-1] == pytest.approx(30.0)
     q = np.column_stack([data['q1_link_rad'], data['q2_link_rad']])
@@ -352,7 +352,7 @@ def test_csv_path_unwritable_exit_2(capsys, tmp_path):
 @pytest.mark.parametrize('argv, message', [
     (['simulate', '--preset', 'fig9'], "argument --preset: invalid choice: 'fig9'"),
     (['validate', '--preset', 'fig9'], "argument --preset: invalid choice: 'fig9'"),
-    (['simulate', '--preset', 'fig4', '--dt', 'fast'], "argument --dt: invalid float value"),
+    (['simulate', '--preset', 'fig4', '--dt', 'fast'], 'argument --dt: invalid float value'),
     (['simulate', '--kp', '-20,5,5,-10'], 'argument --kp: expected one argument'),
     (['validate', '--preset', 'fig4', '--bogus'], 'unrecognized arguments: --bogus'),
     (['frobnicate'], "argument command: invalid choice: 'frobnicate'"),

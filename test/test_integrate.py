@@ -66,7 +66,7 @@ def test_rk4_matches_dop853_with_the_same_hold(runs):
     assert len(traj.t) == int(round(DURATION / DT)) + 1
     dq_err = np.abs(traj.q - ref[:, :2]).max()
     dw_err = np.abs(traj.dq - ref[:, 2:]).max()
-    print(f'{name}: max |dq| = {dq_err:.3g} rad, max |dq\'| = {dw_err:.3g} rad/s')
+    print(f"{name}: max |dq| = {dq_err:.3g} rad, max |dq'| = {dw_err:.3g} rad/s")
     assert dq_err <= 1e-6
     assert dw_err <= 1e-4
     # The run went somewhere: from q0 = 0 to q_d, so the comparison is not trivial.

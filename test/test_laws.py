@@ -228,8 +228,8 @@ def test_augmented_lyapunov_derivative_eq_80():
 
 def test_law_matrices_act_on_absolute_link_error():
     """Kp, Kv act on phi = q - q_d in link coordinates (SPEC §5), with the paper's sign."""
-    law = ControlLaw('pd_desired_gravity', [[-15.0, 0.0], [0.0, -20.0]], np.zeros((2, 2)) - 1e-3
-                     * np.eye(2), Q_D, PLANT)
+    law = ControlLaw('pd_desired_gravity', [[-15.0, 0.0], [0.0, -20.0]], -1e-3 * np.eye(2), Q_D,
+                     PLANT)
     q = Q_D + np.array([0.1, 0.0])
     # D U = G(q_d) + Kp phi: a positive error on q1 gives a negative generalized force on q1.
     d = np.array([[1.0, -1.0], [0.0, 1.0]])

@@ -14,7 +14,7 @@ Stronger Kv than the range is not only slow: see test_zero_order_hold_limit.
 
 import math
 
-from hypothesis import assume, given, HealthCheck, settings, strategies as st
+from hypothesis import assume, given, HealthCheck, seed, settings, strategies as st
 import numpy as np
 import pytest
 
@@ -31,8 +31,10 @@ KP_RANGE = {'pd_gravity': (-40.0, -5.0), 'pd_desired_gravity': (-40.0, -18.0),
 KV_RANGE = {'pd_gravity': (-6.0, -1.0), 'pd_desired_gravity': (-6.0, -1.0),
             'computed_torque': (-6.0, -2.0), 'augmented_pd': (-6.0, -1.0)}
 
-PROFILE = settings(max_examples=20, deadline=None, derandomize=True, database=None,
-                   print_blob=True, suppress_health_check=[HealthCheck.too_slow])
+# Bounded and reproducible: a fixed seed (a different stream per law), no example database.
+PROFILE = settings(max_examples=20, deadline=None, database=None, print_blob=True,
+                   suppress_health_check=[HealthCheck.too_slow])
+SEED = 20240
 
 
 def symmetric(lo, hi):
@@ -49,6 +51,9 @@ def _compose(args):
 
 
 angle = st.floats(-math.pi, math.pi, allow_nan=False)
+# The start error: a direction and a size of 0.3 rad .. pi, so no draw starts at q_d.
+start_error = st.tuples(st.floats(0.3, math.pi), angle).map(
+    lambda ra: ra[0] * np.array([math.cos(ra[1]), math.sin(ra[1])]))
 
 
 def converges(law_name, kp, kv, q_d, q0):
@@ -61,16 +66,17 @@ def converges(law_name, kp, kv, q_d, q0):
 
 @pytest.mark.parametrize('law', list(KP_RANGE))
 def test_accepted_gains_converge(law):
+    @seed(SEED + list(KP_RANGE).index(law))
     @PROFILE
     @given(kp=symmetric(*KP_RANGE[law]), kv=symmetric(*KV_RANGE[law]),
-           q_d=st.tuples(angle, angle), start=st.tuples(angle, angle))
+           q_d=st.tuples(angle, angle), start=start_error)
     def prop(kp, kv, q_d, start):
         result = validate(law, kp, kv)
         # By construction every draw meets (21), (54), (64); augmented_pd's (100b) bound grows
         # with the spread of Kp, so some draws miss it (about 8 % in the sweep).
         assume(result.accepted)
         q_d = np.array(q_d)
-        q0 = q_d + np.array(start)  # any start error up to pi per link
+        q0 = q_d + start
         err, speed = converges(law, kp, kv, q_d, q0)
         assert err < TOL_DEG and speed < TOL_DEG, (
             f'{law}: accepted gains Kp = {kp.ravel().tolist()}, Kv = {kv.ravel().tolist()}, '

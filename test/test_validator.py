@@ -1,4 +1,4 @@
-"""The gain validator of SPEC §3: the paper's numbers, each case's verdict, the equilibria, input."""
+"""The gain validator of SPEC §3: the paper's numbers, each case's verdict, equilibria, input."""
 
 import math
 

@@ -1,0 +1,434 @@
+"""``planar_arm analyze BAG``: a recorded run's metrics, parameter changes and figure.
+
+Reads any rosbag2 bag (this package's recorder or ``ros2 bag record``; MCAP or sqlite3; also a
+single ``.mcap`` / ``.db3`` file) with ``rosbags``, rebuilds the run in the paper's link
+coordinates from ``/joint_states`` and prints the fields ``planar_arm simulate --json`` prints
+(computed by the same code, :func:`planar_arm_sim.metrics.metrics_from_joint_states`), plus every
+parameter change seen on ``/parameter_events`` with its sim time.
+
+Sim time of a parameter change: rclpy stamps a ParameterEvent with the changing node's clock. For
+a node on sim time (the controller, ``use_sim_time`` true by default) that stamp IS the sim time
+of the last ``/clock`` it had received when it applied the change (``time_source: node_clock``).
+A node on wall-clock time (the plant, by default) stamps wall time; its change is then placed at
+the sim time of the latest ``/clock`` (else ``/joint_states``) message the recorder had received
+before it (``time_source: receive_order``). In lockstep the new value first acts on the command for
+the next state after ``time_s``.
+"""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import dataclass, field
+import math
+from pathlib import Path
+import sys
+from typing import Any, Callable
+
+import numpy as np
+
+from planar_arm_sim.metrics import metrics_from_joint_states
+from planar_arm_sim.model import JOINT_NAMES, JOINT_TO_LINK
+
+JOINT_STATES_TOPIC = '/joint_states'
+COMMANDS_TOPIC = '/effort_controller/commands'
+CLOCK_TOPIC = '/clock'
+PARAMETER_EVENTS_TOPIC = '/parameter_events'
+TYPES = {
+    JOINT_STATES_TOPIC: 'sensor_msgs/msg/JointState',
+    COMMANDS_TOPIC: 'std_msgs/msg/Float64MultiArray',
+    CLOCK_TOPIC: 'rosgraph_msgs/msg/Clock',
+    PARAMETER_EVENTS_TOPIC: 'rcl_interfaces/msg/ParameterEvent',
+}
+CONTROLLER_NODE = 'planar_arm_controller'
+DEFAULT_QD_JOINT_DEG = (90.0, -135.0)
+# Progress on stderr for bags at least this long, every tenth of the way.
+PROGRESS_MIN_MESSAGES = 50_000
+PROGRESS_STEPS = 10
+# A ParameterEvent stamp later than the last sim sample by more than this is wall-clock time.
+SIM_STAMP_SLACK_S = 1.0
+
+
+class BagError(ValueError):
+    """The bag cannot be analysed; the message says why in one line (exit code 2)."""
+
+
+@dataclass
+class ParameterRecord:
+    """One parameter of one ParameterEvent (declared, changed or deleted)."""
+
+    order: int  # position in the bag's message order
+    bag_ns: int
+    stamp_s: float
+    node: str
+    kind: str  # 'declared' | 'changed' | 'deleted'
+    name: str
+    value: Any
+
+
+@dataclass
+class BagRun:
+    """What the bag holds of one run, in wire (joint) coordinates, SI units."""
+
+    path: Path
+    storage: str
+    topics: dict[str, dict[str, Any]]
+    t: np.ndarray  # /joint_states header stamps, s
+    order: np.ndarray  # their positions in the bag's message order
+    position: np.ndarray  # (n, 2) joint angles, rad
+    velocity: np.ndarray
+    effort: np.ndarray
+    last_command: np.ndarray | None  # the command that answers the last state, if recorded
+    time_order: np.ndarray  # bag order of every sim-time sample (/clock and /joint_states)
+    time_sim: np.ndarray  # their sim times, s
+    parameters: list[ParameterRecord] = field(default_factory=list)
+    skipped: int = 0
+    runs_in_bag: int = 1
+
+
+def _typestore() -> Any:
+    from rosbags.typesys import get_typestore, Stores
+    return get_typestore(Stores.ROS2_JAZZY)
+
+
+def parameter_value(msg: Any) -> Any:
+    """rcl_interfaces/ParameterValue -> a plain Python value (None when not set)."""
+    kind = int(msg.type)
+    attr = {1: 'bool_value', 2: 'integer_value', 3: 'double_value', 4: 'string_value',
+            5: 'byte_array_value', 6: 'bool_array_value', 7: 'integer_array_value',
+            8: 'double_array_value', 9: 'string_array_value'}.get(kind)
+    if attr is None:
+        return None
+    value = getattr(msg, attr)
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, (list, tuple)):
+        return list(value)
+    if isinstance(value, (np.generic,)):
+        return value.item()
+    return value
+
+
+def _stamp(msg: Any) -> float:
+    return msg.sec + msg.nanosec * 1e-9
+
+
+def _open_error(path: Path, err: Exception) -> BagError:
+    # One line, whatever the library said (YAML errors come with a multi-line excerpt).
+    text = ' '.join(str(err).split()) or type(err).__name__
+    if len(text) > 240:
+        text = text[:237] + '...'
+    hint = ''
+    if 'magic' in text.lower() or 'truncat' in text.lower() or 'eof' in text.lower():
+        hint = (' (truncated or corrupt: a recorder killed before closing leaves the file '
+                'without its index)')
+    return BagError(f'cannot read bag {path}: {text}{hint}')
+
+
+def read_bag(path: str | Path, progress: Callable[[int, int], None] | None = None) -> BagRun:
+    """Read the run from a bag; BagError with a one-line reason if that is not possible."""
+    from rosbags.highlevel import AnyReader
+
+    path = Path(path)
+    if not path.exists():
+        raise BagError(f'no such bag: {path}')
+    if path.is_dir() and not (path / 'metadata.yaml').is_file():
+        raise BagError(f'not a rosbag2 bag: {path} is a directory without metadata.yaml')
+    if path.is_file() and path.suffix not in ('.mcap', '.db3', '.bag'):
+        raise BagError(f'not a rosbag2 bag: {path} is neither a bag directory nor a .mcap or '
+                       '.db3 file')
+    try:
+        reader = AnyReader([path], default_typestore=_typestore())
+        reader.open()
+    except Exception as err:  # rosbags raises several types (and OSError, yaml, sqlite3)
+        raise _open_error(path, err) from None
+    try:
+        return _read(path, reader, progress)
+    except BagError:
+        raise
+    except Exception as err:  # a corrupt chunk or message deep inside the file
+        raise _open_error(path, err) from None
+    finally:
+        reader.close()
+
+
+def _read(path: Path, reader: Any, progress: Callable[[int, int], None] | None) -> BagRun:
+    topics: dict[str, dict[str, Any]] = {}
+    for c in reader.connections:
+        entry = topics.setdefault(c.topic, {'type': c.msgtype, 'messages': 0})
+        entry['messages'] += c.msgcount
+    if JOINT_STATES_TOPIC not in topics:
+        listed = ', '.join(sorted(topics)) or 'none'
+        raise BagError(f'{path}: no {JOINT_STATES_TOPIC} in this bag (topics: {listed})')
+    wanted = [c for c in reader.connections if TYPES.get(c.topic) == c.msgtype]
+    if not any(c.topic == JOINT_STATES_TOPIC for c in wanted):
+        raise BagError(f'{path}: {JOINT_STATES_TOPIC} has type '
+                       f'{topics[JOINT_STATES_TOPIC]["type"]}, expected '
+                       f'{TYPES[JOINT_STATES_TOPIC]}')
+    storage = _storage(path)
+    total = sum(c.msgcount for c in wanted)
+    every = max(1, math.ceil(total / PROGRESS_STEPS)) if total >= PROGRESS_MIN_MESSAGES else 0
+
+    t, order, pos, vel, eff = [], [], [], [], []
+    time_order, time_sim = [], []
+    commands: list[tuple[int, np.ndarray]] = []
+    params: list[ParameterRecord] = []
+    skipped = 0
+    for i, (conn, bag_ns, raw) in enumerate(reader.messages(connections=wanted)):
+        if every and progress and i and i % every == 0:
+            progress(i, total)
+        msg = reader.deserialize(raw, conn.msgtype)
+        if conn.topic == JOINT_STATES_TOPIC:
+            sample = _joint_sample(msg)
+            if sample is None:
+                skipped += 1
+                continue
+            stamp = _stamp(msg.header.stamp)
+            t.append(stamp)
+            order.append(i)
+            pos.append(sample[0])
+            vel.append(sample[1])
+            eff.append(sample[2])
+            time_order.append(i)
+            time_sim.append(stamp)
+        elif conn.topic == COMMANDS_TOPIC:
+            data = np.asarray(msg.data, dtype=float)
+            if data.shape == (2,):
+                commands.append((i, data))
+        elif conn.topic == CLOCK_TOPIC:
+            time_order.append(i)
+            time_sim.append(_stamp(msg.clock))
+        else:
+            stamp = _stamp(msg.stamp)
+            for kind, plist in (('declared', msg.new_parameters),
+                                ('changed', msg.changed_parameters),
+                                ('deleted', msg.deleted_parameters)):
+                for p in plist:
+                    value = None if kind == 'deleted' else parameter_value(p.value)
+                    params.append(ParameterRecord(i, bag_ns, stamp, msg.node, kind, p.name,
+                                                  value))
+    if progress and every:
+        progress(total, total)
+    if not t:
+        raise BagError(f'{path}: {JOINT_STATES_TOPIC} holds no usable sample (need joint1 and '
+                       f'joint2 with position, velocity and effort; {skipped} skipped)')
+
+    t_arr = np.asarray(t)
+    # The plant restarted (sim time went back to 0): analyse the last run, say so.
+    restarts = np.flatnonzero(np.diff(t_arr) < 0)
+    start = int(restarts[-1]) + 1 if restarts.size else 0
+    order_arr = np.asarray(order)[start:]
+    last_command = None
+    if commands and commands[-1][0] > order_arr[-1]:
+        last_command = commands[-1][1]  # received after the last state: its answer
+    return BagRun(path=path, storage=storage, topics=topics, t=t_arr[start:], order=order_arr,
+                  position=np.asarray(pos)[start:], velocity=np.asarray(vel)[start:],
+                  effort=np.asarray(eff)[start:], last_command=last_command,
+                  time_order=np.asarray(time_order), time_sim=np.asarray(time_sim),
+                  parameters=params, skipped=skipped, runs_in_bag=int(restarts.size) + 1)
+
+
+def _storage(path: Path) -> str:
+    if path.is_dir():
+        import yaml
+        meta = yaml.safe_load((path / 'metadata.yaml').read_text())
+        return str(meta['rosbag2_bagfile_information']['storage_identifier'])
+    return {'.mcap': 'mcap', '.db3': 'sqlite3'}.get(path.suffix, path.suffix.lstrip('.'))
+
+
+def _joint_sample(msg: Any) -> tuple[list[float], list[float], list[float]] | None:
+    names = list(msg.name)
+    try:
+        idx = [names.index(j) for j in JOINT_NAMES]
+    except ValueError:
+        return None
+    arrays = (msg.position, msg.velocity, msg.effort)
+    if any(len(a) != len(names) for a in arrays):
+        return None
+    sample = tuple([float(a[k]) for k in idx] for a in arrays)
+    if not all(math.isfinite(v) for a in sample for v in a):
+        return None
+    return sample
+
+
+# --- analysis ----------------------------------------------------------------------------------
+
+def _short(node: str) -> str:
+    return node.rstrip('/').rsplit('/', 1)[-1]
+
+
+def change_time(run: BagRun, rec: ParameterRecord) -> tuple[float, str]:
+    """(sim time, how it was found) of one parameter record: see the module docstring."""
+    if rec.stamp_s <= run.t[-1] + SIM_STAMP_SLACK_S:
+        return rec.stamp_s, 'node_clock'
+    k = int(np.searchsorted(run.time_order, rec.order, side='right'))
+    if k == 0:
+        return float(run.t[0]), 'before_first_sample'
+    return float(np.max(run.time_sim[:k])), 'receive_order'
+
+
+def _timeline(run: BagRun, node: str, name: str) -> list[tuple[float, Any]]:
+    return [(change_time(run, p)[0], p.value) for p in run.parameters
+            if _short(p.node) == node and p.name == name and p.kind != 'deleted']
+
+
+def analyze_run(run: BagRun, qd_joint_deg: np.ndarray | None = None,
+                controller_node: str = CONTROLLER_NODE) -> dict[str, Any]:
+    """The simulate --json fields for the run, plus its parameter changes."""
+    qd_times = _timeline(run, controller_node, 'q_desired')
+    if qd_joint_deg is not None:
+        qd_joint, qd_source = np.radians(np.asarray(qd_joint_deg, dtype=float)), '--qd-deg'
+    elif qd_times:
+        # q_desired may change mid-run: the metrics are against the final set-point.
+        qd_joint, qd_source = np.asarray(qd_times[-1][1], dtype=float), 'parameter_events'
+    else:
+        qd_joint, qd_source = np.radians(DEFAULT_QD_JOINT_DEG), 'default'
+    metrics = metrics_from_joint_states(run.t, run.position, run.velocity, run.effort,
+                                        qd_joint, run.last_command)
+    steps = np.diff(run.t)
+    dt = float(np.round(np.median(steps), 9)) if steps.size else None
+    missing = int(np.sum(np.round(steps[steps > 1.5 * dt] / dt) - 1)) if dt else 0
+
+    def last(name: str) -> Any:
+        values = _timeline(run, controller_node, name)
+        return values[-1][1] if values else None
+
+    changes = []
+    for p in run.parameters:
+        if p.kind == 'declared':
+            continue
+        time_s, source = change_time(run, p)
+        changes.append({'time_s': time_s, 'time_source': source, 'node': p.node,
+                        'name': p.name, 'value': p.value, 'deleted': p.kind == 'deleted'})
+    parameters: dict[str, dict[str, Any]] = {}
+    for p in run.parameters:
+        node = parameters.setdefault(p.node, {})
+        if p.kind == 'deleted':
+            node.pop(p.name, None)
+        else:
+            node[p.name] = p.value
+    return {
+        'bag': str(run.path), 'storage': run.storage,
+        'law': last('control_law'), 'kp': last('kp'), 'kv': last('kv'), 'dt': dt,
+        'duration': float(run.t[-1] - run.t[0]),
+        'q0_joint_deg': np.degrees(run.position[0]).tolist(),
+        'qd_joint_deg': np.degrees(qd_joint).tolist(), 'qd_source': qd_source,
+        **metrics,
+        't_start': float(run.t[0]), 'missing_samples': missing,
+        'skipped_samples': run.skipped, 'runs_in_bag': run.runs_in_bag,
+        'last_command_recorded': run.last_command is not None,
+        'parameter_changes': changes,
+        'parameters': parameters,
+        'topics': run.topics,
+    }
+
+
+# --- figure ------------------------------------------------------------------------------------
+
+def plot_run(run: BagRun, result: dict[str, Any], path: str | Path) -> Any:
+    """q, q' (deg, deg/s) and U (N m) against t as in the paper's Figs. 2-8; changes marked."""
+    from matplotlib.figure import Figure  # optional extra, no pyplot: no global backend state
+
+    q = np.degrees(run.position @ JOINT_TO_LINK.T)
+    dq = np.degrees(run.velocity @ JOINT_TO_LINK.T)
+    # Command of sample k = effort of sample k + 1 (see metrics_from_joint_states).
+    tail = run.effort[-1:] if run.last_command is None else run.last_command[None, :]
+    u = np.vstack([run.effort[1:], tail])
+    fig = Figure(figsize=(7.0, 9.0), dpi=100, layout='constrained')
+    axes = fig.subplots(3, 1, sharex=True)
+    colors = ('tab:blue', 'tab:red')
+    qd_times = _timeline(run, CONTROLLER_NODE, 'q_desired')
+    for i in range(2):
+        axes[0].plot(run.t, q[:, i], color=colors[i], label=f'$q_{i + 1}$')
+        axes[1].plot(run.t, dq[:, i], color=colors[i], label=f'$\\dot q_{i + 1}$')
+        axes[2].plot(run.t, u[:, i], color=colors[i], label=f'$u_{i + 1}$')
+    _plot_setpoint(axes[0], run, result, qd_times, colors)
+    changes = [c for c in result['parameter_changes']
+               if run.t[0] <= c['time_s'] <= run.t[-1] and c['name'] != 'use_sim_time']
+    for k, c in enumerate(changes):
+        for ax in axes:
+            ax.axvline(c['time_s'], color='black', ls='-.', lw=0.9, alpha=0.7)
+        if k < 8:
+            axes[0].annotate(c['name'], (c['time_s'], 1.0),
+                             xycoords=('data', 'axes fraction'), xytext=(2, -2 - 10 * (k % 4)),
+                             textcoords='offset points', fontsize='x-small', va='top')
+    for ax, label, unit in zip(axes, ('(a)', '(b)', '(c)'), ('deg', 'deg/s', 'N m')):
+        ax.set_ylabel(f'{label}  [{unit}]')
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc='upper right', fontsize='small', ncol=2)
+    axes[2].set_xlabel('sim time [s]')
+    if run.t[-1] > run.t[0]:
+        axes[2].set_xlim(run.t[0], run.t[-1])
+    law = result['law'] or 'law unknown (no /parameter_events)'
+    gains = '' if result['kp'] is None else f'\n$K_p$ {result["kp"]}, $K_v$ {result["kv"]}'
+    fig.suptitle(f'{run.path.name}: {law}{gains}'
+                 + (f'\n{len(changes)} parameter change(s), dash-dot lines' if changes else ''))
+    fig.savefig(path)
+    return fig
+
+
+def _plot_setpoint(ax: Any, run: BagRun, result: dict[str, Any],
+                   qd_times: list[tuple[float, Any]], colors: tuple[str, str]) -> None:
+    if result['qd_source'] == 'parameter_events' and len(qd_times) > 1:
+        times = [max(run.t[0], tq) for tq, _ in qd_times] + [run.t[-1]]
+        link = [np.degrees(JOINT_TO_LINK @ np.asarray(v, dtype=float)) for _, v in qd_times]
+        for i in range(2):
+            ax.step(times, [v[i] for v in link] + [link[-1][i]], where='post', color=colors[i],
+                    ls='--', lw=1.0, label=f'$q_{{d{i + 1}}}$')
+        return
+    q_d = result['q_desired_link_deg']
+    for i in range(2):
+        ax.axhline(q_d[i], color=colors[i], ls='--', lw=1.0,
+                   label=f'$q_{{d{i + 1}}}$ = {q_d[i]:g}°')
+
+
+# --- command line ------------------------------------------------------------------------------
+
+def _progress(done: int, total: int) -> None:
+    print(f'analyze: {100 * done // total:3d}% ({done}/{total} messages)', file=sys.stderr,
+          flush=True)
+
+
+def print_summary(out: dict[str, Any]) -> None:
+    r = lambda v: np.round(v, 4).tolist()  # noqa: E731
+    print(f'{out["bag"]} ({out["storage"]}): {out["samples"]} states, t = {out["t_start"]:.3f} '
+          f'.. {out["t_final"]:.3f} s, dt = {out["dt"]} s, law {out["law"] or "unknown"}')
+    if out['kp'] is not None:
+        print(f'  Kp {out["kp"]}, Kv {out["kv"]}')
+    print(f'  q_d = {r(out["qd_joint_deg"])} deg (joint) from {out["qd_source"]}')
+    print(f'  t = {out["t_final"]:.3f} s: q = {r(out["q_final_link_deg"])} deg (link), '
+          f'q_d = {r(out["q_desired_link_deg"])} deg, error = '
+          f'{r(out["final_error_link_deg"])} deg')
+    print(f'  joint angles {r(out["q_final_joint_deg"])} deg; u_final = {r(out["u_final"])} N m')
+    print(f'  peaks: dq max {r(out["dq_max_link_deg_s"])} / min {r(out["dq_min_link_deg_s"])} '
+          f'deg/s; u max {r(out["u_max"])} / min {r(out["u_min"])} N m')
+    settle = out['settle_time_s']
+    print('  settle time (2 deg band): '
+          + ('never settles' if settle is None else f'{settle:.3f} s'))
+    if out['missing_samples']:
+        print(f'  warning: {out["missing_samples"]} states missing from the bag')
+    print(f'  parameter changes: {len(out["parameter_changes"])}')
+    for c in out['parameter_changes']:
+        print(f'    t = {c["time_s"]:.6f} s ({c["time_source"]}): {c["node"]} {c["name"]} = '
+              f'{"(deleted)" if c["deleted"] else c["value"]}')
+
+
+def run_analyze(args: argparse.Namespace) -> int:
+    """``planar_arm analyze``; BagError / ValueError reach cli.main as exit code 2."""
+    from planar_arm_sim.cli import dump_json, EXIT_OK
+    from planar_arm_sim.controllers.conditions import parse_vector
+
+    qd = parse_vector(args.qd_deg, '--qd-deg') if args.qd_deg is not None else None
+    run = read_bag(args.bag, progress=_progress)
+    if run.runs_in_bag > 1:
+        print(f'analyze: warning: sim time restarts {run.runs_in_bag - 1} time(s) in this bag; '
+              'analysing the last run', file=sys.stderr)
+    out = analyze_run(run, qd)
+    if args.plot:
+        plot_run(run, out, args.plot)
+    if args.json:
+        print(dump_json(out))
+    else:
+        print_summary(out)
+        if args.plot:
+            print(f'  figure: {args.plot}')
+    return EXIT_OK

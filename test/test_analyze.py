@@ -1,0 +1,310 @@
+"""``planar_arm analyze``: recorded lockstep runs against ``planar_arm simulate``, a gain change
+mid-run, bags written by another writer, and bad input."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from rcl_interfaces.srv import SetParameters
+from rclpy.parameter import Parameter
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import get_typestore, Stores
+
+from planar_arm_sim import analyze
+from planar_arm_sim.cli import main
+from planar_arm_sim.controller_node import ControllerNode
+from planar_arm_sim.controllers.laws import ControlLaw
+from planar_arm_sim.integrate import simulate
+from planar_arm_sim.metrics import run_metrics
+from planar_arm_sim.model import ArmModel, JOINT_TO_LINK, joint_to_link, LINK_TO_JOINT
+from planar_arm_sim.plant_node import PlantNode
+from planar_arm_sim.presets import load_case
+from planar_arm_sim.recorder import DEFAULT_TOPICS, RecorderNode
+
+VENV_BIN = Path(sys.executable).parent
+METRIC_KEYS = ('t_final', 'samples', 'q_final_link_deg', 'q_final_joint_deg',
+               'q_desired_link_deg', 'final_error_link_deg', 'dq_final_link_deg_s', 'u_final',
+               'dq_max_link_deg_s', 'dq_min_link_deg_s', 'u_max', 'u_min', 'settle_time_s',
+               'settle_band_deg')
+STORAGE = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
+NEW_KP = [-30.0, -2.0, -2.0, -25.0]  # accepted for pd_desired_gravity with the Fig. 4 Kv
+TS = get_typestore(Stores.ROS2_JAZZY)
+
+
+def assert_close(a, b, key: str, tol: float = 1e-6) -> None:
+    if a is None or b is None or isinstance(a, (str, bool)):
+        assert a == b, key
+    else:
+        np.testing.assert_allclose(np.asarray(a, dtype=float), np.asarray(b, dtype=float),
+                                   rtol=0, atol=tol, err_msg=key)
+
+
+# --- recorded lockstep runs --------------------------------------------------------------------
+
+class InProcessRecording:
+    """The recorder node on the test's own executor, writing ``bag`` until :meth:`close`."""
+
+    def __init__(self, ros, bag: Path, storage: str) -> None:
+        self.writer = Writer(bag, version=9, storage_plugin=STORAGE[storage])
+        self.writer.open()
+        self.node = ros.add(RecorderNode, writer=self.writer, topics=DEFAULT_TOPICS)
+
+    def close(self) -> None:
+        self.node.finish()
+        self.writer.close()
+
+
+def stop_loop(ros, plant, ctrl) -> None:
+    """Take the plant off the executor; let the controller answer the last state, drain."""
+    ros.executor.remove_node(plant)
+    assert ros.spin_until(lambda: ctrl.stats['states'] == plant.core.k + 1, timeout=10)
+    ros.spin_for(0.5)
+
+
+def test_analyze_equals_simulate_for_the_recorded_fig4_run(ros, ros_env, tmp_path):
+    bag = tmp_path / 'fig4'
+    rec = InProcessRecording(ros, bag, 'mcap')
+    plant = ros.add(PlantNode)
+    ctrl = ros.add(ControllerNode)  # defaults: the paper's Fig. 4 case
+    assert ros.spin_until(lambda: plant.core.k >= 300, timeout=120)
+    stop_loop(ros, plant, ctrl)
+    rec.close()
+    ros.executor.add_node(plant)
+    steps = plant.core.k
+
+    png = tmp_path / 'fig4.png'
+    proc = subprocess.run([str(VENV_BIN / 'planar_arm'), 'analyze', str(bag), '--json',
+                           '--plot', str(png)], env=ros_env, capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    got = json.loads(proc.stdout)
+    assert got['samples'] == steps + 1 and got['t_start'] == 0.0
+    assert got['last_command_recorded'] and got['missing_samples'] == 0
+    assert png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+
+    duration = f'{got["t_final"]:.9f}'
+    proc = subprocess.run([str(VENV_BIN / 'planar_arm'), 'simulate', '--preset', 'fig4',
+                           '--duration', duration, '--json'], env=ros_env, capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    want = json.loads(proc.stdout)
+    assert want['samples'] == got['samples']
+    for key in METRIC_KEYS + ('dt', 'q0_joint_deg', 'qd_joint_deg'):
+        assert_close(got[key], want[key], key)
+    # The gains in the analysis come from /parameter_events when the recorder saw them.
+    if got['law'] is not None:
+        assert (got['law'], got['kp'], got['kv']) == (want['law'], want['kp'], want['kv'])
+
+
+def test_gain_change_mid_run_is_placed_at_its_sim_time(ros, tmp_path):
+    case = load_case('fig4')
+    bag = tmp_path / 'switch'
+    rec = InProcessRecording(ros, bag, 'sqlite3')
+    # A long lockstep timeout: the pause below must not turn into a zero-effort step.
+    plant = ros.add(PlantNode, parameter_overrides=[Parameter('lockstep_timeout', value=60.0)])
+    ctrl = ros.add(ControllerNode)
+    helper = ros.node('gain_changer')
+    client = helper.create_client(SetParameters, '/planar_arm_controller/set_parameters')
+    assert ros.spin_until(lambda: plant.core.k >= 150, timeout=120)
+
+    # Pause the loop where the controller has answered state k, so the change falls between
+    # state k (old gains) and state k + 1 (new gains) exactly.
+    ros.executor.remove_node(plant)
+    k, t_k_ns = plant.core.k, plant.core.sim_time_ns
+    assert ros.spin_until(lambda: ctrl.stats['states'] == k + 1
+                          and ctrl.get_clock().now().nanoseconds == t_k_ns, timeout=10)
+    ros.spin_for(0.3)
+    request = SetParameters.Request(parameters=[Parameter('kp', value=NEW_KP).to_parameter_msg()])
+    assert ros.call(client, request).results[0].successful  # through the parameter service
+    # A node on wall-clock time (the plant): placed by the order the recorder received it in.
+    assert plant.set_parameters([Parameter('command_timeout', value=0.25)])[0].successful
+    ros.spin_for(0.3)
+    ros.executor.add_node(plant)
+    assert ros.spin_until(lambda: plant.core.k >= k + 150, timeout=120)
+    stop_loop(ros, plant, ctrl)
+    rec.close()
+
+    run = analyze.read_bag(bag)
+    out = analyze.analyze_run(run)
+    assert out['storage'] == 'sqlite3'
+    t_k = t_k_ns * 1e-9
+    changes = {(c['node'], c['name']): c for c in out['parameter_changes']}
+    kp = changes[('/planar_arm_controller', 'kp')]
+    assert kp['value'] == NEW_KP and kp['time_source'] == 'node_clock'
+    assert kp['time_s'] == pytest.approx(t_k, abs=1e-12)
+    timeout = changes[('/planar_arm_plant', 'command_timeout')]
+    assert timeout['value'] == 0.25 and timeout['time_source'] == 'receive_order'
+    assert timeout['time_s'] == pytest.approx(t_k, abs=1e-12)
+    assert out['kp'] == NEW_KP
+
+    # The data agree: every command up to the state at time_s is the old law's, every later one
+    # the new law's (command of sample j = effort of sample j + 1).
+    q_d = joint_to_link(np.array(case.q_desired_joint))
+    old = ControlLaw(case.law, np.reshape(case.kp, (2, 2)), np.reshape(case.kv, (2, 2)), q_d,
+                     ArmModel())
+    new = ControlLaw(case.law, np.reshape(NEW_KP, (2, 2)), np.reshape(case.kv, (2, 2)), q_d,
+                     ArmModel())
+    q = run.position @ JOINT_TO_LINK.T
+    dq = run.velocity @ JOINT_TO_LINK.T
+    u = np.vstack([run.effort[1:], run.last_command[None, :]])
+    j = int(np.flatnonzero(np.isclose(run.t, kp['time_s'], rtol=0, atol=1e-12))[0])
+    assert j == k
+    for i in (0, j - 1, j):
+        np.testing.assert_allclose(u[i], old(q[i], dq[i]), rtol=0, atol=1e-12)
+    for i in (j + 1, j + 2, len(u) - 1):
+        np.testing.assert_allclose(u[i], new(q[i], dq[i]), rtol=0, atol=1e-12)
+    assert np.max(np.abs(new(q[j + 1], dq[j + 1]) - old(q[j + 1], dq[j + 1]))) > 1e-3
+
+    # The figure marks both changes in all three panels at t_k.
+    fig = analyze.plot_run(run, out, tmp_path / 'switch.png')
+    assert (tmp_path / 'switch.png').read_bytes()[:4] == b'\x89PNG'
+    for ax in fig.axes:
+        marks = [ln for ln in ax.get_lines()
+                 if len(set(ln.get_xdata())) == 1 and ln.get_linestyle() == '-.']
+        assert len(marks) == 2
+        assert all(float(ln.get_xdata()[0]) == pytest.approx(t_k, abs=1e-12) for ln in marks)
+    annotations = [t.get_text() for t in fig.axes[0].texts]
+    assert 'kp' in annotations and 'command_timeout' in annotations
+
+
+# --- bags written by another writer (as `ros2 bag record` would) --------------------------------
+
+def _time(seconds: float):
+    sec, nsec = divmod(int(round(seconds * 1e9)), 1_000_000_000)
+    return TS.types['builtin_interfaces/msg/Time'](sec=sec, nanosec=nsec)
+
+
+def _param_event(node: str, stamp_s: float, name: str, value: list[float], new: bool):
+    P = TS.types['rcl_interfaces/msg/Parameter']
+    V = TS.types['rcl_interfaces/msg/ParameterValue']
+    val = V(type=8, bool_value=False, integer_value=0, double_value=0.0, string_value='',
+            byte_array_value=np.array([], dtype=np.uint8),
+            bool_array_value=np.array([], dtype=bool),
+            integer_array_value=np.array([], dtype=np.int64),
+            double_array_value=np.array(value, dtype=float), string_array_value=[])
+    params = [P(name=name, value=val)]
+    return TS.types['rcl_interfaces/msg/ParameterEvent'](
+        stamp=_time(stamp_s), node=node, new_parameters=params if new else [],
+        changed_parameters=[] if new else params, deleted_parameters=[])
+
+
+def write_run_bag(path: Path, storage: str, traj, extra=(), joint_states: bool = True) -> None:
+    """An offline trajectory as /joint_states + commands + /clock, in another writer's bag."""
+    JointState = TS.types['sensor_msgs/msg/JointState']
+    Header = TS.types['std_msgs/msg/Header']
+    Clock = TS.types['rosgraph_msgs/msg/Clock']
+    Cmd = TS.types['std_msgs/msg/Float64MultiArray']
+    Layout = TS.types['std_msgs/msg/MultiArrayLayout']
+    theta = traj.q @ LINK_TO_JOINT.T
+    dtheta = traj.dq @ LINK_TO_JOINT.T
+    wall0 = 1_700_000_000_000_000_000
+    with Writer(path, version=9, storage_plugin=STORAGE[storage]) as w:
+        conns = {}
+        if joint_states:
+            conns['js'] = w.add_connection('/joint_states', JointState.__msgtype__, typestore=TS)
+        conns['cmd'] = w.add_connection('/effort_controller/commands', Cmd.__msgtype__,
+                                        typestore=TS)
+        conns['clock'] = w.add_connection('/clock', Clock.__msgtype__, typestore=TS)
+        conns['pe'] = w.add_connection('/parameter_events',
+                                       'rcl_interfaces/msg/ParameterEvent', typestore=TS)
+        for k, (bag_offset, msg) in enumerate(extra):
+            w.write(conns['pe'], wall0 + bag_offset,
+                    TS.serialize_cdr(msg, 'rcl_interfaces/msg/ParameterEvent'))
+        for k, t in enumerate(traj.t):
+            ns = wall0 + 1_000_000 + k * 2_000_000  # 2 ms of wall time per step
+            stamp = _time(t)
+            w.write(conns['clock'], ns, TS.serialize_cdr(Clock(clock=stamp), Clock.__msgtype__))
+            # effort of sample k: the command held over the step that ended at k.
+            eff = np.zeros(2) if k == 0 else traj.u[k - 1]
+            if joint_states:
+                msg = JointState(header=Header(stamp=stamp, frame_id=''),
+                                 name=['joint2', 'joint1'],  # by name, not by position
+                                 position=theta[k, ::-1].copy(), velocity=dtheta[k, ::-1].copy(),
+                                 effort=eff[::-1].copy())
+                w.write(conns['js'], ns + 1, TS.serialize_cdr(msg, JointState.__msgtype__))
+            cmd = Cmd(layout=Layout(dim=[], data_offset=0), data=np.asarray(traj.u[k]))
+            w.write(conns['cmd'], ns + 2, TS.serialize_cdr(cmd, Cmd.__msgtype__))
+
+
+@pytest.fixture(scope='module')
+def fig4_traj():
+    case = load_case('fig4')
+    plant = ArmModel()
+    q_d = joint_to_link(np.array(case.q_desired_joint))
+    law = ControlLaw(case.law, np.reshape(case.kp, (2, 2)), np.reshape(case.kv, (2, 2)), q_d,
+                     plant)
+    return simulate(plant, law, np.zeros(2), np.zeros(2), 0.5, case.dt), q_d
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_other_writers_bag_gives_the_offline_metrics(fig4_traj, tmp_path, storage, capsys,
+                                                     monkeypatch):
+    traj, q_d = fig4_traj
+    bag = tmp_path / storage
+    qd_joint = list(map(float, LINK_TO_JOINT @ q_d))
+    # A declaration before the first step, stamped in wall time; a change stamped in sim time.
+    events = [(0, _param_event('/planar_arm_controller', 1.7e9, 'q_desired', qd_joint,
+                               new=True)),
+              (500_000_000, _param_event('/planar_arm_controller', 0.25, 'kv',
+                                         [-2.0, -1.0, -1.0, -6.0], new=False))]
+    write_run_bag(bag, storage, traj, events)
+    monkeypatch.setattr(analyze, 'PROGRESS_MIN_MESSAGES', 100)
+    assert main(['analyze', str(bag), '--json']) == 0
+    captured = capsys.readouterr()
+    got = json.loads(captured.out)
+    want = run_metrics(traj.t, traj.q, traj.dq, traj.u, q_d)
+    for key in METRIC_KEYS:
+        assert_close(got[key], want[key], key, tol=1e-12)
+    assert got['qd_source'] == 'parameter_events' and got['storage'] == storage
+    assert [(c['name'], c['time_s'], c['time_source']) for c in got['parameter_changes']] == [
+        ('kv', 0.25, 'node_clock')]
+    progress = [ln for ln in captured.err.splitlines() if ln.startswith('analyze:')]
+    assert len(progress) == analyze.PROGRESS_STEPS and progress[-1].startswith('analyze: 100%')
+
+
+# --- bad input ---------------------------------------------------------------------------------
+
+def _error(capsys, path) -> str:
+    assert main(['analyze', str(path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith('planar_arm analyze: error: '), err
+    assert 'Traceback' not in err[0]
+    return err[0]
+
+
+def test_missing_directory(capsys, tmp_path):
+    assert 'no such bag' in _error(capsys, tmp_path / 'nothing')
+
+
+def test_directory_that_is_not_a_bag(capsys, tmp_path):
+    (tmp_path / 'notes.txt').write_text('not a bag')
+    assert 'not a rosbag2 bag' in _error(capsys, tmp_path)
+    assert 'not a rosbag2 bag' in _error(capsys, tmp_path / 'notes.txt')
+
+
+def test_bag_without_joint_states(fig4_traj, capsys, tmp_path):
+    write_run_bag(tmp_path / 'clock_only', 'mcap', fig4_traj[0], joint_states=False)
+    err = _error(capsys, tmp_path / 'clock_only')
+    assert 'no /joint_states' in err and '/clock' in err
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_truncated_file(fig4_traj, capsys, tmp_path, storage):
+    bag = tmp_path / 'cut'
+    write_run_bag(bag, storage, fig4_traj[0])
+    data = next(p for p in bag.iterdir() if p.name != 'metadata.yaml')
+    os.truncate(data, data.stat().st_size // 2)
+    assert 'cannot read bag' in _error(capsys, bag)
+
+
+def test_corrupt_metadata(fig4_traj, capsys, tmp_path):
+    bag = tmp_path / 'meta'
+    write_run_bag(bag, 'mcap', fig4_traj[0])
+    (bag / 'metadata.yaml').write_text('rosbag2_bagfile_information: [unclosed\n')
+    assert 'cannot read bag' in _error(capsys, bag)
