@@ -170,6 +170,7 @@ class ValidationResult:
     kv_bound: float | None
     equilibria: list[Equilibrium] | None = None
     notes: list[str] = field(default_factory=list)
+    sampling: 'SamplingCheck | None' = None
 
     def failed(self) -> list[Check]:
         return [c for c in self.checks if not c.holds]
@@ -203,11 +204,13 @@ def _upper_check(value: float, bound: float, what: str, bound_text: str, eq: str
 def validate(law: str, kp: Any, kv: Any, model: ArmModel | None = None,
              velocity_bound: float = 1.0, symmetry_tol: float = SYMMETRY_TOL,
              q_desired: Sequence[float] | None = None, equilibria: bool = False,
-             plant: ArmModel | None = None) -> ValidationResult:
+             plant: ArmModel | None = None, dt: float | None = None) -> ValidationResult:
     """Check the conditions of SPEC §3 for ``law`` with gains ``kp``, ``kv`` (paper convention).
 
     Raises :class:`GainError` for malformed input (not a refusal). ``q_desired`` (link
-    coordinates, rad; default the paper's eq. 102) is only used when ``equilibria`` is true.
+    coordinates, rad; default the paper's eq. 102) is used when ``equilibria`` is true or ``dt``
+    is given; with ``dt`` the result also carries the zero-order-hold check (reported, never a
+    reason to refuse: the paper's conditions are for the continuous-time loop).
     """
     try:
         law = check_law_name(law)
@@ -268,16 +271,57 @@ def validate(law: str, kp: Any, kv: Any, model: ArmModel | None = None,
         if diag and np.all(w > 0) and np.allclose(-np.diag(kv_m), 2 * w):
             result.notes.append(f'the gains follow the pole design of eq. (70) with w = '
                                 f'{[round(float(x), 6) for x in w]}')
-    if equilibria:
+    if equilibria or dt is not None:
         q_d = np.array([math.pi / 2, -math.pi / 4]) if q_desired is None else np.asarray(
             q_desired, dtype=float)
         try:
             ctrl = ControlLaw(law, kp_m, kv_m, q_d, model)
         except LawError as err:
-            result.notes.append(f'equilibria not computed: {err}')
+            result.notes.append(f'equilibria and sampling not computed: {err}')
         else:
-            result.equilibria = find_equilibria(ctrl, plant or model)
+            if equilibria:
+                result.equilibria = find_equilibria(ctrl, plant or model)
+            if dt is not None:
+                result.sampling = sampling_check(ctrl, dt, plant or model)
     return result
+
+
+# --- the zero-order hold (beyond the paper) -----------------------------------------------------
+
+@dataclass(frozen=True)
+class SamplingCheck:
+    """Does the velocity loop survive holding U over a step of ``dt``?
+
+    Near rest q'' ~ A(q) q' with A = M^-1 D dU/dq' (H q' is quadratic in q'). With U held over
+    a step, q'_{k+1} ~ (I + dt A) q'_k, so every eigenvalue of I + dt A must lie inside the unit
+    circle: ``rho`` = the largest modulus over the arm's configurations must be < 1.
+    """
+
+    dt: float
+    rho: float
+    holds: bool
+    reason: str
+
+
+def sampling_check(law: ControlLaw, dt: float, plant: ArmModel | None = None) -> SamplingCheck:
+    plant = plant or law.model
+    if not (math.isfinite(dt) and dt > 0):
+        raise GainError(f'dt must be a positive finite number of seconds; got {dt}')
+    rho = 0.0
+    h = 1e-6
+    # M depends on q1 - q2 only: sweep that difference around the set-point.
+    for delta in np.linspace(-math.pi, math.pi, 73):
+        q = np.array([law.q_desired[1] + delta, law.q_desired[1]])
+        dudv = np.column_stack([
+            (law(q, h * e) - law(q, -h * e)) / (2 * h) for e in np.eye(2)])
+        a = np.linalg.solve(plant.inertia(q), D @ dudv)
+        rho = max(rho, float(np.abs(np.linalg.eigvals(np.eye(2) + dt * a)).max()))
+    holds = rho < 1.0
+    reason = (f'zero-order hold at dt = {dt:g} s: velocity loop factor {rho:.4f} < 1' if holds
+              else f'zero-order hold at dt = {dt:g} s: the velocity loop is unstable (factor '
+                   f'{rho:.4f} >= 1): the sampled loop can diverge although the paper\'s '
+                   'conditions hold; reduce |Kv| or dt')
+    return SamplingCheck(float(dt), rho, holds, reason)
 
 
 # --- equilibria (beyond the paper) ------------------------------------------------------------

@@ -61,6 +61,12 @@ def _model(path: str | None, label: str = '--model') -> ArmModel:
         raise UsageError(f'{label} {path}: {err}') from None
 
 
+def _dt(value: float) -> float:
+    if not (math.isfinite(value) and 0 < value <= 0.1):
+        raise UsageError(f'--dt must be in (0, 0.1] s; got {value}')
+    return value
+
+
 def _velocity_bound(value: float) -> float:
     if not (math.isfinite(value) and value > 0):
         raise UsageError(f'--velocity-bound must be a positive finite number of rad/s; '
@@ -96,6 +102,9 @@ def print_validation(result) -> None:
               f'margin {margin}')
     for note in result.notes:
         print(f'  note: {note}')
+    if result.sampling is not None:
+        print(f'  {"" if result.sampling.holds else "WARNING: "}{result.sampling.reason} '
+              '(beyond the paper; not a reason to refuse)')
     if result.equilibria is not None:
         print(f"  equilibria of the closed loop (q' = 0), {len(result.equilibria)} found:")
         for e in result.equilibria:
@@ -108,8 +117,9 @@ def print_validation(result) -> None:
 def cmd_validate(args: argparse.Namespace) -> int:
     law, kp, kv, qd_joint_deg = _law_and_gains(args)
     q_d = joint_to_link(np.radians(qd_joint_deg))
+    dt = _dt(args.dt if args.dt is not None else DEFAULT_DT)
     result = validate(law, kp, kv, _model(args.model), _velocity_bound(args.velocity_bound),
-                      q_desired=q_d, equilibria=True)
+                      q_desired=q_d, equilibria=True, dt=dt)
     if args.json:
         print(dump_json(validation_dict(result)))
     else:
@@ -161,16 +171,17 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     case = load_case(args.preset) if args.preset else None
     q0_deg = parse_vector(args.q0_deg, '--q0-deg') if args.q0_deg is not None else (
         np.degrees(case.initial_positions) if case else np.array(PAPER_Q0_JOINT_DEG))
-    dt = args.dt if args.dt is not None else (case.dt if case else DEFAULT_DT)
-    if not (math.isfinite(dt) and 0 < dt <= 0.1):
-        raise UsageError(f'--dt must be in (0, 0.1] s; got {dt}')
+    dt = _dt(args.dt if args.dt is not None else (case.dt if case else DEFAULT_DT))
     if not (math.isfinite(args.duration) and 0 <= args.duration <= 3600):
         raise UsageError(f'--duration must be in [0, 3600] s; got {args.duration}')
     enforce = not args.no_enforce and (case.enforce_conditions if case else True)
     plant = _model(args.model)
     ctrl_model = _model(args.controller_model, '--controller-model') if args.controller_model \
         else plant
-    result = validate(law, kp, kv, ctrl_model, _velocity_bound(args.velocity_bound))
+    result = validate(law, kp, kv, ctrl_model, _velocity_bound(args.velocity_bound),
+                      q_desired=joint_to_link(np.radians(qd_deg)), dt=dt, plant=plant)
+    if result.sampling is not None and not result.sampling.holds:
+        print(f'warning: {result.sampling.reason}', file=sys.stderr)
     if not result.accepted and enforce:
         print(f'refused: {result.reason} (pass --no-enforce to run it anyway)', file=sys.stderr)
         return EXIT_REFUSED
@@ -250,6 +261,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser('validate', help='check gains against the conditions of SPEC §3')
     _add_gain_args(p)
+    p.add_argument('--dt', type=float, default=None,
+                   help='step of the sampled loop for the zero-order-hold check, s (0.001)')
     p.add_argument('--json', action='store_true')
     p.set_defaults(func=cmd_validate)
 

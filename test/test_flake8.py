@@ -1,4 +1,4 @@
-"""ament_flake8's style (99 columns, single quotes) over the package, the control math and tests."""
+"""ament_flake8 style (99 columns, single quotes) over the package, the control math, the tests."""
 
 from pathlib import Path
 import subprocess

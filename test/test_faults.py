@@ -1,0 +1,312 @@
+"""Faults injected into the installed executables (processes, as `ros2 run` starts them):
+a controller killed mid-run and restarted, a plant restarted, a diverging plant reset, and
+SIGINT/SIGTERM at the end of each. Recovery times are measured (wall clock, probe receive time)
+and asserted loosely: seconds, not milliseconds, on a loaded machine.
+
+Short timeouts throughout (lockstep_timeout 0.05 s, command_timeout 0.1 s) keep this quick.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+import signal
+import subprocess
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+import numpy as np
+import pytest
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import Trigger
+
+from planar_arm_sim.model import joint_to_link
+from planar_arm_sim.presets import load_case
+from planar_arm_sim.ros_common import (
+    COMMANDS_TOPIC, DIAGNOSTICS_TOPIC, JOINT_STATES_TOPIC, RECORD_QOS)
+
+LOCKSTEP_TIMEOUT = 0.05
+COMMAND_TIMEOUT = 0.1
+NEAR_DEG = 1.0  # "back at q_d" for the recovery measurements
+ZERO = (0.0, 0.0)
+Q_D = load_case('fig4').q_desired_link
+RECOVERIES: dict[str, float] = {}
+
+
+class Proc:
+    """An installed executable in its own session (we signal only its PID); output to files."""
+
+    def __init__(self, install, tmp: Path, name: str, *ros_args: str) -> None:
+        self.name = name
+        self.log = tmp / f'{name}-{time.monotonic_ns()}.log'
+        self._out = open(self.log, 'w+', encoding='utf-8')  # a file: a pipe could fill up
+        self.started = time.monotonic()
+        self.proc = subprocess.Popen(
+            [str(install.executable(name)), '--ros-args', *ros_args], env=install.env(),
+            stdout=self._out, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+
+    def alive(self) -> bool:
+        return self.proc.poll() is None
+
+    def output(self) -> str:
+        self._out.flush()
+        return self.log.read_text(encoding='utf-8')
+
+    def kill(self) -> None:
+        self.proc.kill()  # SIGKILL: no handler runs, as when a node crashes
+        self.proc.wait(timeout=10)
+        self._out.close()
+
+    def stop(self, sig: int) -> tuple[int, str]:
+        """Send ``sig``; the exit code and everything it printed."""
+        if self.alive():
+            self.proc.send_signal(sig)
+        try:
+            code = self.proc.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
+            pytest.fail(f'{self.name} did not exit within 20 s of signal {sig}')
+        text = self.output()
+        self._out.close()
+        return code, text
+
+
+def assert_clean_exit(proc: Proc, sig: int) -> None:
+    code, text = proc.stop(sig)
+    assert code == 0, f'{proc.name}: exit {code} on {signal.Signals(sig).name}\n{text[-2000:]}'
+    assert 'Traceback' not in text, text[-2000:]
+
+
+class Probe:
+    """(receive time, message) of every /joint_states sample, and the diagnostics."""
+
+    def __init__(self, ros) -> None:
+        self.ros = ros
+        self.node = ros.node('fault_probe')
+        self.states: list[tuple[float, JointState]] = []
+        self.diags: list[DiagnosticArray] = []
+        self.node.create_subscription(JointState, JOINT_STATES_TOPIC, self._on_state,
+                                      RECORD_QOS)
+        self.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self.diags.append, 10)
+
+    def _on_state(self, msg: JointState) -> None:
+        assert all(math.isfinite(x) for x in [*msg.position, *msg.velocity, *msg.effort])
+        self.states.append((time.monotonic(), msg))
+
+    def wait_for(self, what: str, predicate, timeout: float, procs=()) -> float:
+        """Spin until ``predicate(new states)``; the wall time it took. Nodes must stay up."""
+        t0, n0 = time.monotonic(), len(self.states)
+
+        def done() -> bool:
+            for p in procs:
+                assert p.alive(), f'{p.name} exited:\n{p.output()[-2000:]}'
+            return predicate(self.states[n0:])
+        assert self.ros.spin_until(done, timeout=timeout), f'{what}: not within {timeout} s'
+        return time.monotonic() - t0
+
+    def mark(self) -> int:
+        return len(self.states)
+
+
+def error_deg(msg: JointState) -> float:
+    return float(np.degrees(np.abs(joint_to_link(msg.position) - Q_D)).max())
+
+
+def near_q_d(states) -> bool:
+    return bool(states) and error_deg(states[-1][1]) < NEAR_DEG
+
+
+def commanded(states) -> bool:
+    return any(tuple(m.effort) != ZERO for _, m in states)
+
+
+def first_zero_after(states, t_kill: float):
+    return next(((t, m) for t, m in states if t > t_kill and tuple(m.effort) == ZERO), None)
+
+
+def stamp(msg: JointState) -> float:
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+def fig4(install) -> str:
+    return str(install.prefix / 'share' / 'planar_arm_sim' / 'config' / 'paper' / 'fig4.yaml')
+
+
+def plant_args(install, mode: str) -> list[str]:
+    return ['--params-file', fig4(install), '-p', f'mode:={mode}', '-p', 'dt:=0.005',
+            '-p', f'lockstep_timeout:={LOCKSTEP_TIMEOUT}',
+            '-p', f'command_timeout:={COMMAND_TIMEOUT}']
+
+
+def check_kill_to_zero(probe: Probe, n_kill: int, t_kill: float, hold_limit: float) -> float:
+    """After the kill: the held command (constant), then zero effort only; the time to zero."""
+    after = [(t, m) for t, m in probe.states[n_kill:] if t > t_kill]
+    t_zero, m_zero = first_zero_after(after, t_kill)
+    i_zero = next(i for i, (_, m) in enumerate(after) if m is m_zero)
+    held = [tuple(m.effort) for _, m in after[:i_zero]]
+    assert len(set(held[2:])) <= 1, f'the held command changed after the kill: {held[:10]}'
+    assert all(tuple(m.effort) == ZERO for _, m in after[i_zero:]), 'effort came back by itself'
+    assert t_zero - t_kill < hold_limit, f'zero effort only {t_zero - t_kill:.2f} s after kill'
+    return t_zero - t_kill
+
+
+def test_lockstep_controller_killed_restarted_then_plant_restarted(ros, colcon_install,
+                                                                   tmp_path):
+    probe = Probe(ros)
+    plant = Proc(colcon_install, tmp_path, 'plant', *plant_args(colcon_install, 'lockstep'))
+    ctrl = Proc(colcon_install, tmp_path, 'controller', '--params-file', fig4(colcon_install))
+    try:
+        probe.wait_for('first convergence', near_q_d, 90, [plant, ctrl])
+
+        # --- SIGKILL the controller: the plant times out to zero effort and keeps going
+        n_kill, t_kill = probe.mark(), time.monotonic()
+        ctrl.kill()
+        probe.wait_for('zero effort after the kill',
+                       lambda s: first_zero_after(s, t_kill) is not None, 10, [plant])
+        probe.ros.spin_for(1.0)
+        to_zero = check_kill_to_zero(probe, n_kill, t_kill, hold_limit=2.0)
+        # the first zero-effort step waits at least one lockstep_timeout
+        assert to_zero >= 0.8 * LOCKSTEP_TIMEOUT
+        t_zero = first_zero_after(probe.states[n_kill:], t_kill)[0]
+        zero_states = [(t, m) for t, m in probe.states[n_kill:] if t >= t_zero]
+        span = zero_states[-1][0] - zero_states[0][0]
+        rate = (len(zero_states) - 1) / span
+        # one step per lockstep_timeout, roughly (the watchdog polls at lockstep_timeout / 5)
+        assert 0.3 / LOCKSTEP_TIMEOUT < rate < 1.5 / LOCKSTEP_TIMEOUT, f'{rate:.1f} steps/s'
+        stamps = [stamp(m) for _, m in zero_states]
+        assert all(b > a for a, b in zip(stamps, stamps[1:])), 'sim time must keep going'
+        assert error_deg(zero_states[-1][1]) > error_deg(zero_states[0][1]), \
+            'with zero effort the arm must fall away from q_d'
+
+        # --- restart the controller: control resumes, the arm returns to q_d
+        ctrl = Proc(colcon_install, tmp_path, 'controller', '--params-file', fig4(colcon_install))
+        resume = probe.wait_for('commands after the controller restart', commanded, 60,
+                                [plant, ctrl])
+        back = resume + probe.wait_for('back at q_d', near_q_d, 90, [plant, ctrl])
+
+        # --- restart the plant: the controller goes on with the new plant's states
+        assert_clean_exit(plant, signal.SIGINT)
+        ros.spin_for(0.5)  # drain what the old plant sent
+        n_new = probe.mark()
+        plant = Proc(colcon_install, tmp_path, 'plant', *plant_args(colcon_install, 'lockstep'))
+        resume_plant = probe.wait_for('commands on the new plant', commanded, 60,
+                                      [plant, ctrl])
+        first_new = probe.states[n_new][1]
+        assert stamp(first_new) == 0.0 and list(first_new.position) == [0.0, 0.0], \
+            'the new plant starts from its initial state at sim time 0'
+        back_plant = resume_plant + probe.wait_for('new plant at q_d', near_q_d, 90,
+                                                   [plant, ctrl])
+        assert_clean_exit(ctrl, signal.SIGTERM)
+        assert_clean_exit(plant, signal.SIGINT)
+    finally:
+        for p in (plant, ctrl):
+            if p.alive():
+                p.proc.kill()
+    RECOVERIES.update({
+        'lockstep: kill -> zero effort (s)': to_zero,
+        'lockstep: controller restart -> commands (s, incl. process start)': resume,
+        'lockstep: controller restart -> within 1 deg of q_d (s)': back,
+        'lockstep: plant restart -> commands (s, incl. process start)': resume_plant,
+        'lockstep: plant restart -> within 1 deg of q_d (s)': back_plant})
+    assert resume < 30 and resume_plant < 30 and back < 60 and back_plant < 60
+    print('\n' + '\n'.join(f'{k}: {v:.2f}' for k, v in RECOVERIES.items()))
+
+
+def test_realtime_controller_killed_holds_then_zero_then_restarted(ros, colcon_install,
+                                                                   tmp_path):
+    probe = Probe(ros)
+    plant = Proc(colcon_install, tmp_path, 'plant', *plant_args(colcon_install, 'realtime'))
+    ctrl = Proc(colcon_install, tmp_path, 'controller', '--params-file', fig4(colcon_install))
+    try:
+        probe.wait_for('first convergence', near_q_d, 90, [plant, ctrl])
+        n_kill, t_kill = probe.mark(), time.monotonic()
+        last = tuple(probe.states[-1][1].effort)
+        assert last != ZERO
+        ctrl.kill()
+        probe.wait_for('zero effort after the kill',
+                       lambda s: first_zero_after(s, t_kill) is not None, 10, [plant])
+        probe.ros.spin_for(0.5)
+        to_zero = check_kill_to_zero(probe, n_kill, t_kill, hold_limit=1.5)
+        # the last command is held for command_timeout (wall clock), not less
+        assert to_zero >= 0.5 * COMMAND_TIMEOUT
+        after = [m for t, m in probe.states[n_kill:] if t > t_kill]
+        i_zero = next(i for i, m in enumerate(after) if tuple(m.effort) == ZERO)
+        held_sim = stamp(after[i_zero]) - stamp(after[0])  # lags the wall clock on overruns
+        assert 0.0 < held_sim <= 1.0, f'held {held_sim:.3f} s'
+        zero_states = [(t, m) for t, m in probe.states[n_kill:] if t > t_kill][i_zero:]
+        rate = (len(zero_states) - 1) / (zero_states[-1][0] - zero_states[0][0])
+        assert rate > 0.3 / 0.005, f'the plant slowed to {rate:.0f} Hz'  # 200 Hz nominal
+
+        ctrl = Proc(colcon_install, tmp_path, 'controller', '--params-file', fig4(colcon_install))
+        resume = probe.wait_for('commands after the restart', commanded, 60, [plant, ctrl])
+        back = resume + probe.wait_for('back at q_d', near_q_d, 90, [plant, ctrl])
+        assert 'command older than command_timeout' in plant.output()
+        assert_clean_exit(ctrl, signal.SIGTERM)
+        assert_clean_exit(plant, signal.SIGTERM)
+    finally:
+        for p in (plant, ctrl):
+            if p.alive():
+                p.proc.kill()
+    RECOVERIES.update({
+        'realtime: kill -> zero effort (s)': to_zero,
+        'realtime: last command held (sim s)': held_sim,
+        'realtime: controller restart -> commands (s, incl. process start)': resume,
+        'realtime: controller restart -> within 1 deg of q_d (s)': back})
+    assert resume < 30 and back < 60
+    print('\n' + '\n'.join(f'{k}: {v:.2f}' for k, v in RECOVERIES.items()))
+
+
+def test_diverging_plant_stops_reports_and_resets(ros, colcon_install, tmp_path):
+    """An exploding state: integration stops, ERROR on /diagnostics and in the log, ~/reset."""
+    probe = Probe(ros)
+    huge = [1e9, 1e9]
+    pub = probe.node.create_publisher(Float64MultiArray, COMMANDS_TOPIC, RECORD_QOS)
+    answer = [huge]
+    # a misbehaving controller: answers every state with a huge torque the limit lets through
+    probe.node.create_subscription(
+        JointState, JOINT_STATES_TOPIC,
+        lambda _: answer[0] and pub.publish(Float64MultiArray(data=answer[0])), RECORD_QOS)
+    plant = Proc(colcon_install, tmp_path, 'plant', '-p', 'effort_limit:=[1.0e9, 1.0e9]',
+                 '-p', f'lockstep_timeout:={LOCKSTEP_TIMEOUT}',
+                 '-p', f'command_timeout:={COMMAND_TIMEOUT}')
+    try:
+        probe.wait_for('first state', lambda s: bool(s), 60, [plant])
+
+        def plant_status(level: int):
+            for d in probe.diags:
+                for s in d.status:
+                    if s.name.startswith('planar_arm_plant') and s.level == level:
+                        return s
+            return None
+        t0 = time.monotonic()
+        assert ros.spin_until(lambda: plant_status(DiagnosticStatus.ERROR) is not None, 10)
+        to_error = time.monotonic() - t0
+        status = plant_status(DiagnosticStatus.ERROR)
+        assert '~/reset' in status.message and 'finite' in status.message
+        n = probe.mark()
+        ros.spin_for(0.5)  # stopped: no step, no timeout step either
+        assert probe.mark() == n, 'a diverged plant must stop publishing'
+        assert all(math.isfinite(x) for _, m in probe.states for x in m.position)
+        assert 'integration stopped' in plant.output()
+
+        answer[0] = None  # the bad controller goes away; reset
+        probe.diags.clear()
+        client = probe.node.create_client(Trigger, '/planar_arm_plant/reset')
+        t0 = time.monotonic()
+        res = ros.call(client, Trigger.Request())
+        assert res.success, res.message
+        probe.wait_for('states after the reset', lambda s: len(s) >= 5, 10, [plant])
+        to_reset = time.monotonic() - t0
+        first = probe.states[n][1]
+        assert list(first.position) == [0.0, 0.0] and list(first.velocity) == [0.0, 0.0]
+        assert ros.spin_until(lambda: plant_status(DiagnosticStatus.OK) is not None, 10)
+        assert_clean_exit(plant, signal.SIGINT)
+    finally:
+        if plant.alive():
+            plant.proc.kill()
+    RECOVERIES.update({'divergence -> ERROR diagnostic (s)': to_error,
+                       'reset -> states again (s)': to_reset})
+    assert to_error < 5 and to_reset < 5
+    print('\n' + '\n'.join(f'{k}: {v:.2f}' for k, v in RECOVERIES.items()))
