@@ -319,8 +319,8 @@ def sampling_check(law: ControlLaw, dt: float, plant: ArmModel | None = None) ->
     holds = rho < 1.0
     reason = (f'zero-order hold at dt = {dt:g} s: velocity loop factor {rho:.4f} < 1' if holds
               else f'zero-order hold at dt = {dt:g} s: the velocity loop is unstable (factor '
-                   f'{rho:.4f} >= 1): the sampled loop can diverge although the paper\'s '
-                   'conditions hold; reduce |Kv| or dt')
+                   f'{rho:.4f} >= 1): the sampled loop can diverge although the conditions '
+                   'of the paper hold; reduce |Kv| or dt')
     return SamplingCheck(float(dt), rho, holds, reason)
 
 
