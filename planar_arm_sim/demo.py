@@ -26,6 +26,7 @@ from planar_arm_sim.presets import load_case, preset_path
 
 STARTUP_TIMEOUT_S = 60.0
 STOP_TIMEOUT_S = 15.0
+RECORDER_MATCH_S = 1.0
 
 
 def executable(name: str) -> list[str]:
@@ -75,7 +76,8 @@ class Monitor:
         self.node = rclpy.create_node('planar_arm_demo_monitor', context=self.context)
         self.samples: list[tuple[float, list, list, list]] = []
         self.last_command = None
-        self.node.create_subscription(JointState, JOINT_STATES_TOPIC, self._on_state, RECORD_QOS)
+        self.state_sub = self.node.create_subscription(JointState, JOINT_STATES_TOPIC,
+                                                       self._on_state, RECORD_QOS)
         self.node.create_subscription(Float64MultiArray, COMMANDS_TOPIC, self._on_command,
                                       RECORD_QOS)
         from rclpy.executors import SingleThreadedExecutor
@@ -96,6 +98,11 @@ class Monitor:
 
     def spin_once(self) -> None:
         self.executor.spin_once(timeout_sec=0.05)
+
+    def spin_for(self, seconds: float) -> None:
+        until = time.monotonic() + seconds
+        while time.monotonic() < until:
+            self.spin_once()
 
     def close(self) -> None:
         import rclpy
@@ -122,13 +129,18 @@ def run_demo(args: argparse.Namespace) -> int:
     try:
         if args.record:
             procs['recorder'] = start('recorder', ['-o', args.record], env)
-            # Volatile QoS: the recorder must be subscribed before the plant's first state.
-            until = time.monotonic() + STARTUP_TIMEOUT_S
-            while (monitor.node.count_subscribers('/joint_states') < 2
-                   and procs['recorder'].poll() is None and time.monotonic() < until):
-                monitor.spin_once()
         ros_args = ['--ros-args', '--params-file', params]
         procs['plant'] = start('plant', ros_args, env)
+        # Volatile QoS: the readers that must see the first state (this monitor, the recorder)
+        # match the plant before it steps. It steps once a controller is up, so that is last.
+        readers = 2 if args.record else 1
+        until = time.monotonic() + STARTUP_TIMEOUT_S
+        while ((monitor.state_sub.get_publisher_count() < 1
+                or monitor.node.count_subscribers('/joint_states') < readers)
+               and all(p.poll() is None for p in procs.values()) and time.monotonic() < until):
+            monitor.spin_once()
+        if args.record:
+            monitor.spin_for(RECORDER_MATCH_S)  # the recorder's side of the same discovery
         procs['controller'] = start('controller', ros_args, env)
         deadline = time.monotonic() + STARTUP_TIMEOUT_S
         first_wall = None

@@ -97,6 +97,11 @@ def run(node_factory: Callable[[], Node], args: Sequence[str] | None = None) -> 
     except (StartupError, ModelError, ParameterException) as err:
         print(f'[FATAL] {err}', file=sys.stderr, flush=True)
         code = 1
+    except Exception:
+        # A callback that was publishing when SIGINT/SIGTERM shut the context down fails with
+        # "context is invalid": that is the shutdown, not an error. Anything else is a bug.
+        if node is None or node.context.ok():
+            raise
     finally:
         if node is not None:
             node.destroy_node()
