@@ -18,10 +18,11 @@ from rcl_interfaces.srv import SetParametersAtomically
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
 
 from planar_arm_sim.controller import decide, Decision, descriptor_refusal, read_joint_state
 from planar_arm_sim.controllers.laws import LAW_NAMES
+from planar_arm_sim.plant import stamp_label
 from planar_arm_sim.ros_common import (
     COMMAND_QOS, COMMANDS_TOPIC, current_values, declare_model_parameters, default_use_sim_time,
     describe, DIAGNOSTICS_TOPIC, JOINT_STATES_TOPIC, run, STATE_QOS, StartupError, steady_clock)
@@ -176,7 +177,11 @@ class ControllerNode(Node):
             self.get_logger().error(f'law returned a non-finite command {u.tolist()}: '
                                     'not published', throttle_duration_sec=WARN_PERIOD_S)
             return
-        self._cmd_pub.publish(Float64MultiArray(data=[float(u[0]), float(u[1])]))
+        # the layout names the state answered (the plant drops late answers in lockstep)
+        stamp = msg.header.stamp
+        dim = MultiArrayDimension(label=stamp_label(stamp.sec, stamp.nanosec), size=2, stride=2)
+        self._cmd_pub.publish(Float64MultiArray(layout=MultiArrayLayout(dim=[dim]),
+                                                data=[float(u[0]), float(u[1])]))
         self.stats['commands'] += 1
 
     def _publish_diagnostics(self) -> None:

@@ -16,6 +16,24 @@ from planar_arm_sim.model import ArmModel, joint_to_link, link_to_joint
 
 # |q'| beyond this is not a simulation any more: stop and wait for a reset.
 MAX_SPEED = 1.0e4
+# The controller names the state it answers in the command's layout.dim[0].label, so that in
+# lockstep a late answer (after that state's lockstep_timeout) is dropped instead of being
+# applied to the next state, which would leave the loop a step behind for good.
+STAMP_PREFIX = 'stamp='
+
+
+def stamp_label(sec: int, nanosec: int) -> str:
+    return f'{STAMP_PREFIX}{sec}.{nanosec:09d}'
+
+
+def stamp_from_label(label: str) -> int | None:
+    """The sim time (ns) a ``stamp_label`` names; None for any other label."""
+    if not label.startswith(STAMP_PREFIX):
+        return None
+    sec, _, nanosec = label[len(STAMP_PREFIX):].partition('.')
+    if not (sec.isdigit() and nanosec.isdigit() and len(nanosec) == 9):
+        return None
+    return int(sec) * 1_000_000_000 + int(nanosec)
 
 
 @dataclass(frozen=True)

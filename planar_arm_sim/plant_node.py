@@ -27,7 +27,7 @@ from std_srvs.srv import Trigger
 
 from planar_arm_sim.controller import descriptor_refusal, float_list
 from planar_arm_sim.model import JOINT_NAMES, ModelError
-from planar_arm_sim.plant import parse_command, PlantCore
+from planar_arm_sim.plant import parse_command, PlantCore, stamp_from_label
 from planar_arm_sim.ros_common import (
     CLOCK_QOS, CLOCK_TOPIC, COMMAND_QOS, COMMANDS_TOPIC, current_values, declare_model_parameters,
     describe, DIAGNOSTICS_TOPIC, JOINT_STATES_TOPIC, MODEL_PREFIX, model_from, run,
@@ -87,7 +87,7 @@ class PlantNode(Node):
         self.create_service(Trigger, '~/reset', self._on_reset)
 
         self.stats = {'steps': 0, 'lockstep_timeouts': 0, 'stale_commands': 0,
-                      'invalid_commands': 0, 'overruns': 0, 'resets': 0}
+                      'invalid_commands': 0, 'late_commands': 0, 'overruns': 0, 'resets': 0}
         self._last_cmd: tuple[tuple[float, float], float] | None = None  # (efforts, wall time)
         self._awaiting = False
         self._reset_pending = False
@@ -171,6 +171,12 @@ class PlantNode(Node):
             return
         self._last_cmd = (cmd.efforts, time.monotonic())
         if self.mode == 'lockstep' and self._awaiting:
+            answers = stamp_from_label(layout.dim[0].label) if layout.dim else None
+            if answers is not None and answers != self.core.sim_time_ns:
+                # the answer to a state that already timed out: applying it now would run the
+                # loop one step behind from here on (held only, for a later timeout)
+                self.stats['late_commands'] += 1
+                return
             self._advance(cmd.efforts)
 
     def _fresh_command(self, now: float) -> tuple[float, float] | None:

@@ -29,6 +29,7 @@ from planar_arm_sim.ros_common import (
 LOCKSTEP_TIMEOUT = 0.05
 COMMAND_TIMEOUT = 0.1
 NEAR_DEG = 1.0  # "back at q_d" for the recovery measurements
+SETTLED_RAD_S = 0.05
 ZERO = (0.0, 0.0)
 Q_D = load_case('fig4').q_desired_link
 RECOVERIES: dict[str, float] = {}
@@ -109,13 +110,25 @@ class Probe:
     def mark(self) -> int:
         return len(self.states)
 
+    def matched(self, proc: 'Proc') -> None:
+        """Wait until this probe is matched to the plant's /joint_states publisher, so that it
+        sees a lockstep run from its first step (the plant waits only for a controller)."""
+        assert self.ros.spin_until(
+            lambda: self.node.count_publishers(JOINT_STATES_TOPIC) > 0 or not proc.alive(), 60)
+        assert proc.alive(), proc.output()[-2000:]
+        self.ros.spin_for(0.3)
+
 
 def error_deg(msg: JointState) -> float:
     return float(np.degrees(np.abs(joint_to_link(msg.position) - Q_D)).max())
 
 
 def near_q_d(states) -> bool:
-    return bool(states) and error_deg(states[-1][1]) < NEAR_DEG
+    """Settled near q_d (not just passing through it)."""
+    if not states:
+        return False
+    msg = states[-1][1]
+    return error_deg(msg) < NEAR_DEG and max(abs(v) for v in msg.velocity) < SETTLED_RAD_S
 
 
 def commanded(states) -> bool:
@@ -140,22 +153,30 @@ def plant_args(install, mode: str) -> list[str]:
             '-p', f'command_timeout:={COMMAND_TIMEOUT}']
 
 
-def check_kill_to_zero(probe: Probe, n_kill: int, t_kill: float, hold_limit: float) -> float:
-    """After the kill: the held command (constant), then zero effort only; the time to zero."""
-    after = [(t, m) for t, m in probe.states[n_kill:] if t > t_kill]
-    t_zero, m_zero = first_zero_after(after, t_kill)
-    i_zero = next(i for i, (_, m) in enumerate(after) if m is m_zero)
-    held = [tuple(m.effort) for _, m in after[:i_zero]]
-    assert len(set(held[2:])) <= 1, f'the held command changed after the kill: {held[:10]}'
-    assert all(tuple(m.effort) == ZERO for _, m in after[i_zero:]), 'effort came back by itself'
-    assert t_zero - t_kill < hold_limit, f'zero effort only {t_zero - t_kill:.2f} s after kill'
-    return t_zero - t_kill
+def after_kill(probe: Probe, n_kill: int, t_kill: float, hold_limit: float):
+    """The samples from the kill on: the held command (constant), then zero effort only.
+
+    The probe may lag the plant, so samples are told apart by content, not receive time.
+    Returns (samples, index of the first zero, index where the held run starts, wall time
+    from the kill to the first zero-effort sample).
+    """
+    seq = probe.states[n_kill:]
+    i_zero = next(i for i, (_, m) in enumerate(seq) if tuple(m.effort) == ZERO)
+    held = tuple(seq[i_zero - 1][1].effort)
+    i_held = i_zero - 1
+    while i_held > 0 and tuple(seq[i_held - 1][1].effort) == held:
+        i_held -= 1
+    assert all(tuple(m.effort) == ZERO for _, m in seq[i_zero:]), 'effort came back by itself'
+    to_zero = seq[i_zero][0] - t_kill
+    assert to_zero < hold_limit, f'zero effort only {to_zero:.2f} s after the kill'
+    return seq, i_zero, i_held, to_zero
 
 
 def test_lockstep_controller_killed_restarted_then_plant_restarted(ros, colcon_install,
                                                                    tmp_path):
     probe = Probe(ros)
     plant = Proc(colcon_install, tmp_path, 'plant', *plant_args(colcon_install, 'lockstep'))
+    probe.matched(plant)
     ctrl = Proc(colcon_install, tmp_path, 'controller', '--params-file', fig4(colcon_install))
     try:
         probe.wait_for('first convergence', near_q_d, 90, [plant, ctrl])
@@ -166,11 +187,12 @@ def test_lockstep_controller_killed_restarted_then_plant_restarted(ros, colcon_i
         probe.wait_for('zero effort after the kill',
                        lambda s: first_zero_after(s, t_kill) is not None, 10, [plant])
         probe.ros.spin_for(1.0)
-        to_zero = check_kill_to_zero(probe, n_kill, t_kill, hold_limit=2.0)
-        # the first zero-effort step waits at least one lockstep_timeout
+        seq, i_zero, _, to_zero = after_kill(probe, n_kill, t_kill, hold_limit=2.0)
+        # the first zero-effort step waited >= 1 lockstep_timeout (the probe may drop samples
+        # while the plant runs flat out, so the one held step is not checked here: realtime)
         assert to_zero >= 0.8 * LOCKSTEP_TIMEOUT
-        t_zero = first_zero_after(probe.states[n_kill:], t_kill)[0]
-        zero_states = [(t, m) for t, m in probe.states[n_kill:] if t >= t_zero]
+        assert 'no command within lockstep_timeout' in plant.output()
+        zero_states = seq[i_zero:]
         span = zero_states[-1][0] - zero_states[0][0]
         rate = (len(zero_states) - 1) / span
         # one step per lockstep_timeout, roughly (the watchdog polls at lockstep_timeout / 5)
@@ -189,15 +211,16 @@ def test_lockstep_controller_killed_restarted_then_plant_restarted(ros, colcon_i
         # --- restart the plant: the controller goes on with the new plant's states
         assert_clean_exit(plant, signal.SIGINT)
         ros.spin_for(0.5)  # drain what the old plant sent
-        n_new = probe.mark()
+        n_new, old_end = probe.mark(), stamp(probe.states[-1][1])
         plant = Proc(colcon_install, tmp_path, 'plant', *plant_args(colcon_install, 'lockstep'))
         resume_plant = probe.wait_for('commands on the new plant', commanded, 60,
                                       [plant, ctrl])
-        first_new = probe.states[n_new][1]
-        assert stamp(first_new) == 0.0 and list(first_new.position) == [0.0, 0.0], \
-            'the new plant starts from its initial state at sim time 0'
+        # a new run: sim time starts again (the probe may miss its first samples: the new
+        # plant waits for the controller only)
+        assert stamp(probe.states[n_new][1]) < old_end
         back_plant = resume_plant + probe.wait_for('new plant at q_d', near_q_d, 90,
                                                    [plant, ctrl])
+        settled_sim = stamp(probe.states[-1][1])
         assert_clean_exit(ctrl, signal.SIGTERM)
         assert_clean_exit(plant, signal.SIGINT)
     finally:
@@ -209,7 +232,8 @@ def test_lockstep_controller_killed_restarted_then_plant_restarted(ros, colcon_i
         'lockstep: controller restart -> commands (s, incl. process start)': resume,
         'lockstep: controller restart -> within 1 deg of q_d (s)': back,
         'lockstep: plant restart -> commands (s, incl. process start)': resume_plant,
-        'lockstep: plant restart -> within 1 deg of q_d (s)': back_plant})
+        'lockstep: plant restart -> within 1 deg of q_d (s)': back_plant,
+        'lockstep: new plant settled within 1 deg at sim time (s)': settled_sim})
     assert resume < 30 and resume_plant < 30 and back < 60 and back_plant < 60
     print('\n' + '\n'.join(f'{k}: {v:.2f}' for k, v in RECOVERIES.items()))
 
@@ -228,14 +252,13 @@ def test_realtime_controller_killed_holds_then_zero_then_restarted(ros, colcon_i
         probe.wait_for('zero effort after the kill',
                        lambda s: first_zero_after(s, t_kill) is not None, 10, [plant])
         probe.ros.spin_for(0.5)
-        to_zero = check_kill_to_zero(probe, n_kill, t_kill, hold_limit=1.5)
-        # the last command is held for command_timeout (wall clock), not less
+        seq, i_zero, i_held, to_zero = after_kill(probe, n_kill, t_kill, hold_limit=1.5)
+        # the last command is held for command_timeout (wall clock), not less; in sim time
+        # a little less when ticks overrun on a loaded machine
         assert to_zero >= 0.5 * COMMAND_TIMEOUT
-        after = [m for t, m in probe.states[n_kill:] if t > t_kill]
-        i_zero = next(i for i, m in enumerate(after) if tuple(m.effort) == ZERO)
-        held_sim = stamp(after[i_zero]) - stamp(after[0])  # lags the wall clock on overruns
-        assert 0.0 < held_sim <= 1.0, f'held {held_sim:.3f} s'
-        zero_states = [(t, m) for t, m in probe.states[n_kill:] if t > t_kill][i_zero:]
+        held_sim = stamp(seq[i_zero][1]) - stamp(seq[i_held][1])
+        assert 0.3 * COMMAND_TIMEOUT <= held_sim <= 1.0, f'held {held_sim:.3f} s'
+        zero_states = seq[i_zero:]
         rate = (len(zero_states) - 1) / (zero_states[-1][0] - zero_states[0][0])
         assert rate > 0.3 / 0.005, f'the plant slowed to {rate:.0f} Hz'  # 200 Hz nominal
 

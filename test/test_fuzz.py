@@ -24,7 +24,7 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayou
 from planar_arm_sim.controller_node import ControllerNode
 from planar_arm_sim.controllers.laws import ControlLaw, LAW_NAMES
 from planar_arm_sim.model import ArmModel, joint_to_link, PARAMETER_DOC
-from planar_arm_sim.plant_node import PlantNode
+from planar_arm_sim.plant_node import PlantNode, WARN_PERIOD_S
 from planar_arm_sim.presets import load_case
 from planar_arm_sim.ros_common import COMMANDS_TOPIC, JOINT_STATES_TOPIC, RECORD_QOS
 
@@ -123,7 +123,15 @@ def check_states(msgs: list[JointState]) -> None:
         assert abs(m.effort[0]) <= LIMIT[0] and abs(m.effort[1]) <= LIMIT[1], list(m.effort)
 
 
-def test_fuzz_effort_commands_lockstep(ros):
+def warnings_throttled(capfd, text: str, seconds: float) -> int:
+    """The node's warnings containing ``text`` come at most once per WARN_PERIOD_S."""
+    out = capfd.readouterr()
+    lines = [line for line in (out.err + out.out).splitlines() if text in line]
+    assert 1 <= len(lines) <= seconds / WARN_PERIOD_S + 2, f'{len(lines)} in {seconds:.1f} s'
+    return len(lines)
+
+
+def test_fuzz_effort_commands_lockstep(ros, capfd):
     """Each valid command steps the plant once with its saturated value; nothing else does."""
     f = Fuzzer(ros, 'lockstep')
     counts = Counter()
@@ -152,6 +160,8 @@ def test_fuzz_effort_commands_lockstep(ros):
     assert f.plant.stats['invalid_commands'] == counts['refused']
     assert counts['examples'] >= EXAMPLES and counts['refused'] > 0 and counts['saturated'] > 0
     counts['seconds'] = round(time.monotonic() - t0, 1)
+    counts['warnings_logged'] = warnings_throttled(capfd, 'command refused',
+                                                   time.monotonic() - t0)
     report('commands lockstep', counts)
 
 
@@ -225,7 +235,7 @@ def expected_state(names, pos, vel):
     return joint_to_link(theta), joint_to_link(dtheta)
 
 
-def test_fuzz_joint_states_into_the_controller(ros):
+def test_fuzz_joint_states_into_the_controller(ros, capfd):
     case = load_case('fig8')  # augmented_pd: G(q), M(q), H(q, q') all enter the command
     kp, kv = np.reshape(case.kp, (2, 2)), np.reshape(case.kv, (2, 2))
     law = ControlLaw(case.law, kp, kv, joint_to_link(case.q_desired_joint), ArmModel())
@@ -286,6 +296,8 @@ def test_fuzz_joint_states_into_the_controller(ros):
     assert counts['examples'] >= EXAMPLES and counts['skipped'] > 0
     assert counts['reordered_or_extra'] > 0
     counts['seconds'] = round(time.monotonic() - t0, 1)
+    counts['warnings_logged'] = warnings_throttled(capfd, 'joint state ignored',
+                                                   time.monotonic() - t0)
     report('joint states', counts)
 
 
