@@ -168,4 +168,8 @@ def read_joint_state(names: Sequence[str], positions: Sequence[float],
     dtheta = [velocities[i] for i in idx]
     if not all(math.isfinite(v) for v in theta + dtheta):
         return f'non-finite state: positions {theta}, velocities {dtheta}'
+    # q2 = theta1 + theta2 (and its rate) can overflow where both are finite
+    if not (math.isfinite(theta[0] + theta[1]) and math.isfinite(dtheta[0] + dtheta[1])):
+        return (f'state overflows in link coordinates (q2 = theta1 + theta2): positions '
+                f'{theta}, velocities {dtheta}')
     return joint_to_link(theta), joint_to_link(dtheta)

@@ -171,11 +171,16 @@ class ControllerNode(Node):
             self.get_logger().warning(f'joint state ignored: {state}',
                                       throttle_duration_sec=WARN_PERIOD_S)
             return
-        u = self.decision.law(*state)
-        if not (math.isfinite(u[0]) and math.isfinite(u[1])):
+        try:
+            u = self.decision.law(*state)
+            finite = math.isfinite(u[0]) and math.isfinite(u[1])
+        except (ArithmeticError, ValueError) as err:  # math.cos of an overflowing angle
+            u, finite = err, False
+        if not finite:
             self.stats['nonfinite_commands'] += 1
-            self.get_logger().error(f'law returned a non-finite command {u.tolist()}: '
-                                    'not published', throttle_duration_sec=WARN_PERIOD_S)
+            self.get_logger().error(f'law returned a non-finite command ({u}) for the state '
+                                    f'{msg.position.tolist()}, {msg.velocity.tolist()}: not '
+                                    'published', throttle_duration_sec=WARN_PERIOD_S)
             return
         # the layout names the state answered (the plant drops late answers in lockstep)
         stamp = msg.header.stamp

@@ -115,7 +115,10 @@ class PlantCore:
         if self.diverged:
             return (0.0, 0.0)
         applied = saturate(u, self.effort_limit)
-        nxt = rk4_step(self.model, self.x, applied[0], applied[1], self.dt)
+        try:
+            nxt = rk4_step(self.model, self.x, applied[0], applied[1], self.dt)
+        except (ArithmeticError, ValueError):  # math.cos(inf) in an RK4 stage: exploded too
+            nxt = (math.nan,) * 4
         self.k += 1
         if not is_finite_state(nxt) or max(abs(nxt[2]), abs(nxt[3])) > MAX_SPEED:
             self.diverged = (f'state stopped being finite or |dq| > {MAX_SPEED:g} rad/s at '

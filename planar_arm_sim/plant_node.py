@@ -13,6 +13,7 @@ a command older than ``command_timeout`` is replaced by zero effort.
 
 from __future__ import annotations
 
+import math
 import time
 from typing import Sequence
 
@@ -27,7 +28,7 @@ from std_srvs.srv import Trigger
 
 from planar_arm_sim.controller import descriptor_refusal, float_list
 from planar_arm_sim.model import JOINT_NAMES, ModelError
-from planar_arm_sim.plant import parse_command, PlantCore, stamp_from_label
+from planar_arm_sim.plant import MAX_SPEED, parse_command, PlantCore, stamp_from_label
 from planar_arm_sim.ros_common import (
     CLOCK_QOS, CLOCK_TOPIC, COMMAND_QOS, COMMANDS_TOPIC, current_values, declare_model_parameters,
     describe, DIAGNOSTICS_TOPIC, JOINT_STATES_TOPIC, MODEL_PREFIX, model_from, run,
@@ -117,8 +118,16 @@ class PlantNode(Node):
         """Raise ValueError/ModelError naming the parameter, the value and what is allowed."""
         if values['mode'] not in MODES:
             raise ValueError(f'mode must be one of {", ".join(MODES)}; got {values["mode"]!r}')
-        float_list(values['initial_positions'], 'initial_positions', 2)
-        float_list(values['initial_velocities'], 'initial_velocities', 2)
+        q0 = float_list(values['initial_positions'], 'initial_positions', 2)
+        dq0 = float_list(values['initial_velocities'], 'initial_velocities', 2)
+        # the state lives in link coordinates (q2 = theta1 + theta2): it must be finite there
+        # and inside the divergence bound, or the plant would publish inf / stop at once
+        if not math.isfinite(q0[0] + q0[1]):
+            raise ValueError(f'initial_positions overflow as link angles (q2 = theta1 + '
+                             f'theta2); got {q0}')
+        if not max(abs(dq0[0]), abs(dq0[0] + dq0[1])) <= MAX_SPEED:
+            raise ValueError(f'initial_velocities must keep |dq| <= {MAX_SPEED:g} rad/s (link '
+                             f'coordinates); got {dq0}')
         limits = float_list(values['effort_limit'], 'effort_limit', 2)
         if min(limits) <= 0:
             raise ValueError(f'effort_limit must be > 0 N m per joint; got {limits}')

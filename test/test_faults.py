@@ -17,11 +17,15 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import numpy as np
 import pytest
+from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
 from std_srvs.srv import Trigger
 
-from planar_arm_sim.model import joint_to_link
+from planar_arm_sim.controllers.laws import ControlLaw
+from planar_arm_sim.model import ArmModel, joint_to_link
+from planar_arm_sim.plant import stamp_label
+from planar_arm_sim.plant_node import PlantNode
 from planar_arm_sim.presets import load_case
 from planar_arm_sim.ros_common import (
     COMMANDS_TOPIC, DIAGNOSTICS_TOPIC, JOINT_STATES_TOPIC, RECORD_QOS)
@@ -172,6 +176,27 @@ def after_kill(probe: Probe, n_kill: int, t_kill: float, hold_limit: float):
     return seq, i_zero, i_held, to_zero
 
 
+def assert_in_step(states, dt: float = 0.005) -> int:
+    """Lockstep: the effort in sample k + 1 is the law at sample k (not at k - 1: a loop
+    running a step behind), or zero / held where a step timed out. Returns pairs checked."""
+    case = load_case('fig4')
+    law = ControlLaw(case.law, np.reshape(case.kp, (2, 2)), np.reshape(case.kv, (2, 2)),
+                     case.q_desired_link, ArmModel())
+    pairs = [(a, b) for (_, a), (_, b) in zip(states, states[1:])
+             if round((stamp(b) - stamp(a)) / dt) == 1]  # the probe may drop samples
+    in_step = 0
+    for a, b in pairs:
+        u = law(joint_to_link(a.position), joint_to_link(a.velocity))
+        if np.allclose(b.effort, u, rtol=0, atol=1e-9):
+            in_step += 1
+        else:
+            assert tuple(b.effort) in (ZERO, tuple(a.effort)), \
+                f'effort {list(b.effort)} at t = {stamp(b):.3f} s is not the law at the ' \
+                f'previous sample {u.tolist()}'
+    assert in_step > 50, f'only {in_step} of {len(pairs)} consecutive samples in step'
+    return in_step
+
+
 def test_lockstep_controller_killed_restarted_then_plant_restarted(ros, colcon_install,
                                                                    tmp_path):
     probe = Probe(ros)
@@ -204,9 +229,11 @@ def test_lockstep_controller_killed_restarted_then_plant_restarted(ros, colcon_i
 
         # --- restart the controller: control resumes, the arm returns to q_d
         ctrl = Proc(colcon_install, tmp_path, 'controller', '--params-file', fig4(colcon_install))
+        n_restart = probe.mark()
         resume = probe.wait_for('commands after the controller restart', commanded, 60,
                                 [plant, ctrl])
         back = resume + probe.wait_for('back at q_d', near_q_d, 90, [plant, ctrl])
+        in_step = assert_in_step(probe.states[n_restart:])
 
         # --- restart the plant: the controller goes on with the new plant's states
         assert_clean_exit(plant, signal.SIGINT)
@@ -221,6 +248,9 @@ def test_lockstep_controller_killed_restarted_then_plant_restarted(ros, colcon_i
         back_plant = resume_plant + probe.wait_for('new plant at q_d', near_q_d, 90,
                                                    [plant, ctrl])
         settled_sim = stamp(probe.states[-1][1])
+        # the probe may have joined late (the new plant waits for the controller only)
+        probe.wait_for('samples of the new plant', lambda s: len(s) >= 200, 30, [plant, ctrl])
+        in_step_new = assert_in_step(probe.states[n_new:])
         assert_clean_exit(ctrl, signal.SIGTERM)
         assert_clean_exit(plant, signal.SIGINT)
     finally:
@@ -231,9 +261,11 @@ def test_lockstep_controller_killed_restarted_then_plant_restarted(ros, colcon_i
         'lockstep: kill -> zero effort (s)': to_zero,
         'lockstep: controller restart -> commands (s, incl. process start)': resume,
         'lockstep: controller restart -> within 1 deg of q_d (s)': back,
+        'lockstep: samples in step after the restart': in_step,
         'lockstep: plant restart -> commands (s, incl. process start)': resume_plant,
         'lockstep: plant restart -> within 1 deg of q_d (s)': back_plant,
-        'lockstep: new plant settled within 1 deg at sim time (s)': settled_sim})
+        'lockstep: new plant settled within 1 deg at sim time (s)': settled_sim,
+        'lockstep: samples in step on the new plant': in_step_new})
     assert resume < 30 and resume_plant < 30 and back < 60 and back_plant < 60
     print('\n' + '\n'.join(f'{k}: {v:.2f}' for k, v in RECOVERIES.items()))
 
@@ -282,54 +314,99 @@ def test_realtime_controller_killed_holds_then_zero_then_restarted(ros, colcon_i
 
 
 def test_diverging_plant_stops_reports_and_resets(ros, colcon_install, tmp_path):
-    """An exploding state: integration stops, ERROR on /diagnostics and in the log, ~/reset."""
+    """An exploding state: integration stops, ERROR on /diagnostics and in the log, ~/reset.
+
+    Twice: a torque that makes |q'| explode past the bound, and one so large that an RK4
+    stage overflows to inf (math.cos(inf) raised and killed the plant before).
+    """
     probe = Probe(ros)
-    huge = [1e9, 1e9]
     pub = probe.node.create_publisher(Float64MultiArray, COMMANDS_TOPIC, RECORD_QOS)
-    answer = [huge]
-    # a misbehaving controller: answers every state with a huge torque the limit lets through
+    answer: list = [None]
+    # a misbehaving controller: answers every state with a torque the limit lets through
     probe.node.create_subscription(
         JointState, JOINT_STATES_TOPIC,
         lambda _: answer[0] and pub.publish(Float64MultiArray(data=answer[0])), RECORD_QOS)
-    plant = Proc(colcon_install, tmp_path, 'plant', '-p', 'effort_limit:=[1.0e9, 1.0e9]',
+    plant = Proc(colcon_install, tmp_path, 'plant', '-p', 'effort_limit:=[1.0e308, 1.0e308]',
                  '-p', f'lockstep_timeout:={LOCKSTEP_TIMEOUT}',
                  '-p', f'command_timeout:={COMMAND_TIMEOUT}')
+    client = probe.node.create_client(Trigger, '/planar_arm_plant/reset')
+
+    def plant_status(level: int):
+        for d in probe.diags:
+            for s in d.status:
+                if s.name.startswith('planar_arm_plant') and s.level == level:
+                    return s
+        return None
+
+    times = {}
     try:
         probe.wait_for('first state', lambda s: bool(s), 60, [plant])
+        for huge in (1e9, 1e308):
+            probe.diags.clear()
+            answer[0] = [huge, -huge]
+            t0 = time.monotonic()
+            assert ros.spin_until(lambda: plant_status(DiagnosticStatus.ERROR) is not None or
+                                  not plant.alive(), 10), f'no ERROR diagnostic for {huge:g}'
+            assert plant.alive(), f'the plant died on {huge:g} N m:\n{plant.output()[-2000:]}'
+            times[f'divergence ({huge:g} N m) -> ERROR diagnostic (s)'] = time.monotonic() - t0
+            status = plant_status(DiagnosticStatus.ERROR)
+            assert '~/reset' in status.message and 'finite' in status.message
+            n = probe.mark()
+            ros.spin_for(0.5)  # stopped: no step, no timeout step either
+            assert probe.mark() == n, 'a diverged plant must stop publishing'
 
-        def plant_status(level: int):
-            for d in probe.diags:
-                for s in d.status:
-                    if s.name.startswith('planar_arm_plant') and s.level == level:
-                        return s
-            return None
-        t0 = time.monotonic()
-        assert ros.spin_until(lambda: plant_status(DiagnosticStatus.ERROR) is not None, 10)
-        to_error = time.monotonic() - t0
-        status = plant_status(DiagnosticStatus.ERROR)
-        assert '~/reset' in status.message and 'finite' in status.message
-        n = probe.mark()
-        ros.spin_for(0.5)  # stopped: no step, no timeout step either
-        assert probe.mark() == n, 'a diverged plant must stop publishing'
-        assert all(math.isfinite(x) for _, m in probe.states for x in m.position)
-        assert 'integration stopped' in plant.output()
-
-        answer[0] = None  # the bad controller goes away; reset
-        probe.diags.clear()
-        client = probe.node.create_client(Trigger, '/planar_arm_plant/reset')
-        t0 = time.monotonic()
-        res = ros.call(client, Trigger.Request())
-        assert res.success, res.message
-        probe.wait_for('states after the reset', lambda s: len(s) >= 5, 10, [plant])
-        to_reset = time.monotonic() - t0
-        first = probe.states[n][1]
-        assert list(first.position) == [0.0, 0.0] and list(first.velocity) == [0.0, 0.0]
-        assert ros.spin_until(lambda: plant_status(DiagnosticStatus.OK) is not None, 10)
+            answer[0] = None  # the bad controller goes away; reset
+            probe.diags.clear()
+            t0 = time.monotonic()
+            res = ros.call(client, Trigger.Request())
+            assert res.success, res.message
+            probe.wait_for('states after the reset', lambda s: len(s) >= 5, 10, [plant])
+            times[f'reset after {huge:g} N m -> states again (s)'] = time.monotonic() - t0
+            first = probe.states[n][1]
+            assert list(first.position) == [0.0, 0.0] and list(first.velocity) == [0.0, 0.0]
+            assert ros.spin_until(lambda: plant_status(DiagnosticStatus.OK) is not None, 10)
+        assert plant.output().count('integration stopped') == 2
         assert_clean_exit(plant, signal.SIGINT)
     finally:
         if plant.alive():
             plant.proc.kill()
-    RECOVERIES.update({'divergence -> ERROR diagnostic (s)': to_error,
-                       'reset -> states again (s)': to_reset})
-    assert to_error < 5 and to_reset < 5
+    RECOVERIES.update(times)
+    assert all(t < 5 for t in times.values()), times
     print('\n' + '\n'.join(f'{k}: {v:.2f}' for k, v in RECOVERIES.items()))
+
+
+def test_lockstep_drops_a_late_answer_instead_of_running_a_step_behind(ros):
+    """A controller that answers state k after k's lockstep_timeout: the plant has moved on to
+    k + 1 (held/zero effort), so that answer must not be applied to k + 1; from the answer to
+    k + 1 on the loop is in step again. (Found with the restart fault above: before, every
+    command after a restart was applied one step late, and the arm diverged.)"""
+    states: list[JointState] = []
+    node = ros.node('late_controller')
+    node.create_subscription(JointState, JOINT_STATES_TOPIC, states.append, RECORD_QOS)
+    pub = node.create_publisher(Float64MultiArray, COMMANDS_TOPIC, RECORD_QOS)
+    plant = ros.add(PlantNode, parameter_overrides=[
+        Parameter('dt', value=0.005), Parameter('lockstep_timeout', value=0.5),
+        Parameter('command_timeout', value=0.01)])
+
+    def answer(state: JointState, u) -> None:
+        st = state.header.stamp
+        dim = MultiArrayDimension(label=stamp_label(st.sec, st.nanosec), size=2, stride=2)
+        pub.publish(Float64MultiArray(layout=MultiArrayLayout(dim=[dim]), data=u))
+
+    assert ros.spin_until(lambda: len(states) >= 1, timeout=20)
+    answer(states[0], [1.0, 0.5])                       # in time: state 1
+    assert ros.spin_until(lambda: len(states) >= 2, timeout=5)
+    assert list(states[1].effort) == [1.0, 0.5]
+    # no answer to state 1 within lockstep_timeout: state 2, zero effort (command stale)
+    assert ros.spin_until(lambda: len(states) >= 3, timeout=5)
+    assert list(states[2].effort) == [0.0, 0.0] and plant.stats['lockstep_timeouts'] == 1
+    answer(states[1], [7.0, 7.0])                       # late: for state 1, now at state 2
+    answer(states[2], [2.0, -1.0])                      # the answer to state 2
+    assert ros.spin_until(lambda: len(states) >= 4, timeout=0.4)
+    assert list(states[3].effort) == [2.0, -1.0], 'the late answer was applied'
+    assert plant.stats['late_commands'] == 1
+    pub.publish(Float64MultiArray(data=[3.0, 3.0]))     # unlabelled (ros2 topic pub): applied
+    assert ros.spin_until(lambda: len(states) >= 5, timeout=0.4)
+    assert list(states[4].effort) == [3.0, 3.0]
+    ros.spin_for(0.1)
+    assert len(states) == 5 and plant.stats['lockstep_timeouts'] == 1

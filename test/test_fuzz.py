@@ -14,7 +14,7 @@ from collections import Counter
 import math
 import time
 
-from hypothesis import given, HealthCheck, settings, strategies as st
+from hypothesis import example, given, HealthCheck, settings, strategies as st
 import numpy as np
 from rcl_interfaces.srv import SetParameters, SetParametersAtomically
 from rclpy.parameter import Parameter
@@ -24,6 +24,7 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayou
 from planar_arm_sim.controller_node import ControllerNode
 from planar_arm_sim.controllers.laws import ControlLaw, LAW_NAMES
 from planar_arm_sim.model import ArmModel, joint_to_link, PARAMETER_DOC
+from planar_arm_sim.plant import MAX_SPEED, PlantCore
 from planar_arm_sim.plant_node import PlantNode, WARN_PERIOD_S
 from planar_arm_sim.presets import load_case
 from planar_arm_sim.ros_common import COMMANDS_TOPIC, JOINT_STATES_TOPIC, RECORD_QOS
@@ -232,6 +233,8 @@ def expected_state(names, pos, vel):
     theta, dtheta = [pos[i] for i in idx], [vel[i] for i in idx]
     if not all(math.isfinite(x) for x in theta + dtheta):
         return None
+    if not (math.isfinite(theta[0] + theta[1]) and math.isfinite(dtheta[0] + dtheta[1])):
+        return None  # q2 = theta1 + theta2 overflows
     return joint_to_link(theta), joint_to_link(dtheta)
 
 
@@ -256,6 +259,9 @@ def test_fuzz_joint_states_into_the_controller(ros, capfd):
 
     @FUZZ
     @given(batch=st.lists(joint_states(), min_size=1, max_size=5))
+    @example(batch=[(['joint1', 'joint2'], [1e308, 1e308], [0.0, 0.0]),  # q2 overflows
+                    (['joint2', 'joint1'], [0.5, 1e300], [1e300, -1e300]),  # the law does
+                    (['joint1', 'joint2', 'joint1'], [0.0] * 3, [0.0] * 3)])
     def run(batch):
         c0, skipped0 = len(cmds), ctrl.stats['invalid_states']
         nonfinite0 = ctrl.stats['nonfinite_commands']
@@ -265,8 +271,11 @@ def test_fuzz_joint_states_into_the_controller(ros, capfd):
             if state is None:
                 skipped += 1
             else:
-                with np.errstate(all='ignore'):
-                    u = law(*state)
+                try:
+                    with np.errstate(all='ignore'):
+                        u = law(*state)
+                except ValueError:  # math.cos(inf): the node must not crash on it either
+                    u = [NAN]
                 if np.all(np.isfinite(u)):
                     want.append(u)
                 else:
@@ -414,6 +423,11 @@ def controller_state(ctrl):
 
 def plant_state(plant):
     values = plant._values()
+    # any accepted initial state is one the plant can publish (after ~/reset) and step from
+    core = PlantCore(plant.core.model, 0.001, values['initial_positions'],
+                     values['initial_velocities'])
+    assert all(math.isfinite(x) for x in [*core.x, *sum(core.joint_state(), [])]), core.x
+    assert max(abs(core.x[2]), abs(core.x[3])) <= MAX_SPEED
     assert plant.core.effort_limit == tuple(values['effort_limit'])
     assert plant.core.model.to_dict() == {k[6:]: v for k, v in values.items()
                                           if k.startswith('model.')}
@@ -421,12 +435,10 @@ def plant_state(plant):
     return (plant.core.effort_limit, tuple(plant.core.model.to_dict().items()))
 
 
-def fuzz_in_process(node, table: dict, state) -> Counter:
+def fuzz_in_process(node, table: dict, state, examples=()) -> Counter:
     counts = Counter()
     fuzz = ParamFuzz(node, lambda: state(node), counts)
 
-    @FUZZ
-    @given(params=changes(table), atomic=st.booleans())
     def run(params, atomic):
         counts['examples'] += 1
         if atomic:
@@ -437,6 +449,9 @@ def fuzz_in_process(node, table: dict, state) -> Counter:
                 before, s0 = snapshot(node), state(node)
                 fuzz.check([p], node.set_parameters([p])[0], before, s0)
 
+    for params in examples:  # explicit examples: hypothesis tries them first
+        run = example(params=params, atomic=True)(run)
+    run = FUZZ(given(params=changes(table), atomic=st.booleans())(run))
     with np.errstate(all='ignore'):
         run()
     assert counts['examples'] >= EXAMPLES and counts['accepted'] > 0 and counts['refused'] > 0
@@ -495,6 +510,10 @@ def test_fuzz_controller_parameters(ros):
 def test_fuzz_plant_parameters(ros):
     plant = ros.add(PlantNode)
     t0 = time.monotonic()
-    counts = fuzz_in_process(plant, PLANT_PARAMS, plant_state)
+    array = Parameter.Type.DOUBLE_ARRAY
+    counts = fuzz_in_process(plant, PLANT_PARAMS, plant_state, examples=[
+        [Parameter('initial_positions', array, [1e308, 1e308])],  # q2 = theta1 + theta2 = inf
+        [Parameter('initial_velocities', array, [1e5, 0.0])],     # beyond the bound at once
+        [Parameter('effort_limit', array, [1e308, 1e308])]])      # accepted: overflow is caught
     counts['seconds'] = round(time.monotonic() - t0, 1)
     report('plant parameters', counts)
