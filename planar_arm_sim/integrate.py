@@ -18,6 +18,7 @@ State = tuple[float, float, float, float]  # q1, q2, q1', q2' (link coordinates)
 Law = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 DEFAULT_DT = 1e-3
+MAX_RATE = 1e6  # rad/s: beyond this the run is not a simulation any more
 
 
 class SimulationError(RuntimeError):
@@ -74,10 +75,15 @@ def simulate(plant: ArmModel, law: Law, q0: np.ndarray, dq0: np.ndarray,
     x: State = (float(q0[0]), float(q0[1]), float(dq0[0]), float(dq0[1]))
     if not is_finite_state(x):
         raise SimulationError(f'initial state is not finite: {x}')
+    # ControlLaw's float path (no arrays per step); any other callable gets arrays.
+    evaluate = getattr(law, 'evaluate', None)
     for k in range(steps + 1):
         xs[k] = x
-        u = law(xs[k, :2], xs[k, 2:])
-        u1, u2 = float(u[0]), float(u[1])
+        if evaluate is None:
+            u = law(xs[k, :2], xs[k, 2:])
+            u1, u2 = float(u[0]), float(u[1])
+        else:
+            u1, u2 = evaluate(*x)
         if not (math.isfinite(u1) and math.isfinite(u2)):
             raise SimulationError(
                 f'the control law returned a non-finite command {[u1, u2]} at t = {t[k]:.6g} s '
@@ -86,7 +92,9 @@ def simulate(plant: ArmModel, law: Law, q0: np.ndarray, dq0: np.ndarray,
         if k == steps:
             break
         nxt = rk4_step(plant, x, u1, u2, dt)
-        if not is_finite_state(nxt) or max(abs(v) for v in nxt[2:]) > 1e6:
+        # NaN fails every comparison: this also catches a non-finite state.
+        if not (abs(nxt[2]) <= MAX_RATE and abs(nxt[3]) <= MAX_RATE
+                and math.isfinite(nxt[0]) and math.isfinite(nxt[1])):
             raise SimulationError(
                 f'the state stopped being finite (or |dq| > 1e6 rad/s) after t = {t[k]:.6g} s '
                 f'(step {k}); last finite state q = {list(x[:2])} rad, dq = {list(x[2:])} rad/s')
