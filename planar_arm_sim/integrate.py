@@ -91,7 +91,10 @@ def simulate(plant: ArmModel, law: Law, q0: np.ndarray, dq0: np.ndarray,
         us[k] = (u1, u2)
         if k == steps:
             break
-        nxt = rk4_step(plant, x, u1, u2, dt)
+        try:
+            nxt = rk4_step(plant, x, u1, u2, dt)
+        except (ValueError, OverflowError):  # an RK4 stage overflowed: math.cos(inf)
+            nxt = (math.nan,) * 4
         # NaN fails every comparison: this also catches a non-finite state.
         if not (abs(nxt[2]) <= MAX_RATE and abs(nxt[3]) <= MAX_RATE
                 and math.isfinite(nxt[0]) and math.isfinite(nxt[1])):
