@@ -13,7 +13,7 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export AMENT_PREFIX_PATH := $(abspath $(VENV))$(if $(AMENT_PREFIX_PATH),:$(AMENT_PREFIX_PATH))
 export PYTHONDONTWRITEBYTECODE := 1
 
-.PHONY: venv demo test lint reproduce colcon clean
+.PHONY: venv demo test lint reproduce bench colcon clean
 
 venv: $(STAMP)
 
@@ -36,6 +36,11 @@ lint: $(STAMP)
 
 reproduce: $(STAMP)
 	$(BIN)/planar_arm reproduce --out out/reproduce
+
+# Every hot path against its floor (law cost, offline, DDS lockstep and realtime, batch);
+# writes BENCHMARKS.md. Claims its own ROS domain id; about 5 minutes.
+bench: $(STAMP)
+	$(BIN)/planar_arm bench $(if $(QUICK),--quick)
 
 clean:
 	rm -rf $(VENV) build install log out

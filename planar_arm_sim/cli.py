@@ -242,6 +242,16 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     return run_analyze(args)
 
 
+def cmd_bench(args: argparse.Namespace) -> int:
+    from planar_arm_sim.bench import run_bench
+    return run_bench(args)
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from planar_arm_sim.sweep import cli_sweep
+    return cli_sweep(args)
+
+
 def _add_gain_args(p: argparse.ArgumentParser) -> None:
     p.add_argument('--preset', choices=PRESETS, help='load a paper case (config/paper/NAME.yaml)')
     p.add_argument('--law', help=f'one of {", ".join(LAW_NAMES)}')
@@ -298,6 +308,40 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--qd-deg', help="set-point, joint deg (default: the controller's "
                    'q_desired from /parameter_events, else 90,-135)')
     p.set_defaults(func=cmd_analyze)
+
+    p = sub.add_parser('bench', help='every hot path against its floor; writes BENCHMARKS.md')
+    p.add_argument('--quick', action='store_true', help='short runs (< 1 min); writes nothing '
+                   'unless --write')
+    p.add_argument('--json', action='store_true', help='print the figures as JSON')
+    p.add_argument('--write', metavar='FILE.md', help='the Markdown report (default: '
+                   'BENCHMARKS.md, none with --quick)')
+    p.add_argument('--only', help='comma-separated sections: laws,offline,dds,batch')
+    p.add_argument('--logs', help='directory for the output of the node processes')
+    p.set_defaults(func=cmd_bench)
+
+    p = sub.add_parser('sweep', help='a gain grid: validator accepts vs converges (CSV, PNG)')
+    p.add_argument('--law', required=True, help=f'one of {", ".join(LAW_NAMES)}')
+    p.add_argument('--kp-grid', help='diag(Kp) grid: START:STOP:NUM (both entries) or '
+                   'X0:X1:NX,Y0:Y1:NY, e.g. --kp-grid=-30:-1:40')
+    p.add_argument('--kv-grid', help='diag(Kv) grid, same form')
+    p.add_argument('--kp', help="base Kp, 4 numbers row-major (default: the law's paper case)")
+    p.add_argument('--kv', help='base Kv, 4 numbers row-major')
+    p.add_argument('--q0-deg', help='initial joint position, deg (default 0,0)')
+    p.add_argument('--qd-deg', help='desired joint position, deg (default 90,-135)')
+    p.add_argument('--duration', type=float, default=20.0, help='sim s per gain set (20)')
+    p.add_argument('--dt', type=float, default=DEFAULT_DT, help='integration step, s (0.001)')
+    p.add_argument('--tol-deg', type=float, default=0.1, help='converged: |q - q_d| (deg) and '
+                   "|q'| (deg/s) within this at the end (0.1)")
+    p.add_argument('--velocity-bound', type=float, default=1.0,
+                   help="|q'| bound for k_c of eq. (94), rad/s (1.0)")
+    p.add_argument('--workers', type=int, default=1, help='local processes (1)')
+    p.add_argument('--scheduler', metavar='ADDRESS', help='a dask.distributed scheduler, e.g. '
+                   'tcp://127.0.0.1:8786 (optional extra)')
+    p.add_argument('--out', default='out/sweep', help='output directory (out/sweep)')
+    p.add_argument('--no-plot', action='store_true', help='CSV only')
+    p.add_argument('--no-progress', action='store_true', help='no progress bar on stderr')
+    p.add_argument('--json', action='store_true', help='print the summary as JSON')
+    p.set_defaults(func=cmd_sweep)
     return parser
 
 

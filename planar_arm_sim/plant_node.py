@@ -33,6 +33,7 @@ from planar_arm_sim.ros_common import (
     CLOCK_QOS, CLOCK_TOPIC, COMMAND_QOS, COMMANDS_TOPIC, current_values, declare_model_parameters,
     describe, DIAGNOSTICS_TOPIC, JOINT_STATES_TOPIC, MODEL_PREFIX, model_from, run,
     STATE_QOS, StartupError, steady_clock)
+from planar_arm_sim.timing import LoopTiming
 
 NODE_NAME = 'planar_arm_plant'
 MODES = ('lockstep', 'realtime')
@@ -96,6 +97,7 @@ class PlantNode(Node):
         self._sent_at = 0.0
         self._peers_since: float | None = None
         self._last_tick: float | None = None
+        self.timing = LoopTiming(self.core.dt)  # wall-clock loop timing, on /diagnostics
         clock = steady_clock()
         self.create_timer(1.0, self._publish_diagnostics, clock=clock)
         if self.mode == 'lockstep':
@@ -224,6 +226,7 @@ class PlantNode(Node):
         msg.effort = list(self.core.applied)
         self._awaiting = True
         self._sent_at = time.monotonic()
+        self.timing.published(self._sent_at)
         self._state_pub.publish(msg)
 
     def _lockstep_watchdog(self) -> None:
@@ -260,9 +263,12 @@ class PlantNode(Node):
             return
         if now - self._last_tick > 1.5 * self.core.dt:
             self.stats['overruns'] += 1
+        self.timing.add('period', now - self._last_tick)
         self._last_tick = now
         u = self._fresh_command(now)
-        if u is None:
+        if u is not None:
+            self.timing.add('command_age', now - self._last_cmd[1])
+        else:
             if self._last_cmd is not None:
                 self.stats['stale_commands'] += 1
                 self.get_logger().warning('command older than command_timeout: zero effort',
@@ -295,7 +301,8 @@ class PlantNode(Node):
         else:
             status.level, status.message = DiagnosticStatus.OK, f'{self.mode}, running'
         values = {'mode': self.mode, 'dt': self.core.dt,
-                  'sim_time': self.core.sim_time_ns * 1e-9, **self.stats}
+                  'sim_time': self.core.sim_time_ns * 1e-9, **self.stats,
+                  **self.timing.summary()}
         status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = self.get_clock().now().to_msg()

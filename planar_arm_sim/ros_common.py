@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import sys
 from typing import Callable, Sequence
 
@@ -91,6 +92,9 @@ def run(node_factory: Callable[[], Node], args: Sequence[str] | None = None) -> 
     code = 0
     try:
         node = node_factory()
+        # Everything allocated so far (rclpy, numpy, scipy: ~10^5 objects) is permanent: keep
+        # the cyclic GC from re-scanning it, which stalled the 1 kHz loop for up to ~20 ms.
+        gc.freeze()
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

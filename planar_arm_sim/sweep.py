@@ -1,0 +1,341 @@
+"""``planar_arm sweep``: a grid of gains through the validator and the batch simulator.
+
+For each gain set the map says whether the validator accepts it (the paper's sufficient
+conditions, SPEC §3) and whether the closed loop actually converges to q_d (a simulation), so
+it shows how conservative each condition is. The grid spans the two diagonal entries of Kp
+(``--kp-grid``) or of Kv (``--kv-grid``); the other entries stay at the base gains. Output: a
+CSV (one row per gain set) and a PNG heat map. ``--workers N`` runs the grid's chunks in N local
+processes; ``--scheduler ADDRESS`` on a dask.distributed cluster (the optional ``dask`` extra).
+"""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import dataclass
+import json
+import math
+from pathlib import Path
+import sys
+import time
+from typing import Any, Callable, Iterable
+
+import numpy as np
+
+from planar_arm_sim.batch import GainBatch, simulate_batch
+from planar_arm_sim.controllers.conditions import parse_matrix, parse_vector, validate
+from planar_arm_sim.controllers.laws import LAW_NAMES
+from planar_arm_sim.model import ArmModel, joint_to_link
+from planar_arm_sim.presets import load_case
+
+# The paper's case for each law (SPEC §4): the base gains when none are given.
+BASE_CASE = {'pd_gravity': 'fig2', 'pd_desired_gravity': 'fig4', 'computed_torque': 'fig6',
+             'augmented_pd': 'fig7'}
+CHUNK = 4096  # gain sets per task: one batch block
+# Outcome of a simulation: at q_d (within tolerance) by the end; still closing in on it (the
+# error at the end below half the error at mid-run: slow, not stuck); neither (another
+# equilibrium, a cycle, divergence).
+CONVERGED, APPROACHING, NOT_CONVERGING = 2, 1, 0
+CATEGORIES = (  # (accepted, outcome) -> label, colour
+    ((True, CONVERGED), 'accepted, converges', '#2ca02c'),
+    ((True, APPROACHING), 'accepted, still approaching q_d', '#98df8a'),
+    ((False, CONVERGED), 'refused, converges (conservative)', '#f2c14e'),
+    ((False, APPROACHING), 'refused, still approaching q_d', '#fbe3a6'),
+    ((False, NOT_CONVERGING), 'refused, does not converge', '#9e9e9e'),
+    ((True, NOT_CONVERGING), 'accepted, does NOT converge', '#d62728'),
+)
+
+
+def parse_grid(text: str, label: str) -> tuple[np.ndarray, np.ndarray]:
+    """'A:B:N' (both axes) or 'A:B:N,C:D:M' (x then y) -> the axes' values."""
+    parts = [p.strip() for p in str(text).split(',')]
+    if len(parts) == 1:
+        parts = parts * 2
+    if len(parts) != 2:
+        raise ValueError(f'{label}: expected START:STOP:NUM or X0:X1:NX,Y0:Y1:NY; got {text!r}')
+    axes = []
+    for part in parts:
+        fields = part.split(':')
+        try:
+            if len(fields) != 3:
+                raise ValueError
+            start, stop, num = float(fields[0]), float(fields[1]), int(fields[2])
+        except ValueError:
+            raise ValueError(f'{label}: {part!r} is not START:STOP:NUM (two numbers and a '
+                             'count)') from None
+        if not (math.isfinite(start) and math.isfinite(stop)) or not 1 <= num <= 1000:
+            raise ValueError(f'{label}: {part!r} needs finite bounds and 1 <= NUM <= 1000')
+        axes.append(np.linspace(start, stop, num))
+    return axes[0], axes[1]
+
+
+@dataclass
+class SweepResult:
+    law: str
+    axis: str  # 'kp' or 'kv': whose diagonal the grid spans
+    xs: np.ndarray  # entry (1, 1)
+    ys: np.ndarray  # entry (2, 2)
+    kp: np.ndarray  # (N, 2, 2), N = len(ys) * len(xs), x fastest
+    kv: np.ndarray
+    accepted: np.ndarray
+    outcome: np.ndarray  # CONVERGED, APPROACHING or NOT_CONVERGING per gain set
+    diverged: np.ndarray
+    final_error_deg: np.ndarray
+    settle_time_s: np.ndarray
+    reasons: list[str]
+    duration: float
+    dt: float
+    tol_deg: float
+    wall_s: float
+
+    @property
+    def converged(self) -> np.ndarray:
+        return self.outcome == CONVERGED
+
+    def counts(self) -> dict[str, int]:
+        return {label: int(np.sum((self.accepted == a) & (self.outcome == o)))
+                for (a, o), label, _ in CATEGORIES}
+
+    def summary(self) -> dict[str, Any]:
+        conv = int(self.converged.sum())
+        refused_conv = int(np.sum(~self.accepted & self.converged))
+        return {'law': self.law, 'axis': self.axis, 'points': len(self.accepted),
+                'accepted': int(self.accepted.sum()), 'converged': conv,
+                'approaching': int(np.sum(self.outcome == APPROACHING)),
+                'diverged': int(self.diverged.sum()), 'counts': self.counts(),
+                'refused_share_of_converging': refused_conv / conv if conv else None,
+                'duration_s': self.duration, 'dt': self.dt, 'tol_deg': self.tol_deg,
+                'wall_s': self.wall_s}
+
+
+class ProgressBar:
+    """A progress bar on stderr: redrawn in place on a terminal, a line per 10 % otherwise."""
+
+    def __init__(self, label: str, stream=None, enabled: bool = True) -> None:
+        self.label, self.stream, self.enabled = label, stream or sys.stderr, enabled
+        self.start = time.monotonic()
+        self.tty = hasattr(self.stream, 'isatty') and self.stream.isatty()
+        self._last_decile = -1
+
+    def __call__(self, done: float, total: float) -> None:
+        if not self.enabled or total <= 0:
+            return
+        frac = min(1.0, done / total)
+        elapsed = time.monotonic() - self.start
+        eta = elapsed / frac - elapsed if frac > 0 else float('nan')
+        text = f'{self.label} {100 * frac:5.1f}% {elapsed:6.1f} s, eta {eta:5.1f} s'
+        if self.tty:
+            bar = '#' * int(30 * frac)
+            self.stream.write(f'\r[{bar:<30}] {text}')
+            if frac >= 1.0:
+                self.stream.write('\n')
+        else:
+            decile = int(10 * frac)
+            if decile == self._last_decile:
+                return
+            self._last_decile = decile
+            self.stream.write(text + '\n')
+        self.stream.flush()
+
+
+def run_chunk(task: dict[str, Any]) -> dict[str, Any]:
+    """One chunk of the grid through the batch simulator (what workers run; picklable I/O)."""
+    model = ArmModel(**task['model'])
+    gains = GainBatch.build(task['law'], task['kp'], task['kv'], task['q_desired'], model)
+    mid = int(round(task['duration'] / task['dt'])) // 2
+    res = simulate_batch(model, gains, task['q0'], task['dq0'], task['duration'], task['dt'],
+                         progress=task.get('progress'), checkpoints=[mid])
+    err = np.degrees(np.abs(res.q - gains.q_desired).max(axis=1))
+    mid_err = np.degrees(np.abs(res.q_at(mid) - gains.q_desired).max(axis=1))
+    speed = np.degrees(np.abs(res.dq).max(axis=1))
+    return {'start': task['start'], 'final_error_deg': err, 'mid_error_deg': mid_err,
+            'final_speed_deg_s': speed, 'diverged': res.diverged | ~res.valid,
+            'settle_time_s': res.settle_time}
+
+
+def _tasks(law: str, kp: np.ndarray, kv: np.ndarray, q_d: np.ndarray, q0: np.ndarray,
+           dq0: np.ndarray, duration: float, dt: float, model: ArmModel,
+           chunk: int) -> list[dict[str, Any]]:
+    return [{'start': i, 'law': law, 'kp': kp[i:i + chunk], 'kv': kv[i:i + chunk],
+             'q_desired': q_d, 'q0': q0, 'dq0': dq0, 'duration': duration, 'dt': dt,
+             'model': model.to_dict()} for i in range(0, len(kp), chunk)]
+
+
+def _map_local(tasks: list[dict[str, Any]], workers: int,
+               progress: Callable[[float, float], None]) -> Iterable[dict[str, Any]]:
+    if workers <= 1:
+        steps_done = 0
+        for task in tasks:
+            n = len(task['kp'])
+            base = steps_done
+
+            def tick(done: int, total: int, base: int = base, n: int = n) -> None:
+                progress(base + n * done / max(total, 1), sum(len(t['kp']) for t in tasks))
+            yield run_chunk({**task, 'progress': tick})
+            steps_done += n
+        return
+    import multiprocessing
+    # spawn: a clean interpreter per worker, whatever threads this process holds.
+    with multiprocessing.get_context('spawn').Pool(workers) as pool:
+        done = 0
+        total = sum(len(t['kp']) for t in tasks)
+        for out in pool.imap_unordered(run_chunk, tasks):
+            done += len(out['final_error_deg'])
+            progress(done, total)
+            yield out
+
+
+def _map_dask(tasks: list[dict[str, Any]], address: str,
+              progress: Callable[[float, float], None]) -> Iterable[dict[str, Any]]:
+    try:
+        from distributed import as_completed, Client
+    except ImportError:
+        raise ValueError('--scheduler needs dask.distributed: pip install "dask[distributed]" '
+                         '(the optional extra)') from None
+    with Client(address, timeout='30s') as client:
+        futures = client.map(run_chunk, tasks, pure=False)
+        done = 0
+        total = sum(len(t['kp']) for t in tasks)
+        for fut in as_completed(futures):
+            out = fut.result()
+            done += len(out['final_error_deg'])
+            progress(done, total)
+            yield out
+
+
+def run_sweep(law: str, kp_base: np.ndarray, kv_base: np.ndarray, axis: str, xs: np.ndarray,
+              ys: np.ndarray, q0_link: np.ndarray, qd_link: np.ndarray, duration: float,
+              dt: float = 1e-3, model: ArmModel | None = None, velocity_bound: float = 1.0,
+              tol_deg: float = 0.1, workers: int = 1, scheduler: str | None = None,
+              chunk: int = CHUNK, progress: Callable[[float, float], None] | None = None
+              ) -> SweepResult:
+    """Every (x, y) of the grid: Kp (or Kv) = base with diag(x, y); accepted? converges?"""
+    if axis not in ('kp', 'kv'):
+        raise ValueError(f'axis must be kp or kv; got {axis!r}')
+    model = model or ArmModel()
+    t0 = time.monotonic()
+    gx, gy = np.meshgrid(xs, ys)  # rows: y, columns: x
+    n = gx.size
+    kp = np.broadcast_to(kp_base, (n, 2, 2)).copy()
+    kv = np.broadcast_to(kv_base, (n, 2, 2)).copy()
+    grid = kp if axis == 'kp' else kv
+    grid[:, 0, 0], grid[:, 1, 1] = gx.ravel(), gy.ravel()
+    results = [validate(law, kp[i], kv[i], model, velocity_bound) for i in range(n)]
+    accepted = np.array([r.accepted for r in results])
+    reasons = ['' if r.accepted else '; '.join(f'eq. {c.equation}' for c in r.failed())
+               for r in results]
+    tasks = _tasks(law, kp, kv, qd_link, q0_link, np.zeros(2), duration, dt, model, chunk)
+    err = np.full(n, np.nan)
+    mid_err = np.full(n, np.nan)
+    speed = np.full(n, np.nan)
+    diverged = np.zeros(n, dtype=bool)
+    settle = np.full(n, np.nan)
+    progress = progress or (lambda done, total: None)
+    stream = (_map_dask(tasks, scheduler, progress) if scheduler
+              else _map_local(tasks, workers, progress))
+    for out in stream:
+        s = slice(out['start'], out['start'] + len(out['final_error_deg']))
+        err[s], speed[s] = out['final_error_deg'], out['final_speed_deg_s']
+        mid_err[s] = out['mid_error_deg']
+        diverged[s], settle[s] = out['diverged'], out['settle_time_s']
+    outcome = np.full(n, NOT_CONVERGING)
+    outcome[~diverged & (err < 0.5 * mid_err)] = APPROACHING
+    outcome[~diverged & (err <= tol_deg) & (speed <= tol_deg)] = CONVERGED
+    return SweepResult(law, axis, np.asarray(xs, dtype=float), np.asarray(ys, dtype=float),
+                       kp, kv, accepted, outcome, diverged, err, settle, reasons, duration,
+                       dt, tol_deg, time.monotonic() - t0)
+
+
+def write_csv(path: Path, r: SweepResult) -> None:
+    header = ['kp11', 'kp12', 'kp21', 'kp22', 'kv11', 'kv12', 'kv21', 'kv22', 'accepted',
+              'converged', 'approaching', 'diverged', 'final_error_deg', 'settle_time_s',
+              'refused_by']
+    with open(path, 'w', encoding='utf-8') as f:
+        f.write(','.join(header) + '\n')
+        for i in range(len(r.accepted)):
+            nums = [*r.kp[i].ravel(), *r.kv[i].ravel()]
+            f.write(','.join(f'{x:.12g}' for x in nums) + f',{int(r.accepted[i])},'
+                    f'{int(r.outcome[i] == CONVERGED)},{int(r.outcome[i] == APPROACHING)},'
+                    f'{int(r.diverged[i])},{r.final_error_deg[i]:.6g},'
+                    f'{r.settle_time_s[i]:.6g},{r.reasons[i]}\n')
+
+
+def draw_map(path: Path, r: SweepResult) -> None:
+    from matplotlib.colors import ListedColormap
+    from matplotlib.figure import Figure  # no pyplot: no global backend state
+    from matplotlib.patches import Patch
+    code = np.zeros(len(r.accepted), dtype=int)
+    for k, ((a, o), _, _) in enumerate(CATEGORIES):
+        code[(r.accepted == a) & (r.outcome == o)] = k
+    img = code.reshape(len(r.ys), len(r.xs))
+    fig = Figure(figsize=(7.5, 6.0), layout='constrained')
+    ax = fig.add_subplot()
+    dx = (r.xs[1] - r.xs[0]) / 2 if len(r.xs) > 1 else 0.5
+    dy = (r.ys[1] - r.ys[0]) / 2 if len(r.ys) > 1 else 0.5
+    extent = [r.xs[0] - dx, r.xs[-1] + dx, r.ys[0] - dy, r.ys[-1] + dy]
+    ax.imshow(img, origin='lower', extent=extent, aspect='auto', interpolation='nearest',
+              cmap=ListedColormap([c for _, _, c in CATEGORIES]), vmin=-0.5,
+              vmax=len(CATEGORIES) - 0.5)
+    name = 'Kp' if r.axis == 'kp' else 'Kv'
+    ax.set_xlabel(f'{name}[1,1]')
+    ax.set_ylabel(f'{name}[2,2]')
+    other = r.kv[0] if r.axis == 'kp' else r.kp[0]
+    fixed = (f'{name}[1,2] = {(r.kp if r.axis == "kp" else r.kv)[0, 0, 1]:g}, '
+             f'{"Kv" if r.axis == "kp" else "Kp"} = {np.round(other, 4).tolist()}')
+    ax.set_title(f'{r.law}: validator vs simulation ({r.duration:g} s, dt {r.dt:g} s, '
+                 f'|q - q_d| <= {r.tol_deg:g} deg)\n{fixed}', fontsize=9)
+    counts = r.counts()
+    fig.legend(handles=[Patch(color=c, label=f'{label}: {counts[label]}')
+                        for _, label, c in CATEGORIES], loc='outside lower center', ncols=3,
+               fontsize=7)
+    fig.savefig(path, dpi=110)
+
+
+def cli_sweep(args: argparse.Namespace) -> int:
+    law = args.law
+    if law not in LAW_NAMES:
+        raise ValueError(f'unknown law {law!r}; allowed: {", ".join(LAW_NAMES)}')
+    if (args.kp_grid is None) == (args.kv_grid is None):
+        raise ValueError('give exactly one of --kp-grid or --kv-grid (the map has two axes)')
+    axis = 'kp' if args.kp_grid is not None else 'kv'
+    xs, ys = parse_grid(args.kp_grid if axis == 'kp' else args.kv_grid, f'--{axis}-grid')
+    case = load_case(BASE_CASE[law])
+    kp = parse_matrix(args.kp if args.kp is not None else list(case.kp), 'kp')
+    kv = parse_matrix(args.kv if args.kv is not None else list(case.kv), 'kv')
+    q0 = joint_to_link(np.radians(parse_vector(args.q0_deg, '--q0-deg'))) \
+        if args.q0_deg is not None else case.q0_link
+    qd = joint_to_link(np.radians(parse_vector(args.qd_deg, '--qd-deg'))) \
+        if args.qd_deg is not None else case.q_desired_link
+    for label, v, lo, hi in (('--duration', args.duration, 0.0, 3600.0),
+                             ('--dt', args.dt, 1e-6, 0.1), ('--tol-deg', args.tol_deg, 0.0, 90.0)):
+        if not (math.isfinite(v) and lo < v <= hi):
+            raise ValueError(f'{label} must be in ({lo:g}, {hi:g}]; got {v}')
+    if args.workers < 1:
+        raise ValueError(f'--workers must be >= 1; got {args.workers}')
+    n = len(xs) * len(ys)
+    steps = int(round(args.duration / args.dt))
+    # a bar when the sweep is long (> ~2 s at ~250 ns per loop-step), unless told otherwise
+    bar = ProgressBar(f'sweep {law} ({n} gain sets)',
+                      enabled=not args.no_progress and n * steps * 2.5e-7 > 2.0)
+    r = run_sweep(law, kp, kv, axis, xs, ys, q0, qd, args.duration, args.dt,
+                  velocity_bound=args.velocity_bound, tol_deg=args.tol_deg,
+                  workers=args.workers, scheduler=args.scheduler, progress=bar)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    csv_path, png_path = out / f'sweep_{law}_{axis}.csv', out / f'sweep_{law}_{axis}.png'
+    write_csv(csv_path, r)
+    if not args.no_plot:
+        draw_map(png_path, r)
+    summary = {**r.summary(), 'csv': str(csv_path),
+               'png': None if args.no_plot else str(png_path)}
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        print(f'{law}: {n} gain sets ({axis} diagonal), {r.duration:g} s each, {r.wall_s:.1f} s '
+              'wall')
+        for label, count in r.counts().items():
+            print(f'  {label}: {count}')
+        share = summary['refused_share_of_converging']
+        if share is not None:
+            print(f'  the validator refuses {100 * share:.1f} % of the gain sets that converge')
+        print(f'  wrote {csv_path}' + ('' if args.no_plot else f' and {png_path}'))
+    return 0

@@ -1,0 +1,107 @@
+"""Smoke test of `planar_arm bench --quick --json`: every figure is there and finite.
+
+No timing assertions (the machine is shared): only that each measurement ran and produced a
+number, the goals table covers every goal of the issue, and the Markdown report is written.
+"""
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from planar_arm_sim.controllers.laws import LAW_NAMES
+
+BIN = Path(sys.executable).parent
+
+
+def finite(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
+@pytest.fixture(scope='module')
+def bench(tmp_path_factory, ros_env):
+    tmp = tmp_path_factory.mktemp('bench')
+    report = tmp / 'BENCH.md'
+    proc = subprocess.run([str(BIN / 'planar_arm'), 'bench', '--quick', '--json', '--write',
+                           str(report), '--logs', str(tmp / 'logs')], env=ros_env,
+                          capture_output=True, text=True, timeout=240)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return json.loads(proc.stdout), report.read_text(encoding='utf-8'), proc.stderr
+
+
+def test_law_cost_figures(bench):
+    r = bench[0]['laws']
+    for key in ('baseline_solve_us', 'forward_dynamics_us', 'accel_closed_form_us'):
+        assert finite(r[key]) and r[key] > 0, key
+    assert set(r['laws']) == set(LAW_NAMES)
+    for name, v in r['laws'].items():
+        for key in ('call_us', 'evaluate_us', 'matrix_form_us'):
+            assert finite(v[key]) and v[key] > 0, (name, key)
+    assert sorted(r['ranking_call']) == sorted(LAW_NAMES)
+    assert isinstance(r['paper_claim']['textbook_form_confirms'], bool)
+
+
+def test_offline_figures(bench):
+    r = bench[0]['offline']
+    assert finite(r['sim_s_per_wall_s']) and r['sim_s_per_wall_s'] > 0
+    acc = r['accuracy_zoh']
+    # RK4 at 1 ms meets the accuracy it is compared at (a correctness check, not a timing)
+    assert finite(acc['simulate']['error_rad']) and acc['simulate']['error_rad'] <= 1e-6
+    for method in ('DOP853', 'RK45'):
+        v = acc[f'solve_ivp_{method}']
+        assert v is not None, f'solve_ivp {method} never reached 1e-6 rad'
+        assert v['error_rad'] <= 1e-6
+        assert finite(v['wall_s']) and finite(v['times_slower_than_simulate'])
+    cont = r['continuous_solve_ivp']
+    assert finite(cont['zoh_effect_rad']) and all(finite(cont[m]['wall_s'])
+                                                  for m in ('DOP853', 'RK45'))
+
+
+def test_dds_figures(bench):
+    r = bench[0]['dds']
+    assert 1 <= r['domain_id'] <= 101
+    for key in ('steps_per_s', 'step_time_p50_ms', 'step_time_p99_ms',
+                'plant_cpu_ms_per_step', 'controller_cpu_ms_per_step'):
+        assert finite(r['lockstep'][key]) and r['lockstep'][key] > 0, key
+    for floor in ('ping_pong', 'ping_pong_clock'):
+        for key in ('round_trips_per_s', 'p50_ms', 'p99_ms', 'ping_cpu_ms_per_round_trip'):
+            assert finite(r[floor][key]) and r[floor][key] > 0, (floor, key)
+    assert finite(r['floor_over_lockstep']) and finite(r['clock_floor_over_lockstep'])
+    assert r['lockstep']['step_time_p50_ms'] <= r['lockstep']['step_time_p99_ms']
+    rt = r['realtime']
+    for key in ('tick_rate_hz', 'tick_jitter_p50_ms', 'tick_jitter_p99_ms',
+                'tick_jitter_max_ms', 'command_age_p50_ms', 'command_age_p99_ms',
+                'plant_cpu_ms_per_step', 'controller_cpu_ms_per_step'):
+        assert finite(rt[key]), key
+    assert rt['tick_samples'] > 0 and rt['steps'] > 0
+
+
+def test_batch_figures(bench):
+    r = bench[0]['batch']
+    assert set(r['runs']) == {'1', '100', '10000'}
+    for n, v in r['runs'].items():
+        assert finite(v['trajectory_s_per_wall_s']) and v['trajectory_s_per_wall_s'] > 0, n
+        assert finite(v['ns_per_loop_step'])
+    assert finite(r['scalar_simulate_trajectory_s_per_wall_s'])
+    shares = r['profile_n10000']
+    assert sum(shares.values()) == pytest.approx(1.0, abs=1e-6)
+    assert shares['trigonometry (half-angle tan)'] > 0
+
+
+def test_goals_and_report(bench):
+    r, report, _ = bench
+    goals = r['goals']
+    assert len(goals) == 8  # the issue's goals: law, offline x2, lockstep x2, realtime x2, batch
+    for g in goals:
+        assert finite(g['value']), g
+        assert isinstance(g['met'], bool), g
+    for heading in ('## Goals', '## 1. Law cost', '## 2. Offline simulation',
+                    '## 3. Lockstep over DDS', '## 4. Realtime mode at 1 kHz', '## 5. Batch'):
+        assert heading in report
+    assert r['date'][:4] in report and r['machine']['cpu'] in report
+    missed = [g for g in goals if not g['met']]
+    if missed:  # every missed goal gets a measured note
+        assert '## What bounds the missed goals' in report and r['notes']
