@@ -80,8 +80,8 @@ class Monitor:
                                                        self._on_state, RECORD_QOS)
         self.node.create_subscription(Float64MultiArray, COMMANDS_TOPIC, self._on_command,
                                       RECORD_QOS)
-        from rclpy.executors import SingleThreadedExecutor
-        self.executor = SingleThreadedExecutor(context=self.context)
+        from planar_arm_sim.ros_common import make_executor
+        self.executor = make_executor(self.context)
         self.executor.add_node(self.node)
 
     def _on_state(self, msg) -> None:

@@ -35,7 +35,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
 from rosbags.typesys import get_types_from_msg, get_typestore, Stores, TypesysError
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -43,7 +43,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 
 from planar_arm_sim.ros_common import (
-    CLOCK_TOPIC, COMMANDS_TOPIC, JOINT_STATES_TOPIC, RECORD_QOS, steady_clock)
+    CLOCK_TOPIC, COMMANDS_TOPIC, JOINT_STATES_TOPIC, make_executor, RECORD_QOS, steady_clock)
 
 NODE_NAME = 'planar_arm_recorder'
 PARAMETER_EVENTS_TOPIC = '/parameter_events'
@@ -244,7 +244,7 @@ class _Stop:
         self.count += 1
 
 
-def _spin(executor: SingleThreadedExecutor, node: RecorderNode, stop: _Stop) -> None:
+def _spin(executor: Executor, node: RecorderNode, stop: _Stop) -> None:
     while stop.signal is None:
         executor.spin_once(timeout_sec=0.1)
     # DDS may still hold messages published before the signal: write them too.
@@ -296,7 +296,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         node = RecorderNode(writer, topics)
         if args.use_sim_time:
             node.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, True)])
-        executor = SingleThreadedExecutor()
+        executor = make_executor(node.context)
         executor.add_node(node)
         clock = 'sim time (/clock)' if node.get_parameter('use_sim_time').value else 'system time'
         print(f'recorder: recording {" ".join(topics)} to {path} ({args.storage}), receive '

@@ -3,14 +3,16 @@
 from __future__ import annotations
 
 import gc
+import os
 import sys
 from typing import Callable, Sequence
 
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
 import rclpy
 from rclpy.clock import Clock, ClockType
+from rclpy.context import Context
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -22,14 +24,16 @@ COMMANDS_TOPIC = '/effort_controller/commands'
 CLOCK_TOPIC = '/clock'
 DIAGNOSTICS_TOPIC = '/diagnostics'
 
-# Reliable + volatile (what `ros2 bag record` and ros2_control expect by default), keep-last 100
-# so a slower reader (a recorder, a monitor) does not lose states at 1 kHz.
-STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+# Reliable + volatile (what `ros2 bag record` and ros2_control expect by default). A reliable
+# keep-last writer drops what a slow reader has not acknowledged once its history is full: keep
+# 5000 samples (5 s at 1 kHz, ~1 MB) so a Python recorder or monitor that lags the ~2 kHz
+# lockstep loop still gets every state.
+STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
                        reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE)
 COMMAND_QOS = STATE_QOS
 # Readers that must see every sample (the demo's monitor, the recorder).
-RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)
 CLOCK_QOS = STATE_QOS  # reliable publisher: matches rclpy's best-effort /clock reader too
@@ -85,6 +89,27 @@ def default_use_sim_time(node: Node, value: bool) -> None:
         node.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, value)])
 
 
+EXECUTORS = ('events', 'single')
+
+
+def make_executor(context: Context) -> Executor:
+    """The executor the processes spin with: ``PLANAR_ARM_EXECUTOR`` = events (default) | single.
+
+    rclpy's EventsExecutor (experimental in Jazzy) halves the CPU per message against the
+    SingleThreadedExecutor, which rebuilds its wait set for every callback: measured 1800-2050
+    vs 690-940 lockstep steps/s for the two-process demo on this 2-core machine. Driven by
+    ``spin_once(timeout)`` it idles at ~1 % CPU. ``single`` is the conservative fallback.
+    """
+    choice = os.environ.get('PLANAR_ARM_EXECUTOR', 'events')
+    if choice not in EXECUTORS:
+        raise StartupError(f'PLANAR_ARM_EXECUTOR must be one of {", ".join(EXECUTORS)}; '
+                           f'got {choice!r}')
+    if choice == 'events':
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor(context=context)
+    return SingleThreadedExecutor(context=context)
+
+
 def run(node_factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
     """rclpy.init, spin, exit 0 on SIGINT/SIGTERM with no traceback; StartupError -> 1."""
     rclpy.init(args=args)
@@ -95,7 +120,12 @@ def run(node_factory: Callable[[], Node], args: Sequence[str] | None = None) -> 
         # Everything allocated so far (rclpy, numpy, scipy: ~10^5 objects) is permanent: keep
         # the cyclic GC from re-scanning it, which stalled the 1 kHz loop for up to ~20 ms.
         gc.freeze()
-        rclpy.spin(node)
+        executor = make_executor(node.context)
+        executor.add_node(node)
+        # spin_once in a loop, never spin(): EventsExecutor.spin() busy-spins a core and does
+        # not return on SIGTERM; this loop ends when the signal handler shuts the context down.
+        while node.context.ok():
+            executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (StartupError, ModelError, ParameterException) as err:

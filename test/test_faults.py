@@ -114,6 +114,17 @@ class Probe:
     def mark(self) -> int:
         return len(self.states)
 
+    def drain(self, quiet: float = 0.5, timeout: float = 30.0) -> None:
+        """Spin until no state has come for ``quiet`` s: the lockstep loop can outrun this
+        probe, which then still has a backlog of a stopped plant's states queued."""
+        last = [len(self.states), time.monotonic()]
+
+        def settled() -> bool:
+            if len(self.states) != last[0]:
+                last[:] = [len(self.states), time.monotonic()]
+            return time.monotonic() - last[1] >= quiet
+        assert self.ros.spin_until(settled, timeout=timeout), 'the probe never caught up'
+
     def matched(self, proc: 'Proc') -> None:
         """Wait until this probe is matched to the plant's /joint_states publisher, so that it
         sees a lockstep run from its first step (the plant waits only for a controller)."""
@@ -237,14 +248,22 @@ def test_lockstep_controller_killed_restarted_then_plant_restarted(ros, colcon_i
 
         # --- restart the plant: the controller goes on with the new plant's states
         assert_clean_exit(plant, signal.SIGINT)
-        ros.spin_for(0.5)  # drain what the old plant sent
+        probe.drain()  # everything the old plant sent
         n_new, old_end = probe.mark(), stamp(probe.states[-1][1])
+        n_diag = len(probe.diags)
         plant = Proc(colcon_install, tmp_path, 'plant', *plant_args(colcon_install, 'lockstep'))
         resume_plant = probe.wait_for('commands on the new plant', commanded, 60,
                                       [plant, ctrl])
-        # a new run: sim time starts again (the probe may miss its first samples: the new
-        # plant waits for the controller only)
-        assert stamp(probe.states[n_new][1]) < old_end
+        # a new run: sim time starts again. The probe may join the new plant's /joint_states
+        # late (the plant waits for the controller only, and lockstep runs ~2 kHz), so read
+        # the new plant's first /diagnostics report (1 s after it starts) instead.
+
+        def new_plant_sim_times() -> list[float]:
+            return [float({kv.key: kv.value for kv in s.values}['sim_time'])
+                    for d in probe.diags[n_diag:] for s in d.status
+                    if s.name == 'planar_arm_plant: simulation']
+        assert ros.spin_until(lambda: bool(new_plant_sim_times()), timeout=30)
+        assert new_plant_sim_times()[0] < old_end
         back_plant = resume_plant + probe.wait_for('new plant at q_d', near_q_d, 90,
                                                    [plant, ctrl])
         settled_sim = stamp(probe.states[-1][1])
