@@ -410,17 +410,18 @@ def _ros_pingpong(role: str, seconds: float, warmup: float, clock: bool = False)
     time (rclpy's TimeSource takes every /clock), as the plant and controller do.
     """
     import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import ExternalShutdownException
     from rclpy.parameter import Parameter
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
-    from planar_arm_sim.ros_common import CLOCK_QOS, CLOCK_TOPIC, COMMAND_QOS, STATE_QOS
+    from planar_arm_sim.ros_common import (
+        CLOCK_QOS, CLOCK_TOPIC, COMMAND_QOS, make_executor, STATE_QOS)
     rclpy.init()
     overrides = [Parameter('use_sim_time', Parameter.Type.BOOL, True)] \
         if clock and role == 'pong' else []
     node = rclpy.create_node(f'planar_arm_bench_{role}', parameter_overrides=overrides)
-    executor = SingleThreadedExecutor()
+    executor = make_executor(node.context)  # the executor the nodes spin with
     executor.add_node(node)
     gc.freeze()  # as ros_common.run does for the nodes
     try:
@@ -428,7 +429,8 @@ def _ros_pingpong(role: str, seconds: float, warmup: float, clock: bool = False)
             pub = node.create_publisher(Float64MultiArray, PONG_TOPIC, COMMAND_QOS)
             node.create_subscription(JointState, PING_TOPIC, lambda msg: pub.publish(
                 Float64MultiArray(data=[msg.position[0], msg.position[1]])), STATE_QOS)
-            executor.spin()
+            while node.context.ok():  # as ros_common.run: never EventsExecutor.spin()
+                executor.spin_once(timeout_sec=0.1)
             return 0
         # ping, the plant's part: publish a state, wait for the answer, repeat
         pub = node.create_publisher(JointState, PING_TOPIC, STATE_QOS)
@@ -746,11 +748,11 @@ def notes(r: dict[str, Any]) -> list[str]:
             'this bench was written) puts the arm’s own work (RK4, the law, the message '
             'fields) at a few % of each process; the rest is Fast DDS publish (the reliable '
             'writer waking its event and receive threads), the wait for the peer, and '
-            'rclpy’s SingleThreadedExecutor rebuilding its wait set for every callback. What '
-            'would move it: /clock at a lower rate than the states; rclpy’s C++ '
-            'EventsExecutor driven by spin_once(timeout) (measured by hand on the ping-pong: '
-            '0.28 instead of 0.64 ms CPU per round trip; its spin() busy-spins a whole core '
-            'even idle, so not that); or plant and controller composed in one process.')
+            'the executor (both sides here use the executor of the nodes, '
+            'ros_common.make_executor: the EventsExecutor of rclpy driven by spin_once, about '
+            'half the CPU per message of '
+            'the SingleThreadedExecutor). What would move it: /clock at a lower rate than the '
+            'states, or plant and controller composed in one process.')
     if dds and any(g.startswith('realtime') for g in missed):
         rt = dds['realtime']
         cpu = rt['plant_cpu_ms_per_step'] + rt['controller_cpu_ms_per_step']
