@@ -25,7 +25,8 @@ from planar_arm_sim.controllers.laws import LAW_NAMES
 from planar_arm_sim.plant import stamp_label
 from planar_arm_sim.ros_common import (
     COMMAND_QOS, COMMANDS_TOPIC, current_values, declare_model_parameters, default_use_sim_time,
-    describe, DIAGNOSTICS_TOPIC, JOINT_STATES_TOPIC, run, STATE_QOS, StartupError, steady_clock)
+    describe, DIAGNOSTICS_TOPIC, JOINT_STATES_TOPIC, quiet_on_shutdown, run, STATE_QOS,
+    StartupError, steady_clock)
 
 NODE_NAME = 'planar_arm_controller'
 WARN_PERIOD_S = 2.0
@@ -163,6 +164,7 @@ class ControllerNode(Node):
 
     # --- the loop ----------------------------------------------------------------------------
 
+    @quiet_on_shutdown
     def _on_state(self, msg: JointState) -> None:
         self.stats['states'] += 1
         state = read_joint_state(msg.name, msg.position, msg.velocity)
@@ -189,6 +191,7 @@ class ControllerNode(Node):
                                                 data=[float(u[0]), float(u[1])]))
         self.stats['commands'] += 1
 
+    @quiet_on_shutdown
     def _publish_diagnostics(self) -> None:
         result = self.decision.result
         cfg = self.decision.config

@@ -31,8 +31,8 @@ from planar_arm_sim.model import JOINT_NAMES, ModelError
 from planar_arm_sim.plant import MAX_SPEED, parse_command, PlantCore, stamp_from_label
 from planar_arm_sim.ros_common import (
     CLOCK_QOS, CLOCK_TOPIC, COMMAND_QOS, COMMANDS_TOPIC, current_values, declare_model_parameters,
-    describe, DIAGNOSTICS_TOPIC, JOINT_STATES_TOPIC, MODEL_PREFIX, model_from, run,
-    STATE_QOS, StartupError, steady_clock)
+    describe, DIAGNOSTICS_TOPIC, JOINT_STATES_TOPIC, MODEL_PREFIX, model_from,
+    quiet_on_shutdown, run, STATE_QOS, StartupError, steady_clock)
 from planar_arm_sim.timing import LoopTiming
 
 NODE_NAME = 'planar_arm_plant'
@@ -40,6 +40,8 @@ MODES = ('lockstep', 'realtime')
 # After both peers are matched, give discovery a moment to finish on their side too, so the
 # very first state and command are not lost (which would cost a lockstep timeout).
 START_SETTLE_S = 0.3
+START_RESEND_S = 0.1
+START_RESENDS = 5
 WARN_PERIOD_S = 2.0
 
 
@@ -92,6 +94,8 @@ class PlantNode(Node):
                       'invalid_commands': 0, 'late_commands': 0, 'overruns': 0, 'resets': 0}
         self._last_cmd: tuple[tuple[float, float], float] | None = None  # (efforts, wall time)
         self._awaiting = False
+        self._answered = False  # no command applied yet: the first state may be re-sent
+        self._resends = 0
         self._reset_pending = False
         self._started = False
         self._sent_at = 0.0
@@ -168,6 +172,7 @@ class PlantNode(Node):
 
     # --- commands and stepping ---------------------------------------------------------------
 
+    @quiet_on_shutdown
     def _on_command(self, msg: Float64MultiArray) -> None:
         layout = msg.layout
         cmd = parse_command(msg.data, dims=[d.size for d in layout.dim],
@@ -188,6 +193,7 @@ class PlantNode(Node):
                 # loop one step behind from here on (held only, for a later timeout)
                 self.stats['late_commands'] += 1
                 return
+            self._answered = True
             self._advance(cmd.efforts)
 
     def _fresh_command(self, now: float) -> tuple[float, float] | None:
@@ -229,6 +235,7 @@ class PlantNode(Node):
         self.timing.published(self._sent_at)
         self._state_pub.publish(msg)
 
+    @quiet_on_shutdown
     def _lockstep_watchdog(self) -> None:
         now = time.monotonic()
         if not self._started:
@@ -245,7 +252,16 @@ class PlantNode(Node):
                 self._started = True
                 self._publish_state()
             return
-        if self._awaiting and now - self._sent_at > self.get_parameter('lockstep_timeout').value:
+        timeout = self.get_parameter('lockstep_timeout').value
+        if (self._awaiting and not self._answered and self._resends < START_RESENDS
+                and now - self._sent_at > min(START_RESEND_S, timeout / 2)):
+            # The first state can go out before the controller's reader has matched this
+            # writer (other readers, a recorder, made the gate pass): send the same state
+            # again. Our controller labels its answers, so an answer to the copy is dropped.
+            self._resends += 1
+            self._publish_state()
+            return
+        if self._awaiting and now - self._sent_at > timeout:
             self.stats['lockstep_timeouts'] += 1
             self.get_logger().warning(
                 f'no command within lockstep_timeout at t = {self.core.sim_time_ns * 1e-9:.3f} s:'
@@ -253,6 +269,7 @@ class PlantNode(Node):
                 throttle_duration_sec=WARN_PERIOD_S)
             self._advance(self._fresh_command(now) or (0.0, 0.0))
 
+    @quiet_on_shutdown
     def _realtime_tick(self) -> None:
         now = time.monotonic()
         if self.core.diverged:
@@ -292,6 +309,7 @@ class PlantNode(Node):
                 self._publish_state()
         return response
 
+    @quiet_on_shutdown
     def _publish_diagnostics(self) -> None:
         status = DiagnosticStatus(name=f'{NODE_NAME}: simulation', hardware_id='planar_arm')
         if self.core.diverged:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import gc
 import os
 import sys
@@ -48,6 +49,23 @@ class StartupError(Exception):
 def steady_clock() -> Clock:
     """Wall-clock timers that never wait on /clock (the plant owns sim time)."""
     return Clock(clock_type=ClockType.STEADY_TIME)
+
+
+def quiet_on_shutdown(callback: Callable) -> Callable:
+    """A node callback that ends silently when SIGINT/SIGTERM shut the context down under it.
+
+    A publish racing the shutdown fails with "context is invalid"; the executor would log that
+    as an exception in the callback. Any error while the context is up still propagates.
+    """
+    @functools.wraps(callback)
+    def wrapper(self, *args, **kwargs):
+        try:
+            return callback(self, *args, **kwargs)
+        except Exception:
+            if self.context.ok():
+                raise
+            return None
+    return wrapper
 
 
 def describe(description: str, *, read_only: bool = False, low: float | None = None,
