@@ -26,7 +26,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from planar_arm_sim.metrics import metrics_from_joint_states
+from planar_arm_sim.metrics import metrics_from_joint_states, summary_lines
 from planar_arm_sim.model import JOINT_NAMES, JOINT_TO_LINK
 
 JOINT_STATES_TOPIC = '/joint_states'
@@ -395,15 +395,7 @@ def print_summary(out: dict[str, Any]) -> None:
     if out['kp'] is not None:
         print(f'  Kp {out["kp"]}, Kv {out["kv"]}')
     print(f'  q_d = {r(out["qd_joint_deg"])} deg (joint) from {out["qd_source"]}')
-    print(f'  t = {out["t_final"]:.3f} s: q = {r(out["q_final_link_deg"])} deg (link), '
-          f'q_d = {r(out["q_desired_link_deg"])} deg, error = '
-          f'{r(out["final_error_link_deg"])} deg')
-    print(f'  joint angles {r(out["q_final_joint_deg"])} deg; u_final = {r(out["u_final"])} N m')
-    print(f'  peaks: dq max {r(out["dq_max_link_deg_s"])} / min {r(out["dq_min_link_deg_s"])} '
-          f'deg/s; u max {r(out["u_max"])} / min {r(out["u_min"])} N m')
-    settle = out['settle_time_s']
-    print('  settle time (2 deg band): '
-          + ('never settles' if settle is None else f'{settle:.3f} s'))
+    print('\n'.join(summary_lines(out)))
     if out['missing_samples']:
         print(f'  warning: {out["missing_samples"]} states missing from the bag')
     print(f'  parameter changes: {len(out["parameter_changes"])}')

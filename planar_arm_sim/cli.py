@@ -18,7 +18,7 @@ import yaml
 from planar_arm_sim.controllers.conditions import GainError, parse_matrix, parse_vector, validate
 from planar_arm_sim.controllers.laws import ControlLaw, LAW_NAMES, LawError
 from planar_arm_sim.integrate import DEFAULT_DT, simulate, SimulationError
-from planar_arm_sim.metrics import run_metrics
+from planar_arm_sim.metrics import run_metrics, summary_lines
 from planar_arm_sim.model import ArmModel, joint_to_link, ModelError
 from planar_arm_sim.presets import load_case, PRESETS
 
@@ -212,17 +212,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def print_run_summary(out: dict[str, Any]) -> None:
-    r = lambda v: np.round(v, 4).tolist()  # noqa: E731
     print(f'{out["law"]}: {"accepted" if out["accepted"] else "REFUSED"} - {out["reason"]}')
-    print(f'  t = {out["t_final"]:.3f} s: q = {r(out["q_final_link_deg"])} deg (link), '
-          f'q_d = {r(out["q_desired_link_deg"])} deg, error = '
-          f'{r(out["final_error_link_deg"])} deg')
-    print(f'  joint angles {r(out["q_final_joint_deg"])} deg; u_final = {r(out["u_final"])} N m')
-    print(f'  peaks: dq max {r(out["dq_max_link_deg_s"])} / min {r(out["dq_min_link_deg_s"])} '
-          f'deg/s; u max {r(out["u_max"])} / min {r(out["u_min"])} N m')
-    settle = out['settle_time_s']
-    settle_text = 'never settles' if settle is None else f'{settle:.3f} s'
-    print(f'  settle time (2 deg band): {settle_text}')
+    print('\n'.join(summary_lines(out)))
 
 
 # --- reproduce, demo: separate modules (matplotlib, rclpy are imported only there) ------------

@@ -53,6 +53,22 @@ def run_metrics(t: np.ndarray, q: np.ndarray, dq: np.ndarray, u: np.ndarray,
     }
 
 
+def summary_lines(m: dict[str, Any]) -> list[str]:
+    """The human-readable lines of a run's metrics (simulate and analyze print the same)."""
+    def r(v: Any) -> list[float]:
+        return np.round(v, 4).tolist()
+    settle = m['settle_time_s']
+    settle_text = 'never settles' if settle is None else f'{settle:.3f} s'
+    return [
+        f'  t = {m["t_final"]:.3f} s: q = {r(m["q_final_link_deg"])} deg (link), '
+        f'q_d = {r(m["q_desired_link_deg"])} deg, error = {r(m["final_error_link_deg"])} deg',
+        f'  joint angles {r(m["q_final_joint_deg"])} deg; u_final = {r(m["u_final"])} N m',
+        f'  peaks: dq max {r(m["dq_max_link_deg_s"])} / min {r(m["dq_min_link_deg_s"])} '
+        f'deg/s; u max {r(m["u_max"])} / min {r(m["u_min"])} N m',
+        f'  settle time ({m["settle_band_deg"]:g} deg band): {settle_text}',
+    ]
+
+
 def _list(values: Any) -> list[float]:
     return [float(v) if math.isfinite(float(v)) else None for v in values]
 
