@@ -250,6 +250,10 @@ class PlantNode(Node):
             self._peers_since = self._peers_since or now
             if now - self._peers_since >= START_SETTLE_S:
                 self._started = True
+                # Re-sending the first state is only needed when the gate opened before any
+                # controller's /joint_states reader was discovered (another reader, e.g. a
+                # recorder, satisfied it); otherwise a copy would only show up as a duplicate.
+                self._resends = 0 if not self._controller_listening() else START_RESENDS
                 self._publish_state()
             return
         timeout = self.get_parameter('lockstep_timeout').value
@@ -268,6 +272,13 @@ class PlantNode(Node):
                 f' zero effort for this step ({self.stats["lockstep_timeouts"]} so far)',
                 throttle_duration_sec=WARN_PERIOD_S)
             self._advance(self._fresh_command(now) or (0.0, 0.0))
+
+    def _controller_listening(self) -> bool:
+        """Some node both publishes commands and subscribes /joint_states (a controller)."""
+        def nodes(infos) -> set[tuple[str, str]]:
+            return {(i.node_namespace, i.node_name) for i in infos}
+        return bool(nodes(self.get_publishers_info_by_topic(COMMANDS_TOPIC))
+                    & nodes(self.get_subscriptions_info_by_topic(JOINT_STATES_TOPIC)))
 
     @quiet_on_shutdown
     def _realtime_tick(self) -> None:

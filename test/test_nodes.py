@@ -306,8 +306,12 @@ def test_lockstep_without_commands_times_out_to_zero_effort(ros):
     silent = ros.node('silent_controller')
     # a controller that is there but never answers: the plant must not deadlock
     silent.create_publisher(Float64MultiArray, '/effort_controller/commands', 10)
-    assert ros.spin_until(lambda: len(probe.states) > 10, timeout=20)
-    assert plant.stats['lockstep_timeouts'] >= 10
+    assert ros.spin_until(lambda: plant.stats['lockstep_timeouts'] >= 10
+                          and len(probe.states) > 15, timeout=20)
     assert all(list(m.effort) == [0.0, 0.0] for m in probe.states)
+    # before giving up on an answer the plant re-sent the first state (no controller reader
+    # was discovered): copies with the same stamp, then time moves on
+    stamps = [stamp_s(m) for m in probe.states]
+    assert all(b >= a for a, b in zip(stamps, stamps[1:])) and stamps[-1] > stamps[0]
     # the arm falls under gravity with zero effort
     assert probe.states[-1].position[0] < 0.0
