@@ -176,8 +176,7 @@ class ValidationResult:
         return [c for c in self.checks if not c.holds]
 
     def to_dict(self) -> dict[str, Any]:
-        out = asdict(self)
-        return out
+        return asdict(self)
 
 
 def _fmt(x: float) -> str:

@@ -215,17 +215,12 @@ class DiagnosticsMonitor:
     """The plant's /diagnostics key-values in this process (1 Hz; nothing on the hot topics)."""
 
     def __init__(self, domain: int) -> None:
-        import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
-        from rclpy.executors import SingleThreadedExecutor
-        from planar_arm_sim.ros_common import DIAGNOSTICS_TOPIC
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=domain)
-        self.node = rclpy.create_node('planar_arm_bench_monitor', context=self.context)
+        from planar_arm_sim.ros_common import DIAGNOSTICS_TOPIC, LocalNode
+        self.local = LocalNode('planar_arm_bench_monitor', domain)
         self.latest: tuple[float, dict[str, str]] | None = None  # (plant's stamp, values)
-        self.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diag, 10)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
+        self.local.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diag,
+                                            10)
 
     def _on_diag(self, msg) -> None:
         for status in msg.status:
@@ -242,17 +237,14 @@ class DiagnosticsMonitor:
                 raise RuntimeError(f'no plant /diagnostics within {timeout:g} s')
             if check is not None:
                 check()
-            self.executor.spin_once(timeout_sec=0.1)
+            self.local.spin_once(0.1)
         return self.latest
 
     def reset(self) -> None:
         self.latest = None
 
     def close(self) -> None:
-        import rclpy
-        self.executor.shutdown(timeout_sec=1.0)
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
+        self.local.close()
 
 
 def _alive(procs: dict[str, subprocess.Popen]) -> Callable[[], None]:

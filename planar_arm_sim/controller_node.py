@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from typing import Sequence
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import ParameterType, SetParametersResult
 from rcl_interfaces.srv import SetParametersAtomically
 from rclpy.node import Node
@@ -25,8 +25,8 @@ from planar_arm_sim.controllers.laws import LAW_NAMES
 from planar_arm_sim.plant import stamp_label
 from planar_arm_sim.ros_common import (
     COMMAND_QOS, COMMANDS_TOPIC, current_values, declare_model_parameters, default_use_sim_time,
-    describe, DIAGNOSTICS_TOPIC, JOINT_STATES_TOPIC, quiet_on_shutdown, run, STATE_QOS,
-    StartupError, steady_clock)
+    describe, diagnostics, DIAGNOSTICS_TOPIC, JOINT_STATES_TOPIC, quiet_on_shutdown, run,
+    STATE_QOS, StartupError, steady_clock)
 
 NODE_NAME = 'planar_arm_controller'
 WARN_PERIOD_S = 2.0
@@ -208,10 +208,7 @@ class ControllerNode(Node):
                 f'{"holds" if c.holds else "BROKEN"}; value {c.value}, bound {c.bound}, '
                 f'margin {c.margin}')
         values.update(self.stats)
-        status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
-        msg = DiagnosticArray(status=[status])
-        msg.header.stamp = self.get_clock().now().to_msg()
-        self._diag_pub.publish(msg)
+        self._diag_pub.publish(diagnostics(self, status, values))
 
 
 def main(args: Sequence[str] | None = None) -> int:

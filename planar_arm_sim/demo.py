@@ -67,22 +67,18 @@ class Monitor:
     """Collects /joint_states and the last command in the demo's own process."""
 
     def __init__(self, domain: int) -> None:
-        import rclpy
         from sensor_msgs.msg import JointState
         from std_msgs.msg import Float64MultiArray
-        from planar_arm_sim.ros_common import COMMANDS_TOPIC, JOINT_STATES_TOPIC, RECORD_QOS
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=domain)
-        self.node = rclpy.create_node('planar_arm_demo_monitor', context=self.context)
+        from planar_arm_sim.ros_common import (
+            COMMANDS_TOPIC, JOINT_STATES_TOPIC, LocalNode, RECORD_QOS)
+        self.local = LocalNode('planar_arm_demo_monitor', domain)
+        self.node = self.local.node
         self.samples: list[tuple[float, list, list, list]] = []
         self.last_command = None
         self.state_sub = self.node.create_subscription(JointState, JOINT_STATES_TOPIC,
                                                        self._on_state, RECORD_QOS)
         self.node.create_subscription(Float64MultiArray, COMMANDS_TOPIC, self._on_command,
                                       RECORD_QOS)
-        from planar_arm_sim.ros_common import make_executor
-        self.executor = make_executor(self.context)
-        self.executor.add_node(self.node)
 
     def _on_state(self, msg) -> None:
         idx = [list(msg.name).index(j) for j in JOINT_NAMES]
@@ -97,7 +93,7 @@ class Monitor:
         return self.samples[-1][0] if self.samples else -1.0
 
     def spin_once(self) -> None:
-        self.executor.spin_once(timeout_sec=0.05)
+        self.local.spin_once()
 
     def spin_for(self, seconds: float) -> None:
         until = time.monotonic() + seconds
@@ -105,10 +101,7 @@ class Monitor:
             self.spin_once()
 
     def close(self) -> None:
-        import rclpy
-        self.executor.shutdown(timeout_sec=1.0)
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
+        self.local.close()
 
 
 def run_demo(args: argparse.Namespace) -> int:

@@ -17,7 +17,7 @@ import math
 import time
 from typing import Sequence
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import ParameterType, SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -31,7 +31,7 @@ from planar_arm_sim.model import JOINT_NAMES, ModelError
 from planar_arm_sim.plant import MAX_SPEED, parse_command, PlantCore, stamp_from_label
 from planar_arm_sim.ros_common import (
     CLOCK_QOS, CLOCK_TOPIC, COMMAND_QOS, COMMANDS_TOPIC, current_values, declare_model_parameters,
-    describe, DIAGNOSTICS_TOPIC, JOINT_STATES_TOPIC, MODEL_PREFIX, model_from,
+    describe, diagnostics, DIAGNOSTICS_TOPIC, JOINT_STATES_TOPIC, MODEL_PREFIX, model_from,
     quiet_on_shutdown, run, STATE_QOS, StartupError, steady_clock)
 from planar_arm_sim.timing import LoopTiming
 
@@ -332,10 +332,7 @@ class PlantNode(Node):
         values = {'mode': self.mode, 'dt': self.core.dt,
                   'sim_time': self.core.sim_time_ns * 1e-9, **self.stats,
                   **self.timing.summary()}
-        status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
-        msg = DiagnosticArray(status=[status])
-        msg.header.stamp = self.get_clock().now().to_msg()
-        self._diag_pub.publish(msg)
+        self._diag_pub.publish(diagnostics(self, status, values))
 
 
 def main(args: Sequence[str] | None = None) -> int:

@@ -68,6 +68,34 @@ def quiet_on_shutdown(callback: Callable) -> Callable:
     return wrapper
 
 
+def diagnostics(node: Node, status, values: dict[str, object]):
+    """A DiagnosticArray holding ``status`` with ``values`` as key-values, stamped now."""
+    from diagnostic_msgs.msg import DiagnosticArray, KeyValue
+    status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+    msg = DiagnosticArray(status=[status])
+    msg.header.stamp = node.get_clock().now().to_msg()
+    return msg
+
+
+class LocalNode:
+    """A helper node on a Context of its own (a monitor inside a tool), spun by hand."""
+
+    def __init__(self, name: str, domain: int) -> None:
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=domain)
+        self.node = rclpy.create_node(name, context=self.context)
+        self.executor = make_executor(self.context)
+        self.executor.add_node(self.node)
+
+    def spin_once(self, timeout: float = 0.05) -> None:
+        self.executor.spin_once(timeout_sec=timeout)
+
+    def close(self) -> None:
+        self.executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
 def describe(description: str, *, read_only: bool = False, low: float | None = None,
              high: float | None = None, constraints: str = '',
              type_: int = ParameterType.PARAMETER_NOT_SET) -> ParameterDescriptor:
