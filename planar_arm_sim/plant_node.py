@@ -185,14 +185,15 @@ class PlantNode(Node):
                 self.get_logger().warning(f'command refused: {cmd.reason}',
                                           throttle_duration_sec=WARN_PERIOD_S)
             return
-        self._last_cmd = (cmd.efforts, time.monotonic())
-        if self.mode == 'lockstep' and self._awaiting:
+        if self.mode == 'lockstep':
             answers = stamp_from_label(layout.dim[0].label) if layout.dim else None
             if answers is not None and answers != self.core.sim_time_ns:
-                # the answer to a state that already timed out: applying it now would run the
-                # loop one step behind from here on (held only, for a later timeout)
+                # the answer to a state that already timed out: applying it, now or as the
+                # command held through a later timeout, would act on the wrong state
                 self.stats['late_commands'] += 1
                 return
+        self._last_cmd = (cmd.efforts, time.monotonic())
+        if self.mode == 'lockstep' and self._awaiting:
             self._answered = True
             self._advance(cmd.efforts)
 
