@@ -249,21 +249,25 @@ def test_lockstep_controller_killed_restarted_then_plant_restarted(ros, colcon_i
         # --- restart the plant: the controller goes on with the new plant's states
         assert_clean_exit(plant, signal.SIGINT)
         probe.drain()  # everything the old plant sent
-        n_new, old_end = probe.mark(), stamp(probe.states[-1][1])
+        n_new = probe.mark()
         n_diag = len(probe.diags)
         plant = Proc(colcon_install, tmp_path, 'plant', *plant_args(colcon_install, 'lockstep'))
         resume_plant = probe.wait_for('commands on the new plant', commanded, 60,
                                       [plant, ctrl])
-        # a new run: sim time starts again. The probe may join the new plant's /joint_states
-        # late (the plant waits for the controller only, and lockstep runs ~2 kHz), so read
-        # the new plant's first /diagnostics report (1 s after it starts) instead.
+        # a new run: sim time starts again from 0. The probe may join the new plant's
+        # /joint_states late (the plant waits for the controller only, and lockstep runs at
+        # thousands of steps/s), so read the new plant's /diagnostics: its sim time is exactly
+        # the steps it has taken (no reset here), which holds only for a clock started at 0.
 
-        def new_plant_sim_times() -> list[float]:
-            return [float({kv.key: kv.value for kv in s.values}['sim_time'])
+        def new_plant_reports() -> list[dict[str, str]]:
+            return [{kv.key: kv.value for kv in s.values}
                     for d in probe.diags[n_diag:] for s in d.status
                     if s.name == 'planar_arm_plant: simulation']
-        assert ros.spin_until(lambda: bool(new_plant_sim_times()), timeout=30)
-        assert new_plant_sim_times()[0] < old_end
+        assert ros.spin_until(lambda: bool(new_plant_reports()), timeout=30)
+        first = new_plant_reports()[0]
+        assert float(first['dt']) == 0.005
+        assert abs(float(first['sim_time']) - int(first['steps']) * 0.005) < 1e-9, first
+        assert int(first['resets']) == 0
         back_plant = resume_plant + probe.wait_for('new plant at q_d', near_q_d, 90,
                                                    [plant, ctrl])
         settled_sim = stamp(probe.states[-1][1])
