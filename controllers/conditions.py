@@ -1,8 +1,9 @@
 """The gain conditions of SPEC §3 (stability + uniqueness of q_d), and the closed-loop equilibria.
 
 The validator refuses on the paper's (sufficient) conditions only. Beyond the paper it also finds
-the equilibria of the closed loop exactly (multi-start root finding) and classifies each from the
-linearization; that is reported, never a reason to refuse.
+every equilibrium of the closed loop (controllers/equilibria.py: over a region that provably holds
+them all, or it says it could not) and classifies each from the analytic linearization; that is
+reported, never a reason to refuse.
 """
 
 from __future__ import annotations
@@ -13,9 +14,9 @@ import math
 from typing import Any, Sequence
 
 import numpy as np
-from scipy import optimize
-
 from planar_arm_sim.model import ArmModel, D
+from planar_arm_sim.controllers.equilibria import Equilibrium, EquilibriumSearch, \
+    search_equilibria
 from planar_arm_sim.controllers.laws import (
     augmented_omega, check_law_name, ControlLaw, LawError, LAW_NAMES)
 
@@ -142,17 +143,6 @@ class Check:
     reason: str
 
 
-@dataclass(frozen=True)
-class Equilibrium:
-    q_link: list[float]
-    q_link_deg: list[float]
-    q_link_deg_wrapped: list[float]
-    q_joint_deg: list[float]
-    is_desired: bool
-    stable: bool
-    max_real_eigenvalue: float
-
-
 @dataclass
 class ValidationResult:
     accepted: bool
@@ -171,6 +161,7 @@ class ValidationResult:
     equilibria: list[Equilibrium] | None = None
     notes: list[str] = field(default_factory=list)
     sampling: 'SamplingCheck | None' = None
+    equilibria_search: EquilibriumSearch | None = None
 
     def failed(self) -> list[Check]:
         return [c for c in self.checks if not c.holds]
@@ -279,7 +270,8 @@ def validate(law: str, kp: Any, kv: Any, model: ArmModel | None = None,
             result.notes.append(f'equilibria and sampling not computed: {err}')
         else:
             if equilibria:
-                result.equilibria = find_equilibria(ctrl, plant or model)
+                result.equilibria, result.equilibria_search = search_equilibria(
+                    ctrl, plant or model)
             if dt is not None:
                 result.sampling = sampling_check(ctrl, dt, plant or model)
     return result
@@ -323,78 +315,20 @@ def sampling_check(law: ControlLaw, dt: float, plant: ArmModel | None = None) ->
     return SamplingCheck(float(dt), rho, holds, reason)
 
 
-# --- equilibria (beyond the paper) ------------------------------------------------------------
+# --- equilibria (beyond the paper): controllers/equilibria.py ---------------------------------
 
 def closed_loop_rhs(law: ControlLaw, plant: ArmModel, x: np.ndarray) -> np.ndarray:
     q, dq = x[:2], x[2:]
     return np.concatenate([dq, plant.forward_dynamics(q, dq, law(q, dq))])
 
 
-def _static_residual(law: ControlLaw, plant: ArmModel, q: np.ndarray) -> np.ndarray:
-    # At rest: D U(q, 0) = G(q) (eq. 1 with q' = q'' = 0).
-    return D @ law(q, np.zeros(2)) - plant.gravity(q)
+def find_equilibria(law: ControlLaw, plant: ArmModel | None = None) -> list[Equilibrium]:
+    """Every rest point of the closed loop (q' = 0); :func:`search_equilibria` also says how
+    that is known (the region, whether the list is provably complete)."""
+    return search_equilibria(law, plant)[0]
 
 
-def _search_radius(law: ControlLaw, plant: ArmModel) -> float:
-    """A radius around q_d outside which no rest point can exist.
-
-    Every law's static term is (something bounded) + A Kp phi with A = I or M(q), and gravity is
-    bounded, so |phi| <= (|G_ctrl|max + |G_plant|max) / (sigma_min(A) sigma_min(Kp)).
-    """
-    gmax = sum(math.hypot(m._g1, m._g2) for m in (law.model, plant))
-    smin_kp = float(np.linalg.svd(law.kp, compute_uv=False)[-1])
-    smin_a = 1.0
-    if law.name == 'computed_torque':
-        m = law.model
-        smin_a = min(1.0, 0.5 * (m._m11 + m._m22 - math.hypot(m._m11 - m._m22, 2 * m.c)))
-    if smin_kp <= 1e-12 or smin_a <= 0:
-        return 6 * math.pi
-    return min(6 * math.pi, max(math.pi, gmax / (smin_a * smin_kp)))
-
-
-def find_equilibria(law: ControlLaw, plant: ArmModel | None = None,
-                    starts_per_axis: int | None = None) -> list[Equilibrium]:
-    """Every rest point of the closed loop (q' = 0), from a grid of starts, deduplicated."""
-    plant = plant or law.model
-    radius = _search_radius(law, plant)
-    n = starts_per_axis or int(min(41, max(13, math.ceil(2 * radius / 0.4))))
-    axis = np.linspace(-radius, radius, n)
-    found: list[np.ndarray] = []
-    for a in axis:
-        for b in axis:
-            sol = optimize.root(lambda q: _static_residual(law, plant, q),
-                                law.q_desired + np.array([a, b]), method='hybr', tol=1e-13)
-            if not sol.success or np.abs(_static_residual(law, plant, sol.x)).max() > 1e-9:
-                continue
-            if any(np.abs(sol.x - f).max() < 1e-6 for f in found):
-                continue
-            found.append(sol.x)
-    out = []
-    for q in sorted(found, key=lambda v: float(np.abs(v - law.q_desired).max())):
-        lam = _linearized_eigenvalues(law, plant, q)
-        deg = np.degrees(q)
-        wrapped = (deg + 180.0) % 360.0 - 180.0
-        out.append(Equilibrium(
-            q_link=[float(x) for x in q], q_link_deg=[float(x) for x in deg],
-            q_link_deg_wrapped=[float(x) for x in wrapped],
-            q_joint_deg=[float(deg[0]), float(deg[1] - deg[0])],
-            is_desired=bool(np.abs(q - law.q_desired).max() < 1e-6),
-            stable=bool(lam.real.max() < -1e-9), max_real_eigenvalue=float(lam.real.max())))
-    return out
-
-
-def _linearized_eigenvalues(law: ControlLaw, plant: ArmModel, q: np.ndarray) -> np.ndarray:
-    x0 = np.concatenate([q, np.zeros(2)])
-    h = 1e-6
-    jac = np.empty((4, 4))
-    for i in range(4):
-        e = np.zeros(4)
-        e[i] = h
-        rhs_plus = closed_loop_rhs(law, plant, x0 + e)
-        jac[:, i] = (rhs_plus - closed_loop_rhs(law, plant, x0 - e)) / (2 * h)
-    return np.linalg.eigvals(jac)
-
-
-__all__ = ['Check', 'Constant', 'coriolis_bound', 'Equilibrium', 'find_equilibria', 'GainError',
+__all__ = ['Check', 'Constant', 'coriolis_bound', 'Equilibrium', 'EquilibriumSearch',
+           'find_equilibria', 'GainError', 'search_equilibria',
            'gravity_lipschitz', 'LAW_NAMES', 'parse_matrix', 'parse_vector', 'validate',
            'ValidationResult', 'augmented_omega']
