@@ -16,6 +16,7 @@ import numpy as np
 import yaml
 
 from planar_arm_sim.controllers.conditions import GainError, parse_matrix, parse_vector, validate
+from planar_arm_sim.controller import gain_limit_error, MAX_MODEL_VALUE, VELOCITY_BOUND_RANGE
 from planar_arm_sim.controllers.laws import ControlLaw, LAW_NAMES, LawError
 from planar_arm_sim.integrate import DEFAULT_DT, simulate, SimulationError
 from planar_arm_sim.metrics import run_metrics, summary_lines
@@ -25,6 +26,7 @@ from planar_arm_sim.presets import load_case, PRESETS
 EXIT_OK, EXIT_REFUSED, EXIT_BAD_INPUT, EXIT_DIVERGED = 0, 1, 2, 3
 PAPER_Q0_JOINT_DEG = (0.0, 0.0)
 PAPER_QD_JOINT_DEG = (90.0, -135.0)
+MAX_ANGLE_DEG = 1.0e6
 
 
 class UsageError(Exception):
@@ -47,7 +49,7 @@ def _model(path: str | None, label: str = '--model') -> ArmModel:
     if path is None:
         return ArmModel()
     try:
-        return ArmModel.from_yaml(path)
+        model = ArmModel.from_yaml(path)
     except FileNotFoundError:
         raise UsageError(f'{label}: no such file: {path}') from None
     except OSError as err:  # a directory, no permission
@@ -59,6 +61,11 @@ def _model(path: str | None, label: str = '--model') -> ArmModel:
                          f'{where}') from None
     except (ModelError, TypeError) as err:
         raise UsageError(f'{label} {path}: {err}') from None
+    for name, value in model.to_dict().items():
+        if value > MAX_MODEL_VALUE:  # the nodes' parameter range
+            raise UsageError(f'{label} {path}: model parameter {name} must be <= '
+                             f'{MAX_MODEL_VALUE:g} (the nodes\' range); got {value}')
+    return model
 
 
 def _dt(value: float) -> float:
@@ -68,9 +75,13 @@ def _dt(value: float) -> float:
 
 
 def _velocity_bound(value: float) -> float:
+    low, high = VELOCITY_BOUND_RANGE  # the controller node's range
     if not (math.isfinite(value) and value > 0):
         raise UsageError(f'--velocity-bound must be a positive finite number of rad/s; '
                          f'got {value}')
+    if not low <= value <= high:
+        raise UsageError(f'--velocity-bound must lie in [{low:g}, {high:g}] rad/s (the '
+                         f"controller node's range); got {value}")
     return value
 
 
@@ -78,8 +89,9 @@ def _velocity_bound(value: float) -> float:
 
 def validation_dict(result) -> dict[str, Any]:
     out = result.to_dict()
-    if out['equilibria'] is None:
-        out.pop('equilibria')
+    for key in ('equilibria', 'equilibria_search'):
+        if out.get(key) is None:
+            out.pop(key, None)
     return out
 
 
@@ -105,7 +117,14 @@ def print_validation(result) -> None:
     if result.sampling is not None:
         print(f'  {"" if result.sampling.holds else "WARNING: "}{result.sampling.reason} '
               '(beyond the paper; not a reason to refuse)')
-    if result.equilibria is not None:
+    if result.equilibria_search is not None:
+        search = result.equilibria_search
+        print(f"  equilibria of the closed loop (q' = 0), {len(result.equilibria)} "
+              f"{'(all of them)' if search.complete and not search.continuum else 'found'}; "
+              f'searched: {search.summary()}')
+        for note in search.notes:
+            print(f'    note: {note}')
+    elif result.equilibria is not None:
         print(f"  equilibria of the closed loop (q' = 0), {len(result.equilibria)} found:")
         for e in result.equilibria:
             tag = ' (q_d)' if e.is_desired else ''
@@ -115,16 +134,140 @@ def print_validation(result) -> None:
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
+    from planar_arm_sim.controllers.suggest import nearest_passing
+    from planar_arm_sim.controllers.uncertainty import parse_model_ranges, robust_validation
     law, kp, kv, qd_joint_deg = _law_and_gains(args)
     q_d = joint_to_link(np.radians(qd_joint_deg))
     dt = _dt(args.dt if args.dt is not None else DEFAULT_DT)
-    result = validate(law, kp, kv, _model(args.model), _velocity_bound(args.velocity_bound),
-                      q_desired=q_d, equilibria=True, dt=dt)
+    vb = _velocity_bound(args.velocity_bound)
+    if not (math.isfinite(args.margin) and 0 < args.margin < 1):
+        raise UsageError(f'--margin must lie in (0, 1) (a fraction of each bound); got '
+                         f'{args.margin}')
+    if not (math.isfinite(args.sim_duration) and 0 <= args.sim_duration <= 3600):
+        raise UsageError(f'--sim-duration must be in [0, 3600] s; got {args.sim_duration}')
+    plant = _model(args.model)
+    ctrl_model = _model(args.controller_model, '--controller-model') \
+        if args.controller_model else plant
+    ranges = parse_model_ranges(args.model_range, '--model-range') if args.model_range else {}
+    result = validate(law, kp, kv, ctrl_model, vb, q_desired=q_d, equilibria=True, dt=dt,
+                      plant=plant)
+    robust = None
+    if ranges:
+        nominal = result
+        result, robust = robust_validation(law, kp, kv, ctrl_model, plant, ranges, vb, q_d)
+        result.equilibria, result.equilibria_search = nominal.equilibria, \
+            nominal.equilibria_search
+        result.sampling = nominal.sampling
+    suggestion = nearest_passing(law, kp, kv, result.k_g, result.k_c, args.margin,
+                                 passes=result.accepted)
+    mismatch = None
+    if robust is not None or ctrl_model != plant:
+        mismatch = steady_state_report(law, kp, kv, q_d, qd_joint_deg, ctrl_model, plant,
+                                       robust, ranges, vb, args.sim_duration, dt)
     if args.json:
-        print(dump_json(validation_dict(result)))
+        doc = validation_dict(result)
+        doc['suggestion'] = suggestion.to_dict()
+        if robust is not None:
+            doc['model_ranges'] = robust.to_dict()
+        if mismatch is not None:
+            doc['steady_state'] = mismatch
+        print(dump_json(doc))
     else:
         print_validation(result)
+        if robust is not None:
+            print_robust(robust)
+        if mismatch is not None:
+            print_steady_state(mismatch)
+        if args.suggest:
+            print_suggestion(suggestion)
     return EXIT_OK if result.accepted else EXIT_REFUSED
+
+
+def steady_state_report(law: str, kp: np.ndarray, kv: np.ndarray, q_d: np.ndarray,
+                        qd_joint_deg: np.ndarray, ctrl_model: ArmModel, plant: ArmModel,
+                        robust, ranges, velocity_bound: float, duration: float,
+                        dt: float) -> dict[str, Any]:
+    """The rest point near q_d when the plant differs from the controller's model: closed form
+    (first order), exact (the equilibria), and where a simulated run from q0 = 0 ends."""
+    from planar_arm_sim.controllers.uncertainty import check_arm
+    if robust is not None and robust.arms:
+        top = max((c for c in robust.arms if c.offset_deg is not None),
+                  key=lambda c: float(np.abs(c.offset_deg).max()), default=robust.arms[0])
+        arm = ArmModel(**{**plant.to_dict(), **top.arm})
+        check, label = top, 'the arm of the box with the largest steady-state error'
+    else:
+        ctrl = ControlLaw(law, kp, kv, q_d, ctrl_model)
+        arm = plant
+        check = check_arm(ctrl, plant, {k: None for k in plant.to_dict()
+                                        if getattr(plant, k) != getattr(ctrl_model, k)},
+                          'plant', velocity_bound)
+        label = 'the plant (--model) under the controller\'s model (--controller-model)'
+    out: dict[str, Any] = {'law': law, 'arm': check.arm, 'which': label,
+                           'rest_point_deg': check.rest_point_deg,
+                           'rest_point_stable': check.rest_point_stable,
+                           'offset_deg': check.offset_deg,
+                           'offset_first_order_deg': check.offset_first_order_deg,
+                           'simulated': None}
+    try:
+        traj, metrics = run_case(law, kp, kv, np.radians(PAPER_Q0_JOINT_DEG),
+                                 np.radians(qd_joint_deg), duration, dt, arm, ctrl_model)
+    except (SimulationError, LawError) as err:
+        out['simulated'] = {'duration_s': duration, 'stopped': str(err)}
+    else:
+        final = metrics['q_final_link_deg']
+        gap = None if check.rest_point_deg is None else float(
+            np.abs(np.array(final) - np.array(check.rest_point_deg)).max())
+        out['simulated'] = {'duration_s': duration, 'q0_joint_deg': list(PAPER_Q0_JOINT_DEG),
+                            'q_final_link_deg': final, 'gap_to_rest_point_deg': gap}
+    return out
+
+
+def print_robust(r) -> None:
+    ranges = ' '.join(f'{k}={lo:g}:{hi:g}' for k, (lo, hi) in r.ranges.items())
+    worst = ', '.join(f'{k} = {v:g}' for k, v in r.worst_case_arm.items())
+    print(f'  model ranges {ranges}: verdict for every arm in the box; worst case (largest k_g, '
+          f'k_c) {worst}: k_g = {r.k_g_worst:.4f}, k_c = {r.k_c_worst:.4f}')
+    print(f'    ({r.proof})')
+    for c in r.arms:
+        arm = ', '.join(f'{k} = {v:.4g}' for k, v in c.arm.items())
+        off = 'none' if c.offset_deg is None else str(np.round(c.offset_deg, 4).tolist())
+        print(f'    {c.kind:6s} {arm}: k_g {c.k_g:.4f}, {c.equilibria} rest point(s), '
+              f'{c.stable_equilibria} stable{"" if c.complete else " (NOT proven complete)"}; '
+              f'steady-state error {off} deg (first order '
+              f'{np.round(c.offset_first_order_deg, 4).tolist() if c.offset_first_order_deg else "n/a"})')
+    if r.worst_offset_arm is not None:
+        arm = ', '.join(f'{k} = {v:.4g}' for k, v in r.worst_offset_arm.items())
+        print(f'    largest steady-state error: {r.worst_offset_deg:.4f} deg at {arm}')
+
+
+def print_steady_state(m: dict[str, Any]) -> None:
+    arm = ', '.join(f'{k} = {v:.4g}' for k, v in m['arm'].items())
+    print(f"  steady state of {m['law']} with {m['which']} ({arm}):")
+    if m['rest_point_deg'] is None:
+        print('    no rest point found')
+    else:
+        print(f"    rest point near q_d {np.round(m['rest_point_deg'], 4).tolist()} deg (link), "
+              f"{'stable' if m['rest_point_stable'] else 'NOT stable'}; error "
+              f"{np.round(m['offset_deg'], 4).tolist()} deg (closed form, first order: "
+              f"{np.round(m['offset_first_order_deg'], 4).tolist()} deg)")
+    sim = m['simulated']
+    if 'stopped' in sim:
+        print(f"    simulated run: stopped: {sim['stopped']}")
+    else:
+        gap = sim['gap_to_rest_point_deg']
+        print(f"    simulated run, q0 = 0, {sim['duration_s']:g} s: ends at "
+              f"{np.round(sim['q_final_link_deg'], 4).tolist()} deg (link)"
+              + ('' if gap is None else f', {gap:.2g} deg from the rest point'))
+
+
+def print_suggestion(s) -> None:
+    if s.unchanged:
+        print('  nearest accepted: the gains themselves (they pass)')
+        return
+    bounds = ', '.join(f'{k} {v:.6g}' for k, v in s.targets.items())
+    print(f'  nearest accepted (Frobenius distance {s.distance:.6g}; symmetric, margin '
+          f'{s.margin * 100:g} % of each bound: {bounds}):')
+    print(f'    {s.paste()}')
 
 
 def _law_and_gains(args: argparse.Namespace) -> tuple[str, np.ndarray, np.ndarray, np.ndarray]:
@@ -140,7 +283,19 @@ def _law_and_gains(args: argparse.Namespace) -> tuple[str, np.ndarray, np.ndarra
         raise UsageError('--kp and --kv are required (or --preset)')
     qd = args.qd_deg if args.qd_deg is not None else (
         np.degrees(case.q_desired_joint) if case else PAPER_QD_JOINT_DEG)
-    return law, parse_matrix(kp, 'kp'), parse_matrix(kv, 'kv'), parse_vector(qd, '--qd-deg')
+    kp, kv = parse_matrix(kp, 'kp'), parse_matrix(kv, 'kv')
+    for name, k in (('kp', kp), ('kv', kv)):
+        if gain_limit_error(name, k):  # the nodes' limit: beyond it the numbers overflow
+            raise UsageError(gain_limit_error(name, k))
+    return law, kp, kv, _angles_deg(parse_vector(qd, '--qd-deg'), '--qd-deg')
+
+
+def _angles_deg(values: np.ndarray, label: str) -> np.ndarray:
+    # Beyond this an angle has no meaning left and its conversions overflow.
+    if np.abs(values).max() > MAX_ANGLE_DEG:
+        raise UsageError(f'{label} entries must lie within +-{MAX_ANGLE_DEG:g} deg; got '
+                         f'{values.tolist()}')
+    return values
 
 
 # --- simulate ----------------------------------------------------------------------------------
@@ -169,7 +324,8 @@ def write_csv(path: str, traj) -> None:
 def cmd_simulate(args: argparse.Namespace) -> int:
     law, kp, kv, qd_deg = _law_and_gains(args)
     case = load_case(args.preset) if args.preset else None
-    q0_deg = parse_vector(args.q0_deg, '--q0-deg') if args.q0_deg is not None else (
+    q0_deg = _angles_deg(parse_vector(args.q0_deg, '--q0-deg'), '--q0-deg') \
+        if args.q0_deg is not None else (
         np.degrees(case.initial_positions) if case else np.array(PAPER_Q0_JOINT_DEG))
     dt = _dt(args.dt if args.dt is not None else (case.dt if case else DEFAULT_DT))
     if not (math.isfinite(args.duration) and 0 <= args.duration <= 3600):
@@ -264,6 +420,17 @@ def build_parser() -> argparse.ArgumentParser:
     _add_gain_args(p)
     p.add_argument('--dt', type=float, default=None,
                    help='step of the sampled loop for the zero-order-hold check, s (0.001)')
+    p.add_argument('--suggest', action='store_true',
+                   help='print the nearest gains that pass (always in --json)')
+    p.add_argument('--margin', type=float, default=0.05,
+                   help='margin of the suggestion, fraction of each bound (0.05)')
+    p.add_argument('--model-range', action='append', metavar='NAME=LOW:HIGH',
+                   help='a range of a plant parameter, e.g. m2=1:1.5 (repeatable): the verdict '
+                   'is for every arm in the box')
+    p.add_argument('--controller-model', help="params file for the controller's model "
+                   "(model mismatch); default: the plant's (--model)")
+    p.add_argument('--sim-duration', type=float, default=20.0,
+                   help='s of the simulated run next to the steady-state error (20)')
     p.add_argument('--json', action='store_true')
     p.set_defaults(func=cmd_validate)
 

@@ -20,10 +20,21 @@ MODEL_PREFIX = 'model.'
 # Beyond this the validator's eigenvalues overflow to nan and the law's torques to inf; no real
 # gain for this arm comes near it (Table 1 torques are tens of N m).
 MAX_GAIN = 1.0e6
+# The model parameters' upper limit in the nodes (ros_common.MAX_MODEL_VALUE, which imports rclpy).
+MAX_MODEL_VALUE = 1.0e6
+# velocity_bound's descriptor range in controller_node.py (the CLI applies the same).
+VELOCITY_BOUND_RANGE = (1.0e-6, 1.0e3)
 
 
 class ConfigError(ValueError):
     """A parameter has the wrong shape or value; the message names it and what is allowed."""
+
+
+def gain_limit_error(name: str, k: np.ndarray) -> str:
+    """Why the gain matrix ``k`` is outside the nodes' limits (|entry| <= MAX_GAIN), or ''."""
+    if np.abs(k).max() > MAX_GAIN:
+        return f'{name} entries must lie within +-{MAX_GAIN:g}; got {k.ravel().tolist()}'
+    return ''
 
 
 def float_list(value: Any, name: str, length: int) -> list[float]:
@@ -62,9 +73,8 @@ class ControllerConfig:
         kp = np.array(float_list(values['kp'], 'kp', 4)).reshape(2, 2)
         kv = np.array(float_list(values['kv'], 'kv', 4)).reshape(2, 2)
         for name, k in (('kp', kp), ('kv', kv)):
-            if np.abs(k).max() > MAX_GAIN:
-                raise ConfigError(f'{name} entries must lie within +-{MAX_GAIN:g}; got '
-                                  f'{k.ravel().tolist()}')
+            if gain_limit_error(name, k):
+                raise ConfigError(gain_limit_error(name, k))
         q_d = np.array(float_list(values['q_desired'], 'q_desired', 2))
         vb = values['velocity_bound']
         if isinstance(vb, bool) or not isinstance(vb, (int, float)) or not (
