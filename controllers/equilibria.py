@@ -29,12 +29,12 @@ with A = I for eq. (11), (22), (71) and A = M_c(q) (the controller's inertia) fo
   limit. So the list is complete when every surviving cell is accounted for; otherwise (a
   degenerate root, a region too large to cover) the search says so instead of claiming all.
 * Stability is classified from the analytic linearization of the closed loop at each rest point
-  (no finite differences), with a tolerance scaled to the size of the matrix.
+  (no finite differences) by the Routh-Hurwitz test, which keeps its accuracy at any gain scale.
 """
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 import math
 from typing import Any
 
@@ -187,13 +187,27 @@ def linearization(law: ControlLaw, plant: ArmModel, q: np.ndarray) -> np.ndarray
 
 
 def classify(law: ControlLaw, plant: ArmModel, q: np.ndarray) -> tuple[bool, float]:
-    """(locally asymptotically stable, max Re lambda) from the analytic linearization."""
+    """(locally asymptotically stable, max Re lambda) from the analytic linearization.
+
+    The class comes from the Routh-Hurwitz test on det(l^2 I - l V - K) (K, V the lower blocks
+    of the linearization), whose coefficients are sums of products of the gains' own size: it
+    stays exact for gains of 1e-12 where the eigenvalues' absolute rounding (~eps |A|) would not.
+    """
     a = linearization(law, plant, q)
-    lam = np.linalg.eigvals(a)
-    top = float(lam.real.max())
-    # eigenvalues are accurate to ~eps |A|: a smaller real part is no evidence either way
-    tol = 64 * EPS * float(np.abs(a).sum(axis=1).max())
-    return top < -tol, top
+    top = float(np.linalg.eigvals(a).real.max())
+    return _hurwitz(a[2:, :2], a[2:, 2:]), top
+
+
+def _hurwitz(k: np.ndarray, v: np.ndarray) -> bool:
+    """All roots of det(l^2 I - l v - k) = l^4 + a3 l^3 + a2 l^2 + a1 l + a0 in Re l < 0."""
+    (k11, k12), (k21, k22) = k
+    (v11, v12), (v21, v22) = v
+    a3 = -(v11 + v22)
+    a2 = v11 * v22 - v12 * v21 - k11 - k22
+    a1 = v11 * k22 + k11 * v22 - v12 * k21 - k12 * v21
+    a0 = k11 * k22 - k12 * k21
+    return bool(a3 > 0 and a2 > 0 and a1 > 0 and a0 > 0 and a3 * a2 > a1
+                and a3 * a2 * a1 > a1 * a1 + a3 * a3 * a0)
 
 
 def _equilibrium(law: ControlLaw, plant: ArmModel, q: np.ndarray, desired_tol: float
@@ -267,6 +281,8 @@ def _kernel_of_kp(law: ControlLaw, plant: ArmModel, sv: np.ndarray, singular: bo
         return eq, EquilibriumSearch(
             'theory', True, f'all of R^2: {why}, and Kp is nonsingular '
             f'(sigma_min = {sv[-1]:.4g}): q_d is the only rest point')
+    # a point of a continuum of rest points is never asymptotically stable (theory)
+    eq = [replace(eq[0], stable=False)]
     if sv[0] == 0.0:
         cont = 'Kp = 0: every q is a rest point'
     else:

@@ -13,6 +13,9 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 import numpy as np
 
 from planar_arm_sim.controllers.conditions import validate, ValidationResult
+from planar_arm_sim.controllers.suggest import nearest_passing
+from planar_arm_sim.controllers.uncertainty import parse_model_ranges, RangeError, \
+    robust_validation
 from planar_arm_sim.controllers.laws import check_law_name, ControlLaw, LawError
 from planar_arm_sim.model import ArmModel, JOINT_NAMES, joint_to_link, ModelError
 
@@ -62,6 +65,8 @@ class ControllerConfig:
     enforce: bool
     velocity_bound: float
     model: ArmModel
+    # plant parameter ranges the verdict must cover (parameter model_ranges): {name: (lo, hi)}
+    model_ranges: dict[str, tuple[float, float]] | None = None
 
     @classmethod
     def from_values(cls, values: Mapping[str, Any]) -> 'ControllerConfig':
@@ -86,9 +91,19 @@ class ControllerConfig:
                                            if k.startswith(MODEL_PREFIX)})
         except (ModelError, TypeError) as err:
             raise ConfigError(str(err)) from None
-        return cls(law, kp, kv, q_d, bool(values['enforce_conditions']), float(vb), model)
+        ranges_value = values.get('model_ranges', '')
+        try:
+            ranges = parse_model_ranges(ranges_value, 'model_ranges')
+        except RangeError as err:
+            raise ConfigError(str(err)) from None
+        return cls(law, kp, kv, q_d, bool(values['enforce_conditions']), float(vb), model,
+                   ranges or None)
 
     def validation(self) -> ValidationResult:
+        if self.model_ranges:  # every arm in the box, around the controller's model
+            return robust_validation(self.law, self.kp, self.kv, self.model, self.model,
+                                     self.model_ranges, self.velocity_bound,
+                                     equilibria=False)[0]
         return validate(self.law, self.kp, self.kv, self.model, self.velocity_bound)
 
     def control_law(self) -> ControlLaw:
@@ -115,8 +130,9 @@ def decide(values: Mapping[str, Any]) -> Decision:
         return Decision(False, str(err))
     result = cfg.validation()
     if not result.accepted and cfg.enforce:
+        nearest = nearest_passing(cfg.law, cfg.kp, cfg.kv, result.k_g, result.k_c)
         return Decision(False, f'{result.reason} (set enforce_conditions to false to apply '
-                               'it anyway)', cfg, result)
+                               f'it anyway); nearest accepted: {nearest.paste()}', cfg, result)
     try:
         law = cfg.control_law()
     except LawError as err:
