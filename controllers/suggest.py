@@ -112,7 +112,9 @@ def nearest_passing(law: str, kp: np.ndarray, kv: np.ndarray, k_g: float, k_c: f
         tv = -_zero_bound_margin(lv, margin)
         new_p, new_v = np.minimum(lp, tp), np.minimum(lv, tv)
         targets = {'lambda_max(Kp) <=': float(tp), 'lambda_max(Kv) <=': float(tv)}
-    kp_new, kv_new = _compose(vp, new_p), _compose(vv, new_v)
+    # a matrix whose eigenvalues need no change keeps its symmetric part exactly
+    kp_new = _compose(vp, new_p) if np.any(new_p != lp) else 0.5 * (kp + kp.T)
+    kv_new = _compose(vv, new_v) if np.any(new_v != lv) else 0.5 * (kv + kv.T)
     dist = math.sqrt(float(np.sum((kp_new - kp) ** 2) + np.sum((kv_new - kv) ** 2)))
     return Suggestion(kp_new.ravel().tolist(), kv_new.ravel().tolist(), dist, margin, False,
                       targets)
