@@ -14,6 +14,7 @@ import pytest
 
 from planar_arm_sim.cli import main
 from planar_arm_sim.controllers.conditions import validate
+from planar_arm_sim.model import ArmModel
 from planar_arm_sim.presets import load_case
 
 Q_D_LINK_DEG = [90.0, -45.0]
@@ -22,6 +23,8 @@ CONVERGING = ['fig2', 'fig3', 'fig4', 'fig6', 'fig7', 'fig8']
 FIG4_GAINS = ['--law', 'pd_desired_gravity', '--kp=-15,-1,-1,-20', '--kv=-2,-1,-1,-6']
 FIG5_GAINS = ['--law', 'pd_desired_gravity', '--kp=-10,-1,-1,-20', '--kv=-2,-1,-1,-6']
 Q_INF_DEG = np.array([27.2468, -42.1061])  # the paper's Fig. 5 end point
+# No numpy warning may reach stderr: every warning in these tests is an error.
+pytestmark = pytest.mark.filterwarnings('error')
 
 
 def run(argv, capsys):
@@ -294,6 +297,29 @@ BAD_OWN = [
      '--model: no such file: /nonexistent/arm.yaml'),
     (['simulate', '--preset', 'fig4', '--controller-model', '/nonexistent/arm.yaml'],
      '--controller-model: no such file: /nonexistent/arm.yaml'),
+    # the nodes' limits (issue 14): beyond them the numbers overflow
+    (['validate', '--law', 'augmented_pd', '--kp=-1e200,1e199,1e199,-2e200',
+      '--kv=-1e200,0,0,-1e200'],
+     'kp entries must lie within +-1e+06; got [-1e+200, 1e+199, 1e+199, -2e+200]'),
+    (['validate', '--law', 'pd_gravity', '--kp=-1,0,0,-1', '--kv=-1.7e308,0,0,-1.7e308'],
+     'kv entries must lie within +-1e+06; got [-1.7e+308, 0.0, 0.0, -1.7e+308]'),
+    (['validate', '--law', 'pd_gravity', '--kp=-1,0,0,-1000000.5', '--kv=-1,0,0,-1'],
+     'kp entries must lie within +-1e+06'),
+    (['simulate', '--law', 'pd_gravity', '--kp=-1,0,0,-1', '--kv=-1,0,0,-2e6'],
+     'kv entries must lie within +-1e+06'),
+    (['validate', '--preset', 'fig4', '--velocity-bound', '1e4'],
+     "--velocity-bound must lie in [1e-06, 1000] rad/s (the controller node's range); "
+     'got 10000.0'),
+    (['validate', '--preset', 'fig4', '--qd-deg=1e308,1e308'],
+     '--qd-deg entries must lie within +-1e+06 deg; got [1e+308, 1e+308]'),
+    (['simulate', '--preset', 'fig4', '--q0-deg=0,-1e300'],
+     '--q0-deg entries must lie within +-1e+06 deg'),
+    (['validate', '--preset', 'fig4', '--model-range', 'm2=2:1'],
+     "--model-range: 'm2=2:1': LOW must be <= HIGH; got 2 > 1"),
+    (['validate', '--preset', 'fig4', '--model-range', 'mass=1:2'],
+     "--model-range: unknown model parameter 'mass'"),
+    (['validate', '--preset', 'fig4', '--margin', '0'],
+     '--margin must lie in (0, 1) (a fraction of each bound); got 0.0'),
 ]
 
 
@@ -385,3 +411,124 @@ def test_console_script_exit_codes(argv, code):
         assert json.loads(proc.stdout)['accepted'] is True
     if code == 2:
         assert len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_limits_as_a_subprocess_with_warnings_as_errors():
+    """The issue's cases through a fresh interpreter with -W error: one line, exit 2."""
+    for gains, code in ((['--kp=-1e200,1e199,1e199,-2e200', '--kv=-1e200,0,0,-1e200'], 2),
+                        (['--kp=-1e308,1e308,1e308,-1e308', '--kv=-1,0,0,-1'], 2),
+                        (['--kp=-1e6,1e6,1e6,-1e6', '--kv=-1e6,1e6,1e6,-1e6'], 1),
+                        (['--kp=-1e6,0,0,-1e-300', '--kv=-1e6,0,0,-1e-300'], 1)):
+        proc = subprocess.run([sys.executable, '-W', 'error', '-m', 'planar_arm_sim.cli',
+                               'validate', '--law', 'augmented_pd', '--suggest'] + gains,
+                              capture_output=True, text=True, timeout=120)
+        assert proc.returncode == code, proc.stderr
+        if code == 2:
+            one_line_error(proc.stderr, 'validate')
+        else:
+            assert proc.stderr == '' and 'nearest accepted' in proc.stdout
+
+
+# --- equilibria (issue 14) -------------------------------------------------------------------
+
+def test_validate_far_reaching_equilibria_all_79(capsys):
+    doc, _ = run_json(['validate', '--law', 'pd_desired_gravity', '--kp=-0.1,0,0,-20',
+                       '--kv=-2,-1,-1,-6'], capsys, expect=1)
+    assert len(doc['equilibria']) == 79
+    assert doc['equilibria_search']['complete'] is True
+    assert 'R^2' in doc['equilibria_search']['region']
+    assert sum(e['stable'] for e in doc['equilibria']) == 40
+
+
+def test_validate_tiny_gains_one_stable_rest_point(capsys):
+    doc, _ = run_json(['validate', '--law', 'pd_gravity', '--kp=-1e-12,0,0,-1e-12',
+                       '--kv=-1,0,0,-1'], capsys, expect=0)
+    assert len(doc['equilibria']) == 1 and doc['equilibria'][0]['stable'] is True
+    assert doc['equilibria_search']['method'] == 'theory'
+
+
+def test_validate_singular_kp_is_a_continuum(capsys):
+    doc, _ = run_json(['validate', '--law', 'computed_torque', '--kp=-1,1,1,-1',
+                       '--kv=-2,0,0,-2'], capsys, expect=1)
+    assert len(doc['equilibria']) == 1
+    assert 'a line' in doc['equilibria_search']['continuum']
+    code, out, _ = run(['validate', '--law', 'computed_torque', '--kp=-1,1,1,-1',
+                        '--kv=-2,0,0,-2'], capsys)
+    assert 'a line, not isolated points' in out
+
+
+def test_validate_unbounded_search_says_so(capsys):
+    code, out, _ = run(['validate', '--law', 'pd_desired_gravity', '--kp=-1,1,1,-1',
+                        '--kv=-2,0,0,-2'], capsys)
+    assert code == 1 and 'NOT proven complete' in out and 'Kp is singular' in out
+
+
+# --- suggestions (issue 14) ------------------------------------------------------------------
+
+REFUSED = {
+    'pd_gravity': ['--kp=-20,5,5,4', '--kv=-10,5,5,-20'],
+    'pd_desired_gravity': ['--kp=-10,-1,-1,-20', '--kv=-2,-1,-1,-6'],
+    'computed_torque': ['--kp=-4,0,0,-4', '--kv=-4,3,3,1'],
+    'augmented_pd': ['--kp=-2,1,1,-2', '--kv=-2,1,1,-2'],
+}
+
+
+@pytest.mark.parametrize('law', list(REFUSED))
+def test_suggest_prints_gains_that_pass(capsys, law):
+    code, out, err = run(['validate', '--law', law, *REFUSED[law], '--suggest'], capsys)
+    assert code == 1, err
+    line = [x for x in out.splitlines() if x.strip().startswith('kp=[')]
+    assert len(line) == 1 and 'nearest accepted' in out
+    kp = line[0].split('kp=')[1].split('], kv=')[0] + ']'
+    kv = line[0].split('kv=')[1]
+    assert validate(law, kp, kv).accepted
+    doc, _ = run_json(['validate', '--law', law, *REFUSED[law]], capsys, expect=1)
+    assert doc['suggestion']['unchanged'] is False
+    assert doc['suggestion']['paste'] == line[0].strip()
+    assert validate(law, doc['suggestion']['kp'], doc['suggestion']['kv']).accepted
+
+
+def test_suggest_for_passing_gains_is_the_input(capsys):
+    doc, _ = run_json(['validate', '--preset', 'fig4'], capsys, expect=0)
+    assert doc['suggestion']['unchanged'] is True
+    assert doc['suggestion']['kp'] == [-15.0, -1.0, -1.0, -20.0]
+
+
+# --- an uncertain arm (issue 14) -------------------------------------------------------------
+
+def test_model_range_payload_fig4(capsys):
+    doc, _ = run_json(['validate', '--preset', 'fig4', '--model-range', 'm2=1:1.5',
+                       '--sim-duration', '5'], capsys, expect=0)
+    r = doc['model_ranges']
+    assert r['worst_case_arm'] == {'m2': 1.5} and r['k_g_worst'] == pytest.approx(14.715)
+    assert doc['k_g'] == pytest.approx(14.715)
+    assert [a['kind'] for a in r['arms']][:2] == ['corner', 'corner']
+    ss = doc['steady_state']
+    assert ss['arm'] == {'m2': 1.5} and ss['rest_point_stable'] is True
+    assert ss['simulated']['duration_s'] == 5
+    doc, _ = run_json(['validate', '--preset', 'fig4', '--model-range', 'm2=1:1.6',
+                       '--sim-duration', '0'], capsys, expect=1)
+    assert 'worst case m2 = 1.6' in doc['reason']
+    assert validate(doc['law'], doc['suggestion']['kp'], doc['suggestion']['kv'],
+                    ArmModel(m2=1.6)).accepted
+
+
+def test_controller_model_mismatch_steady_state(capsys, tmp_path):
+    ctrl = tmp_path / 'ctrl.yaml'
+    ctrl.write_text('model: {m1: 2.0, a1: 0.375, m2: 1.0, a2: 0.25, l1: 0.5, I1: 0.02, '
+                    'l2: 0.4, I2: 0.01, g: 9.81}\n')
+    plant = tmp_path / 'plant.yaml'
+    plant.write_text('model: {m1: 2.0, a1: 0.375, m2: 1.1, a2: 0.25, l1: 0.5, I1: 0.02, '
+                     'l2: 0.4, I2: 0.01, g: 9.81}\n')
+    doc, _ = run_json(['validate', '--preset', 'fig4', '--model', str(plant),
+                       '--controller-model', str(ctrl)], capsys, expect=0)
+    ss = doc['steady_state']
+    assert ss['arm'] == {'m2': 1.1}
+    # the exact rest point solves G_c(q_d) + Kp phi = G_p(q_d + phi)
+    kp = np.array([[-15.0, -1.0], [-1.0, -20.0]])
+    qd = np.radians(Q_D_LINK_DEG)
+    q = np.radians(ss['rest_point_deg'])
+    res = ArmModel().gravity(qd) + kp @ (q - qd) - ArmModel(m2=1.1).gravity(q)
+    assert np.abs(res).max() < 1e-9
+    # the simulated run (20 s) ends at it
+    assert ss['simulated']['gap_to_rest_point_deg'] < 0.05
