@@ -128,6 +128,19 @@ class _Static:
                           + sq[:, 1] * T[1, k])
         return j
 
+    def cell_change(self, centers: np.ndarray, half: np.ndarray) -> np.ndarray:
+        """For each cell (centers, half-widths ``half``): a bound on |F_i(z) - F_i(center)|
+        over the cell, sum_j sup_cell |dF_i/dz_j| half_j (the mean value theorem), with |y|
+        bounded on the cell itself (the only term of dF/dz that varies with z)."""
+        aP, aT, a = np.abs(self.P), np.abs(self.T), np.abs(self.alpha)
+        C = abs(self.C)
+        u = np.abs(self.T[0] - self.T[1])
+        ycell = np.abs(centers @ self.P.T) + aP @ half  # sup |y_i| over each cell
+        const = np.array([self.m11 * aP[0] + C * aP[1] + a[0] * aT[0],
+                          C * aP[0] + self.m22 * aP[1] + a[1] * aT[1]]) @ half
+        uh = C * float(u @ half)
+        return const[None, :] + uh * ycell[:, ::-1]
+
     def bounds(self, zlo: np.ndarray, zhi: np.ndarray) -> tuple[np.ndarray, float]:
         """L[i, j] >= sup |dF_i/dz_j| and gamma >= sup_i sum_jk |d2F_i/dz_j dz_k| on the box."""
         zmax = np.maximum(np.abs(zlo), np.abs(zhi))
@@ -297,7 +310,7 @@ def _kernel_of_kp(law: ControlLaw, plant: ArmModel, sv: np.ndarray, singular: bo
 def _search(form: _Static, zlo: np.ndarray, zhi: np.ndarray, n: np.ndarray
             ) -> tuple[np.ndarray, bool, int, list[str]]:
     """Cell exclusion + Newton over the box [zlo, zhi] (module docstring)."""
-    lips, gamma = form.bounds(zlo, zhi)
+    _, gamma = form.bounds(zlo, zhi)
     half = (zhi - zlo) / (2 * n)
     ii, jj = np.meshgrid(np.arange(n[0]), np.arange(n[1]), indexing='ij')
     centers = np.column_stack([zlo[0] + (2 * ii.ravel() + 1) * half[0],
@@ -308,7 +321,7 @@ def _search(form: _Static, zlo: np.ndarray, zhi: np.ndarray, n: np.ndarray
     for level in range(MAX_LEVELS):
         tested += len(centers)
         f = form.residual(centers)
-        keep = np.all(np.abs(f) <= lips @ half, axis=1)
+        keep = np.all(np.abs(f) <= form.cell_change(centers, half), axis=1)
         centers = centers[keep]
         if not len(centers):
             break
@@ -424,8 +437,9 @@ def find_equilibria_multistart(law: ControlLaw, plant: ArmModel | None = None
     if law.name == 'computed_torque':
         m = law.model
         smin_a = min(1.0, 0.5 * (m._m11 + m._m22 - math.hypot(m._m11 - m._m22, 2 * m.c)))
-    radius = 6 * math.pi if smin_kp <= 1e-12 else min(6 * math.pi,
-                                                       max(math.pi, gmax / (smin_a * smin_kp)))
+    radius = 6 * math.pi
+    if smin_kp > 1e-12:
+        radius = min(radius, max(math.pi, gmax / (smin_a * smin_kp)))
     n = int(min(41, max(13, math.ceil(2 * radius / 0.4))))
     axis = np.linspace(-radius, radius, n)
     found: list[np.ndarray] = []

@@ -144,7 +144,8 @@ def _best_kappa(lp: np.ndarray, lv: np.ndarray, mp: float, c: float) -> tuple[fl
     cands += [-v / c for v in lv]
     cands += [float(r.real) for r in np.roots([mp, p1, p2 + mp]) if abs(r.imag) < 1e-12]
     # stationary points of each smooth piece (active clip set x clamp state)
-    ray = np.polynomial.Polynomial([-p1, p2]) * np.polynomial.Polynomial([p2, p1])  # g' (k^2+1)^2/2
+    # g' (k^2 + 1)^2 / 2 of the unclamped piece
+    ray = np.polynomial.Polynomial([-p1, p2]) * np.polynomial.Polynomial([p2, p1])
     sq = np.polynomial.Polynomial([1.0, 0.0, 1.0]) ** 2
     for active in ([], [1], [0, 1]):
         hv = np.polynomial.Polynomial([sum(float(lv[i]) for i in active), c * len(active)]) * c

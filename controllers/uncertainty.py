@@ -64,12 +64,11 @@ def parse_model_ranges(items: str | Sequence[str], label: str = 'model_ranges'
         except ValueError:
             raise RangeError(f'{label}: {item!r}: the bounds must be numbers') from None
         may_be_zero = PARAMETER_DOC[name][1]
-        smallest = 0.0 if may_be_zero else 0.0
         if not (math.isfinite(low) and math.isfinite(high)):
             raise RangeError(f'{label}: {item!r}: the bounds must be finite')
         if low > high:
             raise RangeError(f'{label}: {item!r}: LOW must be <= HIGH; got {low:g} > {high:g}')
-        if low < smallest or (low == 0 and not may_be_zero):
+        if low < 0 or (low == 0 and not may_be_zero):
             raise RangeError(f'{label}: {item!r}: {name} must be {">=" if may_be_zero else ">"} '
                              f'0; got {low:g}')
         if high > MAX_MODEL_VALUE:

@@ -531,6 +531,82 @@ def profile_batch(duration: float) -> dict[str, float]:
     return share
 
 
+# --- 6. equilibria and the CLI's start ---------------------------------------------------------
+
+EQUILIBRIA_CASES = {
+    # name: (law, Kp, Kv, plant parameters differing from Table 1)
+    'fig5 (108)': ('pd_desired_gravity', [[-10.0, -1.0], [-1.0, -20.0]],
+                   [[-2.0, -1.0], [-1.0, -6.0]], {}),
+    'Kp = diag(-0.1, -20), 79 rest points': ('pd_desired_gravity', [[-0.1, 0.0], [0.0, -20.0]],
+                                             [[-2.0, -1.0], [-1.0, -6.0]], {}),
+    '(114a) with Kp = [[-3, 1], [1, -2]]': ('pd_desired_gravity', [[-3.0, 1.0], [1.0, -2.0]],
+                                            [[-2.0, 1.0], [1.0, -3.0]], {}),
+    'fig8, exact model (theory)': ('augmented_pd', [[-3.0, 1.0], [1.0, -2.0]],
+                                   [[-2.0, 1.0], [1.0, -3.0]], {}),
+    'fig6, plant m2 = 1.5 kg': ('computed_torque', [[-4.0, 0.0], [0.0, -4.0]],
+                                [[-4.0, 0.0], [0.0, -4.0]], {'m2': 1.5}),
+}
+
+
+def _cpu_best(fn: Callable[[], Any], repeat: int) -> float:
+    best = math.inf
+    for _ in range(repeat):
+        t0 = time.process_time()
+        fn()
+        best = min(best, time.process_time() - t0)
+    return best
+
+
+def _same(new: list, old: list) -> bool:
+    # every rest point the old method found is in the new list, same class, to 1e-10 rad
+    for o in old:
+        d = [float(np.abs(np.array(o.q_link) - e.q_link).max()) for e in new]
+        if not d or min(d) > 1e-10 or new[int(np.argmin(d))].stable is not o.stable:
+            return False
+    return True
+
+
+def _import_seconds(code: str, repeat: int) -> dict[str, float]:
+    prog = ('import resource, time; t = time.perf_counter(); ' + code + '; '
+            'w = time.perf_counter() - t; u = resource.getrusage(resource.RUSAGE_SELF); '
+            'print(w, u.ru_utime + u.ru_stime)')
+    walls, cpus = [], []
+    for _ in range(repeat):
+        out = subprocess.run([sys.executable, '-c', prog], capture_output=True, text=True,
+                             check=True).stdout.split()
+        walls.append(float(out[0]))
+        cpus.append(float(out[1]))
+    return {'wall_s': min(walls), 'process_cpu_s': min(cpus)}
+
+
+def bench_equilibria(quick: bool) -> dict[str, Any]:
+    """controllers.equilibria (cell exclusion + vectorized Newton) against the method it
+    replaced (scipy hybr from a grid of starts, kept as find_equilibria_multistart)."""
+    from planar_arm_sim.controllers.equilibria import (
+        find_equilibria_multistart, search_equilibria)
+    q_d = np.array([math.pi / 2, -math.pi / 4])
+    out: dict[str, Any] = {'cases': {}}
+    for name, (law_name, kp, kv, plant_values) in EQUILIBRIA_CASES.items():
+        plant = ArmModel(**plant_values)
+        law = ControlLaw(law_name, kp, kv, q_d)
+        eqs, search = search_equilibria(law, plant)
+        new_cpu = _cpu_best(lambda: search_equilibria(law, plant), 2 if quick else 5)
+        old = find_equilibria_multistart(law, plant)
+        old_cpu = _cpu_best(lambda: find_equilibria_multistart(law, plant), 1)
+        out['cases'][name] = {
+            'law': law_name, 'count': len(eqs), 'stable': sum(e.stable for e in eqs),
+            'complete': search.complete, 'method': search.method, 'cpu_s': new_cpu,
+            'old_count': len(old), 'old_cpu_s': old_cpu, 'old_agrees': _same(eqs, old),
+            'speedup': old_cpu / new_cpu if new_cpu > 0 else None}
+    out['max_cpu_s'] = max(v['cpu_s'] for v in out['cases'].values())
+    repeat = 2 if quick else 3
+    out['import_cli'] = _import_seconds('import planar_arm_sim.cli', repeat)
+    # what the CLI imported before (scipy.optimize at the top of the validator)
+    out['import_cli_with_scipy_optimize'] = _import_seconds(
+        'import planar_arm_sim.cli, scipy.optimize', repeat)
+    return out
+
+
 # --- goals, report ----------------------------------------------------------------------------
 
 def goals(r: dict[str, Any]) -> list[dict[str, Any]]:
@@ -565,6 +641,12 @@ def goals(r: dict[str, Any]) -> list[dict[str, Any]]:
     if b:
         v = b['runs']['10000']['trajectory_s_per_wall_s']
         goal('batch trajectory-s per wall-s at N = 10 000', v, '>= 10 000', v >= 10000)
+    eq = r.get('equilibria')
+    if eq:
+        goal('equilibria of one gain set, CPU s (slowest case)', eq['max_cpu_s'], '<= 0.3',
+             eq['max_cpu_s'] <= 0.3)
+        v = eq['import_cli']['wall_s']
+        goal('importing the CLI, wall s', v, '<= 0.5', v <= 0.5)
     return out
 
 
@@ -714,6 +796,25 @@ def markdown(r: dict[str, Any]) -> str:
                       f'{_f(b["scalar_simulate_trajectory_s_per_wall_s"])} trajectory-s / '
                       'wall-s. Where a step goes at N = 10 000 (cProfile): ' + ', '.join(
                           f'{k} {100 * v:.0f} %' for k, v in b['profile_n10000'].items()) + '.']
+    eq = r.get('equilibria')
+    if eq:
+        lines += ['', '## 6. Equilibria of one gain set (CPU s, best of repeated runs)', '',
+                  'The search of controllers/equilibria.py (region proof, cell exclusion, '
+                  'vectorized Newton, Kantorovich) against the multi-start it replaced '
+                  '(scipy hybr from up to 41 × 41 starts within 6π; kept as the reference).',
+                  '', '| case | law | rest points (stable) | proven complete | CPU, s | '
+                  'old: rest points | old CPU, s | × faster | old list agrees |',
+                  '|---|---|---|---|---|---|---|---|---|']
+        for name, v in eq['cases'].items():
+            lines.append(f'| {name} | {v["law"]} | {v["count"]} ({v["stable"]}) | '
+                         f'{_f(v["complete"])} ({v["method"]}) | {_f(v["cpu_s"])} | '
+                         f'{v["old_count"]} | {_f(v["old_cpu_s"])} | {_f(v["speedup"])} | '
+                         f'{_f(v["old_agrees"])} |')
+        ic, io = eq['import_cli'], eq['import_cli_with_scipy_optimize']
+        lines += ['', f'Importing the CLI (`import planar_arm_sim.cli`, fresh interpreter): '
+                      f'{_f(ic["wall_s"])} s wall, {_f(ic["process_cpu_s"])} s CPU for the '
+                      f'process; with scipy.optimize as it was imported before: '
+                      f'{_f(io["wall_s"])} s wall, {_f(io["process_cpu_s"])} s CPU.']
     if r.get('notes'):
         lines += ['', '## What bounds the missed goals', ''] + [f'- {n}' for n in r['notes']]
     return '\n'.join(lines) + '\n'
@@ -779,7 +880,8 @@ def run_bench(args: argparse.Namespace) -> int:
     r: dict[str, Any] = {'quick': quick, 'machine': machine(),
                          'date': datetime.datetime.now().astimezone().isoformat(
                              timespec='seconds')}
-    sections = args.only.split(',') if args.only else ['laws', 'offline', 'dds', 'batch']
+    sections = args.only.split(',') if args.only else ['laws', 'offline', 'dds', 'batch',
+                                                        'equilibria']
     t0 = time.monotonic()
     if 'laws' in sections:
         log('law cost')
@@ -792,6 +894,9 @@ def run_bench(args: argparse.Namespace) -> int:
     if 'batch' in sections:
         log('batch')
         r['batch'] = bench_batch(quick)
+    if 'equilibria' in sections:
+        log('equilibria')
+        r['equilibria'] = bench_equilibria(quick)
     r['load_average_end'] = [round(x, 2) for x in os.getloadavg()]
     r['wall_s'] = time.monotonic() - t0
     r['goals'] = goals(r)

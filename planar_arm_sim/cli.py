@@ -64,7 +64,7 @@ def _model(path: str | None, label: str = '--model') -> ArmModel:
     for name, value in model.to_dict().items():
         if value > MAX_MODEL_VALUE:  # the nodes' parameter range
             raise UsageError(f'{label} {path}: model parameter {name} must be <= '
-                             f'{MAX_MODEL_VALUE:g} (the nodes\' range); got {value}')
+                             f"{MAX_MODEL_VALUE:g} (the nodes' range); got {value}")
     return model
 
 
@@ -201,7 +201,7 @@ def steady_state_report(law: str, kp: np.ndarray, kv: np.ndarray, q_d: np.ndarra
         check = check_arm(ctrl, plant, {k: None for k in plant.to_dict()
                                         if getattr(plant, k) != getattr(ctrl_model, k)},
                           'plant', velocity_bound)
-        label = 'the plant (--model) under the controller\'s model (--controller-model)'
+        label = "the plant (--model) under the controller's model (--controller-model)"
     out: dict[str, Any] = {'law': law, 'arm': check.arm, 'which': label,
                            'rest_point_deg': check.rest_point_deg,
                            'rest_point_stable': check.rest_point_stable,
@@ -230,14 +230,18 @@ def print_robust(r) -> None:
     print(f'    ({r.proof})')
     for c in r.arms:
         arm = ', '.join(f'{k} = {v:.4g}' for k, v in c.arm.items())
-        off = 'none' if c.offset_deg is None else str(np.round(c.offset_deg, 4).tolist())
+        off = 'none' if c.offset_deg is None else _degs(c.offset_deg)
+        first = 'n/a' if c.offset_first_order_deg is None else _degs(c.offset_first_order_deg)
         print(f'    {c.kind:6s} {arm}: k_g {c.k_g:.4f}, {c.equilibria} rest point(s), '
               f'{c.stable_equilibria} stable{"" if c.complete else " (NOT proven complete)"}; '
-              f'steady-state error {off} deg (first order '
-              f'{np.round(c.offset_first_order_deg, 4).tolist() if c.offset_first_order_deg else "n/a"})')
+              f'steady-state error {off} deg (first order {first})')
     if r.worst_offset_arm is not None:
         arm = ', '.join(f'{k} = {v:.4g}' for k, v in r.worst_offset_arm.items())
         print(f'    largest steady-state error: {r.worst_offset_deg:.4f} deg at {arm}')
+
+
+def _degs(values) -> str:
+    return str([round(float(x), 4) + 0.0 for x in values])  # + 0.0: no '-0.0'
 
 
 def print_steady_state(m: dict[str, Any]) -> None:
@@ -246,17 +250,18 @@ def print_steady_state(m: dict[str, Any]) -> None:
     if m['rest_point_deg'] is None:
         print('    no rest point found')
     else:
-        print(f"    rest point near q_d {np.round(m['rest_point_deg'], 4).tolist()} deg (link), "
+        first = 'n/a' if m['offset_first_order_deg'] is None else _degs(
+            m['offset_first_order_deg'])
+        print(f"    rest point near q_d {_degs(m['rest_point_deg'])} deg (link), "
               f"{'stable' if m['rest_point_stable'] else 'NOT stable'}; error "
-              f"{np.round(m['offset_deg'], 4).tolist()} deg (closed form, first order: "
-              f"{np.round(m['offset_first_order_deg'], 4).tolist()} deg)")
+              f"{_degs(m['offset_deg'])} deg (closed form, first order: {first} deg)")
     sim = m['simulated']
     if 'stopped' in sim:
         print(f"    simulated run: stopped: {sim['stopped']}")
     else:
         gap = sim['gap_to_rest_point_deg']
         print(f"    simulated run, q0 = 0, {sim['duration_s']:g} s: ends at "
-              f"{np.round(sim['q_final_link_deg'], 4).tolist()} deg (link)"
+              f"{_degs(sim['q_final_link_deg'])} deg (link)"
               + ('' if gap is None else f', {gap:.2g} deg from the rest point'))
 
 
@@ -473,7 +478,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--json', action='store_true', help='print the figures as JSON')
     p.add_argument('--write', metavar='FILE.md', help='the Markdown report (default: '
                    'BENCHMARKS.md, none with --quick)')
-    p.add_argument('--only', help='comma-separated sections: laws,offline,dds,batch')
+    p.add_argument('--only', help='comma-separated sections: laws,offline,dds,batch,'
+                   'equilibria')
     p.add_argument('--logs', help='directory for the output of the node processes')
     p.set_defaults(func=cmd_bench)
 

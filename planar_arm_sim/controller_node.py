@@ -72,7 +72,7 @@ class ControllerNode(Node):
         self.declare_parameter('velocity_bound', 1.0, describe(
             "|q'| bound used for k_c of eq. (94), rad/s", low=1e-6, high=1e3))
         self.declare_parameter('model_ranges', '', describe(
-            'ranges of the arm\'s parameters the gains must pass for (a payload), NAME=LOW:HIGH '
+            "ranges of the arm's parameters the gains must pass for (a payload), NAME=LOW:HIGH "
             "separated by spaces or commas, e.g. 'm2=1:1.5 a2=0.25:0.3'; '' = the model is "
             'exact', constraints='NAME=LOW:HIGH ...'))
         self.declare_parameter('diagnostics_period', 1.0, describe(

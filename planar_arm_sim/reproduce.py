@@ -70,6 +70,9 @@ PAPER_CASES = {
 }
 PAPER_U_INF = 1.7342
 PAPER_Q_INF_FIG5 = (27.2468, -42.1061)
+# The paper's q_inf of Fig. 5 is the continuous loop's state at t = 5.0 s to all four decimals
+# (not the equilibrium, which the arm is still creeping towards); the paper gives no run length.
+FIG5_PAPER_T = 5.0
 # (quantity key, metrics field, index, paper value, the paper's words)
 PAPER_PEAKS = {
     'fig2': [('dq1_max', 'dq_max_link_deg_s', 0, 150.0, 'about 150 deg/s'),
@@ -345,12 +348,32 @@ def _explain(row: dict[str, Any], runs: dict[str, CaseRun]) -> str:
             eq = [e.q_link_deg[i] for e in runs['fig5'].validation.equilibria or []
                   if e.stable and not e.is_desired]
             gap = min((abs(row['sampled'] - e) for e in eq), default=math.nan)
-            return (f"our final state equals the validator's exact equilibrium to {gap:.1g}°; "
-                    "the paper's value differs in the 3rd decimal (its run length or "
-                    'tolerances are not stated); no figure can show it.')
+            at = fig5_paper_time_state(runs['fig5'])
+            if at is None:
+                return (f"our final state equals the validator's exact equilibrium to "
+                        f'{gap:.1g}°.')
+            same = round(at[i], 4) == round(row['paper'], 4)
+            there = _minus(f'{at[i]:.4f}')
+            off = _minus(f"{at[i] - row['paper']:+.4f}")
+            match = 'the printed value to all four decimals' if same else \
+                f'{off}° from the printed value'
+            return (f"our final state equals the validator's exact equilibrium to {gap:.1g}°. "
+                    f"The paper's value is the state at t = {FIG5_PAPER_T:g} s: the continuous "
+                    f'loop there is at {there}°, {match}; the arm is still creeping towards '
+                    'the equilibrium then.')
         return (f'the paper reads "{row["paper_text"]}" off its plot; {hold}; the continuous '
                 f"loop (the paper's) is off by {cont}.")
     return row['note'] or 'rounding of the printed value.'
+
+
+def fig5_paper_time_state(run: CaseRun) -> list[float] | None:
+    """The continuous loop's link angles (deg) at t = FIG5_PAPER_T, where the paper's q_inf of
+    Fig. 5 is read: [27.2468, -42.1061] to all four decimals."""
+    t = run.continuous.t
+    k = int(np.argmin(np.abs(t - FIG5_PAPER_T)))
+    if abs(t[k] - FIG5_PAPER_T) > 1e-9:
+        return None
+    return np.degrees(run.continuous.q[k]).tolist()
 
 
 def worst_deviations(rows: list[dict[str, Any]], runs: dict[str, CaseRun],
@@ -454,7 +477,8 @@ def write_markdown(path: Path, doc: dict[str, Any]) -> None:
     if 'fig5' in doc['cases']:
         out += ['', "## Equilibria of Fig. 5's loop (validator, beyond the paper)", '',
                 "Kp (108) breaks (54a), so q_d need not be the only rest point. The validator's "
-                'multi-start search on the torus, classified by the linearization:', '',
+                'search in R² around q_d (a region that provably holds every rest point; '
+                'angles are not wrapped), classified by the analytic linearization:', '',
                 '| q (link, deg) | q (joint, deg) | is q_d | locally stable | max Re λ |',
                 '|---|---|---|---|---|']
         for e in doc['fig5_equilibria']:

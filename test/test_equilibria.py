@@ -48,9 +48,10 @@ def test_diagonal_kp_far_reaching_case_has_all_79():
     sets = []
     for i in range(2):
         bound = 2 * g[i] / abs(kp[i, i]) + 1  # |kp_i phi_i| <= 2 g_i
-        sets.append(roots_1d(lambda p, i=i: kp[i, i] * p - g[i] * (np.cos(Q_D[i] + p)
-                                                                    - math.cos(Q_D[i])),
-                             -bound, bound))
+
+        def f(p, i=i):
+            return kp[i, i] * p - g[i] * (np.cos(Q_D[i] + p) - math.cos(Q_D[i]))
+        sets.append(roots_1d(f, -bound, bound))
     expected = [Q_D + [a, b] for a in sets[0] for b in sets[1]]
     assert len(expected) == len(eqs) == 79
     got = np.array([e.q_link for e in eqs])

@@ -262,3 +262,17 @@ def test_continuous_reference_is_the_zero_dt_limit_of_the_sampled_loop():
         gaps.append(float(np.abs(sampled.q - ref.q).max()))
     assert gaps[0] / gaps[1] == pytest.approx(2.0, rel=0.1)
     assert gaps[1] / gaps[2] == pytest.approx(2.0, rel=0.1)
+
+
+def test_fig5_paper_value_is_the_continuous_state_at_5_s():
+    """The paper's q_inf = [27.2468, -42.1061] deg is the continuous loop at t = 5.0 s to all
+    four decimals (the equilibrium it creeps towards is [27.2483, -42.1068] deg)."""
+    from planar_arm_sim.reproduce import _explain, fig5_paper_time_state, run_one
+    run = run_one('fig5', 1e-3, duration=6.0)
+    at = fig5_paper_time_state(run)
+    assert [round(x, 4) for x in at] == list(PAPER_Q_INF)
+    row = {'id': 'fig5.q1_inf', 'kind': 'simulation', 'hold_effect': 0.0, 'unit': 'deg',
+           'deviation_continuous_rel': 0.0, 'sampled': 27.2483, 'paper': PAPER_Q_INF[0],
+           'note': '', 'case': 'fig5'}
+    text = _explain(row, {'fig5': run})
+    assert 't = 5 s' in text and 'the printed value to all four decimals' in text

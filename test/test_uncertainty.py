@@ -25,8 +25,8 @@ NOMINAL = ArmModel()
 
 
 def test_parse_ranges():
-    assert parse_model_ranges(['m2=1:1.5', 'a2=0.25:0.3']) == {'m2': (1.0, 1.5),
-                                                                'a2': (0.25, 0.3)}
+    expected = {'m2': (1.0, 1.5), 'a2': (0.25, 0.3)}
+    assert parse_model_ranges(['m2=1:1.5', 'a2=0.25:0.3']) == expected
     assert parse_model_ranges('m2=1:1.5, a2=0.25:0.3') == parse_model_ranges(
         'm2=1:1.5 a2=0.25:0.3')
     assert parse_model_ranges('') == {}
