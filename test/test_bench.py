@@ -91,15 +91,29 @@ def test_batch_figures(bench):
     assert shares['trigonometry (half-angle tan)'] > 0
 
 
+def test_equilibria_figures(bench):
+    r = bench[0]['equilibria']
+    for name, v in r['cases'].items():
+        assert finite(v['cpu_s']) and finite(v['old_cpu_s']), name
+        assert v['complete'] and v['old_agrees'], name
+        assert v['count'] >= v['old_count'] >= 1, name
+    far = r['cases']['Kp = diag(-0.1, -20), 79 rest points']
+    assert (far['count'], far['old_count']) == (79, 61)
+    for key in ('import_cli', 'import_cli_with_scipy_optimize'):
+        assert finite(r[key]['wall_s']) and finite(r[key]['process_cpu_s'])
+
+
 def test_goals_and_report(bench):
     r, report, _ = bench
     goals = r['goals']
-    assert len(goals) == 8  # the goals: law, offline x2, lockstep x2, realtime x2, batch
+    # the goals: law, offline x2, lockstep x2, realtime x2, batch, equilibria, CLI import
+    assert len(goals) == 10
     for g in goals:
         assert finite(g['value']), g
         assert isinstance(g['met'], bool), g
     for heading in ('## Goals', '## 1. Law cost', '## 2. Offline simulation',
-                    '## 3. Lockstep over DDS', '## 4. Realtime mode at 1 kHz', '## 5. Batch'):
+                    '## 3. Lockstep over DDS', '## 4. Realtime mode at 1 kHz', '## 5. Batch',
+                    '## 6. Equilibria'):
         assert heading in report
     assert r['date'][:4] in report and r['machine']['cpu'] in report
     missed = [g for g in goals if not g['met']]
