@@ -594,7 +594,8 @@ def bench_equilibria(quick: bool) -> dict[str, Any]:
         old = find_equilibria_multistart(law, plant)
         old_cpu = _cpu_best(lambda: find_equilibria_multistart(law, plant), 1)
         out['cases'][name] = {
-            'law': law_name, 'cells_tested': search.cells_tested, 'count': len(eqs), 'stable': sum(e.stable for e in eqs),
+            'law': law_name, 'cells_tested': search.cells_tested, 'count': len(eqs),
+            'stable': sum(e.stable for e in eqs),
             'complete': search.complete, 'method': search.method, 'cpu_s': new_cpu,
             'old_count': len(old), 'old_cpu_s': old_cpu, 'old_agrees': _same(eqs, old),
             'speedup': old_cpu / new_cpu if new_cpu > 0 else None}
@@ -890,8 +891,8 @@ def run_bench(args: argparse.Namespace) -> int:
     r: dict[str, Any] = {'quick': quick, 'machine': machine(),
                          'date': datetime.datetime.now().astimezone().isoformat(
                              timespec='seconds')}
-    sections = args.only.split(',') if args.only else ['laws', 'offline', 'dds', 'batch',
-                                                        'equilibria']
+    all_sections = ['laws', 'offline', 'dds', 'batch', 'equilibria']
+    sections = args.only.split(',') if args.only else all_sections
     t0 = time.monotonic()
     if 'laws' in sections:
         log('law cost')
