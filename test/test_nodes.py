@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import json
 import math
+import re
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -147,6 +149,25 @@ def test_refused_gain_change_names_the_condition_and_changes_nothing(ros, loop):
     assert 'eq. 54a' in res.reason and '12.2625' in res.reason and '9.9010' in res.reason
     assert list(ctrl.get_parameter('kp').value) == before
     assert np.allclose(ctrl.decision.law.kp.ravel(), before)
+    # the reason ends with the nearest gains that pass, as doubles to paste
+    assert re.search(r'; nearest accepted: kp=\[[^\]]+\], kv=\[[^\]]+\]$', res.reason)
+    kp = json.loads(res.reason.split('kp=')[-1].split(', kv=')[0])
+    [res] = set_params(ros, cn, {'kp': kp})
+    assert res.successful, res.reason
+
+
+def test_model_ranges_parameter_covers_a_payload(ros, loop):
+    _, ctrl, cn = loop
+    [res] = set_params(ros, cn, {'model_ranges': 'm2=1:1.5'})
+    assert res.successful, res.reason  # Fig. 4: lambda_max(Kp) = -14.8074 < -14.715
+    assert 'worst case m2 = 1.5' in ctrl.decision.result.reason
+    [res] = set_params(ros, cn, {'model_ranges': 'm2=1:1.6'})
+    assert not res.successful and 'k_g = 15.2055' in res.reason
+    assert 'nearest accepted' in res.reason
+    [res] = set_params(ros, cn, {'model_ranges': 'm2=1:x'})
+    assert not res.successful
+    assert res.reason == "model_ranges: 'm2=1:x': the bounds must be numbers"
+    assert ctrl.get_parameter('model_ranges').value == 'm2=1:1.5'
 
 
 def test_accepted_gain_change_is_applied(ros, loop):
@@ -218,6 +239,7 @@ def test_validate_gains_is_a_dry_run(ros, loop):
         param_msg('kp', [-10.0, -1.0, -1.0, -20.0])])
     res = ros.call(client, bad)
     assert not res.result.successful and 'eq. 54a' in res.result.reason
+    assert 'nearest accepted: kp=[' in res.result.reason
     good = SetParametersAtomically.Request(parameters=[
         param_msg('control_law', 'augmented_pd'), param_msg('kp', [-3.0, 1.0, 1.0, -2.0]),
         param_msg('kv', [-2.0, 1.0, 1.0, -3.0])])
