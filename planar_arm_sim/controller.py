@@ -13,6 +13,9 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 import numpy as np
 
 from planar_arm_sim.controllers.conditions import validate, ValidationResult
+from planar_arm_sim.controllers.suggest import nearest_passing
+from planar_arm_sim.controllers.uncertainty import parse_model_ranges, RangeError, \
+    robust_validation
 from planar_arm_sim.controllers.laws import check_law_name, ControlLaw, LawError
 from planar_arm_sim.model import ArmModel, JOINT_NAMES, joint_to_link, ModelError
 
@@ -20,10 +23,21 @@ MODEL_PREFIX = 'model.'
 # Beyond this the validator's eigenvalues overflow to nan and the law's torques to inf; no real
 # gain for this arm comes near it (Table 1 torques are tens of N m).
 MAX_GAIN = 1.0e6
+# The model parameters' upper limit in the nodes (ros_common.MAX_MODEL_VALUE, which imports rclpy).
+MAX_MODEL_VALUE = 1.0e6
+# velocity_bound's descriptor range in controller_node.py (the CLI applies the same).
+VELOCITY_BOUND_RANGE = (1.0e-6, 1.0e3)
 
 
 class ConfigError(ValueError):
     """A parameter has the wrong shape or value; the message names it and what is allowed."""
+
+
+def gain_limit_error(name: str, k: np.ndarray) -> str:
+    """Why the gain matrix ``k`` is outside the nodes' limits (|entry| <= MAX_GAIN), or ''."""
+    if np.abs(k).max() > MAX_GAIN:
+        return f'{name} entries must lie within +-{MAX_GAIN:g}; got {k.ravel().tolist()}'
+    return ''
 
 
 def float_list(value: Any, name: str, length: int) -> list[float]:
@@ -51,6 +65,8 @@ class ControllerConfig:
     enforce: bool
     velocity_bound: float
     model: ArmModel
+    # plant parameter ranges the verdict must cover (parameter model_ranges): {name: (lo, hi)}
+    model_ranges: dict[str, tuple[float, float]] | None = None
 
     @classmethod
     def from_values(cls, values: Mapping[str, Any]) -> 'ControllerConfig':
@@ -62,9 +78,8 @@ class ControllerConfig:
         kp = np.array(float_list(values['kp'], 'kp', 4)).reshape(2, 2)
         kv = np.array(float_list(values['kv'], 'kv', 4)).reshape(2, 2)
         for name, k in (('kp', kp), ('kv', kv)):
-            if np.abs(k).max() > MAX_GAIN:
-                raise ConfigError(f'{name} entries must lie within +-{MAX_GAIN:g}; got '
-                                  f'{k.ravel().tolist()}')
+            if gain_limit_error(name, k):
+                raise ConfigError(gain_limit_error(name, k))
         q_d = np.array(float_list(values['q_desired'], 'q_desired', 2))
         vb = values['velocity_bound']
         if isinstance(vb, bool) or not isinstance(vb, (int, float)) or not (
@@ -76,9 +91,19 @@ class ControllerConfig:
                                            if k.startswith(MODEL_PREFIX)})
         except (ModelError, TypeError) as err:
             raise ConfigError(str(err)) from None
-        return cls(law, kp, kv, q_d, bool(values['enforce_conditions']), float(vb), model)
+        ranges_value = values.get('model_ranges', '')
+        try:
+            ranges = parse_model_ranges(ranges_value, 'model_ranges')
+        except RangeError as err:
+            raise ConfigError(str(err)) from None
+        return cls(law, kp, kv, q_d, bool(values['enforce_conditions']), float(vb), model,
+                   ranges or None)
 
     def validation(self) -> ValidationResult:
+        if self.model_ranges:  # every arm in the box, around the controller's model
+            return robust_validation(self.law, self.kp, self.kv, self.model, self.model,
+                                     self.model_ranges, self.velocity_bound,
+                                     equilibria=False)[0]
         return validate(self.law, self.kp, self.kv, self.model, self.velocity_bound)
 
     def control_law(self) -> ControlLaw:
@@ -105,8 +130,9 @@ def decide(values: Mapping[str, Any]) -> Decision:
         return Decision(False, str(err))
     result = cfg.validation()
     if not result.accepted and cfg.enforce:
+        nearest = nearest_passing(cfg.law, cfg.kp, cfg.kv, result.k_g, result.k_c)
         return Decision(False, f'{result.reason} (set enforce_conditions to false to apply '
-                               'it anyway)', cfg, result)
+                               f'it anyway); nearest accepted: {nearest.paste()}', cfg, result)
     try:
         law = cfg.control_law()
     except LawError as err:
