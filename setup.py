@@ -17,10 +17,17 @@ setup(
         (f'share/{PACKAGE}/config', glob('config/*.yaml')),
         (f'share/{PACKAGE}/config/paper', glob('config/paper/*.yaml')),
         (f'share/{PACKAGE}/urdf', glob('urdf/*.urdf')),
+        (f'share/{PACKAGE}/launch', glob('launch/*.launch.py')),
+        (f'share/{PACKAGE}/rviz', glob('rviz/*.rviz')),
     ],
-    install_requires=['setuptools', 'numpy', 'scipy', 'pyyaml'],
-    extras_require={'figures': ['matplotlib']},
+    # What runs: the math, the recorder and analyze (rosbags), the figures (matplotlib). rclpy
+    # and the message packages come from ROS (package.xml) or the ros-jazzy-* wheels
+    # (requirements.txt); dask.distributed only for `planar_arm sweep --scheduler`.
+    install_requires=['setuptools', 'numpy', 'scipy', 'pyyaml', 'matplotlib', 'rosbags'],
+    extras_require={'distributed': ['dask[distributed]']},
     zip_safe=True,
+    # No real maintainer address can be given here (see package.xml): a reserved .invalid
+    # domain rather than an invented one.
     maintainer='planar_arm_sim maintainers',
     maintainer_email='maintainers@planar-arm-sim.invalid',
     description='Planar two-link arm and four nonlinear set-point controllers as ROS 2 nodes',

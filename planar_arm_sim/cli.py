@@ -286,9 +286,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_reproduce)
 
     p = sub.add_parser('demo', help='plant + controller nodes in closed loop over DDS')
-    p.add_argument('--preset', choices=PRESETS, default='fig4')
-    p.add_argument('--duration', type=float, default=10.0, help='sim seconds (default 10)')
+    # The arguments of launch/arm.launch.py (preset, params_file, mode, namespace, record).
+    p.add_argument('--preset', choices=PRESETS, default='fig4',
+                   help='paper case, config/paper/PRESET.yaml (default fig4)')
+    p.add_argument('--params-file', help='a params file for both nodes; replaces --preset')
+    p.add_argument('--mode', choices=('lockstep', 'realtime'),
+                   help="plant mode (default: the params file's; lockstep in every preset)")
+    p.add_argument('--namespace', default='', help='namespace of the pair (default: the root)')
     p.add_argument('--record', help='also record the run to this rosbag2 directory')
+    p.add_argument('--duration', type=float, default=10.0, help='sim seconds (default 10)')
     p.add_argument('--domain-id', type=int, help='ROS_DOMAIN_ID (default: a free one)')
     p.set_defaults(func=cmd_demo)
 

@@ -1,9 +1,10 @@
 """``make demo`` / ``planar_arm demo``: the plant and a controller as two processes over DDS.
 
 Starts ``plant`` and ``controller`` (the installed executables, as ``ros2 run`` would) on a paper
-preset, in lockstep, on loopback only and a domain of their own; watches ``/joint_states`` until
-the requested sim time has run; prints the final state against q_d and the settle time; stops
-both with SIGINT and reports their exit codes.
+preset or a params file, on loopback only and a domain of their own; watches ``joint_states``
+until the requested sim time has run; prints the final state against q_d and the settle time;
+stops both with SIGINT and reports their exit codes. The PyPI-only equivalent of
+``ros2 launch planar_arm_sim arm.launch.py``, with the same arguments (launch_support).
 """
 
 from __future__ import annotations
@@ -15,14 +16,18 @@ import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 
 import numpy as np
 
+from planar_arm_sim.launch_support import (
+    CONTROLLER_NODE, LaunchArgumentError, namespace, pair_parameters, params_file_text,
+    PLANT_NODE, resolve)
 from planar_arm_sim.localhost import claim_domain_id, local_ros_env
 from planar_arm_sim.metrics import metrics_from_joint_states
 from planar_arm_sim.model import JOINT_NAMES
-from planar_arm_sim.presets import load_case, preset_path
+from planar_arm_sim.presets import load_case
 
 STARTUP_TIMEOUT_S = 60.0
 STOP_TIMEOUT_S = 15.0
@@ -66,7 +71,7 @@ def stop(procs: dict[str, subprocess.Popen]) -> dict[str, int | None]:
 class Monitor:
     """Collects /joint_states and the last command in the demo's own process."""
 
-    def __init__(self, domain: int) -> None:
+    def __init__(self, domain: int, ns: str = '') -> None:
         from sensor_msgs.msg import JointState
         from std_msgs.msg import Float64MultiArray
         from planar_arm_sim.ros_common import (
@@ -75,10 +80,11 @@ class Monitor:
         self.node = self.local.node
         self.samples: list[tuple[float, list, list, list]] = []
         self.last_command = None
-        self.state_sub = self.node.create_subscription(JointState, JOINT_STATES_TOPIC,
+        self.state_topic = resolve(ns, JOINT_STATES_TOPIC)
+        self.state_sub = self.node.create_subscription(JointState, self.state_topic,
                                                        self._on_state, RECORD_QOS)
-        self.node.create_subscription(Float64MultiArray, COMMANDS_TOPIC, self._on_command,
-                                      RECORD_QOS)
+        self.node.create_subscription(Float64MultiArray, resolve(ns, COMMANDS_TOPIC),
+                                      self._on_command, RECORD_QOS)
 
     def _on_state(self, msg) -> None:
         idx = [list(msg.name).index(j) for j in JOINT_NAMES]
@@ -105,36 +111,74 @@ class Monitor:
 
 
 def run_demo(args: argparse.Namespace) -> int:
-    case = load_case(args.preset)
-    params = str(preset_path(args.preset))
+    try:
+        ns = namespace(args.namespace or '')
+        params = pair_parameters(args.preset, args.params_file or '', args.mode or '', ns)
+    except LaunchArgumentError as err:
+        print(f'demo: error: {err}', file=sys.stderr)
+        return 2
+    plant_p, ctrl_p = params[PLANT_NODE], params[CONTROLLER_NODE]
+    paper = load_case('fig4')  # the controller's defaults, for what a params file leaves out
+    law = ctrl_p.get('control_law', paper.law)
+    q_desired = np.array(ctrl_p.get('q_desired', paper.q_desired_joint), dtype=float)
+    dt = float(plant_p.get('dt', paper.dt))
+    mode = plant_p.get('mode', 'lockstep')
+    enforce = bool(ctrl_p.get('enforce_conditions', True))
+    source = args.params_file or f'preset {args.preset}'
     lock = None
     if args.domain_id is None:
         domain, lock = claim_domain_id()
     else:
         domain = args.domain_id
     env = local_ros_env(domain)
-    print(f'demo: preset {args.preset} ({case.law}), {args.duration:g} s of sim time, lockstep, '
-          f'ROS_DOMAIN_ID={domain}, discovery LOCALHOST', flush=True)
-    monitor = Monitor(domain)
+    print(f'demo: {source} ({law}), {args.duration:g} s of sim time, {mode}'
+          + (f', namespace {ns}' if ns else '')
+          + f', ROS_DOMAIN_ID={domain}, discovery LOCALHOST', flush=True)
+    monitor = Monitor(domain, ns)
+    files = tempfile.TemporaryDirectory(prefix='planar_arm_demo_')
+    ros_args = {}
+    for node, values in params.items():
+        # keyed by the node's fully qualified name, as launch_ros writes its parameter files
+        path = Path(files.name) / f'{node}.yaml'
+        path.write_text(params_file_text(node, ns, values), encoding='utf-8')
+        ros_args[node] = (['--ros-args'] + (['-r', f'__ns:={ns}'] if ns else [])
+                          + ['--params-file', str(path)])
     procs: dict[str, subprocess.Popen] = {}
     code = 0
     wall0 = time.monotonic()
     try:
         if args.record:
-            procs['recorder'] = start('recorder', ['-o', args.record], env)
-        ros_args = ['--ros-args', '--params-file', params]
-        procs['plant'] = start('plant', ros_args, env)
-        # Volatile QoS: the readers that must see the first state (this monitor, the recorder)
-        # match the plant before it steps. It steps once a controller is up, so that is last.
+            procs['recorder'] = start(
+                'recorder', ['-o', args.record] + (['--ros-args', '-r', f'__ns:={ns}'] if ns
+                                                   else []), env)
         readers = 2 if args.record else 1
         until = time.monotonic() + STARTUP_TIMEOUT_S
-        while ((monitor.state_sub.get_publisher_count() < 1
-                or monitor.node.count_subscribers('/joint_states') < readers)
-               and all(p.poll() is None for p in procs.values()) and time.monotonic() < until):
-            monitor.spin_once()
-        if args.record:
-            monitor.spin_for(RECORDER_MATCH_S)  # the recorder's side of the same discovery
-        procs['controller'] = start('controller', ros_args, env)
+
+        def wait_for(publishers: int, subscribers: int) -> None:
+            # decided from the ROS graph: the state topic's writers and readers
+            while ((monitor.state_sub.get_publisher_count() < publishers
+                    or monitor.node.count_subscribers(monitor.state_topic) < subscribers)
+                   and all(p.poll() is None for p in procs.values())
+                   and time.monotonic() < until):
+                monitor.spin_once()
+
+        if mode == 'realtime':
+            # The plant steps on a wall-clock timer from its start: the controller (and the
+            # readers) first, or the arm falls until the controller has started.
+            procs['controller'] = start('controller', ros_args[CONTROLLER_NODE], env)
+            wait_for(0, readers + 1)
+            if args.record:
+                monitor.spin_for(RECORDER_MATCH_S)
+            procs['plant'] = start('plant', ros_args[PLANT_NODE], env)
+        else:
+            procs['plant'] = start('plant', ros_args[PLANT_NODE], env)
+            # Volatile QoS: the readers that must see the first state (this monitor, the
+            # recorder) match the plant before it steps. It steps once a controller is up, so
+            # that is last.
+            wait_for(1, readers)
+            if args.record:
+                monitor.spin_for(RECORDER_MATCH_S)  # the recorder's side of the discovery
+            procs['controller'] = start('controller', ros_args[CONTROLLER_NODE], env)
         deadline = time.monotonic() + STARTUP_TIMEOUT_S
         first_wall = None
         while monitor.sim_time() < args.duration - 1e-9:
@@ -159,15 +203,15 @@ def run_demo(args: argparse.Namespace) -> int:
         monitor.close()
         if lock is not None:
             lock.close()
+        files.cleanup()
     if not monitor.samples:
         return code or 1
     t, pos, vel, eff = (np.array(x) for x in zip(*monitor.samples))
-    m = metrics_from_joint_states(t, pos, vel, eff, np.array(case.q_desired_joint),
-                                  monitor.last_command)
+    m = metrics_from_joint_states(t, pos, vel, eff, q_desired, monitor.last_command)
     r = lambda v: np.round(v, 4).tolist()  # noqa: E731
-    steps = int(round(t[-1] / case.dt))
+    steps = int(round(t[-1] / dt))
     missed = steps + 1 - len(t)
-    print(f'demo: {steps} lockstep steps in {wall:.2f} s wall = {steps / max(wall, 1e-9):.0f} '
+    print(f'demo: {steps} {mode} steps in {wall:.2f} s wall = {steps / max(wall, 1e-9):.0f} '
           f'steps/s ({t[-1] / max(wall, 1e-9):.2f}x real time)'
           + (f'; the monitor missed {missed} states' if missed else ''))
     print(f'  final t = {t[-1]:.3f} s: q = {r(m["q_final_link_deg"])} deg (link), '
@@ -178,7 +222,7 @@ def run_demo(args: argparse.Namespace) -> int:
     print(f'  settle time (2 deg band): {settle_text}')
     converged = max(abs(e) for e in m['final_error_link_deg']) < 0.01
     print(f'  {"converged to q_d" if converged else "did NOT reach q_d"}'
-          + ('' if converged or case.enforce_conditions else
+          + ('' if converged or enforce else
              ' (expected: this preset breaks the uniqueness condition on purpose)'))
     print(f'  exit codes: {codes}')
     if any(c != 0 for c in codes.values()):

@@ -18,6 +18,7 @@ import time
 from typing import Sequence
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import PointStamped
 from rcl_interfaces.msg import ParameterType, SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -31,8 +32,8 @@ from planar_arm_sim.model import JOINT_NAMES, ModelError
 from planar_arm_sim.plant import MAX_SPEED, parse_command, PlantCore, stamp_from_label
 from planar_arm_sim.ros_common import (
     CLOCK_QOS, CLOCK_TOPIC, COMMAND_QOS, COMMANDS_TOPIC, current_values, declare_model_parameters,
-    describe, diagnostics, DIAGNOSTICS_TOPIC, JOINT_STATES_TOPIC, MODEL_PREFIX, model_from,
-    quiet_on_shutdown, run, STATE_QOS, StartupError, steady_clock)
+    describe, diagnostics, DIAGNOSTICS_TOPIC, END_EFFECTOR_TOPIC, JOINT_STATES_TOPIC, MODEL_PREFIX,
+    model_from, quiet_on_shutdown, run, STATE_QOS, StartupError, steady_clock)
 from planar_arm_sim.timing import LoopTiming
 
 NODE_NAME = 'planar_arm_plant'
@@ -71,6 +72,9 @@ class PlantNode(Node):
         self.declare_parameter('effort_limit', [1000.0, 1000.0], describe(
             'per-joint effort saturation |u_i| <= limit_i, N m',
             type_=ParameterType.PARAMETER_DOUBLE_ARRAY))
+        self.declare_parameter('frame_id', 'base_link', describe(
+            'frame of the end-effector point (the URDF base; with a TF frame_prefix, '
+            '<prefix>base_link)', read_only=True))
         self._param_names = [n for n in self._parameters if n not in inherited]
         try:
             self._check(current_values(self, self._param_names))
@@ -86,6 +90,8 @@ class PlantNode(Node):
         self._state_pub = self.create_publisher(JointState, JOINT_STATES_TOPIC, STATE_QOS)
         self._clock_pub = self.create_publisher(ClockMsg, CLOCK_TOPIC, CLOCK_QOS)
         self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
+        # The task is position control: the tip's position (forward kinematics), to plot.
+        self._tip_pub = self.create_publisher(PointStamped, END_EFFECTOR_TOPIC, STATE_QOS)
         self._cmd_sub = self.create_subscription(
             Float64MultiArray, COMMANDS_TOPIC, self._on_command, COMMAND_QOS)
         self.create_service(Trigger, '~/reset', self._on_reset)
@@ -235,6 +241,11 @@ class PlantNode(Node):
         self._sent_at = time.monotonic()
         self.timing.published(self._sent_at)
         self._state_pub.publish(msg)
+        tip = PointStamped()
+        tip.header.stamp, tip.header.frame_id = stamp, self.get_parameter('frame_id').value
+        # the arm moves in the URDF's x-z plane; model.tip gives (x, z)
+        tip.point.x, tip.point.z = (float(c) for c in self.core.model.tip(self.core.x[:2]))
+        self._tip_pub.publish(tip)
 
     @quiet_on_shutdown
     def _lockstep_watchdog(self) -> None:

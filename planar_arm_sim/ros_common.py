@@ -24,6 +24,8 @@ JOINT_STATES_TOPIC = '/joint_states'
 COMMANDS_TOPIC = '/effort_controller/commands'
 CLOCK_TOPIC = '/clock'
 DIAGNOSTICS_TOPIC = '/diagnostics'
+# geometry_msgs/PointStamped: the tip by forward kinematics, node-relative (as ROS expects)
+END_EFFECTOR_TOPIC = 'end_effector'
 
 # Reliable + volatile (what `ros2 bag record` and ros2_control expect by default). A reliable
 # keep-last writer drops what a slow reader has not acknowledged once its history is full: keep

@@ -122,3 +122,23 @@ def test_wrong_model_is_detected(pin_model, states, wrong, detected, unaffected)
     # Far above the tolerance, not marginally: the check has power.
     assert all(worst[key] > 1e4 * RTOL for key in detected), worst
     assert all(worst[key] < RTOL for key in unaffected), worst
+
+
+def test_every_moving_link_declares_its_inertia(pin_model):
+    # A link without <inertial> gets a default mass (1 kg in PyBullet): only the fixed root may
+    # omit it. The tip's inertial is negligible: Pinocchio's total mass is Table 1's m1 + m2.
+    import xml.etree.ElementTree as ET
+    root = ET.parse(share_dir() / 'urdf' / 'planar_arm.urdf').getroot()
+    children = {j.find('child').get('link') for j in root.iter('joint')}
+    links = {link.get('name'): link for link in root.iter('link')}
+    assert set(links) - children == {'base_link'}
+    for name in children:
+        inertial = links[name].find('inertial')
+        assert inertial is not None, f'{name} has no <inertial>'
+        assert float(inertial.find('mass').get('value')) > 0
+    tip_mass = float(links['tip'].find('inertial/mass').get('value'))
+    assert 0 < tip_mass <= 1e-12
+    data = pin_model.createData()
+    total = pin.computeTotalMass(pin_model, data)
+    arm = ArmModel()
+    assert abs(total - (arm.m1 + arm.m2)) <= 1e-11

@@ -12,7 +12,13 @@
     about the CoM with iyy = I_i (the axis of rotation; the only term the planar dynamics see),
     izz = I_i and a tiny ixx so the tensor satisfies the triangle inequality.
   - Table 1: m1 = 2, a1 = 0.375, l1 = 0.5, I1 = 0.02; m2 = 1, a2 = 0.25, l2 = 0.4, I2 = 0.01.
-  - base_link and tip carry no inertia (the base is fixed; tip is a frame at l2 along link 2).
+  - base_link is the fixed root and carries no inertia (KDL warns about an inertial on the root).
+  - tip is a frame at l2 along link 2, fixed to it, with a negligible inertial (1e-12 kg): a link
+    with no <inertial> gets a default 1 kg in some tools (PyBullet), which would add a payload.
+    Nothing the dynamics see changes by more than ~1e-12 (test/test_pinocchio.py).
+  - Visuals: link cylinders from joint to joint (length l_i), spheres at the elbow and the tip;
+    collisions are the link cylinders. Frames for robot_state_publisher/RViz: base_link, link1,
+    link2, tip.
   test/test_pinocchio.py checks this file against planar_arm_sim/model.py.
 -->
 <robot name="planar_arm">
@@ -80,6 +86,14 @@
       <inertia ixx="1e-6" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/>
     </inertial>
     <visual>
+      <!-- the elbow -->
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry>
+        <sphere radius="0.03"/>
+      </geometry>
+      <material name="grey"/>
+    </visual>
+    <visual>
       <origin xyz="0.2 0 0" rpy="0 1.5707963267948966 0"/>
       <geometry>
         <cylinder radius="0.015" length="0.4"/>
@@ -100,5 +114,18 @@
     <origin xyz="0.4 0 0" rpy="0 0 0"/>
   </joint>
 
-  <link name="tip"/>
+  <link name="tip">
+    <inertial>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <mass value="1e-12"/>
+      <inertia ixx="1e-15" ixy="0" ixz="0" iyy="1e-15" iyz="0" izz="1e-15"/>
+    </inertial>
+    <visual>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry>
+        <sphere radius="0.025"/>
+      </geometry>
+      <material name="grey"/>
+    </visual>
+  </link>
 </robot>

@@ -1,0 +1,104 @@
+"""The plant and a controller on a paper case: ``ros2 launch planar_arm_sim arm.launch.py``.
+
+    ros2 launch planar_arm_sim arm.launch.py                       # Fig. 4, lockstep
+    ros2 launch planar_arm_sim arm.launch.py preset:=fig7 rviz:=true
+    ros2 launch planar_arm_sim arm.launch.py params_file:=my.yaml mode:=realtime
+    ros2 launch planar_arm_sim arm.launch.py namespace:=arm1 record:=bags/arm1
+    ros2 launch planar_arm_sim arm.launch.py --show-args            # every argument, documented
+
+``planar_arm demo`` is the PyPI-only equivalent (no launch, no RViz): the same arguments as
+options (--preset, --params-file, --mode, --namespace, --record), plus --duration.
+"""
+
+from pathlib import Path
+import tempfile
+
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, OpaqueFunction
+from launch.conditions import IfCondition
+from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
+from launch_ros.actions import Node
+from launch_ros.substitutions import FindPackageShare
+
+from planar_arm_sim.launch_support import (
+    CONTROLLER_NODE, frame_prefix, MODES, namespace, pair_parameters, PLANT_NODE, RECORDER_NODE,
+    rviz_config)
+from planar_arm_sim.presets import PRESETS
+
+PACKAGE = 'planar_arm_sim'
+# The recorder closes its bag on SIGINT (MCAP summary, metadata.yaml): give it time before
+# launch escalates to SIGTERM.
+RECORDER_SIGTERM_TIMEOUT_S = '15'
+
+
+def _pair(context):
+    """The nodes, once the arguments are known (the params file is read here)."""
+    arg = {name: LaunchConfiguration(name).perform(context) for name in
+           ('preset', 'params_file', 'mode', 'namespace', 'record')}
+    ns = namespace(arg['namespace'])
+    params = pair_parameters(arg['preset'], arg['params_file'], arg['mode'], ns)
+    actions = []
+    if arg['record']:
+        # First, so its readers exist when the plant's first state goes out.
+        actions.append(Node(
+            package=PACKAGE, executable='recorder', name=RECORDER_NODE, namespace=ns,
+            arguments=['-o', arg['record']], output='screen',
+            sigterm_timeout=RECORDER_SIGTERM_TIMEOUT_S))
+    # name + namespace given: launch_ros keys the parameter dictionaries by the node's fully
+    # qualified name, so the pair gets its parameters in whatever namespace it runs.
+    actions.append(Node(package=PACKAGE, executable='plant', name=PLANT_NODE, namespace=ns,
+                        parameters=[params[PLANT_NODE]], output='screen'))
+    actions.append(Node(package=PACKAGE, executable='controller', name=CONTROLLER_NODE,
+                        namespace=ns, parameters=[params[CONTROLLER_NODE]], output='screen'))
+
+    def shared(*parts: str) -> Path:
+        """A file under share/planar_arm_sim (found through the ament index)."""
+        return Path(PathJoinSubstitution([FindPackageShare(PACKAGE), *parts]).perform(context))
+
+    rviz = IfCondition(LaunchConfiguration('rviz'))
+    urdf = shared('urdf', 'planar_arm.urdf').read_text(encoding='utf-8')
+    actions.append(Node(
+        package='robot_state_publisher', executable='robot_state_publisher', namespace=ns,
+        parameters=[{'robot_description': urdf, 'use_sim_time': True,
+                     'frame_prefix': frame_prefix(ns)}],
+        output='screen', condition=rviz))
+    config = shared('rviz', 'planar_arm.rviz')
+    if ns:  # the frames and topics of this pair
+        with tempfile.NamedTemporaryFile('w', prefix='planar_arm_', suffix='.rviz',
+                                         delete=False) as out:
+            out.write(rviz_config(config.read_text(encoding='utf-8'), ns))
+        config = Path(out.name)
+    actions.append(Node(package='rviz2', executable='rviz2', namespace=ns,
+                        arguments=['-d', str(config)], parameters=[{'use_sim_time': True}],
+                        output='screen', condition=rviz))
+    return actions
+
+
+def generate_launch_description():
+    return LaunchDescription([
+        DeclareLaunchArgument(
+            'preset', default_value='fig4', choices=list(PRESETS),
+            description='paper case: config/paper/<preset>.yaml, the parameters of both '
+                        'nodes (fig2 ... fig8; fig5 breaks the uniqueness condition on purpose)'),
+        DeclareLaunchArgument(
+            'params_file', default_value='',
+            description='a params file for both nodes (sections planar_arm_plant and '
+                        'planar_arm_controller, or /** and /**/<node>); replaces the preset'),
+        DeclareLaunchArgument(
+            'mode', default_value='',
+            description=f'plant mode, one of {", ".join(MODES)}; empty: as in the params '
+                        'file (lockstep in every preset)'),
+        DeclareLaunchArgument(
+            'namespace', default_value='',
+            description='namespace of the pair (e.g. arm1); empty: the root. With rviz, the '
+                        'TF frames get the prefix <namespace>/'),
+        DeclareLaunchArgument(
+            'record', default_value='',
+            description='record the run to this new rosbag2 directory with the recorder of '
+                        'this package (MCAP); empty: no recording'),
+        DeclareLaunchArgument(
+            'rviz', default_value='false', choices=['true', 'false'],
+            description='also start robot_state_publisher (the URDF as robot_description) and '
+                        'rviz2 with share/planar_arm_sim/rviz/planar_arm.rviz'),
+        OpaqueFunction(function=_pair),
+    ])
