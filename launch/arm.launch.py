@@ -36,20 +36,22 @@ def _pair(context):
     arg = {name: LaunchConfiguration(name).perform(context) for name in
            ('preset', 'params_file', 'mode', 'namespace', 'record')}
     ns = namespace(arg['namespace'])
+    # a relative namespace stays relative, so an including file's PushRosNamespace composes
+    node_ns = ns if arg['namespace'].strip().startswith('/') else ns.lstrip('/')
     params = pair_parameters(arg['preset'], arg['params_file'], arg['mode'], ns)
     actions = []
     if arg['record']:
         # First, so its readers exist when the plant's first state goes out.
         actions.append(Node(
-            package=PACKAGE, executable='recorder', name=RECORDER_NODE, namespace=ns,
+            package=PACKAGE, executable='recorder', name=RECORDER_NODE, namespace=node_ns,
             arguments=['-o', arg['record']], output='screen',
             sigterm_timeout=RECORDER_SIGTERM_TIMEOUT_S))
     # name + namespace given: launch_ros keys the parameter dictionaries by the node's fully
     # qualified name, so the pair gets its parameters in whatever namespace it runs.
-    actions.append(Node(package=PACKAGE, executable='plant', name=PLANT_NODE, namespace=ns,
+    actions.append(Node(package=PACKAGE, executable='plant', name=PLANT_NODE, namespace=node_ns,
                         parameters=[params[PLANT_NODE]], output='screen'))
     actions.append(Node(package=PACKAGE, executable='controller', name=CONTROLLER_NODE,
-                        namespace=ns, parameters=[params[CONTROLLER_NODE]], output='screen'))
+                        namespace=node_ns, parameters=[params[CONTROLLER_NODE]], output='screen'))
 
     def shared(*parts: str) -> Path:
         """A file under share/planar_arm_sim (found through the ament index)."""
@@ -58,7 +60,7 @@ def _pair(context):
     rviz = IfCondition(LaunchConfiguration('rviz'))
     urdf = shared('urdf', 'planar_arm.urdf').read_text(encoding='utf-8')
     actions.append(Node(
-        package='robot_state_publisher', executable='robot_state_publisher', namespace=ns,
+        package='robot_state_publisher', executable='robot_state_publisher', namespace=node_ns,
         parameters=[{'robot_description': urdf, 'use_sim_time': True,
                      'frame_prefix': frame_prefix(ns)}],
         output='screen', condition=rviz))
@@ -68,7 +70,7 @@ def _pair(context):
                                          delete=False) as out:
             out.write(rviz_config(config.read_text(encoding='utf-8'), ns))
         config = Path(out.name)
-    actions.append(Node(package='rviz2', executable='rviz2', namespace=ns,
+    actions.append(Node(package='rviz2', executable='rviz2', namespace=node_ns,
                         arguments=['-d', str(config)], parameters=[{'use_sim_time': True}],
                         output='screen', condition=rviz))
     return actions
