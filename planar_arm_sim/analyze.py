@@ -40,6 +40,11 @@ TYPES = {
     PARAMETER_EVENTS_TOPIC: 'rcl_interfaces/msg/ParameterEvent',
 }
 CONTROLLER_NODE = 'planar_arm_controller'
+PLANT_NODE = 'planar_arm_plant'
+MODEL_PREFIX = 'model.'
+# Parameters that change the closed loop: an offline run with the bag's start values is
+# compared only up to the first change of one of them.
+LOOP_PARAMETERS = ('control_law', 'kp', 'kv', 'q_desired', 'velocity_bound', 'effort_limit')
 DEFAULT_QD_JOINT_DEG = (90.0, -135.0)
 # Progress on stderr for bags at least this long, every tenth of the way.
 PROGRESS_MIN_MESSAGES = 50_000
@@ -322,10 +327,79 @@ def analyze_run(run: BagRun, qd_joint_deg: np.ndarray | None = None,
     }
 
 
+# --- the same run offline ----------------------------------------------------------------------
+
+def _start_values(run: BagRun, node: str) -> dict[str, Any]:
+    """Each parameter's first value in the bag (its declaration, if the recorder saw it)."""
+    values: dict[str, Any] = {}
+    for p in run.parameters:
+        if _short(p.node) == node and p.kind != 'deleted' and p.name not in values:
+            values[p.name] = p.value
+    return values
+
+
+def _model(values: dict[str, Any]) -> Any:
+    from planar_arm_sim.model import ArmModel, ModelError
+    mapping = {k[len(MODEL_PREFIX):]: v for k, v in values.items() if k.startswith(MODEL_PREFIX)}
+    try:
+        return ArmModel.from_mapping(mapping)
+    except (ModelError, TypeError, ValueError) as err:
+        raise BagError(f'--compare-offline: the model in the bag is not usable: {err}') from None
+
+
+def offline_run(run: BagRun, result: dict[str, Any]) -> dict[str, Any]:
+    """``planar_arm simulate`` with the parameters found in the bag, from its first state.
+
+    The law, gains, set-point and both models are the values at the start of the bag; the run
+    is compared with the bag up to the first change of one of LOOP_PARAMETERS or the model.
+    """
+    from planar_arm_sim.cli import run_case
+    ctrl = _start_values(run, CONTROLLER_NODE)
+    plant = _start_values(run, PLANT_NODE)
+    missing = [n for n in ('control_law', 'kp', 'kv') if n not in ctrl]
+    if missing:
+        raise BagError(f'--compare-offline needs the controller\'s {", ".join(missing)} in the '
+                       'bag (/parameter_events): start the recorder before the controller')
+    qd_joint = np.asarray(ctrl.get('q_desired', np.radians(DEFAULT_QD_JOINT_DEG)), dtype=float)
+    dt = result['dt'] or float(plant.get('dt', 1e-3))
+    duration = float(run.t[-1] - run.t[0])
+    from planar_arm_sim.integrate import SimulationError
+    try:
+        traj, _ = run_case(ctrl['control_law'], np.asarray(ctrl['kp'], dtype=float),
+                           np.asarray(ctrl['kv'], dtype=float), run.position[0], qd_joint,
+                           duration, dt, plant=_model(plant), controller_model=_model(ctrl),
+                           dq0_joint=run.velocity[0])
+    except (SimulationError, ValueError) as err:
+        raise BagError(f'--compare-offline: the offline run stopped: {err}') from None
+    t = traj.t + run.t[0]
+    changes = [c['time_s'] for c in result['parameter_changes']
+               if _short(c['node']) in (CONTROLLER_NODE, PLANT_NODE)
+               and (c['name'] in LOOP_PARAMETERS or c['name'].startswith(MODEL_PREFIX))
+               and c['time_s'] > run.t[0]]
+    until = min(changes) if changes else float(run.t[-1])
+    k = np.rint((run.t - run.t[0]) / dt).astype(int)
+    use = (run.t <= until + 1e-12) & (k < len(traj.t))
+    q_bag = run.position[use] @ JOINT_TO_LINK.T
+    err = np.degrees(np.abs(q_bag - traj.q[k[use]]))
+    return {
+        't': t, 'q_link_deg': np.degrees(traj.q), 'dq_link_deg': np.degrees(traj.dq),
+        'u': traj.u,
+        'summary': {'law': ctrl['control_law'], 'kp': list(ctrl['kp']), 'kv': list(ctrl['kv']),
+                    'qd_joint_deg': np.degrees(qd_joint).tolist(), 'dt': dt,
+                    'compared_samples': int(use.sum()), 'compared_until_s': until,
+                    'max_abs_error_link_deg': float(err.max()) if err.size else None},
+    }
+
+
 # --- figure ------------------------------------------------------------------------------------
 
-def plot_run(run: BagRun, result: dict[str, Any], path: str | Path) -> Any:
-    """q, q' (deg, deg/s) and U (N m) against t as in the paper's Figs. 2-8; changes marked."""
+def plot_run(run: BagRun, result: dict[str, Any], path: str | Path,
+             offline: dict[str, Any] | None = None) -> Any:
+    """q, q' (deg, deg/s) and U (N m) against t as in the paper's Figs. 2-8.
+
+    q_d (dashed), the settle band around it and the settle time, the parameter changes
+    (dash-dot), and the offline run with the bag's parameters (dotted) when given.
+    """
     from matplotlib.figure import Figure  # optional extra, no pyplot: no global backend state
 
     q = np.degrees(run.position @ JOINT_TO_LINK.T)
@@ -342,6 +416,12 @@ def plot_run(run: BagRun, result: dict[str, Any], path: str | Path) -> Any:
         axes[1].plot(run.t, dq[:, i], color=colors[i], label=f'$\\dot q_{i + 1}$')
         axes[2].plot(run.t, u[:, i], color=colors[i], label=f'$u_{i + 1}$')
     _plot_setpoint(axes[0], run, result, qd_times, colors)
+    if offline is not None:
+        series = (offline['q_link_deg'], offline['dq_link_deg'], offline['u'])
+        for ax, values in zip(axes, series):
+            for i in range(2):
+                ax.plot(offline['t'], values[:, i], color='black', ls=':', lw=1.3,
+                        label='offline (simulate)' if i == 0 else None)
     changes = [c for c in result['parameter_changes']
                if run.t[0] <= c['time_s'] <= run.t[-1] and c['name'] != 'use_sim_time']
     for k, c in enumerate(changes):
@@ -360,25 +440,43 @@ def plot_run(run: BagRun, result: dict[str, Any], path: str | Path) -> Any:
         axes[2].set_xlim(run.t[0], run.t[-1])
     law = result['law'] or 'law unknown (no /parameter_events)'
     gains = '' if result['kp'] is None else f'\n$K_p$ {result["kp"]}, $K_v$ {result["kv"]}'
+    offline_text = ''
+    if offline is not None:
+        worst = offline['summary']['max_abs_error_link_deg']
+        offline_text = '\noffline run: dotted'
+        if worst is not None:
+            offline_text += f', max |q - q_offline| = {worst:.2g}°'
     fig.suptitle(f'{run.path.name}: {law}{gains}'
-                 + (f'\n{len(changes)} parameter change(s), dash-dot lines' if changes else ''))
+                 + (f'\n{len(changes)} parameter change(s), dash-dot lines' if changes else '')
+                 + offline_text)
     fig.savefig(path)
     return fig
 
 
 def _plot_setpoint(ax: Any, run: BagRun, result: dict[str, Any],
                    qd_times: list[tuple[float, Any]], colors: tuple[str, str]) -> None:
+    """q_d (dashed), the settle band around it (shaded) and the settle time."""
+    band = result['settle_band_deg']
     if result['qd_source'] == 'parameter_events' and len(qd_times) > 1:
         times = [max(run.t[0], tq) for tq, _ in qd_times] + [run.t[-1]]
         link = [np.degrees(JOINT_TO_LINK @ np.asarray(v, dtype=float)) for _, v in qd_times]
         for i in range(2):
-            ax.step(times, [v[i] for v in link] + [link[-1][i]], where='post', color=colors[i],
-                    ls='--', lw=1.0, label=f'$q_{{d{i + 1}}}$')
-        return
-    q_d = result['q_desired_link_deg']
-    for i in range(2):
-        ax.axhline(q_d[i], color=colors[i], ls='--', lw=1.0,
-                   label=f'$q_{{d{i + 1}}}$ = {q_d[i]:g}°')
+            values = np.array([v[i] for v in link] + [link[-1][i]])
+            ax.step(times, values, where='post', color=colors[i], ls='--', lw=1.0,
+                    label=f'$q_{{d{i + 1}}}$')
+            ax.fill_between(times, values - band, values + band, step='post', color=colors[i],
+                            alpha=0.12, lw=0, label=f'±{band:g}° settle band' if i else None)
+    else:
+        q_d = result['q_desired_link_deg']
+        for i in range(2):
+            ax.axhline(q_d[i], color=colors[i], ls='--', lw=1.0,
+                       label=f'$q_{{d{i + 1}}}$ = {q_d[i]:g}°')
+            ax.axhspan(q_d[i] - band, q_d[i] + band, color=colors[i], alpha=0.12, lw=0,
+                       label=f'±{band:g}° settle band' if i else None)
+    settle = result['settle_time_s']
+    if settle is not None:
+        ax.axvline(settle, color='tab:green', ls='--', lw=1.0,
+                   label=f'settled at {settle:.3f} s')
 
 
 # --- command line ------------------------------------------------------------------------------
@@ -415,12 +513,21 @@ def run_analyze(args: argparse.Namespace) -> int:
         print(f'analyze: warning: sim time restarts {run.runs_in_bag - 1} time(s) in this bag; '
               'analysing the last run', file=sys.stderr)
     out = analyze_run(run, qd)
+    offline = offline_run(run, out) if args.compare_offline else None
+    if offline is not None:
+        out['offline'] = offline['summary']
     if args.plot:
-        plot_run(run, out, args.plot)
+        plot_run(run, out, args.plot, offline)
     if args.json:
         print(dump_json(out))
     else:
         print_summary(out)
+        if offline is not None:
+            o = offline['summary']
+            worst = o['max_abs_error_link_deg']
+            print('  offline run (simulate, the start parameters in the bag): max |q - q_offline| '
+                  f'= {"n/a" if worst is None else f"{worst:.3g}"} deg over '
+                  f'{o["compared_samples"]} states up to t = {o["compared_until_s"]:.3f} s')
         if args.plot:
             print(f'  figure: {args.plot}')
     return EXIT_OK

@@ -301,7 +301,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser('analyze', help='metrics, parameter changes and figure of a rosbag2 bag')
     p.add_argument('bag', metavar='BAG_DIR', help='rosbag2 directory (MCAP or sqlite3)')
     p.add_argument('--json', action='store_true', help='the simulate --json fields, and more')
-    p.add_argument('--plot', metavar='FILE.png', help="draw q, q' and U against sim time")
+    p.add_argument('--plot', metavar='FILE.png', help="draw q, q' and U against sim time, "
+                   'with q_d, the settle band and the settle time')
+    p.add_argument('--compare-offline', action='store_true',
+                   help='also run simulate with the parameters found in the bag, from its first '
+                   'state: the largest difference (and a dotted overlay with --plot)')
     p.add_argument('--qd-deg', help="set-point, joint deg (default: the controller's "
                    'q_desired from /parameter_events, else 90,-135)')
     p.set_defaults(func=cmd_analyze)

@@ -308,3 +308,97 @@ def test_corrupt_metadata(fig4_traj, capsys, tmp_path):
     write_run_bag(bag, 'mcap', fig4_traj[0])
     (bag / 'metadata.yaml').write_text('rosbag2_bagfile_information: [unclosed\n')
     assert 'cannot read bag' in _error(capsys, bag)
+
+
+# --- --compare-offline and the figure's set-point marks --------------------------------------
+
+def _declare(node: str, name: str, value) -> object:
+    """A ParameterEvent declaring one string or double-array parameter (stamped in wall time)."""
+    P = TS.types['rcl_interfaces/msg/Parameter']
+    V = TS.types['rcl_interfaces/msg/ParameterValue']
+    is_text = isinstance(value, str)
+    val = V(type=4 if is_text else 8, bool_value=False, integer_value=0, double_value=0.0,
+            string_value=value if is_text else '',
+            byte_array_value=np.array([], dtype=np.uint8),
+            bool_array_value=np.array([], dtype=bool),
+            integer_array_value=np.array([], dtype=np.int64),
+            double_array_value=np.array([] if is_text else value, dtype=float),
+            string_array_value=[])
+    return TS.types['rcl_interfaces/msg/ParameterEvent'](
+        stamp=_time(1.7e9), node=node, new_parameters=[P(name=name, value=val)],
+        changed_parameters=[], deleted_parameters=[])
+
+
+def _fig4_declarations(kp=None) -> list:
+    case = load_case('fig4')
+    values = {'control_law': case.law, 'kp': list(kp or case.kp), 'kv': list(case.kv),
+              'q_desired': list(case.q_desired_joint)}
+    return [(k, _declare('/planar_arm_controller', name, value))
+            for k, (name, value) in enumerate(values.items())]
+
+
+def test_compare_offline_reruns_the_bag_parameters(fig4_traj, tmp_path, capsys):
+    traj, _ = fig4_traj
+    bag = tmp_path / 'run'
+    write_run_bag(bag, 'mcap', traj, _fig4_declarations())
+    assert main(['analyze', str(bag), '--json', '--compare-offline']) == 0
+    got = json.loads(capsys.readouterr().out)['offline']
+    assert got['law'] == 'pd_desired_gravity' and got['compared_samples'] == len(traj.t)
+    assert got['compared_until_s'] == pytest.approx(traj.t[-1])
+    assert got['max_abs_error_link_deg'] < 1e-9  # the bag is that very run
+    # the same bag claiming other gains: the offline run differs, and it is seen
+    other = tmp_path / 'other'
+    write_run_bag(other, 'mcap', traj, _fig4_declarations(kp=[-30.0, -2.0, -2.0, -25.0]))
+    assert main(['analyze', str(other), '--json', '--compare-offline']) == 0
+    assert json.loads(capsys.readouterr().out)['offline']['max_abs_error_link_deg'] > 0.1
+
+
+def test_compare_offline_stops_at_the_first_gain_change(fig4_traj, tmp_path, capsys):
+    traj, _ = fig4_traj
+    bag = tmp_path / 'run'
+    change = (10**9, _param_event('/planar_arm_controller', 0.25, 'kv',
+                                  [-2.0, -1.0, -1.0, -6.0], new=False))
+    write_run_bag(bag, 'sqlite3', traj, _fig4_declarations() + [change])
+    assert main(['analyze', str(bag), '--compare-offline']) == 0
+    out = capsys.readouterr().out
+    assert 'offline run (simulate, the start parameters in the bag): max |q - q_offline| = ' \
+        in out
+    assert 'over 251 states up to t = 0.250 s' in out
+
+
+def test_compare_offline_without_the_gains_is_one_line(fig4_traj, tmp_path, capsys):
+    traj, _ = fig4_traj
+    bag = tmp_path / 'run'
+    write_run_bag(bag, 'mcap', traj)
+    assert main(['analyze', str(bag), '--compare-offline']) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["planar_arm analyze: error: --compare-offline needs the controller's "
+                   'control_law, kp, kv in the bag (/parameter_events): start the recorder '
+                   'before the controller']
+
+
+def test_plot_marks_qd_the_settle_band_the_settle_time_and_offline(fig4_traj, tmp_path):
+    from matplotlib.patches import Rectangle
+    traj, _ = fig4_traj
+    bag = tmp_path / 'run'
+    write_run_bag(bag, 'mcap', traj, _fig4_declarations())
+    run = analyze.read_bag(bag)
+    result = analyze.analyze_run(run)
+    offline = analyze.offline_run(run, result)
+    fig = analyze.plot_run(run, result, tmp_path / 'run.png', offline)
+    ax = fig.axes[0]
+    q_d, band = result['q_desired_link_deg'], result['settle_band_deg']
+    spans = [p for p in ax.patches if isinstance(p, Rectangle)]
+    lows = sorted(ax.transData.inverted().transform(
+        p.get_transform().transform((0, 0)))[1] for p in spans)
+    np.testing.assert_allclose(lows, sorted(v - band for v in q_d), atol=1e-9)
+    labels = {line.get_label(): line for line in ax.get_lines()}
+    assert f'$q_{{d1}}$ = {q_d[0]:g}°' in labels
+    offline_line = labels['offline (simulate)']
+    np.testing.assert_allclose(offline_line.get_ydata(), np.degrees(traj.q[:, 0]), atol=1e-9)
+    settle = result['settle_time_s']
+    if settle is None:
+        assert not any(k.startswith('settled at') for k in labels)
+    else:
+        assert labels[f'settled at {settle:.3f} s'].get_xdata()[0] == settle
+    assert (tmp_path / 'run.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'

@@ -1,0 +1,75 @@
+"""A venv built from requirements.txt alone (+ this package, --no-deps) runs what users run.
+
+The nodes in closed loop, the recorder and ``planar_arm analyze`` (with its figure): if a runtime
+dependency were only in requirements-dev.txt, this is where it would show. Slow (a venv and a pip
+install from the local cache, about 1-2 minutes).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+import subprocess
+import sys
+
+import pytest
+
+REPO = Path(__file__).resolve().parent.parent
+PIP_TIMEOUT_S = 1200
+
+
+@pytest.fixture(scope='module')
+def runtime_venv(tmp_path_factory) -> Path:
+    venv = tmp_path_factory.mktemp('runtime') / 'venv'
+    subprocess.run([sys.executable, '-m', 'venv', str(venv)], check=True, timeout=300)
+    py = venv / 'bin' / 'python'
+    pip = [str(py), '-m', 'pip', 'install', '--quiet', '--disable-pip-version-check']
+    for args in (['-r', str(REPO / 'requirements.txt')], ['--no-deps', str(REPO)]):
+        proc = subprocess.run(pip + args, capture_output=True, text=True, timeout=PIP_TIMEOUT_S,
+                              env={k: v for k, v in os.environ.items() if k != 'PYTHONPATH'})
+        assert proc.returncode == 0, f'pip install {args} failed:\n{proc.stderr[-3000:]}'
+    return venv
+
+
+def venv_env(venv: Path) -> dict[str, str]:
+    env = {k: v for k, v in os.environ.items() if k not in ('PYTHONPATH', 'VIRTUAL_ENV')}
+    env['AMENT_PREFIX_PATH'] = str(venv)  # the wheels' ament index, and nothing else
+    env['PATH'] = f'{venv / "bin"}{os.pathsep}{env.get("PATH", "")}'
+    env['PYTHONUNBUFFERED'] = '1'
+    return env
+
+
+def test_runtime_venv_has_no_test_tools(runtime_venv):
+    # otherwise the runs below could lean on a dev-only package
+    for module in ('pytest', 'hypothesis', 'pinocchio', 'mcap'):
+        proc = subprocess.run([str(runtime_venv / 'bin' / 'python'), '-c', f'import {module}'],
+                              capture_output=True, text=True, timeout=60)
+        assert proc.returncode != 0, f'{module} is in the runtime venv'
+
+
+def test_runtime_venv_runs_nodes_recorder_and_analyze(runtime_venv, tmp_path):
+    env = venv_env(runtime_venv)
+    bin_ = runtime_venv / 'bin'
+    bag = tmp_path / 'bag'
+    demo = subprocess.run(
+        [str(bin_ / 'planar_arm'), 'demo', '--duration', '0.4', '--record', str(bag),
+         '--domain-id', os.environ['ROS_DOMAIN_ID']],
+        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+    out = demo.stdout + demo.stderr
+    assert demo.returncode == 0, out
+    assert '400 lockstep steps' in demo.stdout, out
+    assert "'plant': 0" in demo.stdout and "'controller': 0" in demo.stdout, out
+    assert "'recorder': 0" in demo.stdout, out
+    assert (bag / 'metadata.yaml').is_file()
+    plot = tmp_path / 'run.png'
+    analyze = subprocess.run(
+        [str(bin_ / 'planar_arm'), 'analyze', str(bag), '--json', '--plot', str(plot)],
+        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+    assert analyze.returncode == 0, analyze.stdout + analyze.stderr
+    result = json.loads(analyze.stdout)
+    # the states of the run are in the bag (the recorder may miss the very first ones: volatile)
+    assert result['t_final'] == pytest.approx(0.4, abs=1e-9) and result['samples'] >= 300
+    assert plot.is_file() and plot.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+    # the scripts are the venv's own, not the dev venv's
+    assert (bin_ / 'plant').read_text().splitlines()[0] == f'#!{bin_ / "python"}'
