@@ -13,7 +13,7 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export AMENT_PREFIX_PATH := $(abspath $(VENV))$(if $(AMENT_PREFIX_PATH),:$(AMENT_PREFIX_PATH))
 export PYTHONDONTWRITEBYTECODE := 1
 
-.PHONY: venv demo test lint reproduce bench colcon clean
+.PHONY: venv demo test lint reproduce node-graph docs bench colcon clean
 
 venv: $(STAMP)
 
@@ -34,8 +34,15 @@ test: $(STAMP)
 lint: $(STAMP)
 	$(BIN)/flake8 planar_arm_sim controllers test
 
+# The paper's seven cases: docs/reproduce/ (table + figures, shown in README.md; committed).
 reproduce: $(STAMP)
-	$(BIN)/planar_arm reproduce --out out/reproduce
+	$(BIN)/planar_arm reproduce --out docs/reproduce
+
+# docs/node_graph.png: the nodes' topics, services and parameters, read from the nodes.
+node-graph: $(STAMP)
+	$(BIN)/python -m planar_arm_sim.node_graph --out docs/node_graph.png
+
+docs: reproduce node-graph
 
 # Every hot path against its floor (law cost, offline, DDS lockstep and realtime, batch);
 # writes BENCHMARKS.md. Claims its own ROS domain id; about 5 minutes.
