@@ -151,10 +151,10 @@ def draw(plant: NodeFacts, controller: NodeFacts, path: str | Path) -> Any:
     diag = sorted({t for f in (plant, controller) for t in f.publishes if 'diagnostics' in t})
     ax.text(62.5, 14.5,
             f'both publish {", ".join(diag)} (diagnostic_msgs/msg/DiagnosticArray) and '
-            '/parameter_events; both offer rclpy\'s parameter services\n'
+            '/parameter_events; both offer the parameter services of rclpy\n'
             '(get/set/list/describe_parameters, set_parameters_atomically: `ros2 param`). '
-            'Every change of the controller\'s gains, law or model is checked\n'
-            'against the paper\'s conditions before it is applied; refusals name the '
+            'Every change of the gains, law or model of the controller is checked\n'
+            'against the conditions of the paper before it is applied; refusals name the '
             'condition, the value and the bound.',
             ha='center', va='top', fontsize=8.5, color='0.2')
     ax.text(62.5, 3.5, 'planar_arm_sim nodes: `ros2 launch planar_arm_sim arm.launch.py` '

@@ -1,4 +1,4 @@
-"""docs/node_graph.png: read from the real nodes, and every topic and service they have is drawn."""
+"""docs/node_graph.png: read from the real nodes; every topic, service, parameter is drawn."""
 
 from pathlib import Path
 
