@@ -5,6 +5,7 @@ import os
 from pathlib import Path
 import subprocess
 import sys
+import xml.etree.ElementTree as ET
 
 import pytest
 
@@ -13,7 +14,8 @@ VENV_BIN = REPO / '.venv' / 'bin'
 PACKAGE = 'planar_arm_sim'
 PY = f'python{sys.version_info.major}.{sys.version_info.minor}'
 EXECUTABLES = ('planar_arm', 'plant', 'controller')
-SHARE_FILES = ['package.xml', 'config/arm.yaml', 'urdf/planar_arm.urdf'] + [
+SHARE_FILES = ['package.xml', 'config/arm.yaml', 'urdf/planar_arm.urdf',
+               'launch/arm.launch.py', 'rviz/planar_arm.rviz'] + [
     f'config/paper/fig{n}.yaml' for n in range(2, 9)]
 
 
@@ -63,3 +65,24 @@ def test_installed_planar_arm_validates_fig4(install_prefix, colcon_install):
     result = json.loads(proc.stdout)
     assert result['accepted'] is True
     assert result['law'] == 'pd_desired_gravity'
+
+
+def test_colcon_test_runs_the_suite(colcon_install, tmp_path):
+    # `colcon test` (ament_python: pytest in the package, pytest.ini's testpaths) finds test/;
+    # one small selection here, the whole suite is `make test`.
+    base = colcon_install.prefix.parent.parent
+    cmd = [str(VENV_BIN / 'colcon'), '--log-base', str(tmp_path / 'log'), 'test',
+           '--base-paths', str(REPO), '--build-base', str(base / 'build'),
+           '--install-base', str(base / 'install'), '--event-handlers', 'console_direct-',
+           '--pytest-args', '-k', 'test_model and closed_form']
+    env = dict(os.environ)
+    env.pop('PYTHONPATH', None)
+    proc = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True,
+                          timeout=600)
+    assert proc.returncode == 0, f'{proc.stdout}\n{proc.stderr}'
+    report = (base / 'build' / PACKAGE / 'pytest.xml').read_text(encoding='utf-8')
+    suite = ET.fromstring(report)
+    suite = suite if suite.tag == 'testsuite' else suite.find('testsuite')
+    tests, failures = int(suite.get('tests')), int(suite.get('failures'))
+    assert tests > 0 and failures == 0 and int(suite.get('errors')) == 0, report[:2000]
+    assert all('test_model' in c.get('classname', '') for c in suite.iter('testcase'))

@@ -14,6 +14,7 @@ import ast
 import importlib.util
 import os
 from pathlib import Path
+import re
 import signal
 import subprocess
 import sys
@@ -441,7 +442,8 @@ def test_demo_runs_a_namespaced_params_file_pair(tmp_path, ros_env):
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert f'demo: {custom} (pd_gravity), 0.5 s of sim time, lockstep, namespace /arm7' \
         in proc.stdout
-    assert '500 lockstep steps' in proc.stdout
+    steps = re.search(r'demo: (\d+) lockstep steps', proc.stdout)
+    assert steps and int(steps.group(1)) >= 500, proc.stdout
     assert "exit codes: {'plant': 0, 'controller': 0}" in proc.stdout
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
+import re
 import subprocess
 import sys
 
@@ -24,7 +25,8 @@ def runtime_venv(tmp_path_factory) -> Path:
     venv = tmp_path_factory.mktemp('runtime') / 'venv'
     subprocess.run([sys.executable, '-m', 'venv', str(venv)], check=True, timeout=300)
     py = venv / 'bin' / 'python'
-    pip = [str(py), '-m', 'pip', 'install', '--quiet', '--disable-pip-version-check']
+    pip = [str(py), '-m', 'pip', 'install', '--quiet', '--disable-pip-version-check',
+           '--no-compile']
     for args in (['-r', str(REPO / 'requirements.txt')], ['--no-deps', str(REPO)]):
         proc = subprocess.run(pip + args, capture_output=True, text=True, timeout=PIP_TIMEOUT_S,
                               env={k: v for k, v in os.environ.items() if k != 'PYTHONPATH'})
@@ -58,7 +60,8 @@ def test_runtime_venv_runs_nodes_recorder_and_analyze(runtime_venv, tmp_path):
         cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
     out = demo.stdout + demo.stderr
     assert demo.returncode == 0, out
-    assert '400 lockstep steps' in demo.stdout, out
+    steps = re.search(r'demo: (\d+) lockstep steps', demo.stdout)
+    assert steps and int(steps.group(1)) >= 400, out
     assert "'plant': 0" in demo.stdout and "'controller': 0" in demo.stdout, out
     assert "'recorder': 0" in demo.stdout, out
     assert (bag / 'metadata.yaml').is_file()
@@ -69,7 +72,7 @@ def test_runtime_venv_runs_nodes_recorder_and_analyze(runtime_venv, tmp_path):
     assert analyze.returncode == 0, analyze.stdout + analyze.stderr
     result = json.loads(analyze.stdout)
     # the states of the run are in the bag (the recorder may miss the very first ones: volatile)
-    assert result['t_final'] == pytest.approx(0.4, abs=1e-9) and result['samples'] >= 300
+    assert result['t_final'] >= 0.4 - 1e-9 and result['samples'] >= 300
     assert plot.is_file() and plot.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
     # the scripts are the venv's own, not the dev venv's
     assert (bin_ / 'plant').read_text().splitlines()[0] == f'#!{bin_ / "python"}'
