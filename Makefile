@@ -26,7 +26,9 @@ $(STAMP): requirements.txt requirements-dev.txt setup.py setup.cfg package.xml
 
 # The main job: plant and controller in closed loop over DDS, on the paper's defaults.
 demo: $(STAMP)
-	$(BIN)/planar_arm demo --preset $(PRESET) --duration $(DURATION) $(if $(RECORD),--record $(RECORD))
+	$(BIN)/planar_arm demo --preset $(PRESET) --duration $(DURATION) $(if $(RECORD),--record $(RECORD)) \
+	    $(if $(MODE),--mode $(MODE)) $(if $(NAMESPACE),--namespace $(NAMESPACE)) \
+	    $(if $(PARAMS_FILE),--params-file $(PARAMS_FILE))
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -p no:cacheprovider $(PYTEST_ARGS)
