@@ -34,7 +34,7 @@ test: $(STAMP)
 	$(BIN)/python -m pytest -p no:cacheprovider $(PYTEST_ARGS)
 
 lint: $(STAMP)
-	$(BIN)/flake8 planar_arm_sim controllers test
+	$(BIN)/flake8 planar_arm_sim controllers launch test setup.py
 
 # The paper's seven cases: docs/reproduce/ (table + figures, shown in README.md; committed).
 reproduce: $(STAMP)

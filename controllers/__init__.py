@@ -1,5 +1,7 @@
-"""The four laws and their gain conditions: numpy/scipy only, no ROS (installed as
-``planar_arm_sim.controllers``)."""
+"""The four laws and their gain conditions: numpy/scipy only, no ROS.
+
+Installed as ``planar_arm_sim.controllers``.
+"""
 
 from planar_arm_sim.controllers.conditions import (  # noqa: F401
     find_equilibria, GainError, validate, ValidationResult)

@@ -289,7 +289,7 @@ def validate(law: str, kp: Any, kv: Any, model: ArmModel | None = None,
 
 @dataclass(frozen=True)
 class SamplingCheck:
-    """Does the velocity loop survive holding U over a step of ``dt``?
+    """Check that the velocity loop survives holding U over a step of ``dt``.
 
     Near rest q'' ~ A(q) q' with A = M^-1 D dU/dq' (H q' is quadratic in q'). With U held over
     a step, q'_{k+1} ~ (I + dt A) q'_k, so every eigenvalue of I + dt A must lie inside the unit
@@ -336,7 +336,7 @@ def _static_residual(law: ControlLaw, plant: ArmModel, q: np.ndarray) -> np.ndar
 
 
 def _search_radius(law: ControlLaw, plant: ArmModel) -> float:
-    """A radius around q_d outside which no rest point can exist.
+    """Return a radius around q_d outside which no rest point can exist.
 
     Every law's static term is (something bounded) + A Kp phi with A = I or M(q), and gravity is
     bounded, so |phi| <= (|G_ctrl|max + |G_plant|max) / (sigma_min(A) sigma_min(Kp)).

@@ -80,8 +80,11 @@ LAW_TRIG = {'pd_gravity': TRIG_GRAVITY, 'pd_desired_gravity': TRIG_NONE,
 
 def law_kernel(name: str, m: ArmModel, kp: Any, kv: Any, q_d: Any,
                omega: Any = None) -> Kernel:
-    """The closed-form kernel of law ``name``. ``kp[i][j]``, ``kv[i][j]``, ``q_d[i]``
-    (and ``omega[i][j]`` for augmented_pd) are floats, or arrays over a batch."""
+    """Return the closed-form kernel of law ``name``.
+
+    ``kp[i][j]``, ``kv[i][j]``, ``q_d[i]`` (and ``omega[i][j]`` for augmented_pd) are floats,
+    or arrays over a batch.
+    """
     (p11, p12), (p21, p22) = kp
     (v11, v12), (v21, v22) = kv
     qd1, qd2 = q_d
@@ -198,7 +201,7 @@ class ControlLaw:
         return np.array(self.evaluate(float(q[0]), float(q[1]), float(dq[0]), float(dq[1])))
 
     def matrix_form(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        """The same U from the textbook matrix expressions above (the reference)."""
+        """Compute the same U from the textbook matrix expressions above (the reference)."""
         return self._fn(self.model, self.kp, self.kv, self.q_desired, q, dq, **self._extra)
 
     def __reduce__(self):

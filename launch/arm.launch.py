@@ -32,7 +32,7 @@ RECORDER_SIGTERM_TIMEOUT_S = '15'
 
 
 def _pair(context):
-    """The nodes, once the arguments are known (the params file is read here)."""
+    """Return the nodes, once the arguments are known (the params file is read here)."""
     arg = {name: LaunchConfiguration(name).perform(context) for name in
            ('preset', 'params_file', 'mode', 'namespace', 'record')}
     ns = namespace(arg['namespace'])
@@ -54,7 +54,7 @@ def _pair(context):
                         namespace=node_ns, parameters=[params[CONTROLLER_NODE]], output='screen'))
 
     def shared(*parts: str) -> Path:
-        """A file under share/planar_arm_sim (found through the ament index)."""
+        """Return a file under share/planar_arm_sim (found through the ament index)."""
         return Path(PathJoinSubstitution([FindPackageShare(PACKAGE), *parts]).perform(context))
 
     rviz = IfCondition(LaunchConfiguration('rviz'))

@@ -278,7 +278,7 @@ def _timeline(run: BagRun, node: str, name: str) -> list[tuple[float, Any]]:
 
 def analyze_run(run: BagRun, qd_joint_deg: np.ndarray | None = None,
                 controller_node: str = CONTROLLER_NODE) -> dict[str, Any]:
-    """The simulate --json fields for the run, plus its parameter changes."""
+    """Return the simulate --json fields for the run, plus its parameter changes."""
     qd_times = _timeline(run, controller_node, 'q_desired')
     if qd_joint_deg is not None:
         qd_joint, qd_source = np.radians(np.asarray(qd_joint_deg, dtype=float)), '--qd-deg'

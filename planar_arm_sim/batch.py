@@ -69,8 +69,10 @@ class _Work:
 
     def accel(self, m: ArmModel, w1: np.ndarray, w2: np.ndarray, u2: np.ndarray,
               a: np.ndarray, b: np.ndarray) -> None:
-        """a, b = ArmModel.accel at the angles of the last trig(), rates w1, w2; the same
-        operations (ud = u1 - u2 in self.ud)."""
+        """Return a, b = ArmModel.accel at the angles of the last trig(), rates w1, w2.
+
+        The same operations (ud = u1 - u2 in self.ud).
+        """
         s, m12, r1, r2 = self.s, self.m12, self.r1, self.r2
         np.multiply(self.sd, m.c, out=s)
         np.multiply(self.cd, m.c, out=m12)
@@ -147,7 +149,7 @@ class GainBatch:
         return len(self.kp)
 
     def kernel(self, idx: np.ndarray):
-        """The law's closed-form kernel over the loops ``idx``."""
+        """Evaluate the law's closed-form kernel over the loops ``idx``."""
         kp, kv, qd = self.kp[idx], self.kv[idx], self.q_desired[idx]
         omega = None if self.omega is None else _entries(self.omega[idx])
         return law_kernel(self.law, self.model, _entries(kp), _entries(kv),

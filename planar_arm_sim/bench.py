@@ -52,8 +52,10 @@ def log(text: str) -> None:
 
 
 def best_time(fn: Callable[[], Any], number: int, repeat: int) -> float:
-    """Seconds per call: the minimum over ``repeat`` runs of ``number`` calls (the least
-    disturbed run; other processes only ever add time)."""
+    """Return seconds per call: the minimum over ``repeat`` runs of ``number`` calls.
+
+    The least disturbed run: other processes only ever add time.
+    """
     return min(timeit.repeat(fn, number=number, repeat=repeat)) / number
 
 
@@ -105,7 +107,7 @@ def _held_rhs(model: ArmModel):
 
 def zoh_dop853_reference(model: ArmModel, law: ControlLaw, x0: np.ndarray, steps: int,
                          dt: float, tol: float = 1e-13) -> np.ndarray:
-    """The sampled loop with each step solved by Hairer's DOP853 (scipy ``ode``) at ``tol``."""
+    """Run the sampled loop, each step solved by Hairer's DOP853 (scipy ``ode``) at ``tol``."""
     from scipy.integrate import ode
     solver = ode(_held_rhs(model)).set_integrator('dop853', rtol=tol, atol=tol, nsteps=100000)
     xs = np.empty((steps + 1, 4))
@@ -120,7 +122,7 @@ def zoh_dop853_reference(model: ArmModel, law: ControlLaw, x0: np.ndarray, steps
 
 def zoh_solve_ivp(model: ArmModel, law: ControlLaw, x0: np.ndarray, steps: int, dt: float,
                   method: str, tol: float) -> np.ndarray:
-    """What a user writes instead of simulate: solve_ivp over each held step."""
+    """Do what a user writes instead of simulate: solve_ivp over each held step."""
     from scipy.integrate import solve_ivp
     rhs = _held_rhs(model)
     xs = np.empty((steps + 1, 4))
@@ -230,7 +232,7 @@ class DiagnosticsMonitor:
 
     def next(self, timeout: float, after: float = -1.0,
              check: Callable[[], None] | None = None) -> tuple[float, dict[str, str]]:
-        """The first plant diagnostics stamped later than ``after``."""
+        """Return the first plant diagnostics stamped later than ``after``."""
         deadline = time.monotonic() + timeout
         while self.latest is None or self.latest[0] <= after:
             if time.monotonic() > deadline:

@@ -149,7 +149,7 @@ def run_case(law: str, kp: np.ndarray, kv: np.ndarray, q0_joint: np.ndarray,
              qd_joint: np.ndarray, duration: float, dt: float = DEFAULT_DT,
              plant: ArmModel | None = None, controller_model: ArmModel | None = None,
              dq0_joint: np.ndarray | None = None):
-    """Closed loop from joint-coordinate inputs (rad); returns (trajectory, metrics)."""
+    """Run the closed loop from joint-coordinate inputs (rad); return (trajectory, metrics)."""
     plant = plant or ArmModel()
     q_d = joint_to_link(qd_joint)
     ctrl = ControlLaw(law, kp, kv, q_d, controller_model or plant)

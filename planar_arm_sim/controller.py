@@ -27,7 +27,7 @@ class ConfigError(ValueError):
 
 
 def float_list(value: Any, name: str, length: int) -> list[float]:
-    """A parameter value as ``length`` finite floats, or ConfigError naming what is wrong."""
+    """Return a parameter value as ``length`` finite floats, or raise ConfigError saying why."""
     items = list(value.tolist() if hasattr(value, 'tolist') else value) \
         if isinstance(value, (list, tuple)) or hasattr(value, 'tolist') else None
     if items is None:
@@ -98,7 +98,7 @@ class Decision:
 
 
 def decide(values: Mapping[str, Any]) -> Decision:
-    """The on-set check: well-formed, and (if enforced) meeting the law's conditions."""
+    """Check a change: well-formed, and (if enforced) meeting the law's conditions."""
     try:
         cfg = ControllerConfig.from_values(values)
     except ConfigError as err:
@@ -151,7 +151,7 @@ def descriptor_refusal(params: Iterable[Any], declared: Callable[[str], bool],
 
 def read_joint_state(names: Sequence[str], positions: Sequence[float],
                      velocities: Sequence[float]) -> tuple[np.ndarray, np.ndarray] | str:
-    """JointState arrays -> (q, q') in link coordinates, mapped by name; or why not."""
+    """Map JointState arrays to (q, q') in link coordinates, by name; or say why not."""
     names = list(names)
     if len(positions) != len(names) or len(velocities) != len(names):
         return (f'array lengths differ: {len(names)} names, {len(positions)} positions, '

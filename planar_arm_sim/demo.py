@@ -35,7 +35,7 @@ RECORDER_MATCH_S = 1.0
 
 
 def executable(name: str) -> list[str]:
-    """The installed console script next to this interpreter, else ``python -m``."""
+    """Return the installed console script next to this interpreter, else ``python -m``."""
     script = Path(sys.executable).parent / name
     if script.is_file() and os.access(script, os.X_OK):
         return [str(script)]

@@ -52,8 +52,10 @@ def is_finite_state(x: State) -> bool:
 
 @dataclass
 class Trajectory:
-    """Samples k = 0..N in link coordinates; ``u[k]`` is the command at state k
-    (held over [t_k, t_k+1]; the last one is the command the final state asks for)."""
+    """Samples k = 0..N in link coordinates; ``u[k]`` is the command at state k.
+
+    It is held over [t_k, t_k+1]; the last one is the command the final state asks for.
+    """
 
     t: np.ndarray
     q: np.ndarray
@@ -63,7 +65,7 @@ class Trajectory:
 
 def simulate(plant: ArmModel, law: Law, q0: np.ndarray, dq0: np.ndarray,
              duration: float, dt: float = DEFAULT_DT) -> Trajectory:
-    """Closed loop: U_k = law(q_k, q'_k), x_{k+1} = RK4(x_k, U_k, dt). Link coordinates."""
+    """Run the closed loop: U_k = law(q_k, q'_k), x_{k+1} = RK4(x_k, U_k, dt), link angles."""
     if not (math.isfinite(dt) and dt > 0):
         raise SimulationError(f'dt must be a positive finite number of seconds; got {dt}')
     if not (math.isfinite(duration) and duration >= 0):

@@ -42,12 +42,12 @@ def namespace(text: str) -> str:
 
 
 def frame_prefix(ns: str) -> str:
-    """The TF prefix of a namespaced pair: ``'/arm1'`` -> ``'arm1/'`` (robot_state_publisher)."""
+    """Return the TF prefix of a pair: ``'/arm1'`` -> ``'arm1/'`` (robot_state_publisher)."""
     return f'{ns.strip("/")}/' if ns.strip('/') else ''
 
 
 def resolve(ns: str, topic: str) -> str:
-    """The name a node in ``ns`` resolves ``topic`` to (absolute names stay as they are)."""
+    """Return the name a node in ``ns`` resolves ``topic`` to (absolute names stay)."""
     return topic if topic.startswith('/') else f'{ns}/{topic}'
 
 
@@ -64,7 +64,7 @@ def params_path(preset: str, params_file: str) -> Path:
 
 
 def node_parameters(doc: Any, node_name: str, ns: str = '') -> dict[str, Any]:
-    """The ``ros__parameters`` a params file gives ``node_name`` when started in ``ns``.
+    """Return the ``ros__parameters`` a params file gives ``node_name`` in ``ns``.
 
     Sections are merged from the least to the most specific key: ``/**``, ``/**/<name>``, then
     ``<name>`` or ``/<name>`` (the paper presets' form: applied in any namespace, since the
@@ -111,7 +111,7 @@ def pair_parameters(preset: str = 'fig4', params_file: str = '', mode: str = '',
 
 
 def params_file_text(node_name: str, ns: str, params: dict[str, Any]) -> str:
-    """A params file for one node, keyed by its fully qualified name (as launch_ros writes)."""
+    """Write a params file for one node, keyed by its fully qualified name (as launch_ros)."""
     return yaml.safe_dump({f'{ns}/{node_name}': {'ros__parameters': params}},
                           default_flow_style=None, sort_keys=True)
 
@@ -123,7 +123,7 @@ RVIZ_TOPICS = ('/robot_description', '/end_effector')
 
 
 def rviz_config(text: str, ns: str) -> str:
-    """The shipped RViz config for the pair in ``ns``: its frames and topics, prefixed."""
+    """Rewrite the shipped RViz config for the pair in ``ns``: its frames and topics."""
     if not ns:
         return text
     prefix = frame_prefix(ns)

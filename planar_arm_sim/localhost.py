@@ -13,7 +13,7 @@ DOMAIN_RANGE = range(1, 102)  # valid ids for Fast DDS with localhost-only disco
 
 
 def claim_domain_id() -> tuple[int, IO[str]]:
-    """An id held by an flock for as long as the returned handle stays open.
+    """Claim an id, held by an flock for as long as the returned handle stays open.
 
     Parallel runs (tests, demos, benchmarks) on this machine therefore never share a domain.
     """
@@ -32,7 +32,7 @@ def claim_domain_id() -> tuple[int, IO[str]]:
 
 
 def local_ros_env(domain: int, base: dict[str, str] | None = None) -> dict[str, str]:
-    """``base`` (default os.environ) with loopback-only discovery on ``domain``."""
+    """Return ``base`` (default os.environ) with loopback-only discovery on ``domain``."""
     env = dict(os.environ if base is None else base)
     env['ROS_DOMAIN_ID'] = str(domain)
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'

@@ -27,7 +27,7 @@ def settle_time(t: np.ndarray, q: np.ndarray, q_d: np.ndarray,
 
 def run_metrics(t: np.ndarray, q: np.ndarray, dq: np.ndarray, u: np.ndarray,
                 q_d: np.ndarray) -> dict[str, Any]:
-    """Final state, u_inf, peaks and settle time of one run (link coordinates in, SI)."""
+    """Return final state, u_inf, peaks and settle time of one run (link coordinates, SI)."""
     t = np.asarray(t, dtype=float)
     q = np.asarray(q, dtype=float)
     dq = np.asarray(dq, dtype=float)
@@ -54,7 +54,7 @@ def run_metrics(t: np.ndarray, q: np.ndarray, dq: np.ndarray, u: np.ndarray,
 
 
 def summary_lines(m: dict[str, Any]) -> list[str]:
-    """The human-readable lines of a run's metrics (simulate and analyze print the same)."""
+    """Format a run's metrics as lines (simulate and analyze print the same)."""
     def r(v: Any) -> list[float]:
         return np.round(v, 4).tolist()
     settle = m['settle_time_s']
@@ -77,7 +77,7 @@ def metrics_from_joint_states(stamps_s: np.ndarray, positions: np.ndarray,
                               velocities: np.ndarray, efforts: np.ndarray,
                               q_d_joint: np.ndarray,
                               last_command: np.ndarray | None = None) -> dict[str, Any]:
-    """The same metrics from /joint_states samples (joint coordinates, as on the wire).
+    """Return the same metrics from /joint_states samples (joint coordinates, as on the wire).
 
     The effort of sample k is what was applied over the step that ENDED at k, so the command of
     sample k is the effort of sample k + 1; the last sample's command is ``last_command`` (the

@@ -118,7 +118,7 @@ class ArmModel:
         return np.diag([-self._g1 * math.sin(q[0]), -self._g2 * math.sin(q[1])])
 
     def forward_dynamics(self, q: np.ndarray, dq: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """q'' from eq. (1): M q'' = D U - H q' - G."""
+        """Return q'' from eq. (1): M q'' = D U - H q' - G."""
         rhs = D @ np.asarray(u, dtype=float) - self.coriolis(q, dq) @ dq - self.gravity(q)
         return np.linalg.solve(self.inertia(q), rhs)
 
@@ -138,7 +138,7 @@ class ArmModel:
         return D_INV @ self.gravity(q)
 
     def energy(self, q: np.ndarray, dq: np.ndarray) -> float:
-        """Kinetic plus potential energy (the potential P_e of eq. 25, zero at q = 0)."""
+        """Return kinetic plus potential energy; the potential is P_e of eq. 25, zero at q = 0."""
         kinetic = 0.5 * dq @ self.inertia(q) @ dq
         potential = self._g1 * math.sin(q[0]) + self._g2 * math.sin(q[1])
         return float(kinetic + potential)
@@ -153,7 +153,7 @@ class ArmModel:
 
 
 def extract_model_mapping(doc: Any) -> dict[str, Any]:
-    """The ``model`` mapping of a params file: under any node key, or at the top level."""
+    """Return the ``model`` mapping of a params file: under any node key, or at the top."""
     if not isinstance(doc, dict):
         raise ModelError('a model file must be a YAML mapping')
     if 'model' in doc and isinstance(doc['model'], dict):
@@ -174,5 +174,5 @@ def joint_to_link(theta: np.ndarray) -> np.ndarray:
 
 
 def link_to_joint(q: np.ndarray) -> np.ndarray:
-    """The paper's absolute link angles or rates -> joint (URDF) angles or rates."""
+    """Map the paper's absolute link angles or rates to joint (URDF) angles or rates."""
     return LINK_TO_JOINT @ np.asarray(q, dtype=float)

@@ -84,7 +84,7 @@ def _parameter_lines(names: list[str]) -> list[str]:
 
 
 def draw(plant: NodeFacts, controller: NodeFacts, path: str | Path) -> Any:
-    """The picture: node boxes (services, parameters inside), topic arrows with their types."""
+    """Draw node boxes (services, parameters inside) and topic arrows with their types."""
     from matplotlib.figure import Figure  # no pyplot: no global backend state
     from matplotlib.patches import FancyArrowPatch, FancyBboxPatch
 

@@ -27,7 +27,7 @@ def stamp_label(sec: int, nanosec: int) -> str:
 
 
 def stamp_from_label(label: str) -> int | None:
-    """The sim time (ns) a ``stamp_label`` names; None for any other label."""
+    """Return the sim time (ns) a ``stamp_label`` names; None for any other label."""
     if not label.startswith(STAMP_PREFIX):
         return None
     sec, _, nanosec = label[len(STAMP_PREFIX):].partition('.')

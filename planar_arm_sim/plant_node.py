@@ -286,7 +286,7 @@ class PlantNode(Node):
             self._advance(self._fresh_command(now) or (0.0, 0.0))
 
     def _controller_listening(self) -> bool:
-        """Some node both publishes commands and subscribes /joint_states (a controller)."""
+        """Tell whether some node both publishes commands and subscribes the joint states."""
         def nodes(infos) -> set[tuple[str, str]]:
             return {(i.node_namespace, i.node_name) for i in infos}
         return bool(nodes(self.get_publishers_info_by_topic(COMMANDS_TOPIC))

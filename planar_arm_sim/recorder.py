@@ -75,7 +75,7 @@ class Recorded:
 
 
 def bag_qos(profile: QoSProfile) -> Qos:
-    """An rclpy QoS profile as rosbags' Qos (the enums share rmw's numbering)."""
+    """Convert an rclpy QoS profile to rosbags' Qos (the enums share rmw's numbering)."""
     def span(duration: Any) -> QosTime:
         sec, nsec = divmod(int(duration.nanoseconds), 1_000_000_000)
         return QosTime(sec, nsec)

@@ -128,7 +128,7 @@ def _gains(case: Case) -> tuple[np.ndarray, np.ndarray]:
 
 def continuous_run(plant: ArmModel, law: ControlLaw, q0: np.ndarray, dq0: np.ndarray,
                    duration: float, t_eval: np.ndarray) -> tuple[Trajectory, Any]:
-    """The law inside the ODE (no hold): DOP853 at rtol = atol = 1e-10, read at ``t_eval``."""
+    """Run the law inside the ODE (no hold): DOP853, rtol = atol = 1e-10, read at ``t_eval``."""
     def rhs(_t: float, x: np.ndarray) -> tuple[float, float, float, float]:
         u = law(x[:2], x[2:])
         a1, a2 = plant.accel(x[0], x[1], x[2], x[3], float(u[0]), float(u[1]))
@@ -216,7 +216,7 @@ def _converged(metrics: dict[str, Any]) -> bool:
 
 
 def _extreme_at_start(traj: Trajectory, field: str, index: int) -> bool:
-    """True when the extreme a metric reports is the very first sample (the command at t = 0)."""
+    """Tell whether the extreme a metric reports is the first sample (the command at t = 0)."""
     series = traj.u[:, index] if field.startswith('u_') else np.degrees(traj.dq[:, index])
     k = int(np.argmax(series) if field.endswith('max') or '_max_' in field
             else np.argmin(series))

@@ -54,7 +54,7 @@ def steady_clock() -> Clock:
 
 
 def quiet_on_shutdown(callback: Callable) -> Callable:
-    """A node callback that ends silently when SIGINT/SIGTERM shut the context down under it.
+    """Make a node callback end silently when SIGINT/SIGTERM shut the context down under it.
 
     A publish racing the shutdown fails with "context is invalid"; the executor would log that
     as an exception in the callback. Any error while the context is up still propagates.
@@ -71,7 +71,7 @@ def quiet_on_shutdown(callback: Callable) -> Callable:
 
 
 def diagnostics(node: Node, status, values: dict[str, object]):
-    """A DiagnosticArray holding ``status`` with ``values`` as key-values, stamped now."""
+    """Build a DiagnosticArray holding ``status`` with ``values`` as key-values, stamped now."""
     from diagnostic_msgs.msg import DiagnosticArray, KeyValue
     status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
     msg = DiagnosticArray(status=[status])
@@ -121,7 +121,7 @@ def declare_model_parameters(node: Node, read_only: bool = False) -> None:
 
 
 def model_from(values: dict[str, object]) -> ArmModel:
-    """An ArmModel from ``{'model.m1': 2.0, ...}``; raises ModelError with a reason."""
+    """Build an ArmModel from ``{'model.m1': 2.0, ...}``; raise ModelError with a reason."""
     return ArmModel.from_mapping({k[len(MODEL_PREFIX):]: v for k, v in values.items()
                                   if k.startswith(MODEL_PREFIX)})
 
@@ -141,7 +141,7 @@ EXECUTORS = ('events', 'single')
 
 
 def make_executor(context: Context) -> Executor:
-    """The executor the processes spin with: ``PLANAR_ARM_EXECUTOR`` = events (default) | single.
+    """Make the executor the processes spin with: ``PLANAR_ARM_EXECUTOR`` = events | single.
 
     rclpy's EventsExecutor (experimental in Jazzy) halves the CPU per message against the
     SingleThreadedExecutor, which rebuilds its wait set for every callback: measured 1800-2050

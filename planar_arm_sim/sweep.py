@@ -208,7 +208,7 @@ def run_sweep(law: str, kp_base: np.ndarray, kv_base: np.ndarray, axis: str, xs:
               tol_deg: float = 0.1, workers: int = 1, scheduler: str | None = None,
               chunk: int = CHUNK, progress: Callable[[float, float], None] | None = None
               ) -> SweepResult:
-    """Every (x, y) of the grid: Kp (or Kv) = base with diag(x, y); accepted? converges?"""
+    """Run every (x, y) of the grid, Kp (or Kv) = base with diag(x, y): accepted, converges."""
     if axis not in ('kp', 'kv'):
         raise ValueError(f'axis must be kp or kv; got {axis!r}')
     model = model or ArmModel()

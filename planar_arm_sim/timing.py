@@ -1,5 +1,6 @@
-"""Wall-clock timing of the plant's loop: what ``/diagnostics`` reports and ``planar_arm bench``
-reads (lockstep step time; realtime tick rate, period jitter and the age of the applied command).
+"""Wall-clock timing of the plant's loop, on ``/diagnostics`` and read by ``planar_arm bench``.
+
+Lockstep step time; realtime tick rate, period jitter and the age of the applied command.
 """
 
 from __future__ import annotations
@@ -32,13 +33,13 @@ class LoopTiming:
         self._count[series] = i + 1
 
     def published(self, now: float) -> None:
-        """A state went out at ``now`` (monotonic s)."""
+        """Note that a state went out at ``now`` (monotonic s)."""
         if self._last_publish is not None:
             self.add('step', now - self._last_publish)
         self._last_publish = now
 
     def samples(self, series: str) -> np.ndarray:
-        """The kept samples, oldest first."""
+        """Return the kept samples, oldest first."""
         n, buf = self._count[series], self._buf[series]
         if n <= len(buf):
             return buf[:n].copy()

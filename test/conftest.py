@@ -51,7 +51,7 @@ class RosHarness:
         return node
 
     def node(self, name: str):
-        """A plain helper node (probes, service clients) on this context."""
+        """Add a plain helper node on this context: probes, service clients."""
         from rclpy.node import Node
         node = Node(name, context=self.context)
         self.nodes.append(node)
@@ -112,7 +112,7 @@ class ColconInstall:
         return self.prefix / 'lib' / 'planar_arm_sim' / name
 
     def env(self) -> dict[str, str]:
-        """What sourcing install/setup.bash provides: PYTHONPATH and AMENT_PREFIX_PATH."""
+        """Return what sourcing install/setup.bash provides: PYTHONPATH, AMENT_PREFIX_PATH."""
         py = f'python{sys.version_info.major}.{sys.version_info.minor}'
         env = dict(os.environ)
         env['PYTHONPATH'] = str(self.prefix / 'lib' / py / 'site-packages')
@@ -146,7 +146,7 @@ def colcon_install(tmp_path_factory) -> ColconInstall:
 
 @pytest.fixture(scope='session')
 def ros_env() -> dict[str, str]:
-    """The environment for subprocesses that talk ROS: same domain, loopback only."""
+    """Return the environment for subprocesses that talk ROS: same domain, loopback only."""
     env = dict(os.environ)
     env['PYTHONUNBUFFERED'] = '1'
     return env

@@ -1,5 +1,7 @@
-"""``planar_arm analyze``: recorded lockstep runs against ``planar_arm simulate``, a gain change
-mid-run, bags written by another writer, and bad input."""
+"""``planar_arm analyze``: recorded lockstep runs against ``planar_arm simulate``.
+
+Also a gain change mid-run, bags written by another writer, and bad input.
+"""
 
 from __future__ import annotations
 
@@ -195,7 +197,7 @@ def _param_event(node: str, stamp_s: float, name: str, value: list[float], new: 
 
 
 def write_run_bag(path: Path, storage: str, traj, extra=(), joint_states: bool = True) -> None:
-    """An offline trajectory as /joint_states + commands + /clock, in another writer's bag."""
+    """Write an offline trajectory as /joint_states, commands, /clock in another writer's bag."""
     JointState = TS.types['sensor_msgs/msg/JointState']
     Header = TS.types['std_msgs/msg/Header']
     Clock = TS.types['rosgraph_msgs/msg/Clock']
@@ -313,7 +315,7 @@ def test_corrupt_metadata(fig4_traj, capsys, tmp_path):
 # --- --compare-offline and the figure's set-point marks --------------------------------------
 
 def _declare(node: str, name: str, value) -> object:
-    """A ParameterEvent declaring one string or double-array parameter (stamped in wall time)."""
+    """Return a ParameterEvent declaring one string or double-array parameter (wall stamp)."""
     P = TS.types['rcl_interfaces/msg/Parameter']
     V = TS.types['rcl_interfaces/msg/ParameterValue']
     is_text = isinstance(value, str)

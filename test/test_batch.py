@@ -107,8 +107,10 @@ def test_one_loop_equals_simulate(law):
 
 @pytest.mark.parametrize('law', LAW_NAMES)
 def test_gain_sets_each_equal_their_own_simulate(law):
-    """Different gains, set-points and initial states per loop, a controller model that is not
-    the plant's (mismatch), and dt = 2 ms."""
+    """Check different gains, set-points and initial states per loop.
+
+    Also a controller model that is not the plant's (mismatch), and dt = 2 ms.
+    """
     rng = np.random.default_rng(7)
     kp0, kv0 = (np.array(m) for m in GAINS[law])
     n = 4

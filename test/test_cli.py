@@ -25,7 +25,7 @@ Q_INF_DEG = np.array([27.2468, -42.1061])  # the paper's Fig. 5 end point
 
 
 def run(argv, capsys):
-    """main() in-process: (exit code, stdout, stderr); argparse's errors exit via SystemExit."""
+    """Run main() in-process: (exit code, stdout, stderr); argparse errors exit via SystemExit."""
     try:
         code = main(argv)
     except SystemExit as exc:
@@ -130,8 +130,11 @@ def test_validate_preset_and_text_output(capsys, preset, code):
 
 @pytest.fixture(scope='module')
 def converged(tmp_path_factory):
-    """Each converging preset run for 30 s with the trajectory in a CSV: the 20 s sample is the
-    default run's end, and the 30 s end shows u_inf (fig2/fig7 have a slow mode, 0.48 1/s)."""
+    """Run each converging preset for 30 s with the trajectory in a CSV.
+
+    The 20 s sample is the default run's end, and the 30 s end shows u_inf (fig2/fig7 have a
+    slow mode, 0.48 1/s).
+    """
     out = {}
     tmp = tmp_path_factory.mktemp('runs')
     for name in CONVERGING:
@@ -359,7 +362,7 @@ def test_csv_path_unwritable_exit_2(capsys, tmp_path):
     ([], 'the following arguments are required: command'),
 ])
 def test_argparse_errors_exit_2(capsys, argv, message):
-    """argparse's own errors: the usage, then one specific error line, no traceback."""
+    """Check argparse's own errors: the usage, then one specific error line, no traceback."""
     code, out, err = run(argv, capsys)
     assert code == 2 and out == ''
     assert 'Traceback' not in err

@@ -1,5 +1,6 @@
-"""Faults injected into the installed executables (processes, as `ros2 run` starts them):
-a controller killed mid-run and restarted, a plant restarted, a diverging plant reset, and
+"""Faults injected into the installed executables (processes, as `ros2 run` starts them).
+
+A controller killed mid-run and restarted, a plant restarted, a diverging plant reset, and
 SIGINT/SIGTERM at the end of each. Recovery times are measured (wall clock, probe receive time)
 and asserted loosely: seconds, not milliseconds, on a loaded machine.
 
@@ -115,8 +116,11 @@ class Probe:
         return len(self.states)
 
     def drain(self, quiet: float = 0.5, timeout: float = 30.0) -> None:
-        """Spin until no state has come for ``quiet`` s: the lockstep loop can outrun this
-        probe, which then still has a backlog of a stopped plant's states queued."""
+        """Spin until no state has come for ``quiet`` s.
+
+        The lockstep loop can outrun this probe, which then still has a backlog of a stopped
+        plant's states queued.
+        """
         last = [len(self.states), time.monotonic()]
 
         def settled() -> bool:
@@ -126,8 +130,11 @@ class Probe:
         assert self.ros.spin_until(settled, timeout=timeout), 'the probe never caught up'
 
     def matched(self, proc: 'Proc') -> None:
-        """Wait until this probe is matched to the plant's /joint_states publisher, so that it
-        sees a lockstep run from its first step (the plant waits only for a controller)."""
+        """Wait until this probe is matched to the plant's /joint_states publisher.
+
+        So that it sees a lockstep run from its first step (the plant waits only for a
+        controller).
+        """
         assert self.ros.spin_until(
             lambda: self.node.count_publishers(JOINT_STATES_TOPIC) > 0 or not proc.alive(), 60)
         assert proc.alive(), proc.output()[-2000:]
@@ -169,7 +176,7 @@ def plant_args(install, mode: str) -> list[str]:
 
 
 def after_kill(probe: Probe, n_kill: int, t_kill: float, hold_limit: float):
-    """The samples from the kill on: the held command (constant), then zero effort only.
+    """Check the samples from the kill on: the held command (constant), then zero effort.
 
     The probe may lag the plant, so samples are told apart by content, not receive time.
     Returns (samples, index of the first zero, index where the held run starts, wall time
@@ -188,8 +195,10 @@ def after_kill(probe: Probe, n_kill: int, t_kill: float, hold_limit: float):
 
 
 def assert_in_step(states, dt: float = 0.005) -> int:
-    """Lockstep: the effort in sample k + 1 is the law at sample k (not at k - 1: a loop
-    running a step behind), or zero / held where a step timed out. Returns pairs checked."""
+    """Check lockstep: the effort in sample k + 1 is the law at sample k; return pairs checked.
+
+    Not at k - 1 (a loop running a step behind), or zero / held where a step timed out.
+    """
     case = load_case('fig4')
     law = ControlLaw(case.law, np.reshape(case.kp, (2, 2)), np.reshape(case.kv, (2, 2)),
                      case.q_desired_link, ArmModel())
@@ -399,10 +408,13 @@ def test_diverging_plant_stops_reports_and_resets(ros, colcon_install, tmp_path)
 
 
 def test_lockstep_drops_a_late_answer_instead_of_running_a_step_behind(ros):
-    """A controller that answers state k after k's lockstep_timeout: the plant has moved on to
-    k + 1 (held/zero effort), so that answer must not be applied to k + 1; from the answer to
-    k + 1 on the loop is in step again. (Found with the restart fault above: before, every
-    command after a restart was applied one step late, and the arm diverged.)"""
+    """Check a controller that answers state k after k's lockstep_timeout.
+
+    The plant has moved on to k + 1 (held/zero effort), so that answer must not be applied to
+    k + 1; from the answer to k + 1 on the loop is in step again. (Found with the restart fault
+    above: before, every command after a restart was applied one step late, and the arm
+    diverged.)
+    """
     states: list[JointState] = []
     node = ros.node('late_controller')
     node.create_subscription(JointState, JOINT_STATES_TOPIC, states.append, RECORD_QOS)

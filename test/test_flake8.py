@@ -1,4 +1,8 @@
-"""ament_flake8 style (99 columns, single quotes) over the package, the control math, the tests."""
+"""ament_flake8 + ament_pep257 style over the package, the control math, the launch file, tests.
+
+99 columns, single quotes (flake8-quotes), docstrings (flake8-docstrings runs pydocstyle with
+ament_pep257's ignore set, setup.cfg).
+"""
 
 from pathlib import Path
 import subprocess
@@ -9,6 +13,15 @@ REPO = Path(__file__).resolve().parent.parent
 
 def test_flake8_is_clean():
     proc = subprocess.run(
-        [sys.executable, '-m', 'flake8', 'planar_arm_sim', 'controllers', 'test', 'setup.py'],
+        [sys.executable, '-m', 'flake8', 'planar_arm_sim', 'controllers', 'launch', 'test',
+         'setup.py'],
         cwd=REPO, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, f'flake8 found problems:\n{proc.stdout}{proc.stderr}'
+
+
+def test_the_style_plugins_are_active():
+    # without them the check above would pass silently
+    proc = subprocess.run([sys.executable, '-m', 'flake8', '--version'], capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert 'flake8-docstrings' in proc.stdout and 'flake8-quotes' in proc.stdout, proc.stdout

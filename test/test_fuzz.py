@@ -1,5 +1,7 @@
-"""Bad input, fuzzed (hypothesis, bounded, derandomized): commands into the real plant node,
-joint states into the real controller node, parameter values into both.
+"""Bad input, fuzzed (hypothesis, bounded, derandomized).
+
+Commands into the real plant node, joint states into the real controller node, parameter
+values into both.
 
 Commands and joint states travel over DDS (loopback, the session's domain) to nodes spun by this
 process's executor, one hypothesis example = a batch of 1-6 messages; the oracle is an
@@ -72,7 +74,7 @@ def command_msg(data, dims, offset) -> Float64MultiArray:
 
 
 def classify(data, dims, offset) -> str:
-    """What issue 6 says the plant does with a command: refused, none (all-NaN) or valid."""
+    """Return what issue 6 says the plant does with a command: refused, none or valid."""
     if offset != 0 or tuple(dims) not in ((), (2,)) or len(data) != 2:
         return 'refused'
     if all(math.isnan(x) for x in data):
@@ -125,7 +127,7 @@ def check_states(msgs: list[JointState]) -> None:
 
 
 def warnings_throttled(capfd, text: str, seconds: float) -> int:
-    """The node's warnings containing ``text`` come at most once per WARN_PERIOD_S."""
+    """Check that the node's warnings with ``text`` come at most once per WARN_PERIOD_S."""
     out = capfd.readouterr()
     lines = [line for line in (out.err + out.out).splitlines() if text in line]
     assert 1 <= len(lines) <= seconds / WARN_PERIOD_S + 2, f'{len(lines)} in {seconds:.1f} s'

@@ -23,7 +23,7 @@ def held_rhs(_t, x, u1, u2):
 
 
 def dop853_zoh_reference(law, x0, steps, dt=DT, tol=1e-13):
-    """The same sampled loop with each step solved by DOP853 (Hairer's code, via scipy's `ode`).
+    """Run the same sampled loop, each step solved by DOP853 (Hairer's code, scipy's `ode`).
 
     The command is computed from the reference's own state at the start of each step and held
     over it, so the only difference from `simulate` is how each step is integrated.
@@ -86,8 +86,11 @@ def test_reference_agrees_with_solve_ivp(runs):
 
 
 def test_the_hold_is_what_is_compared(runs):
-    """A continuous-time loop differs from the sampled one by far more than 1e-6 rad, so the
-    1e-6 agreement above is only possible because both sides hold the command (SPEC §6)."""
+    """Check that a continuous-time loop differs from the sampled one by far more than 1e-6.
+
+    So the 1e-6 rad agreement above is only possible because both sides hold the command
+    (SPEC §6).
+    """
     name, law, traj, _ = runs
 
     def continuous(_t, x):

@@ -148,7 +148,7 @@ def load(path: Path, monkeypatch) -> types.ModuleType:
 
 
 def run_launch(path: Path, monkeypatch, share: Path, **arguments: str):
-    """(declared arguments by name, the actions, the context) as ros2 launch would build them."""
+    """Return (declared arguments, actions, context) as ros2 launch would build them."""
     description = load(path, monkeypatch).generate_launch_description()
     declared = {e.name: e for e in description.entities if isinstance(e, DeclareLaunchArgument)}
     for name, value in arguments.items():
@@ -359,7 +359,7 @@ def test_installed_launch_file_names_only_installed_files(monkeypatch, colcon_in
 
 
 def command_line(colcon_install, node: Node, tmp: Path) -> list[str]:
-    """What launch_ros runs for ``node`` (Jazzy: -r __node:=, -r __ns:=, --params-file)."""
+    """Return what launch_ros runs for ``node`` (Jazzy: -r __node:=, -r __ns:=, params)."""
     ns = node.final_namespace()
     params = tmp / f'{node.name}.yaml'
     params.write_text(yaml.dump({f'{ns}/{node.name}': {'ros__parameters':

@@ -133,8 +133,11 @@ def test_law_uses_the_controller_model(name):
 
 @pytest.mark.parametrize('name', ['pd_gravity', 'pd_desired_gravity'])
 def test_mismatched_gravity_model_moves_the_rest_point(name):
-    """With a wrong G in the controller, the pd laws settle off q_d, at the rest point of the
-    mismatched loop (D U(q, 0) = G_plant(q), solved here independently)."""
+    """Check that with a wrong G in the controller, the pd laws settle off q_d.
+
+    At the rest point of the mismatched loop (D U(q, 0) = G_plant(q), solved here
+    independently).
+    """
     ctrl = ArmModel(m2=1.3)
     kp, kv = PAPER_GAINS[name]
     law = ControlLaw(name, kp, kv, Q_D, ctrl)
@@ -153,7 +156,7 @@ def test_mismatched_gravity_model_moves_the_rest_point(name):
 # --- the closed loops the proofs rest on ---------------------------------------------------
 
 def test_computed_torque_closed_loop_is_linear_eq_58():
-    """phi'' = Kp phi + Kv phi' exactly when the controller's model is the plant's."""
+    """Check phi'' = Kp phi + Kv phi' exactly when the controller's model is the plant's."""
     rng = np.random.default_rng(14)
     for _ in range(100):
         kp, kv = random_symmetric_nd(rng), random_symmetric_nd(rng)
@@ -172,9 +175,11 @@ def test_computed_torque_with_mismatch_is_not_linear():
 
 
 def test_computed_torque_trajectory_is_the_linear_solution():
-    """The fig6 run (w = 2, eq. 70) follows the critically damped solution of (58),
+    """Check that the fig6 run (w = 2, eq. 70) follows the critically damped solution of (58).
+
     phi(t) = phi0 (1 + w t) e^(-w t), up to the zero-order hold, whose effect is first order
-    in dt: halving dt halves the gap."""
+    in dt: halving dt halves the gap.
+    """
     law = ControlLaw('computed_torque', -4 * np.eye(2), -4 * np.eye(2), Q_D, PLANT)
     w = 2.0
     gaps = []
@@ -187,8 +192,10 @@ def test_computed_torque_trajectory_is_the_linear_solution():
 
 
 def test_augmented_closed_loop_eq_76_along_a_trajectory():
-    """M psi' + (H(q, phi') - Kv) psi = 0 with psi = phi' + Omega phi (eq. 75-76), at the
-    states of the fig7 run, with psi' from the accelerations the plant produces."""
+    """Check M psi' + (H(q, phi') - Kv) psi = 0 with psi = phi' + Omega phi (eq. 75-76).
+
+    At the states of the fig7 run, with psi' from the accelerations the plant produces.
+    """
     kp, kv = np.array(KP_104), np.array(KV_104)
     law = ControlLaw('augmented_pd', kp, kv, Q_D, PLANT)
     omega = np.linalg.solve(kv, kp)

@@ -1,5 +1,7 @@
-"""The installed executables as separate processes, started as `ros2 run` would start them
-(from lib/planar_arm_sim/ of a `colcon build`), talking over DDS on loopback."""
+"""The installed executables as separate processes, started as `ros2 run` would start them.
+
+From lib/planar_arm_sim/ of a `colcon build`, talking over DDS on loopback.
+"""
 
 from __future__ import annotations
 

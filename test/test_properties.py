@@ -38,7 +38,7 @@ SEED = 20240
 
 
 def symmetric(lo, hi):
-    """A symmetric 2x2 matrix with both eigenvalues in [lo, hi], any orientation."""
+    """Draw a symmetric 2x2 matrix with both eigenvalues in [lo, hi], any orientation."""
     lam = st.floats(lo, hi, allow_nan=False, allow_infinity=False)
     return st.tuples(lam, lam, st.floats(0.0, math.pi)).map(_compose)
 
@@ -87,11 +87,13 @@ def test_accepted_gains_converge(law):
 
 
 def test_zero_order_hold_limit():
-    """A finding, kept as a test: the paper's conditions are for the continuous-time loop.
+    """Keep a finding as a test: the paper's conditions are for the continuous-time loop.
+
     With the command held over dt, the velocity loop M w' = Kv w becomes w+ = (I + dt M^-1 Kv) w,
     stable only while dt lambda_max(-M^-1 Kv) < 2. For Kv = -100 I at q1 - q2 = 0 (where M^-1 is
     largest) that needs dt < 0.84 ms: the validator accepts these gains (it checks (21) only),
-    the 1 ms loop blows up, a 0.25 ms loop converges."""
+    the 1 ms loop blows up, a 0.25 ms loop converges.
+    """
     kp, kv = -20 * np.eye(2), -100 * np.eye(2)
     assert validate('pd_gravity', kp, kv).accepted
     lam = np.linalg.eigvals(np.linalg.solve(PLANT.inertia(np.zeros(2)), -kv)).real.max()

@@ -99,7 +99,7 @@ class RawProbe:
 
 
 def record_closed_loop(ros, ros_env, bag: Path, steps: int, sig: int):
-    """Recorder process first, then plant + controller; stop the plant after ``steps``."""
+    """Start the recorder process, then plant + controller; stop the plant after ``steps``."""
     rec = Recorder(['-o', str(bag)], ros_env)
     try:
         rec.wait_for('recorder: recording')

@@ -1,5 +1,8 @@
-"""The zero-order-hold check (beyond the paper): gains the conditions accept can still make the
-sampled loop diverge; the validator reports it (never refuses on it) and the CLI warns."""
+"""The zero-order-hold check (beyond the paper).
+
+Gains the conditions accept can still make the sampled loop diverge; the validator reports it
+(never refuses on it) and the CLI warns.
+"""
 
 import numpy as np
 import pytest

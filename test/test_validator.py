@@ -57,7 +57,7 @@ def test_k_g_exact_and_eq_6():
 
 
 def test_k_g_is_the_lipschitz_constant_of_g():
-    """max over q of ||dG/dq||_2 from finite differences of G: the exact constant (eq. 7)."""
+    """Return max over q of ||dG/dq||_2 by finite differences of G: the exact constant (7)."""
     h = 1e-6
     worst = 0.0
     for q1 in np.linspace(-np.pi, np.pi, 73):
@@ -238,8 +238,10 @@ def spec_static_residual(kp, q):
 
 
 def spec_linearization(kp, kv, q):
-    """A of x' = A x at a rest point of pd_desired_gravity: M phi'' = (Kp - dG/dq) phi + Kv phi'
-    (H q' is quadratic in q', so it drops)."""
+    """Return A of x' = A x at a rest point of pd_desired_gravity.
+
+    M phi'' = (Kp - dG/dq) phi + Kv phi' (H q' is quadratic in q', so it drops).
+    """
     m = TABLE_1.inertia(q)
     dg = np.diag([-9.81 * 1.25 * np.sin(q[0]), -9.81 * 0.25 * np.sin(q[1])])
     mi = np.linalg.inv(m)
@@ -270,8 +272,11 @@ def test_fig5_equilibria():
 
 
 def test_fig5_equilibria_are_all_of_them():
-    """An independent multi-start search finds the same set: |Kp phi| <= |G(q) - G(q_d)| bounds
-    every rest point to |phi| <= 2 |G|max / sigma_min(Kp) < 3 rad."""
+    """Check that an independent multi-start search finds the same set.
+
+    |Kp phi| <= |G(q) - G(q_d)| bounds every rest point to |phi| <= 2 |G|max / sigma_min(Kp)
+    < 3 rad.
+    """
     kp = np.reshape(KP_108, (2, 2))
     roots = []
     for a in np.linspace(-3.0, 3.0, 25):
