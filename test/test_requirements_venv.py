@@ -76,3 +76,44 @@ def test_runtime_venv_runs_nodes_recorder_and_analyze(runtime_venv, tmp_path):
     assert plot.is_file() and plot.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
     # the scripts are the venv's own, not the dev venv's
     assert (bin_ / 'plant').read_text().splitlines()[0] == f'#!{bin_ / "python"}'
+
+
+# --- the same, statically: every import has its entry where each installer looks ------------
+
+ROS_PACKAGES = ('rclpy', 'rcl_interfaces', 'rosgraph_msgs', 'sensor_msgs', 'std_msgs', 'std_srvs',
+                'diagnostic_msgs', 'geometry_msgs', 'ament_index_python')
+PYPI_TO_ROSDEP = {'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'yaml': 'python3-yaml',
+                  'matplotlib': 'python3-matplotlib', 'rosbags': 'python3-rosbags-pip'}
+OPTIONAL = {'distributed', 'dask'}  # planar_arm sweep --scheduler: the `distributed` extra
+
+
+def imported_top_level() -> set[str]:
+    import ast
+    names = set()
+    for path in list((REPO / 'planar_arm_sim').glob('*.py')) + list(
+            (REPO / 'controllers').glob('*.py')):
+        for node in ast.walk(ast.parse(path.read_text(encoding='utf-8'))):
+            if isinstance(node, ast.Import):
+                names |= {a.name.split('.')[0] for a in node.names}
+            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                names.add(node.module.split('.')[0])
+    return names - set(sys.stdlib_module_names) - {'planar_arm_sim', '__future__'}
+
+
+def test_every_runtime_import_is_declared_for_pip_and_rosdep():
+    import xml.etree.ElementTree as ET
+    used = imported_top_level()
+    requirements = (REPO / 'requirements.txt').read_text(encoding='utf-8').lower()
+    deps = {e.text for e in ET.parse(REPO / 'package.xml').getroot().iter('exec_depend')}
+    unknown = used - set(ROS_PACKAGES) - set(PYPI_TO_ROSDEP) - OPTIONAL
+    assert not unknown, f'imports with no known declaration: {unknown}'
+    for name in used & set(ROS_PACKAGES):
+        assert name in deps, f'package.xml lacks <exec_depend>{name}</exec_depend>'
+        if name != 'ament_index_python':  # part of the ament index wheels rclpy pulls in
+            wheel = 'ros-jazzy-' + name.replace('_', '-')
+            assert wheel in requirements, f'requirements.txt lacks {wheel}'
+    for module, key in PYPI_TO_ROSDEP.items():
+        if module in used:
+            assert key in deps, f'package.xml lacks <exec_depend>{key}</exec_depend>'
+            pypi = {'yaml': 'pyyaml'}.get(module, module)
+            assert f'\n{pypi}==' in '\n' + requirements, f'requirements.txt lacks {pypi}'
