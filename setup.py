@@ -13,7 +13,12 @@ setup(
     package_dir={PACKAGE: PACKAGE, f'{PACKAGE}.controllers': 'controllers'},
     data_files=[
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
-        (f'share/{PACKAGE}', ['package.xml']),
+        # the contract ships with the code: README (model, conventions, topics, parameters,
+        # launch arguments) and its pictures, beside package.xml
+        (f'share/{PACKAGE}', ['package.xml', 'README.md']),
+        (f'share/{PACKAGE}/docs', ['docs/node_graph.png']),
+        (f'share/{PACKAGE}/docs/reproduce',
+         sorted(glob('docs/reproduce/*.png')) + ['docs/reproduce/reproduce.md']),
         (f'share/{PACKAGE}/config', glob('config/*.yaml')),
         (f'share/{PACKAGE}/config/paper', glob('config/paper/*.yaml')),
         (f'share/{PACKAGE}/urdf', glob('urdf/*.urdf')),
