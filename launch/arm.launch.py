@@ -65,7 +65,8 @@ def _pair(context):
                      'frame_prefix': frame_prefix(ns)}],
         output='screen', condition=rviz))
     config = shared('rviz', 'planar_arm.rviz')
-    if ns:  # the frames and topics of this pair
+    if ns and LaunchConfiguration('rviz').perform(context).lower() in ('true', '1'):
+        # the frames and topics of this pair
         with tempfile.NamedTemporaryFile('w', prefix='planar_arm_', suffix='.rviz',
                                          delete=False) as out:
             out.write(rviz_config(config.read_text(encoding='utf-8'), ns))

@@ -271,6 +271,9 @@ def test_namespace_mode_record_and_params_file(monkeypatch, tmp_path):
         'use_sim_time': True, 'control_law': 'computed_torque', 'kp': [-4.0, 0.0, 0.0, -4.0],
         'kv': [-4.0, 0.0, 0.0, -4.0]}]
     assert nodes['robot_state_publisher'].parameters[0]['frame_prefix'] == 'arm1/'
+    _, quiet, _ = run_launch(LAUNCH_FILE, monkeypatch, REPO, namespace='arm1')
+    # without rviz, no rewritten config is left behind: the shipped one is named
+    assert by_executable(quiet)['rviz2'].arguments[1] == str(REPO / 'rviz' / 'planar_arm.rviz')
     config = Path(nodes['rviz2'].arguments[1]).read_text()
     assert 'Fixed Frame: arm1/base_link' in config and 'TF Prefix: arm1' in config
     assert 'Value: /arm1/robot_description' in config and 'Value: /arm1/end_effector' in config
