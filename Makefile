@@ -35,6 +35,9 @@ test: $(STAMP)
 
 lint: $(STAMP)
 	$(BIN)/flake8 planar_arm_sim controllers launch test setup.py
+	$(BIN)/python -m pydocstyle --convention=pep257 \
+	    --add-ignore=D100,D101,D102,D103,D104,D105,D106,D107,D203,D212,D404 \
+	    --match='.*\.py' planar_arm_sim controllers launch test setup.py
 
 # The paper's seven cases: docs/reproduce/ (table + figures, shown in README.md; committed).
 reproduce: $(STAMP)

@@ -1,7 +1,6 @@
-"""ament_flake8 + ament_pep257 style over the package, the control math, the launch file, tests.
+"""ament_flake8 style over the package, the control math, the launch file and the tests.
 
-99 columns, single quotes (flake8-quotes), docstrings (flake8-docstrings runs pydocstyle with
-ament_pep257's ignore set, setup.cfg).
+99 columns, single quotes (flake8-quotes); docstrings: test_pep257.py.
 """
 
 from pathlib import Path
@@ -24,4 +23,4 @@ def test_the_style_plugins_are_active():
     proc = subprocess.run([sys.executable, '-m', 'flake8', '--version'], capture_output=True,
                           text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
-    assert 'flake8-docstrings' in proc.stdout and 'flake8-quotes' in proc.stdout, proc.stdout
+    assert 'flake8-quotes' in proc.stdout, proc.stdout
