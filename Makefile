@@ -13,7 +13,7 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export AMENT_PREFIX_PATH := $(abspath $(VENV))$(if $(AMENT_PREFIX_PATH),:$(AMENT_PREFIX_PATH))
 export PYTHONDONTWRITEBYTECODE := 1
 
-.PHONY: venv demo test lint reproduce bench colcon clean
+.PHONY: venv demo test lint reproduce node-graph docs bench colcon clean
 
 venv: $(STAMP)
 
@@ -26,16 +26,28 @@ $(STAMP): requirements.txt requirements-dev.txt setup.py setup.cfg package.xml
 
 # The main job: plant and controller in closed loop over DDS, on the paper's defaults.
 demo: $(STAMP)
-	$(BIN)/planar_arm demo --preset $(PRESET) --duration $(DURATION) $(if $(RECORD),--record $(RECORD))
+	$(BIN)/planar_arm demo --preset $(PRESET) --duration $(DURATION) $(if $(RECORD),--record $(RECORD)) \
+	    $(if $(MODE),--mode $(MODE)) $(if $(NAMESPACE),--namespace $(NAMESPACE)) \
+	    $(if $(PARAMS_FILE),--params-file $(PARAMS_FILE))
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -p no:cacheprovider $(PYTEST_ARGS)
 
 lint: $(STAMP)
-	$(BIN)/flake8 planar_arm_sim controllers test
+	$(BIN)/flake8 planar_arm_sim controllers launch test setup.py
+	$(BIN)/python -m pydocstyle --convention=pep257 \
+	    --add-ignore=D100,D101,D102,D103,D104,D105,D106,D107,D203,D212,D404 \
+	    --match='.*\.py' planar_arm_sim controllers launch test setup.py
 
+# The paper's seven cases: docs/reproduce/ (table + figures, shown in README.md; committed).
 reproduce: $(STAMP)
-	$(BIN)/planar_arm reproduce --out out/reproduce
+	$(BIN)/planar_arm reproduce --out docs/reproduce
+
+# docs/node_graph.png: the nodes' topics, services and parameters, read from the nodes.
+node-graph: $(STAMP)
+	$(BIN)/python -m planar_arm_sim.node_graph --out docs/node_graph.png
+
+docs: reproduce node-graph
 
 # Every hot path against its floor (law cost, offline, DDS lockstep and realtime, batch);
 # writes BENCHMARKS.md. Claims its own ROS domain id; about 5 minutes.

@@ -281,7 +281,7 @@ def validate(law: str, kp: Any, kv: Any, model: ArmModel | None = None,
 
 @dataclass(frozen=True)
 class SamplingCheck:
-    """Does the velocity loop survive holding U over a step of ``dt``?
+    """Check that the velocity loop survives holding U over a step of ``dt``.
 
     Near rest q'' ~ A(q) q' with A = M^-1 D dU/dq' (H q' is quadratic in q'). With U held over
     a step, q'_{k+1} ~ (I + dt A) q'_k, so every eigenvalue of I + dt A must lie inside the unit

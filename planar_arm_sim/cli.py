@@ -309,7 +309,7 @@ def run_case(law: str, kp: np.ndarray, kv: np.ndarray, q0_joint: np.ndarray,
              qd_joint: np.ndarray, duration: float, dt: float = DEFAULT_DT,
              plant: ArmModel | None = None, controller_model: ArmModel | None = None,
              dq0_joint: np.ndarray | None = None):
-    """Closed loop from joint-coordinate inputs (rad); returns (trajectory, metrics)."""
+    """Run the closed loop from joint-coordinate inputs (rad); return (trajectory, metrics)."""
     plant = plant or ArmModel()
     q_d = joint_to_link(qd_joint)
     ctrl = ControlLaw(law, kp, kv, q_d, controller_model or plant)
@@ -458,16 +458,26 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_reproduce)
 
     p = sub.add_parser('demo', help='plant + controller nodes in closed loop over DDS')
-    p.add_argument('--preset', choices=PRESETS, default='fig4')
-    p.add_argument('--duration', type=float, default=10.0, help='sim seconds (default 10)')
+    # The arguments of launch/arm.launch.py (preset, params_file, mode, namespace, record).
+    p.add_argument('--preset', choices=PRESETS, default='fig4',
+                   help='paper case, config/paper/PRESET.yaml (default fig4)')
+    p.add_argument('--params-file', help='a params file for both nodes; replaces --preset')
+    p.add_argument('--mode', choices=('lockstep', 'realtime'),
+                   help="plant mode (default: the params file's; lockstep in every preset)")
+    p.add_argument('--namespace', default='', help='namespace of the pair (default: the root)')
     p.add_argument('--record', help='also record the run to this rosbag2 directory')
+    p.add_argument('--duration', type=float, default=10.0, help='sim seconds (default 10)')
     p.add_argument('--domain-id', type=int, help='ROS_DOMAIN_ID (default: a free one)')
     p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser('analyze', help='metrics, parameter changes and figure of a rosbag2 bag')
     p.add_argument('bag', metavar='BAG_DIR', help='rosbag2 directory (MCAP or sqlite3)')
     p.add_argument('--json', action='store_true', help='the simulate --json fields, and more')
-    p.add_argument('--plot', metavar='FILE.png', help="draw q, q' and U against sim time")
+    p.add_argument('--plot', metavar='FILE.png', help="draw q, q' and U against sim time, "
+                   'with q_d, the settle band and the settle time')
+    p.add_argument('--compare-offline', action='store_true',
+                   help='also run simulate with the parameters found in the bag, from its first '
+                   'state: the largest difference (and a dotted overlay with --plot)')
     p.add_argument('--qd-deg', help="set-point, joint deg (default: the controller's "
                    'q_desired from /parameter_events, else 90,-135)')
     p.set_defaults(func=cmd_analyze)
