@@ -53,6 +53,8 @@ FALLBACK_HALF_WIDTH = 3 * math.pi
 # Initial cells: at most this wide in phi (rad), so that cos varies little over one.
 CELL_PHI = 0.5
 MAX_LEVELS = 40
+# The most cells one search may test in all (a singular Kp's line of roots would go on).
+MAX_TESTED = 500_000
 NEWTON_STEPS = 40
 EPS = float(np.finfo(float).eps)
 
@@ -247,8 +249,11 @@ def search_equilibria(law: ControlLaw, plant: ArmModel | None = None
     if not alpha.any() and not beta.any():
         return _kernel_of_kp(law, plant, sv, singular)
     notes: list[str] = []
+    with np.errstate(over='ignore', divide='ignore', invalid='ignore'):
+        kinv = np.linalg.inv(kp) if not singular else None
+    if kinv is not None and not np.all(np.isfinite(kinv)):
+        singular = True  # numerically: Kp^-1 does not exist in floating point
     if not singular:
-        kinv = np.linalg.inv(kp)
         if a_form[2] == 0.0:  # A = I: y = b(q), exactly
             ylo, yhi = beta - np.abs(alpha), beta + np.abs(alpha)
         else:
@@ -257,20 +262,22 @@ def search_equilibria(law: ControlLaw, plant: ArmModel | None = None
             r = math.hypot(*(np.abs(alpha) + np.abs(beta))) / mu
             ylo, yhi = -np.full(2, r), np.full(2, r)
         # a y-cell of widths w spans at most CELL_PHI in each phi_i
-        w = CELL_PHI / np.maximum(np.abs(kinv).max(axis=0), 1e-300)
-        n = np.maximum(1, np.ceil((yhi - ylo) / w))
-        phi_box = np.abs(kinv) @ np.maximum(np.abs(ylo), np.abs(yhi))
+        with np.errstate(over='ignore', divide='ignore', invalid='ignore'):
+            w = CELL_PHI / np.maximum(np.abs(kinv).max(axis=0), 1e-300)
+            n = np.maximum(1, np.ceil((yhi - ylo) / w))
+            phi_box = np.abs(kinv) @ np.maximum(np.abs(ylo), np.abs(yhi))
+        cells = math.prod(float(x) for x in n)  # Python floats: inf, not a warning
         region = (f'all of R^2 that can hold a rest point: phi = Kp^-1 y, y = Kp phi in '
                   f'[{ylo[0]:.6g}, {yhi[0]:.6g}] x [{ylo[1]:.6g}, {yhi[1]:.6g}] N m '
                   f'(|phi1| <= {phi_box[0]:.4g}, |phi2| <= {phi_box[1]:.4g} rad around q_d)')
-        if float(np.prod(n)) <= MAX_CELLS:
+        if cells <= MAX_CELLS:
             form = _Static(law.q_desired, kinv, np.eye(2), *a_form, alpha, beta)
             roots, complete, tested, why = _search(form, ylo, yhi, n.astype(int))
             notes += why
             return _finish(law, plant, form, roots, EquilibriumSearch(
                 'cells+newton', complete, region, notes=notes, cells_tested=tested))
         notes.append(f'the region that holds every rest point ({region}) needs '
-                     f'{float(np.prod(n)):.3g} cells, more than {MAX_CELLS}: only '
+                     f'{cells:.3g} cells, more than {MAX_CELLS}: only '
                      f'|phi_i| <= {FALLBACK_HALF_WIDTH:.4g} rad was searched')
     else:
         notes.append('Kp is singular: nothing bounds the rest points along ker Kp (they repeat '
@@ -300,7 +307,7 @@ def _kernel_of_kp(law: ControlLaw, plant: ArmModel, sv: np.ndarray, singular: bo
         cont = 'Kp = 0: every q is a rest point'
     else:
         _, _, vt = np.linalg.svd(law.kp)
-        n = vt[-1] / np.abs(vt[-1]).max()
+        n = vt[-1] / np.abs(vt[-1]).max() + 0.0  # + 0.0: no '-0'
         cont = (f'Kp is singular (sigma = {sv[0]:.4g}, {sv[-1]:.3g}): every q = q_d + t '
                 f'[{n[0]:.6g}, {n[1]:.6g}] (ker Kp, t real) is a rest point - a line, not '
                 'isolated points; q_d is listed as its representative')
@@ -325,16 +332,21 @@ def _search(form: _Static, zlo: np.ndarray, zhi: np.ndarray, n: np.ndarray
         centers = centers[keep]
         if not len(centers):
             break
-        roots, radii = _merge(roots, radii, *_newton(form, centers, gamma))
-        if len(roots):
-            # a cell inside a root's uniqueness ball holds no other root
-            dist = np.abs(centers[:, None, :] - roots[None, :, :]).max(axis=2) + half.max()
-            centers = centers[~np.any(dist < radii[None, :], axis=1)]
+        z, rho, proven = _newton(form, centers, gamma)
+        roots, radii, owner = _merge(roots, radii, z, rho, proven)
+        # a cell inside the uniqueness ball of the root Newton reached from it holds no other
+        # root (checked against that root only: linear in the number of cells)
+        mine = owner >= 0
+        inside = np.zeros(len(centers), dtype=bool)
+        if np.any(mine):
+            d = np.abs(centers[mine] - roots[owner[mine]]).max(axis=1) + half.max()
+            inside[mine] = d < radii[owner[mine]]
+        centers = centers[~inside]
         if not len(centers):
             break
-        if 4 * len(centers) > MAX_CELLS:
-            notes.append(f'{len(centers)} cells could not be resolved (more than the limit '
-                         f'of {MAX_CELLS} would be needed)')
+        if 4 * len(centers) > MAX_CELLS or tested + 4 * len(centers) > MAX_TESTED:
+            notes.append(f'{len(centers)} cells could not be resolved within the limits of the '
+                         f'search ({MAX_CELLS} cells a level, {MAX_TESTED} in all)')
             return roots, False, tested, notes
         half = half / 2
         centers = np.concatenate([centers + half * s for s in
@@ -347,58 +359,69 @@ def _search(form: _Static, zlo: np.ndarray, zhi: np.ndarray, n: np.ndarray
     return roots, True, tested, notes
 
 
-def _merge(roots: np.ndarray, radii: np.ndarray, z: np.ndarray, rho: np.ndarray
-           ) -> tuple[np.ndarray, np.ndarray]:
-    """Add the new roots ``z`` that are not already known: two proven roots within each
-    other's uniqueness ball are the same root."""
-    if len(roots) and len(z):
-        dist = np.abs(z[:, None, :] - roots[None, :, :]).max(axis=2)
-        known = np.any(dist < np.minimum(rho[:, None], radii[None, :]), axis=1)
-        z, rho = z[~known], rho[~known]
-    for zk, rk in zip(z, rho):
-        if len(roots) and np.any(np.abs(roots - zk).max(axis=1) < np.minimum(radii, rk)):
-            continue
+def _merge(roots: np.ndarray, radii: np.ndarray, z: np.ndarray, rho: np.ndarray,
+           proven: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Add the proven roots among ``z`` that are not already known (two proven roots within each
+    other's uniqueness ball are the same root); and for each start, the index of its root
+    (-1: none)."""
+    owner = np.full(len(z), -1)
+    idx = np.flatnonzero(proven)
+    if not len(idx):
+        return roots, radii, owner
+    # many starts land on the same root: one per quantized position first
+    quantum = 1e-7 * max(1.0, float(np.abs(z[idx]).max()))
+    _, first, inverse = np.unique(np.round(z[idx] / quantum), axis=0, return_index=True,
+                                  return_inverse=True)
+    rep_owner = np.empty(len(first), dtype=int)
+    for k, i in enumerate(idx[first]):
+        zk, rk = z[i], rho[i]
+        if len(roots):
+            hit = np.flatnonzero(np.abs(roots - zk).max(axis=1) < np.minimum(radii, rk))
+            if len(hit):
+                rep_owner[k] = hit[0]
+                continue
         roots = np.vstack([roots, zk])
         radii = np.append(radii, rk)
-    return roots, radii
+        rep_owner[k] = len(roots) - 1
+    owner[idx] = rep_owner[np.ravel(inverse)]
+    return roots, radii, owner
 
 
-def _newton(form: _Static, z: np.ndarray, gamma: float) -> tuple[np.ndarray, np.ndarray]:
-    """Vectorized Newton from ``z``; the roots Kantorovich's test proves, with their radii."""
+def _newton(form: _Static, z: np.ndarray, gamma: float
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Vectorized Newton from each start ``z``: where it ends, the radius in which that point is
+    the only root, and whether Kantorovich's test proves a root there."""
     z = z.copy()
-    for _ in range(NEWTON_STEPS):
+    with np.errstate(all='ignore'):  # starts that run off are dropped below, not warned about
+        active = np.arange(len(z))  # the starts still moving
+        for _ in range(NEWTON_STEPS):
+            za = z[active]
+            f = form.residual(za)
+            j = form.jacobian(za)
+            det = j[:, 0, 0] * j[:, 1, 1] - j[:, 0, 1] * j[:, 1, 0]
+            step = np.column_stack([(j[:, 1, 1] * f[:, 0] - j[:, 0, 1] * f[:, 1]) / det,
+                                    (j[:, 0, 0] * f[:, 1] - j[:, 1, 0] * f[:, 0]) / det])
+            za = za - step
+            z[active] = za
+            moving = np.all(np.isfinite(za), axis=1) & np.any(
+                np.abs(step) > 4 * EPS * (1 + np.abs(za)), axis=1)
+            active = active[moving]
+            if not len(active):
+                break
         f = form.residual(z)
         j = form.jacobian(z)
         det = j[:, 0, 0] * j[:, 1, 1] - j[:, 0, 1] * j[:, 1, 0]
-        ok = np.abs(det) > 1e-300
-        step = np.zeros_like(z)
-        step[ok, 0] = (j[ok, 1, 1] * f[ok, 0] - j[ok, 0, 1] * f[ok, 1]) / det[ok]
-        step[ok, 1] = (j[ok, 0, 0] * f[ok, 1] - j[ok, 1, 0] * f[ok, 0]) / det[ok]
-        z -= step
-        if np.all(np.abs(step) <= 4 * EPS * (1 + np.abs(z))):
-            break
-    z = z[np.all(np.isfinite(z), axis=1)]
-    f = form.residual(z)
-    j = form.jacobian(z)
-    det = j[:, 0, 0] * j[:, 1, 1] - j[:, 0, 1] * j[:, 1, 0]
-    with np.errstate(divide='ignore', invalid='ignore', over='ignore'):
         # ||J^-1||_inf of a 2x2 in closed form
         beta = np.maximum(np.abs(j[:, 1, 1]) + np.abs(j[:, 0, 1]),
                           np.abs(j[:, 1, 0]) + np.abs(j[:, 0, 0])) / np.abs(det)
         eta = beta * np.abs(f).max(axis=1)
         h = beta * gamma * eta
         # Kantorovich: a root within 2 eta, and the only one in the open ball of radius rho
-        proven = np.isfinite(h) & (h <= 0.5) & (eta <= 1e-9 * (1 + np.abs(z).max(axis=1)))
+        proven = (np.all(np.isfinite(z), axis=1) & np.isfinite(h) & (h <= 0.5)
+                  & (eta <= 1e-9 * (1 + np.abs(z).max(axis=1))))
         rho = np.full(len(z), math.inf) if gamma == 0 else \
             (1 - 1e-9) * (1 + np.sqrt(np.clip(1 - 2 * h, 0, None))) / (beta * gamma)
-    z, rho = z[proven], rho[proven]
-    # many starts land on the same root: one per quantized position, then the uniqueness
-    # balls merge what the quantization split
-    if len(z):
-        quantum = 1e-7 * max(1.0, float(np.abs(z).max()))
-        _, first = np.unique(np.round(z / quantum), axis=0, return_index=True)
-        z, rho = z[first], rho[first]
-    return z, rho
+    return z, rho, proven
 
 
 def _finish(law: ControlLaw, plant: ArmModel, form: _Static, roots: np.ndarray,

@@ -349,6 +349,9 @@ CONTROLLER_PARAMS = {
         lambda v: (T.BOOL, v)), wrong_typed),
     'velocity_bound': st.one_of(doubles.map(lambda v: (T.DOUBLE, v)), wrong_typed),
     'diagnostics_period': st.one_of(doubles.map(lambda v: (T.DOUBLE, v)), wrong_typed),
+    'model_ranges': st.one_of(st.sampled_from([
+        '', 'm2=1:1.5', 'm2=1:3', 'a2=0.2:0.3, m1=1:2', 'm2=2:1', 'x=1:2', 'm2=1', 'g=0:20',
+        'm2=1:1e300']).map(lambda v: (T.STRING, v)), wrong_typed),
     **MODEL}
 PLANT_PARAMS = {
     'effort_limit': st.one_of(st.tuples(st.floats(0.1, 100), st.floats(0.1, 100)).map(
