@@ -133,6 +133,25 @@ def _cost(kappa: np.ndarray, lp: np.ndarray, lv: np.ndarray, mp: float, c: float
     return cp + cv
 
 
+def _real_roots(poly: np.polynomial.Polynomial, imag_tol: float) -> list[float]:
+    """Return the real roots of ``poly``, as finite floats.
+
+    A leading coefficient that is tiny against the others (denormal gains) puts roots out
+    near infinity, where the companion matrix overflows: those roots lie beyond any
+    candidate interval, so the polynomial is trimmed of such coefficients instead.
+    """
+    coef = np.trim_zeros(np.asarray(poly.coef, dtype=float), 'b')
+    scale = float(np.abs(coef).max()) if coef.size else 0.0
+    while coef.size > 1 and abs(coef[-1]) <= 1e-250 * scale:
+        coef = coef[:-1]
+    if coef.size < 2:
+        return []
+    with np.errstate(all='ignore'):
+        roots = np.atleast_1d(np.polynomial.Polynomial(coef).roots())
+    return [float(r.real) for r in roots
+            if np.isfinite(r) and abs(r.imag) <= imag_tol * max(1.0, abs(r))]
+
+
 def _best_kappa(lp: np.ndarray, lv: np.ndarray, mp: float, c: float) -> tuple[float, float]:
     """argmin over kappa >= 1 of the cost of eq. (100) (module docstring), and its b."""
     p1, p2 = float(lp[0]), float(lp[1])
@@ -142,7 +161,7 @@ def _best_kappa(lp: np.ndarray, lv: np.ndarray, mp: float, c: float) -> tuple[fl
     cands = [1.0, kmax]
     # breakpoints: a Kv eigenvalue starts being clipped; the clamp b = -mp switches
     cands += [-v / c for v in lv]
-    cands += [float(r.real) for r in np.roots([mp, p1, p2 + mp]) if abs(r.imag) < 1e-12]
+    cands += _real_roots(np.polynomial.Polynomial([p2 + mp, p1, mp]), 1e-12)
     # stationary points of each smooth piece (active clip set x clamp state)
     # g' (k^2 + 1)^2 / 2 of the unclamped piece
     ray = np.polynomial.Polynomial([-p1, p2]) * np.polynomial.Polynomial([p2, p1])
@@ -151,10 +170,8 @@ def _best_kappa(lp: np.ndarray, lv: np.ndarray, mp: float, c: float) -> tuple[fl
         hv = np.polynomial.Polynomial([sum(float(lv[i]) for i in active), c * len(active)]) * c
         for poly in (ray + hv * sq,  # unclamped: (kp2 - p1)(p2 + k p1) + c sum(v + ck)(k^2+1)^2
                      np.polynomial.Polynomial([mp * p1, mp * mp]) + hv):  # clamped at -mp
-            coef = poly.coef
-            if np.any(coef != 0):
-                cands += [float(r.real) for r in np.atleast_1d(poly.roots())
-                          if abs(r.imag) <= 1e-9 * max(1.0, abs(r))]
+            if np.any(poly.coef != 0):
+                cands += _real_roots(poly, 1e-9)
     k = np.array([x for x in cands if math.isfinite(x) and 1.0 <= x <= kmax] or [1.0])
     costs = _cost(k, lp, lv, mp, c)
     best = float(k[int(np.argmin(costs))])
