@@ -335,10 +335,13 @@ def nodes_round(env: dict[str, str], monitor: DiagnosticsMonitor, mode: str, sec
            **{f'{n}_cpu_ms_per_step': 1e3 * (cpu1[n] - cpu0[n]) / max(steps, 1) for n in procs},
            'overruns': int(last['overruns']) - int(first['overruns']),
            'stale_commands': int(last['stale_commands']) - int(first['stale_commands']),
-           'lockstep_timeouts': int(last['lockstep_timeouts']) - int(first['lockstep_timeouts'])}
+           # lockstep: steps taken without an answer (only with no controller matched)
+           'unanswered_steps': int(last.get('unanswered_steps', 0))
+           - int(first.get('unanswered_steps', 0))}
     for key in ('step_time_p50_ms', 'step_time_p99_ms', 'tick_rate_hz', 'tick_jitter_p50_ms',
                 'tick_jitter_p99_ms', 'tick_jitter_max_ms', 'command_age_p50_ms',
-                'command_age_p99_ms', 'step_samples', 'tick_samples'):
+                'command_age_p99_ms', 'command_lag_p50_steps', 'command_lag_p99_steps',
+                'command_lag_max_steps', 'step_samples', 'tick_samples'):
         if key in last:
             out[key] = float(last[key])
     return out
@@ -377,7 +380,7 @@ def bench_dds(quick: bool, logs: Path) -> dict[str, Any]:
         'steps_per_s': med([r['lockstep']['steps_per_s'] for r in rs]),
         'step_time_p50_ms': med([r['lockstep'].get('step_time_p50_ms', math.nan) for r in rs]),
         'step_time_p99_ms': med([r['lockstep'].get('step_time_p99_ms', math.nan) for r in rs]),
-        'lockstep_timeouts': sum(r['lockstep']['lockstep_timeouts'] for r in rs),
+        'unanswered_steps': sum(r['lockstep']['unanswered_steps'] for r in rs),
         'plant_cpu_ms_per_step': med([r['lockstep']['plant_cpu_ms_per_step'] for r in rs]),
         'controller_cpu_ms_per_step': med([r['lockstep']['controller_cpu_ms_per_step']
                                            for r in rs])}
@@ -684,7 +687,7 @@ def markdown(r: dict[str, Any]) -> str:
                   f'/clock / lockstep = {_f(dds["clock_floor_over_lockstep"])} (median of '
                   f'{len(dds["rounds"])} rounds: '
                   + ', '.join(_f(x['floor_over_lockstep']) for x in dds['rounds'])
-                  + f'); lockstep timeouts: {ll["lockstep_timeouts"]}. Per step the plant '
+                  + f'); steps without an answer: {ll["unanswered_steps"]}. Per step the plant '
                   'publishes /clock and /joint_states and the controller receives both, where '
                   'the floor has one message each way. CPU per step: plant '
                   f'{_f(ll["plant_cpu_ms_per_step"])} ms, controller '
@@ -694,12 +697,14 @@ def markdown(r: dict[str, Any]) -> str:
         lines += ['', '## 4. Realtime mode at 1 kHz (plant + controller, the timing the plant '
                       'measures over its last 5000 ticks)', '',
                   '| achieved rate, Hz | jitter p50, ms | jitter p99, ms | jitter max, ms '
-                  '| command age p50, ms | command age p99, ms | overruns | stale |',
-                  '|---|---|---|---|---|---|---|---|',
+                  '| command age p50, ms | command age p99, ms | command lag p50 / p99 / max, '
+                  'steps | overruns | stale |',
+                  '|---|---|---|---|---|---|---|---|---|',
                   f'| {_f(rt.get("tick_rate_hz"), 5)} | {_f(rt.get("tick_jitter_p50_ms"))} | '
                   f'{_f(rt.get("tick_jitter_p99_ms"))} | {_f(rt.get("tick_jitter_max_ms"))} | '
                   f'{_f(rt.get("command_age_p50_ms"))} | {_f(rt.get("command_age_p99_ms"))} | '
-                  f'{rt["overruns"]} | {rt["stale_commands"]} |', '',
+                  + ' / '.join(_f(rt.get(f'command_lag_{q}_steps')) for q in ('p50', 'p99', 'max'))
+                  + f' | {rt["overruns"]} | {rt["stale_commands"]} |', '',
                   f'CPU per tick: plant {_f(rt.get("plant_cpu_ms_per_step"))} ms, controller '
                   f'{_f(rt.get("controller_cpu_ms_per_step"))} ms, of the 1 ms period.']
     b = r.get('batch')

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 
@@ -17,8 +17,9 @@ from planar_arm_sim.model import ArmModel, joint_to_link, link_to_joint
 # |q'| beyond this is not a simulation any more: stop and wait for a reset.
 MAX_SPEED = 1.0e4
 # The controller names the state it answers in the command's layout.dim[0].label, so that in
-# lockstep a late answer (after that state's lockstep_timeout) is dropped instead of being
-# applied to the next state, which would leave the loop a step behind for good.
+# lockstep an answer to a state the plant has left is dropped instead of being
+# applied to the next state (which would leave the loop a step behind for good), and in realtime
+# a command is as old as the state it answers.
 STAMP_PREFIX = 'stamp='
 
 
@@ -128,3 +129,171 @@ class PlantCore:
         self.x = nxt
         self.applied = applied
         return applied
+
+
+# --- lockstep: when the plant publishes, steps on an answer, or steps without one ---------------
+
+WAIT = 'wait'              # nothing to do now
+PUBLISH = 'publish'        # publish the current state (the first one, or a copy of it)
+ADVANCE = 'advance'        # step with the answer's effort, publish the new state
+UNANSWERED = 'unanswered'  # no controller matched: step with zero effort, publish
+HOLD = 'hold'              # after a reset: one step of sim time with the reset state held
+ZERO = (0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class LockstepAction:
+    kind: str
+    effort: tuple[float, float] = ZERO
+
+
+class LockstepProtocol:
+    """The lockstep loop's decisions, without ROS: the plant node feeds it the steady time, what
+    the ROS graph says and the commands, and does what each call returns.
+
+    While a controller is matched (a publisher on the commands topic), the state out is waited
+    for until its answer comes, however long that takes: no timer ever changes the physics.
+    Only while no commands publisher is matched does the plant step on, with zero effort, one
+    step per ``timeout`` (``lockstep_timeout``). A state that went out before the controller's
+    ``/joint_states`` reader was matched is sent again (same stamp) once it is: at the start,
+    and when a controller comes back; our controller labels each answer with the stamp of the
+    state it answers, so an answer to a state the plant has left is dropped (``late``).
+    """
+
+    def __init__(self, settle_s: float = 0.3, resend_s: float = 0.1,
+                 max_blind_resends: int = 5) -> None:
+        self.settle_s = settle_s        # after the peers match, let discovery finish their side
+        self.resend_s = resend_s        # a copy no sooner than this after the last one
+        self.max_blind_resends = max_blind_resends  # copies while the graph shows no reader
+        self.started = False
+        self.awaiting = False           # a state is out and its answer is awaited
+        self.halted = False             # the plant stopped integrating (diverged)
+        self.reset_pending = False
+        self.delivered = False          # the state out reached a matched controller reader
+        self.sent_at = 0.0              # steady time of the last publish of the state out
+        self.state_since = 0.0          # steady time of its first publish
+        self.controller = False         # a commands publisher was matched at the last tick
+        self._peers_since: float | None = None
+        self._matched_since: float | None = None
+        self._blind_left = 0
+        self.counts = {'answered_steps': 0, 'unanswered_steps': 0, 'held_steps': 0,
+                       'late_commands': 0, 'resent_states': 0}
+
+    # --- inputs ------------------------------------------------------------------------------
+
+    def tick(self, now: float, *, controller: bool, readers: bool,
+             listening: Callable[[], bool], timeout: float) -> LockstepAction:
+        """A watchdog tick. ``controller``: a commands publisher is matched; ``readers``: the
+        state publisher has a matched reader; ``listening()``: the controller's own
+        ``/joint_states`` reader is matched (asked only when a copy may be due: a graph query).
+        """
+        self.controller = controller
+        if self.halted:
+            return LockstepAction(WAIT)
+        if not self.started:
+            if not (controller and readers):
+                self._peers_since = None
+                return LockstepAction(WAIT)
+            self._peers_since = self._peers_since if self._peers_since is not None else now
+            if now - self._peers_since < self.settle_s:
+                return LockstepAction(WAIT)
+            self.started = True
+            self._matched_since = now
+            return self._publish(now, first=True, delivered=listening())
+        if not self.awaiting:
+            return LockstepAction(WAIT)
+        if not controller:
+            # The controller is gone (the graph says so, not a timer): step on without it.
+            self._matched_since = None
+            if now - self.sent_at >= timeout:
+                return self._step(now, UNANSWERED, ZERO, delivered=False)
+            return LockstepAction(WAIT)
+        if self._matched_since is None:
+            self._matched_since = now  # a controller (back): let its discovery settle
+        if (not self.delivered and now - self.sent_at >= self.resend_s
+                and now - self._matched_since >= self.settle_s):
+            seen = listening()
+            if seen or self._blind_left > 0:
+                if not seen:
+                    self._blind_left -= 1
+                self.counts['resent_states'] += 1
+                return self._publish(now, first=False, delivered=seen)
+        return LockstepAction(WAIT)
+
+    def command(self, efforts: tuple[float, float], answers_ns: int | None,
+                state_ns: int, now: float) -> LockstepAction:
+        """A valid command arrived. ``answers_ns``: the stamp its label names (None: no label);
+        ``state_ns``: the stamp of the state out."""
+        if answers_ns is not None and answers_ns != state_ns:
+            # the answer to a state the plant has already left: acting on it now would apply
+            # it to the wrong state
+            self.counts['late_commands'] += 1
+            return LockstepAction(WAIT)
+        if not self.awaiting:
+            return LockstepAction(WAIT)  # nothing out to answer (not started, or stopped)
+        return self._step(now, ADVANCE, efforts, delivered=True)
+
+    def reset(self, now: float) -> LockstepAction:
+        """~/reset: the state changed under the loop; sim time did not."""
+        if not self.started:
+            return LockstepAction(WAIT)  # the start publishes the reset state
+        if self.halted:  # integration had stopped: restart the loop from the reset state
+            self.halted = False
+            return self._publish(now, first=True, delivered=True)
+        if self.awaiting:
+            # The answer in flight was computed for the state before the reset: the step it
+            # triggers becomes a held step, and the reset state goes out as the next sample.
+            self.reset_pending = True
+        return LockstepAction(WAIT)
+
+    def halt(self) -> None:
+        """Integration stopped (diverged): nothing is awaited until a reset."""
+        self.halted = True
+        self.awaiting = False
+
+    # --- reporting ---------------------------------------------------------------------------
+
+    def waiting_s(self, now: float) -> float:
+        """How long the state out has waited for its answer with a controller matched."""
+        if self.started and self.awaiting and self.controller:
+            return max(0.0, now - self.state_since)
+        return 0.0
+
+    # --- internals ---------------------------------------------------------------------------
+
+    def _publish(self, now: float, first: bool, delivered: bool) -> LockstepAction:
+        self.awaiting = True
+        self.sent_at = now
+        if first:
+            self.state_since = now
+        self.delivered = delivered
+        if first and not delivered:
+            self._blind_left = self.max_blind_resends
+        return LockstepAction(PUBLISH)
+
+    def _step(self, now: float, kind: str, effort: tuple[float, float],
+              delivered: bool) -> LockstepAction:
+        if self.reset_pending:
+            self.reset_pending = False
+            kind, effort = HOLD, ZERO
+        self.counts[{ADVANCE: 'answered_steps', UNANSWERED: 'unanswered_steps',
+                     HOLD: 'held_steps'}[kind]] += 1
+        self._publish(now, first=True, delivered=delivered)
+        return LockstepAction(kind, effort)
+
+
+# --- realtime: a command is fresh by the state it answers -------------------------------------
+
+def command_lag_ns(state_ns: int, answers_ns: int | None) -> int | None:
+    """Sim time from the state a labelled command answers to the state it would be applied to;
+    None for an unlabelled command."""
+    return None if answers_ns is None else state_ns - answers_ns
+
+
+def realtime_stale(lag_ns: int | None, age_s: float, timeout_s: float) -> bool:
+    """A labelled command is stale when it answers a state more than ``timeout_s`` of sim time
+    before the current one (or one this plant never published: lag < 0); an unlabelled one when
+    it was received more than ``timeout_s`` ago (wall clock)."""
+    if lag_ns is None:
+        return age_s > timeout_s
+    return lag_ns < 0 or lag_ns > round(timeout_s * 1e9)

@@ -4,11 +4,15 @@ Publishes ``/joint_states`` (joint1, joint2: relative joint angles, velocities, 
 over the step that just ended) and ``/clock``; takes ``/effort_controller/commands``
 (Float64MultiArray ``[u1, u2]``, N m). The plant owns sim time.
 
-``lockstep`` (default): publish state k and the clock, wait for the first valid command after it,
-apply it over [t_k, t_k + dt], repeat: deterministic whatever the load. No command within
-``lockstep_timeout`` -> zero effort for that step (counted, warned): never a deadlock.
-``realtime``: a wall-clock timer at 1/dt integrates with the latest command (zero-order hold);
-a command older than ``command_timeout`` is replaced by zero effort.
+``lockstep`` (default): publish state k and the clock, wait for the answer to it, apply it over
+[t_k, t_k + dt], repeat: deterministic whatever the load. While a controller is matched (a
+publisher on the commands topic: the ROS graph says so) the plant waits however long the answer
+takes, and reports a silent controller; only with no commands publisher matched does it step on
+with zero effort, one step per ``lockstep_timeout``. The decisions are
+``planar_arm_sim.plant.LockstepProtocol``'s; this node only wires it.
+``realtime``: a wall-clock timer at 1/dt integrates with the latest command (zero-order hold); a
+command answering a state more than ``command_timeout`` of sim time old (an unlabelled one:
+received more than ``command_timeout`` ago) is stale: zero effort instead, counted, warned.
 """
 
 from __future__ import annotations
@@ -28,20 +32,22 @@ from std_srvs.srv import Trigger
 
 from planar_arm_sim.controller import descriptor_refusal, float_list
 from planar_arm_sim.model import JOINT_NAMES, ModelError
-from planar_arm_sim.plant import MAX_SPEED, parse_command, PlantCore, stamp_from_label
+from planar_arm_sim.plant import (
+    ADVANCE, command_lag_ns, HOLD, LockstepProtocol, MAX_SPEED, parse_command, PlantCore,
+    PUBLISH, realtime_stale, stamp_from_label, UNANSWERED, ZERO)
 from planar_arm_sim.ros_common import (
     CLOCK_QOS, CLOCK_TOPIC, COMMAND_QOS, COMMANDS_TOPIC, current_values, declare_model_parameters,
-    describe, diagnostics, DIAGNOSTICS_TOPIC, JOINT_STATES_TOPIC, MODEL_PREFIX, model_from,
-    quiet_on_shutdown, run, STATE_QOS, StartupError, steady_clock)
+    describe, diagnostics, DIAGNOSTICS_TOPIC, JOINT_STATES_TOPIC, MODEL_PREFIX, model_from, run,
+    STATE_QOS, StartupError, steady_clock)
 from planar_arm_sim.timing import LoopTiming
 
 NODE_NAME = 'planar_arm_plant'
 MODES = ('lockstep', 'realtime')
 # After both peers are matched, give discovery a moment to finish on their side too, so the
-# very first state and command are not lost (which would cost a lockstep timeout).
+# very first state is not sent before the controller's reader can take it.
 START_SETTLE_S = 0.3
 START_RESEND_S = 0.1
-START_RESENDS = 5
+START_RESENDS = 5  # copies of a state while the graph shows no controller reader for it
 WARN_PERIOD_S = 2.0
 
 
@@ -63,10 +69,14 @@ class PlantNode(Node):
             'lockstep: one step per command (deterministic); realtime: wall-clock timer at 1/dt',
             read_only=True, constraints='lockstep | realtime'))
         self.declare_parameter('command_timeout', 0.1, describe(
-            'a command older than this (wall clock, s) is replaced by zero effort',
+            'realtime: a command answering a state more than this much sim time (s) before the '
+            'current one is stale (zero effort instead); unlabelled commands: received more '
+            'than this wall-clock time ago',
             low=1e-4, high=60.0))
         self.declare_parameter('lockstep_timeout', 0.5, describe(
-            'lockstep: apply zero effort for a step if no command came within this (s)',
+            'lockstep: with no commands publisher matched, one zero-effort step per this '
+            'wall-clock time (s); with a controller matched but silent for longer, a warning '
+            '(the plant keeps waiting for its answer)',
             low=1e-3, high=60.0))
         self.declare_parameter('effort_limit', [1000.0, 1000.0], describe(
             'per-joint effort saturation |u_i| <= limit_i, N m',
@@ -90,16 +100,11 @@ class PlantNode(Node):
             Float64MultiArray, COMMANDS_TOPIC, self._on_command, COMMAND_QOS)
         self.create_service(Trigger, '~/reset', self._on_reset)
 
-        self.stats = {'steps': 0, 'lockstep_timeouts': 0, 'stale_commands': 0,
-                      'invalid_commands': 0, 'late_commands': 0, 'overruns': 0, 'resets': 0}
-        self._last_cmd: tuple[tuple[float, float], float] | None = None  # (efforts, wall time)
-        self._awaiting = False
-        self._answered = False  # no command applied yet: the first state may be re-sent
-        self._resends = 0
-        self._reset_pending = False
-        self._started = False
-        self._sent_at = 0.0
-        self._peers_since: float | None = None
+        self.stats = {'steps': 0, 'stale_commands': 0, 'invalid_commands': 0,
+                      'overruns': 0, 'resets': 0}
+        # realtime: the latest valid command (efforts, wall receipt time, stamp it answers)
+        self._last_cmd: tuple[tuple[float, float], float, int | None] | None = None
+        self.lockstep = LockstepProtocol(START_SETTLE_S, START_RESEND_S, START_RESENDS)
         self._last_tick: float | None = None
         self.timing = LoopTiming(self.core.dt)  # wall-clock loop timing, on /diagnostics
         clock = steady_clock()
@@ -172,7 +177,6 @@ class PlantNode(Node):
 
     # --- commands and stepping ---------------------------------------------------------------
 
-    @quiet_on_shutdown
     def _on_command(self, msg: Float64MultiArray) -> None:
         layout = msg.layout
         cmd = parse_command(msg.data, dims=[d.size for d in layout.dim],
@@ -185,41 +189,36 @@ class PlantNode(Node):
                 self.get_logger().warning(f'command refused: {cmd.reason}',
                                           throttle_duration_sec=WARN_PERIOD_S)
             return
-        if self.mode == 'lockstep':
-            answers = stamp_from_label(layout.dim[0].label) if layout.dim else None
-            if answers is not None and answers != self.core.sim_time_ns:
-                # the answer to a state that already timed out: applying it, now or as the
-                # command held through a later timeout, would act on the wrong state
-                self.stats['late_commands'] += 1
-                return
-        self._last_cmd = (cmd.efforts, time.monotonic())
-        if self.mode == 'lockstep' and self._awaiting:
-            self._answered = True
-            self._advance(cmd.efforts)
+        answers = stamp_from_label(layout.dim[0].label) if layout.dim else None
+        if self.mode == 'realtime':
+            self._last_cmd = (cmd.efforts, time.monotonic(), answers)
+            return
+        self._do(self.lockstep.command(cmd.efforts, answers, self.core.sim_time_ns,
+                                       time.monotonic()))
 
-    def _fresh_command(self, now: float) -> tuple[float, float] | None:
-        if self._last_cmd is None:
-            return None
-        efforts, stamp = self._last_cmd
-        if now - stamp <= self.get_parameter('command_timeout').value:
-            return efforts
-        return None
-
-    def _advance(self, u: tuple[float, float]) -> None:
-        if self._reset_pending:
-            # The command in flight was computed for the state before the reset: discard it
-            # and publish the reset state as the next sample, so the loop stays in step.
-            self._reset_pending = False
-            self.core.hold()
+    def _do(self, action) -> None:
+        """Carry out what the lockstep protocol decided."""
+        if action.kind == PUBLISH:
             self._publish_state()
             return
+        if action.kind == HOLD:
+            self.core.hold()  # the answer was for the state before a reset
+        elif action.kind in (ADVANCE, UNANSWERED):
+            if not self._advance(action.effort):
+                self.lockstep.halt()
+                return
+        else:
+            return
+        self._publish_state()
+
+    def _advance(self, u: tuple[float, float]) -> bool:
+        """One step with ``u``; False (logged) if integration stopped."""
         self.core.step(u)
         self.stats['steps'] += 1
         if self.core.diverged:
-            self._awaiting = False
             self.get_logger().error(f'integration stopped: {self.core.diverged}')
-            return
-        self._publish_state()
+            return False
+        return True
 
     def _publish_state(self) -> None:
         ns = self.core.sim_time_ns
@@ -231,57 +230,45 @@ class PlantNode(Node):
         msg.name = list(JOINT_NAMES)
         msg.position, msg.velocity = self.core.joint_state()
         msg.effort = list(self.core.applied)
-        self._awaiting = True
-        self._sent_at = time.monotonic()
-        self.timing.published(self._sent_at)
+        self.timing.published(time.monotonic())
         self._state_pub.publish(msg)
 
-    @quiet_on_shutdown
     def _lockstep_watchdog(self) -> None:
         now = time.monotonic()
-        if not self._started:
-            peers = (self._cmd_sub.get_publisher_count() > 0
-                     and self._state_pub.get_subscription_count() > 0)
-            if not peers:
-                self._peers_since = None
-                self.get_logger().info(
-                    f'waiting for a controller on {COMMANDS_TOPIC} and {JOINT_STATES_TOPIC}',
-                    throttle_duration_sec=5.0)
-                return
-            self._peers_since = self._peers_since or now
-            if now - self._peers_since >= START_SETTLE_S:
-                self._started = True
-                # Re-sending the first state is only needed when the gate opened before any
-                # controller's /joint_states reader was discovered (another reader, e.g. a
-                # recorder, satisfied it); otherwise a copy would only show up as a duplicate.
-                self._resends = 0 if not self._controller_listening() else START_RESENDS
-                self._publish_state()
-            return
         timeout = self.get_parameter('lockstep_timeout').value
-        if (self._awaiting and not self._answered and self._resends < START_RESENDS
-                and now - self._sent_at > min(START_RESEND_S, timeout / 2)):
-            # The first state can go out before the controller's reader has matched this
-            # writer (other readers, a recorder, made the gate pass): send the same state
-            # again. Our controller labels its answers, so an answer to the copy is dropped.
-            self._resends += 1
-            self._publish_state()
-            return
-        if self._awaiting and now - self._sent_at > timeout:
-            self.stats['lockstep_timeouts'] += 1
+        controller = self._cmd_sub.get_publisher_count() > 0
+        was_started = self.lockstep.started
+        action = self.lockstep.tick(
+            now, controller=controller, readers=self._state_pub.get_subscription_count() > 0,
+            listening=self._controller_listening, timeout=timeout)
+        if not was_started and not self.lockstep.started:
+            self.get_logger().info(
+                f'waiting for a controller on {self._cmd_sub.topic_name} and '
+                f'{self._state_pub.topic_name}', throttle_duration_sec=5.0)
+        if action.kind == UNANSWERED:
             self.get_logger().warning(
-                f'no command within lockstep_timeout at t = {self.core.sim_time_ns * 1e-9:.3f} s:'
-                f' zero effort for this step ({self.stats["lockstep_timeouts"]} so far)',
+                f'no controller on {self._cmd_sub.topic_name}: zero effort, one step per '
+                f'lockstep_timeout ({self.lockstep.counts["unanswered_steps"]} steps so far)',
                 throttle_duration_sec=WARN_PERIOD_S)
-            self._advance(self._fresh_command(now) or (0.0, 0.0))
+        waited = self.lockstep.waiting_s(now)
+        if waited > timeout:
+            self.get_logger().warning(
+                f'a controller is connected but has not answered the state at t = '
+                f'{self.core.sim_time_ns * 1e-9:.3f} s for {waited:.1f} s: waiting (lockstep '
+                'never steps without the answer while a controller is connected)',
+                throttle_duration_sec=WARN_PERIOD_S)
+        self._do(action)
 
     def _controller_listening(self) -> bool:
-        """Some node both publishes commands and subscribes /joint_states (a controller)."""
+        """A controller's /joint_states reader is matched: some node both publishes commands
+        and subscribes /joint_states, and every reader the graph shows is matched here."""
         def nodes(infos) -> set[tuple[str, str]]:
             return {(i.node_namespace, i.node_name) for i in infos}
-        return bool(nodes(self.get_publishers_info_by_topic(COMMANDS_TOPIC))
-                    & nodes(self.get_subscriptions_info_by_topic(JOINT_STATES_TOPIC)))
+        readers = self.get_subscriptions_info_by_topic(self._state_pub.topic_name)
+        return (bool(nodes(self.get_publishers_info_by_topic(self._cmd_sub.topic_name))
+                     & nodes(readers))
+                and self._state_pub.get_subscription_count() >= len(readers))
 
-    @quiet_on_shutdown
     def _realtime_tick(self) -> None:
         now = time.monotonic()
         if self.core.diverged:
@@ -294,16 +281,32 @@ class PlantNode(Node):
             self.stats['overruns'] += 1
         self.timing.add('period', now - self._last_tick)
         self._last_tick = now
-        u = self._fresh_command(now)
-        if u is not None:
-            self.timing.add('command_age', now - self._last_cmd[1])
+        if self._advance(self._realtime_command(now)):
+            self._publish_state()
+
+    def _realtime_command(self, now: float) -> tuple[float, float]:
+        """The latest command, unless it is stale: then zero effort (counted, warned)."""
+        if self._last_cmd is None:
+            return ZERO
+        efforts, received, answers = self._last_cmd
+        timeout = self.get_parameter('command_timeout').value
+        lag = command_lag_ns(self.core.sim_time_ns, answers)
+        if lag is not None:
+            self.timing.add('command_lag', lag * 1e-9)
+        if not realtime_stale(lag, now - received, timeout):
+            self.timing.add('command_age', now - received)
+            return efforts
+        self.stats['stale_commands'] += 1
+        if lag is None:
+            why = f'received {now - received:.3f} s ago (unlabelled: wall clock)'
         else:
-            if self._last_cmd is not None:
-                self.stats['stale_commands'] += 1
-                self.get_logger().warning('command older than command_timeout: zero effort',
-                                          throttle_duration_sec=WARN_PERIOD_S)
-            u = (0.0, 0.0)
-        self._advance(u)
+            why = (f'answers the state at t = {answers * 1e-9:.3f} s, {lag * 1e-9:.3f} s '
+                   f'({round(lag / self.core.dt_ns)} steps) of sim time ago')
+        self.get_logger().warning(
+            f'stale command at t = {self.core.sim_time_ns * 1e-9:.3f} s: it {why}, more than '
+            f'command_timeout {timeout:g} s: zero effort, never applied '
+            f'({self.stats["stale_commands"]} so far)', throttle_duration_sec=WARN_PERIOD_S)
+        return ZERO
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         p = self._values()
@@ -314,26 +317,45 @@ class PlantNode(Node):
         response.message = (f'reset to joint positions {list(p["initial_positions"])} rad at '
                             f't = {self.core.sim_time_ns * 1e-9:.6f} s')
         self.get_logger().info(response.message)
-        if self.mode == 'lockstep' and self._started:
-            if self._awaiting:
-                self._reset_pending = True
-            else:  # integration had stopped (diverged): restart the loop from here
-                self._publish_state()
+        if self.mode == 'lockstep':
+            self._do(self.lockstep.reset(time.monotonic()))
         return response
 
-    @quiet_on_shutdown
     def _publish_diagnostics(self) -> None:
         status = DiagnosticStatus(name=f'{NODE_NAME}: simulation', hardware_id='planar_arm')
+        now = time.monotonic()
+        waited = self.lockstep.waiting_s(now) if self.mode == 'lockstep' else 0.0
+        timeout = self.get_parameter('lockstep_timeout').value
         if self.core.diverged:
             status.level, status.message = DiagnosticStatus.ERROR, self.core.diverged
-        elif self.mode == 'lockstep' and not self._started:
+        elif self.mode == 'lockstep' and not self.lockstep.started:
             status.level, status.message = DiagnosticStatus.WARN, 'waiting for a controller'
+        elif waited > timeout:
+            status.level = DiagnosticStatus.WARN
+            status.message = (f'lockstep: the controller is connected but silent: the state at '
+                              f't = {self.core.sim_time_ns * 1e-9:.3f} s has waited '
+                              f'{waited:.1f} s for its answer (the plant keeps waiting)')
+        elif self.mode == 'lockstep' and not self.lockstep.controller:
+            status.level = DiagnosticStatus.WARN
+            status.message = 'lockstep: no controller: zero effort, one step per lockstep_timeout'
         else:
             status.level, status.message = DiagnosticStatus.OK, f'{self.mode}, running'
         values = {'mode': self.mode, 'dt': self.core.dt,
-                  'sim_time': self.core.sim_time_ns * 1e-9, **self.stats,
-                  **self.timing.summary()}
+                  'sim_time': self.core.sim_time_ns * 1e-9, **self.stats}
+        if self.mode == 'lockstep':
+            values.update(self.lockstep.counts, waiting_for_answer_s=round(waited, 3))
+        values.update(self.timing.summary())
         self._diag_pub.publish(diagnostics(self, status, values))
+
+    def summary(self) -> str:
+        """The one line logged at exit."""
+        extra = (f'{self.lockstep.counts["unanswered_steps"]} without an answer, '
+                 f'{self.lockstep.counts["late_commands"]} late answers dropped'
+                 if self.mode == 'lockstep' else
+                 f'{self.stats["stale_commands"]} stale-command ticks, '
+                 f'{self.stats["overruns"]} overruns')
+        return (f'plant: stopped at t = {self.core.sim_time_ns * 1e-9:.3f} s of sim time after '
+                f'{self.stats["steps"]} steps ({extra})')
 
 
 def main(args: Sequence[str] | None = None) -> int:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import functools
 import gc
 import os
+import signal
 import sys
 from typing import Callable, Sequence
 
@@ -17,6 +18,7 @@ from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedE
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 
 from planar_arm_sim.model import ArmModel, ModelError, PARAMETER_DOC
 
@@ -52,10 +54,11 @@ def steady_clock() -> Clock:
 
 
 def quiet_on_shutdown(callback: Callable) -> Callable:
-    """A node callback that ends silently when SIGINT/SIGTERM shut the context down under it.
+    """A node callback that ends silently if its context was shut down under it.
 
-    A publish racing the shutdown fails with "context is invalid"; the executor would log that
-    as an exception in the callback. Any error while the context is up still propagates.
+    ``run()`` never does that (a signal stops the spin loop before anything is torn down); this
+    only guards a node spun by someone else's executor whose context is shut down mid-callback.
+    Any error while the context is up still propagates.
     """
     @functools.wraps(callback)
     def wrapper(self, *args, **kwargs):
@@ -156,9 +159,32 @@ def make_executor(context: Context) -> Executor:
     return SingleThreadedExecutor(context=context)
 
 
+class StopSignals:
+    """SIGINT/SIGTERM only set a flag: the spin loop sees it, stops, and then the nodes are torn
+    down and the context shut down, in that order, so no callback ever runs on a dead context.
+    """
+
+    def __init__(self) -> None:
+        self.received: int | None = None
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self._on_signal)
+
+    def _on_signal(self, signum: int, _frame) -> None:
+        self.received = signum
+
+    def __bool__(self) -> bool:
+        return self.received is not None
+
+
 def run(node_factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
-    """rclpy.init, spin, exit 0 on SIGINT/SIGTERM with no traceback; StartupError -> 1."""
-    rclpy.init(args=args)
+    """rclpy.init, spin until SIGINT/SIGTERM, exit 0 quietly; StartupError -> 1.
+
+    rclpy's own signal handlers are off: they shut the context down while a callback may be
+    publishing ("context is invalid", [FATAL] in the executor). Here a signal ends the spin
+    loop first; the node logs its one-line summary, is destroyed, then rclpy shuts down.
+    """
+    stop = StopSignals()
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     code = 0
     try:
@@ -168,20 +194,18 @@ def run(node_factory: Callable[[], Node], args: Sequence[str] | None = None) -> 
         gc.freeze()
         executor = make_executor(node.context)
         executor.add_node(node)
-        # spin_once in a loop, never spin(): EventsExecutor.spin() busy-spins a core and does
-        # not return on SIGTERM; this loop ends when the signal handler shuts the context down.
-        while node.context.ok():
+        # spin_once in a loop, never spin(): EventsExecutor.spin() busy-spins a core and would
+        # not return to look at the flag.
+        while not stop and node.context.ok():
             executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        summary = getattr(node, 'summary', None)
+        if summary is not None:
+            node.get_logger().info(summary())
+    except ExternalShutdownException:
+        pass  # someone else shut the context down: the same quiet end
     except (StartupError, ModelError, ParameterException) as err:
         print(f'[FATAL] {err}', file=sys.stderr, flush=True)
         code = 1
-    except Exception:
-        # A callback that was publishing when SIGINT/SIGTERM shut the context down fails with
-        # "context is invalid": that is the shutdown, not an error. Anything else is a bug.
-        if node is None or node.context.ok():
-            raise
     finally:
         if node is not None:
             node.destroy_node()

@@ -1,5 +1,6 @@
 """Wall-clock timing of the plant's loop: what ``/diagnostics`` reports and ``planar_arm bench``
-reads (lockstep step time; realtime tick rate, period jitter and the age of the applied command).
+reads (lockstep step time; realtime tick rate, period jitter, the age of the applied command and
+the lag of the commands in sim time).
 """
 
 from __future__ import annotations
@@ -14,10 +15,12 @@ class LoopTiming:
 
     - ``step``: wall time between two published states (in lockstep, one step of the loop);
     - ``period``: wall time between two realtime ticks (jitter = |period - dt|);
-    - ``command_age``: how old the command a realtime tick applied was.
+    - ``command_age``: how long ago (wall clock) the command a realtime tick applied arrived;
+    - ``command_lag``: at each realtime tick, sim time from the state the latest labelled
+      command answers to the current state (what decides whether it is stale).
     """
 
-    SERIES = ('step', 'period', 'command_age')
+    SERIES = ('step', 'period', 'command_age', 'command_lag')
 
     def __init__(self, dt: float, window: int = WINDOW) -> None:
         self.dt = float(dt)
@@ -64,4 +67,11 @@ class LoopTiming:
         if len(age):
             a50, a99 = np.percentile(age, [50, 99])
             out.update(command_age_p50_ms=1e3 * a50, command_age_p99_ms=1e3 * a99)
+        lag = self.samples('command_lag')
+        if len(lag):
+            l50, l99 = np.percentile(lag, [50, 99])
+            lmax = float(lag.max())
+            out.update(command_lag_p50_ms=1e3 * l50, command_lag_p99_ms=1e3 * l99,
+                       command_lag_max_ms=1e3 * lmax, command_lag_p50_steps=l50 / self.dt,
+                       command_lag_p99_steps=l99 / self.dt, command_lag_max_steps=lmax / self.dt)
         return {k: (round(float(v), 6) if isinstance(v, float) else v) for k, v in out.items()}

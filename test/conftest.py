@@ -150,3 +150,27 @@ def ros_env() -> dict[str, str]:
     env = dict(os.environ)
     env['PYTHONUNBUFFERED'] = '1'
     return env
+
+
+# CPU burners: each spins for at most this long (a guard: teardown ends them by PID first).
+BURN_MAX_S = 900
+
+
+@pytest.fixture(scope='module')
+def cpu_load() -> Iterator[list]:
+    """4 x the core count of busy-looping processes of our own, for the tests of this module:
+    a machine as loaded as the one where wall-clock timeouts changed the physics."""
+    import signal
+    import subprocess
+    code = ('import time\nend = time.monotonic() + %d\nwhile time.monotonic() < end:\n'
+            '    pass\n' % BURN_MAX_S)
+    procs = [subprocess.Popen([sys.executable, '-c', code], start_new_session=True)
+             for _ in range(4 * (os.cpu_count() or 1))]
+    try:
+        yield procs
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.send_signal(signal.SIGKILL)
+        for p in procs:
+            p.wait(timeout=30)

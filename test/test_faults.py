@@ -1,9 +1,12 @@
 """Faults injected into the installed executables (processes, as `ros2 run` starts them):
 a controller killed mid-run and restarted, a plant restarted, a diverging plant reset, and
-SIGINT/SIGTERM at the end of each. Recovery times are measured (wall clock, probe receive time)
-and asserted loosely: seconds, not milliseconds, on a loaded machine.
+SIGINT/SIGTERM at the end of each. What is asserted is counted (samples, steps, efforts against
+the law); recovery times are measured (wall clock, probe receive time) and only printed, with
+generous deadlock guards.
 
-Short timeouts throughout (lockstep_timeout 0.05 s, command_timeout 0.1 s) keep this quick.
+Short timeouts throughout (lockstep_timeout 0.05 s, command_timeout 0.1 s) keep this quick, and
+the processes run with a 2 s DDS participant lease (fastdds_short_lease.xml) so a SIGKILLed
+controller leaves the ROS graph in seconds, not Fast DDS's default 20.
 """
 
 from __future__ import annotations
@@ -33,6 +36,7 @@ from planar_arm_sim.ros_common import (
 LOCKSTEP_TIMEOUT = 0.05
 COMMAND_TIMEOUT = 0.1
 NEAR_DEG = 1.0  # "back at q_d" for the recovery measurements
+SHORT_LEASE = Path(__file__).resolve().parent / 'fastdds_short_lease.xml'
 SETTLED_RAD_S = 0.05
 ZERO = (0.0, 0.0)
 Q_D = load_case('fig4').q_desired_link
@@ -47,8 +51,9 @@ class Proc:
         self.log = tmp / f'{name}-{time.monotonic_ns()}.log'
         self._out = open(self.log, 'w+', encoding='utf-8')  # a file: a pipe could fill up
         self.started = time.monotonic()
+        env = {**install.env(), 'FASTRTPS_DEFAULT_PROFILES_FILE': str(SHORT_LEASE)}
         self.proc = subprocess.Popen(
-            [str(install.executable(name)), '--ros-args', *ros_args], env=install.env(),
+            [str(install.executable(name)), '--ros-args', *ros_args], env=env,
             stdout=self._out, stderr=subprocess.STDOUT, text=True, start_new_session=True)
 
     def alive(self) -> bool:
@@ -168,31 +173,29 @@ def plant_args(install, mode: str) -> list[str]:
             '-p', f'command_timeout:={COMMAND_TIMEOUT}']
 
 
-def after_kill(probe: Probe, n_kill: int, t_kill: float, hold_limit: float):
-    """The samples from the kill on: the held command (constant), then zero effort only.
+def after_kill(probe: Probe, n_kill: int, t_kill: float):
+    """The samples from the kill on: from the first zero effort on, zero effort only.
 
     The probe may lag the plant, so samples are told apart by content, not receive time.
-    Returns (samples, index of the first zero, index where the held run starts, wall time
-    from the kill to the first zero-effort sample).
+    Returns (samples, index of the first zero, wall time from the kill to the first
+    zero-effort sample: printed, not asserted).
     """
     seq = probe.states[n_kill:]
     i_zero = next(i for i, (_, m) in enumerate(seq) if tuple(m.effort) == ZERO)
-    held = tuple(seq[i_zero - 1][1].effort)
-    i_held = i_zero - 1
-    while i_held > 0 and tuple(seq[i_held - 1][1].effort) == held:
-        i_held -= 1
     assert all(tuple(m.effort) == ZERO for _, m in seq[i_zero:]), 'effort came back by itself'
-    to_zero = seq[i_zero][0] - t_kill
-    assert to_zero < hold_limit, f'zero effort only {to_zero:.2f} s after the kill'
-    return seq, i_zero, i_held, to_zero
+    return seq, i_zero, seq[i_zero][0] - t_kill
+
+
+def fig4_law() -> ControlLaw:
+    case = load_case('fig4')
+    return ControlLaw(case.law, np.reshape(case.kp, (2, 2)), np.reshape(case.kv, (2, 2)),
+                      case.q_desired_link, ArmModel())
 
 
 def assert_in_step(states, dt: float = 0.005) -> int:
     """Lockstep: the effort in sample k + 1 is the law at sample k (not at k - 1: a loop
-    running a step behind), or zero / held where a step timed out. Returns pairs checked."""
-    case = load_case('fig4')
-    law = ControlLaw(case.law, np.reshape(case.kp, (2, 2)), np.reshape(case.kv, (2, 2)),
-                     case.q_desired_link, ArmModel())
+    running a step behind), or zero where no controller was there. Returns pairs in step."""
+    law = fig4_law()
     pairs = [(a, b) for (_, a), (_, b) in zip(states, states[1:])
              if round((stamp(b) - stamp(a)) / dt) == 1]  # the probe may drop samples
     in_step = 0
@@ -201,11 +204,30 @@ def assert_in_step(states, dt: float = 0.005) -> int:
         if np.allclose(b.effort, u, rtol=0, atol=1e-9):
             in_step += 1
         else:
-            assert tuple(b.effort) in (ZERO, tuple(a.effort)), \
+            assert tuple(b.effort) == ZERO, \
                 f'effort {list(b.effort)} at t = {stamp(b):.3f} s is not the law at the ' \
                 f'previous sample {u.tolist()}'
     assert in_step > 50, f'only {in_step} of {len(pairs)} consecutive samples in step'
     return in_step
+
+
+def assert_fresh(states, timeout: float, dt: float = 0.005) -> int:
+    """Realtime: every nonzero effort is the law at a state at most ``timeout`` of sim time
+    before the step it was applied over. Returns how many samples were checked."""
+    law = fig4_law()
+    by_k = {round(stamp(m) / dt): m for _, m in states}
+    lag_max = round(timeout / dt)
+    checked = 0
+    for k, m in by_k.items():
+        if tuple(m.effort) == ZERO:
+            continue
+        lags = [k - 1 - j for j in range(k - 1, k - 7 - lag_max, -1) if j in by_k and np.allclose(
+            m.effort, law(joint_to_link(by_k[j].position), joint_to_link(by_k[j].velocity)),
+            rtol=0, atol=1e-9)]
+        assert lags and min(lags) <= lag_max, \
+            f'the effort at t = {k * dt:.3f} s answers no state within {lag_max} steps: {lags}'
+        checked += 1
+    return checked
 
 
 def test_lockstep_controller_killed_restarted_then_plant_restarted(ros, colcon_install,
@@ -217,22 +239,19 @@ def test_lockstep_controller_killed_restarted_then_plant_restarted(ros, colcon_i
     try:
         probe.wait_for('first convergence', near_q_d, 90, [plant, ctrl])
 
-        # --- SIGKILL the controller: the plant times out to zero effort and keeps going
+        # --- SIGKILL the controller: the plant waits while the graph still shows it (a
+        # silent controller: warned), then steps on with zero effort once it is gone
         n_kill, t_kill = probe.mark(), time.monotonic()
         ctrl.kill()
         probe.wait_for('zero effort after the kill',
-                       lambda s: first_zero_after(s, t_kill) is not None, 10, [plant])
-        probe.ros.spin_for(1.0)
-        seq, i_zero, _, to_zero = after_kill(probe, n_kill, t_kill, hold_limit=2.0)
-        # the first zero-effort step waited >= 1 lockstep_timeout (the probe may drop samples
-        # while the plant runs flat out, so the one held step is not checked here: realtime)
-        assert to_zero >= 0.8 * LOCKSTEP_TIMEOUT
-        assert 'no command within lockstep_timeout' in plant.output()
+                       lambda s: first_zero_after(s, t_kill) is not None, 60, [plant])
+        probe.wait_for('zero-effort steps', lambda s: sum(
+            tuple(m.effort) == ZERO for _, m in s) >= 20, 60, [plant])
+        seq, i_zero, to_zero = after_kill(probe, n_kill, t_kill)
+        out = plant.output()
+        assert 'a controller is connected but has not answered' in out
+        assert 'no controller on /effort_controller/commands: zero effort' in out
         zero_states = seq[i_zero:]
-        span = zero_states[-1][0] - zero_states[0][0]
-        rate = (len(zero_states) - 1) / span
-        # one step per lockstep_timeout, roughly (the watchdog polls at lockstep_timeout / 5)
-        assert 0.3 / LOCKSTEP_TIMEOUT < rate < 1.5 / LOCKSTEP_TIMEOUT, f'{rate:.1f} steps/s'
         stamps = [stamp(m) for _, m in zero_states]
         assert all(b > a for a, b in zip(stamps, stamps[1:])), 'sim time must keep going'
         assert error_deg(zero_states[-1][1]) > error_deg(zero_states[0][1]), \
@@ -281,7 +300,7 @@ def test_lockstep_controller_killed_restarted_then_plant_restarted(ros, colcon_i
             if p.alive():
                 p.proc.kill()
     RECOVERIES.update({
-        'lockstep: kill -> zero effort (s)': to_zero,
+        'lockstep: kill -> zero effort (s, incl. the 2 s DDS lease)': to_zero,
         'lockstep: controller restart -> commands (s, incl. process start)': resume,
         'lockstep: controller restart -> within 1 deg of q_d (s)': back,
         'lockstep: samples in step after the restart': in_step,
@@ -289,7 +308,6 @@ def test_lockstep_controller_killed_restarted_then_plant_restarted(ros, colcon_i
         'lockstep: plant restart -> within 1 deg of q_d (s)': back_plant,
         'lockstep: new plant settled within 1 deg at sim time (s)': settled_sim,
         'lockstep: samples in step on the new plant': in_step_new})
-    assert resume < 30 and resume_plant < 30 and back < 60 and back_plant < 60
     print('\n' + '\n'.join(f'{k}: {v:.2f}' for k, v in RECOVERIES.items()))
 
 
@@ -305,22 +323,23 @@ def test_realtime_controller_killed_holds_then_zero_then_restarted(ros, colcon_i
         assert last != ZERO
         ctrl.kill()
         probe.wait_for('zero effort after the kill',
-                       lambda s: first_zero_after(s, t_kill) is not None, 10, [plant])
-        probe.ros.spin_for(0.5)
-        seq, i_zero, i_held, to_zero = after_kill(probe, n_kill, t_kill, hold_limit=1.5)
-        # the last command is held for command_timeout (wall clock), not less; in sim time
-        # a little less when ticks overrun on a loaded machine
-        assert to_zero >= 0.5 * COMMAND_TIMEOUT
+                       lambda s: first_zero_after(s, t_kill) is not None, 60, [plant])
+        probe.wait_for('zero-effort ticks', lambda s: sum(
+            tuple(m.effort) == ZERO for _, m in s) >= 50, 60, [plant])
+        seq, i_zero, to_zero = after_kill(probe, n_kill, t_kill)
+        # the last command is applied while the state it answers is at most command_timeout
+        # of sim time old, then never again: how long that is in sim time is exact
+        i_held = i_zero
+        while i_held > 0 and tuple(seq[i_held - 1][1].effort) == tuple(seq[i_zero - 1][1].effort):
+            i_held -= 1
         held_sim = stamp(seq[i_zero][1]) - stamp(seq[i_held][1])
-        assert 0.3 * COMMAND_TIMEOUT <= held_sim <= 1.0, f'held {held_sim:.3f} s'
-        zero_states = seq[i_zero:]
-        rate = (len(zero_states) - 1) / (zero_states[-1][0] - zero_states[0][0])
-        assert rate > 0.3 / 0.005, f'the plant slowed to {rate:.0f} Hz'  # 200 Hz nominal
+        assert held_sim <= COMMAND_TIMEOUT + 0.005 + 1e-9, f'held {held_sim:.3f} s of sim time'
 
         ctrl = Proc(colcon_install, tmp_path, 'controller', '--params-file', fig4(colcon_install))
         resume = probe.wait_for('commands after the restart', commanded, 60, [plant, ctrl])
         back = resume + probe.wait_for('back at q_d', near_q_d, 90, [plant, ctrl])
-        assert 'command older than command_timeout' in plant.output()
+        assert 'stale command at t = ' in plant.output()
+        assert assert_fresh(probe.states, COMMAND_TIMEOUT) > 200
         assert_clean_exit(ctrl, signal.SIGTERM)
         assert_clean_exit(plant, signal.SIGTERM)
     finally:
@@ -332,7 +351,6 @@ def test_realtime_controller_killed_holds_then_zero_then_restarted(ros, colcon_i
         'realtime: last command held (sim s)': held_sim,
         'realtime: controller restart -> commands (s, incl. process start)': resume,
         'realtime: controller restart -> within 1 deg of q_d (s)': back})
-    assert resume < 30 and back < 60
     print('\n' + '\n'.join(f'{k}: {v:.2f}' for k, v in RECOVERIES.items()))
 
 
@@ -344,11 +362,12 @@ def test_diverging_plant_stops_reports_and_resets(ros, colcon_install, tmp_path)
     """
     probe = Probe(ros)
     pub = probe.node.create_publisher(Float64MultiArray, COMMANDS_TOPIC, RECORD_QOS)
-    answer: list = [None]
-    # a misbehaving controller: answers every state with a torque the limit lets through
+    answer: list = [[0.0, 0.0]]
+    # a misbehaving controller: answers every state, at times with a torque the limit lets
+    # through (unlabelled: applied to the state out when it arrives)
     probe.node.create_subscription(
         JointState, JOINT_STATES_TOPIC,
-        lambda _: answer[0] and pub.publish(Float64MultiArray(data=answer[0])), RECORD_QOS)
+        lambda _: pub.publish(Float64MultiArray(data=answer[0])), RECORD_QOS)
     plant = Proc(colcon_install, tmp_path, 'plant', '-p', 'effort_limit:=[1.0e308, 1.0e308]',
                  '-p', f'lockstep_timeout:={LOCKSTEP_TIMEOUT}',
                  '-p', f'command_timeout:={COMMAND_TIMEOUT}')
@@ -378,7 +397,7 @@ def test_diverging_plant_stops_reports_and_resets(ros, colcon_install, tmp_path)
             ros.spin_for(0.5)  # stopped: no step, no timeout step either
             assert probe.mark() == n, 'a diverged plant must stop publishing'
 
-            answer[0] = None  # the bad controller goes away; reset
+            answer[0] = [0.0, 0.0]  # the controller behaves again; reset
             probe.diags.clear()
             t0 = time.monotonic()
             res = ros.call(client, Trigger.Request())
@@ -394,21 +413,21 @@ def test_diverging_plant_stops_reports_and_resets(ros, colcon_install, tmp_path)
         if plant.alive():
             plant.proc.kill()
     RECOVERIES.update(times)
-    assert all(t < 5 for t in times.values()), times
     print('\n' + '\n'.join(f'{k}: {v:.2f}' for k, v in RECOVERIES.items()))
 
 
 def test_lockstep_drops_a_late_answer_instead_of_running_a_step_behind(ros):
-    """A controller that answers state k after k's lockstep_timeout: the plant has moved on to
-    k + 1 (held/zero effort), so that answer must not be applied to k + 1; from the answer to
-    k + 1 on the loop is in step again. (Found with the restart fault above: before, every
-    command after a restart was applied one step late, and the arm diverged.)"""
+    """An answer to a state the plant has already left (a second answer to state k, which
+    arrives when the plant is at k + 1) must not be applied to k + 1: from the answer to k + 1
+    on the loop stays in step. (Found with the restart fault above: before, every command after
+    a restart was applied one step late, and the arm diverged.) And a connected controller that
+    does not answer is waited for: no step without its answer."""
     states: list[JointState] = []
     node = ros.node('late_controller')
     node.create_subscription(JointState, JOINT_STATES_TOPIC, states.append, RECORD_QOS)
     pub = node.create_publisher(Float64MultiArray, COMMANDS_TOPIC, RECORD_QOS)
     plant = ros.add(PlantNode, parameter_overrides=[
-        Parameter('dt', value=0.005), Parameter('lockstep_timeout', value=0.5),
+        Parameter('dt', value=0.005), Parameter('lockstep_timeout', value=0.05),
         Parameter('command_timeout', value=0.01)])
 
     def answer(state: JointState, u) -> None:
@@ -416,20 +435,18 @@ def test_lockstep_drops_a_late_answer_instead_of_running_a_step_behind(ros):
         dim = MultiArrayDimension(label=stamp_label(st.sec, st.nanosec), size=2, stride=2)
         pub.publish(Float64MultiArray(layout=MultiArrayLayout(dim=[dim]), data=u))
 
-    assert ros.spin_until(lambda: len(states) >= 1, timeout=20)
-    answer(states[0], [1.0, 0.5])                       # in time: state 1
-    assert ros.spin_until(lambda: len(states) >= 2, timeout=5)
+    assert ros.spin_until(lambda: len(states) >= 1, timeout=60)
+    answer(states[0], [1.0, 0.5])                       # state 0 answered: state 1
+    assert ros.spin_until(lambda: len(states) >= 2, timeout=30)
     assert list(states[1].effort) == [1.0, 0.5]
-    # no answer to state 1 within lockstep_timeout: state 2, zero effort (command stale)
-    assert ros.spin_until(lambda: len(states) >= 3, timeout=5)
-    assert list(states[2].effort) == [0.0, 0.0] and plant.stats['lockstep_timeouts'] == 1
-    answer(states[1], [7.0, 7.0])                       # late: for state 1, now at state 2
-    answer(states[2], [2.0, -1.0])                      # the answer to state 2
-    assert ros.spin_until(lambda: len(states) >= 4, timeout=0.4)
-    assert list(states[3].effort) == [2.0, -1.0], 'the late answer was applied'
-    assert plant.stats['late_commands'] == 1
+    answer(states[0], [7.0, 7.0])                       # late: for state 0, now at state 1
+    answer(states[1], [2.0, -1.0])                      # the answer to state 1
+    assert ros.spin_until(lambda: len(states) >= 3, timeout=30)
+    assert list(states[2].effort) == [2.0, -1.0], 'the late answer was applied'
+    assert plant.lockstep.counts['late_commands'] == 1
     pub.publish(Float64MultiArray(data=[3.0, 3.0]))     # unlabelled (ros2 topic pub): applied
-    assert ros.spin_until(lambda: len(states) >= 5, timeout=0.4)
-    assert list(states[4].effort) == [3.0, 3.0]
-    ros.spin_for(0.1)
-    assert len(states) == 5 and plant.stats['lockstep_timeouts'] == 1
+    assert ros.spin_until(lambda: len(states) >= 4, timeout=30)
+    assert list(states[3].effort) == [3.0, 3.0]
+    ros.spin_for(0.5)  # 10 x lockstep_timeout with the controller connected and silent
+    assert len(states) == 4 and plant.lockstep.counts['unanswered_steps'] == 0
+    assert plant.lockstep.waiting_s(time.monotonic()) > 0.4

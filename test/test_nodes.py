@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import math
-import time
+from pathlib import Path
+import signal
+import subprocess
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import numpy as np
@@ -12,15 +14,20 @@ from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.srv import SetParameters, SetParametersAtomically
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
 from std_srvs.srv import Trigger
 
 from planar_arm_sim.cli import run_case
 from planar_arm_sim.controller_node import ControllerNode
-from planar_arm_sim.model import joint_to_link
+from planar_arm_sim.controllers.laws import ControlLaw
+from planar_arm_sim.demo import executable
+from planar_arm_sim.model import ArmModel, joint_to_link
+from planar_arm_sim.plant import stamp_label
 from planar_arm_sim.plant_node import PlantNode
 from planar_arm_sim.presets import load_case
-from planar_arm_sim.ros_common import RECORD_QOS
+from planar_arm_sim.ros_common import COMMANDS_TOPIC, RECORD_QOS
+
+REPO = Path(__file__).resolve().parent.parent
 
 CTRL = '/planar_arm_controller'
 
@@ -56,19 +63,19 @@ def param_msg(name: str, value) -> ParameterMsg:
 
 # --- closed loop -------------------------------------------------------------------------------
 
-# One preset per law, run long enough to come within 0.01 deg of q_d (offline: fig3 8.9 s,
-# fig4 4.7 s, fig6 5.7 s, fig8 13.3 s at dt = 2 ms).
-@pytest.mark.parametrize('case_name, duration', [
-    ('fig3', 9.5), ('fig4', 5.0), ('fig6', 6.0), ('fig8', 14.0)])
-def test_lockstep_reaches_q_d_and_equals_offline_simulation(ros, case_name, duration):
-    """The ROS loop reaches q_d and equals `planar_arm simulate` sample by sample."""
-    dt = 0.004
-    steps = int(round(duration / dt))
+def run_lockstep_against_offline(ros, case_name: str, steps: int, dt: float = 0.004,
+                                 deadlock_guard_s: float = 120.0):
+    """Plant + controller over DDS for ``steps`` steps; check every sample against
+    `planar_arm simulate` and that each step was taken on its answer. Returns the link angles.
+    """
     probe = Probe(ros)
     plant = ros.add(PlantNode, parameter_overrides=plant_params(dt=dt))
     ros.add(ControllerNode, parameter_overrides=controller_params(case_name))
-    assert ros.spin_until(lambda: len(probe.states) > steps, timeout=120)
-    assert plant.stats['lockstep_timeouts'] == 0
+    assert ros.spin_until(lambda: len(probe.states) > steps, timeout=deadlock_guard_s)
+    counts = plant.lockstep.counts
+    # every step on the answer to its own state: none without one, none held
+    assert counts['unanswered_steps'] == 0 and counts['held_steps'] == 0, counts
+    assert counts['answered_steps'] == plant.stats['steps'] >= steps, counts
     assert plant.stats['invalid_commands'] == 0
 
     case = load_case(case_name)
@@ -87,6 +94,18 @@ def test_lockstep_reaches_q_d_and_equals_offline_simulation(ros, case_name, dura
     assert np.abs(eff[1:] - traj.u[:-1]).max() <= 1e-9
     assert np.allclose(eff[0], 0.0)
     assert list(got[-1].name) == ['joint1', 'joint2']
+    return q
+
+
+# One preset per law, run long enough to come within 0.01 deg of q_d (offline: fig3 8.9 s,
+# fig4 4.7 s, fig6 5.7 s, fig8 13.3 s at dt = 2 ms).
+@pytest.mark.parametrize('case_name, duration', [
+    ('fig3', 9.5), ('fig4', 5.0), ('fig6', 6.0), ('fig8', 14.0)])
+def test_lockstep_reaches_q_d_and_equals_offline_simulation(ros, case_name, duration):
+    """The ROS loop reaches q_d and equals `planar_arm simulate` sample by sample."""
+    dt = 0.004
+    q = run_lockstep_against_offline(ros, case_name, int(round(duration / dt)), dt)
+    case = load_case(case_name)
     err_deg = np.degrees(np.abs(q[-1] - case.q_desired_link))
     assert err_deg.max() < 0.01, f'{case_name}: final error {err_deg} deg'
 
@@ -278,40 +297,165 @@ def test_reset_returns_to_the_initial_state_and_time_keeps_going(ros):
     assert plant.stats['resets'] == 1
 
 
-def test_realtime_mode_keeps_rate_and_zeroes_a_stale_command(ros):
-    dt = 0.005  # 200 Hz: loose enough for a loaded CI machine
+def labelled(stamp_ns: int, u) -> Float64MultiArray:
+    """A command answering the state stamped ``stamp_ns``, labelled as our controller does."""
+    sec, nanosec = divmod(stamp_ns, 1_000_000_000)
+    dim = MultiArrayDimension(label=stamp_label(sec, nanosec), size=2, stride=2)
+    return Float64MultiArray(layout=MultiArrayLayout(dim=[dim]), data=list(u))
+
+
+def test_realtime_applies_a_command_only_while_the_state_it_answers_is_recent(ros):
+    dt, timeout = 0.005, 0.2  # 40 steps of sim time
     probe = Probe(ros)
     plant = ros.add(PlantNode, parameter_overrides=plant_params(
-        mode='realtime', dt=dt, command_timeout=0.2))
-    pub_node = ros.node('commander')
-    pub = pub_node.create_publisher(Float64MultiArray, '/effort_controller/commands', 10)
-    assert ros.spin_until(lambda: len(probe.states) > 5, timeout=10)
-    wall0, n0 = time.monotonic(), len(probe.states)
+        mode='realtime', dt=dt, command_timeout=timeout))
+    pub = ros.node('commander').create_publisher(Float64MultiArray, COMMANDS_TOPIC, 10)
+    assert ros.spin_until(lambda: len(probe.states) > 5, timeout=30)
+
+    # unlabelled (`ros2 topic pub`): applied, then zero once it was received > timeout ago
     u = [2.0, 0.5]
-    end = time.monotonic() + 1.0
-    while time.monotonic() < end:  # a fresh command every 50 ms for 1 s
-        pub.publish(Float64MultiArray(data=u))
-        ros.spin_for(0.05)
-    rate = (len(probe.states) - n0) / (time.monotonic() - wall0)
-    assert 0.6 / dt < rate < 1.2 / dt, f'{rate:.0f} Hz for a {1 / dt:.0f} Hz plant'
-    assert list(probe.states[-1].effort) == u
-    ros.spin_for(0.6)  # no command for 3x command_timeout
-    assert list(probe.states[-1].effort) == [0.0, 0.0]
+    pub.publish(Float64MultiArray(data=u))
+    assert ros.spin_until(lambda: list(probe.states[-1].effort) == u, timeout=30)
+    assert ros.spin_until(lambda: list(probe.states[-1].effort) == [0.0, 0.0], timeout=30)
     assert plant.stats['stale_commands'] > 0
 
+    # labelled with a state 60 steps (0.3 s of sim time) back: stale on arrival, never applied
+    assert ros.spin_until(lambda: plant.core.k > 100, timeout=30)
+    stale0, n = plant.stats['stale_commands'], len(probe.states)
+    pub.publish(labelled(plant.core.sim_time_ns - 60 * plant.core.dt_ns, [5.0, 5.0]))
+    assert ros.spin_until(lambda: plant.stats['stale_commands'] >= stale0 + 20
+                          and len(probe.states) > n + 20, timeout=30)
+    assert all(list(m.effort) != [5.0, 5.0] for m in probe.states)
 
-def test_lockstep_without_commands_times_out_to_zero_effort(ros):
+    # labelled with the current state: applied while it lags <= 40 steps, then zero effort
+    answered = plant.core.sim_time_ns
+    pub.publish(labelled(answered, [1.0, -1.0]))
+    assert ros.spin_until(lambda: any(list(m.effort) == [1.0, -1.0] for m in probe.states),
+                          timeout=30)
+    assert ros.spin_until(lambda: stamp_s(probe.states[-1]) > answered * 1e-9 + 2 * timeout,
+                          timeout=60)
+    applied = [stamp_s(m) for m in probe.states if list(m.effort) == [1.0, -1.0]]
+    # the effort in the sample stamped t was applied over [t - dt, t]: at lag t - dt - t_answer
+    lags = [round((t - dt) / dt) - round(answered * 1e-9 / dt) for t in applied]
+    assert max(lags) == 40, lags  # applied up to the last step the lag rule allows, not beyond
+    assert min(lags) >= 0
+    assert list(probe.states[-1].effort) == [0.0, 0.0]
+    # /diagnostics reports the lag in steps and ms next to the receipt age
+    summary = plant.timing.summary()
+    for key in ('command_lag_p50_steps', 'command_lag_p99_steps', 'command_lag_max_steps',
+                'command_lag_p50_ms', 'command_lag_p99_ms', 'command_lag_max_ms',
+                'command_age_p50_ms'):
+        assert key in summary, key
+    assert summary['command_lag_max_steps'] >= 60
+
+
+def fig4_law() -> ControlLaw:
+    case = load_case('fig4')
+    return ControlLaw(case.law, np.reshape(case.kp, (2, 2)), np.reshape(case.kv, (2, 2)),
+                      case.q_desired_link, ArmModel())
+
+
+def law_at(law: ControlLaw, msg: JointState) -> list[float]:
+    return law(joint_to_link(msg.position), joint_to_link(msg.velocity)).tolist()
+
+
+def test_lockstep_waits_for_a_silent_controller_and_steps_on_only_once_it_is_gone(ros):
     probe = Probe(ros)
-    plant = ros.add(PlantNode, parameter_overrides=plant_params(dt=0.01, lockstep_timeout=0.02))
+    diags: list[DiagnosticArray] = []
+    probe.node.create_subscription(DiagnosticArray, '/diagnostics', diags.append, 10)
+    plant = ros.add(PlantNode, parameter_overrides=plant_params(dt=0.01, lockstep_timeout=0.05))
+    # a controller that is there (reads states, has a commands publisher) but never answers
     silent = ros.node('silent_controller')
-    # a controller that is there but never answers: the plant must not deadlock
-    silent.create_publisher(Float64MultiArray, '/effort_controller/commands', 10)
-    assert ros.spin_until(lambda: plant.stats['lockstep_timeouts'] >= 10
-                          and len(probe.states) > 15, timeout=20)
+    silent.create_subscription(JointState, '/joint_states', lambda _: None, RECORD_QOS)
+    pub = silent.create_publisher(Float64MultiArray, COMMANDS_TOPIC, 10)
+
+    def silent_warning():
+        return next((s for d in diags for s in d.status if s.name == 'planar_arm_plant: '
+                     'simulation' and s.level == DiagnosticStatus.WARN and 'silent' in s.message),
+                    None)
+    assert ros.spin_until(lambda: silent_warning() is not None, timeout=60)
+    values = {kv.key: kv.value for kv in silent_warning().values}
+    assert float(values['waiting_for_answer_s']) > 0.05
+    assert values['unanswered_steps'] == '0' and values['steps'] == '0'
+    # many lockstep_timeouts later: still the first state, no step taken without the answer
+    assert plant.stats['steps'] == 0 and plant.lockstep.counts['unanswered_steps'] == 0
+    assert probe.states and all(stamp_s(m) == 0.0 for m in probe.states)
+
+    # the controller goes away (the graph says so): zero effort, one step per lockstep_timeout
+    silent.destroy_publisher(pub)
+    assert ros.spin_until(lambda: plant.lockstep.counts['unanswered_steps'] >= 10
+                          and len(probe.states) > 10, timeout=60)
     assert all(list(m.effort) == [0.0, 0.0] for m in probe.states)
-    # before giving up on an answer the plant re-sent the first state (no controller reader
-    # was discovered): copies with the same stamp, then time moves on
     stamps = [stamp_s(m) for m in probe.states]
     assert all(b >= a for a, b in zip(stamps, stamps[1:])) and stamps[-1] > stamps[0]
-    # the arm falls under gravity with zero effort
-    assert probe.states[-1].position[0] < 0.0
+    assert probe.states[-1].position[0] < 0.0  # the arm falls under gravity
+
+    # a controller comes back: the plant gets in step with it and never steps alone again
+    ros.add(ControllerNode, parameter_overrides=controller_params('fig4'))
+    assert ros.spin_until(lambda: plant.lockstep.counts['answered_steps'] >= 100, timeout=60)
+    unanswered = plant.lockstep.counts['unanswered_steps']
+    assert ros.spin_until(lambda: plant.lockstep.counts['answered_steps'] >= 200, timeout=60)
+    assert plant.lockstep.counts['unanswered_steps'] == unanswered
+    law = fig4_law()
+    by_stamp = {round(stamp_s(m) / 0.01): m for m in probe.states}
+    answered = [k for k, m in by_stamp.items() if k - 1 in by_stamp and list(m.effort) != [0, 0]]
+    assert len(answered) >= 100
+    for k in answered:  # effort at sample k is the law at sample k - 1: in step
+        assert np.allclose(by_stamp[k].effort, law_at(law, by_stamp[k - 1]), rtol=0, atol=1e-9)
+
+
+# --- under load: CPU burners of our own (4 x the cores) ------------------------------------------
+
+@pytest.mark.parametrize('case_name', ['fig3', 'fig4', 'fig6', 'fig8'])
+def test_lockstep_under_cpu_load_equals_offline_simulation(ros, cpu_load, case_name):
+    """Load slows the loop; it must not change it: sample by sample `planar_arm simulate`, and
+    not one step taken without its answer (the plant's own counters)."""
+    assert all(p.poll() is None for p in cpu_load)
+    run_lockstep_against_offline(ros, case_name, steps=500, deadlock_guard_s=600)
+    assert all(p.poll() is None for p in cpu_load), 'the load must last the whole run'
+
+
+def test_realtime_under_cpu_load_never_applies_a_stale_answer(ros, cpu_load, tmp_path):
+    """Fig. 4 in realtime, the controller a separate process: every effort applied is the law at
+    a state at most command_timeout of sim time before the step it is applied over."""
+    dt, timeout = 0.005, 0.05
+    probe = Probe(ros)
+    plant = ros.add(PlantNode, parameter_overrides=plant_params(
+        mode='realtime', dt=dt, command_timeout=timeout))
+    params = str(REPO / 'config' / 'paper' / 'fig4.yaml')
+    err = open(tmp_path / 'controller.err', 'w+', encoding='utf-8')
+    ctrl = subprocess.Popen(executable('controller') + ['--ros-args', '--params-file', params],
+                            stdout=subprocess.DEVNULL, stderr=err, start_new_session=True)
+    try:
+        assert ros.spin_until(lambda: len(probe.states) >= 2000 or ctrl.poll() is not None,
+                              timeout=600)
+        assert ctrl.poll() is None, 'the controller exited'
+    finally:
+        if ctrl.poll() is None:
+            ctrl.send_signal(signal.SIGINT)
+        code = ctrl.wait(timeout=60)
+    assert code == 0
+    assert all(p.poll() is None for p in cpu_load), 'the load must last the whole run'
+
+    law = fig4_law()
+    lag_max = round(timeout / dt)
+    by_stamp = {round(stamp_s(m) / dt): m for m in probe.states}
+    applied = 0
+    for k, m in by_stamp.items():
+        assert all(math.isfinite(x) for x in [*m.position, *m.velocity, *m.effort])
+        assert max(abs(v) for v in m.velocity) < 50.0, f'the arm ran away at step {k}'
+        if list(m.effort) == [0.0, 0.0]:
+            continue
+        # applied over [t_(k-1), t_k]: it must answer a state j with k - 1 - j <= lag_max
+        lags = [k - 1 - j for j in range(k - 1, k - 2 - lag_max - 5, -1)
+                if j in by_stamp and np.allclose(m.effort, law_at(law, by_stamp[j]),
+                                                 rtol=0, atol=1e-9)]
+        assert lags, f'the effort at step {k} answers no state within {lag_max + 5} steps'
+        assert min(lags) <= lag_max, f'step {k}: a stale answer applied (lag {min(lags)} steps)'
+        applied += 1
+    assert applied >= 500, f'only {applied} steps under control'
+    summary = plant.timing.summary()
+    lag = '/'.join(str(summary.get(f'command_lag_{q}_steps')) for q in ('p50', 'p99', 'max'))
+    print(f'\nrealtime under load: {len(by_stamp)} samples, {applied} under control, '
+          f'{plant.stats["stale_commands"]} stale-command ticks (zero effort), '
+          f'{plant.stats["overruns"]} overruns, lag p50/p99/max {lag} steps')
