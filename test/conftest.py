@@ -23,7 +23,10 @@ _lock_handle = None
 
 def pytest_configure(config: pytest.Config) -> None:
     global _lock_handle
-    if os.environ.get('PLANAR_ARM_TEST_DOMAIN_ID') is None:
+    # pytest-xdist workers inherit the controller's environment: each claims a domain of its
+    # own, or two workers' tests would talk to each other's nodes
+    if os.environ.get('PLANAR_ARM_TEST_DOMAIN_ID') is None or os.environ.get(
+            'PYTEST_XDIST_WORKER'):
         domain, _lock_handle = claim_domain_id()  # held for the whole session
         os.environ['PLANAR_ARM_TEST_DOMAIN_ID'] = str(domain)
     os.environ.update(local_ros_env(int(os.environ['PLANAR_ARM_TEST_DOMAIN_ID'])))

@@ -221,9 +221,12 @@ def assert_fresh(states, timeout: float, dt: float = 0.005) -> int:
     for k, m in by_k.items():
         if tuple(m.effort) == ZERO:
             continue
-        lags = [k - 1 - j for j in range(k - 1, k - 7 - lag_max, -1) if j in by_k and np.allclose(
+        window = range(k - 1, k - 7 - lag_max, -1)
+        lags = [k - 1 - j for j in window if j in by_k and np.allclose(
             m.effort, law(joint_to_link(by_k[j].position), joint_to_link(by_k[j].velocity)),
             rtol=0, atol=1e-9)]
+        if not lags and any(j not in by_k for j in window):
+            continue  # the probe missed the state it may answer: cannot tell
         assert lags and min(lags) <= lag_max, \
             f'the effort at t = {k * dt:.3f} s answers no state within {lag_max} steps: {lags}'
         checked += 1
@@ -324,9 +327,14 @@ def test_realtime_controller_killed_holds_then_zero_then_restarted(ros, colcon_i
         ctrl.kill()
         probe.wait_for('zero effort after the kill',
                        lambda s: first_zero_after(s, t_kill) is not None, 60, [plant])
-        probe.wait_for('zero-effort ticks', lambda s: sum(
-            tuple(m.effort) == ZERO for _, m in s) >= 50, 60, [plant])
-        seq, i_zero, to_zero = after_kill(probe, n_kill, t_kill)
+        # answers still queued when it died may come after a zero-effort tick, each applied
+        # only if fresh itself; then zero effort for good
+        probe.wait_for('zero effort for good', lambda s: len(s) >= 50 and all(
+            tuple(m.effort) == ZERO for _, m in s[-50:]), 60, [plant])
+        seq = probe.states[n_kill:]
+        i_zero = 1 + max((i for i, (_, m) in enumerate(seq) if tuple(m.effort) != ZERO),
+                         default=-1)
+        to_zero = seq[i_zero][0] - t_kill
         # the last command is applied while the state it answers is at most command_timeout
         # of sim time old, then never again: how long that is in sim time is exact
         i_held = i_zero

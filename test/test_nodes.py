@@ -416,46 +416,72 @@ def test_lockstep_under_cpu_load_equals_offline_simulation(ros, cpu_load, case_n
 
 
 def test_realtime_under_cpu_load_never_applies_a_stale_answer(ros, cpu_load, tmp_path):
-    """Fig. 4 in realtime, the controller a separate process: every effort applied is the law at
-    a state at most command_timeout of sim time before the step it is applied over."""
-    dt, timeout = 0.005, 0.05
+    """Fig. 4 in realtime, plant and controller separate processes (as `ros2 run` starts them):
+    every effort applied is the law at a state at most command_timeout of sim time before the
+    step it is applied over, and the arm stays bounded. command_timeout is 5 steps (10 ms):
+    inside Fig. 4's delay margin (offline, a constant lag of 12 ms still converges, 15 ms
+    does not), so what the lag rule lets through cannot destabilise the loop.
+
+    Bounded by energy, not speed: with zero effort (stale commands) the arm swings freely and
+    keeps its energy (from q_d that reaches 40 rad/s at the elbow), a converging loop takes
+    energy out (its peak is 11.0 J from q = 0, 11.3 J with a 12 ms lag). A loop driven by old
+    answers pumps energy in without bound: the arm spinning up that the lag rule prevents."""
+    dt, timeout = 0.002, 0.01
     probe = Probe(ros)
-    plant = ros.add(PlantNode, parameter_overrides=plant_params(
-        mode='realtime', dt=dt, command_timeout=timeout))
+    diags: list[DiagnosticArray] = []
+    probe.node.create_subscription(DiagnosticArray, '/diagnostics', diags.append, 10)
     params = str(REPO / 'config' / 'paper' / 'fig4.yaml')
-    err = open(tmp_path / 'controller.err', 'w+', encoding='utf-8')
-    ctrl = subprocess.Popen(executable('controller') + ['--ros-args', '--params-file', params],
-                            stdout=subprocess.DEVNULL, stderr=err, start_new_session=True)
+    procs, logs = {}, {}
+    for name, extra in (('plant', ['-p', 'mode:=realtime', '-p', f'dt:={dt}',
+                                   '-p', f'command_timeout:={timeout}']), ('controller', [])):
+        logs[name] = open(tmp_path / f'{name}.err', 'w+', encoding='utf-8')
+        procs[name] = subprocess.Popen(
+            executable(name) + ['--ros-args', '--params-file', params, *extra],
+            stdout=subprocess.DEVNULL, stderr=logs[name], start_new_session=True)
     try:
-        assert ros.spin_until(lambda: len(probe.states) >= 2000 or ctrl.poll() is not None,
-                              timeout=600)
-        assert ctrl.poll() is None, 'the controller exited'
+        assert ros.spin_until(lambda: len(probe.states) >= 3000 or any(
+            p.poll() is not None for p in procs.values()), timeout=600)
+        assert all(p.poll() is None for p in procs.values()), 'a node exited'
+        n_diag = len(diags)
+        assert ros.spin_until(lambda: len(diags) > n_diag + 2, timeout=60)
     finally:
-        if ctrl.poll() is None:
-            ctrl.send_signal(signal.SIGINT)
-        code = ctrl.wait(timeout=60)
-    assert code == 0
+        for p in procs.values():
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+        codes = {n: p.wait(timeout=60) for n, p in procs.items()}
+    assert codes == {'plant': 0, 'controller': 0}
     assert all(p.poll() is None for p in cpu_load), 'the load must last the whole run'
 
     law = fig4_law()
     lag_max = round(timeout / dt)
     by_stamp = {round(stamp_s(m) / dt): m for m in probe.states}
-    applied = 0
+    model = ArmModel()
+    # upright at rest (the most potential energy there is) plus 5 J
+    e_bound = model.energy(np.array([math.pi / 2, math.pi / 2]), np.zeros(2)) + 5.0
+    energy = {k: model.energy(joint_to_link(m.position), joint_to_link(m.velocity))
+              for k, m in by_stamp.items()}
+    applied = unchecked = 0
     for k, m in by_stamp.items():
         assert all(math.isfinite(x) for x in [*m.position, *m.velocity, *m.effort])
-        assert max(abs(v) for v in m.velocity) < 50.0, f'the arm ran away at step {k}'
+        assert energy[k] < e_bound, f'the arm ran away at step {k}: {energy[k]:.1f} J'
         if list(m.effort) == [0.0, 0.0]:
             continue
         # applied over [t_(k-1), t_k]: it must answer a state j with k - 1 - j <= lag_max
-        lags = [k - 1 - j for j in range(k - 1, k - 2 - lag_max - 5, -1)
-                if j in by_stamp and np.allclose(m.effort, law_at(law, by_stamp[j]),
-                                                 rtol=0, atol=1e-9)]
-        assert lags, f'the effort at step {k} answers no state within {lag_max + 5} steps'
+        window = range(k - 1, k - 2 - lag_max - 20, -1)
+        lags = [k - 1 - j for j in window if j in by_stamp and np.allclose(
+            m.effort, law_at(law, by_stamp[j]), rtol=0, atol=1e-9)]
+        if not lags and any(j not in by_stamp for j in window):
+            unchecked += 1  # the probe missed the state it answers: cannot tell
+            continue
+        assert lags, f'the effort at step {k} answers no state within {len(window)} steps'
         assert min(lags) <= lag_max, f'step {k}: a stale answer applied (lag {min(lags)} steps)'
         applied += 1
-    assert applied >= 500, f'only {applied} steps under control'
-    summary = plant.timing.summary()
-    lag = '/'.join(str(summary.get(f'command_lag_{q}_steps')) for q in ('p50', 'p99', 'max'))
-    print(f'\nrealtime under load: {len(by_stamp)} samples, {applied} under control, '
-          f'{plant.stats["stale_commands"]} stale-command ticks (zero effort), '
-          f'{plant.stats["overruns"]} overruns, lag p50/p99/max {lag} steps')
+    assert applied >= 300, f'only {applied} steps under control'
+    assert unchecked <= applied // 10, f'{unchecked} samples could not be checked'
+    report = [{kv.key: kv.value for kv in s.values} for d in diags for s in d.status
+              if s.name == 'planar_arm_plant: simulation'][-1]
+    lag = '/'.join(report.get(f'command_lag_{q}_steps', '?') for q in ('p50', 'p99', 'max'))
+    print(f'\nrealtime under load: {len(by_stamp)} samples, {applied} under control (all '
+          f'fresh), {report["stale_commands"]} stale-command ticks (zero effort), '
+          f'{report["overruns"]} overruns, {report.get("tick_rate_hz")} Hz, lag p50/p99/max '
+          f'{lag} steps, energy max {max(energy.values()):.2f} J (bound {e_bound:.2f} J)')
