@@ -28,8 +28,10 @@ $(STAMP): requirements.txt requirements-dev.txt setup.py setup.cfg package.xml
 demo: $(STAMP)
 	$(BIN)/planar_arm demo --preset $(PRESET) --duration $(DURATION) $(if $(RECORD),--record $(RECORD))
 
+# Two workers (pytest-xdist), each on a ROS domain of its own; a file runs whole on one worker.
+TEST_WORKERS ?= 2
 test: $(STAMP)
-	$(BIN)/python -m pytest -p no:cacheprovider $(PYTEST_ARGS)
+	$(BIN)/python -m pytest -p no:cacheprovider -n $(TEST_WORKERS) --dist loadgroup $(PYTEST_ARGS)
 
 lint: $(STAMP)
 	$(BIN)/flake8 planar_arm_sim controllers test

@@ -119,6 +119,10 @@ def run_demo(args: argparse.Namespace) -> int:
     procs: dict[str, subprocess.Popen] = {}
     code = 0
     wall0 = time.monotonic()
+    # Ctrl-C / SIGTERM end the watching; the children are then stopped as at the end of a run
+    stopped: list[int] = []
+    previous = {sig: signal.signal(sig, lambda signum, _frame: stopped.append(signum))
+                for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         if args.record:
             procs['recorder'] = start('recorder', ['-o', args.record], env)
@@ -130,14 +134,16 @@ def run_demo(args: argparse.Namespace) -> int:
         until = time.monotonic() + STARTUP_TIMEOUT_S
         while ((monitor.state_sub.get_publisher_count() < 1
                 or monitor.node.count_subscribers('/joint_states') < readers)
-               and all(p.poll() is None for p in procs.values()) and time.monotonic() < until):
+               and all(p.poll() is None for p in procs.values()) and time.monotonic() < until
+               and not stopped):
             monitor.spin_once()
-        if args.record:
+        if args.record and not stopped:
             monitor.spin_for(RECORDER_MATCH_S)  # the recorder's side of the same discovery
-        procs['controller'] = start('controller', ros_args, env)
+        if not stopped:
+            procs['controller'] = start('controller', ros_args, env)
         deadline = time.monotonic() + STARTUP_TIMEOUT_S
         first_wall = None
-        while monitor.sim_time() < args.duration - 1e-9:
+        while monitor.sim_time() < args.duration - 1e-9 and not stopped:
             monitor.spin_once()
             dead = {n: p.returncode for n, p in procs.items() if p.poll() is not None}
             if dead:
@@ -154,6 +160,11 @@ def run_demo(args: argparse.Namespace) -> int:
         wall = time.monotonic() - (first_wall or wall0)
     finally:
         codes = stop(procs)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+        if stopped:
+            print(f'demo: stopped by {signal.Signals(stopped[0]).name} at t = '
+                  f'{monitor.sim_time():.3f} s of sim time', flush=True)
         for _ in range(10):  # drain what is still queued
             monitor.spin_once()
         monitor.close()

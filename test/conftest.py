@@ -36,6 +36,19 @@ def pytest_configure(config: pytest.Config) -> None:
         os.environ['AMENT_PREFIX_PATH'] = venv + (os.pathsep + prefixes if prefixes else '')
 
 
+# These share the session's `colcon build` (colcon_install): on one pytest-xdist worker, so it is
+# built once.
+COLCON_FILES = {'test_colcon_build.py', 'test_faults.py', 'test_nodes_process.py'}
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list) -> None:
+    """Under `pytest -n N --dist loadgroup` (make test): each file runs whole on one worker (its
+    module fixtures are built once, its tests run in file order), the colcon files together."""
+    for item in items:
+        name = item.path.name
+        item.add_marker(pytest.mark.xdist_group('colcon' if name in COLCON_FILES else name))
+
+
 class RosHarness:
     """An rclpy Context + SingleThreadedExecutor; nodes added here are destroyed at teardown."""
 

@@ -74,6 +74,7 @@ def test_dds_figures(bench):
     rt = r['realtime']
     for key in ('tick_rate_hz', 'tick_jitter_p50_ms', 'tick_jitter_p99_ms',
                 'tick_jitter_max_ms', 'command_age_p50_ms', 'command_age_p99_ms',
+                'command_lag_p50_steps', 'command_lag_p99_steps', 'command_lag_max_steps',
                 'plant_cpu_ms_per_step', 'controller_cpu_ms_per_step'):
         assert finite(rt[key]), key
     assert rt['tick_samples'] > 0 and rt['steps'] > 0

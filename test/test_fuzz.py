@@ -93,8 +93,9 @@ class Fuzzer:
         node = ros.node('fuzz_commander')
         node.create_subscription(JointState, JOINT_STATES_TOPIC, self.states.append, RECORD_QOS)
         self.pub = node.create_publisher(Float64MultiArray, COMMANDS_TOPIC, RECORD_QOS)
-        # long timeouts: every state then answers exactly one command (lockstep), and a held
-        # command never goes stale (realtime); the timeouts have their own tests (test_faults)
+        # lockstep waits for each answer while this commander is matched: every state then
+        # answers exactly one command; a long command_timeout keeps a held (unlabelled) command
+        # from going stale (realtime); the timeouts have their own tests (test_faults)
         self.plant = ros.add(PlantNode, parameter_overrides=[
             Parameter('mode', value=mode), Parameter('dt', value=0.002),
             Parameter('effort_limit', value=list(LIMIT)),
@@ -157,7 +158,7 @@ def test_fuzz_effort_commands_lockstep(ros, capfd):
     n = len(f.states)
     ros.spin_for(0.3)  # nothing arrives late: one state per valid command, no more
     assert len(f.states) == n
-    assert f.plant.stats['lockstep_timeouts'] == 0 and not f.plant.core.diverged
+    assert f.plant.lockstep.counts['unanswered_steps'] == 0 and not f.plant.core.diverged
     assert f.plant.stats['invalid_commands'] == counts['refused']
     assert counts['examples'] >= EXAMPLES and counts['refused'] > 0 and counts['saturated'] > 0
     counts['seconds'] = round(time.monotonic() - t0, 1)

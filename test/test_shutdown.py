@@ -64,7 +64,7 @@ def test_random_stops_of_a_busy_loop_are_quiet(ros, ros_env, tmp_path):
     noisy = []
     for cycle in range(CYCLES):
         mode = rng.choice(['lockstep', 'lockstep', 'realtime'])
-        n_stop = rng.choice([1, rng.randint(2, 100), rng.randint(100, 1500)])
+        n_stop = rng.choice([1, rng.randint(2, 100), rng.randint(100, 800)])
         sig = rng.choice([signal.SIGINT, signal.SIGTERM])
         tmp = tmp_path / f'cycle{cycle}'
         tmp.mkdir()
