@@ -4,9 +4,10 @@ SIGINT/SIGTERM at the end of each. What is asserted is counted (samples, steps, 
 the law); recovery times are measured (wall clock, probe receive time) and only printed, with
 generous deadlock guards.
 
-Short timeouts throughout (lockstep_timeout 0.05 s, command_timeout 0.1 s) keep this quick, and
-the processes run with a 2 s DDS participant lease (fastdds_short_lease.xml) so a SIGKILLed
-controller leaves the ROS graph in seconds, not Fast DDS's default 20.
+Short timeouts throughout (lockstep_timeout 0.05 s, command_timeout 0.1 s) keep this quick. A
+SIGKILLed controller leaves the ROS graph when its DDS participant lease runs out (Fast DDS's
+default 20 s; a shorter lease made Fast DDS 2.14's liveliness timers deadlock a test process
+once, so the default it is).
 """
 
 from __future__ import annotations
@@ -36,7 +37,6 @@ from planar_arm_sim.ros_common import (
 LOCKSTEP_TIMEOUT = 0.05
 COMMAND_TIMEOUT = 0.1
 NEAR_DEG = 1.0  # "back at q_d" for the recovery measurements
-SHORT_LEASE = Path(__file__).resolve().parent / 'fastdds_short_lease.xml'
 SETTLED_RAD_S = 0.05
 ZERO = (0.0, 0.0)
 Q_D = load_case('fig4').q_desired_link
@@ -51,9 +51,8 @@ class Proc:
         self.log = tmp / f'{name}-{time.monotonic_ns()}.log'
         self._out = open(self.log, 'w+', encoding='utf-8')  # a file: a pipe could fill up
         self.started = time.monotonic()
-        env = {**install.env(), 'FASTRTPS_DEFAULT_PROFILES_FILE': str(SHORT_LEASE)}
         self.proc = subprocess.Popen(
-            [str(install.executable(name)), '--ros-args', *ros_args], env=env,
+            [str(install.executable(name)), '--ros-args', *ros_args], env=install.env(),
             stdout=self._out, stderr=subprocess.STDOUT, text=True, start_new_session=True)
 
     def alive(self) -> bool:
@@ -247,7 +246,7 @@ def test_lockstep_controller_killed_restarted_then_plant_restarted(ros, colcon_i
         n_kill, t_kill = probe.mark(), time.monotonic()
         ctrl.kill()
         probe.wait_for('zero effort after the kill',
-                       lambda s: first_zero_after(s, t_kill) is not None, 60, [plant])
+                       lambda s: first_zero_after(s, t_kill) is not None, 120, [plant])
         probe.wait_for('zero-effort steps', lambda s: sum(
             tuple(m.effort) == ZERO for _, m in s) >= 20, 60, [plant])
         seq, i_zero, to_zero = after_kill(probe, n_kill, t_kill)
@@ -303,7 +302,7 @@ def test_lockstep_controller_killed_restarted_then_plant_restarted(ros, colcon_i
             if p.alive():
                 p.proc.kill()
     RECOVERIES.update({
-        'lockstep: kill -> zero effort (s, incl. the 2 s DDS lease)': to_zero,
+        'lockstep: kill -> zero effort (s, incl. the 20 s DDS lease)': to_zero,
         'lockstep: controller restart -> commands (s, incl. process start)': resume,
         'lockstep: controller restart -> within 1 deg of q_d (s)': back,
         'lockstep: samples in step after the restart': in_step,
