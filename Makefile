@@ -30,8 +30,10 @@ demo: $(STAMP)
 	    $(if $(MODE),--mode $(MODE)) $(if $(NAMESPACE),--namespace $(NAMESPACE)) \
 	    $(if $(PARAMS_FILE),--params-file $(PARAMS_FILE))
 
+# Two workers (pytest-xdist), each on a ROS domain of its own; a file runs whole on one worker.
+TEST_WORKERS ?= 2
 test: $(STAMP)
-	$(BIN)/python -m pytest -p no:cacheprovider $(PYTEST_ARGS)
+	$(BIN)/python -m pytest -p no:cacheprovider -n $(TEST_WORKERS) --dist loadgroup $(PYTEST_ARGS)
 
 lint: $(STAMP)
 	$(BIN)/flake8 planar_arm_sim controllers launch test setup.py

@@ -23,7 +23,10 @@ _lock_handle = None
 
 def pytest_configure(config: pytest.Config) -> None:
     global _lock_handle
-    if os.environ.get('PLANAR_ARM_TEST_DOMAIN_ID') is None:
+    # pytest-xdist workers inherit the controller's environment: each claims a domain of its
+    # own, or two workers' tests would talk to each other's nodes
+    if os.environ.get('PLANAR_ARM_TEST_DOMAIN_ID') is None or os.environ.get(
+            'PYTEST_XDIST_WORKER'):
         domain, _lock_handle = claim_domain_id()  # held for the whole session
         os.environ['PLANAR_ARM_TEST_DOMAIN_ID'] = str(domain)
     os.environ.update(local_ros_env(int(os.environ['PLANAR_ARM_TEST_DOMAIN_ID'])))
@@ -31,6 +34,19 @@ def pytest_configure(config: pytest.Config) -> None:
     prefixes = os.environ.get('AMENT_PREFIX_PATH', '')
     if venv not in prefixes.split(os.pathsep):
         os.environ['AMENT_PREFIX_PATH'] = venv + (os.pathsep + prefixes if prefixes else '')
+
+
+# These share the session's `colcon build` (colcon_install): on one pytest-xdist worker, so it is
+# built once.
+COLCON_FILES = {'test_colcon_build.py', 'test_faults.py', 'test_nodes_process.py'}
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list) -> None:
+    """Under `pytest -n N --dist loadgroup` (make test): each file runs whole on one worker (its
+    module fixtures are built once, its tests run in file order), the colcon files together."""
+    for item in items:
+        name = item.path.name
+        item.add_marker(pytest.mark.xdist_group('colcon' if name in COLCON_FILES else name))
 
 
 class RosHarness:
@@ -150,3 +166,27 @@ def ros_env() -> dict[str, str]:
     env = dict(os.environ)
     env['PYTHONUNBUFFERED'] = '1'
     return env
+
+
+# CPU burners: each spins for at most this long (a guard: teardown ends them by PID first).
+BURN_MAX_S = 900
+
+
+@pytest.fixture(scope='module')
+def cpu_load() -> Iterator[list]:
+    """4 x the core count of busy-looping processes of our own, for the tests of this module:
+    a machine as loaded as the one where wall-clock timeouts changed the physics."""
+    import signal
+    import subprocess
+    code = ('import time\nend = time.monotonic() + %d\nwhile time.monotonic() < end:\n'
+            '    pass\n' % BURN_MAX_S)
+    procs = [subprocess.Popen([sys.executable, '-c', code], start_new_session=True)
+             for _ in range(4 * (os.cpu_count() or 1))]
+    try:
+        yield procs
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.send_signal(signal.SIGKILL)
+        for p in procs:
+            p.wait(timeout=30)
