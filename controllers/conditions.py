@@ -193,11 +193,22 @@ def _symmetry_check(k: np.ndarray, label: str, eq: str, law: str, tol: float) ->
     return Check(eq, f'{label} = {label}^T', holds, asym, tol, tol - asym, reason)
 
 
+def definiteness_tolerance(*gains: np.ndarray) -> float:
+    """How far below 0 λmax must be for "negative definite": SYMMETRY_TOL times the gains'
+    scale (largest |entry| of Kp and Kv, at least 1 N m/rad). Without it Kv = −1e-300·I
+    "meets every condition": an undamped arm."""
+    scale = max([1.0] + [float(np.abs(k).max()) for k in gains])
+    return SYMMETRY_TOL * scale
+
+
 def _upper_check(value: float, bound: float, what: str, bound_text: str, eq: str,
-                 law: str) -> Check:
+                 law: str, condition: str = '') -> Check:
     holds = value < bound
-    reason = '' if holds else f'{law} needs {what} < {bound_text} (eq. {eq}); got {_fmt(value)}'
-    return Check(eq, f'{what} < {bound_text}', holds, value, bound, bound - value, reason)
+    got = _fmt(value) if value == 0 or abs(value) >= 1e-4 else \
+        f'{value:.4g}'.replace('-', '\u2212')
+    reason = '' if holds else f'{law} needs {what} < {bound_text} (eq. {eq}); got {got}'
+    return Check(eq, condition or f'{what} < {bound_text}', holds, value, bound, bound - value,
+                 reason)
 
 
 def validate(law: str, kp: Any, kv: Any, model: ArmModel | None = None,
@@ -228,11 +239,14 @@ def validate(law: str, kp: Any, kv: Any, model: ArmModel | None = None,
     lp = np.linalg.eigvalsh(kp_s)  # ascending: lp[0] = lambda_min, lp[-1] = lambda_max
     lv = np.linalg.eigvalsh(kv_s)
     checks = [_symmetry_check(kp_m, 'Kp', eq_p, law, symmetry_tol)]
+    tol = definiteness_tolerance(kp_m, kv_m)
+    below_zero = f'0 − {tol:.3g} (definiteness tolerance)'
     if law == 'pd_desired_gravity':
         checks.append(_upper_check(lp[-1], -kg.value, 'λmax(Kp)', f'−k_g = {_fmt(-kg.value)}',
                                    eq_p, law))
     else:
-        checks.append(_upper_check(lp[-1], 0.0, 'λmax(Kp)', '0', eq_p, law))
+        checks.append(_upper_check(lp[-1], -tol, 'λmax(Kp)', below_zero, eq_p, law,
+                                   'λmax(Kp) < 0'))
     checks.append(_symmetry_check(kv_m, 'Kv', eq_v, law, symmetry_tol))
     kv_bound: float | None = None
     if law == 'augmented_pd':
@@ -247,7 +261,8 @@ def validate(law: str, kp: Any, kv: Any, model: ArmModel | None = None,
                 f'{law}: the bound of eq. {eq_v} on Kv is undefined because Kp is not negative '
                 f'definite (eq. {eq_p}); got λmax(Kp) = {_fmt(lp[-1])}'))
     else:
-        checks.append(_upper_check(lv[-1], 0.0, 'λmax(Kv)', '0', eq_v, law))
+        checks.append(_upper_check(lv[-1], -tol, 'λmax(Kv)', below_zero, eq_v, law,
+                                   'λmax(Kv) < 0'))
     failed = [c for c in checks if not c.holds]
     if failed:
         reason = '; '.join(c.reason for c in failed)

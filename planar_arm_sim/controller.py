@@ -20,6 +20,9 @@ MODEL_PREFIX = 'model.'
 # Beyond this the validator's eigenvalues overflow to nan and the law's torques to inf; no real
 # gain for this arm comes near it (Table 1 torques are tens of N m).
 MAX_GAIN = 1.0e6
+# Joint angles (set-points, initial positions): |theta_i| <= 100 rad (16 turns) keeps every
+# torque and link sum finite; a set-point further out is a typo, not a pose.
+MAX_ANGLE = 100.0
 
 
 class ConfigError(ValueError):
@@ -40,6 +43,14 @@ def float_list(value: Any, name: str, length: int) -> list[float]:
         if not math.isfinite(x):
             raise ConfigError(f'{name}[{i}] must be finite; got {x}')
     return [float(x) for x in items]
+
+
+def check_angles(value: Any, name: str) -> list[float]:
+    """Two joint angles within +-MAX_ANGLE rad, or ConfigError naming the value and the bound."""
+    angles = float_list(value, name, 2)
+    if max(abs(a) for a in angles) > MAX_ANGLE:
+        raise ConfigError(f'{name} must lie within +-{MAX_ANGLE:g} rad per joint; got {angles}')
+    return angles
 
 
 @dataclass(frozen=True)
@@ -65,7 +76,7 @@ class ControllerConfig:
             if np.abs(k).max() > MAX_GAIN:
                 raise ConfigError(f'{name} entries must lie within +-{MAX_GAIN:g}; got '
                                   f'{k.ravel().tolist()}')
-        q_d = np.array(float_list(values['q_desired'], 'q_desired', 2))
+        q_d = np.array(check_angles(values['q_desired'], 'q_desired'))
         vb = values['velocity_bound']
         if isinstance(vb, bool) or not isinstance(vb, (int, float)) or not (
                 math.isfinite(vb) and vb > 0):
@@ -115,19 +126,43 @@ def decide(values: Mapping[str, Any]) -> Decision:
     return Decision(True, reason, cfg, result, law)
 
 
+def _plain(value: Any) -> Any:
+    return value.tolist() if hasattr(value, 'tolist') else value  # array.array -> list
+
+
+def unchanged_read_only(params: Iterable[Any], declared: Callable[[str], bool],
+                        describe: Callable[[str], Any], current: Callable[[str], Any]
+                        ) -> list[Any]:
+    """The read-only parameters in ``params`` set to the value they have: no change at all.
+
+    ``ros2 param load`` of a ``ros2 param dump`` sends every parameter, read-only ones included;
+    those must succeed (and are then left out of the change), not fail as if changed.
+    """
+    same = []
+    for p in params:
+        if declared(p.name) and describe(p.name).read_only:
+            now = current(p.name)
+            if type(now) is type(p.value) or (hasattr(now, 'tolist') and hasattr(p.value, 'tolist')):
+                if _plain(now) == _plain(p.value):
+                    same.append(p)
+    return same
+
+
 def descriptor_refusal(params: Iterable[Any], declared: Callable[[str], bool],
                        describe: Callable[[str], Any]) -> str:
-    """Why the descriptors (read-only, range, type) refuse ``params`` (rclpy Parameters), or ''.
+    """Why the descriptors (declared, read-only, range, type) refuse ``params``, or ''.
 
     rclpy refuses these itself, but its type reason names neither the parameter nor the value
-    ("Wrong parameter type, expected 'Type.DOUBLE_ARRAY' got 'Type.INTEGER_ARRAY'"), and a dry
-    run (~/validate_gains) must give the same answer without setting anything.
+    ("Wrong parameter type, expected 'Type.DOUBLE_ARRAY' got 'Type.INTEGER_ARRAY'"), it lets the
+    empty name '' through, and a dry run (~/validate_gains) must give the same answer without
+    setting anything.
     """
     for p in params:
-        if not declared(p.name):
-            continue  # rclpy raises ParameterNotDeclaredException, as before
+        value = _plain(p.value)
+        if not p.name or not declared(p.name):
+            return (f'parameter {p.name!r} is not declared by this node (undeclared parameters '
+                    f'are refused); refused {value!r}')
         d = describe(p.name)
-        value = p.value.tolist() if hasattr(p.value, 'tolist') else p.value  # array.array
         if d.read_only:
             return (f'{p.name} is read-only: set it at start (-p {p.name}:=... or '
                     f'--params-file); refused {value!r}')

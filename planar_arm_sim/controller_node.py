@@ -20,16 +20,19 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
 
-from planar_arm_sim.controller import decide, Decision, descriptor_refusal, read_joint_state
+from planar_arm_sim.controller import (
+    decide, Decision, descriptor_refusal, MAX_ANGLE, MAX_GAIN, read_joint_state,
+    unchanged_read_only)
 from planar_arm_sim.controllers.laws import LAW_NAMES
-from planar_arm_sim.plant import stamp_label
+from planar_arm_sim.plant import stamp_label, state_digest
 from planar_arm_sim.ros_common import (
     COMMAND_QOS, COMMANDS_TOPIC, current_values, declare_model_parameters, default_use_sim_time,
-    describe, diagnostics, DIAGNOSTICS_TOPIC, JOINT_STATES_TOPIC, quiet_on_shutdown, run,
-    STATE_QOS, StartupError, steady_clock)
+    describe, diagnostics, DIAGNOSTICS_TOPIC, DuplicateWatch, JOINT_STATES_TOPIC,
+    LOOP_READER_QOS, plain, quiet_on_shutdown, run, StartupError, steady_clock)
 
 NODE_NAME = 'planar_arm_controller'
 WARN_PERIOD_S = 2.0
+GRAPH_CHECK_S = 0.5  # a second controller or plant is reported within this
 # The paper's Fig. 4 case (eq. 107) and set-point (eq. 102) in joint coordinates.
 DEFAULT_LAW = 'pd_desired_gravity'
 DEFAULT_KP = [-15.0, -1.0, -1.0, -20.0]
@@ -53,6 +56,8 @@ class ControllerNode(Node):
         super().__init__(NODE_NAME, **kwargs)
         self.stats = {'states': 0, 'commands': 0, 'invalid_states': 0, 'nonfinite_commands': 0,
                       'refused_changes': 0}
+        gain = (f'4 doubles [k11, k12, k21, k22], each within [-{MAX_GAIN:g}, {MAX_GAIN:g}]; '
+                'symmetric, negative definite (the law\'s conditions)')
         inherited = set(self._parameters)
         array = ParameterType.PARAMETER_DOUBLE_ARRAY
         self.declare_parameter('control_law', DEFAULT_LAW, describe(
@@ -60,12 +65,14 @@ class ControllerNode(Node):
             '(eq. 55-56), augmented_pd (eq. 71)', constraints=' | '.join(LAW_NAMES)))
         self.declare_parameter('kp', DEFAULT_KP, describe(
             'Kp, 2x2 row-major, NEGATIVE definite (paper sign), acting on the absolute link '
-            'angle error phi = q - q_d', type_=array))
+            'angle error phi = q - q_d', type_=array, constraints=gain))
         self.declare_parameter('kv', DEFAULT_KV, describe(
-            "Kv, 2x2 row-major, NEGATIVE definite (paper sign), acting on q'", type_=array))
+            "Kv, 2x2 row-major, NEGATIVE definite (paper sign), acting on q'", type_=array,
+            constraints=gain))
         self.declare_parameter('q_desired', DEFAULT_Q_DESIRED, describe(
             'set-point in joint coordinates [theta1, theta2], rad (paper: [pi/2, -3pi/4])',
-            type_=array))
+            type_=array, constraints=f'2 doubles, each within [-{MAX_ANGLE:g}, {MAX_ANGLE:g}] '
+                                     'rad'))
         self.declare_parameter('enforce_conditions', True, describe(
             "refuse law/gain/model changes that break the paper's conditions (eq. 21, 54, 64, "
             '100); false: apply them with a warning'))
@@ -86,10 +93,15 @@ class ControllerNode(Node):
 
         self._cmd_pub = self.create_publisher(Float64MultiArray, COMMANDS_TOPIC, COMMAND_QOS)
         self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
-        self.create_subscription(JointState, JOINT_STATES_TOPIC, self._on_state, STATE_QOS)
+        self._state_sub = self.create_subscription(JointState, JOINT_STATES_TOPIC,
+                                                   self._on_state, LOOP_READER_QOS)
         self.create_service(SetParametersAtomically, '~/validate_gains', self._on_validate)
+        self._duplicates = DuplicateWatch(self, {
+            self._cmd_pub.topic_name: ('another controller publishes commands', 0),
+            self._state_sub.topic_name: ('several plants publish states', 1)})
         self.create_timer(self.get_parameter('diagnostics_period').value,
                           self._publish_diagnostics, clock=steady_clock())
+        self.create_timer(GRAPH_CHECK_S, self._check_graph, clock=steady_clock())
         cfg = decision.config
         self.get_logger().info(
             f'controller: law {cfg.law}, Kp {cfg.kp.ravel().tolist()}, Kv '
@@ -112,13 +124,24 @@ class ControllerNode(Node):
         # One at a time, as rclpy does, but through the check below.
         return [self.set_parameters_atomically([p]) for p in parameter_list]
 
+    def _without_no_ops(self, params: Sequence[Parameter]) -> list[Parameter]:
+        """``params`` less read-only ones set to their value (a loaded dump): not a change."""
+        same = unchanged_read_only(params, self.has_parameter, self.describe_parameter,
+                                   lambda n: self.get_parameter(n).value)
+        return [p for p in params if p not in same]
+
     def set_parameters_atomically(self, parameter_list: Sequence[Parameter]
                                   ) -> SetParametersResult:
-        # The /set_parameters services land here too: refuse type and read-only errors with a
-        # reason naming the parameter and the value (rclpy's own names neither).
-        reason = descriptor_refusal(parameter_list, self.has_parameter, self.describe_parameter)
-        result = SetParametersResult(successful=False, reason=reason) if reason else \
-            super().set_parameters_atomically(list(parameter_list))
+        # The /set_parameters services land here too: refuse undeclared, type and read-only
+        # errors with a reason naming the parameter and the value (rclpy's own names neither).
+        changes = self._without_no_ops(parameter_list)
+        reason = descriptor_refusal(changes, self.has_parameter, self.describe_parameter)
+        if reason:
+            result = SetParametersResult(successful=False, reason=reason)
+        elif not changes:
+            result = SetParametersResult(successful=True)
+        else:
+            result = super().set_parameters_atomically(changes)
         if not result.successful:
             self.stats['refused_changes'] += 1
         return result
@@ -132,7 +155,7 @@ class ControllerNode(Node):
     def _on_parameters_set(self, params: Sequence[Parameter]) -> None:
         decision = decide(self._values())
         self._apply(decision)
-        changed = ', '.join(f'{p.name}={p.value}' for p in params)
+        changed = ', '.join(f'{p.name}={plain(p.value)}' for p in params)
         self.get_logger().info(f'applied {changed}; {decision.result.reason}')
 
     def _on_validate(self, request: SetParametersAtomically.Request,
@@ -145,12 +168,8 @@ class ControllerNode(Node):
             response.result = SetParametersResult(successful=False,
                                                   reason=f'malformed parameters: {err}')
             return response
-        unknown = [p.name for p in changes if p.name not in self._param_names]
-        if unknown:
-            response.result = SetParametersResult(
-                successful=False, reason=f'unknown parameter(s) {unknown}; allowed: '
-                                         f'{sorted(self._param_names)}')
-            return response
+        # exactly the checks set_parameters_atomically makes, in the same order
+        changes = self._without_no_ops(changes)
         reason = descriptor_refusal(changes, self.has_parameter, self.describe_parameter)
         if reason:
             response.result = SetParametersResult(successful=False, reason=reason)
@@ -184,21 +203,31 @@ class ControllerNode(Node):
                                     f'{msg.position.tolist()}, {msg.velocity.tolist()}: not '
                                     'published', throttle_duration_sec=WARN_PERIOD_S)
             return
-        # the layout names the state answered (the plant drops late answers in lockstep)
+        # the layout names the state answered, by stamp and digest: the plant drops late
+        # answers (lockstep) and answers to another plant's state (both modes)
         stamp = msg.header.stamp
-        dim = MultiArrayDimension(label=stamp_label(stamp.sec, stamp.nanosec), size=2, stride=2)
+        label = stamp_label(stamp.sec, stamp.nanosec, state_digest(msg.position, msg.velocity))
+        dim = MultiArrayDimension(label=label, size=2, stride=2)
         self._cmd_pub.publish(Float64MultiArray(layout=MultiArrayLayout(dim=[dim]),
                                                 data=[float(u[0]), float(u[1])]))
         self.stats['commands'] += 1
 
     @quiet_on_shutdown
+    def _check_graph(self) -> None:
+        if self._duplicates.poll():
+            self._publish_diagnostics()  # a duplicate is on /diagnostics at once
+
+    @quiet_on_shutdown
     def _publish_diagnostics(self) -> None:
         result = self.decision.result
         cfg = self.decision.config
-        status = DiagnosticStatus(name=f'{NODE_NAME}: gain conditions',
-                                  hardware_id='planar_arm')
+        status = DiagnosticStatus(name=f'{self.get_fully_qualified_name().lstrip("/")}: gain '
+                                       'conditions', hardware_id='planar_arm')
         status.level = DiagnosticStatus.OK if result.accepted else DiagnosticStatus.WARN
         status.message = result.reason
+        if self._duplicates.problems:
+            status.level = DiagnosticStatus.ERROR
+            status.message = 'duplicate: ' + '; '.join(self._duplicates.problems)
         values = {'control_law': cfg.law, 'conditions_met': result.accepted,
                   'enforce_conditions': cfg.enforce, 'kp': cfg.kp.ravel().tolist(),
                   'kv': cfg.kv.ravel().tolist(), 'kp_eigenvalues': result.kp_eigenvalues,

@@ -5,8 +5,11 @@ State is kept in the paper's link coordinates; the wire sees joint coordinates (
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from dataclasses import dataclass
+import hashlib
 import math
+import struct
 from typing import Sequence
 
 import numpy as np
@@ -19,21 +22,84 @@ MAX_SPEED = 1.0e4
 # The controller names the state it answers in the command's layout.dim[0].label, so that in
 # lockstep a late answer (after that state's lockstep_timeout) is dropped instead of being
 # applied to the next state, which would leave the loop a step behind for good.
+# Several plants can publish the same stamps (each starts at t = 0), so the answer also names
+# the state itself: ``stamp=<sec>.<nanosec>;state=<digest>``, the digest a 64-bit BLAKE2b of
+# the positions and velocities exactly as received (float64 survives the wire bit for bit).
+# rclpy's MessageInfo (7.1) has timestamps and sequence numbers but no publisher gid, and
+# JointState has no field for a plant id that is not meaningful already (frame_id), so the
+# state's own bits are its identity: a plant applies an answer only if it published that state.
 STAMP_PREFIX = 'stamp='
+STATE_PREFIX = 'state='
+LABEL_SEPARATOR = ';'
 
 
-def stamp_label(sec: int, nanosec: int) -> str:
-    return f'{STAMP_PREFIX}{sec}.{nanosec:09d}'
+def state_digest(position: Sequence[float], velocity: Sequence[float]) -> str:
+    """The 16-hex-digit name of a state (positions then velocities, as float64)."""
+    values = [*position, *velocity]
+    data = struct.pack(f'<{len(values)}d', *values)
+    return hashlib.blake2b(data, digest_size=8).hexdigest()
+
+
+def stamp_label(sec: int, nanosec: int, state: str | None = None) -> str:
+    """The label of an answer to the state stamped ``sec.nanosec`` (with its digest, if given)."""
+    label = f'{STAMP_PREFIX}{sec}.{nanosec:09d}'
+    return f'{label}{LABEL_SEPARATOR}{STATE_PREFIX}{state}' if state else label
+
+
+def state_from_label(label: str) -> str | None:
+    """The state digest a label names (``...;state=<16 hex>``); None if it names none."""
+    _, sep, rest = label.partition(LABEL_SEPARATOR)
+    if not sep or not rest.startswith(STATE_PREFIX):
+        return None
+    digest = rest[len(STATE_PREFIX):]
+    if len(digest) != 16 or any(c not in '0123456789abcdef' for c in digest):
+        return None
+    return digest
 
 
 def stamp_from_label(label: str) -> int | None:
-    """The sim time (ns) a ``stamp_label`` names; None for any other label."""
+    """The sim time (ns) a ``stamp_label`` names (with or without a state part); else None."""
     if not label.startswith(STAMP_PREFIX):
         return None
+    label = label.partition(LABEL_SEPARATOR)[0]
     sec, _, nanosec = label[len(STAMP_PREFIX):].partition('.')
     if not (sec.isdigit() and nanosec.isdigit() and len(nanosec) == 9):
         return None
     return int(sec) * 1_000_000_000 + int(nanosec)
+
+
+class StateLedger:
+    """The states this plant published lately (stamp -> digest): is an answer to one of them?
+
+    ``foreign(label)``: the label names a state (stamp and digest) this plant did not publish
+    among its last ``size`` states - an answer computed from another plant's state, which must
+    never be applied. Labels without a state part (``ros2 topic pub``, stamp-only) are never
+    foreign: they say nothing about the state.
+    """
+
+    def __init__(self, size: int = 4096) -> None:
+        self.size = size
+        self._states: OrderedDict[int, str] = OrderedDict()
+
+    def published(self, stamp_ns: int, digest: str) -> None:
+        self._states[stamp_ns] = digest
+        self._states.move_to_end(stamp_ns)
+        while len(self._states) > self.size:
+            self._states.popitem(last=False)
+
+    def foreign(self, label: str) -> bool:
+        digest = state_from_label(label)
+        if digest is None:
+            return False
+        stamp = stamp_from_label(label)
+        if stamp is None:
+            return True  # a state part without a readable stamp names nothing of ours
+        if stamp in self._states:
+            return self._states[stamp] != digest
+        # not among the recent states: older than the window (then too late anyway, and
+        # judged so by the caller) or never published here
+        oldest = next(iter(self._states), None)
+        return oldest is None or stamp > oldest
 
 
 @dataclass(frozen=True)

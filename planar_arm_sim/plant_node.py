@@ -26,13 +26,16 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
-from planar_arm_sim.controller import descriptor_refusal, float_list
+from planar_arm_sim.controller import (
+    check_angles, descriptor_refusal, float_list, MAX_ANGLE, unchanged_read_only)
 from planar_arm_sim.model import JOINT_NAMES, ModelError
-from planar_arm_sim.plant import MAX_SPEED, parse_command, PlantCore, stamp_from_label
+from planar_arm_sim.plant import (
+    MAX_SPEED, parse_command, PlantCore, stamp_from_label, state_digest, StateLedger)
 from planar_arm_sim.ros_common import (
-    CLOCK_QOS, CLOCK_TOPIC, COMMAND_QOS, COMMANDS_TOPIC, current_values, declare_model_parameters,
-    describe, diagnostics, DIAGNOSTICS_TOPIC, JOINT_STATES_TOPIC, MODEL_PREFIX, model_from,
-    quiet_on_shutdown, run, STATE_QOS, StartupError, steady_clock)
+    CLOCK_QOS, CLOCK_TOPIC, COMMANDS_TOPIC, current_values, declare_model_parameters, describe,
+    diagnostics, DIAGNOSTICS_TOPIC, DuplicateWatch, JOINT_STATES_TOPIC, LOOP_READER_QOS,
+    MODEL_PREFIX, model_from, plain, quiet_on_shutdown, run, STATE_QOS, StartupError,
+    steady_clock)
 from planar_arm_sim.timing import LoopTiming
 
 NODE_NAME = 'planar_arm_plant'
@@ -43,6 +46,9 @@ START_SETTLE_S = 0.3
 START_RESEND_S = 0.1
 START_RESENDS = 5
 WARN_PERIOD_S = 2.0
+GRAPH_CHECK_S = 0.5  # duplicates (a second plant or controller) are reported within this
+# effort_limit per joint, N m: below, the arm is effectively unactuated; above, no motor.
+EFFORT_LIMIT_RANGE = (1e-3, 1e6)
 
 
 class PlantNode(Node):
@@ -53,9 +59,12 @@ class PlantNode(Node):
         declare_model_parameters(self)
         self.declare_parameter('initial_positions', [0.0, 0.0], describe(
             'initial joint positions [theta1, theta2], rad (URDF convention); used at start '
-            'and on ~/reset', type_=ParameterType.PARAMETER_DOUBLE_ARRAY))
+            'and on ~/reset', type_=ParameterType.PARAMETER_DOUBLE_ARRAY,
+            constraints=f'2 doubles, each within [-{MAX_ANGLE:g}, {MAX_ANGLE:g}] rad'))
         self.declare_parameter('initial_velocities', [0.0, 0.0], describe(
-            'initial joint velocities, rad/s', type_=ParameterType.PARAMETER_DOUBLE_ARRAY))
+            'initial joint velocities, rad/s', type_=ParameterType.PARAMETER_DOUBLE_ARRAY,
+            constraints=f'2 doubles; link rates |q1\'|, |q2\'| = |theta1\' + theta2\'| '
+                        f'<= {MAX_SPEED:g} rad/s'))
         self.declare_parameter('dt', 0.001, describe(
             'integration step, s (RK4, command held over the step)', read_only=True,
             low=1e-5, high=0.1))
@@ -70,7 +79,13 @@ class PlantNode(Node):
             low=1e-3, high=60.0))
         self.declare_parameter('effort_limit', [1000.0, 1000.0], describe(
             'per-joint effort saturation |u_i| <= limit_i, N m',
-            type_=ParameterType.PARAMETER_DOUBLE_ARRAY))
+            type_=ParameterType.PARAMETER_DOUBLE_ARRAY,
+            constraints=f'2 doubles, each within [{EFFORT_LIMIT_RANGE[0]:g}, '
+                        f'{EFFORT_LIMIT_RANGE[1]:g}] N m'))
+        self.declare_parameter('publish_clock', True, describe(
+            'publish /clock (sim time). /clock is global: with several plants in one graph '
+            '(namespaces), at most one may publish it; a second is reported as an ERROR',
+            read_only=True))
         self._param_names = [n for n in self._parameters if n not in inherited]
         try:
             self._check(current_values(self, self._param_names))
@@ -84,14 +99,24 @@ class PlantNode(Node):
         self.add_post_set_parameters_callback(self._on_parameters_set)
 
         self._state_pub = self.create_publisher(JointState, JOINT_STATES_TOPIC, STATE_QOS)
-        self._clock_pub = self.create_publisher(ClockMsg, CLOCK_TOPIC, CLOCK_QOS)
+        self._clock_pub = self.create_publisher(ClockMsg, CLOCK_TOPIC, CLOCK_QOS) \
+            if p['publish_clock'] else None
         self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
         self._cmd_sub = self.create_subscription(
-            Float64MultiArray, COMMANDS_TOPIC, self._on_command, COMMAND_QOS)
+            Float64MultiArray, COMMANDS_TOPIC, self._on_command, LOOP_READER_QOS)
         self.create_service(Trigger, '~/reset', self._on_reset)
 
         self.stats = {'steps': 0, 'lockstep_timeouts': 0, 'stale_commands': 0,
-                      'invalid_commands': 0, 'late_commands': 0, 'overruns': 0, 'resets': 0}
+                      'invalid_commands': 0, 'late_commands': 0, 'foreign_commands': 0,
+                      'overruns': 0, 'resets': 0}
+        self._ledger = StateLedger()  # the states published lately: foreign answers dropped
+        checks = {self._state_pub.topic_name: ('another plant publishes the states', 0),
+                  self._cmd_sub.topic_name: ('several controllers publish commands', 1)}
+        if self._clock_pub is not None:
+            checks[self._clock_pub.topic_name] = (
+                'another plant publishes the sim clock (set publish_clock:=false on all but '
+                'one)', 0)
+        self._duplicates = DuplicateWatch(self, checks)
         self._last_cmd: tuple[tuple[float, float], float] | None = None  # (efforts, wall time)
         self._awaiting = False
         self._answered = False  # no command applied yet: the first state may be re-sent
@@ -104,6 +129,7 @@ class PlantNode(Node):
         self.timing = LoopTiming(self.core.dt)  # wall-clock loop timing, on /diagnostics
         clock = steady_clock()
         self.create_timer(1.0, self._publish_diagnostics, clock=clock)
+        self.create_timer(GRAPH_CHECK_S, self._check_graph, clock=clock)
         if self.mode == 'lockstep':
             period = min(0.01, p['lockstep_timeout'] / 5)
             self._timer = self.create_timer(period, self._lockstep_watchdog, clock=clock)
@@ -112,7 +138,8 @@ class PlantNode(Node):
         self.get_logger().info(
             f'plant: mode {self.mode}, dt {self.core.dt:g} s, initial joint positions '
             f'{p["initial_positions"]} rad, command timeout {p["command_timeout"]:g} s, '
-            f'lockstep timeout {p["lockstep_timeout"]:g} s, effort limit {p["effort_limit"]} N m')
+            f'lockstep timeout {p["lockstep_timeout"]:g} s, effort limit '
+            f'{plain(p["effort_limit"])} N m, publish_clock {p["publish_clock"]}')
 
     # --- parameters ------------------------------------------------------------------------
 
@@ -124,19 +151,18 @@ class PlantNode(Node):
         """Raise ValueError/ModelError naming the parameter, the value and what is allowed."""
         if values['mode'] not in MODES:
             raise ValueError(f'mode must be one of {", ".join(MODES)}; got {values["mode"]!r}')
-        q0 = float_list(values['initial_positions'], 'initial_positions', 2)
+        check_angles(values['initial_positions'], 'initial_positions')
         dq0 = float_list(values['initial_velocities'], 'initial_velocities', 2)
-        # the state lives in link coordinates (q2 = theta1 + theta2): it must be finite there
-        # and inside the divergence bound, or the plant would publish inf / stop at once
-        if not math.isfinite(q0[0] + q0[1]):
-            raise ValueError(f'initial_positions overflow as link angles (q2 = theta1 + '
-                             f'theta2); got {q0}')
+        # the state lives in link coordinates (q2 = theta1 + theta2): it must be inside the
+        # divergence bound there, or the plant would stop at once
         if not max(abs(dq0[0]), abs(dq0[0] + dq0[1])) <= MAX_SPEED:
             raise ValueError(f'initial_velocities must keep |dq| <= {MAX_SPEED:g} rad/s (link '
                              f'coordinates); got {dq0}')
         limits = float_list(values['effort_limit'], 'effort_limit', 2)
-        if min(limits) <= 0:
-            raise ValueError(f'effort_limit must be > 0 N m per joint; got {limits}')
+        low, high = EFFORT_LIMIT_RANGE
+        if not all(low <= x <= high for x in limits):
+            raise ValueError(f'effort_limit must lie in [{low:g}, {high:g}] N m per joint; '
+                             f'got {limits}')
         model_from(values)
 
     def set_parameters(self, parameter_list: Sequence[Parameter]) -> list[SetParametersResult]:
@@ -145,12 +171,18 @@ class PlantNode(Node):
 
     def set_parameters_atomically(self, parameter_list: Sequence[Parameter]
                                   ) -> SetParametersResult:
-        # Also what the /set_parameters services call: type and read-only refusals with a
-        # reason naming the parameter and the value (rclpy's own names neither).
-        reason = descriptor_refusal(parameter_list, self.has_parameter, self.describe_parameter)
+        # Also what the /set_parameters services call: undeclared, type and read-only refusals
+        # with a reason naming the parameter and the value (rclpy's own names neither). A
+        # read-only parameter set to its value (a loaded dump) is no change: it succeeds.
+        same = unchanged_read_only(parameter_list, self.has_parameter, self.describe_parameter,
+                                   lambda n: self.get_parameter(n).value)
+        changes = [p for p in parameter_list if p not in same]
+        reason = descriptor_refusal(changes, self.has_parameter, self.describe_parameter)
         if reason:
             return SetParametersResult(successful=False, reason=reason)
-        return super().set_parameters_atomically(list(parameter_list))
+        if not changes:
+            return SetParametersResult(successful=True)
+        return super().set_parameters_atomically(changes)
 
     def _on_set_parameters(self, params: Sequence[Parameter]) -> SetParametersResult:
         values = self._values()
@@ -177,6 +209,15 @@ class PlantNode(Node):
         layout = msg.layout
         cmd = parse_command(msg.data, dims=[d.size for d in layout.dim],
                             data_offset=layout.data_offset)
+        label = layout.dim[0].label if layout.dim else ''
+        if self._ledger.foreign(label):
+            # computed from a state this plant never published: another plant's
+            self.stats['foreign_commands'] += 1
+            self.get_logger().warning(
+                f'command dropped: it answers a state this plant did not publish ({label}); '
+                f'{self.stats["foreign_commands"]} so far (another plant on '
+                f'{self._state_pub.topic_name}?)', throttle_duration_sec=WARN_PERIOD_S)
+            return
         if cmd.efforts is None:
             if cmd.no_command:
                 self._last_cmd = None
@@ -225,11 +266,13 @@ class PlantNode(Node):
         ns = self.core.sim_time_ns
         stamp = ClockMsg().clock
         stamp.sec, stamp.nanosec = divmod(ns, 1_000_000_000)
-        self._clock_pub.publish(ClockMsg(clock=stamp))
+        if self._clock_pub is not None:
+            self._clock_pub.publish(ClockMsg(clock=stamp))
         msg = JointState()
         msg.header.stamp = stamp
         msg.name = list(JOINT_NAMES)
         msg.position, msg.velocity = self.core.joint_state()
+        self._ledger.published(ns, state_digest(msg.position, msg.velocity))
         msg.effort = list(self.core.applied)
         self._awaiting = True
         self._sent_at = time.monotonic()
@@ -322,9 +365,18 @@ class PlantNode(Node):
         return response
 
     @quiet_on_shutdown
+    def _check_graph(self) -> None:
+        if self._duplicates.poll():
+            self._publish_diagnostics()  # a duplicate is on /diagnostics at once, not in 1 s
+
+    @quiet_on_shutdown
     def _publish_diagnostics(self) -> None:
-        status = DiagnosticStatus(name=f'{NODE_NAME}: simulation', hardware_id='planar_arm')
-        if self.core.diverged:
+        status = DiagnosticStatus(name=f'{self.get_fully_qualified_name().lstrip("/")}: '
+                                       'simulation', hardware_id='planar_arm')
+        if self._duplicates.problems:
+            status.level = DiagnosticStatus.ERROR
+            status.message = 'duplicate: ' + '; '.join(self._duplicates.problems)
+        elif self.core.diverged:
             status.level, status.message = DiagnosticStatus.ERROR, self.core.diverged
         elif self.mode == 'lockstep' and not self._started:
             status.level, status.message = DiagnosticStatus.WARN, 'waiting for a controller'

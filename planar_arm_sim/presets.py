@@ -72,11 +72,19 @@ class Case:
         return joint_to_link(self.initial_velocities)
 
 
+def _node_params(doc: dict, node: str) -> dict:
+    # '/**/<node>' (what the presets use: any namespace, e.g. -r __ns:=/arm2) or '<node>'
+    for key in (f'/**/{node}', node, f'/{node}'):
+        if key in doc:
+            return doc[key]['ros__parameters']
+    raise KeyError(f'no {node} section')
+
+
 def load_case(name: str) -> Case:
     with open(preset_path(name), encoding='utf-8') as stream:
         doc = yaml.safe_load(stream)
-    plant = doc[PLANT_NODE]['ros__parameters']
-    ctrl = doc[CONTROLLER_NODE]['ros__parameters']
+    plant = _node_params(doc, PLANT_NODE)
+    ctrl = _node_params(doc, CONTROLLER_NODE)
     return Case(
         name=name, law=ctrl['control_law'], kp=tuple(ctrl['kp']), kv=tuple(ctrl['kv']),
         q_desired_joint=tuple(ctrl['q_desired']),

@@ -5,14 +5,17 @@ from __future__ import annotations
 import functools
 import gc
 import os
+import re
 import sys
 from typing import Callable, Sequence
 
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.clock import Clock, ClockType
 from rclpy.context import Context
 from rclpy.exceptions import ParameterException
+import rclpy.logging
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -20,24 +23,41 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from planar_arm_sim.model import ArmModel, ModelError, PARAMETER_DOC
 
-JOINT_STATES_TOPIC = '/joint_states'
-COMMANDS_TOPIC = '/effort_controller/commands'
+# Node-relative names (ROS convention), so `-r __ns:=/arm2` and remapping give each arm its own
+# pair of topics; /clock and /diagnostics are global by convention (one sim clock, one
+# aggregator). Services are private (~/reset, ~/validate_gains).
+JOINT_STATES_TOPIC = 'joint_states'
+COMMANDS_TOPIC = 'effort_controller/commands'
 CLOCK_TOPIC = '/clock'
 DIAGNOSTICS_TOPIC = '/diagnostics'
+PARAMETER_EVENTS_TOPIC = '/parameter_events'
 
-# Reliable + volatile (what `ros2 bag record` and ros2_control expect by default). A reliable
-# keep-last writer drops what a slow reader has not acknowledged once its history is full: keep
-# 5000 samples (5 s at 1 kHz, ~1 MB) so a Python recorder or monitor that lags the ~2 kHz
-# lockstep loop still gets every state.
+# Writers (plant: states, clock; controller: commands): reliable + TRANSIENT_LOCAL, keep-last
+# 5000 (5 s at 1 kHz, ~1 MB). Reliable keep-last drops what a slow reader has not acknowledged
+# once the history is full, so a Python reader lagging the ~2 kHz lockstep loop still gets
+# every sample; transient-local lets a reader matched late (a recorder started first, whose
+# match with the new writer completes after the first states went out, or `ros2 bag record`,
+# which subscribes when it discovers the topic and requests transient-local because every
+# publisher offers it) catch up on those 5000 samples: a bag starts at t = 0.
 STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
                        reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.VOLATILE)
+                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 COMMAND_QOS = STATE_QOS
-# Readers that must see every sample (the demo's monitor, the recorder).
+CLOCK_QOS = STATE_QOS  # reliable publisher: matches rclpy's best-effort /clock reader too
+# The loop's own readers (controller: states, plant: commands) stay VOLATILE: a restarted node
+# must answer / apply the live samples, never a writer's history. Volatile readers match the
+# transient-local writers.
+LOOP_READER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
+                             reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.VOLATILE)
+# Readers that must see every sample (the demo's monitor, test probes): volatile, deep.
 RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)
-CLOCK_QOS = STATE_QOS  # reliable publisher: matches rclpy's best-effort /clock reader too
+# The recorder's readers of this package's writers: transient-local, to catch up from t = 0.
+CATCH_UP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000,
+                          reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 MODEL_PREFIX = 'model.'
 MAX_MODEL_VALUE = 1.0e6
 
@@ -77,13 +97,76 @@ def diagnostics(node: Node, status, values: dict[str, object]):
     return msg
 
 
+def resolve(namespace: str, name: str) -> str:
+    """``name`` as a node in ``namespace`` resolves it: '/arm2' + 'joint_states'; '/clock' stays."""
+    if name.startswith('/'):
+        return name
+    ns = '/' + namespace.strip('/') if namespace.strip('/') else ''
+    return f'{ns}/{name}'
+
+
+def namespace_arg(text: str) -> str:
+    """A ``--namespace`` value as an absolute namespace ('' / '/' = the root)."""
+    ns = text.strip()
+    if any(c.isspace() for c in ns) or '//' in ns or not all(
+            c.isalnum() or c in '_/' for c in ns):
+        raise ValueError(f'not a ROS namespace: {text!r} (letters, digits, _ and /)')
+    return '/' + ns.strip('/') if ns.strip('/') else '/'
+
+
+def plain(value: object) -> object:
+    """A parameter value for a log line or a reason: array('d', [...]) as a plain list."""
+    return value.tolist() if hasattr(value, 'tolist') else value
+
+
+def other_publishers(node: Node, topic: str) -> list[str]:
+    """Fully qualified names of the nodes other than ``node`` publishing ``topic`` (resolved)."""
+    me = node.get_fully_qualified_name()
+    names = set()
+    for info in node.get_publishers_info_by_topic(topic, no_mangle=True):
+        name = resolve(info.node_namespace, info.node_name)
+        if name != me:
+            names.add(name)
+    return sorted(names)
+
+
+class DuplicateWatch:
+    """Peers on the graph that must be unique: ERROR in the log once per change of the set.
+
+    ``checks`` maps a resolved topic to (what it means, the number of *other* publishers
+    allowed); ``problems`` is what /diagnostics reports (empty when the graph is sane).
+    """
+
+    def __init__(self, node: Node, checks: dict[str, tuple[str, int]]) -> None:
+        self.node = node
+        self.checks = checks
+        self.problems: list[str] = []
+
+    def poll(self) -> bool:
+        """Re-read the graph; True if the set of problems changed."""
+        problems = []
+        for topic, (what, allowed) in self.checks.items():
+            others = other_publishers(self.node, topic)
+            if len(others) > allowed:
+                problems.append(f'{what} on {topic}: {", ".join(others)}')
+        changed = problems != self.problems
+        self.problems = problems
+        if changed:
+            for text in problems:
+                self.node.get_logger().error(f'duplicate: {text}')
+            if not problems:
+                self.node.get_logger().info('duplicates gone: the graph has one plant and one '
+                                            'controller per topic again')
+        return changed
+
+
 class LocalNode:
     """A helper node on a Context of its own (a monitor inside a tool), spun by hand."""
 
-    def __init__(self, name: str, domain: int) -> None:
+    def __init__(self, name: str, domain: int, namespace: str = '') -> None:
         self.context = Context()
         rclpy.init(context=self.context, domain_id=domain)
-        self.node = rclpy.create_node(name, context=self.context)
+        self.node = rclpy.create_node(name, context=self.context, namespace=namespace or None)
         self.executor = make_executor(self.context)
         self.executor.add_node(self.node)
 
@@ -156,12 +239,29 @@ def make_executor(context: Context) -> Executor:
     return SingleThreadedExecutor(context=context)
 
 
+def _init(args: Sequence[str] | None) -> None:
+    """rclpy.init with rcl's own "Failed to parse global arguments" log line silenced: the
+    RCLError raised with the reason is printed as one line instead."""
+    rclpy.logging.set_logger_level('rcl', rclpy.logging.LoggingSeverity.FATAL)
+    try:
+        rclpy.init(args=args)
+    finally:
+        rclpy.logging.set_logger_level('rcl', rclpy.logging.LoggingSeverity.UNSET)
+
+
+def _rcl_reason(err: Exception) -> str:
+    """rcl's message without its source locations: "Couldn't parse params file: '...'. ..." """
+    text = ' '.join(str(err).split())
+    text = text.replace('failed to initialize rcl: ', '')
+    return re.sub(r',? at /\S+:\d+', '', text).replace('Error: error not set', '').strip(' .')
+
+
 def run(node_factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
     """rclpy.init, spin, exit 0 on SIGINT/SIGTERM with no traceback; StartupError -> 1."""
-    rclpy.init(args=args)
     node = None
     code = 0
     try:
+        _init(args)
         node = node_factory()
         # Everything allocated so far (rclpy, numpy, scipy: ~10^5 objects) is permanent: keep
         # the cyclic GC from re-scanning it, which stalled the 1 kHz loop for up to ~20 ms.
@@ -176,6 +276,9 @@ def run(node_factory: Callable[[], Node], args: Sequence[str] | None = None) -> 
         pass
     except (StartupError, ModelError, ParameterException) as err:
         print(f'[FATAL] {err}', file=sys.stderr, flush=True)
+        code = 1
+    except RCLError as err:  # unreadable params file, bad -p/-r argument: rcl says which
+        print(f'[FATAL] cannot start: {_rcl_reason(err)}', file=sys.stderr, flush=True)
         code = 1
     except Exception:
         # A callback that was publishing when SIGINT/SIGTERM shut the context down fails with

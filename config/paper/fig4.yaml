@@ -3,13 +3,13 @@
 #   ros2 run planar_arm_sim plant --ros-args --params-file config/paper/fig4.yaml
 #   ros2 run planar_arm_sim controller --ros-args --params-file config/paper/fig4.yaml
 # Kp, Kv: 2x2 row-major, acting on the absolute-angle error phi = q - q_d (the paper's convention).
-planar_arm_plant:
+/**/planar_arm_plant:   # any namespace (-r __ns:=/arm2)
   ros__parameters:
     initial_positions: [0.0, 0.0]      # joint coordinates, rad
     initial_velocities: [0.0, 0.0]     # rad/s
     dt: 0.001                          # s
     mode: lockstep
-planar_arm_controller:
+/**/planar_arm_controller:
   ros__parameters:
     control_law: pd_desired_gravity
     kp: [-15.0, -1.0, -1.0, -20.0]
