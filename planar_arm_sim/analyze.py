@@ -83,6 +83,7 @@ class BagRun:
     parameters: list[ParameterRecord] = field(default_factory=list)
     skipped: int = 0
     runs_in_bag: int = 1
+    namespace: str = '/'  # the pair analysed: <ns>/joint_states, <ns>/planar_arm_controller
 
 
 def _typestore() -> Any:
@@ -124,7 +125,18 @@ def _open_error(path: Path, err: Exception) -> BagError:
     return BagError(f'cannot read bag {path}: {text}{hint}')
 
 
-def read_bag(path: str | Path, progress: Callable[[int, int], None] | None = None) -> BagRun:
+def _resolve(namespace: str, name: str) -> str:
+    """A pair topic ('/joint_states', '/effort_controller/commands') or a relative name (the
+    controller node) in ``namespace``; /clock and /parameter_events are global."""
+    ns = namespace.strip('/')
+    if name in (JOINT_STATES_TOPIC, COMMANDS_TOPIC) or not name.startswith('/'):
+        rel = name.lstrip('/')
+        return f'/{ns}/{rel}' if ns else f'/{rel}'
+    return name
+
+
+def read_bag(path: str | Path, progress: Callable[[int, int], None] | None = None,
+             namespace: str = '/') -> BagRun:
     """Read the run from a bag; BagError with a one-line reason if that is not possible."""
     from rosbags.highlevel import AnyReader
 
@@ -142,7 +154,7 @@ def read_bag(path: str | Path, progress: Callable[[int, int], None] | None = Non
     except Exception as err:  # rosbags raises several types (and OSError, yaml, sqlite3)
         raise _open_error(path, err) from None
     try:
-        return _read(path, reader, progress)
+        return _read(path, reader, progress, namespace)
     except BagError:
         raise
     except Exception as err:  # a corrupt chunk or message deep inside the file
@@ -151,18 +163,28 @@ def read_bag(path: str | Path, progress: Callable[[int, int], None] | None = Non
         reader.close()
 
 
-def _read(path: Path, reader: Any, progress: Callable[[int, int], None] | None) -> BagRun:
+def _read(path: Path, reader: Any, progress: Callable[[int, int], None] | None,
+          namespace: str = '/') -> BagRun:
+    states_topic = _resolve(namespace, JOINT_STATES_TOPIC)
+    commands_topic = _resolve(namespace, COMMANDS_TOPIC)
+    # In a namespace, /clock may be another pair's (only one plant publishes it): that pair's
+    # own states are its sim time.
+    clock_topic = CLOCK_TOPIC if not namespace.strip('/') else None
+    types = {states_topic: TYPES[JOINT_STATES_TOPIC], commands_topic: TYPES[COMMANDS_TOPIC],
+             CLOCK_TOPIC: TYPES[CLOCK_TOPIC],
+             PARAMETER_EVENTS_TOPIC: TYPES[PARAMETER_EVENTS_TOPIC]}
     topics: dict[str, dict[str, Any]] = {}
     for c in reader.connections:
         entry = topics.setdefault(c.topic, {'type': c.msgtype, 'messages': 0})
         entry['messages'] += c.msgcount
-    if JOINT_STATES_TOPIC not in topics:
+    if states_topic not in topics:
         listed = ', '.join(sorted(topics)) or 'none'
-        raise BagError(f'{path}: no {JOINT_STATES_TOPIC} in this bag (topics: {listed})')
-    wanted = [c for c in reader.connections if TYPES.get(c.topic) == c.msgtype]
-    if not any(c.topic == JOINT_STATES_TOPIC for c in wanted):
-        raise BagError(f'{path}: {JOINT_STATES_TOPIC} has type '
-                       f'{topics[JOINT_STATES_TOPIC]["type"]}, expected '
+        hint = '; pass --namespace for a namespaced pair' if namespace == '/' else ''
+        raise BagError(f'{path}: no {states_topic} in this bag (topics: {listed}{hint})')
+    wanted = [c for c in reader.connections if types.get(c.topic) == c.msgtype]
+    if not any(c.topic == states_topic for c in wanted):
+        raise BagError(f'{path}: {states_topic} has type '
+                       f'{topics[states_topic]["type"]}, expected '
                        f'{TYPES[JOINT_STATES_TOPIC]}')
     storage = _storage(path)
     total = sum(c.msgcount for c in wanted)
@@ -177,7 +199,7 @@ def _read(path: Path, reader: Any, progress: Callable[[int, int], None] | None) 
         if every and progress and i and i % every == 0:
             progress(i, total)
         msg = reader.deserialize(raw, conn.msgtype)
-        if conn.topic == JOINT_STATES_TOPIC:
+        if conn.topic == states_topic:
             sample = _joint_sample(msg)
             if sample is None:
                 skipped += 1
@@ -190,13 +212,14 @@ def _read(path: Path, reader: Any, progress: Callable[[int, int], None] | None) 
             eff.append(sample[2])
             time_order.append(i)
             time_sim.append(stamp)
-        elif conn.topic == COMMANDS_TOPIC:
+        elif conn.topic == commands_topic:
             data = np.asarray(msg.data, dtype=float)
             if data.shape == (2,):
                 commands.append((i, data))
         elif conn.topic == CLOCK_TOPIC:
-            time_order.append(i)
-            time_sim.append(_stamp(msg.clock))
+            if conn.topic == clock_topic:
+                time_order.append(i)
+                time_sim.append(_stamp(msg.clock))
         else:
             stamp = _stamp(msg.stamp)
             for kind, plist in (('declared', msg.new_parameters),
@@ -209,7 +232,7 @@ def _read(path: Path, reader: Any, progress: Callable[[int, int], None] | None) 
     if progress and every:
         progress(total, total)
     if not t:
-        raise BagError(f'{path}: {JOINT_STATES_TOPIC} holds no usable sample (need joint1 and '
+        raise BagError(f'{path}: {states_topic} holds no usable sample (need joint1 and '
                        f'joint2 with position, velocity and effort; {skipped} skipped)')
 
     t_arr = np.asarray(t)
@@ -224,7 +247,8 @@ def _read(path: Path, reader: Any, progress: Callable[[int, int], None] | None) 
                   position=np.asarray(pos)[start:], velocity=np.asarray(vel)[start:],
                   effort=np.asarray(eff)[start:], last_command=last_command,
                   time_order=np.asarray(time_order), time_sim=np.asarray(time_sim),
-                  parameters=params, skipped=skipped, runs_in_bag=int(restarts.size) + 1)
+                  parameters=params, skipped=skipped, runs_in_bag=int(restarts.size) + 1,
+                  namespace=namespace)
 
 
 def _storage(path: Path) -> str:
@@ -252,8 +276,9 @@ def _joint_sample(msg: Any) -> tuple[list[float], list[float], list[float]] | No
 
 # --- analysis ----------------------------------------------------------------------------------
 
-def _short(node: str) -> str:
-    return node.rstrip('/').rsplit('/', 1)[-1]
+def _node_name(node: str) -> str:
+    """A ParameterEvent's node as a fully qualified name ('/arm2/planar_arm_controller')."""
+    return '/' + node.strip('/')
 
 
 def change_time(run: BagRun, rec: ParameterRecord) -> tuple[float, str]:
@@ -268,7 +293,8 @@ def change_time(run: BagRun, rec: ParameterRecord) -> tuple[float, str]:
 
 def _timeline(run: BagRun, node: str, name: str) -> list[tuple[float, Any]]:
     return [(change_time(run, p)[0], p.value) for p in run.parameters
-            if _short(p.node) == node and p.name == name and p.kind != 'deleted']
+            if _node_name(p.node) == _resolve(run.namespace, node) and p.name == name
+            and p.kind != 'deleted']
 
 
 def analyze_run(run: BagRun, qd_joint_deg: np.ndarray | None = None,
@@ -410,7 +436,7 @@ def run_analyze(args: argparse.Namespace) -> int:
     from planar_arm_sim.controllers.conditions import parse_vector
 
     qd = parse_vector(args.qd_deg, '--qd-deg') if args.qd_deg is not None else None
-    run = read_bag(args.bag, progress=_progress)
+    run = read_bag(args.bag, progress=_progress, namespace=getattr(args, 'namespace', '/'))
     if run.runs_in_bag > 1:
         print(f'analyze: warning: sim time restarts {run.runs_in_bag - 1} time(s) in this bag; '
               'analysing the last run', file=sys.stderr)

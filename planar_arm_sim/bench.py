@@ -408,7 +408,7 @@ def _ros_pingpong(role: str, seconds: float, warmup: float, clock: bool = False)
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
     from planar_arm_sim.ros_common import (
-        CLOCK_QOS, CLOCK_TOPIC, COMMAND_QOS, make_executor, STATE_QOS)
+        CLOCK_QOS, CLOCK_TOPIC, COMMAND_QOS, LOOP_READER_QOS, make_executor, STATE_QOS)
     rclpy.init()
     overrides = [Parameter('use_sim_time', Parameter.Type.BOOL, True)] \
         if clock and role == 'pong' else []
@@ -420,7 +420,7 @@ def _ros_pingpong(role: str, seconds: float, warmup: float, clock: bool = False)
         if role == 'pong':  # the controller's part: one answer per state
             pub = node.create_publisher(Float64MultiArray, PONG_TOPIC, COMMAND_QOS)
             node.create_subscription(JointState, PING_TOPIC, lambda msg: pub.publish(
-                Float64MultiArray(data=[msg.position[0], msg.position[1]])), STATE_QOS)
+                Float64MultiArray(data=[msg.position[0], msg.position[1]])), LOOP_READER_QOS)
             while node.context.ok():  # as ros_common.run: never EventsExecutor.spin()
                 executor.spin_once(timeout_sec=0.1)
             return 0
@@ -444,7 +444,8 @@ def _ros_pingpong(role: str, seconds: float, warmup: float, clock: bool = False)
             if state['counting']:
                 times.append(time.perf_counter() - state['sent'])
             send()
-        sub = node.create_subscription(Float64MultiArray, PONG_TOPIC, on_answer, COMMAND_QOS)
+        sub = node.create_subscription(Float64MultiArray, PONG_TOPIC, on_answer,
+                                       LOOP_READER_QOS)
         deadline = time.monotonic() + STARTUP_TIMEOUT_S
         while pub.get_subscription_count() == 0 or sub.get_publisher_count() == 0:
             if time.monotonic() > deadline:

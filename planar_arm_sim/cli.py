@@ -223,6 +223,14 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     return reproduce(args.out, dt=args.dt, figures=not args.no_figures)
 
 
+def _namespace(text: str) -> str:
+    from planar_arm_sim.ros_common import namespace_arg
+    try:
+        return namespace_arg(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+
+
 def cmd_demo(args: argparse.Namespace) -> int:
     from planar_arm_sim.demo import run_demo
     return run_demo(args)
@@ -290,6 +298,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--duration', type=float, default=10.0, help='sim seconds (default 10)')
     p.add_argument('--record', help='also record the run to this rosbag2 directory')
     p.add_argument('--domain-id', type=int, help='ROS_DOMAIN_ID (default: a free one)')
+    p.add_argument('--namespace', type=_namespace, default='/',
+                   help='run the pair in this namespace, e.g. /arm2 (default /)')
+    p.add_argument('--no-clock', action='store_true',
+                   help='the plant does not publish /clock (publish_clock:=false) and the '
+                   'controller runs on wall time: for a second pair in a shared domain')
     p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser('analyze', help='metrics, parameter changes and figure of a rosbag2 bag')
@@ -298,6 +311,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--plot', metavar='FILE.png', help="draw q, q' and U against sim time")
     p.add_argument('--qd-deg', help="set-point, joint deg (default: the controller's "
                    'q_desired from /parameter_events, else 90,-135)')
+    p.add_argument('--namespace', type=_namespace, default='/',
+                   help='the pair to analyse: <ns>/joint_states, <ns>/effort_controller/'
+                   'commands and the parameters of <ns>/planar_arm_controller (default /)')
     p.set_defaults(func=cmd_analyze)
 
     p = sub.add_parser('bench', help='every hot path against its floor; writes BENCHMARKS.md')

@@ -142,9 +142,9 @@ def unchanged_read_only(params: Iterable[Any], declared: Callable[[str], bool],
     for p in params:
         if declared(p.name) and describe(p.name).read_only:
             now = current(p.name)
-            if type(now) is type(p.value) or (hasattr(now, 'tolist') and hasattr(p.value, 'tolist')):
-                if _plain(now) == _plain(p.value):
-                    same.append(p)
+            arrays = hasattr(now, 'tolist') and hasattr(p.value, 'tolist')
+            if (type(now) is type(p.value) or arrays) and _plain(now) == _plain(p.value):
+                same.append(p)
     return same
 
 

@@ -57,7 +57,7 @@ class ControllerNode(Node):
         self.stats = {'states': 0, 'commands': 0, 'invalid_states': 0, 'nonfinite_commands': 0,
                       'refused_changes': 0}
         gain = (f'4 doubles [k11, k12, k21, k22], each within [-{MAX_GAIN:g}, {MAX_GAIN:g}]; '
-                'symmetric, negative definite (the law\'s conditions)')
+                'symmetric, negative definite (the conditions of the law)')
         inherited = set(self._parameters)
         array = ParameterType.PARAMETER_DOUBLE_ARRAY
         self.declare_parameter('control_law', DEFAULT_LAW, describe(

@@ -66,12 +66,13 @@ def stop(procs: dict[str, subprocess.Popen]) -> dict[str, int | None]:
 class Monitor:
     """Collects /joint_states and the last command in the demo's own process."""
 
-    def __init__(self, domain: int) -> None:
+    def __init__(self, domain: int, namespace: str = '/') -> None:
         from sensor_msgs.msg import JointState
         from std_msgs.msg import Float64MultiArray
         from planar_arm_sim.ros_common import (
-            COMMANDS_TOPIC, JOINT_STATES_TOPIC, LocalNode, RECORD_QOS)
-        self.local = LocalNode('planar_arm_demo_monitor', domain)
+            COMMANDS_TOPIC, JOINT_STATES_TOPIC, LocalNode, RECORD_QOS, resolve)
+        self.states_topic = resolve(namespace, JOINT_STATES_TOPIC)
+        self.local = LocalNode('planar_arm_demo_monitor', domain, namespace)
         self.node = self.local.node
         self.samples: list[tuple[float, list, list, list]] = []
         self.last_command = None
@@ -114,27 +115,33 @@ def run_demo(args: argparse.Namespace) -> int:
         domain = args.domain_id
     env = local_ros_env(domain)
     print(f'demo: preset {args.preset} ({case.law}), {args.duration:g} s of sim time, lockstep, '
-          f'ROS_DOMAIN_ID={domain}, discovery LOCALHOST', flush=True)
-    monitor = Monitor(domain)
+          f'namespace {getattr(args, "namespace", "/")}, ROS_DOMAIN_ID={domain}, discovery '
+          'LOCALHOST', flush=True)
+    ns = getattr(args, 'namespace', '/') or '/'
+    monitor = Monitor(domain, ns)
     procs: dict[str, subprocess.Popen] = {}
     code = 0
     wall0 = time.monotonic()
     try:
         if args.record:
-            procs['recorder'] = start('recorder', ['-o', args.record], env)
-        ros_args = ['--ros-args', '--params-file', params]
-        procs['plant'] = start('plant', ros_args, env)
+            procs['recorder'] = start('recorder', ['-o', args.record, '--namespace', ns], env)
+        ros_args = ['--ros-args', '--params-file', params, '-r', f'__ns:={ns}']
+        plant_args, ctrl_args = list(ros_args), list(ros_args)
+        if getattr(args, 'no_clock', False):
+            plant_args += ['-p', 'publish_clock:=false']
+            ctrl_args += ['-p', 'use_sim_time:=false']
+        procs['plant'] = start('plant', plant_args, env)
         # Volatile QoS: the readers that must see the first state (this monitor, the recorder)
         # match the plant before it steps. It steps once a controller is up, so that is last.
         readers = 2 if args.record else 1
         until = time.monotonic() + STARTUP_TIMEOUT_S
         while ((monitor.state_sub.get_publisher_count() < 1
-                or monitor.node.count_subscribers('/joint_states') < readers)
+                or monitor.node.count_subscribers(monitor.states_topic) < readers)
                and all(p.poll() is None for p in procs.values()) and time.monotonic() < until):
             monitor.spin_once()
         if args.record:
             monitor.spin_for(RECORDER_MATCH_S)  # the recorder's side of the same discovery
-        procs['controller'] = start('controller', ros_args, env)
+        procs['controller'] = start('controller', ctrl_args, env)
         deadline = time.monotonic() + STARTUP_TIMEOUT_S
         first_wall = None
         while monitor.sim_time() < args.duration - 1e-9:

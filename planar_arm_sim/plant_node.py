@@ -13,7 +13,6 @@ a command older than ``command_timeout`` is replaced by zero effort.
 
 from __future__ import annotations
 
-import math
 import time
 from typing import Sequence
 
@@ -63,8 +62,8 @@ class PlantNode(Node):
             constraints=f'2 doubles, each within [-{MAX_ANGLE:g}, {MAX_ANGLE:g}] rad'))
         self.declare_parameter('initial_velocities', [0.0, 0.0], describe(
             'initial joint velocities, rad/s', type_=ParameterType.PARAMETER_DOUBLE_ARRAY,
-            constraints=f'2 doubles; link rates |q1\'|, |q2\'| = |theta1\' + theta2\'| '
-                        f'<= {MAX_SPEED:g} rad/s'))
+            constraints=f'2 doubles; link rates |dq1| = |dtheta1|, |dq2| = |dtheta1 + '
+                        f'dtheta2| <= {MAX_SPEED:g} rad/s'))
         self.declare_parameter('dt', 0.001, describe(
             'integration step, s (RK4, command held over the step)', read_only=True,
             low=1e-5, high=0.1))

@@ -9,9 +9,13 @@ Timestamps are the receive time on the node's clock, as in ``ros2 bag record``: 
 time by default, sim time from ``/clock`` with ``--use-sim-time`` (or ``-p use_sim_time:=true``).
 The messages' own header stamps are untouched (the plant stamps ``/joint_states`` in sim time).
 
-The four default topics have known types and are subscribed at once, so a lockstep run started
-after the recorder loses nothing; any other topic is subscribed once it appears on the graph, by
-the type its publishers announce. SIGINT/SIGTERM: drain what DDS still holds, close the bag
+Every topic is subscribed once it appears on the graph, by the type its publishers announce, with
+the QoS they offer, as ``ros2 bag record`` does: reliable if all are, transient-local if all are.
+The plant and the controller offer transient-local with a deep history, so the samples they sent
+before this reader was matched are delivered too: a run started after the recorder is recorded
+from t = 0. ``--namespace /arm2`` records that arm's pair (``/arm2/joint_states``,
+``/arm2/effort_controller/commands``; ``/clock`` and ``/parameter_events`` are global).
+SIGINT/SIGTERM: drain what DDS still holds, close the bag
 (index, summary and metadata.yaml written), print the messages written per topic, exit 0.
 Exit 2: bad arguments or an output directory that already exists (a bag is never overwritten).
 """
@@ -43,18 +47,12 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 
 from planar_arm_sim.ros_common import (
-    CLOCK_TOPIC, COMMANDS_TOPIC, JOINT_STATES_TOPIC, make_executor, RECORD_QOS, steady_clock)
+    CLOCK_TOPIC, COMMANDS_TOPIC, JOINT_STATES_TOPIC, make_executor, namespace_arg,
+    PARAMETER_EVENTS_TOPIC, RECORD_QOS, resolve, steady_clock)
 
 NODE_NAME = 'planar_arm_recorder'
-PARAMETER_EVENTS_TOPIC = '/parameter_events'
+# Relative names resolve in --namespace (default /): one arm's pair, the global clock.
 DEFAULT_TOPICS = (JOINT_STATES_TOPIC, COMMANDS_TOPIC, CLOCK_TOPIC, PARAMETER_EVENTS_TOPIC)
-# Types of the topics this package publishes: subscribed before any publisher exists.
-KNOWN_TYPES = {
-    JOINT_STATES_TOPIC: 'sensor_msgs/msg/JointState',
-    COMMANDS_TOPIC: 'std_msgs/msg/Float64MultiArray',
-    CLOCK_TOPIC: 'rosgraph_msgs/msg/Clock',
-    PARAMETER_EVENTS_TOPIC: 'rcl_interfaces/msg/ParameterEvent',
-}
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 BAG_VERSION = 9  # what rosbag2 on Jazzy writes
 DISCOVERY_PERIOD_S = 0.1
@@ -133,19 +131,16 @@ def _referenced(fields: Any) -> list[str]:
 
 class RecorderNode(Node):
 
-    def __init__(self, writer: Writer, topics: Sequence[str], **kwargs: Any) -> None:
+    def __init__(self, writer: Writer, topics: Sequence[str], namespace: str = '/',
+                 **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
         self.writer = writer
         self.typestore = get_typestore(Stores.ROS2_JAZZY)
         self.records: dict[str, Recorded] = {}
-        self.pending = [t for t in topics if t not in KNOWN_TYPES]
+        self.pending = list(dict.fromkeys(resolve(namespace, t) for t in topics))
         self.total = 0
-        for topic in topics:
-            if topic in KNOWN_TYPES:
-                self._subscribe(topic, KNOWN_TYPES[topic], RECORD_QOS)
-        if self.pending:
-            self._discover()
-            self.create_timer(DISCOVERY_PERIOD_S, self._discover, clock=steady_clock())
+        self._discover()
+        self.create_timer(DISCOVERY_PERIOD_S, self._discover, clock=steady_clock())
 
     def _subscribe(self, topic: str, msgtype: str, qos: QoSProfile) -> None:
         try:
@@ -162,11 +157,11 @@ class RecorderNode(Node):
 
     def _discover(self) -> None:
         """Subscribe to requested topics that have appeared, by their publishers' type and QoS."""
-        if not self.pending:
-            return
-        graph = dict(self.get_topic_names_and_types())
         for topic in list(self.pending):
-            types = graph.get(topic)
+            # Wait for a publisher (a topic seen only through a subscriber, e.g. the controller
+            # started before the plant, has nothing to record yet), so the QoS requested is
+            # adapted to what the writers offer: transient-local catches up their history.
+            types = sorted({i.topic_type for i in self.get_publishers_info_by_topic(topic)})
             if not types:
                 continue
             if len(types) > 1:
@@ -212,9 +207,17 @@ def default_output() -> str:
 
 
 def topic_name(text: str) -> str:
+    """A topic as given: absolute, or relative to --namespace."""
     if not text or any(c.isspace() for c in text):
         raise argparse.ArgumentTypeError(f'not a topic name: {text!r}')
-    return text if text.startswith('/') else '/' + text
+    return text
+
+
+def namespace_type(text: str) -> str:
+    try:
+        return namespace_arg(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -227,6 +230,9 @@ def build_parser() -> argparse.ArgumentParser:
                    'rosbag2_YYYY_MM_DD-HH_MM_SS)')
     p.add_argument('-s', '--storage', choices=sorted(STORAGES), default='mcap',
                    help='storage plugin (default mcap, as on Jazzy)')
+    p.add_argument('--namespace', type=namespace_type, default='/',
+                   help='resolve relative topics (and the defaults joint_states, '
+                   'effort_controller/commands) in this namespace, e.g. /arm2 (default /)')
     p.add_argument('--use-sim-time', action='store_true',
                    help='timestamp messages with /clock time instead of system time')
     return p
@@ -272,7 +278,8 @@ def report(node: RecorderNode, path: Path, storage: str, wall_s: float) -> None:
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv if argv is None else ['recorder', *argv])
     args = build_parser().parse_args(remove_ros_args(args=argv)[1:])
-    topics = list(dict.fromkeys(args.topics or DEFAULT_TOPICS))
+    topics = list(dict.fromkeys(resolve(args.namespace, t)
+                                for t in (args.topics or DEFAULT_TOPICS)))
     path = Path(args.output or default_output())
     if path.exists():
         print(f'recorder: error: output directory {path} already exists; bags are never '
@@ -293,7 +300,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     wall0 = time.monotonic()
     try:
         rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-        node = RecorderNode(writer, topics)
+        node = RecorderNode(writer, topics, args.namespace)
         if args.use_sim_time:
             node.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, True)])
         executor = make_executor(node.context)

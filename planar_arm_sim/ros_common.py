@@ -98,7 +98,7 @@ def diagnostics(node: Node, status, values: dict[str, object]):
 
 
 def resolve(namespace: str, name: str) -> str:
-    """``name`` as a node in ``namespace`` resolves it: '/arm2' + 'joint_states'; '/clock' stays."""
+    """``name`` as a node in ``namespace`` resolves it: /arm2 + joint_states; /clock stays."""
     if name.startswith('/'):
         return name
     ns = '/' + namespace.strip('/') if namespace.strip('/') else ''
