@@ -205,7 +205,7 @@ def _upper_check(value: float, bound: float, what: str, bound_text: str, eq: str
                  law: str, condition: str = '') -> Check:
     holds = value < bound
     got = _fmt(value) if value == 0 or abs(value) >= 1e-4 else \
-        f'{value:.4g}'.replace('-', '\u2212')
+        f'{value:.4g}'.replace('-', '\u2212', 1)  # tiny: 4 digits, not -0.0000
     reason = '' if holds else f'{law} needs {what} < {bound_text} (eq. {eq}); got {got}'
     return Check(eq, condition or f'{what} < {bound_text}', holds, value, bound, bound - value,
                  reason)

@@ -97,8 +97,8 @@ class ControllerNode(Node):
                                                    self._on_state, LOOP_READER_QOS)
         self.create_service(SetParametersAtomically, '~/validate_gains', self._on_validate)
         self._duplicates = DuplicateWatch(self, {
-            self._cmd_pub.topic_name: ('another controller publishes commands', 0),
-            self._state_sub.topic_name: ('several plants publish states', 1)})
+            self._cmd_pub.topic_name: ('another controller publishes commands', 1, 0),
+            self._state_sub.topic_name: ('several plants publish states', 0, 1)})
         self.create_timer(self.get_parameter('diagnostics_period').value,
                           self._publish_diagnostics, clock=steady_clock())
         self.create_timer(GRAPH_CHECK_S, self._check_graph, clock=steady_clock())

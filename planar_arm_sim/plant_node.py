@@ -109,12 +109,12 @@ class PlantNode(Node):
                       'invalid_commands': 0, 'late_commands': 0, 'foreign_commands': 0,
                       'overruns': 0, 'resets': 0}
         self._ledger = StateLedger()  # the states published lately: foreign answers dropped
-        checks = {self._state_pub.topic_name: ('another plant publishes the states', 0),
-                  self._cmd_sub.topic_name: ('several controllers publish commands', 1)}
+        checks = {self._state_pub.topic_name: ('another plant publishes states', 1, 0),
+                  self._cmd_sub.topic_name: ('several controllers publish commands', 0, 1)}
         if self._clock_pub is not None:
             checks[self._clock_pub.topic_name] = (
                 'another plant publishes the sim clock (set publish_clock:=false on all but '
-                'one)', 0)
+                'one)', 1, 0)
         self._duplicates = DuplicateWatch(self, checks)
         self._last_cmd: tuple[tuple[float, float], float] | None = None  # (efforts, wall time)
         self._awaiting = False

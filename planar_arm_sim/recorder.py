@@ -53,6 +53,13 @@ from planar_arm_sim.ros_common import (
 NODE_NAME = 'planar_arm_recorder'
 # Relative names resolve in --namespace (default /): one arm's pair, the global clock.
 DEFAULT_TOPICS = (JOINT_STATES_TOPIC, COMMANDS_TOPIC, CLOCK_TOPIC, PARAMETER_EVENTS_TOPIC)
+# The types of this package's topics: listed in the bag (0 messages) even if never published.
+KNOWN_TYPES = {
+    JOINT_STATES_TOPIC: 'sensor_msgs/msg/JointState',
+    COMMANDS_TOPIC: 'std_msgs/msg/Float64MultiArray',
+    CLOCK_TOPIC: 'rosgraph_msgs/msg/Clock',
+    PARAMETER_EVENTS_TOPIC: 'rcl_interfaces/msg/ParameterEvent',
+}
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 BAG_VERSION = 9  # what rosbag2 on Jazzy writes
 DISCOVERY_PERIOD_S = 0.1
@@ -138,6 +145,7 @@ class RecorderNode(Node):
         self.typestore = get_typestore(Stores.ROS2_JAZZY)
         self.records: dict[str, Recorded] = {}
         self.pending = list(dict.fromkeys(resolve(namespace, t) for t in topics))
+        self.known = {resolve(namespace, t): v for t, v in KNOWN_TYPES.items()}
         self.total = 0
         self._discover()
         self.create_timer(DISCOVERY_PERIOD_S, self._discover, clock=steady_clock())
@@ -200,6 +208,12 @@ class RecorderNode(Node):
         for rec in self.records.values():
             if rec.connection is None:
                 self._connect(rec)
+        for topic in [t for t in self.pending if t in self.known]:
+            self.pending.remove(topic)
+            ensure_type(self.typestore, self.known[topic])
+            rec = self.records[topic] = Recorded(topic, self.known[topic])
+            rec.connection = self.writer.add_connection(
+                topic, rec.msgtype, typestore=self.typestore, offered_qos_profiles=[])
 
 
 def default_output() -> str:

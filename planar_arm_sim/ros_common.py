@@ -119,25 +119,30 @@ def plain(value: object) -> object:
     return value.tolist() if hasattr(value, 'tolist') else value
 
 
-def other_publishers(node: Node, topic: str) -> list[str]:
-    """Fully qualified names of the nodes other than ``node`` publishing ``topic`` (resolved)."""
+def other_publishers(node: Node, topic: str, own: int = 0) -> list[str]:
+    """Fully qualified names of the publishers of ``topic`` (resolved) not ``node``'s own.
+
+    ``own``: how many of them are this node's. Counted by name, less ``own`` of this node's
+    name, so a second node with the *same* name (two plants both `planar_arm_plant`) counts.
+    """
+    names = sorted(resolve(i.node_namespace, i.node_name)
+                   for i in node.get_publishers_info_by_topic(topic, no_mangle=True))
     me = node.get_fully_qualified_name()
-    names = set()
-    for info in node.get_publishers_info_by_topic(topic, no_mangle=True):
-        name = resolve(info.node_namespace, info.node_name)
-        if name != me:
-            names.add(name)
-    return sorted(names)
+    for _ in range(own):
+        if me in names:
+            names.remove(me)
+    return names
 
 
 class DuplicateWatch:
     """Peers on the graph that must be unique: ERROR in the log once per change of the set.
 
-    ``checks`` maps a resolved topic to (what it means, the number of *other* publishers
-    allowed); ``problems`` is what /diagnostics reports (empty when the graph is sane).
+    ``checks`` maps a resolved topic to (what it means, how many of its publishers are this
+    node's, how many other publishers are fine); ``problems`` is what /diagnostics reports
+    (empty while the graph is sane).
     """
 
-    def __init__(self, node: Node, checks: dict[str, tuple[str, int]]) -> None:
+    def __init__(self, node: Node, checks: dict[str, tuple[str, int, int]]) -> None:
         self.node = node
         self.checks = checks
         self.problems: list[str] = []
@@ -145,8 +150,8 @@ class DuplicateWatch:
     def poll(self) -> bool:
         """Re-read the graph; True if the set of problems changed."""
         problems = []
-        for topic, (what, allowed) in self.checks.items():
-            others = other_publishers(self.node, topic)
+        for topic, (what, own, allowed) in self.checks.items():
+            others = other_publishers(self.node, topic, own)
             if len(others) > allowed:
                 problems.append(f'{what} on {topic}: {", ".join(others)}')
         changed = problems != self.problems
@@ -155,8 +160,8 @@ class DuplicateWatch:
             for text in problems:
                 self.node.get_logger().error(f'duplicate: {text}')
             if not problems:
-                self.node.get_logger().info('duplicates gone: the graph has one plant and one '
-                                            'controller per topic again')
+                self.node.get_logger().info('duplicates gone: one plant and one controller '
+                                            'per topic again')
         return changed
 
 

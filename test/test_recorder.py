@@ -94,8 +94,12 @@ class RawProbe:
             self.node.create_subscription(cls, topic, self.raw[topic].append, RECORD_QOS,
                                           raw=True)
 
-    def matched(self, count: int) -> bool:
-        return all(self.node.count_subscribers(t) >= count for t in TYPES)
+    def matched(self) -> bool:
+        # The recorder subscribes a topic once it has a publisher (its offered QoS decides):
+        # /parameter_events has one at once (the recorder's own); the data topics come with
+        # the plant and controller, whose transient-local history it then catches up on.
+        return self.node.count_subscribers('/parameter_events') >= 2 and all(
+            self.node.count_subscribers(t) >= 1 for t in DATA_TOPICS)
 
 
 def record_closed_loop(ros, ros_env, bag: Path, steps: int, sig: int):
@@ -105,7 +109,7 @@ def record_closed_loop(ros, ros_env, bag: Path, steps: int, sig: int):
         rec.wait_for('recorder: recording')
         probe = RawProbe(ros)
         # The probe's and the recorder's subscriptions: both seen on the graph.
-        assert ros.spin_until(lambda: probe.matched(2), timeout=30), 'recorder not on the graph'
+        assert ros.spin_until(probe.matched, timeout=30), 'recorder not on the graph'
         plant = ros.add(PlantNode)
         ctrl = ros.add(ControllerNode)
         assert ros.spin_until(lambda: plant.core.k >= steps // 2, timeout=120)
@@ -156,7 +160,7 @@ def test_recorded_run_reads_back_with_rosbags_and_mcap(ros, ros_env, tmp_path):
         assert {tm['type_description_hash']} == hashes[name]  # RIHS01 as rmw announces it
         assert tm['offered_qos_profiles'], name
     for qos in topics['/joint_states']['topic_metadata']['offered_qos_profiles']:
-        assert (qos['reliability'], qos['durability']) == ('reliable', 'volatile')
+        assert (qos['reliability'], qos['durability']) == ('reliable', 'transient_local')
     assert meta['message_count'] == sum(t['message_count'] for t in topics.values())
 
     # rosbags: counts, order, the very bytes the live run published.

@@ -1,0 +1,533 @@
+"""Many arms in one graph (issue 10): namespaced pairs that are independent, duplicates that are
+detected (and a plant that never applies an answer to another plant's state), recordings that
+start at t = 0, and parameter input that is refused with a reason.
+
+Where the point is about processes, the installed executables run as processes (venv console
+scripts, as `ros2 run` starts them); the probe runs in this process.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import time
+import warnings
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+import numpy as np
+import pytest
+from rcl_interfaces.msg import Parameter as ParameterMsg
+from rcl_interfaces.srv import (
+    DescribeParameters, GetParameters, ListParameters, SetParameters, SetParametersAtomically)
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+
+from planar_arm_sim.cli import run_case
+from planar_arm_sim.controller_node import ControllerNode
+from planar_arm_sim.model import joint_to_link
+from planar_arm_sim.plant import (
+    StateLedger, stamp_from_label, stamp_label, state_digest, state_from_label)
+from planar_arm_sim.plant_node import PlantNode
+from planar_arm_sim.presets import load_case, preset_path
+from planar_arm_sim.ros_common import RECORD_QOS
+
+VENV_BIN = Path(sys.executable).parent
+DT = 0.004  # the pairs run at 4 ms steps: short runs in sim time, few messages
+
+
+class Proc:
+    """A venv console script in its own session (we signal only its PID); output to a file."""
+
+    def __init__(self, tmp: Path, name: str, *ros_args: str, env: dict) -> None:
+        self.name = name
+        self.log = tmp / f'{name}-{time.monotonic_ns()}.log'
+        self._out = open(self.log, 'w+', encoding='utf-8')
+        args = ['--ros-args', *ros_args] if ros_args else []
+        self.proc = subprocess.Popen([str(VENV_BIN / name), *args], env=env, stdout=self._out,
+                                     stderr=subprocess.STDOUT, text=True,
+                                     start_new_session=True)
+
+    def alive(self) -> bool:
+        return self.proc.poll() is None
+
+    def output(self) -> str:
+        self._out.flush()
+        return self.log.read_text(encoding='utf-8')
+
+    def stop(self, sig: int = signal.SIGINT) -> tuple[int, str]:
+        if self.alive():
+            self.proc.send_signal(sig)
+        try:
+            code = self.proc.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
+            pytest.fail(f'{self.name} did not exit within 20 s')
+        text = self.output()
+        self._out.close()
+        return code, text
+
+
+def stop_all(procs: list[Proc]) -> list[tuple[int, str]]:
+    return [p.stop() for p in procs]
+
+
+def case_args(case_name: str, ns: str, *extra: str) -> list[str]:
+    return ['--params-file', str(preset_path(case_name)), '-r', f'__ns:={ns}', *extra]
+
+
+def offline(case_name: str, steps: int, q0=None):
+    case = load_case(case_name)
+    traj, _ = run_case(case.law, np.reshape(case.kp, (2, 2)), np.reshape(case.kv, (2, 2)),
+                       np.array(q0 if q0 is not None else case.initial_positions),
+                       np.array(case.q_desired_joint), steps * DT, DT)
+    return traj
+
+
+def stamp_ns(msg: JointState) -> int:
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+
+
+def assert_equals_offline(states: list[JointState], traj, steps: int, what: str) -> None:
+    got = states[:steps + 1]
+    assert [stamp_ns(m) for m in got] == [k * int(DT * 1e9) for k in range(steps + 1)], what
+    q = np.array([joint_to_link(m.position) for m in got])
+    dq = np.array([joint_to_link(m.velocity) for m in got])
+    assert np.abs(q - traj.q).max() <= 1e-9, what
+    assert np.abs(dq - traj.dq).max() <= 1e-9, what
+
+
+class Diagnostics:
+    """Every /diagnostics status with its receive time."""
+
+    def __init__(self, node) -> None:
+        self.seen: list[tuple[float, DiagnosticStatus]] = []
+        node.create_subscription(DiagnosticArray, '/diagnostics', self._on, 100)
+
+    def _on(self, msg: DiagnosticArray) -> None:
+        self.seen.extend((time.monotonic(), s) for s in msg.status)
+
+    def errors(self, name_prefix: str) -> list[tuple[float, DiagnosticStatus]]:
+        return [(t, s) for t, s in self.seen if s.name.startswith(name_prefix)
+                and s.level == DiagnosticStatus.ERROR]
+
+    def last(self, name_prefix: str) -> DiagnosticStatus | None:
+        found = [s for _, s in self.seen if s.name.startswith(name_prefix)]
+        return found[-1] if found else None
+
+
+def values(status: DiagnosticStatus) -> dict[str, str]:
+    return {kv.key: kv.value for kv in status.values}
+
+
+# --- the label: stamp and state ------------------------------------------------------------
+
+def test_answer_label_names_the_stamp_and_the_state():
+    digest = state_digest([0.1, -0.2], [0.0, 1.5])
+    label = stamp_label(12, 3_000_000, digest)
+    assert label == f'stamp=12.003000000;state={digest}' and len(digest) == 16
+    assert stamp_from_label(label) == 12_003_000_000  # the issue-9 reader keeps working
+    assert stamp_from_label(stamp_label(12, 3_000_000)) == 12_003_000_000
+    assert state_from_label(label) == digest
+    assert state_from_label(stamp_label(12, 3_000_000)) is None
+    assert state_from_label('stamp=1.000000000;state=xyz') is None
+    assert state_digest([0.1, -0.2], [0.0, 1.5 + 1e-15]) != digest  # bit-exact
+
+
+def test_ledger_tells_own_answers_from_foreign_ones():
+    ledger = StateLedger(size=3)
+    mine = [state_digest([k * 0.1, 0.0], [0.0, 0.0]) for k in range(5)]
+    for k, d in enumerate(mine):
+        ledger.published(k * 1000, d)
+    other = state_digest([9.0, 9.0], [0.0, 0.0])
+    assert not ledger.foreign(stamp_label(0, 4000, mine[4]))
+    assert ledger.foreign(stamp_label(0, 4000, other))  # same stamp, another plant's state
+    assert ledger.foreign(stamp_label(0, 2500, mine[2]))  # a stamp this plant never had
+    assert ledger.foreign(stamp_label(0, 9000, mine[4]))  # a future stamp
+    assert not ledger.foreign(stamp_label(0, 0, other))  # older than the window: late, not
+    assert not ledger.foreign(stamp_label(0, 4000))  # stamp-only: says nothing about the state
+    assert not ledger.foreign('')  # unlabelled (ros2 topic pub): accepted
+
+
+# --- namespaces ----------------------------------------------------------------------------
+
+def test_two_namespaced_pairs_run_two_paper_cases_side_by_side(ros, ros_env, tmp_path):
+    """fig4 under /arm1, fig8 under /arm2, four processes in one domain: each pair equals its
+    own offline run sample by sample and reaches its q_d; neither sees the other."""
+    steps = {'/arm1': int(round(5.0 / DT)), '/arm2': int(round(14.0 / DT))}
+    cases = {'/arm1': 'fig4', '/arm2': 'fig8'}
+    probe = ros.node('ns_probe')
+    states: dict[str, list[JointState]] = {ns: [] for ns in cases}
+    for ns in cases:
+        probe.create_subscription(JointState, f'{ns}/joint_states', states[ns].append,
+                                  RECORD_QOS)
+    diags = Diagnostics(probe)
+    assert ros.spin_until(lambda: True, timeout=1)
+    procs = []
+    try:
+        for ns, name in cases.items():
+            clock = [] if ns == '/arm1' else ['-p', 'publish_clock:=false']
+            ctrl_clock = [] if ns == '/arm1' else ['-p', 'use_sim_time:=false']
+            procs.append(Proc(tmp_path, 'plant', *case_args(name, ns, '-p', f'dt:={DT}',
+                                                            *clock), env=ros_env))
+            procs.append(Proc(tmp_path, 'controller', *case_args(name, ns, *ctrl_clock),
+                              env=ros_env))
+
+        def done() -> bool:
+            for p in procs:
+                assert p.alive(), p.output()[-2000:]
+            return all(len(states[ns]) > steps[ns] for ns in cases)
+        assert ros.spin_until(done, timeout=300), {ns: len(s) for ns, s in states.items()}
+        assert ros.spin_until(lambda: all(diags.last(f'{ns[1:]}/planar_arm_plant')
+                                          for ns in cases), timeout=10)
+    finally:
+        results = stop_all(procs)
+    for code, text in results:
+        assert code == 0 and 'Traceback' not in text, text[-2000:]
+        assert 'duplicate' not in text, text[-2000:]
+    for ns, name in cases.items():
+        assert_equals_offline(states[ns], offline(name, steps[ns]), steps[ns], ns)
+        q_end = np.degrees(joint_to_link(states[ns][steps[ns]].position))
+        err = np.abs(q_end - np.degrees(load_case(name).q_desired_link)).max()
+        print(f'{ns} ({name}): t = {steps[ns] * DT:.3f} s, q = {np.round(q_end, 4).tolist()} '
+              f'deg (link), q_d = {np.degrees(load_case(name).q_desired_link).tolist()}, '
+              f'|error| {err:.2e} deg')
+        assert err < 0.01
+        status = diags.last(f'{ns[1:]}/planar_arm_plant')
+        assert status.level != DiagnosticStatus.ERROR, status.message
+        assert values(status)['foreign_commands'] == '0'
+    assert not diags.errors('arm')
+
+
+# --- duplicates ----------------------------------------------------------------------------
+
+def test_a_second_plant_is_reported_and_never_driven_by_the_other_plants_state(
+        ros, ros_env, tmp_path):
+    """Two plants on /joint_states (the second from other initial positions) and one
+    controller, as processes: ERROR on /diagnostics and in the log of all three; each plant
+    drops the answers to the other's states (counted) and runs its own closed loop exactly."""
+    q0_b = [0.5, -0.25]
+    steps = 500
+    probe = ros.node('dup_probe')
+    states: list[JointState] = []
+    probe.create_subscription(JointState, '/joint_states', states.append, RECORD_QOS)
+    diags = Diagnostics(probe)
+    plant_args = ['--params-file', str(preset_path('fig4')), '-p', f'dt:={DT}',
+                  '-p', 'lockstep_timeout:=5.0']
+    procs = [Proc(tmp_path, 'plant', *plant_args, env=ros_env),
+             Proc(tmp_path, 'plant', *plant_args, '-r', '__node:=planar_arm_plant_b',
+                  '-p', f'initial_positions:={q0_b}', env=ros_env),
+             Proc(tmp_path, 'controller', '--params-file', str(preset_path('fig4')),
+                  env=ros_env)]
+    try:
+        def done() -> bool:
+            for p in procs:
+                assert p.alive(), p.output()[-2000:]
+            stamps = [stamp_ns(m) for m in states]
+            return stamps.count(steps * int(DT * 1e9)) >= 2 and all(
+                diags.errors(n) for n in ('planar_arm_plant:', 'planar_arm_plant_b',
+                                          'planar_arm_controller'))
+        assert ros.spin_until(done, timeout=300), len(states)
+        diag_b = diags.last('planar_arm_plant_b')
+        ros.spin_until(lambda: diags.last('planar_arm_plant_b') is not diag_b, timeout=5)
+    finally:
+        results = stop_all(procs)
+    for code, text in results:
+        assert code == 0 and 'Traceback' not in text, text[-2000:]
+    for _, text in results:
+        assert 'duplicate:' in text, text[-3000:]
+        print([line for line in text.splitlines() if 'duplicate:' in line][0])
+    assert ('another plant publishes states on /joint_states: /planar_arm_plant_b'
+            in results[0][1])
+    assert 'another plant publishes the sim clock' in results[1][1]
+    assert ('several plants publish states on /joint_states: /planar_arm_plant, '
+            '/planar_arm_plant_b' in results[2][1])
+    for name in ('planar_arm_plant:', 'planar_arm_plant_b', 'planar_arm_controller'):
+        print(name, '->', diags.errors(name)[0][1].message)
+    # Every state either plant published is its own closed loop's, to the last bit of 1e-9:
+    # not one step applied a torque computed from the other plant's state.
+    runs = {'a': offline('fig4', steps), 'b': offline('fig4', steps, q0_b)}
+    by_plant: dict[str, list[int]] = {'a': [], 'b': []}
+    for m in states:
+        k = int(round(stamp_ns(m) / (DT * 1e9)))
+        if k > steps:
+            continue
+        q, dq = joint_to_link(m.position), joint_to_link(m.velocity)
+        owner = [name for name, traj in runs.items()
+                 if np.abs(q - traj.q[k]).max() <= 1e-9 and np.abs(dq - traj.dq[k]).max() <= 1e-9]
+        assert owner, f'state at step {k} is the closed loop of neither plant: {q}, {dq}'
+        by_plant[owner[0]].append(k)
+    for name, ks in by_plant.items():
+        assert set(range(steps + 1)) <= set(ks), f'plant {name} is missing steps'
+    foreign = [int(values(diags.last(n))['foreign_commands'])
+               for n in ('planar_arm_plant:', 'planar_arm_plant_b')]
+    print('foreign_commands dropped:', foreign)
+    assert min(foreign) > 0
+
+
+def test_a_second_controller_is_reported_by_the_plant_and_both_controllers(
+        ros, ros_env, tmp_path):
+    probe = ros.node('dup_ctrl_probe')
+    diags = Diagnostics(probe)
+    procs = [Proc(tmp_path, 'plant', '-p', f'dt:={DT}', env=ros_env),
+             Proc(tmp_path, 'controller', env=ros_env)]
+    try:
+        assert ros.spin_until(lambda: diags.last('planar_arm_plant') is not None
+                              and diags.last('planar_arm_controller') is not None
+                              and probe.count_publishers('/effort_controller/commands') == 1,
+                              timeout=120)
+        assert not diags.errors('planar_arm')
+        procs.append(Proc(tmp_path, 'controller', '-r', '__node:=planar_arm_controller_b',
+                          '-p', 'kp:=[-16.0, -1.0, -1.0, -20.0]', env=ros_env))
+        assert ros.spin_until(
+            lambda: probe.count_publishers('/effort_controller/commands') == 2, timeout=120)
+        seen = time.monotonic()  # both controllers on the graph, as the probe sees it
+
+        names = ('planar_arm_plant', 'planar_arm_controller:', 'planar_arm_controller_b')
+
+        def reported() -> bool:
+            return all(diags.errors(n) for n in names)
+        assert ros.spin_until(reported, timeout=30)
+        latency = max(diags.errors(n)[0][0] for n in (
+            'planar_arm_plant', 'planar_arm_controller:', 'planar_arm_controller_b')) - seen
+        print(f'second controller reported by all three nodes {latency:.2f} s after the probe '
+              'saw it on the graph')
+        assert latency < 5.0  # "about a second" (0.5 s graph checks), loose on a loaded box
+    finally:
+        results = stop_all(procs)
+    for code, text in results:
+        assert code == 0 and 'Traceback' not in text, text[-2000:]
+    assert ('several controllers publish commands on /effort_controller/commands: '
+            '/planar_arm_controller, /planar_arm_controller_b') in results[0][1]
+    assert ('another controller publishes commands on /effort_controller/commands: '
+            '/planar_arm_controller_b') in results[1][1]
+    assert ('another controller publishes commands on /effort_controller/commands: '
+            '/planar_arm_controller') in results[2][1]
+    for name in ('planar_arm_plant', 'planar_arm_controller:', 'planar_arm_controller_b'):
+        print(name, '->', diags.errors(name)[0][1].message)
+
+
+# --- recordings from t = 0 -----------------------------------------------------------------
+
+def test_recorder_started_first_holds_every_state_from_t0_and_analyze_equals_simulate(
+        ros, ros_env, tmp_path):
+    """Recorder process, then plant and controller processes started together, in /arm2: the
+    bag holds states 0...N with no gap, and `analyze` equals `simulate` for the whole run."""
+    bag = tmp_path / 'arm2_run'
+    probe = ros.node('rec_probe')
+    rec = subprocess.Popen([str(VENV_BIN / 'recorder'), '-o', str(bag), '--namespace', '/arm2'],
+                           env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                           text=True, start_new_session=True)
+    procs = []
+    try:
+        # the recorder is up (its /parameter_events reader is on the graph) before the nodes
+        assert ros.spin_until(lambda: probe.count_subscribers('/parameter_events') >= 1
+                              or rec.poll() is not None, timeout=60)
+        assert rec.poll() is None, rec.stderr.read()
+        procs = [Proc(tmp_path, 'plant', *case_args('fig4', '/arm2', '-p', f'dt:={DT}'),
+                      env=ros_env),
+                 Proc(tmp_path, 'controller', *case_args('fig4', '/arm2'), env=ros_env)]
+        sub_states: list[JointState] = []
+        probe.create_subscription(JointState, '/arm2/joint_states', sub_states.append,
+                                  RECORD_QOS)
+
+        def running() -> bool:
+            for p in procs:
+                assert p.alive(), p.output()[-2000:]
+            return bool(sub_states) and stamp_ns(sub_states[-1]) >= int(2.0e9)
+        assert ros.spin_until(running, timeout=120)
+        plant_code, plant_log = procs[0].stop()
+        ros.spin_for(1.0)  # the controller answers the last state; the recorder writes it
+    finally:
+        results = stop_all(procs[1:]) if procs else []
+        if rec.poll() is None:
+            rec.send_signal(signal.SIGINT)
+        out, err = rec.communicate(timeout=30)
+    assert rec.returncode == 0, err
+    assert plant_code == 0 and all(code == 0 for code, _ in results), plant_log[-2000:]
+    print(out)
+
+    proc = subprocess.run([str(VENV_BIN / 'planar_arm'), 'analyze', str(bag), '--json',
+                           '--namespace', '/arm2'], env=ros_env, capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    got = json.loads(proc.stdout)
+    from rosbags.highlevel import AnyReader
+    with AnyReader([bag]) as reader:
+        conns = [c for c in reader.connections if c.topic == '/arm2/joint_states']
+        stamps = [stamp_ns(reader.deserialize(raw, c.msgtype))
+                  for c, _, raw in reader.messages(connections=conns)]
+    n = len(stamps)
+    print(f'bag: {n} states, first at t = {stamps[0] * 1e-9:.3f} s, last at '
+          f'{stamps[-1] * 1e-9:.3f} s')
+    assert stamps == [k * int(DT * 1e9) for k in range(n)], 'states 0...N, no gap, no repeat'
+    assert got['samples'] == n and got['t_start'] == 0.0 and got['missing_samples'] == 0
+    assert n - 1 >= int(2.0 / DT)
+    sim = subprocess.run([str(VENV_BIN / 'planar_arm'), 'simulate', '--preset', 'fig4',
+                          '--dt', str(DT), '--duration', f'{got["t_final"]:.9f}', '--json'],
+                         env=ros_env, capture_output=True, text=True, timeout=120)
+    assert sim.returncode == 0, sim.stderr
+    want = json.loads(sim.stdout)
+    assert want['samples'] == n
+    for key in ('q_final_link_deg', 'dq_final_link_deg_s', 'dq_max_link_deg_s',
+                'dq_min_link_deg_s', 'u_max', 'u_min', 'settle_time_s', 'q0_joint_deg',
+                'qd_joint_deg'):
+        np.testing.assert_allclose(np.asarray(got[key], dtype=float),
+                                   np.asarray(want[key], dtype=float), rtol=0, atol=1e-6,
+                                   err_msg=key)
+
+
+def test_a_reader_matched_late_catches_up_from_t0(ros):
+    """What `ros2 bag record` gets: it subscribes when it discovers the plant's topic, with
+    transient-local because the plant offers it (and a deep history with the README's QoS
+    override file). Created after 200 steps, it still receives every state from t = 0."""
+    plant = ros.add(PlantNode, parameter_overrides=[Parameter('dt', value=DT)])
+    ros.add(ControllerNode)
+    assert ros.spin_until(lambda: plant.core.k >= 200, timeout=120)
+    late = ros.node('late_reader')
+    got: list[JointState] = []
+    late.create_subscription(JointState, '/joint_states', got.append, QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=10000, reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    assert ros.spin_until(lambda: len(got) > 300, timeout=120)
+    stamps = [stamp_ns(m) for m in got]
+    assert stamps[:301] == [k * int(DT * 1e9) for k in range(301)]
+
+
+# --- parameters ----------------------------------------------------------------------------
+
+def call(ros, node, srv_type, name: str, request):
+    client = node.create_client(srv_type, name)
+    return ros.call(client, request)
+
+
+def set_request(params: list[tuple[str, object]], atomic: bool = False):
+    req = (SetParametersAtomically if atomic else SetParameters).Request()
+    req.parameters = [Parameter(n, value=v).to_parameter_msg() for n, v in params]
+    return req
+
+
+@pytest.mark.parametrize('node_cls, fqn', [(PlantNode, '/planar_arm_plant'),
+                                           (ControllerNode, '/planar_arm_controller')])
+def test_undeclared_parameters_are_refused_by_every_path(ros, node_cls, fqn):
+    node = ros.add(node_cls)
+    client = ros.node('param_client')
+    before = sorted(node._parameters)
+    for name in ('', 'bogus', 'model.m3'):
+        res = call(ros, client, SetParameters, f'{fqn}/set_parameters',
+                   set_request([(name, 2.0)])).results[0]
+        assert not res.successful and f'parameter {name!r} is not declared' in res.reason
+        res = call(ros, client, SetParametersAtomically, f'{fqn}/set_parameters_atomically',
+                   set_request([(name, 2.0)], atomic=True)).result
+        assert not res.successful and f'parameter {name!r} is not declared' in res.reason
+        assert not node.set_parameters([Parameter(name, value=2.0)])[0].successful
+    assert sorted(node._parameters) == before
+    if node_cls is ControllerNode:
+        for name in ('', 'bogus'):  # the dry run gives the same answer
+            res = call(ros, client, SetParametersAtomically, f'{fqn}/validate_gains',
+                       set_request([(name, 2.0)], atomic=True)).result
+            assert not res.successful and f'parameter {name!r} is not declared' in res.reason
+        # and agrees with the change on a declared parameter the validator does not own
+        res = call(ros, client, SetParametersAtomically, f'{fqn}/validate_gains',
+                   set_request([('use_sim_time', True)], atomic=True)).result
+        assert res.successful, res.reason
+
+
+@pytest.mark.parametrize('node_cls, fqn', [(PlantNode, '/planar_arm_plant'),
+                                           (ControllerNode, '/planar_arm_controller')])
+def test_a_parameter_dump_loads_back(ros, node_cls, fqn):
+    """What `ros2 param dump` then `ros2 param load` do: get every parameter, set them all
+    (read-only ones included, at their value): every result succeeds, nothing changes."""
+    node = ros.add(node_cls)
+    client = ros.node('dump_client')
+    names = call(ros, client, ListParameters, f'{fqn}/list_parameters',
+                 ListParameters.Request()).result.names
+    assert 'dt' in names or 'diagnostics_period' in names
+    got = call(ros, client, GetParameters, f'{fqn}/get_parameters',
+               GetParameters.Request(names=names)).values
+    req = SetParameters.Request(parameters=[ParameterMsg(name=n, value=v)
+                                            for n, v in zip(names, got)])
+    results = call(ros, client, SetParameters, f'{fqn}/set_parameters', req).results
+    failed = [(n, r.reason) for n, r in zip(names, results) if not r.successful]
+    assert not failed
+    atomic = SetParametersAtomically.Request(parameters=req.parameters)
+    assert call(ros, client, SetParametersAtomically, f'{fqn}/set_parameters_atomically',
+                atomic).result.successful
+    # a read-only parameter changed is still refused
+    ro = 'dt' if node_cls is PlantNode else 'diagnostics_period'
+    res = node.set_parameters([Parameter(ro, value=0.5)])[0]
+    assert not res.successful and f'{ro} is read-only' in res.reason
+
+
+def test_array_parameters_describe_their_size_and_bounds(ros):
+    ros.add(PlantNode)
+    ros.add(ControllerNode)
+    client = ros.node('describe_client')
+    want = {'/planar_arm_plant': {'initial_positions': '[-100, 100] rad',
+                                  'initial_velocities': '<= 10000 rad/s',
+                                  'effort_limit': '[0.001, 1e+06] N m'},
+            '/planar_arm_controller': {'kp': 'within [-1e+06, 1e+06]',
+                                       'kv': 'within [-1e+06, 1e+06]',
+                                       'q_desired': '[-100, 100] rad'}}
+    for fqn, expected in want.items():
+        descs = call(ros, client, DescribeParameters, f'{fqn}/describe_parameters',
+                     DescribeParameters.Request(names=list(expected))).descriptors
+        for d in descs:
+            assert d.additional_constraints.startswith(('2 doubles', '4 doubles')), d
+            assert expected[d.name] in d.additional_constraints, d
+
+
+@pytest.mark.parametrize('node_cls, name, value, reason', [
+    (ControllerNode, 'kv', [-1e-300, 0.0, 0.0, -1e-300], 'definiteness tolerance'),
+    (ControllerNode, 'q_desired', [1e300, 0.0], 'q_desired must lie within +-100 rad'),
+    (ControllerNode, 'q_desired', [1e308, 1e308], 'q_desired must lie within +-100 rad'),
+    (PlantNode, 'initial_positions', [1e300, 0.0], 'initial_positions must lie within +-100'),
+    (PlantNode, 'effort_limit', [1e-300, 1e-300], 'effort_limit must lie in [0.001, 1e+06]'),
+    (PlantNode, 'effort_limit', [1e308, 1.0], 'effort_limit must lie in [0.001, 1e+06]'),
+])
+def test_degenerate_finite_values_are_refused_without_a_numpy_warning(
+        ros, node_cls, name, value, reason):
+    node = ros.add(node_cls)
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')  # a RuntimeWarning fails the test
+        res = node.set_parameters([Parameter(name, value=value)])[0]
+    assert not res.successful and reason in res.reason, res.reason
+
+
+@pytest.mark.parametrize('executable', ['plant', 'controller'])
+@pytest.mark.parametrize('args, says', [
+    (['--params-file', '/nonexistent.yaml'], "Couldn't parse params file"),
+    (['--params-file', '{broken}'], "Couldn't parse params file"),
+    (['-p', 'dt:='], "Couldn't parse parameter override rule: '-p dt:='"),
+])
+def test_start_errors_give_one_line_and_exit_1(ros_env, tmp_path, executable, args, says):
+    if args[1] == '{broken}':
+        bad = tmp_path / 'broken.yaml'
+        bad.write_text('planar_arm_plant:\n  ros__parameters:\n    dt: [0.001\n', 'utf-8')
+        args = [args[0], str(bad)]
+    proc = subprocess.run([str(VENV_BIN / executable), '--ros-args', *args], env=ros_env,
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 1
+    lines = [line for line in (proc.stdout + proc.stderr).splitlines() if line.strip()]
+    assert len(lines) == 1, lines
+    assert lines[0].startswith('[FATAL] cannot start: ') and says in lines[0], lines
+    print(lines[0])
+
+
+def test_logs_show_plain_lists_and_no_numpy_warning(ros, ros_env, tmp_path):
+    client = ros.node('log_client')
+    ctrl = Proc(tmp_path, 'controller', env=ros_env)
+    try:
+        for params in ([('kp', [-16.0, -1.0, -1.0, -20.0])], [('q_desired', [1e308, 1e308])]):
+            res = call(ros, client, SetParameters, '/planar_arm_controller/set_parameters',
+                       set_request(params)).results[0]
+            assert res.successful == (params[0][0] == 'kp'), res.reason
+    finally:
+        code, text = ctrl.stop()
+    assert code == 0
+    assert 'applied kp=[-16.0, -1.0, -1.0, -20.0]' in text, text[-2000:]
+    assert "array('d'" not in text and 'Warning' not in text, text[-2000:]
