@@ -13,6 +13,7 @@ a command older than ``command_timeout`` is replaced by zero effort.
 
 from __future__ import annotations
 
+import math
 import time
 from typing import Sequence
 
@@ -109,6 +110,7 @@ class PlantNode(Node):
                       'invalid_commands': 0, 'late_commands': 0, 'foreign_commands': 0,
                       'overruns': 0, 'resets': 0}
         self._ledger = StateLedger()  # the states published lately: foreign answers dropped
+        self._foreign_warned = -math.inf
         checks = {self._state_pub.topic_name: ('another plant publishes states', 1, 0),
                   self._cmd_sub.topic_name: ('several controllers publish commands', 0, 1)}
         if self._clock_pub is not None:
@@ -212,10 +214,15 @@ class PlantNode(Node):
         if self._ledger.foreign(label):
             # computed from a state this plant never published: another plant's
             self.stats['foreign_commands'] += 1
-            self.get_logger().warning(
-                f'command dropped: it answers a state this plant did not publish ({label}); '
-                f'{self.stats["foreign_commands"]} so far (another plant on '
-                f'{self._state_pub.topic_name}?)', throttle_duration_sec=WARN_PERIOD_S)
+            now = time.monotonic()
+            if now - self._foreign_warned > WARN_PERIOD_S:
+                # throttled by hand: rclpy's throttle inspects the stack on every call, too
+                # slow for a flood of another loop's answers (this plant would starve)
+                self._foreign_warned = now
+                self.get_logger().warning(
+                    f'command dropped: it answers a state this plant did not publish ({label}); '
+                    f'{self.stats["foreign_commands"]} so far (another plant on '
+                    f'{self._state_pub.topic_name}?)')
             return
         if cmd.efforts is None:
             if cmd.no_command:

@@ -126,7 +126,7 @@ def other_publishers(node: Node, topic: str, own: int = 0) -> list[str]:
     name, so a second node with the *same* name (two plants both `planar_arm_plant`) counts.
     """
     names = sorted(resolve(i.node_namespace, i.node_name)
-                   for i in node.get_publishers_info_by_topic(topic, no_mangle=True))
+                   for i in node.get_publishers_info_by_topic(topic))
     me = node.get_fully_qualified_name()
     for _ in range(own):
         if me in names:

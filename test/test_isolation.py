@@ -59,6 +59,8 @@ class Proc:
         return self.log.read_text(encoding='utf-8')
 
     def stop(self, sig: int = signal.SIGINT) -> tuple[int, str]:
+        if getattr(self, 'result', None) is not None:
+            return self.result  # stopped already
         if self.alive():
             self.proc.send_signal(sig)
         try:
@@ -69,7 +71,8 @@ class Proc:
             pytest.fail(f'{self.name} did not exit within 20 s')
         text = self.output()
         self._out.close()
-        return code, text
+        self.result = (code, text)
+        return self.result
 
 
 def stop_all(procs: list[Proc]) -> list[tuple[int, str]]:
@@ -156,10 +159,10 @@ def test_ledger_tells_own_answers_from_foreign_ones():
 # --- namespaces ----------------------------------------------------------------------------
 
 def test_two_namespaced_pairs_run_two_paper_cases_side_by_side(ros, ros_env, tmp_path):
-    """fig4 under /arm1, fig8 under /arm2, four processes in one domain: each pair equals its
+    """fig4 under /arm1, fig6 under /arm2, four processes in one domain: each pair equals its
     own offline run sample by sample and reaches its q_d; neither sees the other."""
-    steps = {'/arm1': int(round(5.0 / DT)), '/arm2': int(round(14.0 / DT))}
-    cases = {'/arm1': 'fig4', '/arm2': 'fig8'}
+    steps = {'/arm1': int(round(5.0 / DT)), '/arm2': int(round(6.0 / DT))}
+    cases = {'/arm1': 'fig4', '/arm2': 'fig6'}
     probe = ros.node('ns_probe')
     states: dict[str, list[JointState]] = {ns: [] for ns in cases}
     for ns in cases:
@@ -213,8 +216,6 @@ def test_a_second_plant_is_reported_and_never_driven_by_the_other_plants_state(
     q0_b = [0.5, -0.25]
     steps = 500
     probe = ros.node('dup_probe')
-    states: list[JointState] = []
-    probe.create_subscription(JointState, '/joint_states', states.append, RECORD_QOS)
     diags = Diagnostics(probe)
     plant_args = ['--params-file', str(preset_path('fig4')), '-p', f'dt:={DT}',
                   '-p', 'lockstep_timeout:=5.0']
@@ -223,15 +224,30 @@ def test_a_second_plant_is_reported_and_never_driven_by_the_other_plants_state(
                   '-p', f'initial_positions:={q0_b}', env=ros_env),
              Proc(tmp_path, 'controller', '--params-file', str(preset_path('fig4')),
                   env=ros_env)]
+    names = ('planar_arm_plant:', 'planar_arm_plant_b', 'planar_arm_controller')
+    states: list[JointState] = []
     try:
-        def done() -> bool:
+        def done() -> bool:  # both plants past the last step compared, all three reported
             for p in procs:
                 assert p.alive(), p.output()[-2000:]
-            stamps = [stamp_ns(m) for m in states]
-            return stamps.count(steps * int(DT * 1e9)) >= 2 and all(
-                diags.errors(n) for n in ('planar_arm_plant:', 'planar_arm_plant_b',
-                                          'planar_arm_controller'))
-        assert ros.spin_until(done, timeout=300), len(states)
+            plants = [diags.last(n) for n in names[:2]]
+            return all(diags.errors(n) for n in names) and all(
+                d is not None and float(values(d)['sim_time']) >= steps * DT for d in plants)
+        assert ros.spin_until(done, timeout=300), [
+            (n, diags.last(n) and (diags.last(n).message, values(diags.last(n)).get('sim_time')))
+            for n in names]
+        # Stop the controller: the plants then hold (a zero-effort step per lockstep_timeout).
+        # A late transient-local reader gets both writers' histories (5000 states each, from
+        # t = 0): every state either plant published, without a probe racing the loop.
+        procs[2].stop()
+        late = ros.node('dup_late_reader')
+        late.create_subscription(JointState, '/joint_states', states.append, QoSProfile(
+            history=HistoryPolicy.KEEP_LAST, depth=20000,
+            reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        ros.spin_until(lambda: sum(stamp_ns(m) == steps * int(DT * 1e9)
+                                   for m in states[-2000:]) >= 2 and len(states) > 2 * steps,
+                       timeout=60)
+        ros.spin_for(1.0)
         diag_b = diags.last('planar_arm_plant_b')
         ros.spin_until(lambda: diags.last('planar_arm_plant_b') is not diag_b, timeout=5)
     finally:
