@@ -547,3 +547,18 @@ def test_logs_show_plain_lists_and_no_numpy_warning(ros, ros_env, tmp_path):
     assert code == 0
     assert 'applied kp=[-16.0, -1.0, -1.0, -20.0]' in text, text[-2000:]
     assert "array('d'" not in text and 'Warning' not in text, text[-2000:]
+
+
+def test_rosbag2_override_file_requests_what_the_writers_offer():
+    """config/rosbag2_qos.yaml (for `ros2 bag record --qos-profile-overrides-path`): every
+    topic this package writes, transient-local and reliable, at least as deep as the writers."""
+    import yaml
+    from planar_arm_sim.ros_common import STATE_QOS
+    doc = yaml.safe_load((Path(__file__).resolve().parent.parent / 'config' /
+                          'rosbag2_qos.yaml').read_text(encoding='utf-8'))
+    assert set(doc) == {'/joint_states', '/effort_controller/commands', '/clock'}
+    for topic, qos in doc.items():
+        assert (qos['reliability'], qos['durability'], qos['history']) == (
+            'reliable', 'transient_local', 'keep_last'), topic
+        assert qos['depth'] >= STATE_QOS.depth
+    assert STATE_QOS.durability == DurabilityPolicy.TRANSIENT_LOCAL
