@@ -1,10 +1,11 @@
 """``ros2 run planar_arm_sim controller``: the paper's four laws (``planar_arm_controller``).
 
-Subscribes ``/joint_states`` (mapped by name), publishes ``/effort_controller/commands`` once per
-state. Every change of the law, the gains, the velocity bound or the model goes through the gain
-validator first: with ``enforce_conditions`` (default) a change that breaks the law's conditions
-is refused with the validator's reason and nothing changes. ``~/validate_gains``
-(SetParametersAtomically) answers the same question without applying anything.
+Subscribes ``joint_states`` (mapped by name), publishes ``effort_controller/commands`` once per
+state (both node-relative). Every change of the law, the gains, the velocity bound or the model
+goes through the gain validator first: with ``enforce_conditions`` (default) a change that breaks
+the law's conditions is refused with the validator's reason and nothing changes.
+``~/validate_gains`` (SetParametersAtomically) answers the same question without applying
+anything.
 """
 
 from __future__ import annotations

@@ -1,8 +1,8 @@
 """``ros2 run planar_arm_sim plant``: the simulated arm (node ``planar_arm_plant``).
 
-Publishes ``/joint_states`` (joint1, joint2: relative joint angles, velocities, the efforts applied
-over the step that just ended) and ``/clock``; takes ``/effort_controller/commands``
-(Float64MultiArray ``[u1, u2]``, N m). The plant owns sim time.
+Publishes ``joint_states`` (joint1, joint2: relative joint angles, velocities, the efforts applied
+over the step that just ended) and ``/clock``; takes ``effort_controller/commands``
+(Float64MultiArray ``[u1, u2]``, N m); both node-relative. The plant owns sim time.
 
 ``lockstep`` (default): publish state k and the clock, wait for the first valid command after it,
 apply it over [t_k, t_k + dt], repeat: deterministic whatever the load. No command within

@@ -562,3 +562,21 @@ def test_rosbag2_override_file_requests_what_the_writers_offer():
             'reliable', 'transient_local', 'keep_last'), topic
         assert qos['depth'] >= STATE_QOS.depth
     assert STATE_QOS.durability == DurabilityPolicy.TRANSIENT_LOCAL
+
+
+def test_demo_runs_a_pair_in_a_namespace(ros_env, tmp_path):
+    bag = tmp_path / 'demo_ns'
+    proc = subprocess.run([str(VENV_BIN / 'planar_arm'), 'demo', '--preset', 'fig4',
+                           '--duration', '0.5', '--namespace', '/arm3', '--no-clock',
+                           '--record', str(bag)], env=ros_env, capture_output=True, text=True,
+                          timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert 'namespace /arm3' in proc.stdout
+    assert "exit codes: {'recorder': 0, 'plant': 0, 'controller': 0}" in proc.stdout
+    out = subprocess.run([str(VENV_BIN / 'planar_arm'), 'analyze', str(bag), '--json',
+                          '--namespace', '/arm3'], env=ros_env, capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr
+    got = json.loads(out.stdout)
+    assert got['t_start'] == 0.0 and got['missing_samples'] == 0 and got['samples'] >= 501
+    assert '/clock' not in got['topics'] or got['topics']['/clock']['messages'] == 0
