@@ -349,7 +349,8 @@ def test_diverging_plant_stops_reports_and_resets(ros, colcon_install, tmp_path)
     probe.node.create_subscription(
         JointState, JOINT_STATES_TOPIC,
         lambda _: answer[0] and pub.publish(Float64MultiArray(data=answer[0])), RECORD_QOS)
-    plant = Proc(colcon_install, tmp_path, 'plant', '-p', 'effort_limit:=[1.0e308, 1.0e308]',
+    # the largest effort_limit allowed (1e6 N m): enough to explode |q'| past the bound
+    plant = Proc(colcon_install, tmp_path, 'plant', '-p', 'effort_limit:=[1.0e6, 1.0e6]',
                  '-p', f'lockstep_timeout:={LOCKSTEP_TIMEOUT}',
                  '-p', f'command_timeout:={COMMAND_TIMEOUT}')
     client = probe.node.create_client(Trigger, '/planar_arm_plant/reset')
