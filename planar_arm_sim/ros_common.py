@@ -282,9 +282,12 @@ def run(node_factory: Callable[[], Node], args: Sequence[str] | None = None) -> 
     except (StartupError, ModelError, ParameterException) as err:
         print(f'[FATAL] {err}', file=sys.stderr, flush=True)
         code = 1
-    except RCLError as err:  # unreadable params file, bad -p/-r argument: rcl says which
-        print(f'[FATAL] cannot start: {_rcl_reason(err)}', file=sys.stderr, flush=True)
-        code = 1
+    except RCLError as err:
+        if node is None:  # unreadable params file, bad -p/-r argument: rcl says which
+            print(f'[FATAL] cannot start: {_rcl_reason(err)}', file=sys.stderr, flush=True)
+            code = 1
+        elif node.context.ok():  # while running: a bug, as below ("context is invalid" is
+            raise                # the shutdown)
     except Exception:
         # A callback that was publishing when SIGINT/SIGTERM shut the context down fails with
         # "context is invalid": that is the shutdown, not an error. Anything else is a bug.
