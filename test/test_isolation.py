@@ -33,7 +33,7 @@ from planar_arm_sim.plant import (
     StateLedger, stamp_from_label, stamp_label, state_digest, state_from_label)
 from planar_arm_sim.plant_node import PlantNode
 from planar_arm_sim.presets import load_case, preset_path
-from planar_arm_sim.ros_common import RECORD_QOS
+from planar_arm_sim.ros_common import CATCH_UP_QOS, RECORD_QOS
 
 VENV_BIN = Path(sys.executable).parent
 DT = 0.004  # the pairs run at 4 ms steps: short runs in sim time, few messages
@@ -166,8 +166,10 @@ def test_two_namespaced_pairs_run_two_paper_cases_side_by_side(ros, ros_env, tmp
     probe = ros.node('ns_probe')
     states: dict[str, list[JointState]] = {ns: [] for ns in cases}
     for ns in cases:
+        # transient-local: the probe catches up from t = 0 even if its match with a plant
+        # completes after that plant's first steps (seen on a loaded machine)
         probe.create_subscription(JointState, f'{ns}/joint_states', states[ns].append,
-                                  RECORD_QOS)
+                                  CATCH_UP_QOS)
     diags = Diagnostics(probe)
     assert ros.spin_until(lambda: True, timeout=1)
     procs = []
