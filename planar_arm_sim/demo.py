@@ -23,7 +23,7 @@ import numpy as np
 
 from planar_arm_sim.launch_support import (
     CONTROLLER_NODE, LaunchArgumentError, namespace, pair_parameters, params_file_text,
-    PLANT_NODE, resolve)
+    PLANT_NODE)
 from planar_arm_sim.localhost import claim_domain_id, local_ros_env
 from planar_arm_sim.metrics import metrics_from_joint_states
 from planar_arm_sim.model import JOINT_NAMES
@@ -75,8 +75,8 @@ class Monitor:
         from sensor_msgs.msg import JointState
         from std_msgs.msg import Float64MultiArray
         from planar_arm_sim.ros_common import (
-            COMMANDS_TOPIC, JOINT_STATES_TOPIC, LocalNode, RECORD_QOS)
-        self.local = LocalNode('planar_arm_demo_monitor', domain)
+            COMMANDS_TOPIC, JOINT_STATES_TOPIC, LocalNode, RECORD_QOS, resolve)
+        self.local = LocalNode('planar_arm_demo_monitor', domain, ns)
         self.node = self.local.node
         self.samples: list[tuple[float, list, list, list]] = []
         self.last_command = None
@@ -143,6 +143,9 @@ def run_demo(args: argparse.Namespace) -> int:
         path.write_text(params_file_text(node, ns, values), encoding='utf-8')
         ros_args[node] = (['--ros-args'] + (['-r', f'__ns:={ns}'] if ns else [])
                           + ['--params-file', str(path)])
+    if args.no_clock:  # another plant publishes /clock: this pair runs on the wall clock
+        ros_args[PLANT_NODE] += ['-p', 'publish_clock:=false']
+        ros_args[CONTROLLER_NODE] += ['-p', 'use_sim_time:=false']
     procs: dict[str, subprocess.Popen] = {}
     code = 0
     wall0 = time.monotonic()
@@ -152,9 +155,8 @@ def run_demo(args: argparse.Namespace) -> int:
                 for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         if args.record:
-            procs['recorder'] = start(
-                'recorder', ['-o', args.record] + (['--ros-args', '-r', f'__ns:={ns}'] if ns
-                                                   else []), env)
+            procs['recorder'] = start('recorder', ['-o', args.record, '--namespace', ns or '/'],
+                                      env)
         readers = 2 if args.record else 1
         until = time.monotonic() + STARTUP_TIMEOUT_S
 

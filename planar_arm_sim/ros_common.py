@@ -5,15 +5,18 @@ from __future__ import annotations
 import functools
 import gc
 import os
+import re
 import signal
 import sys
 from typing import Callable, Sequence
 
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.clock import Clock, ClockType
 from rclpy.context import Context
 from rclpy.exceptions import ParameterException
+import rclpy.logging
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -22,26 +25,43 @@ from rclpy.signals import SignalHandlerOptions
 
 from planar_arm_sim.model import ArmModel, ModelError, PARAMETER_DOC
 
-JOINT_STATES_TOPIC = '/joint_states'
-COMMANDS_TOPIC = '/effort_controller/commands'
+# Node-relative names (ROS convention), so `-r __ns:=/arm2` and remapping give each arm its own
+# pair of topics; /clock and /diagnostics are global by convention (one sim clock, one
+# aggregator). Services are private (~/reset, ~/validate_gains).
+JOINT_STATES_TOPIC = 'joint_states'
+COMMANDS_TOPIC = 'effort_controller/commands'
 CLOCK_TOPIC = '/clock'
 DIAGNOSTICS_TOPIC = '/diagnostics'
 # geometry_msgs/PointStamped: the tip by forward kinematics, node-relative (as ROS expects)
 END_EFFECTOR_TOPIC = 'end_effector'
+PARAMETER_EVENTS_TOPIC = '/parameter_events'
 
-# Reliable + volatile (what `ros2 bag record` and ros2_control expect by default). A reliable
-# keep-last writer drops what a slow reader has not acknowledged once its history is full: keep
-# 5000 samples (5 s at 1 kHz, ~1 MB) so a Python recorder or monitor that lags the ~2 kHz
-# lockstep loop still gets every state.
+# Writers (plant: states, clock; controller: commands): reliable + TRANSIENT_LOCAL, keep-last
+# 5000 (5 s at 1 kHz, ~1 MB). Reliable keep-last drops what a slow reader has not acknowledged
+# once the history is full, so a Python reader lagging the ~2 kHz lockstep loop still gets
+# every sample; transient-local lets a reader matched late (a recorder started first, whose
+# match with the new writer completes after the first states went out, or `ros2 bag record`,
+# which subscribes when it discovers the topic and requests transient-local because every
+# publisher offers it) catch up on those 5000 samples: a bag starts at t = 0.
 STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
                        reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.VOLATILE)
+                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 COMMAND_QOS = STATE_QOS
-# Readers that must see every sample (the demo's monitor, the recorder).
+CLOCK_QOS = STATE_QOS  # reliable publisher: matches rclpy's best-effort /clock reader too
+# The loop's own readers (controller: states, plant: commands) stay VOLATILE: a restarted node
+# must answer / apply the live samples, never a writer's history. Volatile readers match the
+# transient-local writers.
+LOOP_READER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
+                             reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.VOLATILE)
+# Readers that must see every sample (the demo's monitor, test probes): volatile, deep.
 RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)
-CLOCK_QOS = STATE_QOS  # reliable publisher: matches rclpy's best-effort /clock reader too
+# The recorder's readers of this package's writers: transient-local, to catch up from t = 0.
+CATCH_UP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000,
+                          reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 MODEL_PREFIX = 'model.'
 MAX_MODEL_VALUE = 1.0e6
 
@@ -82,13 +102,81 @@ def diagnostics(node: Node, status, values: dict[str, object]):
     return msg
 
 
+def resolve(namespace: str, name: str) -> str:
+    """``name`` as a node in ``namespace`` resolves it: /arm2 + joint_states; /clock stays."""
+    if name.startswith('/'):
+        return name
+    ns = '/' + namespace.strip('/') if namespace.strip('/') else ''
+    return f'{ns}/{name}'
+
+
+def namespace_arg(text: str) -> str:
+    """A ``--namespace`` value as an absolute namespace ('' / '/' = the root)."""
+    ns = text.strip()
+    if any(c.isspace() for c in ns) or '//' in ns or not all(
+            c.isalnum() or c in '_/' for c in ns):
+        raise ValueError(f'not a ROS namespace: {text!r} (letters, digits, _ and /)')
+    return '/' + ns.strip('/') if ns.strip('/') else '/'
+
+
+def plain(value: object) -> object:
+    """A parameter value for a log line or a reason: array('d', [...]) as a plain list."""
+    return value.tolist() if hasattr(value, 'tolist') else value
+
+
+def other_publishers(node: Node, topic: str, own: int = 0) -> list[str]:
+    """Fully qualified names of the publishers of ``topic`` (resolved) not ``node``'s own.
+
+    ``own``: how many of them are this node's. Counted by name, less ``own`` of this node's
+    name, so a second node with the *same* name (two plants both `planar_arm_plant`) counts.
+    """
+    names = sorted(resolve(i.node_namespace, i.node_name)
+                   for i in node.get_publishers_info_by_topic(topic))
+    me = node.get_fully_qualified_name()
+    for _ in range(own):
+        if me in names:
+            names.remove(me)
+    return names
+
+
+class DuplicateWatch:
+    """Peers on the graph that must be unique: ERROR in the log once per change of the set.
+
+    ``checks`` maps a resolved topic to (what it means, how many of its publishers are this
+    node's, how many other publishers are fine); ``problems`` is what /diagnostics reports
+    (empty while the graph is sane).
+    """
+
+    def __init__(self, node: Node, checks: dict[str, tuple[str, int, int]]) -> None:
+        self.node = node
+        self.checks = checks
+        self.problems: list[str] = []
+
+    def poll(self) -> bool:
+        """Re-read the graph; True if the set of problems changed."""
+        problems = []
+        for topic, (what, own, allowed) in self.checks.items():
+            others = other_publishers(self.node, topic, own)
+            if len(others) > allowed:
+                problems.append(f'{what} on {topic}: {", ".join(others)}')
+        changed = problems != self.problems
+        self.problems = problems
+        if changed:
+            for text in problems:
+                self.node.get_logger().error(f'duplicate: {text}')
+            if not problems:
+                self.node.get_logger().info('duplicates gone: one plant and one controller '
+                                            'per topic again')
+        return changed
+
+
 class LocalNode:
     """A helper node on a Context of its own (a monitor inside a tool), spun by hand."""
 
-    def __init__(self, name: str, domain: int) -> None:
+    def __init__(self, name: str, domain: int, namespace: str = '') -> None:
         self.context = Context()
         rclpy.init(context=self.context, domain_id=domain)
-        self.node = rclpy.create_node(name, context=self.context)
+        self.node = rclpy.create_node(name, context=self.context, namespace=namespace or None)
         self.executor = make_executor(self.context)
         self.executor.add_node(self.node)
 
@@ -162,8 +250,10 @@ def make_executor(context: Context) -> Executor:
 
 
 class StopSignals:
-    """SIGINT/SIGTERM only set a flag: the spin loop sees it, stops, and then the nodes are torn
-    down and the context shut down, in that order, so no callback ever runs on a dead context.
+    """SIGINT/SIGTERM handlers that only set a flag.
+
+    The spin loop sees it, stops, and then the nodes are torn down and the context shut down,
+    in that order, so no callback ever runs on a dead context.
     """
 
     def __init__(self) -> None:
@@ -178,18 +268,39 @@ class StopSignals:
         return self.received is not None
 
 
+def _init(args: Sequence[str] | None) -> None:
+    """Call rclpy.init without rclpy's signal handlers (``run`` has its own).
+
+    rcl's own "Failed to parse global arguments" log line is silenced: the RCLError raised with
+    the reason is printed as one line instead.
+    """
+    rclpy.logging.set_logger_level('rcl', rclpy.logging.LoggingSeverity.FATAL)
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    finally:
+        rclpy.logging.set_logger_level('rcl', rclpy.logging.LoggingSeverity.UNSET)
+
+
+def _rcl_reason(err: Exception) -> str:
+    """Return rcl's message without its source locations ("Couldn't parse params file: ...")."""
+    text = ' '.join(str(err).split())
+    text = text.replace('failed to initialize rcl: ', '')
+    return re.sub(r',? at /\S+:\d+', '', text).replace('Error: error not set', '').strip(' .')
+
+
 def run(node_factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
-    """rclpy.init, spin until SIGINT/SIGTERM, exit 0 quietly; StartupError -> 1.
+    """Run one node: rclpy.init, spin until SIGINT/SIGTERM, exit 0 quietly; StartupError -> 1.
 
     rclpy's own signal handlers are off: they shut the context down while a callback may be
     publishing ("context is invalid", [FATAL] in the executor). Here a signal ends the spin
     loop first; the node logs its one-line summary, is destroyed, then rclpy shuts down.
+    A params file or argument rcl cannot parse is one line and exit 1.
     """
     stop = StopSignals()
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     code = 0
     try:
+        _init(args)
         node = node_factory()
         # Everything allocated so far (rclpy, numpy, scipy: ~10^5 objects) is permanent: keep
         # the cyclic GC from re-scanning it, which stalled the 1 kHz loop for up to ~20 ms.
@@ -207,6 +318,12 @@ def run(node_factory: Callable[[], Node], args: Sequence[str] | None = None) -> 
         pass  # someone else shut the context down: the same quiet end
     except (StartupError, ModelError, ParameterException) as err:
         print(f'[FATAL] {err}', file=sys.stderr, flush=True)
+        code = 1
+    except RCLError as err:
+        if node is not None:
+            raise  # while running: a bug (signals never shut the context down under us)
+        # unreadable params file, bad -p/-r argument: rcl says which
+        print(f'[FATAL] cannot start: {_rcl_reason(err)}', file=sys.stderr, flush=True)
         code = 1
     finally:
         if node is not None:
