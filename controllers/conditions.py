@@ -185,9 +185,11 @@ def _symmetry_check(k: np.ndarray, label: str, eq: str, law: str, tol: float) ->
 
 
 def definiteness_tolerance(*gains: np.ndarray) -> float:
-    """How far below 0 λmax must be for "negative definite": SYMMETRY_TOL times the gains'
-    scale (largest |entry| of Kp and Kv, at least 1 N m/rad). Without it Kv = −1e-300·I
-    "meets every condition": an undamped arm."""
+    """Return how far below 0 λmax must be for "negative definite".
+
+    SYMMETRY_TOL times the gains' scale (largest |entry| of Kp and Kv, at least 1 N m/rad).
+    Without it Kv = −1e-300·I "meets every condition": an undamped arm.
+    """
     scale = max([1.0] + [float(np.abs(k).max()) for k in gains])
     return SYMMETRY_TOL * scale
 
@@ -338,8 +340,11 @@ def closed_loop_rhs(law: ControlLaw, plant: ArmModel, x: np.ndarray) -> np.ndarr
 
 
 def find_equilibria(law: ControlLaw, plant: ArmModel | None = None) -> list[Equilibrium]:
-    """Every rest point of the closed loop (q' = 0); :func:`search_equilibria` also says how
-    that is known (the region, whether the list is provably complete)."""
+    """Return every rest point of the closed loop (q' = 0).
+
+    :func:`search_equilibria` also says how that is known (the region, whether the list is
+    provably complete).
+    """
     return search_equilibria(law, plant)[0]
 
 

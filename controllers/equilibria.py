@@ -131,9 +131,11 @@ class _Static:
         return j
 
     def cell_change(self, centers: np.ndarray, half: np.ndarray) -> np.ndarray:
-        """For each cell (centers, half-widths ``half``): a bound on |F_i(z) - F_i(center)|
-        over the cell, sum_j sup_cell |dF_i/dz_j| half_j (the mean value theorem), with |y|
-        bounded on the cell itself (the only term of dF/dz that varies with z)."""
+        """Bound |F_i(z) - F_i(center)| over each cell (centers, half-widths ``half``).
+
+        The bound is sum_j sup_cell |dF_i/dz_j| half_j (the mean value theorem), with |y|
+        bounded on the cell itself (the only term of dF/dz that varies with z).
+        """
         aP, aT, a = np.abs(self.P), np.abs(self.T), np.abs(self.alpha)
         C = abs(self.C)
         u = np.abs(self.T[0] - self.T[1])
@@ -173,7 +175,7 @@ def _static_form(law: ControlLaw, plant: ArmModel) -> tuple[np.ndarray, np.ndarr
 
 
 def linearization(law: ControlLaw, plant: ArmModel, q: np.ndarray) -> np.ndarray:
-    """The 4x4 matrix of x' = A x of the closed loop at the rest point q (exact, analytic).
+    """Return the closed loop's 4x4 matrix of x' = A x at the rest point q (exact, analytic).
 
     M_p(q) dq'' = (dDU/dq - dG_p/dq) dq + dDU/dq' dq' (H q' is quadratic in q': it drops).
     """
@@ -361,9 +363,11 @@ def _search(form: _Static, zlo: np.ndarray, zhi: np.ndarray, n: np.ndarray
 
 def _merge(roots: np.ndarray, radii: np.ndarray, z: np.ndarray, rho: np.ndarray,
            proven: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Add the proven roots among ``z`` that are not already known (two proven roots within each
-    other's uniqueness ball are the same root); and for each start, the index of its root
-    (-1: none)."""
+    """Add the proven roots among ``z`` that are not already known.
+
+    Two proven roots within each other's uniqueness ball are the same root. Also returns, for
+    each start, the index of its root (-1: none).
+    """
     owner = np.full(len(z), -1)
     idx = np.flatnonzero(proven)
     if not len(idx):
@@ -389,8 +393,11 @@ def _merge(roots: np.ndarray, radii: np.ndarray, z: np.ndarray, rho: np.ndarray,
 
 def _newton(form: _Static, z: np.ndarray, gamma: float
             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Vectorized Newton from each start ``z``: where it ends, the radius in which that point is
-    the only root, and whether Kantorovich's test proves a root there."""
+    """Run vectorized Newton from each start ``z``.
+
+    Returns where it ends, the radius in which that point is the only root, and whether
+    Kantorovich's test proves a root there.
+    """
     z = z.copy()
     with np.errstate(all='ignore'):  # starts that run off are dropped below, not warned about
         active = np.arange(len(z))  # the starts still moving
@@ -443,9 +450,12 @@ def _finish(law: ControlLaw, plant: ArmModel, form: _Static, roots: np.ndarray,
 
 def find_equilibria_multistart(law: ControlLaw, plant: ArmModel | None = None
                                ) -> list[Equilibrium]:
-    """The method before issue 14: scipy's hybr from a grid of starts over |phi| <= 6 pi
-    (capped), deduplicated to 1e-6, fixed tolerances. Misses rest points beyond the cap and
-    reports spurious ones for tiny gains; kept only as the benchmark's reference."""
+    """Find the rest points with the method used before issue 14.
+
+    scipy's hybr from a grid of starts over |phi| <= 6 pi (capped), deduplicated to 1e-6, fixed
+    tolerances. Misses rest points beyond the cap and reports spurious ones for tiny gains;
+    kept only as the benchmark's reference.
+    """
     from scipy import optimize
 
     plant = plant or law.model

@@ -80,9 +80,10 @@ def _zero_bound_margin(lam: np.ndarray, margin: float) -> float:
 
 def nearest_passing(law: str, kp: np.ndarray, kv: np.ndarray, k_g: float, k_c: float,
                     margin: float = DEFAULT_MARGIN, passes: bool = False) -> Suggestion:
-    """The nearest symmetric gains meeting ``law``'s conditions with ``margin`` (module doc).
+    """Return the nearest symmetric gains meeting ``law``'s conditions with ``margin``.
 
-    ``passes``: the input already meets the conditions; it is then returned as it is.
+    See the module doc. ``passes``: the input already meets the conditions; it is then returned
+    as it is.
     """
     if not (math.isfinite(margin) and 0 < margin < 1):
         raise ValueError(f'margin must lie in (0, 1); got {margin}')
@@ -153,7 +154,7 @@ def _real_roots(poly: np.polynomial.Polynomial, imag_tol: float) -> list[float]:
 
 
 def _best_kappa(lp: np.ndarray, lv: np.ndarray, mp: float, c: float) -> tuple[float, float]:
-    """argmin over kappa >= 1 of the cost of eq. (100) (module docstring), and its b."""
+    """Return argmin over kappa >= 1 of the cost of eq. (100) (module docstring), and its b."""
     p1, p2 = float(lp[0]), float(lp[1])
     f1 = float(_cost(np.array([1.0]), lp, lv, mp, c)[0])
     # beyond this the Kv part alone, (lambda_max(Kv) + c kappa)^2, exceeds f(1)

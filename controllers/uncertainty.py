@@ -90,8 +90,11 @@ def _arm(nominal: ArmModel, values: dict[str, float]) -> ArmModel:
 
 
 def worst_case_arm(nominal: ArmModel, ranges: dict[str, tuple[float, float]]) -> ArmModel:
-    """The arm with the largest k_g and k_c in the box: every ranged parameter at its upper end
-    (both constants are nondecreasing in every parameter: module docstring)."""
+    """Return the arm with the largest k_g and k_c in the box.
+
+    Every ranged parameter at its upper end (both constants are nondecreasing in every
+    parameter: module docstring).
+    """
     return _arm(nominal, {k: hi for k, (_, hi) in ranges.items()})
 
 
@@ -119,8 +122,10 @@ def arm_text(arm: ArmModel, ranges: dict[str, tuple[float, float]]) -> str:
 # --- the steady state when the plant differs from the controller's model ----------------------
 
 def first_order_offset(law: ControlLaw, plant: ArmModel) -> np.ndarray:
-    """phi ~ (A(q_d) Kp - db/dq(q_d))^-1 b(q_d): the rest point's offset from q_d, first order
-    in the model error (module docstring); link coordinates, rad."""
+    """Return the rest point's offset from q_d, first order in the model error.
+
+    phi ~ (A(q_d) Kp - db/dq(q_d))^-1 b(q_d) (module docstring); link coordinates, rad.
+    """
     alpha, beta, (m11, m22, c) = _static_form(law, plant)
     qd = law.q_desired
     b = alpha * np.cos(qd) + beta
@@ -192,9 +197,10 @@ def robust_validation(law_name: str, kp: Any, kv: Any, controller_model: ArmMode
                       plant: ArmModel, ranges: dict[str, tuple[float, float]],
                       velocity_bound: float = 1.0, q_desired: Sequence[float] | None = None,
                       equilibria: bool = True, n_samples: int = 8) -> tuple[Any, RobustReport]:
-    """The verdict for every arm in the box around ``plant`` (module docstring), and the report.
+    """Give the verdict for every arm in the box around ``plant``, and the report.
 
-    Returns (the ValidationResult with the worst-case arm's constants, the report).
+    See the module docstring. Returns (the ValidationResult with the worst-case arm's
+    constants, the report).
     """
     from planar_arm_sim.controllers.conditions import validate
     worst = worst_case_arm(plant, ranges)

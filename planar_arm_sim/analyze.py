@@ -131,8 +131,11 @@ def _open_error(path: Path, err: Exception) -> BagError:
 
 
 def _resolve(namespace: str, name: str) -> str:
-    """A pair topic ('/joint_states', '/effort_controller/commands') or a relative name (the
-    controller node) in ``namespace``; /clock and /parameter_events are global."""
+    """Resolve a topic or node name in ``namespace``.
+
+    A pair topic ('/joint_states', '/effort_controller/commands') or a relative name (the
+    controller node) is resolved in ``namespace``; /clock and /parameter_events are global.
+    """
     ns = namespace.strip('/')
     if name in (JOINT_STATES_TOPIC, COMMANDS_TOPIC) or not name.startswith('/'):
         rel = name.lstrip('/')
@@ -282,7 +285,7 @@ def _joint_sample(msg: Any) -> tuple[list[float], list[float], list[float]] | No
 # --- analysis ----------------------------------------------------------------------------------
 
 def _node_name(node: str) -> str:
-    """A ParameterEvent's node as a fully qualified name ('/arm2/planar_arm_controller')."""
+    """Return a ParameterEvent's node, fully qualified ('/arm2/planar_arm_controller')."""
     return '/' + node.strip('/')
 
 

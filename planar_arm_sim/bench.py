@@ -586,8 +586,11 @@ def _import_seconds(code: str, repeat: int) -> dict[str, float]:
 
 
 def bench_equilibria(quick: bool) -> dict[str, Any]:
-    """controllers.equilibria (cell exclusion + vectorized Newton) against the method it
-    replaced (scipy hybr from a grid of starts, kept as find_equilibria_multistart)."""
+    """Benchmark controllers.equilibria against the method it replaced.
+
+    controllers.equilibria (cell exclusion + vectorized Newton) against the method it replaced
+    (scipy hybr from a grid of starts, kept as find_equilibria_multistart).
+    """
     from planar_arm_sim.controllers.equilibria import (
         find_equilibria_multistart, search_equilibria)
     q_d = np.array([math.pi / 2, -math.pi / 4])

@@ -187,8 +187,11 @@ def steady_state_report(law: str, kp: np.ndarray, kv: np.ndarray, q_d: np.ndarra
                         qd_joint_deg: np.ndarray, ctrl_model: ArmModel, plant: ArmModel,
                         robust, ranges, velocity_bound: float, duration: float,
                         dt: float) -> dict[str, Any]:
-    """The rest point near q_d when the plant differs from the controller's model: closed form
-    (first order), exact (the equilibria), and where a simulated run from q0 = 0 ends."""
+    """Report the rest point near q_d when the plant differs from the controller's model.
+
+    Closed form (first order), exact (the equilibria), and where a simulated run from q0 = 0
+    ends.
+    """
     from planar_arm_sim.controllers.uncertainty import check_arm
     if robust is not None and robust.arms:
         top = max((c for c in robust.arms if c.offset_deg is not None),

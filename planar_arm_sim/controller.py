@@ -159,7 +159,7 @@ def _plain(value: Any) -> Any:
 def unchanged_read_only(params: Iterable[Any], declared: Callable[[str], bool],
                         describe: Callable[[str], Any], current: Callable[[str], Any]
                         ) -> list[Any]:
-    """The read-only parameters in ``params`` set to the value they have: no change at all.
+    """Return the read-only parameters in ``params`` set to the value they have: no change at all.
 
     ``ros2 param load`` of a ``ros2 param dump`` sends every parameter, read-only ones included;
     those must succeed (and are then left out of the change), not fail as if changed.

@@ -35,20 +35,20 @@ LABEL_SEPARATOR = ';'
 
 
 def state_digest(position: Sequence[float], velocity: Sequence[float]) -> str:
-    """The 16-hex-digit name of a state (positions then velocities, as float64)."""
+    """Return the 16-hex-digit name of a state (positions then velocities, as float64)."""
     values = [*position, *velocity]
     data = struct.pack(f'<{len(values)}d', *values)
     return hashlib.blake2b(data, digest_size=8).hexdigest()
 
 
 def stamp_label(sec: int, nanosec: int, state: str | None = None) -> str:
-    """The label of an answer to the state stamped ``sec.nanosec`` (with its digest, if given)."""
+    """Label an answer to the state stamped ``sec.nanosec`` (with its digest, if given)."""
     label = f'{STAMP_PREFIX}{sec}.{nanosec:09d}'
     return f'{label}{LABEL_SEPARATOR}{STATE_PREFIX}{state}' if state else label
 
 
 def state_from_label(label: str) -> str | None:
-    """The state digest a label names (``...;state=<16 hex>``); None if it names none."""
+    """Return the state digest a label names (``...;state=<16 hex>``); None if it names none."""
     _, sep, rest = label.partition(LABEL_SEPARATOR)
     if not sep or not rest.startswith(STATE_PREFIX):
         return None
@@ -73,12 +73,12 @@ def stamp_from_label(label: str) -> int | None:
 
 
 class StateLedger:
-    """The states this plant published lately (stamp -> digest): is an answer to one of them?
+    """Remember the states this plant published lately (stamp -> digest).
 
-    ``foreign(label)``: the label names a state (stamp and digest) this plant did not publish
-    among its last ``size`` states - an answer computed from another plant's state, which must
-    never be applied. Labels without a state part (``ros2 topic pub``, stamp-only) are never
-    foreign: they say nothing about the state.
+    Is an answer to one of them? ``foreign(label)``: the label names a state (stamp and digest)
+    this plant did not publish among its last ``size`` states - an answer computed from another
+    plant's state, which must never be applied. Labels without a state part (``ros2 topic
+    pub``, stamp-only) are never foreign: they say nothing about the state.
     """
 
     def __init__(self, size: int = 4096) -> None:
@@ -217,8 +217,10 @@ class LockstepAction:
 
 
 class LockstepProtocol:
-    """The lockstep loop's decisions, without ROS: the plant node feeds it the steady time, what
-    the ROS graph says and the commands, and does what each call returns.
+    """The lockstep loop's decisions, without ROS.
+
+    The plant node feeds it the steady time, what the ROS graph says and the commands, and
+    does what each call returns.
 
     While a controller is matched (a publisher on the commands topic), the state out is waited
     for until its answer comes, however long that takes: no timer ever changes the physics.
@@ -252,9 +254,11 @@ class LockstepProtocol:
 
     def tick(self, now: float, *, controller: bool, readers: bool,
              listening: Callable[[], bool], timeout: float) -> LockstepAction:
-        """A watchdog tick. ``controller``: a commands publisher is matched; ``readers``: the
-        state publisher has a matched reader; ``listening()``: the controller's own
-        ``/joint_states`` reader is matched (asked only when a copy may be due: a graph query).
+        """Handle a watchdog tick.
+
+        ``controller``: a commands publisher is matched; ``readers``: the state publisher has a
+        matched reader; ``listening()``: the controller's own ``/joint_states`` reader is
+        matched (asked only when a copy may be due: a graph query).
         """
         self.controller = controller
         if self.halted:
@@ -291,8 +295,11 @@ class LockstepProtocol:
 
     def command(self, efforts: tuple[float, float], answers_ns: int | None,
                 state_ns: int, now: float) -> LockstepAction:
-        """A valid command arrived. ``answers_ns``: the stamp its label names (None: no label);
-        ``state_ns``: the stamp of the state out."""
+        """Handle a valid command that arrived.
+
+        ``answers_ns``: the stamp its label names (None: no label); ``state_ns``: the stamp of
+        the state out.
+        """
         if answers_ns is not None and answers_ns != state_ns:
             # the answer to a state the plant has already left: acting on it now would apply
             # it to the wrong state
@@ -354,15 +361,21 @@ class LockstepProtocol:
 # --- realtime: a command is fresh by the state it answers -------------------------------------
 
 def command_lag_ns(state_ns: int, answers_ns: int | None) -> int | None:
-    """Sim time from the state a labelled command answers to the state it would be applied to;
-    None for an unlabelled command."""
+    """Return the sim-time lag of a labelled command (None for an unlabelled command).
+
+    The lag is the sim time from the state the command answers to the state it would be
+    applied to.
+    """
     return None if answers_ns is None else state_ns - answers_ns
 
 
 def realtime_stale(lag_ns: int | None, age_s: float, timeout_s: float) -> bool:
-    """A labelled command is stale when it answers a state more than ``timeout_s`` of sim time
+    """Tell whether a command is stale.
+
+    A labelled command is stale when it answers a state more than ``timeout_s`` of sim time
     before the current one (or one this plant never published: lag < 0); an unlabelled one when
-    it was received more than ``timeout_s`` ago (wall clock)."""
+    it was received more than ``timeout_s`` ago (wall clock).
+    """
     if lag_ns is None:
         return age_s > timeout_s
     return lag_ns < 0 or lag_ns > round(timeout_s * 1e9)

@@ -346,7 +346,7 @@ class PlantNode(Node):
             self._publish_state()
 
     def _realtime_command(self, now: float) -> tuple[float, float]:
-        """The latest command, unless it is stale: then zero effort (counted, warned)."""
+        """Return the latest command, unless it is stale: then zero effort (counted, warned)."""
         if self._last_cmd is None:
             return ZERO
         efforts, received, answers = self._last_cmd
@@ -417,7 +417,7 @@ class PlantNode(Node):
         self._diag_pub.publish(diagnostics(self, status, values))
 
     def summary(self) -> str:
-        """The one line logged at exit."""
+        """Return the one line logged at exit."""
         extra = (f'{self.lockstep.counts["unanswered_steps"]} without an answer, '
                  f'{self.lockstep.counts["late_commands"]} late answers dropped'
                  if self.mode == 'lockstep' else

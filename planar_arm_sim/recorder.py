@@ -223,7 +223,7 @@ def default_output() -> str:
 
 
 def topic_name(text: str) -> str:
-    """A topic as given: absolute, or relative to --namespace."""
+    """Return a topic as given: absolute, or relative to --namespace."""
     if not text or any(c.isspace() for c in text):
         raise argparse.ArgumentTypeError(f'not a topic name: {text!r}')
     return text

@@ -367,8 +367,11 @@ def _explain(row: dict[str, Any], runs: dict[str, CaseRun]) -> str:
 
 
 def fig5_paper_time_state(run: CaseRun) -> list[float] | None:
-    """The continuous loop's link angles (deg) at t = FIG5_PAPER_T, where the paper's q_inf of
-    Fig. 5 is read: [27.2468, -42.1061] to all four decimals."""
+    """Return the continuous loop's link angles (deg) at t = FIG5_PAPER_T.
+
+    That is where the paper's q_inf of Fig. 5 is read: [27.2468, -42.1061] to all four
+    decimals.
+    """
     t = run.continuous.t
     k = int(np.argmin(np.abs(t - FIG5_PAPER_T)))
     if abs(t[k] - FIG5_PAPER_T) > 1e-9:

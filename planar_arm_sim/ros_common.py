@@ -113,7 +113,7 @@ def resolve(namespace: str, name: str) -> str:
 
 
 def namespace_arg(text: str) -> str:
-    """A ``--namespace`` value as an absolute namespace ('' / '/' = the root)."""
+    """Return a ``--namespace`` value as an absolute namespace ('' / '/' = the root)."""
     ns = text.strip()
     if any(c.isspace() for c in ns) or '//' in ns or not all(
             c.isalnum() or c in '_/' for c in ns):
@@ -122,7 +122,7 @@ def namespace_arg(text: str) -> str:
 
 
 def plain(value: object) -> object:
-    """A parameter value for a log line or a reason: array('d', [...]) as a plain list."""
+    """Return a parameter value for a log line or a reason: array('d', [...]) as a plain list."""
     return value.tolist() if hasattr(value, 'tolist') else value
 
 

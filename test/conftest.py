@@ -42,8 +42,11 @@ COLCON_FILES = {'test_colcon_build.py', 'test_faults.py', 'test_nodes_process.py
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list) -> None:
-    """Under `pytest -n N --dist loadgroup` (make test): each file runs whole on one worker (its
-    module fixtures are built once, its tests run in file order), the colcon files together."""
+    """Group the tests for `pytest -n N --dist loadgroup` (make test).
+
+    Each file runs whole on one worker (its module fixtures are built once, its tests run in
+    file order), the colcon files together.
+    """
     for item in items:
         name = item.path.name
         item.add_marker(pytest.mark.xdist_group('colcon' if name in COLCON_FILES else name))
@@ -174,8 +177,10 @@ BURN_MAX_S = 900
 
 @pytest.fixture(scope='module')
 def cpu_load() -> Iterator[list]:
-    """4 x the core count of busy-looping processes of our own, for the tests of this module:
-    a machine as loaded as the one where wall-clock timeouts changed the physics."""
+    """Run 4 x the core count of busy-looping processes of our own, for the tests of this module.
+
+    A machine as loaded as the one where wall-clock timeouts changed the physics.
+    """
     import signal
     import subprocess
     code = ('import time\nend = time.monotonic() + %d\nwhile time.monotonic() < end:\n'

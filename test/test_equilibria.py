@@ -1,5 +1,8 @@
-"""The closed loop's rest points (controllers/equilibria.py): complete, nothing spurious, the
-stability class from the analytic linearization; against independent methods."""
+"""The closed loop's rest points (controllers/equilibria.py).
+
+Complete, nothing spurious, the stability class from the analytic linearization; against
+independent methods.
+"""
 
 import math
 
@@ -37,9 +40,12 @@ def roots_1d(f, lo, hi, n=200_001):
 
 
 def test_diagonal_kp_far_reaching_case_has_all_79():
-    """Kp = diag(-0.1, -20): the two rows decouple, kp_i phi_i = g_i (cos q_i - cos qd_i), so
-    the rest points are the product of two 1-D root sets (found by bracketing): 79 of them,
-    |phi1| up to ~120 rad. The old search (capped at 6 pi) found 61."""
+    """Kp = diag(-0.1, -20): the two rows decouple, and there are 79 rest points.
+
+    kp_i phi_i = g_i (cos q_i - cos qd_i), so the rest points are the product of two 1-D root
+    sets (found by bracketing): 79 of them, |phi1| up to ~120 rad. The old search (capped at
+    6 pi) found 61.
+    """
     kp = np.diag([-0.1, -20.0])
     law = ControlLaw('pd_desired_gravity', kp, KV_107B, Q_D)
     eqs, search = search_equilibria(law)
@@ -76,8 +82,10 @@ def test_diagonal_kp_far_reaching_case_has_all_79():
     [[-2.0, 0.0], [0.0, -0.5]],
 ])
 def test_agrees_with_the_old_multistart_where_it_was_complete(kp):
-    """Same count, locations to 1e-10 rad, same stability class, where the old method's region
-    covered every rest point."""
+    """Agree with the old method where its region covered every rest point.
+
+    Same count, locations to 1e-10 rad, same stability class.
+    """
     law = ControlLaw('pd_desired_gravity', kp, KV_107B, Q_D)
     eqs, search = search_equilibria(law)
     old = find_equilibria_multistart(law)
@@ -94,8 +102,11 @@ def test_agrees_with_the_old_multistart_where_it_was_complete(kp):
 @pytest.mark.parametrize('law_name', ['pd_gravity', 'computed_torque', 'augmented_pd'])
 @pytest.mark.parametrize('scale', [1e-12, 1e-6, 1.0, 1e5])
 def test_unique_rest_point_from_theory_at_any_scale(law_name, scale):
-    """Exact model, nonsingular Kp: q_d and nothing else (the old search listed 322 for 1e-12),
-    and q_d stable from the analytic linearization even for tiny gains."""
+    """Exact model, nonsingular Kp: q_d and nothing else, at any scale.
+
+    (The old search listed 322 for 1e-12.) q_d is stable from the analytic linearization even
+    for tiny gains.
+    """
     kp = scale * np.array([[-2.0, 0.5], [0.5, -1.0]])
     kv = np.array([[-3.0, 0.0], [0.0, -2.0]]) * (1.0 if law_name == 'augmented_pd' else scale)
     law = ControlLaw(law_name, kp, kv, Q_D)
@@ -139,9 +150,11 @@ PLANT = ArmModel(m2=1.4, a2=0.28, m1=2.2)
 
 @pytest.mark.parametrize('law_name', LAW_NAMES)
 def test_model_mismatch_rest_points_are_rest_points(law_name):
-    """Plant != controller model: every listed point is a rest point of the true loop, the list
-    holds every root a dense multi-start finds in its region, and the classes agree with finite
-    differences of the full closed loop."""
+    """Plant != controller model: every listed point is a rest point of the true loop.
+
+    The list holds every root a dense multi-start finds in its region, and the classes agree
+    with finite differences of the full closed loop.
+    """
     kp = np.array([[-15.0, -1.0], [-1.0, -20.0]]) if law_name != 'augmented_pd' else \
         np.array([[-3.0, 1.0], [1.0, -2.0]])
     kv = np.array(KV_107B) if law_name != 'augmented_pd' else np.array([[-2.0, 1.0],

@@ -220,8 +220,11 @@ def assert_in_step(states, dt: float = 0.005) -> int:
 
 
 def assert_fresh(states, timeout: float, dt: float = 0.005) -> int:
-    """Realtime: every nonzero effort is the law at a state at most ``timeout`` of sim time
-    before the step it was applied over. Returns how many samples were checked."""
+    """Check, in realtime, every nonzero effort; return how many samples were checked.
+
+    Each must be the law at a state at most ``timeout`` of sim time before the step it was
+    applied over.
+    """
     law = fig4_law()
     by_k = {round(stamp(m) / dt): m for _, m in states}
     lag_max = round(timeout / dt)

@@ -1,6 +1,8 @@
-"""Many arms in one graph (issue 10): namespaced pairs that are independent, duplicates that are
-detected (and a plant that never applies an answer to another plant's state), recordings that
-start at t = 0, and parameter input that is refused with a reason.
+"""Many arms in one graph (issue 10).
+
+Namespaced pairs that are independent, duplicates that are detected (and a plant that never
+applies an answer to another plant's state), recordings that start at t = 0, and parameter
+input that is refused with a reason.
 
 Where the point is about processes, the installed executables run as processes (venv console
 scripts, as `ros2 run` starts them); the probe runs in this process.
@@ -159,8 +161,11 @@ def test_ledger_tells_own_answers_from_foreign_ones():
 # --- namespaces ----------------------------------------------------------------------------
 
 def test_two_namespaced_pairs_run_two_paper_cases_side_by_side(ros, ros_env, tmp_path):
-    """fig4 under /arm1, fig6 under /arm2, four processes in one domain: each pair equals its
-    own offline run sample by sample and reaches its q_d; neither sees the other."""
+    """Run fig4 under /arm1, fig6 under /arm2, four processes in one domain.
+
+    Each pair equals its own offline run sample by sample and reaches its q_d; neither sees the
+    other.
+    """
     steps = {'/arm1': int(round(5.0 / DT)), '/arm2': int(round(6.0 / DT))}
     cases = {'/arm1': 'fig4', '/arm2': 'fig6'}
     probe = ros.node('ns_probe')
@@ -212,9 +217,12 @@ def test_two_namespaced_pairs_run_two_paper_cases_side_by_side(ros, ros_env, tmp
 
 def test_a_second_plant_is_reported_and_never_driven_by_the_other_plants_state(
         ros, ros_env, tmp_path):
-    """Two plants on /joint_states (the second from other initial positions) and one
-    controller, as processes: ERROR on /diagnostics and in the log of all three; each plant
-    drops the answers to the other's states (counted) and runs its own closed loop exactly."""
+    """Two plants on /joint_states and one controller, as processes.
+
+    The second plant starts from other initial positions. ERROR on /diagnostics and in the log
+    of all three; each plant drops the answers to the other's states (counted) and runs its own
+    closed loop exactly.
+    """
     q0_b = [0.5, -0.25]
     steps = 500
     probe = ros.node('dup_probe')
@@ -333,8 +341,10 @@ def test_a_second_controller_is_reported_by_the_plant_and_both_controllers(
 
 def test_recorder_started_first_holds_every_state_from_t0_and_analyze_equals_simulate(
         ros, ros_env, tmp_path):
-    """Recorder process, then plant and controller processes started together, in /arm2: the
-    bag holds states 0...N with no gap, and `analyze` equals `simulate` for the whole run."""
+    """Recorder process, then plant and controller processes started together, in /arm2.
+
+    The bag holds states 0...N with no gap, and `analyze` equals `simulate` for the whole run.
+    """
     bag = tmp_path / 'arm2_run'
     probe = ros.node('rec_probe')
     rec = subprocess.Popen([str(VENV_BIN / 'recorder'), '-o', str(bag), '--namespace', '/arm2'],
@@ -400,9 +410,12 @@ def test_recorder_started_first_holds_every_state_from_t0_and_analyze_equals_sim
 
 
 def test_a_reader_matched_late_catches_up_from_t0(ros):
-    """What `ros2 bag record` gets: it subscribes when it discovers the plant's topic, with
-    transient-local because the plant offers it (and a deep history with the README's QoS
-    override file). Created after 200 steps, it still receives every state from t = 0."""
+    """What `ros2 bag record` gets: every state from t = 0, even when created late.
+
+    It subscribes when it discovers the plant's topic, with transient-local because the plant
+    offers it (and a deep history with the README's QoS override file). Created after 200
+    steps, it still receives every state from t = 0.
+    """
     plant = ros.add(PlantNode, parameter_overrides=[Parameter('dt', value=DT)])
     ros.add(ControllerNode)
     assert ros.spin_until(lambda: plant.core.k >= 200, timeout=120)
@@ -458,8 +471,11 @@ def test_undeclared_parameters_are_refused_by_every_path(ros, node_cls, fqn):
 @pytest.mark.parametrize('node_cls, fqn', [(PlantNode, '/planar_arm_plant'),
                                            (ControllerNode, '/planar_arm_controller')])
 def test_a_parameter_dump_loads_back(ros, node_cls, fqn):
-    """What `ros2 param dump` then `ros2 param load` do: get every parameter, set them all
-    (read-only ones included, at their value): every result succeeds, nothing changes."""
+    """What `ros2 param dump` then `ros2 param load` do: every result succeeds.
+
+    Get every parameter, set them all (read-only ones included, at their value): every result
+    succeeds, nothing changes.
+    """
     node = ros.add(node_cls)
     client = ros.node('dump_client')
     names = call(ros, client, ListParameters, f'{fqn}/list_parameters',
@@ -552,8 +568,11 @@ def test_logs_show_plain_lists_and_no_numpy_warning(ros, ros_env, tmp_path):
 
 
 def test_rosbag2_override_file_requests_what_the_writers_offer():
-    """config/rosbag2_qos.yaml (for `ros2 bag record --qos-profile-overrides-path`): every
-    topic this package writes, transient-local and reliable, at least as deep as the writers."""
+    """Check config/rosbag2_qos.yaml (for `ros2 bag record --qos-profile-overrides-path`).
+
+    Every topic this package writes, transient-local and reliable, at least as deep as the
+    writers.
+    """
     import yaml
     from planar_arm_sim.ros_common import STATE_QOS
     doc = yaml.safe_load((Path(__file__).resolve().parent.parent / 'config' /

@@ -67,8 +67,10 @@ def param_msg(name: str, value) -> ParameterMsg:
 
 def run_lockstep_against_offline(ros, case_name: str, steps: int, dt: float = 0.004,
                                  deadlock_guard_s: float = 120.0):
-    """Plant + controller over DDS for ``steps`` steps; check every sample against
-    `planar_arm simulate` and that each step was taken on its answer. Returns the link angles.
+    """Run plant + controller over DDS for ``steps`` steps; return the link angles.
+
+    Check every sample against `planar_arm simulate` and that each step was taken on its
+    answer.
     """
     probe = Probe(ros)
     plant = ros.add(PlantNode, parameter_overrides=plant_params(dt=dt))
@@ -320,7 +322,7 @@ def test_reset_returns_to_the_initial_state_and_time_keeps_going(ros):
 
 
 def labelled(stamp_ns: int, u) -> Float64MultiArray:
-    """A command answering the state stamped ``stamp_ns``, labelled as our controller does."""
+    """Make a command answering the state stamped ``stamp_ns``, labelled as our controller does."""
     sec, nanosec = divmod(stamp_ns, 1_000_000_000)
     dim = MultiArrayDimension(label=stamp_label(sec, nanosec), size=2, stride=2)
     return Float64MultiArray(layout=MultiArrayLayout(dim=[dim]), data=list(u))
@@ -430,16 +432,20 @@ def test_lockstep_waits_for_a_silent_controller_and_steps_on_only_once_it_is_gon
 
 @pytest.mark.parametrize('case_name', ['fig3', 'fig4', 'fig6', 'fig8'])
 def test_lockstep_under_cpu_load_equals_offline_simulation(ros, cpu_load, case_name):
-    """Load slows the loop; it must not change it: sample by sample `planar_arm simulate`, and
-    not one step taken without its answer (the plant's own counters)."""
+    """Load slows the loop; it must not change it.
+
+    Sample by sample `planar_arm simulate`, and not one step taken without its answer (the
+    plant's own counters).
+    """
     assert all(p.poll() is None for p in cpu_load)
     run_lockstep_against_offline(ros, case_name, steps=500, deadlock_guard_s=600)
     assert all(p.poll() is None for p in cpu_load), 'the load must last the whole run'
 
 
 def test_realtime_under_cpu_load_never_applies_a_stale_answer(ros, cpu_load, tmp_path):
-    """Fig. 4 in realtime, plant and controller separate processes (as `ros2 run` starts them):
-    every effort applied is the law at a state at most command_timeout of sim time before the
+    """Fig. 4 in realtime, plant and controller separate processes (as `ros2 run` starts them).
+
+    Every effort applied is the law at a state at most command_timeout of sim time before the
     step it is applied over, and the arm stays bounded. command_timeout is 5 steps (10 ms):
     inside Fig. 4's delay margin (offline, a constant lag of 12 ms still converges, 15 ms
     does not), so what the lag rule lets through cannot destabilise the loop.
@@ -447,7 +453,8 @@ def test_realtime_under_cpu_load_never_applies_a_stale_answer(ros, cpu_load, tmp
     Bounded by energy, not speed: with zero effort (stale commands) the arm swings freely and
     keeps its energy (from q_d that reaches 40 rad/s at the elbow), a converging loop takes
     energy out (its peak is 11.0 J from q = 0, 11.3 J with a 12 ms lag). A loop driven by old
-    answers pumps energy in without bound: the arm spinning up that the lag rule prevents."""
+    answers pumps energy in without bound: the arm spinning up that the lag rule prevents.
+    """
     dt, timeout = 0.002, 0.01
     probe = Probe(ros)
     diags: list[DiagnosticArray] = []

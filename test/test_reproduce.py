@@ -280,8 +280,10 @@ def test_continuous_reference_is_the_zero_dt_limit_of_the_sampled_loop():
 
 
 def test_fig5_paper_value_is_the_continuous_state_at_5_s():
-    """The paper's q_inf = [27.2468, -42.1061] deg is the continuous loop at t = 5.0 s to all
-    four decimals (the equilibrium it creeps towards is [27.2483, -42.1068] deg)."""
+    """The paper's q_inf = [27.2468, -42.1061] deg is the continuous loop at t = 5.0 s.
+
+    To all four decimals (the equilibrium it creeps towards is [27.2483, -42.1068] deg).
+    """
     from planar_arm_sim.reproduce import _explain, fig5_paper_time_state, run_one
     run = run_one('fig5', 1e-3, duration=6.0)
     at = fig5_paper_time_state(run)

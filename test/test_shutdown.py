@@ -1,5 +1,7 @@
-"""SIGINT/SIGTERM at random moments of a busy loop: the plant, the controller and the recorder
-(started as `make demo RECORD=…` starts them) exit 0 with nothing on stderr but their log lines.
+"""SIGINT/SIGTERM at random moments of a busy loop.
+
+The plant, the controller and the recorder (started as `make demo RECORD=…` starts them)
+exit 0 with nothing on stderr but their log lines.
 
 The moment is chosen by counting /joint_states samples, not by sleeping; the seed is fixed so a
 failing cycle can be run again.

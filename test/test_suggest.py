@@ -1,5 +1,8 @@
-"""The nearest gains that pass (controllers/suggest.py): they pass, nothing passing with the same
-margin is nearer, and gains that pass are their own suggestion."""
+"""The nearest gains that pass (controllers/suggest.py).
+
+They pass, nothing passing with the same margin is nearer, and gains that pass are their own
+suggestion.
+"""
 
 import math
 
@@ -24,7 +27,10 @@ def rotation(theta):
 
 
 def meets_with_margin(law, kp, kv, k_g, k_c, scale_p, scale_v, margin=MARGIN):
-    """The conditions tightened by the margin, in the suggestion's own terms (module docstring)."""
+    """Check the conditions tightened by the margin, in the suggestion's own terms.
+
+    See the module docstring.
+    """
     lp, lv = np.linalg.eigvalsh(kp), np.linalg.eigvalsh(kv)
     zero_p, zero_v = -margin * (scale_p or 1.0), -margin * (scale_v or 1.0)
     if law == 'pd_desired_gravity':
@@ -39,8 +45,10 @@ def meets_with_margin(law, kp, kv, k_g, k_c, scale_p, scale_v, margin=MARGIN):
 
 
 def random_passing(rng, law, k_g, k_c, scale_p, scale_v, center_p, center_v):
-    """Gains that meet the law's conditions with the margin, near the input (so that the
-    comparison is not trivially won), with random eigenvectors."""
+    """Draw gains that meet the law's conditions with the margin, near the input.
+
+    Near the input so that the comparison is not trivially won; with random eigenvectors.
+    """
     vp = rotation(rng.uniform(0, math.pi))
     vv = rotation(rng.uniform(0, math.pi))
     cp = np.linalg.eigvalsh(center_p)
@@ -86,8 +94,10 @@ def test_suggestion_passes_and_nothing_passing_is_nearer(law, kp, kv, seed):
 
 
 def test_fig5_suggestion_by_hand():
-    """(108) breaks (54a) only: the larger eigenvalue of Kp is clipped to -1.05 k_g, the
-    eigenvectors and Kv stay."""
+    """(108) breaks (54a) only: the larger eigenvalue of Kp is clipped to -1.05 k_g.
+
+    The eigenvectors and Kv stay.
+    """
     kp = np.array([[-10.0, -1.0], [-1.0, -20.0]])
     kv = np.array([[-2.0, -1.0], [-1.0, -6.0]])
     r = validate('pd_desired_gravity', kp, kv)

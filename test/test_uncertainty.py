@@ -1,5 +1,8 @@
-"""Gains that pass for an uncertain arm (controllers/uncertainty.py): the worst case over a box of
-model parameters, the steady-state error when the plant differs from the controller's model."""
+"""Gains that pass for an uncertain arm (controllers/uncertainty.py).
+
+The worst case over a box of model parameters, the steady-state error when the plant differs
+from the controller's model.
+"""
 
 import math
 import re
@@ -49,9 +52,11 @@ def test_bad_ranges(text, message):
 
 
 def test_worst_case_corner_by_hand():
-    """A 0.5 kg payload on link 2 (m2 = 1 ... 1.5 kg) and a2 = 0.25 ... 0.3 m: by hand,
-    k_g = g max(m1 a1 + m2 l1, m2 a2) = 9.81 (0.75 + 1.5 * 0.5) = 14.715 and
-    k_c = 4 m2 l1 a2 = 4 * 1.5 * 0.5 * 0.3 = 0.9 at the upper corner."""
+    """A 0.5 kg payload on link 2 (m2 = 1 ... 1.5 kg) and a2 = 0.25 ... 0.3 m.
+
+    By hand, k_g = g max(m1 a1 + m2 l1, m2 a2) = 9.81 (0.75 + 1.5 * 0.5) = 14.715 and
+    k_c = 4 m2 l1 a2 = 4 * 1.5 * 0.5 * 0.3 = 0.9 at the upper corner.
+    """
     ranges = parse_model_ranges('m2=1:1.5 a2=0.25:0.3')
     worst = worst_case_arm(NOMINAL, ranges)
     assert (worst.m2, worst.a2) == (1.5, 0.3)
@@ -75,8 +80,10 @@ def test_worst_case_corner_by_hand():
 
 
 def test_dense_sampling_never_beats_the_corner():
-    """Every arm of a six-parameter box has k_g, k_c <= the corner's, and the verdict for the
-    corner is the verdict for each of them."""
+    """Every arm of a six-parameter box has k_g, k_c <= the corner's.
+
+    The verdict for the corner is the verdict for each of them.
+    """
     ranges = parse_model_ranges('m1=1.5:2.5 a1=0.3:0.4 m2=0.8:1.5 a2=0.2:0.3 l1=0.45:0.55 '
                                 'g=9.7:9.9')
     worst = worst_case_arm(NOMINAL, ranges)
@@ -101,9 +108,11 @@ def test_dense_sampling_never_beats_the_corner():
 
 
 def test_steady_state_error_closed_form_and_exact():
-    """PD + desired gravity, the plant carrying a payload the controller does not know: the rest
-    point solves G_c(q_d) + Kp phi = G_p(q_d + phi) (checked with fsolve); the first-order closed
-    form agrees to second order in the mismatch."""
+    """PD + desired gravity, the plant carrying a payload the controller does not know.
+
+    The rest point solves G_c(q_d) + Kp phi = G_p(q_d + phi) (checked with fsolve); the
+    first-order closed form agrees to second order in the mismatch.
+    """
     law = ControlLaw('pd_desired_gravity', KP_107A, KV_107B, Q_D, NOMINAL)
     errors = []
     for dm in (0.01, 0.02, 0.04):
