@@ -73,9 +73,9 @@ def _compose(vec: np.ndarray, lam: np.ndarray) -> np.ndarray:
     return 0.5 * (k + k.T)  # exactly symmetric
 
 
-def _zero_bound_margin(lam: np.ndarray, margin: float) -> float:
+def _zero_bound_margin(lam: np.ndarray, margin: float, floor: float = 0.0) -> float:
     scale = float(np.abs(lam).max())
-    return margin * (scale if scale > 0 else 1.0)
+    return max(margin * (scale if scale > 0 else 1.0), floor)
 
 
 def nearest_passing(law: str, kp: np.ndarray, kv: np.ndarray, k_g: float, k_c: float,
@@ -83,18 +83,29 @@ def nearest_passing(law: str, kp: np.ndarray, kv: np.ndarray, k_g: float, k_c: f
     """Return the nearest symmetric gains meeting ``law``'s conditions with ``margin``.
 
     See the module doc. ``passes``: the input already meets the conditions; it is then returned
-    as it is.
+    as it is. A bound of 0 ("negative definite") is also kept clear of the validator's
+    definiteness tolerance (relative to the gains' scale), with the same margin: that scale is
+    the suggestion's own, so a second pass uses it if the first moved it.
     """
+    from planar_arm_sim.controllers.conditions import definiteness_tolerance
     if not (math.isfinite(margin) and 0 < margin < 1):
         raise ValueError(f'margin must lie in (0, 1); got {margin}')
     kp, kv = np.asarray(kp, dtype=float).reshape(2, 2), np.asarray(kv, dtype=float).reshape(2, 2)
     if passes:
         return Suggestion(kp.ravel().tolist(), kv.ravel().tolist(), 0.0, margin, True, {})
+    floor = (1 + margin) * definiteness_tolerance(kp, kv)
+    best = _nearest(law, kp, kv, k_g, k_c, margin, floor)
+    again = (1 + margin) * definiteness_tolerance(np.array(best.kp), np.array(best.kv))
+    return _nearest(law, kp, kv, k_g, k_c, margin, again) if again > floor else best
+
+
+def _nearest(law: str, kp: np.ndarray, kv: np.ndarray, k_g: float, k_c: float, margin: float,
+             floor: float) -> Suggestion:
     lp, vp = _sym_eig(kp)
     lv, vv = _sym_eig(kv)
     targets: dict[str, float] = {}
     if law == 'augmented_pd':
-        mp = _zero_bound_margin(lp, margin)
+        mp = _zero_bound_margin(lp, margin, floor)
         c = (1 + margin) * k_c
         if c > 0:
             kappa, b = _best_kappa(lp, lv, mp, c)
@@ -102,15 +113,15 @@ def nearest_passing(law: str, kp: np.ndarray, kv: np.ndarray, k_g: float, k_c: f
             tv = -c * kappa
         else:  # k_c = 0 (no coupling): (100b) is plain negative definiteness
             new_p = np.minimum(lp, -mp)
-            tv = -_zero_bound_margin(lv, margin)
+            tv = -_zero_bound_margin(lv, margin, floor)
         new_v = np.minimum(lv, tv)
         targets = {'lambda_max(Kp) <=': -mp, 'lambda_max(Kv) <=': float(tv)}
     else:
         tp = -(1 + margin) * k_g if law == 'pd_desired_gravity' else -_zero_bound_margin(
-            lp, margin)
+            lp, margin, floor)
         if law == 'pd_desired_gravity' and k_g == 0:
-            tp = -_zero_bound_margin(lp, margin)
-        tv = -_zero_bound_margin(lv, margin)
+            tp = -_zero_bound_margin(lp, margin, floor)
+        tv = -_zero_bound_margin(lv, margin, floor)
         new_p, new_v = np.minimum(lp, tp), np.minimum(lv, tv)
         targets = {'lambda_max(Kp) <=': float(tp), 'lambda_max(Kv) <=': float(tv)}
     # a matrix whose eigenvalues need no change keeps its symmetric part exactly

@@ -413,7 +413,8 @@ def _ros_pingpong(role: str, seconds: float, warmup: float, clock: bool = False)
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
     from planar_arm_sim.ros_common import (
-        CLOCK_QOS, CLOCK_TOPIC, COMMAND_QOS, LOOP_READER_QOS, make_executor, STATE_QOS)
+        CLOCK_QOS, CLOCK_TOPIC, COMMAND_QOS, LOOP_READER_QOS, make_executor, NEWEST_STATE_QOS,
+        STATE_QOS)
     rclpy.init()
     overrides = [Parameter('use_sim_time', Parameter.Type.BOOL, True)] \
         if clock and role == 'pong' else []
@@ -425,7 +426,7 @@ def _ros_pingpong(role: str, seconds: float, warmup: float, clock: bool = False)
         if role == 'pong':  # the controller's part: one answer per state
             pub = node.create_publisher(Float64MultiArray, PONG_TOPIC, COMMAND_QOS)
             node.create_subscription(JointState, PING_TOPIC, lambda msg: pub.publish(
-                Float64MultiArray(data=[msg.position[0], msg.position[1]])), LOOP_READER_QOS)
+                Float64MultiArray(data=[msg.position[0], msg.position[1]])), NEWEST_STATE_QOS)
             while node.context.ok():  # as ros_common.run: never EventsExecutor.spin()
                 executor.spin_once(timeout_sec=0.1)
             return 0

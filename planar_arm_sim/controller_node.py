@@ -29,7 +29,7 @@ from planar_arm_sim.plant import stamp_label, state_digest
 from planar_arm_sim.ros_common import (
     COMMAND_QOS, COMMANDS_TOPIC, current_values, declare_model_parameters, default_use_sim_time,
     describe, diagnostics, DIAGNOSTICS_TOPIC, DuplicateWatch, JOINT_STATES_TOPIC,
-    LOOP_READER_QOS, plain, quiet_on_shutdown, run, StartupError, steady_clock)
+    NEWEST_STATE_QOS, plain, quiet_on_shutdown, run, StartupError, steady_clock)
 
 NODE_NAME = 'planar_arm_controller'
 WARN_PERIOD_S = 2.0
@@ -99,7 +99,7 @@ class ControllerNode(Node):
         self._cmd_pub = self.create_publisher(Float64MultiArray, COMMANDS_TOPIC, COMMAND_QOS)
         self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
         self._state_sub = self.create_subscription(JointState, JOINT_STATES_TOPIC,
-                                                   self._on_state, LOOP_READER_QOS)
+                                                   self._on_state, NEWEST_STATE_QOS)
         self.create_service(SetParametersAtomically, '~/validate_gains', self._on_validate)
         self._duplicates = DuplicateWatch(self, {
             self._cmd_pub.topic_name: ('another controller publishes commands', 1, 0),

@@ -21,7 +21,8 @@ RECORDER_NODE = 'planar_arm_recorder'
 # The launch arguments (launch/arm.launch.py) and the demo options with the same meaning.
 # rviz is launch-only (rviz2 and robot_state_publisher are not PyPI packages); the demo's
 # --duration and --domain-id have no launch counterpart (a launch runs until Ctrl-C, on the
-# ROS_DOMAIN_ID of its environment).
+# ROS_DOMAIN_ID of its environment), nor --no-clock (with a launch, publish_clock and
+# use_sim_time come from params_file).
 SHARED_ARGUMENTS = ('preset', 'params_file', 'mode', 'namespace', 'record')
 _NAME = re.compile(r'[A-Za-z_][A-Za-z0-9_]*')
 

@@ -50,12 +50,17 @@ COMMAND_QOS = STATE_QOS
 CLOCK_QOS = STATE_QOS  # reliable publisher: matches rclpy's best-effort /clock reader too
 # The loop's own readers (controller: states, plant: commands) stay VOLATILE: a restarted node
 # must answer / apply the live samples, never a writer's history. Volatile readers match the
-# transient-local writers. Depth 1: lockstep has one state (one answer) in flight, and in
-# realtime a controller that fell behind must answer the newest state, not work through a
-# backlog of old ones (each answer would then be stale).
-LOOP_READER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+# transient-local writers. The plant reads every command (a second answer to a state is seen
+# and counted as late).
+LOOP_READER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
                              reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.VOLATILE)
+# The controller keeps only the newest state (keep-last 1): lockstep has one state in flight,
+# and in realtime a controller that fell behind must answer the newest state, not work through
+# a backlog of old ones (each answer would then be stale).
+NEWEST_STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                              reliability=ReliabilityPolicy.RELIABLE,
+                              durability=DurabilityPolicy.VOLATILE)
 # Readers that must see every sample (the demo's monitor, test probes): volatile, deep.
 RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000,
                         reliability=ReliabilityPolicy.RELIABLE,

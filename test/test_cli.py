@@ -444,8 +444,11 @@ def test_validate_far_reaching_equilibria_all_79(capsys):
 
 
 def test_validate_tiny_gains_one_stable_rest_point(capsys):
+    # refused: |lambda| = 1e-12 is inside the definiteness tolerance (1e-9 at this scale), an
+    # arm with no stiffness; but the rest points are still reported right: q_d alone, stable
     doc, _ = run_json(['validate', '--law', 'pd_gravity', '--kp=-1e-12,0,0,-1e-12',
-                       '--kv=-1,0,0,-1'], capsys, expect=0)
+                       '--kv=-1,0,0,-1'], capsys, expect=1)
+    assert 'definiteness tolerance' in doc['reason'] and '21a' in doc['reason']
     assert len(doc['equilibria']) == 1 and doc['equilibria'][0]['stable'] is True
     assert doc['equilibria_search']['method'] == 'theory'
 

@@ -119,7 +119,9 @@ def test_unique_rest_point_from_theory_at_any_scale(law_name, scale):
 
 def test_issue_case_tiny_pd_gravity_is_one_stable_point():
     r = validate('pd_gravity', [-1e-12, 0, 0, -1e-12], [-1, 0, 0, -1], equilibria=True)
-    assert r.accepted and len(r.equilibria) == 1
+    # refused by the definiteness tolerance (no stiffness to speak of), yet rest points right
+    assert not r.accepted and 'definiteness tolerance' in r.reason
+    assert len(r.equilibria) == 1
     assert r.equilibria[0].is_desired and r.equilibria[0].stable
 
 

@@ -283,8 +283,12 @@ def test_fuzz_joint_states_into_the_controller(ros, capfd):
                     want.append(u)
                 else:
                     nonfinite += 1
+            # one at a time: the controller keeps only the newest state (keep-last 1), so a
+            # burst would be answered by its last state alone
             pub.publish(JointState(name=names, position=pos, velocity=vel))
-        sent[0] += len(batch)
+            sent[0] += 1
+            with np.errstate(all='ignore'):  # the law overflows on the huge states
+                assert ros.spin_until(lambda: ctrl.stats['states'] == sent[0], timeout=10)
         with np.errstate(all='ignore'):  # the law overflows on the huge states: not published
             assert ros.spin_until(lambda: ctrl.stats['states'] == sent[0]
                                   and len(cmds) >= c0 + len(want), timeout=10)

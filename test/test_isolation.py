@@ -221,7 +221,9 @@ def test_a_second_plant_is_reported_and_never_driven_by_the_other_plants_state(
 
     The second plant starts from other initial positions. ERROR on /diagnostics and in the log
     of all three; each plant drops the answers to the other's states (counted) and runs its own
-    closed loop exactly.
+    closed loop exactly. The controller keeps only the newest state it has (keep-last 1), so
+    one plant may be left waiting for an answer: a misconfigured graph need not make progress,
+    but it must never mix the loops.
     """
     q0_b = [0.5, -0.25]
     steps = 500
@@ -237,12 +239,13 @@ def test_a_second_plant_is_reported_and_never_driven_by_the_other_plants_state(
     names = ('planar_arm_plant:', 'planar_arm_plant_b', 'planar_arm_controller')
     states: list[JointState] = []
     try:
-        def done() -> bool:  # both plants past the last step compared, all three reported
+        def done() -> bool:  # a plant past the last step compared, all three reported
             for p in procs:
                 assert p.alive(), p.output()[-2000:]
             plants = [diags.last(n) for n in names[:2]]
             return all(diags.errors(n) for n in names) and all(
-                d is not None and float(values(d)['sim_time']) >= steps * DT for d in plants)
+                d is not None for d in plants) and any(
+                float(values(d)['sim_time']) >= steps * DT for d in plants)
         assert ros.spin_until(done, timeout=300), [
             (n, diags.last(n) and (diags.last(n).message, values(diags.last(n)).get('sim_time')))
             for n in names]
@@ -287,12 +290,13 @@ def test_a_second_plant_is_reported_and_never_driven_by_the_other_plants_state(
                  if np.abs(q - traj.q[k]).max() <= 1e-9 and np.abs(dq - traj.dq[k]).max() <= 1e-9]
         assert owner, f'state at step {k} is the closed loop of neither plant: {q}, {dq}'
         by_plant[owner[0]].append(k)
-    for name, ks in by_plant.items():
-        assert set(range(steps + 1)) <= set(ks), f'plant {name} is missing steps'
+    for name, ks in by_plant.items():  # each from t = 0, without a gap, as far as it got
+        assert ks and set(range(max(ks) + 1)) <= set(ks), f'plant {name} is missing steps'
+    assert any(set(range(steps + 1)) <= set(ks) for ks in by_plant.values())
     foreign = [int(values(diags.last(n))['foreign_commands'])
                for n in ('planar_arm_plant:', 'planar_arm_plant_b')]
     print('foreign_commands dropped:', foreign)
-    assert min(foreign) > 0
+    assert sum(foreign) > 0
 
 
 def test_a_second_controller_is_reported_by_the_plant_and_both_controllers(

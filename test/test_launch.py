@@ -217,7 +217,9 @@ def test_arguments_match_the_demo():
     assert options['preset'].default == 'fig4' and list(options['preset'].choices) == list(PRESETS)
     assert tuple(options['mode'].choices) == ('lockstep', 'realtime')
     # only the demo-specific ones beyond the shared set
-    assert set(options) - set(SHARED_ARGUMENTS) == {'help', 'duration', 'domain_id'}
+    # demo-only: the run's length, its domain, and --no-clock (a launch sets publish_clock and
+    # use_sim_time through params_file)
+    assert set(options) - set(SHARED_ARGUMENTS) == {'help', 'duration', 'domain_id', 'no_clock'}
 
 
 def test_default_launch_is_the_fig4_pair(monkeypatch):
@@ -228,7 +230,7 @@ def test_default_launch_is_the_fig4_pair(monkeypatch):
     for exe, name in (('plant', PLANT_NODE), ('controller', CONTROLLER_NODE)):
         node = nodes[exe]
         assert node.package == PACKAGE and node.name == name and node.final_namespace() == ''
-        assert node.parameters == [doc[name]['ros__parameters']]
+        assert node.parameters == [doc[f'/**/{name}']['ros__parameters']]  # any namespace
         assert 'condition' not in node.kwargs
     for exe in ('robot_state_publisher', 'rviz2'):
         assert condition_is_rviz(nodes[exe]), exe
@@ -244,8 +246,8 @@ def test_each_preset_gives_its_file(monkeypatch, preset):
     _, actions, _ = run_launch(LAUNCH_FILE, monkeypatch, REPO, preset=preset)
     doc = yaml.safe_load((REPO / 'config' / 'paper' / f'{preset}.yaml').read_text())
     nodes = by_executable(actions)
-    assert nodes['controller'].parameters == [doc[CONTROLLER_NODE]['ros__parameters']]
-    assert nodes['plant'].parameters == [doc[PLANT_NODE]['ros__parameters']]
+    assert nodes['controller'].parameters == [doc[f'/**/{CONTROLLER_NODE}']['ros__parameters']]
+    assert nodes['plant'].parameters == [doc[f'/**/{PLANT_NODE}']['ros__parameters']]
 
 
 def test_namespace_mode_record_and_params_file(monkeypatch, tmp_path):
@@ -422,11 +424,24 @@ def test_launched_pair_runs_the_paper_case(monkeypatch, colcon_install, ros, tmp
     traj, _ = run_case(case.law, np.array(case.kp), np.array(case.kv),
                        np.array(case.initial_positions), np.array(case.q_desired_joint),
                        duration=(n - 1) * case.dt, dt=case.dt)
-    got = np.array([joint_to_link(np.array(m.position)) for m in states[:n]])
+    # by stamp: the plant may re-send its first state (README); a copy is the same sample
+
+    def stamp_ns(msg) -> int:
+        return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+
+    by_stamp, tip_at = {}, {}
+    for m in states:
+        assert by_stamp.setdefault(stamp_ns(m), m).position.tolist() == m.position.tolist()
+    for t in tips:
+        tip_at.setdefault(stamp_ns(t), t)
+    stamps = sorted(by_stamp)[:n]
+    assert stamps == [round(k * case.dt * 1e9) for k in range(n)], 'a gap in the states'
+    got = np.array([joint_to_link(np.array(by_stamp[k].position)) for k in stamps])
     np.testing.assert_allclose(got, traj.q[:n], atol=1e-9)
     arm = ArmModel()
     frame = f'{ns.strip("/")}/base_link' if ns else 'base_link'
-    for m, t in zip(states[:n], tips[:n]):
+    assert all(k in tip_at for k in stamps), 'a state without its end_effector point'
+    for m, t in ((by_stamp[k], tip_at[k]) for k in stamps):
         assert t.header.stamp == m.header.stamp and t.header.frame_id == frame
         x, z = arm.tip(joint_to_link(np.array(m.position)))
         assert (t.point.x, t.point.y, t.point.z) == pytest.approx((x, 0.0, z), abs=1e-12)
