@@ -39,7 +39,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
 from rosbags.typesys import get_types_from_msg, get_typestore, Stores, TypesysError
 
 import rclpy
-from rclpy.executors import Executor, ExternalShutdownException
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -47,7 +47,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 
 from planar_arm_sim.ros_common import (
-    CLOCK_TOPIC, COMMANDS_TOPIC, JOINT_STATES_TOPIC, make_executor, namespace_arg,
+    CLOCK_TOPIC, COMMANDS_TOPIC, JOINT_STATES_TOPIC, namespace_arg,
     PARAMETER_EVENTS_TOPIC, RECORD_QOS, resolve, steady_clock)
 
 NODE_NAME = 'planar_arm_recorder'
@@ -319,7 +319,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         node = RecorderNode(writer, topics, args.namespace)
         if args.use_sim_time:
             node.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, True)])
-        executor = make_executor(node.context)
+        # Never the EventsExecutor here: with it (rclpy 7.1.6) the recorder lost messages, all
+        # of a topic's in some runs (seen: /clock 72 of 2811, states 0 of 500 while every
+        # command came); the SingleThreadedExecutor took every one.
+        executor = SingleThreadedExecutor(context=node.context)
         executor.add_node(node)
         clock = 'sim time (/clock)' if node.get_parameter('use_sim_time').value else 'system time'
         recording = ' '.join([*node.records, *node.pending])
