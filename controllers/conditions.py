@@ -1,4 +1,4 @@
-"""The gain conditions of SPEC §3 (stability + uniqueness of q_d), and the closed-loop equilibria.
+"""The gain conditions of contract §3 (stability, uniqueness of q_d); the closed-loop rest points.
 
 The validator refuses on the paper's (sufficient) conditions only. Beyond the paper it also finds
 every equilibrium of the closed loop (controllers/equilibria.py: over a region that provably holds
@@ -208,7 +208,7 @@ def validate(law: str, kp: Any, kv: Any, model: ArmModel | None = None,
              velocity_bound: float = 1.0, symmetry_tol: float = SYMMETRY_TOL,
              q_desired: Sequence[float] | None = None, equilibria: bool = False,
              plant: ArmModel | None = None, dt: float | None = None) -> ValidationResult:
-    """Check the conditions of SPEC §3 for ``law`` with gains ``kp``, ``kv`` (paper convention).
+    """Check the conditions of contract §3 for ``law`` with gains ``kp``, ``kv`` (paper sign).
 
     Raises :class:`GainError` for malformed input (not a refusal). ``q_desired`` (link
     coordinates, rad; default the paper's eq. 102) is used when ``equilibria`` is true or ``dt``

@@ -1,4 +1,4 @@
-"""The four set-point laws of the paper (SPEC §2), in the paper's absolute link coordinates.
+"""The four set-point laws of the paper (contract §2), in the paper's absolute link coordinates.
 
 Sign convention: the gains are NEGATIVE definite; phi = q - q_d, phi' = q'.
 Every law returns the joint motor torques U = [u1, u2] (N m).

@@ -42,7 +42,7 @@ TOLERANCE_RAD = 1e-6
 PING_TOPIC = '/planar_arm_bench/state'
 PONG_TOPIC = '/planar_arm_bench/command'
 STARTUP_TIMEOUT_S = 60.0
-# One case per law (SPEC §4): the gains the paper runs it with.
+# One case per law (contract §4): the gains the paper runs it with.
 LAW_CASES = {'pd_gravity': 'fig2', 'pd_desired_gravity': 'fig4', 'computed_torque': 'fig6',
              'augmented_pd': 'fig7'}
 
@@ -161,7 +161,7 @@ def bench_offline(quick: bool) -> dict[str, Any]:
     out: dict[str, Any] = {'case': 'fig4', 'dt': dt, 'duration_s': duration,
                            'simulate_wall_s': wall, 'sim_s_per_wall_s': duration / wall}
 
-    # Accuracy on the sampled loop (SPEC §6): every tool against one tight reference.
+    # Accuracy on the sampled loop (contract §6): every tool against one tight reference.
     horizon = 1.0 if quick else 3.0
     steps = int(round(horizon / dt))
     ref = zoh_dop853_reference(m, law, x0, steps, dt)
@@ -189,7 +189,7 @@ def bench_offline(quick: bool) -> dict[str, Any]:
     out['accuracy_zoh'] = acc
 
     # The continuous-time loop (no hold): one solve_ivp call, what a user might write first.
-    # A different problem (SPEC §6), reported for scale: its distance from the sampled loop.
+    # A different problem (contract §6), reported for scale: its distance from the sampled loop.
     rhs = continuous_rhs(m, law)
     t_eval = np.arange(steps + 1) * dt
     cref = solve_ivp(rhs, (0.0, horizon), x0, method='DOP853', rtol=1e-12, atol=1e-12,
@@ -736,7 +736,7 @@ def markdown(r: dict[str, Any]) -> str:
                   f'`planar_arm simulate` work (loop + metrics), {off["duration_s"]:g} s: '
                   f'{_f(off["simulate_wall_s"])} s wall = **{_f(off["sim_s_per_wall_s"])}× '
                   'real time**.', '',
-                  f'Accuracy on the sampled loop (command held over each step, SPEC §6), '
+                  f'Accuracy on the sampled loop (command held over each step, contract §6), '
                   f'{acc["horizon_s"]:g} s, against {acc["reference"]}; each solve_ivp at the '
                   f'loosest rtol = atol (10⁻³ … 10⁻¹²) that reaches {TOLERANCE_RAD:g} rad:', '',
                   '| tool | tolerance | max error, rad | wall, s | × simulate |',

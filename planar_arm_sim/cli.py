@@ -432,7 +432,7 @@ def build_parser() -> argparse.ArgumentParser:
         'simulate the closed loop, reproduce Figs. 2-8, run the ROS demo.')
     sub = parser.add_subparsers(dest='command', required=True)
 
-    p = sub.add_parser('validate', help='check gains against the conditions of SPEC §3')
+    p = sub.add_parser('validate', help='check gains against the conditions of contract §3')
     _add_gain_args(p)
     p.add_argument('--dt', type=float, default=None,
                    help='step of the sampled loop for the zero-order-hold check, s (0.001)')

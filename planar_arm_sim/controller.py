@@ -1,7 +1,7 @@
 """The controller node's logic without ROS: parameter sets -> a checked law, joint states -> U.
 
 Parameters use the wire's conventions (joint coordinates, rad); gains act on the paper's
-absolute-angle error (SPEC §5), so the law runs in link coordinates.
+absolute-angle error (contract §5), so the law runs in link coordinates.
 """
 
 from __future__ import annotations

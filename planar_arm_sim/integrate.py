@@ -1,7 +1,7 @@
 """Fixed-step RK4 with the command held over each step (zero-order hold), and the closed loop.
 
 The ROS plant uses :func:`rk4_step` too, so a lockstep ROS run and :func:`simulate` agree
-sample by sample (SPEC §6: the command is computed at the start of a step and held).
+sample by sample (contract §6: the command is computed at the start of a step and held).
 """
 
 from __future__ import annotations

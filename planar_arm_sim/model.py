@@ -1,6 +1,6 @@
 """The planar two-link arm of the paper: eq. (1) with the matrices of eq. (101), Table 1.
 
-Coordinates (SPEC §1, §5): ``q = [q1, q2]`` are the paper's **absolute link angles** from the
+Coordinates (contract §1, §5): ``q = [q1, q2]`` are the paper's **absolute link angles** from the
 horizontal; the wire and URDF use **relative joint angles** ``theta = [q1, q2 - q1]``.
 ``U = [u1, u2]`` are the joint motor torques, mapped to generalized forces on ``q`` by ``D``.
 """
@@ -134,7 +134,7 @@ class ArmModel:
         return (self._m22 * r1 - m12 * r2) / det, (self._m11 * r2 - m12 * r1) / det
 
     def holding_torque(self, q: np.ndarray) -> np.ndarray:
-        """U = D^-1 G(q): the effort that holds the arm still at q (SPEC §2)."""
+        """U = D^-1 G(q): the effort that holds the arm still at q (contract §2)."""
         return D_INV @ self.gravity(q)
 
     def energy(self, q: np.ndarray, dq: np.ndarray) -> float:

@@ -1,6 +1,6 @@
 """The simulated arm as the plant node runs it, without ROS: state, stepping, command checks.
 
-State is kept in the paper's link coordinates; the wire sees joint coordinates (SPEC §5).
+State is kept in the paper's link coordinates; the wire sees joint coordinates (contract §5).
 """
 
 from __future__ import annotations

@@ -3,7 +3,7 @@
 Each case runs twice for 20 s from q0 = [0, 0] deg towards q_d = [90, -45] deg (link angles):
 
 * **sampled**: this project's loop, RK4 with the command held over each step (zero-order hold),
-  the same loop ``planar_arm simulate`` and the ROS nodes run (SPEC §6);
+  the same loop ``planar_arm simulate`` and the ROS nodes run (contract §6);
 * **continuous**: the law evaluated inside the ODE (scipy ``solve_ivp``, DOP853, rtol = atol =
   1e-10), the loop the paper simulated. Their difference is the hold's effect.
 
@@ -235,7 +235,7 @@ def build_rows(runs: dict[str, CaseRun], plant: ArmModel) -> list[dict[str, Any]
     rows.append(_row('k_g_eq6', 'all', 'k_g by eq. (6) as printed', PAPER_K_G, '12.2625',
                      '(106) "according to (6)"', v.k_g_eq6, kind='validator',
                      note='eq. (6), n·max|∂G_i/∂q_j|, gives twice (106): an erratum '
-                          '(SPEC §3); the validator uses the exact eq. (7) value'))
+                          '(contract §3); the validator uses the exact eq. (7) value'))
     rows.append(_row('k_c', 'all', 'k_c (eq. 94)', PAPER_K_C, '0.5', '(110)', v.k_c,
                      kind='validator', note=v.k_c_method))
 
@@ -435,7 +435,7 @@ def write_markdown(path: Path, doc: dict[str, Any]) -> None:
         'run;',
         f'- **continuous**: the law evaluated inside the ODE, scipy `solve_ivp` {ODE_METHOD}, '
         f'rtol = atol = {ODE_TOL:g}, read every {doc["reference_grid"] * 1e3:g} ms — the loop '
-        'the paper simulated (SPEC §6).',
+        'the paper simulated (contract §6).',
         '',
         'Deviation = value − paper (relative to |paper|), sampled / continuous. Hold effect = '
         'sampled − continuous. Validator rows do not simulate: their value is in the sampled '

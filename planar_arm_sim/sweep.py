@@ -1,7 +1,7 @@
 """``planar_arm sweep``: a grid of gains through the validator and the batch simulator.
 
 For each gain set the map says whether the validator accepts it (the paper's sufficient
-conditions, SPEC §3) and whether the closed loop actually converges to q_d (a simulation), so
+conditions, contract §3) and whether the closed loop actually converges to q_d (a simulation), so
 it shows how conservative each condition is. The grid spans the two diagonal entries of Kp
 (``--kp-grid``) or of Kv (``--kv-grid``); the other entries stay at the base gains. Output: a
 CSV (one row per gain set) and a PNG heat map. ``--workers N`` runs the grid's chunks in N local
@@ -27,7 +27,7 @@ from planar_arm_sim.controllers.laws import LAW_NAMES
 from planar_arm_sim.model import ArmModel, joint_to_link
 from planar_arm_sim.presets import load_case
 
-# The paper's case for each law (SPEC §4): the base gains when none are given.
+# The paper's case for each law (contract §4): the base gains when none are given.
 BASE_CASE = {'pd_gravity': 'fig2', 'pd_desired_gravity': 'fig4', 'computed_torque': 'fig6',
              'augmented_pd': 'fig7'}
 CHUNK = 4096  # gain sets per task: one batch block

@@ -21,7 +21,7 @@ from planar_arm_sim.model import ArmModel
 
 PLANT = ArmModel()
 Q_D = np.array([math.pi / 2, -math.pi / 4])
-GAINS = {  # a paper case per law (SPEC §4)
+GAINS = {  # a paper case per law (contract §4)
     'pd_gravity': ([[-20.0, 5.0], [5.0, -10.0]], [[-10.0, 5.0], [5.0, -20.0]]),
     'pd_desired_gravity': ([[-15.0, -1.0], [-1.0, -20.0]], [[-2.0, -1.0], [-1.0, -6.0]]),
     'computed_torque': ([[-4.0, 0.0], [0.0, -4.0]], [[-4.0, 0.0], [0.0, -4.0]]),

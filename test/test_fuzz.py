@@ -5,7 +5,7 @@ values into both.
 
 Commands and joint states travel over DDS (loopback, the session's domain) to nodes spun by this
 process's executor, one hypothesis example = a batch of 1-6 messages; the oracle is an
-independent statement of what the node must do with each message (SPEC §5, issue 6).
+independent statement of what the node must do with each message (contract §5, issue 6).
 Parameters: the bulk through ``node.set_parameters`` / ``set_parameters_atomically`` in
 process, a smaller sample through the real ``/planar_arm_controller/set_parameters`` services.
 """

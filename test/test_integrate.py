@@ -1,4 +1,4 @@
-"""RK4 with the command held over each step (SPEC §6) against scipy's DOP853 doing the same."""
+"""RK4 with the command held over each step (contract §6) against scipy's DOP853 doing the same."""
 
 import math
 import time
@@ -89,7 +89,7 @@ def test_the_hold_is_what_is_compared(runs):
     """Check that a continuous-time loop differs from the sampled one by far more than 1e-6.
 
     So the 1e-6 rad agreement above is only possible because both sides hold the command
-    (SPEC §6).
+    (contract §6).
     """
     name, law, traj, _ = runs
 

@@ -1,4 +1,4 @@
-"""The four laws of SPEC §2: the holding torque, the formulas, the closed loops (58) and (76)."""
+"""The four laws of contract §2: the holding torque, the formulas, the closed loops (58), (76)."""
 
 import math
 
@@ -15,7 +15,7 @@ Q_D = np.array([math.pi / 2, -math.pi / 4])  # eq. (102), link angles
 PLANT = ArmModel()
 KP_104 = [[-20.0, 5.0], [5.0, -10.0]]
 KV_104 = [[-10.0, 5.0], [5.0, -20.0]]
-PAPER_GAINS = {  # a case of SPEC §4 for each law
+PAPER_GAINS = {  # a case of contract §4 for each law
     'pd_gravity': (KP_104, KV_104),
     'pd_desired_gravity': ([[-15.0, -1.0], [-1.0, -20.0]], [[-2.0, -1.0], [-1.0, -6.0]]),
     'computed_torque': (-4 * np.eye(2), -4 * np.eye(2)),
@@ -23,10 +23,10 @@ PAPER_GAINS = {  # a case of SPEC §4 for each law
 }
 
 
-# --- SPEC §1 and §2 written out again, independently of the package ------------------------
+# --- contract §1 and §2 written out again, independently of the package ------------------------
 
 def spec_terms(p, q, dq):
-    """M, H, G of SPEC §1 for parameters p (a dict of Table 1 names)."""
+    """M, H, G of contract §1 for parameters p (a dict of Table 1 names)."""
     c = p['m2'] * p['l1'] * p['a2']
     m = np.array([[p['m1'] * p['a1'] ** 2 + p['m2'] * p['l1'] ** 2 + p['I1'],
                    c * np.cos(q[0] - q[1])],
@@ -38,7 +38,7 @@ def spec_terms(p, q, dq):
 
 
 def spec_law(name, p, kp, kv, q_d, q, dq):
-    """U of SPEC §2 (paper eq. 11, 22, 55-56, 71-72)."""
+    """U of contract §2 (paper eq. 11, 22, 55-56, 71-72)."""
     d = np.array([[1.0, -1.0], [0.0, 1.0]])
     m, h, g = spec_terms(p, q, dq)
     phi, dphi = q - q_d, dq
@@ -234,7 +234,7 @@ def test_augmented_lyapunov_derivative_eq_80():
 
 
 def test_law_matrices_act_on_absolute_link_error():
-    """Kp, Kv act on phi = q - q_d in link coordinates (SPEC §5), with the paper's sign."""
+    """Kp, Kv act on phi = q - q_d in link coordinates (contract §5), with the paper's sign."""
     law = ControlLaw('pd_desired_gravity', [[-15.0, 0.0], [0.0, -20.0]], -1e-3 * np.eye(2), Q_D,
                      PLANT)
     q = Q_D + np.array([0.1, 0.0])

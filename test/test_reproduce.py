@@ -140,7 +140,7 @@ def test_every_verdict_matches_the_paper(rows):
 
 
 def test_converging_cases_end_at_q_d_with_the_holding_torque(rows):
-    # Closed form of SPEC §2: U = D^-1 G(q_d).
+    # Closed form of contract §2: U = D^-1 G(q_d).
     u_hold = D_INV @ ArmModel().gravity(np.radians(Q_D_DEG))
     for case in CONVERGING:
         for loop in ('sampled', 'continuous'):
@@ -186,7 +186,7 @@ def test_hold_effect_is_reported_and_consistent(rows, cli_run):
         if row['kind'] == 'simulation':
             assert row['hold_effect'] == pytest.approx(row['sampled'] - row['continuous'],
                                                        abs=1e-12), row['id']
-    # SPEC §6: the stiff link-2 velocity loop of Fig. 2 is where the hold shows most.
+    # contract §6: the stiff link-2 velocity loop of Fig. 2 is where the hold shows most.
     cases = cli_run[2]['cases']
     assert max(cases, key=lambda c: cases[c]['hold_effect']['dq_deg_s']) in ('fig2', 'fig7')
     assert all(0 < c['hold_effect']['q_deg'] < 0.5 for c in cases.values())

@@ -1,4 +1,4 @@
-"""The gain validator of SPEC §3: the paper's numbers, each case's verdict, equilibria, input."""
+"""The gain validator of contract §3: the paper's numbers, the verdicts, equilibria, input."""
 
 import math
 
@@ -20,7 +20,7 @@ KP_105A = KV_105B = [-2.0, 1.0, 1.0, -2.0]
 KP_107A, KV_107B = [-15.0, -1.0, -1.0, -20.0], [-2.0, -1.0, -1.0, -6.0]
 KP_108 = [-10.0, -1.0, -1.0, -20.0]
 KP_114A, KV_114B = [-3.0, 1.0, 1.0, -2.0], [-2.0, 1.0, 1.0, -3.0]
-# SPEC §4 / the paper: which cases the validator accepts.
+# contract §4 / the paper: which cases the validator accepts.
 VERDICTS = {'fig2': True, 'fig3': True, 'fig4': True, 'fig5': False, 'fig6': True,
             'fig7': True, 'fig8': True}
 # The paper's q_inf of Fig. 5, deg (link angles).
@@ -44,7 +44,7 @@ def check(result, equation):
     return matches[0]
 
 
-# --- the numbers of SPEC §3 ----------------------------------------------------------------
+# --- the numbers of contract §3 ----------------------------------------------------------------
 
 def test_k_g_exact_and_eq_6():
     kg = gravity_lipschitz(TABLE_1)
@@ -140,7 +140,7 @@ def test_eigenvalues_of_107a_and_108():
     assert r.kp_eigenvalues[1] == pytest.approx(sym_eigs(-10, -1, -20)[1], abs=1e-12)
 
 
-# --- the verdicts of SPEC §4 ---------------------------------------------------------------
+# --- the verdicts of contract §4 ---------------------------------------------------------------
 
 @pytest.mark.parametrize('name', PRESETS)
 def test_paper_case_verdict(name):
@@ -232,7 +232,7 @@ def test_computed_torque_pole_design_note():
 # --- the equilibria (beyond the paper) -----------------------------------------------------
 
 def spec_static_residual(kp, q):
-    """pd_desired_gravity at rest (SPEC §1-2): G(q_d) + Kp (q - q_d) - G(q) = 0."""
+    """pd_desired_gravity at rest (contract §1-2): G(q_d) + Kp (q - q_d) - G(q) = 0."""
     g = lambda x: 9.81 * np.array([1.25 * np.cos(x[0]), 0.25 * np.cos(x[1])])  # noqa: E731
     return g(Q_D) + kp @ (q - Q_D) - g(q)
 
