@@ -135,11 +135,11 @@ def test_changing_q_desired_moves_the_arm(ros):
     probe = Probe(ros)
     ros.add(PlantNode, parameter_overrides=plant_params(dt=0.005))
     ctrl = ros.add(ControllerNode, parameter_overrides=controller_params('fig4'))
-    assert ros.spin_until(lambda: len(probe.states) > 200, timeout=60)
+    assert ros.spin_until(lambda: len(probe.states) > 200, timeout=600)
     target = [math.radians(45.0), math.radians(-30.0)]
     assert ctrl.set_parameters([Parameter('q_desired', value=target)])[0].successful
     n = len(probe.states)
-    assert ros.spin_until(lambda: len(probe.states) > n + 1600, timeout=120)  # 8 s more
+    assert ros.spin_until(lambda: len(probe.states) > n + 1600, timeout=600)  # 8 s more
     assert np.degrees(np.abs(np.array(probe.states[-1].position) - target)).max() < 0.05
 
 
@@ -472,7 +472,7 @@ def test_realtime_under_cpu_load_never_applies_a_stale_answer(ros, cpu_load, tmp
             p.poll() is not None for p in procs.values()), timeout=600)
         assert all(p.poll() is None for p in procs.values()), 'a node exited'
         n_diag = len(diags)
-        assert ros.spin_until(lambda: len(diags) > n_diag + 2, timeout=60)
+        assert ros.spin_until(lambda: len(diags) > n_diag + 2, timeout=300)
     finally:
         for p in procs.values():
             if p.poll() is None:

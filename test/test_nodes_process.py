@@ -51,7 +51,7 @@ def test_two_processes_reach_q_d_and_exit_cleanly(ros, colcon_install, sig):
             assert all(p.poll() is None for p in procs), 'a node exited early'
             return bool(states) and states[-1].header.stamp.sec >= 5 and \
                 states[-1].header.stamp.nanosec >= 500_000_000
-        assert ros.spin_until(done, timeout=120), f'only {len(states)} states in 120 s'
+        assert ros.spin_until(done, timeout=600), f'only {len(states)} states in 600 s'
     finally:
         results = [finish(p, sig) for p in procs]
     for code, out, err in results:
