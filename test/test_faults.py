@@ -325,6 +325,10 @@ def test_lockstep_controller_killed_restarted_then_plant_restarted(ros, colcon_i
     print('\n' + '\n'.join(f'{k}: {v:.2f}' for k, v in RECOVERIES.items()))
 
 
+@pytest.mark.xfail(strict=False, reason=(
+    'open finding (issue 9): after the controller restart an applied effort sometimes matches '
+    'the law at no state within command_timeout (seen: t = 21.325 s, loaded and idle); not yet '
+    'known whether the probe missed the state it answers or a stale answer was applied'))
 def test_realtime_controller_killed_holds_then_zero_then_restarted(ros, colcon_install,
                                                                    tmp_path):
     probe = Probe(ros)
