@@ -36,6 +36,13 @@ DIAGNOSTICS_TOPIC = '/diagnostics'
 END_EFFECTOR_TOPIC = 'end_effector'
 PARAMETER_EVENTS_TOPIC = '/parameter_events'
 
+
+def _reliable(depth: int, durability: DurabilityPolicy) -> QoSProfile:
+    """Return a reliable keep-last profile: every QoS of this package differs only so."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                      reliability=ReliabilityPolicy.RELIABLE, durability=durability)
+
+
 # Writers (plant: states, clock; controller: commands): reliable + TRANSIENT_LOCAL, keep-last
 # 5000 (5 s at 1 kHz, ~1 MB). Reliable keep-last drops what a slow reader has not acknowledged
 # once the history is full, so a Python reader lagging the ~2 kHz lockstep loop still gets
@@ -43,32 +50,22 @@ PARAMETER_EVENTS_TOPIC = '/parameter_events'
 # match with the new writer completes after the first states went out, or `ros2 bag record`,
 # which subscribes when it discovers the topic and requests transient-local because every
 # publisher offers it) catch up on those 5000 samples: a bag starts at t = 0.
-STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
-                       reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
+STATE_QOS = _reliable(5000, DurabilityPolicy.TRANSIENT_LOCAL)
 COMMAND_QOS = STATE_QOS
 CLOCK_QOS = STATE_QOS  # reliable publisher: matches rclpy's best-effort /clock reader too
 # The loop's own readers (controller: states, plant: commands) stay VOLATILE: a restarted node
 # must answer / apply the live samples, never a writer's history. Volatile readers match the
 # transient-local writers. The plant reads every command (a second answer to a state is seen
 # and counted as late).
-LOOP_READER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
-                             reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.VOLATILE)
+LOOP_READER_QOS = _reliable(5000, DurabilityPolicy.VOLATILE)
 # The controller keeps only the newest state (keep-last 1): lockstep has one state in flight,
 # and in realtime a controller that fell behind must answer the newest state, not work through
 # a backlog of old ones (each answer would then be stale).
-NEWEST_STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                              reliability=ReliabilityPolicy.RELIABLE,
-                              durability=DurabilityPolicy.VOLATILE)
+NEWEST_STATE_QOS = _reliable(1, DurabilityPolicy.VOLATILE)
 # Readers that must see every sample (the demo's monitor, test probes): volatile, deep.
-RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000,
-                        reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.VOLATILE)
+RECORD_QOS = _reliable(10000, DurabilityPolicy.VOLATILE)
 # The recorder's readers of this package's writers: transient-local, to catch up from t = 0.
-CATCH_UP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000,
-                          reliability=ReliabilityPolicy.RELIABLE,
-                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
+CATCH_UP_QOS = _reliable(10000, DurabilityPolicy.TRANSIENT_LOCAL)
 MODEL_PREFIX = 'model.'
 MAX_MODEL_VALUE = 1.0e6
 
