@@ -128,6 +128,12 @@ def plain(value: object) -> object:
     return value.tolist() if hasattr(value, 'tolist') else value
 
 
+# The DDS graph can list an endpoint before its node's name arrives (rmw_dds_common's
+# graph cache fills it in later); such a publisher is counted but not given a wrong name.
+UNKNOWN_NODE_NAME = '_NODE_NAME_UNKNOWN_'
+UNNAMED_PUBLISHER = '(a node whose name is not yet on the graph)'
+
+
 def other_publishers(node: Node, topic: str, own: int = 0) -> list[str]:
     """Fully qualified names of the publishers of ``topic`` (resolved) not ``node``'s own.
 
@@ -135,6 +141,7 @@ def other_publishers(node: Node, topic: str, own: int = 0) -> list[str]:
     name, so a second node with the *same* name (two plants both `planar_arm_plant`) counts.
     """
     names = sorted(resolve(i.node_namespace, i.node_name)
+                   if i.node_name != UNKNOWN_NODE_NAME else UNNAMED_PUBLISHER
                    for i in node.get_publishers_info_by_topic(topic))
     me = node.get_fully_qualified_name()
     for _ in range(own):

@@ -35,7 +35,7 @@ from planar_arm_sim.plant import (
     StateLedger, stamp_from_label, stamp_label, state_digest, state_from_label)
 from planar_arm_sim.plant_node import PlantNode
 from planar_arm_sim.presets import load_case, preset_path
-from planar_arm_sim.ros_common import CATCH_UP_QOS, RECORD_QOS
+from planar_arm_sim.ros_common import CATCH_UP_QOS, RECORD_QOS, UNNAMED_PUBLISHER
 
 VENV_BIN = Path(sys.executable).parent
 DT = 0.004  # the pairs run at 4 ms steps: short runs in sim time, few messages
@@ -317,8 +317,9 @@ def test_a_second_controller_is_reported_by_the_plant_and_both_controllers(
 
         names = ('planar_arm_plant', 'planar_arm_controller:', 'planar_arm_controller_b')
 
-        def reported() -> bool:
-            return all(diags.errors(n) for n in names)
+        def reported() -> bool:  # by name: the graph may list an endpoint before its name
+            return all(diags.errors(n) and UNNAMED_PUBLISHER not in
+                       diags.errors(n)[-1][1].message for n in names)
         assert ros.spin_until(reported, timeout=30)
         latency = max(diags.errors(n)[0][0] for n in (
             'planar_arm_plant', 'planar_arm_controller:', 'planar_arm_controller_b')) - seen
