@@ -28,7 +28,7 @@ $(STAMP): requirements.txt requirements-dev.txt setup.py setup.cfg package.xml
 demo: $(STAMP)
 	$(BIN)/planar_arm demo --preset $(PRESET) --duration $(DURATION) $(if $(RECORD),--record $(RECORD)) \
 	    $(if $(MODE),--mode $(MODE)) $(if $(NAMESPACE),--namespace $(NAMESPACE)) \
-	    $(if $(PARAMS_FILE),--params-file $(PARAMS_FILE))
+	    $(if $(PARAMS_FILE),--params-file $(PARAMS_FILE)) $(if $(COMPOSED),--composed)
 
 # Two workers (pytest-xdist), each on a ROS domain of its own; a file runs whole on one worker.
 TEST_WORKERS ?= 2

@@ -44,6 +44,7 @@ setup(
             'plant = planar_arm_sim.plant_node:main',
             'controller = planar_arm_sim.controller_node:main',
             'recorder = planar_arm_sim.recorder:main',
+            'arm = planar_arm_sim.composed:main',
         ],
     },
 )

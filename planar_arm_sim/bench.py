@@ -648,6 +648,10 @@ def goals(r: dict[str, Any]) -> list[dict[str, Any]]:
         goal('realtime rate error vs 1 kHz', rate_err, '<= 1 %', rate_err <= 0.01)
         j99 = rt.get('tick_jitter_p99_ms', math.nan)
         goal('realtime p99 period jitter, ms', j99, '<= 0.5 ms (idle machine)', j99 <= 0.5)
+    if r.get('loop'):
+        from planar_arm_sim.bench_loop import goals as loop_goals
+        for g in loop_goals(r['loop']):
+            goal(*g)
     b = r.get('batch')
     if b:
         v = b['runs']['10000']['trajectory_s_per_wall_s']
@@ -828,6 +832,9 @@ def markdown(r: dict[str, Any]) -> str:
                       f'{_f(ic["wall_s"])} s wall, {_f(ic["process_cpu_s"])} s CPU for the '
                       f'process; with scipy.optimize as it was imported before: '
                       f'{_f(io["wall_s"])} s wall, {_f(io["process_cpu_s"])} s CPU.']
+    if r.get('loop'):
+        from planar_arm_sim.bench_loop import markdown as loop_markdown
+        lines += loop_markdown(r['loop'], _f, r['machine']['cores'])
     if r.get('notes'):
         lines += ['', '## What bounds the missed goals', ''] + [f'- {n}' for n in r['notes']]
     return '\n'.join(lines) + '\n'
@@ -871,6 +878,9 @@ def notes(r: dict[str, Any]) -> list[str]:
             'waits for a core, which is the jitter tail and the missed ticks. rclpy runs '
             'the timer from its Python executor; an idle or isolated core, a real-time '
             'priority, or the cheaper per-message paths above would move it.')
+    if r.get('loop'):
+        from planar_arm_sim.bench_loop import notes as loop_notes
+        out += loop_notes(r['loop'], _f, missed, r['machine'])
     b = r.get('batch')
     if b and any(g.startswith('batch') for g in missed):
         prof = b['profile_n10000']
@@ -903,7 +913,7 @@ def run_bench(args: argparse.Namespace) -> int:
     r: dict[str, Any] = {'quick': quick, 'machine': machine(),
                          'date': datetime.datetime.now().astimezone().isoformat(
                              timespec='seconds')}
-    all_sections = ['laws', 'offline', 'dds', 'batch', 'equilibria']
+    all_sections = ['laws', 'offline', 'dds', 'loop', 'batch', 'equilibria']
     sections = args.only.split(',') if args.only else all_sections
     t0 = time.monotonic()
     if 'laws' in sections:
@@ -914,6 +924,9 @@ def run_bench(args: argparse.Namespace) -> int:
         r['offline'] = bench_offline(quick)
     if 'dds' in sections:
         r['dds'] = bench_dds(quick, logs)
+    if 'loop' in sections:
+        from planar_arm_sim.bench_loop import bench_loop
+        r['loop'] = bench_loop(quick, logs)
     if 'batch' in sections:
         log('batch')
         r['batch'] = bench_batch(quick)

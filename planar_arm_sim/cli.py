@@ -479,6 +479,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--record', help='also record the run to this rosbag2 directory')
     p.add_argument('--duration', type=float, default=10.0, help='sim seconds (default 10)')
     p.add_argument('--domain-id', type=int, help='ROS_DOMAIN_ID (default: a free one)')
+    p.add_argument('--composed', action='store_true',
+                   help='run both nodes (and the recorder) in one process, one executor: the '
+                   '`arm` executable')
     p.add_argument('--no-clock', action='store_true',
                    help='the plant does not publish /clock (publish_clock:=false) and the '
                    'controller runs on wall time: for a second pair in a shared domain')
@@ -505,7 +508,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--json', action='store_true', help='print the figures as JSON')
     p.add_argument('--write', metavar='FILE.md', help='the Markdown report (default: '
                    'BENCHMARKS.md, none with --quick)')
-    p.add_argument('--only', help='comma-separated sections: laws,offline,dds,batch,'
+    p.add_argument('--only', help='comma-separated sections: laws,offline,dds,loop,batch,'
                    'equilibria')
     p.add_argument('--logs', help='directory for the output of the node processes')
     p.set_defaults(func=cmd_bench)

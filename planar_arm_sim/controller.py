@@ -17,7 +17,7 @@ from planar_arm_sim.controllers.suggest import nearest_passing
 from planar_arm_sim.controllers.uncertainty import parse_model_ranges, RangeError, \
     robust_validation
 from planar_arm_sim.controllers.laws import check_law_name, ControlLaw, LawError
-from planar_arm_sim.model import ArmModel, JOINT_NAMES, joint_to_link, ModelError
+from planar_arm_sim.model import ArmModel, JOINT_NAMES, joint_to_link, joint_to_link2, ModelError
 
 MODEL_PREFIX = 'model.'
 # Beyond this the validator's eigenvalues overflow to nan and the law's torques to inf; no real
@@ -211,8 +211,8 @@ def descriptor_refusal(params: Iterable[Any], declared: Callable[[str], bool],
 
 
 def read_joint_state(names: Sequence[str], positions: Sequence[float],
-                     velocities: Sequence[float]) -> tuple[np.ndarray, np.ndarray] | str:
-    """Map JointState arrays to (q, q') in link coordinates, by name; or say why not."""
+                     velocities: Sequence[float]) -> tuple[float, float, float, float] | str:
+    """Map JointState arrays to (q1, q2, q1', q2') in link coordinates, by name; or say why not."""
     names = list(names)
     if len(positions) != len(names) or len(velocities) != len(names):
         return (f'array lengths differ: {len(names)} names, {len(positions)} positions, '
@@ -233,4 +233,4 @@ def read_joint_state(names: Sequence[str], positions: Sequence[float],
     if not (math.isfinite(theta[0] + theta[1]) and math.isfinite(dtheta[0] + dtheta[1])):
         return (f'state overflows in link coordinates (q2 = theta1 + theta2): positions '
                 f'{theta}, velocities {dtheta}')
-    return joint_to_link(theta), joint_to_link(dtheta)
+    return (*joint_to_link2(theta[0], theta[1]), *joint_to_link2(dtheta[0], dtheta[1]))

@@ -97,6 +97,9 @@ class ControllerNode(Node):
         self.add_post_set_parameters_callback(self._on_parameters_set)
 
         self._cmd_pub = self.create_publisher(Float64MultiArray, COMMANDS_TOPIC, COMMAND_QOS)
+        self._command = Float64MultiArray(
+            layout=MultiArrayLayout(dim=[MultiArrayDimension(size=2, stride=2)]),
+            data=[0.0, 0.0])
         self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
         self._state_sub = self.create_subscription(JointState, JOINT_STATES_TOPIC,
                                                    self._on_state, NEWEST_STATE_QOS)
@@ -198,7 +201,7 @@ class ControllerNode(Node):
                                       throttle_duration_sec=WARN_PERIOD_S)
             return
         try:
-            u = self.decision.law(*state)
+            u = self.decision.law.evaluate(*state)
             finite = math.isfinite(u[0]) and math.isfinite(u[1])
         except (ArithmeticError, ValueError) as err:  # math.cos of an overflowing angle
             u, finite = err, False
@@ -211,10 +214,11 @@ class ControllerNode(Node):
         # the layout names the state answered, by stamp and digest: the plant drops late
         # answers (lockstep) and answers to another plant's state (both modes)
         stamp = msg.header.stamp
-        label = stamp_label(stamp.sec, stamp.nanosec, state_digest(msg.position, msg.velocity))
-        dim = MultiArrayDimension(label=label, size=2, stride=2)
-        self._cmd_pub.publish(Float64MultiArray(layout=MultiArrayLayout(dim=[dim]),
-                                                data=[float(u[0]), float(u[1])]))
+        out = self._command  # one message, refilled: rclpy serializes it inside publish()
+        out.layout.dim[0].label = stamp_label(stamp.sec, stamp.nanosec,
+                                              state_digest(msg.position, msg.velocity))
+        out.data[0], out.data[1] = float(u[0]), float(u[1])
+        self._cmd_pub.publish(out)
         self.stats['commands'] += 1
 
     @quiet_on_shutdown

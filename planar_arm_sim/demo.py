@@ -1,5 +1,7 @@
 """``make demo`` / ``planar_arm demo``: the plant and a controller as two processes over DDS.
 
+``--composed`` (``make demo COMPOSED=1``): the two nodes in one process instead (``arm``).
+
 Starts ``plant`` and ``controller`` (the installed executables, as ``ros2 run`` would) on a paper
 preset or a params file, on loopback only and a domain of their own; watches ``joint_states``
 until the requested sim time has run; prints the final state against q_d and the settle time;
@@ -43,7 +45,7 @@ def executable(name: str) -> list[str]:
     if found:
         return [found]
     module = {'plant': 'plant_node', 'controller': 'controller_node',
-              'recorder': 'recorder'}[name]
+              'recorder': 'recorder', 'arm': 'composed'}[name]
     return [sys.executable, '-m', f'planar_arm_sim.{module}']
 
 
@@ -75,14 +77,16 @@ class Monitor:
         from sensor_msgs.msg import JointState
         from std_msgs.msg import Float64MultiArray
         from planar_arm_sim.ros_common import (
-            COMMANDS_TOPIC, JOINT_STATES_TOPIC, LocalNode, RECORD_QOS, resolve)
+            CATCH_UP_QOS, COMMANDS_TOPIC, JOINT_STATES_TOPIC, LocalNode, RECORD_QOS, resolve)
         self.local = LocalNode('planar_arm_demo_monitor', domain, ns)
         self.node = self.local.node
         self.samples: list[tuple[float, list, list, list]] = []
         self.last_command = None
         self.state_topic = resolve(ns, JOINT_STATES_TOPIC)
+        # transient-local: the states sent before this reader matched come too (composed, the
+        # plant steps as soon as its controller is matched inside the process)
         self.state_sub = self.node.create_subscription(JointState, self.state_topic,
-                                                       self._on_state, RECORD_QOS)
+                                                       self._on_state, CATCH_UP_QOS)
         self.node.create_subscription(Float64MultiArray, resolve(ns, COMMANDS_TOPIC),
                                       self._on_command, RECORD_QOS)
 
@@ -154,7 +158,14 @@ def run_demo(args: argparse.Namespace) -> int:
     previous = {sig: signal.signal(sig, lambda signum, _frame: stopped.append(signum))
                 for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
-        if args.record:
+        if getattr(args, 'composed', False):
+            # one process: both nodes (and the recorder) in one executor; the ROS arguments
+            # are both nodes' (params files keyed by node name)
+            merged = ros_args[PLANT_NODE] + ros_args[CONTROLLER_NODE][1:]
+            merged += ['-p', 'use_sim_time:=false'] if args.no_clock else []
+            procs['arm'] = start('arm', (['--record', args.record] if args.record else [])
+                                 + merged, env)
+        elif args.record:
             procs['recorder'] = start('recorder', ['-o', args.record, '--namespace', ns or '/'],
                                       env)
         readers = 2 if args.record else 1
@@ -168,7 +179,9 @@ def run_demo(args: argparse.Namespace) -> int:
                    and time.monotonic() < until and not stopped):
                 monitor.spin_once()
 
-        if mode == 'realtime':
+        if 'arm' in procs:
+            pass  # the nodes find each other within the process; this monitor catches up
+        elif mode == 'realtime':
             # The plant steps on a wall-clock timer from its start: the controller (and the
             # readers) first, or the arm falls until the controller has started.
             procs['controller'] = start('controller', ros_args[CONTROLLER_NODE], env)

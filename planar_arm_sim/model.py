@@ -149,7 +149,12 @@ class ArmModel:
         return self.l1 * np.array([math.cos(q[0]), math.sin(q[0])])
 
     def tip(self, q: np.ndarray) -> np.ndarray:
-        return self.elbow(q) + self.l2 * np.array([math.cos(q[1]), math.sin(q[1])])
+        return np.array(self.tip2(float(q[0]), float(q[1])))
+
+    def tip2(self, q1: float, q2: float) -> tuple[float, float]:
+        """The tip (x, z) at link angles q1, q2, on floats (the plant's per-step point)."""
+        return (self.l1 * math.cos(q1) + self.l2 * math.cos(q2),
+                self.l1 * math.sin(q1) + self.l2 * math.sin(q2))
 
 
 def extract_model_mapping(doc: Any) -> dict[str, Any]:
@@ -176,3 +181,14 @@ def joint_to_link(theta: np.ndarray) -> np.ndarray:
 def link_to_joint(q: np.ndarray) -> np.ndarray:
     """Map the paper's absolute link angles or rates to joint (URDF) angles or rates."""
     return LINK_TO_JOINT @ np.asarray(q, dtype=float)
+
+
+# The same two maps on two floats, for the loop's hot path (a 2x2 numpy product costs ~2 us).
+def joint_to_link2(a: float, b: float) -> tuple[float, float]:
+    """(theta1, theta2) -> (q1, q2) = (theta1, theta1 + theta2): ``JOINT_TO_LINK`` on scalars."""
+    return a, a + b
+
+
+def link_to_joint2(a: float, b: float) -> tuple[float, float]:
+    """(q1, q2) -> (theta1, theta2) = (q1, q2 - q1): ``LINK_TO_JOINT`` on scalars."""
+    return a, b - a

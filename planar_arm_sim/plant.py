@@ -12,10 +12,8 @@ import math
 import struct
 from typing import Callable, Sequence
 
-import numpy as np
-
 from planar_arm_sim.integrate import is_finite_state, rk4_step, State
-from planar_arm_sim.model import ArmModel, joint_to_link, link_to_joint
+from planar_arm_sim.model import ArmModel, joint_to_link, link_to_joint2
 
 # |q'| beyond this is not a simulation any more: stop and wait for a reset.
 MAX_SPEED = 1.0e4
@@ -171,9 +169,8 @@ class PlantCore:
 
     def joint_state(self) -> tuple[list[float], list[float]]:
         """(positions, velocities) in joint coordinates."""
-        theta = link_to_joint(np.array(self.x[:2]))
-        dtheta = link_to_joint(np.array(self.x[2:]))
-        return theta.tolist(), dtheta.tolist()
+        q1, q2, dq1, dq2 = self.x
+        return list(link_to_joint2(q1, q2)), list(link_to_joint2(dq1, dq2))
 
     def hold(self) -> None:
         """Let one step of sim time pass with the state held (after a reset), nothing applied."""

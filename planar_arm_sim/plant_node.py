@@ -117,6 +117,10 @@ class PlantNode(Node):
         self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
         # The task is position control: the tip's position (forward kinematics), to plot.
         self._tip_pub = self.create_publisher(PointStamped, END_EFFECTOR_TOPIC, STATE_QOS)
+        self._state_msg = JointState(name=list(JOINT_NAMES))
+        self._clock_msg = ClockMsg()
+        self._tip_msg = PointStamped()
+        self._tip_msg.header.frame_id = p['frame_id']
         self._cmd_sub = self.create_subscription(
             Float64MultiArray, COMMANDS_TOPIC, self._on_command, LOOP_READER_QOS)
         self.create_service(Trigger, '~/reset', self._on_reset)
@@ -272,23 +276,21 @@ class PlantNode(Node):
         return True
 
     def _publish_state(self) -> None:
+        # The three messages are made once and refilled: rclpy serializes inside publish().
+        msg, clock, tip = self._state_msg, self._clock_msg, self._tip_msg
         ns = self.core.sim_time_ns
-        stamp = ClockMsg().clock
-        stamp.sec, stamp.nanosec = divmod(ns, 1_000_000_000)
+        sec, nanosec = divmod(ns, 1_000_000_000)
+        for stamp in (msg.header.stamp, clock.clock, tip.header.stamp):
+            stamp.sec, stamp.nanosec = sec, nanosec
         if self._clock_pub is not None:
-            self._clock_pub.publish(ClockMsg(clock=stamp))
-        msg = JointState()
-        msg.header.stamp = stamp
-        msg.name = list(JOINT_NAMES)
-        msg.position, msg.velocity = self.core.joint_state()
-        self._ledger.published(ns, state_digest(msg.position, msg.velocity))
-        msg.effort = list(self.core.applied)
+            self._clock_pub.publish(clock)
+        position, velocity = self.core.joint_state()
+        msg.position, msg.velocity, msg.effort = position, velocity, self.core.applied
+        self._ledger.published(ns, state_digest(position, velocity))
         self.timing.published(time.monotonic())
         self._state_pub.publish(msg)
-        tip = PointStamped()
-        tip.header.stamp, tip.header.frame_id = stamp, self.get_parameter('frame_id').value
         # the arm moves in the URDF's x-z plane; model.tip gives (x, z)
-        tip.point.x, tip.point.z = (float(c) for c in self.core.model.tip(self.core.x[:2]))
+        tip.point.x, tip.point.z = self.core.model.tip2(self.core.x[0], self.core.x[1])
         self._tip_pub.publish(tip)
 
     def _lockstep_watchdog(self) -> None:

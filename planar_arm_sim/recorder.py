@@ -44,10 +44,9 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
-from rclpy.utilities import remove_ros_args
 
 from planar_arm_sim.ros_common import (
-    CLOCK_TOPIC, COMMANDS_TOPIC, JOINT_STATES_TOPIC, namespace_arg,
+    CLOCK_TOPIC, COMMANDS_TOPIC, JOINT_STATES_TOPIC, namespace_arg, non_ros_args,
     PARAMETER_EVENTS_TOPIC, RECORD_QOS, resolve, steady_clock)
 
 NODE_NAME = 'planar_arm_recorder'
@@ -292,24 +291,66 @@ def report(node: RecorderNode, path: Path, storage: str, wall_s: float) -> None:
         print(f'  {topic:<{width}}  {0:>8}  (never appeared: not in the bag)', flush=True)
 
 
+def open_writer(path: Path, storage: str) -> Writer | str:
+    """Return an open bag writer at a new ``path``, or the one-line reason it cannot be."""
+    if path.exists():
+        return (f'output directory {path} already exists; bags are never overwritten: choose '
+                'a new -o')
+    writer = Writer(path, version=BAG_VERSION, storage_plugin=STORAGES[storage])
+    try:
+        writer.open()
+    except (WriterError, OSError) as err:
+        return f'cannot create {path}: {err}'
+    return writer
+
+
+class ComposedRecorder:
+    """The recorder node beside other nodes of the same process (``arm --record``).
+
+    ``node`` is spun by the process's executor with the others (a thread of its own would
+    queue every message behind Python's GIL hand-over, ~5 ms each). ``stop(executor)``, with
+    the other nodes already out of it, drains what DDS still holds, closes the bag and prints
+    the per-topic counts, as the recorder process does on SIGINT.
+    """
+
+    def __init__(self, writer: Writer, path: Path, storage: str,
+                 topics: Sequence[str] = DEFAULT_TOPICS) -> None:
+        self.writer, self.path, self.storage = writer, path, storage
+        self.node = RecorderNode(writer, list(topics))
+        self._wall0 = time.monotonic()
+        recording = ' '.join([*self.node.records, *self.node.pending])
+        print(f'recorder: recording {recording} to {path} ({storage}); stops with the '
+              'process', flush=True)
+
+    def stop(self, executor: Executor | None) -> None:
+        """Drain (if an executor is given), close the bag, report; the node is destroyed."""
+        try:
+            if executor is not None:
+                stop = _Stop()
+                stop(signal.SIGINT, None)
+                _spin(executor, self.node, stop)
+            self.node.finish()
+        finally:
+            self.writer.close()
+            report(self.node, self.path, self.storage, time.monotonic() - self._wall0)
+            self.node.destroy_node()
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv if argv is None else ['recorder', *argv])
-    args = build_parser().parse_args(remove_ros_args(args=argv)[1:])
+    own = non_ros_args(argv)
+    if own is None:
+        return EXIT_FAILED
+    args = build_parser().parse_args(own)
     topics = list(dict.fromkeys(args.topics or DEFAULT_TOPICS))
     path = Path(args.output or default_output())
-    if path.exists():
-        print(f'recorder: error: output directory {path} already exists; bags are never '
-              'overwritten: choose a new -o', file=sys.stderr)
-        return EXIT_USAGE
     # Handlers first: a Ctrl-C from here on ends in a closed bag, never in a traceback.
     stop = _Stop()
     signal.signal(signal.SIGINT, stop)
     signal.signal(signal.SIGTERM, stop)
-    writer = Writer(path, version=BAG_VERSION, storage_plugin=STORAGES[args.storage])
-    try:
-        writer.open()
-    except (WriterError, OSError) as err:
-        print(f'recorder: error: cannot create {path}: {err}', file=sys.stderr)
+    writer = open_writer(path, args.storage)
+    if isinstance(writer, str):
+        print(f'recorder: error: {writer}', file=sys.stderr)
         return EXIT_USAGE
     node = None
     code = EXIT_OK

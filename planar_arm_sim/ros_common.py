@@ -8,7 +8,7 @@ import os
 import re
 import signal
 import sys
-from typing import Callable, Sequence
+from typing import Any, Callable, Sequence
 
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
 import rclpy
@@ -22,6 +22,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
+from rclpy.utilities import remove_ros_args
 
 from planar_arm_sim.model import ArmModel, ModelError, PARAMETER_DOC
 
@@ -292,6 +293,15 @@ def _init(args: Sequence[str] | None) -> None:
         rclpy.logging.set_logger_level('rcl', rclpy.logging.LoggingSeverity.UNSET)
 
 
+def non_ros_args(argv: Sequence[str]) -> list[str] | None:
+    """``argv[1:]`` without its ROS arguments; None (said in one line) if rcl cannot parse them."""
+    try:
+        return remove_ros_args(args=list(argv))[1:]
+    except RCLError as err:
+        print(f'[FATAL] cannot start: {_rcl_reason(err)}', file=sys.stderr, flush=True)
+        return None
+
+
 def _rcl_reason(err: Exception) -> str:
     """Return rcl's message without its source locations ("Couldn't parse params file: ...")."""
     text = ' '.join(str(err).split())
@@ -300,44 +310,65 @@ def _rcl_reason(err: Exception) -> str:
 
 
 def run(node_factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
-    """Run one node: rclpy.init, spin until SIGINT/SIGTERM, exit 0 quietly; StartupError -> 1.
+    """Run one node: rclpy.init, spin until SIGINT/SIGTERM, exit 0 quietly; StartupError -> 1."""
+    return run_nodes([node_factory], args)
+
+
+def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | None = None,
+              extra: Callable[[], Any] | None = None) -> int:
+    """Run nodes in one process and one executor; exit 0 on SIGINT/SIGTERM, 1 if one can't start.
 
     rclpy's own signal handlers are off: they shut the context down while a callback may be
     publishing ("context is invalid", [FATAL] in the executor). Here a signal ends the spin
-    loop first; the node logs its one-line summary, is destroyed, then rclpy shuts down.
-    A params file or argument rcl cannot parse is one line and exit 1.
+    loop first; each node logs its one-line summary and is destroyed, then rclpy shuts down.
+    A params file or argument rcl cannot parse is one line and exit 1. ``extra()``, if given,
+    makes one more node once these exist (the composed recorder), spun by the same executor; at
+    the end the others leave the executor first and ``extra``'s ``stop(executor)`` may spin it
+    alone (the recorder drains) before everything is destroyed.
     """
     stop = StopSignals()
-    node = None
+    nodes: list[Node] = []
+    side = None
     code = 0
     try:
         _init(args)
-        node = node_factory()
+        for factory in factories:
+            nodes.append(factory())
+        side = extra() if extra is not None else None
         # Everything allocated so far (rclpy, numpy, scipy: ~10^5 objects) is permanent: keep
         # the cyclic GC from re-scanning it, which stalled the 1 kHz loop for up to ~20 ms.
         gc.freeze()
-        executor = make_executor(node.context)
-        executor.add_node(node)
+        executor = make_executor(nodes[0].context)
+        for node in nodes + ([side.node] if side is not None else []):
+            executor.add_node(node)
         # spin_once in a loop, never spin(): EventsExecutor.spin() busy-spins a core and would
         # not return to look at the flag.
-        while not stop and node.context.ok():
+        while not stop and nodes[0].context.ok():
             executor.spin_once(timeout_sec=0.1)
-        summary = getattr(node, 'summary', None)
-        if summary is not None:
-            node.get_logger().info(summary())
+        if side is not None:
+            for node in nodes:
+                executor.remove_node(node)
+            side.stop(executor)
+            side = None
+        for node in nodes:
+            summary = getattr(node, 'summary', None)
+            if summary is not None:
+                node.get_logger().info(summary())
     except ExternalShutdownException:
         pass  # someone else shut the context down: the same quiet end
     except (StartupError, ModelError, ParameterException) as err:
         print(f'[FATAL] {err}', file=sys.stderr, flush=True)
         code = 1
     except RCLError as err:
-        if node is not None:
+        if nodes:
             raise  # while running: a bug (signals never shut the context down under us)
         # unreadable params file, bad -p/-r argument: rcl says which
         print(f'[FATAL] cannot start: {_rcl_reason(err)}', file=sys.stderr, flush=True)
         code = 1
     finally:
-        if node is not None:
+        if side is not None:
+            side.stop(None)
+        for node in reversed(nodes):
             node.destroy_node()
         rclpy.try_shutdown()
     return code

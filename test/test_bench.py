@@ -27,7 +27,7 @@ def bench(tmp_path_factory, ros_env):
     report = tmp / 'BENCH.md'
     proc = subprocess.run([str(BIN / 'planar_arm'), 'bench', '--quick', '--json', '--write',
                            str(report), '--logs', str(tmp / 'logs')], env=ros_env,
-                          capture_output=True, text=True, timeout=240)
+                          capture_output=True, text=True, timeout=1200)
     assert proc.returncode == 0, proc.stderr[-3000:]
     return json.loads(proc.stdout), report.read_text(encoding='utf-8'), proc.stderr
 
@@ -80,6 +80,38 @@ def test_dds_figures(bench):
     assert rt['tick_samples'] > 0 and rt['steps'] > 0
 
 
+def test_loop_figures(bench):
+    """Section 7: composed and two-process loops, floors, recorder, realtime, scaling."""
+    r = bench[0]['loop']
+    for key in ('composed', 'two_process'):
+        assert finite(r[key]['steps_per_s']) and r[key]['steps_per_s'] > 0, key
+        assert all(finite(v) and v > 0 for v in r[key]['cpu_ms_per_step'].values()), key
+    for key in ('floor_one_process', 'floor_two_process', 'composed_over_two_process',
+                'floor1_over_composed', 'floor2_over_two_process'):
+        assert finite(r[key]) and r[key] > 0, key
+    for key, v in r['record'].items():
+        assert v['plant_steps'] > 0 and v['states_recorded'] > 0, key
+        assert finite(v['slowdown']), key
+    rt = r['realtime_composed']
+    assert finite(rt['tick_rate_hz']) and finite(rt['tick_jitter_p99_ms'])
+    for key in ('composed', 'two_process'):
+        assert set(r['scaling'][key]) == {'1', '2'}  # --quick: 1 and 2 arms (4 in make bench)
+        assert all(v['steps_per_s_total'] > 0 for v in r['scaling'][key].values())
+
+
+def test_recorder_accounting_counts_what_the_logs_say():
+    from planar_arm_sim.bench_loop import bag_check
+    texts = {'plant1': '[INFO] [1.0] [planar_arm_plant]: plant: stopped at t = 2.000 s of sim '
+                       'time after 2000 steps (0 without an answer, 0 late answers dropped)\n',
+             'recorder': 'recorder: closed b (mcap, rosbag2 metadata version 9): 6 messages\n'
+                         '  /joint_states                  1990  sensor_msgs/msg/JointState\n'
+                         '  /effort_controller/commands    2000  std_msgs/msg/Float64MultiArray\n'
+                         '  /clock                         2001  rosgraph_msgs/msg/Clock\n'}
+    got = bag_check(texts)
+    assert got == {'plant_steps': 2000, 'states_recorded': 1990, 'commands_recorded': 2000,
+                   'clock_recorded': 2001, 'lost_states': 11, 'lost_commands': 0}
+
+
 def test_batch_figures(bench):
     r = bench[0]['batch']
     assert set(r['runs']) == {'1', '100', '10000'}
@@ -107,14 +139,16 @@ def test_equilibria_figures(bench):
 def test_goals_and_report(bench):
     r, report, _ = bench
     goals = r['goals']
-    # the goals: law, offline x2, lockstep x2, realtime x2, batch, equilibria, CLI import
-    assert len(goals) == 10
+    # the goals: law, offline x2, lockstep x2, realtime x2, the loop's 8 (issue 12), batch,
+    # equilibria, CLI import
+    assert len(goals) == 18
     for g in goals:
         assert finite(g['value']), g
         assert isinstance(g['met'], bool), g
     for heading in ('## Goals', '## 1. Law cost', '## 2. Offline simulation',
                     '## 3. Lockstep over DDS', '## 4. Realtime mode at 1 kHz', '## 5. Batch',
-                    '## 6. Equilibria'):
+                    '## 6. Equilibria', '## 7. The ROS loop', '### The recorder',
+                    '### Scaling'):
         assert heading in report
     assert r['date'][:4] in report and r['machine']['cpu'] in report
     missed = [g for g in goals if not g['met']]

@@ -13,7 +13,7 @@ REPO = Path(__file__).resolve().parent.parent
 VENV_BIN = REPO / '.venv' / 'bin'
 PACKAGE = 'planar_arm_sim'
 PY = f'python{sys.version_info.major}.{sys.version_info.minor}'
-EXECUTABLES = ('planar_arm', 'plant', 'controller')
+EXECUTABLES = ('planar_arm', 'plant', 'controller', 'recorder', 'arm')
 SHARE_FILES = ['package.xml', 'config/arm.yaml', 'urdf/planar_arm.urdf',
                'launch/arm.launch.py', 'rviz/planar_arm.rviz', 'README.md',
                'docs/node_graph.png', 'docs/reproduce/fig4.png', 'docs/reproduce/reproduce.md'] + [

@@ -1,0 +1,117 @@
+"""``ros2 run planar_arm_sim arm``: plant and controller composed in one process, one executor.
+
+ROS 2's composition idea for Python: the same two nodes as ``plant`` and ``controller`` —
+``planar_arm_plant`` and ``planar_arm_controller``, with their own parameters, services and
+topics — created in one process and spun by one executor, so a step's messages never leave the
+process (Fast DDS delivers them within the participant). ``--record DIR`` adds the recorder node
+(``planar_arm_recorder``) to the same executor. Every ``ros2 param`` / ``ros2 service`` use of
+the two-process set-up works unchanged; ``--ros-args`` apply to every node, as for a component
+container: ``--params-file`` keys pick the node (``/**/planar_arm_plant``), ``-p name:=value``
+sets ``name`` on each node that declares it (``dt`` is the plant's only; ``use_sim_time`` is
+everyone's), ``-r __ns:=/arm2`` moves them all, ``-r planar_arm_plant:__node:=plant2`` renames
+one. (rcl's node-scoped ``-p planar_arm_plant:dt:=...`` only matches in the root namespace:
+with a namespace, use a params file.)
+
+``--arms N`` composes N pairs in /arm1 ... /armN (the scaling benchmark; no ``__ns`` remap
+then: it would move every pair into one namespace).
+
+Exit codes as the single nodes: 0 after SIGINT/SIGTERM, 1 if a node cannot start (the same
+one-line reason), 2 for bad ``arm`` arguments (``--record`` to a directory that exists).
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+from pathlib import Path
+import sys
+from typing import Callable, Sequence
+
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from planar_arm_sim.controller_node import ControllerNode
+from planar_arm_sim.plant_node import PlantNode
+from planar_arm_sim.recorder import ComposedRecorder, DEFAULT_TOPICS, open_writer, STORAGES
+from planar_arm_sim.ros_common import (
+    CLOCK_TOPIC, COMMANDS_TOPIC, JOINT_STATES_TOPIC, non_ros_args, PARAMETER_EVENTS_TOPIC,
+    resolve, run_nodes, StartupError)
+
+EXIT_USAGE = 2
+MAX_ARMS = 16
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog='arm', description='The plant and the controller as two nodes in one process and '
+        'one executor (composed); ROS arguments after --ros-args, as for `plant`/`controller`.')
+    p.add_argument('--record', metavar='DIR', type=Path,
+                   help="also record the arm's topics to this new rosbag2 directory (the "
+                   'recorder node, in this process)')
+    p.add_argument('--storage', choices=sorted(STORAGES), default='mcap',
+                   help='storage plugin of --record (default mcap)')
+    p.add_argument('--arms', type=arm_count, default=1, metavar='N',
+                   help=f'N plant/controller pairs (1-{MAX_ARMS}), in namespaces /arm1 ... /armN '
+                   'when N > 1; only the first pair publishes /clock, the others run their '
+                   'controller on the wall clock (as two pairs of processes would)')
+    return p
+
+
+def arm_count(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if not 1 <= n <= MAX_ARMS:
+        raise argparse.ArgumentTypeError(f'must be an integer in [1, {MAX_ARMS}]; got {text!r}')
+    return n
+
+
+def pair_factories(arms: int) -> list[Callable[[], Node]]:
+    """The nodes of ``arms`` pairs: one pair as given, or /arm1 ... /armN (one /clock)."""
+    if arms == 1:
+        return [PlantNode, ControllerNode]
+    factories: list[Callable[[], Node]] = []
+    for k in range(1, arms + 1):
+        ns = f'/arm{k}'
+        first = k == 1
+        factories.append(functools.partial(PlantNode, namespace=ns, parameter_overrides=(
+            [] if first else [Parameter('publish_clock', value=False)])))
+        factories.append(functools.partial(ControllerNode, namespace=ns, parameter_overrides=(
+            [] if first else [Parameter('use_sim_time', value=False)])))
+    return factories
+
+
+def recorded_topics(arms: int) -> list[str]:
+    if arms == 1:
+        return list(DEFAULT_TOPICS)
+    pairs = [resolve(f'/arm{k}', t) for k in range(1, arms + 1)
+             for t in (JOINT_STATES_TOPIC, COMMANDS_TOPIC)]
+    return pairs + [CLOCK_TOPIC, PARAMETER_EVENTS_TOPIC]
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv if argv is None else ['arm', *argv])
+    own = non_ros_args(argv)
+    if own is None:
+        return 1
+    args = build_parser().parse_args(own)
+    extra = None
+    if args.record is not None:
+        if args.record.exists():  # before any node starts: nothing to undo
+            print(f'arm: error: --record: output directory {args.record} already exists; bags '
+                  'are never overwritten', file=sys.stderr)
+            return EXIT_USAGE
+
+        def start_recorder() -> ComposedRecorder:  # called once the nodes are up
+            writer = open_writer(args.record, args.storage)
+            if isinstance(writer, str):
+                raise StartupError(f'--record: {writer}')
+            return ComposedRecorder(writer, args.record, args.storage,
+                                    recorded_topics(args.arms))
+        extra = start_recorder
+    return run_nodes(pair_factories(args.arms), argv, extra)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
