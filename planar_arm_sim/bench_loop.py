@@ -501,9 +501,9 @@ def notes(loop: dict[str, Any], fmt: Callable[[Any], str], missed: set[str],
                 f'{k.replace("_", " ")} {fmt(v["steps_per_s"])} -> '
                 f'{fmt(v["steps_per_s_recording"])} steps/s, lost states {fmt(v["lost_states"])}'
                 for k, v in rec.items())
-            + '. In one process it shares the loop\'s core (a raw take and an MCAP write per '
+            + ". In one process it shares the loop's core (a raw take and an MCAP write per "
             'message, three messages per step); as a process of its own it competes for the '
-            'cores, and a reader that falls more than the writers\' history (5000 samples) '
+            "cores, and a reader that falls more than the writers' history (5000 samples) "
             'behind loses the oldest.')
     if any(g.startswith('composed realtime') for g in missed):
         rt = loop['realtime_composed']
