@@ -78,18 +78,10 @@ class PlantsMonitor:
         self.local.close()
 
 
-def _alive(procs: dict[str, subprocess.Popen]) -> Callable[[], None]:
-    def check() -> None:
-        dead = {n: p.returncode for n, p in procs.items() if p.poll() is not None}
-        if dead:
-            raise RuntimeError(f'process exited early: {dead}')
-    return check
-
-
 def loop_round(env: dict[str, str], monitor: PlantsMonitor, cmds: dict[str, list[str]],
                plants: int, seconds: float, warmup: float, logs: Path) -> dict[str, Any]:
     """Start ``cmds``; once ``plants`` plants step, measure ``seconds`` after ``warmup``."""
-    from planar_arm_sim.bench import _start, cpu_seconds, _stop
+    from planar_arm_sim.bench import _alive, _start, cpu_seconds, _stop
     logs = logs / f'run{next(RUNS)}'  # a log file per process and run: one summary each
     logs.mkdir(parents=True, exist_ok=True)
     monitor.series.clear()
@@ -144,7 +136,7 @@ def loop_round(env: dict[str, str], monitor: PlantsMonitor, cmds: dict[str, list
 
 
 def bag_check(texts: dict[str, str]) -> dict[str, Any]:
-    """What the recorder wrote against what the plant stepped (from their final log lines)."""
+    """Compare what the recorder wrote with what the plant stepped (their final log lines)."""
     text = '\n'.join(texts.values())
     counts = {m['topic']: int(m['count']) for m in RECORDED.finditer(text)}
     steps = [int(m['steps']) for m in PLANT_STEPS.finditer(text)]

@@ -235,10 +235,12 @@ def run_demo(args: argparse.Namespace) -> int:
     t, pos, vel, eff = (np.array(x) for x in zip(*monitor.samples))
     m = metrics_from_joint_states(t, pos, vel, eff, q_desired, monitor.last_command)
     r = lambda v: np.round(v, 4).tolist()  # noqa: E731
-    steps = int(round(t[-1] / dt))
+    # the rate over what this monitor saw: from its first state (t = 0 unless it matched late)
+    steps = int(round((t[-1] - t[0]) / dt))
     missed = steps + 1 - len(t)
     print(f'demo: {steps} {mode} steps in {wall:.2f} s wall = {steps / max(wall, 1e-9):.0f} '
-          f'steps/s ({t[-1] / max(wall, 1e-9):.2f}x real time)'
+          f'steps/s ({(t[-1] - t[0]) / max(wall, 1e-9):.2f}x real time)'
+          + (f'; the monitor matched late, at t = {t[0]:.3f} s' if t[0] > 0 else '')
           + (f'; the monitor missed {missed} states' if missed else ''))
     print(f'  final t = {t[-1]:.3f} s: q = {r(m["q_final_link_deg"])} deg (link), '
           f'q_d = {r(m["q_desired_link_deg"])} deg, error = {r(m["final_error_link_deg"])} deg')

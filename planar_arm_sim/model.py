@@ -152,7 +152,7 @@ class ArmModel:
         return np.array(self.tip2(float(q[0]), float(q[1])))
 
     def tip2(self, q1: float, q2: float) -> tuple[float, float]:
-        """The tip (x, z) at link angles q1, q2, on floats (the plant's per-step point)."""
+        """Return the tip (x, z) at link angles q1, q2, on floats (the plant's per-step point)."""
         return (self.l1 * math.cos(q1) + self.l2 * math.cos(q2),
                 self.l1 * math.sin(q1) + self.l2 * math.sin(q2))
 
