@@ -460,7 +460,7 @@ def markdown(loop: dict[str, Any], fmt: Callable[[Any], str], cores: int) -> lis
 
 def notes(loop: dict[str, Any], fmt: Callable[[Any], str], missed: set[str],
           machine: dict[str, Any]) -> list[str]:
-    """What bounds the loop's missed goals, in this run's figures."""
+    """Say what bounds the loop's missed goals, in this run's figures."""
     out = []
     c, prof = loop['composed'], loop.get('profile_composed') or {}
     cpu = sum(c['cpu_ms_per_step'].values())

@@ -68,7 +68,7 @@ def arm_count(text: str) -> int:
 
 
 def pair_factories(arms: int) -> list[Callable[[], Node]]:
-    """The nodes of ``arms`` pairs: one pair as given, or /arm1 ... /armN (one /clock)."""
+    """Return the nodes of ``arms`` pairs: one pair as given, or /arm1 ... /armN (one /clock)."""
     if arms == 1:
         return [PlantNode, ControllerNode]
     factories: list[Callable[[], Node]] = []
