@@ -222,6 +222,10 @@ class ControllerNode(Node):
         if self._duplicates.poll():
             self._publish_diagnostics()  # a duplicate is on /diagnostics at once
 
+    def flushed_on_exit(self) -> list:
+        """The writer whose readers take every command before the controller leaves (``run``)."""
+        return [self._cmd_pub]
+
     @quiet_on_shutdown
     def _publish_diagnostics(self) -> None:
         result = self.decision.result

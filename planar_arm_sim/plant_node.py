@@ -132,6 +132,7 @@ class PlantNode(Node):
                 'another plant publishes the sim clock (set publish_clock:=false on all but '
                 'one)', 1, 0)
         self._duplicates = DuplicateWatch(self, checks)
+        self._last_readers: dict[str, int] = {}  # as last reported on /diagnostics
         # realtime: the latest valid command (efforts, wall receipt time, stamp it answers)
         self._last_cmd: tuple[tuple[float, float], float, int | None] | None = None
         self.lockstep = LockstepProtocol(START_SETTLE_S, START_RESEND_S, START_RESENDS)
@@ -382,9 +383,21 @@ class PlantNode(Node):
             self._do(self.lockstep.reset(time.monotonic()))
         return response
 
+    def _readers(self) -> dict[str, int]:
+        """Return the matched readers of the states and the clock (a recorder is one)."""
+        return {'state_readers': self._state_pub.get_subscription_count(),
+                'clock_readers': self._clock_pub.get_subscription_count()
+                if self._clock_pub is not None else 0}
+
     def _check_graph(self) -> None:
-        if self._duplicates.poll():
-            self._publish_diagnostics()  # a duplicate is on /diagnostics at once, not in 1 s
+        readers = self._readers()
+        # a duplicate, or a reader matched or gone, is on /diagnostics at once, not in 1 s
+        if self._duplicates.poll() or readers != self._last_readers:
+            self._publish_diagnostics()
+
+    def flushed_on_exit(self) -> list:
+        """The writers whose readers take every sample before the plant leaves (``run``)."""
+        return [p for p in (self._state_pub, self._clock_pub, self._tip_pub) if p is not None]
 
     def _publish_diagnostics(self) -> None:
         status = DiagnosticStatus(name=f'{self.get_fully_qualified_name().lstrip("/")}: '
@@ -409,8 +422,9 @@ class PlantNode(Node):
             status.message = 'lockstep: no controller: zero effort, one step per lockstep_timeout'
         else:
             status.level, status.message = DiagnosticStatus.OK, f'{self.mode}, running'
+        self._last_readers = self._readers()
         values = {'mode': self.mode, 'dt': self.core.dt,
-                  'sim_time': self.core.sim_time_ns * 1e-9, **self.stats}
+                  'sim_time': self.core.sim_time_ns * 1e-9, **self.stats, **self._last_readers}
         if self.mode == 'lockstep':
             values.update(self.lockstep.counts, waiting_for_answer_s=round(waited, 3))
         values.update(self.timing.summary())

@@ -8,6 +8,7 @@ import os
 import re
 import signal
 import sys
+import time
 from typing import Callable, Sequence
 
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
@@ -15,6 +16,7 @@ import rclpy
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.clock import Clock, ClockType
 from rclpy.context import Context
+from rclpy.duration import Duration
 from rclpy.exceptions import ParameterException
 import rclpy.logging
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
@@ -95,6 +97,35 @@ def quiet_on_shutdown(callback: Callable) -> Callable:
                 raise
             return None
     return wrapper
+
+
+# At exit, how long a node waits at most for its readers to take what it published (a guard:
+# a reader that was killed stays matched until its lease runs out, 20 s).
+FLUSH_GUARD_S = 3.0
+FLUSH_POLL_S = 0.01
+
+
+def flush_writers(node: Node, publishers: Sequence, guard_s: float = FLUSH_GUARD_S) -> list[str]:
+    """Before a node leaves: every reader of ``publishers`` gets all that was published.
+
+    A writer that is destroyed takes its unacknowledged samples with it. A recorder started
+    first subscribes when it discovers this node, and its transient-local catch-up may still be
+    under way when the node is told to stop; so first every reader the graph lists is matched,
+    then every reliable reader acknowledges the whole history (rmw's wait_for_all_acked). No
+    spinning: no callback runs, the loop does not step on. Return the topics whose readers had
+    not done so within ``guard_s`` (then the node leaves anyway).
+    """
+    deadline = time.monotonic() + guard_s
+    late = []
+    for pub in publishers:
+        topic = pub.topic_name
+        while (pub.get_subscription_count() < len(node.get_subscriptions_info_by_topic(topic))
+               and time.monotonic() < deadline):
+            time.sleep(FLUSH_POLL_S)
+        left = deadline - time.monotonic()
+        if left <= 0 or not pub.wait_for_all_acked(Duration(seconds=left)):
+            late.append(topic)
+    return late
 
 
 def diagnostics(node: Node, status, values: dict[str, object]):
@@ -304,7 +335,9 @@ def run(node_factory: Callable[[], Node], args: Sequence[str] | None = None) -> 
 
     rclpy's own signal handlers are off: they shut the context down while a callback may be
     publishing ("context is invalid", [FATAL] in the executor). Here a signal ends the spin
-    loop first; the node logs its one-line summary, is destroyed, then rclpy shuts down.
+    loop first; the node logs its one-line summary, waits (bounded) until the readers of its
+    ``flushed_on_exit()`` writers took every sample (``flush_writers``), is destroyed, then rclpy
+    shuts down.
     A params file or argument rcl cannot parse is one line and exit 1.
     """
     stop = StopSignals()
@@ -325,6 +358,13 @@ def run(node_factory: Callable[[], Node], args: Sequence[str] | None = None) -> 
         summary = getattr(node, 'summary', None)
         if summary is not None:
             node.get_logger().info(summary())
+        writers = getattr(node, 'flushed_on_exit', None)
+        if writers is not None:
+            late = flush_writers(node, writers())
+            if late:
+                node.get_logger().warning(
+                    f'exit: readers of {", ".join(late)} had not taken every sample within '
+                    f'{FLUSH_GUARD_S:g} s (a reader gone without leaving the graph?)')
     except ExternalShutdownException:
         pass  # someone else shut the context down: the same quiet end
     except (StartupError, ModelError, ParameterException) as err:

@@ -342,19 +342,20 @@ def test_a_second_controller_is_reported_by_the_plant_and_both_controllers(
 
 # --- recordings from t = 0 -----------------------------------------------------------------
 
-@pytest.mark.xfail(strict=False, reason=(
-    'known bug, open: in this harness the recorder started first sometimes records no '
-    '/arm2/joint_states and no /clock sample while every command comes (about 2 runs in 3, '
-    'SingleThreadedExecutor or EventsExecutor alike); by hand (recorder, then plant and '
-    'controller 0.2-3 s later) every sample from t = 0 is recorded'))
 def test_recorder_started_first_holds_every_state_from_t0_and_analyze_equals_simulate(
         ros, ros_env, tmp_path):
     """Recorder process, then plant and controller processes started together, in /arm2.
 
     The bag holds states 0...N with no gap, and `analyze` equals `simulate` for the whole run.
+    The plant is stopped once the recorder is matched to it (the plant says so on /diagnostics):
+    discovering a new participant can take seconds here, longer than the lockstep pair needs
+    for 2 s of sim time, and a writer stopped before a reader matched it has nothing to give
+    that reader. Matched, the recorder gets every state even if the plant is stopped at once:
+    the plant leaves only when its readers have acknowledged its whole history.
     """
     bag = tmp_path / 'arm2_run'
     probe = ros.node('rec_probe')
+    diags = Diagnostics(probe)
     rec = subprocess.Popen([str(VENV_BIN / 'recorder'), '-o', str(bag), '--namespace', '/arm2'],
                            env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                            text=True, start_new_session=True)
@@ -375,8 +376,25 @@ def test_recorder_started_first_holds_every_state_from_t0_and_analyze_equals_sim
             for p in procs:
                 assert p.alive(), p.output()[-2000:]
             return bool(sub_states) and stamp_ns(sub_states[-1]) >= int(2.0e9)
-        assert ros.spin_until(running, timeout=120)
+
+        def recorder_matched() -> bool:
+            # the recorder subscribes a topic when it sees its publisher; the plant reports
+            # how many readers it has matched: every one the graph lists, the recorder's too
+            status = diags.last('arm2/planar_arm_plant: simulation')
+            if status is None:
+                return False
+            matched = values(status)
+            for topic, key in (('/arm2/joint_states', 'state_readers'),
+                               ('/clock', 'clock_readers')):
+                readers = probe.get_subscriptions_info_by_topic(topic)
+                if not any(i.node_name == 'planar_arm_recorder' for i in readers) or int(
+                        matched[key]) < len(readers):
+                    return False
+            return True
+        assert ros.spin_until(lambda: running() and recorder_matched(), timeout=120), (
+            diags.last('arm2/planar_arm_plant'), procs[0].output()[-2000:])
         plant_code, plant_log = procs[0].stop()
+        assert 'had not taken every sample' not in plant_log, plant_log[-2000:]
         ros.spin_for(1.0)  # the controller answers the last state; the recorder writes it
     finally:
         results = stop_all(procs[1:]) if procs else []
