@@ -181,9 +181,12 @@ def test_recorded_run_reads_back_with_rosbags_and_mcap(ros, ros_env, tmp_path):
         assert topics[topic]['message_count'] == len(probe.raw[topic])
     # Parameter events: the recorder may miss the declarations a node makes before discovery
     # reached it; everything it has must be what was published, and the live change is there.
-    assert got['/parameter_events'] and set(got['/parameter_events']) <= set(
-        probe.raw['/parameter_events'])
+    # The probe's own declarations (made as its node is created, before its subscription
+    # exists) only the recorder can have: the probe is no witness for those.
     events = [deserialize_message(b, ParameterEvent) for b in got['/parameter_events']]
+    witnessed = [b for b, e in zip(got['/parameter_events'], events)
+                 if e.node != probe.node.get_fully_qualified_name()]
+    assert witnessed and set(witnessed) <= set(probe.raw['/parameter_events'])
     assert any(e.node == '/planar_arm_controller'
                and [p.name for p in e.changed_parameters] == ['velocity_bound'] for e in events)
     t = np.array([s.sec + s.nanosec * 1e-9 for s in stamps])
