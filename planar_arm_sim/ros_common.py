@@ -8,6 +8,7 @@ import os
 import re
 import signal
 import sys
+import time
 from typing import Any, Callable, Sequence
 
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
@@ -15,6 +16,7 @@ import rclpy
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.clock import Clock, ClockType
 from rclpy.context import Context
+from rclpy.duration import Duration
 from rclpy.exceptions import ParameterException
 import rclpy.logging
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
@@ -96,6 +98,35 @@ def quiet_on_shutdown(callback: Callable) -> Callable:
                 raise
             return None
     return wrapper
+
+
+# At exit, how long a node waits at most for its readers to take what it published (a guard:
+# a reader that was killed stays matched until its lease runs out, 20 s).
+FLUSH_GUARD_S = 3.0
+FLUSH_POLL_S = 0.01
+
+
+def flush_writers(node: Node, publishers: Sequence, guard_s: float = FLUSH_GUARD_S) -> list[str]:
+    """Before a node leaves: every reader of ``publishers`` gets all that was published.
+
+    A writer that is destroyed takes its unacknowledged samples with it. A recorder started
+    first subscribes when it discovers this node, and its transient-local catch-up may still be
+    under way when the node is told to stop; so first every reader the graph lists is matched,
+    then every reliable reader acknowledges the whole history (rmw's wait_for_all_acked). No
+    spinning: no callback runs, the loop does not step on. Return the topics whose readers had
+    not done so within ``guard_s`` (then the node leaves anyway).
+    """
+    deadline = time.monotonic() + guard_s
+    late = []
+    for pub in publishers:
+        topic = pub.topic_name
+        while (pub.get_subscription_count() < len(node.get_subscriptions_info_by_topic(topic))
+               and time.monotonic() < deadline):
+            time.sleep(FLUSH_POLL_S)
+        left = deadline - time.monotonic()
+        if left <= 0 or not pub.wait_for_all_acked(Duration(seconds=left)):
+            late.append(topic)
+    return late
 
 
 def diagnostics(node: Node, status, values: dict[str, object]):
@@ -320,11 +351,12 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | Non
 
     rclpy's own signal handlers are off: they shut the context down while a callback may be
     publishing ("context is invalid", [FATAL] in the executor). Here a signal ends the spin
-    loop first; each node logs its one-line summary and is destroyed, then rclpy shuts down.
-    A params file or argument rcl cannot parse is one line and exit 1. ``extra()``, if given,
-    makes one more node once these exist (the composed recorder), spun by the same executor; at
-    the end the others leave the executor first and ``extra``'s ``stop(executor)`` may spin it
-    alone (the recorder drains) before everything is destroyed.
+    loop first; each node logs its one-line summary and waits (bounded) until the readers of
+    its ``flushed_on_exit()`` writers took every sample (``flush_writers``); then the nodes are
+    destroyed and rclpy shuts down. A params file or argument rcl cannot parse is one line and
+    exit 1. ``extra()``, if given, makes one more node once these exist (the composed recorder),
+    spun by the same executor; at the end the others leave the executor first and ``extra``'s
+    ``stop(executor)`` spins it alone (the recorder drains) before everything is destroyed.
     """
     stop = StopSignals()
     nodes: list[Node] = []
@@ -345,15 +377,22 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | Non
         # not return to look at the flag.
         while not stop and nodes[0].context.ok():
             executor.spin_once(timeout_sec=0.1)
-        if side is not None:
-            for node in nodes:
-                executor.remove_node(node)
-            side.stop(executor)
-            side = None
         for node in nodes:
+            if side is not None:
+                executor.remove_node(node)  # the loop stays stopped while the recorder drains
             summary = getattr(node, 'summary', None)
             if summary is not None:
                 node.get_logger().info(summary())
+            writers = getattr(node, 'flushed_on_exit', None)
+            if writers is not None:
+                late = flush_writers(node, writers())
+                if late:
+                    node.get_logger().warning(
+                        f'exit: readers of {", ".join(late)} had not taken every sample within '
+                        f'{FLUSH_GUARD_S:g} s (a reader gone without leaving the graph?)')
+        if side is not None:
+            side.stop(executor)
+            side = None
     except ExternalShutdownException:
         pass  # someone else shut the context down: the same quiet end
     except (StartupError, ModelError, ParameterException) as err:
