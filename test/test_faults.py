@@ -29,7 +29,7 @@ from std_srvs.srv import Trigger
 
 from planar_arm_sim.controllers.laws import ControlLaw
 from planar_arm_sim.model import ArmModel, joint_to_link
-from planar_arm_sim.plant import stamp_label
+from planar_arm_sim.plant import PlantCore, stamp_label
 from planar_arm_sim.plant_node import PlantNode
 from planar_arm_sim.presets import load_case
 from planar_arm_sim.ros_common import (
@@ -37,6 +37,11 @@ from planar_arm_sim.ros_common import (
 
 LOCKSTEP_TIMEOUT = 0.05
 COMMAND_TIMEOUT = 0.1
+# The plant's default effort_limit, set explicitly: the efforts on /joint_states are the law
+# saturated to it. Free while no controller is there, the arm winds up turns and swings fast;
+# the restarted controller can then ask for more (seen: q2 = -218 rad, dq2 = -22 rad/s, the
+# law 4783 N m, applied as 1000 N m).
+EFFORT_LIMIT = 1000.0
 NEAR_DEG = 1.0  # "back at q_d" for the recovery measurements
 SETTLED_RAD_S = 0.05
 ZERO = (0.0, 0.0)
@@ -176,7 +181,8 @@ def fig4(install) -> str:
 def plant_args(install, mode: str) -> list[str]:
     return ['--params-file', fig4(install), '-p', f'mode:={mode}', '-p', 'dt:=0.005',
             '-p', f'lockstep_timeout:={LOCKSTEP_TIMEOUT}',
-            '-p', f'command_timeout:={COMMAND_TIMEOUT}']
+            '-p', f'command_timeout:={COMMAND_TIMEOUT}',
+            '-p', f'effort_limit:=[{EFFORT_LIMIT}, {EFFORT_LIMIT}]']
 
 
 def after_kill(probe: Probe, n_kill: int, t_kill: float):
@@ -198,6 +204,15 @@ def fig4_law() -> ControlLaw:
                       case.q_desired_link, ArmModel())
 
 
+def applied_law(law: ControlLaw, msg: JointState) -> np.ndarray:
+    """Return the effort the plant applies for the law's answer to the state ``msg``.
+
+    The answer saturated to the effort limit, as the plant applies it (and reports it).
+    """
+    u = law(joint_to_link(msg.position), joint_to_link(msg.velocity))
+    return np.clip(u, -EFFORT_LIMIT, EFFORT_LIMIT)
+
+
 def assert_in_step(states, dt: float = 0.005) -> int:
     """Check lockstep: the effort in sample k + 1 is the law at sample k; return pairs in step.
 
@@ -208,7 +223,7 @@ def assert_in_step(states, dt: float = 0.005) -> int:
              if round((stamp(b) - stamp(a)) / dt) == 1]  # the probe may drop samples
     in_step = 0
     for a, b in pairs:
-        u = law(joint_to_link(a.position), joint_to_link(a.velocity))
+        u = applied_law(law, a)
         if np.allclose(b.effort, u, rtol=0, atol=1e-9):
             in_step += 1
         else:
@@ -219,29 +234,104 @@ def assert_in_step(states, dt: float = 0.005) -> int:
     return in_step
 
 
-def assert_fresh(states, timeout: float, dt: float = 0.005) -> int:
-    """Check, in realtime, every nonzero effort; return how many samples were checked.
+def assert_fresh(states, timeout: float, dt: float = 0.005) -> tuple[int, int]:
+    """Check, in realtime, every nonzero effort; return (samples checked, not decidable).
 
     Each must be the law at a state at most ``timeout`` of sim time before the step it was
-    applied over.
+    applied over, saturated to the effort limit as the plant applies it. The window reaches
+    6 steps further back, so that an answer older than ``timeout`` is caught, not skipped.
+    An effort at the limit on both joints is what any state beyond it gives: not decidable,
+    counted apart (with one joint saturated, the other still tells the state).
     """
     law = fig4_law()
     by_k = {round(stamp(m) / dt): m for _, m in states}
+    u_at = {k: applied_law(law, m) for k, m in by_k.items()}
     lag_max = round(timeout / dt)
-    checked = 0
+    checked = saturated = 0
     for k, m in by_k.items():
         if tuple(m.effort) == ZERO:
             continue
+        if all(abs(x) >= EFFORT_LIMIT for x in m.effort):
+            saturated += 1  # the same for every state that saturates both: cannot tell
+            continue
         window = range(k - 1, k - 7 - lag_max, -1)
-        lags = [k - 1 - j for j in window if j in by_k and np.allclose(
-            m.effort, law(joint_to_link(by_k[j].position), joint_to_link(by_k[j].velocity)),
-            rtol=0, atol=1e-9)]
+        lags = [k - 1 - j for j in window
+                if j in by_k and np.allclose(m.effort, u_at[j], rtol=0, atol=1e-9)]
         if not lags and any(j not in by_k for j in window):
             continue  # the probe missed the state it may answer: cannot tell
-        assert lags and min(lags) <= lag_max, \
-            f'the effort at t = {k * dt:.3f} s answers no state within {lag_max} steps: {lags}'
+        if not (lags and min(lags) <= lag_max):
+            near = {j: u_at[j].tolist() for j in window if j in by_k}
+            pytest.fail(f'the effort {list(m.effort)} at t = {k * dt:.3f} s answers no state '
+                        f'within {lag_max} steps (lags {lags}); the saturated law at steps '
+                        f'{k - 1} down to {k - 6 - lag_max}: {near}')
         checked += 1
-    return checked
+    return checked, saturated
+
+
+def offline_run(theta0, steps: int, lag_of=lambda k: 0, dtheta0=(0.0, 0.0), dt: float = 0.005):
+    """Fig. 4 on the plant core, no ROS: (receive time, JointState) as the probe records them.
+
+    The effort in sample k is the law at sample k - 1 - ``lag_of(k)``, saturated by the core;
+    zero where ``lag_of(k)`` is None (no controller).
+    """
+    law = fig4_law()
+    core = PlantCore(ArmModel(), dt, theta0, dtheta0, (EFFORT_LIMIT, EFFORT_LIMIT))
+    states: list[tuple[float, JointState]] = []
+
+    def record() -> None:
+        msg = JointState()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(core.sim_time_ns, 10**9)
+        msg.position, msg.velocity = core.joint_state()
+        msg.effort = list(core.applied)
+        states.append((0.0, msg))
+    record()
+    for k in range(1, steps + 1):
+        lag = lag_of(k)
+        if lag is None:
+            core.step(ZERO)
+        else:
+            a = states[max(0, k - 1 - lag)][1]
+            core.step(tuple(law(joint_to_link(a.position), joint_to_link(a.velocity)).tolist()))
+        record()
+    return states
+
+
+def test_assert_fresh_passes_saturated_fresh_efforts_and_fails_a_stale_one():
+    """The realtime check itself (no ROS): what the plant applies passes, a stale answer not.
+
+    From the state a restarted controller met once (joint angles [-2.222, -216.078] rad, rates
+    [-0.377, -22.279] rad/s: the free arm wound up 34 turns), the law asks for up to 4800 N m:
+    the efforts applied are saturated, fresh answers (the check used to compare them with the
+    unsaturated law and failed on them: "answers no state within 20 steps: []"). At the limit
+    on both joints they cannot be told apart and are counted so. One answer 21 steps old
+    (lag_max + 1) fails the check, with one joint saturated or none; so does an effort that is
+    the law at no state.
+    """
+    lag_max = round(COMMAND_TIMEOUT / 0.005)
+    met = ([-2.2220056810097244, -216.0780811077494], (-0.3768438865465632, -22.27926213319724))
+
+    def lags(stale_at: int | None = None):
+        # a restart: no controller for 30 steps, then lags of 0-2 steps as in realtime
+        return lambda k: None if k <= 30 else lag_max + 1 if k == stale_at else k % 3
+    states = offline_run(met[0], 600, lags(), met[1])
+    checked, both = assert_fresh(states, COMMAND_TIMEOUT)
+    assert checked + both == 570 and both >= 20 and checked >= 500, (checked, both)
+    one = [m for _, m in states if sum(abs(x) == EFFORT_LIMIT for x in m.effort) == 1]
+    assert len(one) >= 100  # checked by the joint not saturated
+    law = fig4_law()
+    assert max(np.abs(law(joint_to_link(m.position), joint_to_link(m.velocity))).max()
+               for _, m in states[30:]) > 4 * EFFORT_LIMIT
+
+    for stale_at, limited in ((120, 1), (400, 0)):  # joints at the limit there
+        stale = offline_run(met[0], 600, lags(stale_at), met[1])
+        assert sum(abs(x) == EFFORT_LIMIT for x in stale[stale_at][1].effort) == limited
+        with pytest.raises(pytest.fail.Exception,
+                           match=rf'at t = {stale_at * 0.005:.3f} s answers no state'):
+            assert_fresh(stale, COMMAND_TIMEOUT)
+    wrong = offline_run([0.0, 0.0], 600)
+    wrong[300][1].effort = [wrong[300][1].effort[0] + 1e-6, wrong[300][1].effort[1]]
+    with pytest.raises(pytest.fail.Exception, match=r'at t = 1\.500 s answers no state'):
+        assert_fresh(wrong, COMMAND_TIMEOUT)
 
 
 def test_lockstep_controller_killed_restarted_then_plant_restarted(ros, colcon_install,
@@ -325,10 +415,6 @@ def test_lockstep_controller_killed_restarted_then_plant_restarted(ros, colcon_i
     print('\n' + '\n'.join(f'{k}: {v:.2f}' for k, v in RECOVERIES.items()))
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    'open finding (issue 9): after the controller restart an applied effort sometimes matches '
-    'the law at no state within command_timeout (seen: t = 21.325 s, loaded and idle); not yet '
-    'known whether the probe missed the state it answers or a stale answer was applied'))
 def test_realtime_controller_killed_holds_then_zero_then_restarted(ros, colcon_install,
                                                                    tmp_path):
     probe = Probe(ros)
@@ -359,10 +445,15 @@ def test_realtime_controller_killed_holds_then_zero_then_restarted(ros, colcon_i
         assert held_sim <= COMMAND_TIMEOUT + 0.005 + 1e-9, f'held {held_sim:.3f} s of sim time'
 
         ctrl = Proc(colcon_install, tmp_path, 'controller', '--params-file', fig4(colcon_install))
-        resume = probe.wait_for('commands after the restart', commanded, 60, [plant, ctrl])
-        back = resume + probe.wait_for('back at q_d', near_q_d, 90, [plant, ctrl])
+        # deadlock guards: until the killed controller's DDS lease runs out (20 s) the plant's
+        # writers may still be sending to its dead reader, and the live readers get their
+        # states late (answers to them stale: zero effort); the probe works through that
+        # backlog after the plant (48 s from restart to commands seen once under load)
+        resume = probe.wait_for('commands after the restart', commanded, 180, [plant, ctrl])
+        back = resume + probe.wait_for('back at q_d', near_q_d, 180, [plant, ctrl])
         assert 'stale command at t = ' in plant.output()
-        assert assert_fresh(probe.states, COMMAND_TIMEOUT) > 200
+        checked, saturated = assert_fresh(probe.states, COMMAND_TIMEOUT)
+        assert checked > 200
         assert_clean_exit(ctrl, signal.SIGTERM)
         assert_clean_exit(plant, signal.SIGTERM)
     finally:
@@ -373,7 +464,9 @@ def test_realtime_controller_killed_holds_then_zero_then_restarted(ros, colcon_i
         'realtime: kill -> zero effort (s)': to_zero,
         'realtime: last command held (sim s)': held_sim,
         'realtime: controller restart -> commands (s, incl. process start)': resume,
-        'realtime: controller restart -> within 1 deg of q_d (s)': back})
+        'realtime: controller restart -> within 1 deg of q_d (s)': back,
+        'realtime: efforts checked fresh': checked,
+        'realtime: saturated efforts among them': saturated})
     print('\n' + '\n'.join(f'{k}: {v:.2f}' for k, v in RECOVERIES.items()))
 
 
