@@ -466,7 +466,7 @@ def test_realtime_controller_killed_holds_then_zero_then_restarted(ros, colcon_i
         'realtime: controller restart -> commands (s, incl. process start)': resume,
         'realtime: controller restart -> within 1 deg of q_d (s)': back,
         'realtime: efforts checked fresh': checked,
-        'realtime: saturated efforts among them': saturated})
+        'realtime: efforts at the limit on both joints (not decidable)': saturated})
     print('\n' + '\n'.join(f'{k}: {v:.2f}' for k, v in RECOVERIES.items()))
 
 
