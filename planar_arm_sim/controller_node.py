@@ -227,7 +227,7 @@ class ControllerNode(Node):
             self._publish_diagnostics()  # a duplicate is on /diagnostics at once
 
     def flushed_on_exit(self) -> list:
-        """The writer whose readers take every command before the controller leaves (``run``)."""
+        """Return the writer whose readers take every command before the controller leaves."""
         return [self._cmd_pub]
 
     @quiet_on_shutdown

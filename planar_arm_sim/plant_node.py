@@ -398,7 +398,7 @@ class PlantNode(Node):
             self._publish_diagnostics()
 
     def flushed_on_exit(self) -> list:
-        """The writers whose readers take every sample before the plant leaves (``run``)."""
+        """Return the writers whose readers take every sample before the plant leaves (``run``)."""
         return [p for p in (self._state_pub, self._clock_pub, self._tip_pub) if p is not None]
 
     def _publish_diagnostics(self) -> None:

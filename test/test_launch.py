@@ -217,9 +217,11 @@ def test_arguments_match_the_demo():
     assert options['preset'].default == 'fig4' and list(options['preset'].choices) == list(PRESETS)
     assert tuple(options['mode'].choices) == ('lockstep', 'realtime')
     # only the demo-specific ones beyond the shared set
-    # demo-only: the run's length, its domain, and --no-clock (a launch sets publish_clock and
-    # use_sim_time through params_file)
-    assert set(options) - set(SHARED_ARGUMENTS) == {'help', 'duration', 'domain_id', 'no_clock'}
+    # demo-only: the run's length, its domain, --no-clock (a launch sets publish_clock and
+    # use_sim_time through params_file) and --composed (launch users run `ros2 run
+    # planar_arm_sim arm`, or load the nodes into a container of their own)
+    assert set(options) - set(SHARED_ARGUMENTS) == {'help', 'duration', 'domain_id', 'no_clock',
+                                                    'composed'}
 
 
 def test_default_launch_is_the_fig4_pair(monkeypatch):
