@@ -19,7 +19,7 @@ from std_srvs.srv import Trigger
 from planar_arm_sim.presets import preset_path
 from planar_arm_sim.ros_common import CATCH_UP_QOS
 from test.test_isolation import (
-    assert_equals_offline, call, DT, offline, Proc, set_request, stamp_ns, VENV_BIN)
+    assert_equals_offline, DT, offline, Proc, set_request, stamp_ns, VENV_BIN)
 
 pytestmark = pytest.mark.xdist_group('composed')
 
@@ -43,21 +43,41 @@ class Arm(Proc):
                              start_new_session=True)
 
 
+def call(ros, node, srv_type, name: str, request):
+    """A service call; the loop shares the nodes' executor: minutes as a guard on a busy box."""
+    return ros.call(node.create_client(srv_type, name), request, timeout=300)
+
+
+def bag_states(bag, topic: str) -> list[JointState]:
+    from rosbags.highlevel import AnyReader
+    with AnyReader([bag]) as reader:
+        conns = [c for c in reader.connections if c.topic == topic]
+        return [reader.deserialize(raw, c.msgtype)
+                for c, _, raw in reader.messages(connections=conns)]
+
+
 @pytest.mark.parametrize('case, ns', [('fig4', '/arm1'), ('fig8', '/arm3')])
 def test_composed_lockstep_equals_offline_and_ends_cleanly(ros, ros_env, tmp_path, case, ns):
+    """The states as the composed recorder took them, from t = 0, against the offline run.
+
+    A probe in another process only tells how far the run is: on a loaded machine it can match
+    the plant seconds after it started stepping (its controller is in the process already).
+    """
     steps = 600
+    bag = tmp_path / f'{case}_bag'
     probe = ros.node('composed_probe')
-    states: list[JointState] = []
-    probe.create_subscription(JointState, f'{ns}/joint_states', states.append, CATCH_UP_QOS)
-    arm = Arm(tmp_path, [], arm_args(case, ns), ros_env)
+    seen: list[JointState] = []
+    probe.create_subscription(JointState, f'{ns}/joint_states', seen.append, CATCH_UP_QOS)
+    arm = Arm(tmp_path, ['--record', str(bag)], arm_args(case, ns), ros_env)
     try:
         def done() -> bool:
             assert arm.alive(), arm.output()[-2000:]
-            return len(states) > steps
-        assert ros.spin_until(done, timeout=600), f'{len(states)} states'
+            return bool(seen) and stamp_ns(seen[-1]) > steps * int(DT * 1e9)
+        assert ros.spin_until(done, timeout=900), f'{len(seen)} states'
     finally:
         code, text = arm.stop()
     assert code == 0 and 'Traceback' not in text, text[-2000:]
+    states = bag_states(bag, f'{ns}/joint_states')
     assert_equals_offline(states, offline(case, steps), steps, f'{case} composed')
     # both nodes, by their own names, in the namespace; each logs its start-up line
     assert f'[{ns[1:]}.planar_arm_plant]: plant: mode lockstep, dt {DT:g} s' in text
@@ -70,7 +90,8 @@ def test_composed_nodes_keep_their_parameters_and_services(ros, ros_env, tmp_pat
     probe = ros.node('composed_params')
     states: list[JointState] = []
     probe.create_subscription(JointState, f'{ns}/joint_states', states.append, CATCH_UP_QOS)
-    arm = Arm(tmp_path, [], arm_args('fig4', ns), ros_env)
+    bag = tmp_path / 'params_bag'  # the states as the composed recorder took them
+    arm = Arm(tmp_path, ['--record', str(bag)], arm_args('fig4', ns), ros_env)
     ctrl, plant = f'{ns}/planar_arm_controller', f'{ns}/planar_arm_plant'
     try:
         assert ros.spin_until(lambda: len(states) > 50 or not arm.alive(), timeout=300)
@@ -102,8 +123,9 @@ def test_composed_nodes_keep_their_parameters_and_services(ros, ros_env, tmp_pat
     finally:
         code, text = arm.stop()
     assert code == 0 and 'Traceback' not in text, text[-2000:]
+    states = bag_states(bag, f'{ns}/joint_states')
     stamps = [stamp_ns(m) for m in states]
-    assert stamps == sorted(stamps) and len(set(stamps)) == len(stamps)  # sim time only grows
+    assert stamps == [k * int(DT * 1e9) for k in range(len(stamps))]  # sim time only grows
     after = [m for m in states if stamp_ns(m) > t_reset]  # a step of sim time holds the reset
     assert after[0].position.tolist() == [0.0, 0.0], 'reset to the initial positions'
     assert after[5].position.tolist() != [0.0, 0.0], 'and the loop goes on from there'
