@@ -44,7 +44,7 @@ class Arm(Proc):
 
 
 def call(ros, node, srv_type, name: str, request):
-    """A service call; the loop shares the nodes' executor: minutes as a guard on a busy box."""
+X
     return ros.call(node.create_client(srv_type, name), request, timeout=300)
 
 
