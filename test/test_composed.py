@@ -44,7 +44,7 @@ class Arm(Proc):
 
 
 def call(ros, node, srv_type, name: str, request):
-X
+    """Call a service; the loop shares its executor: minutes as a guard on a busy box."""
     return ros.call(node.create_client(srv_type, name), request, timeout=300)
 
 
