@@ -386,7 +386,7 @@ def test_launched_pair_runs_the_paper_case(monkeypatch, colcon_install, ros, tmp
     from planar_arm_sim.cli import run_case
     from planar_arm_sim.model import ArmModel, joint_to_link
     from planar_arm_sim.presets import load_case
-    from planar_arm_sim.ros_common import END_EFFECTOR_TOPIC, JOINT_STATES_TOPIC, RECORD_QOS
+    from planar_arm_sim.ros_common import CATCH_UP_QOS, END_EFFECTOR_TOPIC, JOINT_STATES_TOPIC
 
     _, actions, _ = run_launch(LAUNCH_FILE, monkeypatch, REPO, preset='fig6',
                                namespace=namespace)
@@ -394,10 +394,12 @@ def test_launched_pair_runs_the_paper_case(monkeypatch, colcon_install, ros, tmp
     ns = nodes['plant'].final_namespace()
     probe = ros.node('launch_probe')
     states, tips = [], []
+    # transient-local: a reader whose match the plant's writer completes late still gets the
+    # samples from t = 0 (seen once: the first end-effector points missing with volatile)
     probe.create_subscription(JointState, resolve(ns, JOINT_STATES_TOPIC),
-                              lambda m: states.append(m), RECORD_QOS)
+                              lambda m: states.append(m), CATCH_UP_QOS)
     tip_sub = probe.create_subscription(PointStamped, resolve(ns, END_EFFECTOR_TOPIC),
-                                        lambda m: tips.append(m), RECORD_QOS)
+                                        lambda m: tips.append(m), CATCH_UP_QOS)
     env = colcon_install.env()
     procs = []
     try:
