@@ -168,6 +168,7 @@ def one_process_floor(seconds: float, warmup: float) -> int:
     import rclpy
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
+    from planar_arm_sim.bench import PING_TOPIC, PONG_TOPIC  # the two-process floor's topics
     from planar_arm_sim.ros_common import (
         COMMAND_QOS, LOOP_READER_QOS, make_executor, NEWEST_STATE_QOS, STATE_QOS)
     rclpy.init()
@@ -176,10 +177,10 @@ def one_process_floor(seconds: float, warmup: float) -> int:
     executor = make_executor(ping.context)
     executor.add_node(ping)
     executor.add_node(pong)
-    answer = pong.create_publisher(Float64MultiArray, '/planar_arm_bench/answer', COMMAND_QOS)
-    pong.create_subscription(JointState, '/planar_arm_bench/state', lambda m: answer.publish(
+    answer = pong.create_publisher(Float64MultiArray, PONG_TOPIC, COMMAND_QOS)
+    pong.create_subscription(JointState, PING_TOPIC, lambda m: answer.publish(
         Float64MultiArray(data=[m.position[0], m.position[1]])), NEWEST_STATE_QOS)
-    state = ping.create_publisher(JointState, '/planar_arm_bench/state', STATE_QOS)
+    state = ping.create_publisher(JointState, PING_TOPIC, STATE_QOS)
     count = [0]
 
     def send() -> None:
@@ -192,7 +193,7 @@ def one_process_floor(seconds: float, warmup: float) -> int:
     def on_answer(_msg) -> None:
         count[0] += 1
         send()
-    sub = ping.create_subscription(Float64MultiArray, '/planar_arm_bench/answer', on_answer,
+    sub = ping.create_subscription(Float64MultiArray, PONG_TOPIC, on_answer,
                                    LOOP_READER_QOS)
     deadline = time.monotonic() + STARTUP_TIMEOUT_S
     while state.get_subscription_count() == 0 or sub.get_publisher_count() == 0:
