@@ -47,7 +47,7 @@ reproduce: $(STAMP)
 
 # docs/node_graph.png: the nodes' topics, services and parameters, read from the nodes.
 node-graph: $(STAMP)
-	$(BIN)/python -m planar_arm_sim.node_graph --out docs/node_graph.png
+	$(BIN)/python -m planar_arm_sim.tools.node_graph --out docs/node_graph.png
 
 docs: reproduce node-graph
 

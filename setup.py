@@ -3,13 +3,15 @@ from glob import glob
 from setuptools import setup
 
 PACKAGE = 'planar_arm_sim'
+LAYERS = ('arm', 'closed_loop', 'nodes', 'tools')
 
 setup(
     name=PACKAGE,
     version='0.1.0',
+    # One sub-package per layer (tools -> nodes -> closed_loop -> controllers -> arm).
     # controllers/ sits at the top of the repo (ROS-free control math) and installs as
     # planar_arm_sim.controllers.
-    packages=[PACKAGE, f'{PACKAGE}.controllers'],
+    packages=[PACKAGE] + [f'{PACKAGE}.{layer}' for layer in LAYERS] + [f'{PACKAGE}.controllers'],
     package_dir={PACKAGE: PACKAGE, f'{PACKAGE}.controllers': 'controllers'},
     data_files=[
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
@@ -40,11 +42,11 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            'planar_arm = planar_arm_sim.cli:main',
-            'plant = planar_arm_sim.plant_node:main',
-            'controller = planar_arm_sim.controller_node:main',
-            'recorder = planar_arm_sim.recorder:main',
-            'arm = planar_arm_sim.composed:main',
+            'planar_arm = planar_arm_sim.tools.cli:main',
+            'plant = planar_arm_sim.nodes.plant_node:main',
+            'controller = planar_arm_sim.nodes.controller_node:main',
+            'recorder = planar_arm_sim.nodes.recorder:main',
+            'arm = planar_arm_sim.nodes.composed:main',
         ],
     },
 )

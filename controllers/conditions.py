@@ -14,7 +14,7 @@ import math
 from typing import Any, Sequence
 
 import numpy as np
-from planar_arm_sim.model import ArmModel, D
+from planar_arm_sim.arm.model import ArmModel, D
 from planar_arm_sim.controllers.equilibria import Equilibrium, EquilibriumSearch, \
     search_equilibria
 from planar_arm_sim.controllers.laws import (

@@ -40,7 +40,7 @@ from typing import Any
 
 import numpy as np
 
-from planar_arm_sim.model import ArmModel
+from planar_arm_sim.arm.model import ArmModel
 from planar_arm_sim.controllers.laws import ControlLaw
 
 # Relative rank tolerance for Kp (sigma_min <= RANK_TOL sigma_max: singular).
@@ -461,7 +461,7 @@ def find_equilibria_multistart(law: ControlLaw, plant: ArmModel | None = None
     plant = plant or law.model
 
     def residual(q: np.ndarray) -> np.ndarray:
-        from planar_arm_sim.model import D
+        from planar_arm_sim.arm.model import D
         return D @ law(q, np.zeros(2)) - plant.gravity(q)
 
     gmax = sum(math.hypot(m._g1, m._g2) for m in (law.model, plant))

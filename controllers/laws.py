@@ -12,7 +12,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from planar_arm_sim.model import ArmModel, D_INV
+from planar_arm_sim.arm.model import ArmModel, D_INV
 
 LAW_NAMES = ('pd_gravity', 'pd_desired_gravity', 'computed_torque', 'augmented_pd')
 
@@ -69,7 +69,7 @@ _LAWS: dict[str, Callable[..., np.ndarray]] = {
 # applied (u1 = tau1 + tau2, u2 = tau2). A kernel takes the state and cos q1, cos q2,
 # sin(q1 - q2), cos(q1 - q2), and returns (u1, u2). Made of + - * only, it runs unchanged on
 # floats (ControlLaw.evaluate) and on numpy arrays over a batch of loops whose gains are arrays
-# too (planar_arm_sim.batch), and the trigonometry is computed once by the caller.
+# too (planar_arm_sim.closed_loop.batch), and the trigonometry is computed once by the caller.
 # Kernel(q1, q2, w1, w2, c1, c2, sd, cd) -> (u1, u2)
 Kernel = Callable[..., tuple[Any, Any]]
 # Which trigonometric terms a law reads: none (G(q_d) is a constant), G(q), or G, M and H.

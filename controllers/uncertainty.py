@@ -29,7 +29,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from planar_arm_sim.model import ArmModel, ModelError, PARAMETER_DOC
+from planar_arm_sim.arm.model import ArmModel, ModelError, PARAMETER_DOC
 from planar_arm_sim.controllers.equilibria import _static_form, search_equilibria
 from planar_arm_sim.controllers.laws import ControlLaw
 

@@ -20,10 +20,10 @@ from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
 from launch_ros.actions import Node
 from launch_ros.substitutions import FindPackageShare
 
-from planar_arm_sim.launch_support import (
+from planar_arm_sim.nodes.launch_support import (
     CONTROLLER_NODE, frame_prefix, MODES, namespace, pair_parameters, PLANT_NODE, RECORDER_NODE,
     rviz_config)
-from planar_arm_sim.presets import PRESETS
+from planar_arm_sim.arm.presets import PRESETS
 
 PACKAGE = 'planar_arm_sim'
 # The recorder closes its bag on SIGINT (MCAP summary, metadata.yaml): give it time before

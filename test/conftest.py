@@ -14,7 +14,7 @@ from typing import Callable, Iterator
 
 import pytest
 
-from planar_arm_sim.localhost import claim_domain_id, local_ros_env
+from planar_arm_sim.tools.localhost import claim_domain_id, local_ros_env
 
 REPO = Path(__file__).resolve().parent.parent
 VENV_BIN = Path(sys.executable).parent

@@ -18,16 +18,16 @@ from rclpy.parameter import Parameter
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import get_typestore, Stores
 
-from planar_arm_sim import analyze
-from planar_arm_sim.cli import main
-from planar_arm_sim.controller_node import ControllerNode
+from planar_arm_sim.tools import analyze
+from planar_arm_sim.tools.cli import main
+from planar_arm_sim.nodes.controller_node import ControllerNode
 from planar_arm_sim.controllers.laws import ControlLaw
-from planar_arm_sim.integrate import simulate
-from planar_arm_sim.metrics import run_metrics
-from planar_arm_sim.model import ArmModel, JOINT_TO_LINK, joint_to_link, LINK_TO_JOINT
-from planar_arm_sim.plant_node import PlantNode
-from planar_arm_sim.presets import load_case
-from planar_arm_sim.recorder import DEFAULT_TOPICS, RecorderNode
+from planar_arm_sim.arm.integrate import simulate
+from planar_arm_sim.arm.metrics import run_metrics
+from planar_arm_sim.arm.model import ArmModel, JOINT_TO_LINK, joint_to_link, LINK_TO_JOINT
+from planar_arm_sim.nodes.plant_node import PlantNode
+from planar_arm_sim.arm.presets import load_case
+from planar_arm_sim.nodes.recorder import DEFAULT_TOPICS, RecorderNode
 
 VENV_BIN = Path(sys.executable).parent
 METRIC_KEYS = ('t_final', 'samples', 'q_final_link_deg', 'q_final_joint_deg',

@@ -11,13 +11,13 @@ import re
 import numpy as np
 import pytest
 
-from planar_arm_sim.batch import _Work, GainBatch, simulate_batch
+from planar_arm_sim.closed_loop.batch import _Work, GainBatch, simulate_batch
 from planar_arm_sim.controllers.laws import (
     augmented_pd, computed_torque, ControlLaw, LAW_NAMES, LawError, pd_desired_gravity,
     pd_gravity)
-from planar_arm_sim.integrate import simulate, SimulationError
-from planar_arm_sim.metrics import settle_time
-from planar_arm_sim.model import ArmModel
+from planar_arm_sim.arm.integrate import simulate, SimulationError
+from planar_arm_sim.arm.metrics import settle_time
+from planar_arm_sim.arm.model import ArmModel
 
 PLANT = ArmModel()
 Q_D = np.array([math.pi / 2, -math.pi / 4])
@@ -198,7 +198,7 @@ def test_checkpoints_keep_q_at_those_steps():
 
 def test_many_blocks_equal_one(monkeypatch):
     """The batch is stepped in blocks of loops: the split must not change any loop."""
-    import planar_arm_sim.batch as batch
+    import planar_arm_sim.closed_loop.batch as batch
     law, (kp, kv) = 'computed_torque', GAINS['computed_torque']
     scale = np.linspace(0.5, 3.0, 7)[:, None, None]
     gains = GainBatch.build(law, np.array(kp) * scale, kv, Q_D)

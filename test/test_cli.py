@@ -12,10 +12,10 @@ import sys
 import numpy as np
 import pytest
 
-from planar_arm_sim.cli import main
+from planar_arm_sim.tools.cli import main
 from planar_arm_sim.controllers.conditions import validate
-from planar_arm_sim.model import ArmModel
-from planar_arm_sim.presets import load_case
+from planar_arm_sim.arm.model import ArmModel
+from planar_arm_sim.arm.presets import load_case
 
 Q_D_LINK_DEG = [90.0, -45.0]
 U_HOLD = 9.81 * 0.25 * math.cos(math.pi / 4)  # D^-1 G(q_d), both entries
@@ -422,7 +422,7 @@ def test_limits_as_a_subprocess_with_warnings_as_errors():
                         (['--kp=-1e308,1e308,1e308,-1e308', '--kv=-1,0,0,-1'], 2),
                         (['--kp=-1e6,1e6,1e6,-1e6', '--kv=-1e6,1e6,1e6,-1e6'], 1),
                         (['--kp=-1e6,0,0,-1e-300', '--kv=-1e6,0,0,-1e-300'], 1)):
-        proc = subprocess.run([sys.executable, '-W', 'error', '-m', 'planar_arm_sim.cli',
+        proc = subprocess.run([sys.executable, '-W', 'error', '-m', 'planar_arm_sim.tools.cli',
                                'validate', '--law', 'augmented_pd', '--suggest'] + gains,
                               capture_output=True, text=True, timeout=120)
         assert proc.returncode == code, proc.stderr

@@ -44,7 +44,7 @@ def test_ament_index_marker(install_prefix):
 
 def test_installed_package_is_the_one_used(install_prefix, colcon_install):
     # Otherwise the run below would silently exercise the editable source install in .venv.
-    code = ('import planar_arm_sim, planar_arm_sim.presets as p; '
+    code = ('import planar_arm_sim, planar_arm_sim.arm.presets as p; '
             'print(planar_arm_sim.__file__); print(p.share_dir())')
     proc = subprocess.run([str(VENV_BIN / 'python'), '-c', code], cwd=install_prefix,
                           env=colcon_install.env(), capture_output=True, text=True,

@@ -16,8 +16,8 @@ from rcl_interfaces.srv import SetParameters, SetParametersAtomically
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-from planar_arm_sim.presets import preset_path
-from planar_arm_sim.ros_common import CATCH_UP_QOS
+from planar_arm_sim.arm.presets import preset_path
+from planar_arm_sim.nodes.ros_common import CATCH_UP_QOS
 from test.test_isolation import (
     assert_equals_offline, DT, offline, Proc, set_request, stamp_ns, VENV_BIN)
 

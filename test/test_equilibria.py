@@ -14,7 +14,7 @@ from planar_arm_sim.controllers.conditions import closed_loop_rhs, validate
 from planar_arm_sim.controllers.equilibria import (
     classify, find_equilibria_multistart, linearization, search_equilibria)
 from planar_arm_sim.controllers.laws import ControlLaw, LAW_NAMES
-from planar_arm_sim.model import ArmModel, D
+from planar_arm_sim.arm.model import ArmModel, D
 
 pytestmark = pytest.mark.filterwarnings('error')
 

@@ -28,11 +28,11 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayou
 from std_srvs.srv import Trigger
 
 from planar_arm_sim.controllers.laws import ControlLaw
-from planar_arm_sim.model import ArmModel, joint_to_link
-from planar_arm_sim.plant import PlantCore, stamp_label
-from planar_arm_sim.plant_node import PlantNode
-from planar_arm_sim.presets import load_case
-from planar_arm_sim.ros_common import (
+from planar_arm_sim.arm.model import ArmModel, joint_to_link
+from planar_arm_sim.nodes.plant import PlantCore, stamp_label
+from planar_arm_sim.nodes.plant_node import PlantNode
+from planar_arm_sim.arm.presets import load_case
+from planar_arm_sim.nodes.ros_common import (
     COMMANDS_TOPIC, DIAGNOSTICS_TOPIC, JOINT_STATES_TOPIC, RECORD_QOS)
 
 LOCKSTEP_TIMEOUT = 0.05

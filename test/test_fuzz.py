@@ -23,13 +23,13 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
 
-from planar_arm_sim.controller_node import ControllerNode
+from planar_arm_sim.nodes.controller_node import ControllerNode
 from planar_arm_sim.controllers.laws import ControlLaw, LAW_NAMES
-from planar_arm_sim.model import ArmModel, joint_to_link, PARAMETER_DOC
-from planar_arm_sim.plant import MAX_SPEED, PlantCore
-from planar_arm_sim.plant_node import PlantNode, WARN_PERIOD_S
-from planar_arm_sim.presets import load_case
-from planar_arm_sim.ros_common import COMMANDS_TOPIC, JOINT_STATES_TOPIC, RECORD_QOS
+from planar_arm_sim.arm.model import ArmModel, joint_to_link, PARAMETER_DOC
+from planar_arm_sim.nodes.plant import MAX_SPEED, PlantCore
+from planar_arm_sim.nodes.plant_node import PlantNode, WARN_PERIOD_S
+from planar_arm_sim.arm.presets import load_case
+from planar_arm_sim.nodes.ros_common import COMMANDS_TOPIC, JOINT_STATES_TOPIC, RECORD_QOS
 
 EXAMPLES = 500
 NAN, INF = math.nan, math.inf

@@ -8,9 +8,9 @@ import pytest
 from scipy.integrate import ode, solve_ivp
 
 from planar_arm_sim.controllers.laws import ControlLaw
-from planar_arm_sim.integrate import rk4_step, simulate, SimulationError
-from planar_arm_sim.model import ArmModel
-from planar_arm_sim.presets import load_case
+from planar_arm_sim.arm.integrate import rk4_step, simulate, SimulationError
+from planar_arm_sim.arm.model import ArmModel
+from planar_arm_sim.arm.presets import load_case
 
 DT = 1e-3
 DURATION = 20.0

@@ -28,14 +28,14 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
-from planar_arm_sim.cli import run_case
-from planar_arm_sim.controller_node import ControllerNode
-from planar_arm_sim.model import joint_to_link
-from planar_arm_sim.plant import (
+from planar_arm_sim.tools.cli import run_case
+from planar_arm_sim.nodes.controller_node import ControllerNode
+from planar_arm_sim.arm.model import joint_to_link
+from planar_arm_sim.nodes.plant import (
     StateLedger, stamp_from_label, stamp_label, state_digest, state_from_label)
-from planar_arm_sim.plant_node import PlantNode
-from planar_arm_sim.presets import load_case, preset_path
-from planar_arm_sim.ros_common import CATCH_UP_QOS, RECORD_QOS, UNNAMED_PUBLISHER
+from planar_arm_sim.nodes.plant_node import PlantNode
+from planar_arm_sim.arm.presets import load_case, preset_path
+from planar_arm_sim.nodes.ros_common import CATCH_UP_QOS, RECORD_QOS, UNNAMED_PUBLISHER
 
 VENV_BIN = Path(sys.executable).parent
 DT = 0.004  # the pairs run at 4 ms steps: short runs in sim time, few messages
@@ -600,7 +600,7 @@ def test_rosbag2_override_file_requests_what_the_writers_offer():
     writers.
     """
     import yaml
-    from planar_arm_sim.ros_common import STATE_QOS
+    from planar_arm_sim.nodes.ros_common import STATE_QOS
     doc = yaml.safe_load((Path(__file__).resolve().parent.parent / 'config' /
                           'rosbag2_qos.yaml').read_text(encoding='utf-8'))
     assert set(doc) == {'/joint_states', '/effort_controller/commands', '/clock'}

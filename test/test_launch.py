@@ -25,10 +25,10 @@ import numpy as np
 import pytest
 import yaml
 
-from planar_arm_sim.launch_support import (
+from planar_arm_sim.nodes.launch_support import (
     LaunchArgumentError, node_parameters, pair_parameters, params_file_text, resolve,
     rviz_config, RVIZ_FIXED_FRAME, RVIZ_TF_PREFIX, RVIZ_TOPICS, SHARED_ARGUMENTS)
-from planar_arm_sim.presets import CONTROLLER_NODE, PLANT_NODE, PRESETS
+from planar_arm_sim.arm.presets import CONTROLLER_NODE, PLANT_NODE, PRESETS
 
 REPO = Path(__file__).resolve().parent.parent
 LAUNCH_FILE = REPO / 'launch' / 'arm.launch.py'
@@ -208,7 +208,7 @@ def test_every_argument_is_declared_documented_and_used(monkeypatch):
 
 
 def test_arguments_match_the_demo():
-    from planar_arm_sim.cli import build_parser
+    from planar_arm_sim.tools.cli import build_parser
     demo = next(a for a in build_parser()._subparsers._group_actions[0].choices.items()
                 if a[0] == 'demo')[1]
     options = {a.dest: a for a in demo._actions}
@@ -330,7 +330,7 @@ def test_rviz_config_shows_what_the_package_publishes():
     # robot_state_publisher publishes robot_description transient-local
     assert model['Description Topic']['Durability Policy'] == 'Transient Local'
     assert 'rviz_default_plugins/TF' in displays
-    from planar_arm_sim.ros_common import END_EFFECTOR_TOPIC
+    from planar_arm_sim.nodes.ros_common import END_EFFECTOR_TOPIC
     point = displays['rviz_default_plugins/PointStamped']
     assert point['Topic']['Value'] == resolve('', END_EFFECTOR_TOPIC)
     urdf_links = {link.get('name') for link in
@@ -383,10 +383,11 @@ def test_launched_pair_runs_the_paper_case(monkeypatch, colcon_install, ros, tmp
     """fig6 as the launch file starts it: the states equal simulate's; the tip is FK of q."""
     from geometry_msgs.msg import PointStamped
     from sensor_msgs.msg import JointState
-    from planar_arm_sim.cli import run_case
-    from planar_arm_sim.model import ArmModel, joint_to_link
-    from planar_arm_sim.presets import load_case
-    from planar_arm_sim.ros_common import CATCH_UP_QOS, END_EFFECTOR_TOPIC, JOINT_STATES_TOPIC
+    from planar_arm_sim.tools.cli import run_case
+    from planar_arm_sim.arm.model import ArmModel, joint_to_link
+    from planar_arm_sim.arm.presets import load_case
+    from planar_arm_sim.nodes.ros_common import (CATCH_UP_QOS, END_EFFECTOR_TOPIC,
+                                                 JOINT_STATES_TOPIC)
 
     _, actions, _ = run_launch(LAUNCH_FILE, monkeypatch, REPO, preset='fig6',
                                namespace=namespace)

@@ -8,8 +8,8 @@ from scipy import optimize
 from scipy.integrate import solve_ivp
 
 from planar_arm_sim.controllers.laws import ControlLaw, LAW_NAMES, LawError
-from planar_arm_sim.integrate import simulate
-from planar_arm_sim.model import ArmModel
+from planar_arm_sim.arm.integrate import simulate
+from planar_arm_sim.arm.model import ArmModel
 
 Q_D = np.array([math.pi / 2, -math.pi / 4])  # eq. (102), link angles
 PLANT = ArmModel()

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import pytest
 
-from planar_arm_sim.plant import (
+from planar_arm_sim.nodes.plant import (
     ADVANCE, command_lag_ns, HOLD, LockstepProtocol, PUBLISH, realtime_stale, UNANSWERED, WAIT,
     ZERO)
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from planar_arm_sim.model import (
+from planar_arm_sim.arm.model import (
     ArmModel, D, D_INV, joint_to_link, link_to_joint, ModelError)
 
 REPO = Path(__file__).resolve().parent.parent

@@ -19,15 +19,15 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
 from std_srvs.srv import Trigger
 
-from planar_arm_sim.cli import run_case
-from planar_arm_sim.controller_node import ControllerNode
+from planar_arm_sim.tools.cli import run_case
+from planar_arm_sim.nodes.controller_node import ControllerNode
 from planar_arm_sim.controllers.laws import ControlLaw
-from planar_arm_sim.demo import executable
-from planar_arm_sim.model import ArmModel, joint_to_link
-from planar_arm_sim.plant import stamp_label
-from planar_arm_sim.plant_node import PlantNode
-from planar_arm_sim.presets import load_case
-from planar_arm_sim.ros_common import COMMANDS_TOPIC, RECORD_QOS
+from planar_arm_sim.tools.demo import executable
+from planar_arm_sim.arm.model import ArmModel, joint_to_link
+from planar_arm_sim.nodes.plant import stamp_label
+from planar_arm_sim.nodes.plant_node import PlantNode
+from planar_arm_sim.arm.presets import load_case
+from planar_arm_sim.nodes.ros_common import COMMANDS_TOPIC, RECORD_QOS
 
 REPO = Path(__file__).resolve().parent.parent
 

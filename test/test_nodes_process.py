@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 from sensor_msgs.msg import JointState
 
-from planar_arm_sim.model import joint_to_link
-from planar_arm_sim.presets import load_case
-from planar_arm_sim.ros_common import RECORD_QOS
+from planar_arm_sim.arm.model import joint_to_link
+from planar_arm_sim.arm.presets import load_case
+from planar_arm_sim.nodes.ros_common import RECORD_QOS
 
 
 def start(install, name: str, *ros_args: str) -> subprocess.Popen:

@@ -20,8 +20,8 @@ import pytest
 
 from planar_arm_sim.controllers.conditions import validate
 from planar_arm_sim.controllers.laws import ControlLaw
-from planar_arm_sim.integrate import simulate, SimulationError
-from planar_arm_sim.model import ArmModel
+from planar_arm_sim.arm.integrate import simulate, SimulationError
+from planar_arm_sim.arm.model import ArmModel
 
 PLANT = ArmModel()
 DURATION = 15.0

@@ -24,9 +24,9 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from planar_arm_sim.controller_node import ControllerNode
-from planar_arm_sim.plant_node import PlantNode
-from planar_arm_sim.ros_common import RECORD_QOS
+from planar_arm_sim.nodes.controller_node import ControllerNode
+from planar_arm_sim.nodes.plant_node import PlantNode
+from planar_arm_sim.nodes.ros_common import RECORD_QOS
 
 VENV_BIN = Path(sys.executable).parent
 TYPES = {

@@ -15,10 +15,10 @@ import pytest
 from PIL import Image
 
 from planar_arm_sim.controllers.laws import ControlLaw
-from planar_arm_sim.integrate import simulate
-from planar_arm_sim.model import ArmModel, D_INV
-from planar_arm_sim.presets import load_case, PRESETS
-from planar_arm_sim.reproduce import continuous_run, reproduce
+from planar_arm_sim.arm.integrate import simulate
+from planar_arm_sim.arm.model import ArmModel, D_INV
+from planar_arm_sim.arm.presets import load_case, PRESETS
+from planar_arm_sim.tools.reproduce import continuous_run, reproduce
 
 CONVERGING = ('fig2', 'fig3', 'fig4', 'fig6', 'fig7', 'fig8')
 Q_D_DEG = np.array([90.0, -45.0])
@@ -49,7 +49,9 @@ PEAK_TOLERANCE = 0.10
 
 def _cli() -> list[str]:
     script = Path(sys.executable).with_name('planar_arm')
-    return [str(script)] if script.is_file() else [sys.executable, '-m', 'planar_arm_sim.cli']
+    if script.is_file():
+        return [str(script)]
+    return [sys.executable, '-m', 'planar_arm_sim.tools.cli']
 
 
 def _env() -> dict[str, str]:
@@ -245,7 +247,7 @@ def test_in_process_call_matches_the_cli(cli_run, tmp_path, capsys):
 
 
 def test_no_figures_does_not_import_matplotlib(tmp_path):
-    code = ('import sys; from planar_arm_sim.reproduce import reproduce; '
+    code = ('import sys; from planar_arm_sim.tools.reproduce import reproduce; '
             f'rc = reproduce({str(tmp_path)!r}, figures=False, cases=("fig6",), quiet=True); '
             'assert rc == 0; print(sorted(m for m in sys.modules if m.startswith("matplotlib")))')
     proc = subprocess.run([sys.executable, '-c', code], env=_env(), capture_output=True,
@@ -284,7 +286,7 @@ def test_fig5_paper_value_is_the_continuous_state_at_5_s():
 
     To all four decimals (the equilibrium it creeps towards is [27.2483, -42.1068] deg).
     """
-    from planar_arm_sim.reproduce import _explain, fig5_paper_time_state, run_one
+    from planar_arm_sim.tools.reproduce import _explain, fig5_paper_time_state, run_one
     run = run_one('fig5', 1e-3, duration=6.0)
     at = fig5_paper_time_state(run)
     assert [round(x, 4) for x in at] == list(PAPER_Q_INF)

@@ -7,9 +7,9 @@ Gains the conditions accept can still make the sampled loop diverge; the validat
 import numpy as np
 import pytest
 
-from planar_arm_sim.cli import main, run_case
+from planar_arm_sim.tools.cli import main, run_case
 from planar_arm_sim.controllers.conditions import validate
-from planar_arm_sim.integrate import SimulationError
+from planar_arm_sim.arm.integrate import SimulationError
 
 KP = [-20.0, 0.0, 0.0, -20.0]
 Q0, QD = np.zeros(2), np.radians([90.0, -135.0])
@@ -42,7 +42,7 @@ def test_computed_torque_cancels_the_inertia():
 
 
 def test_paper_cases_pass_the_check_at_1_ms():
-    from planar_arm_sim.presets import load_case, PRESETS
+    from planar_arm_sim.arm.presets import load_case, PRESETS
     for name in PRESETS:
         case = load_case(name)
         s = validate(case.law, case.kp, case.kv, q_desired=case.q_desired_link, dt=1e-3).sampling

@@ -17,8 +17,8 @@ import subprocess
 
 from sensor_msgs.msg import JointState
 
-from planar_arm_sim.demo import executable
-from planar_arm_sim.ros_common import RECORD_QOS
+from planar_arm_sim.tools.demo import executable
+from planar_arm_sim.nodes.ros_common import RECORD_QOS
 
 REPO = Path(__file__).resolve().parent.parent
 CYCLES = 20

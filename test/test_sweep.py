@@ -8,12 +8,12 @@ import math
 import numpy as np
 import pytest
 
-from planar_arm_sim.cli import main
+from planar_arm_sim.tools.cli import main
 from planar_arm_sim.controllers.laws import ControlLaw
-from planar_arm_sim.integrate import simulate
-from planar_arm_sim.model import ArmModel
-from planar_arm_sim.sweep import (APPROACHING, CONVERGED, NOT_CONVERGING, parse_grid,
-                                  ProgressBar, run_sweep)
+from planar_arm_sim.arm.integrate import simulate
+from planar_arm_sim.arm.model import ArmModel
+from planar_arm_sim.tools.sweep import (APPROACHING, CONVERGED, NOT_CONVERGING, parse_grid,
+                                        ProgressBar, run_sweep)
 
 Q_D = np.array([math.pi / 2, -math.pi / 4])
 KP4 = np.array([[-15.0, -1.0], [-1.0, -20.0]])  # (107a)

@@ -11,13 +11,13 @@ import numpy as np
 import pytest
 from scipy import optimize
 
-from planar_arm_sim.controller import decide
+from planar_arm_sim.nodes.controller import decide
 from planar_arm_sim.controllers.conditions import coriolis_bound, gravity_lipschitz, validate
 from planar_arm_sim.controllers.laws import ControlLaw
 from planar_arm_sim.controllers.uncertainty import (
     corners, first_order_offset, parse_model_ranges, RangeError, robust_validation, samples,
     worst_case_arm)
-from planar_arm_sim.model import ArmModel
+from planar_arm_sim.arm.model import ArmModel
 
 pytestmark = pytest.mark.filterwarnings('error')
 

@@ -9,8 +9,8 @@ from scipy import optimize
 from planar_arm_sim.controllers.conditions import (
     coriolis_bound, find_equilibria, GainError, gravity_lipschitz, parse_matrix, validate)
 from planar_arm_sim.controllers.laws import ControlLaw
-from planar_arm_sim.model import ArmModel
-from planar_arm_sim.presets import load_case, PRESETS
+from planar_arm_sim.arm.model import ArmModel
+from planar_arm_sim.arm.presets import load_case, PRESETS
 
 Q_D = np.array([math.pi / 2, -math.pi / 4])
 TABLE_1 = ArmModel()

@@ -19,7 +19,7 @@
   - Visuals: link cylinders from joint to joint (length l_i), spheres at the elbow and the tip;
     collisions are the link cylinders. Frames for robot_state_publisher/RViz: base_link, link1,
     link2, tip.
-  test/test_pinocchio.py checks this file against planar_arm_sim/model.py.
+  test/test_pinocchio.py checks this file against planar_arm_sim/arm/model.py.
 -->
 <robot name="planar_arm">
   <material name="grey">

@@ -21,12 +21,12 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
 
-from planar_arm_sim.controller import (
+from planar_arm_sim.nodes.controller import (
     decide, Decision, descriptor_refusal, MAX_ANGLE, MAX_GAIN, read_joint_state,
     unchanged_read_only)
 from planar_arm_sim.controllers.laws import LAW_NAMES
-from planar_arm_sim.plant import stamp_label, state_digest
-from planar_arm_sim.ros_common import (
+from planar_arm_sim.nodes.plant import stamp_label, state_digest
+from planar_arm_sim.nodes.ros_common import (
     COMMAND_QOS, COMMANDS_TOPIC, current_values, declare_model_parameters, default_use_sim_time,
     describe, diagnostics, DIAGNOSTICS_TOPIC, DuplicateWatch, JOINT_STATES_TOPIC,
     NEWEST_STATE_QOS, plain, quiet_on_shutdown, run, StartupError, steady_clock)

@@ -9,7 +9,7 @@ over the step that just ended) and ``/clock``; takes ``effort_controller/command
 publisher on the commands topic: the ROS graph says so) the plant waits however long the answer
 takes, and reports a silent controller; only with no commands publisher matched does it step on
 with zero effort, one step per ``lockstep_timeout``. The decisions are
-``planar_arm_sim.plant.LockstepProtocol``'s; this node only wires it.
+``planar_arm_sim.nodes.plant.LockstepProtocol``'s; this node only wires it.
 ``realtime``: a wall-clock timer at 1/dt integrates with the latest command (zero-order hold); a
 command answering a state more than ``command_timeout`` of sim time old (an unlabelled one:
 received more than ``command_timeout`` ago) is stale: zero effort instead, counted, warned.
@@ -31,18 +31,18 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
-from planar_arm_sim.controller import (
+from planar_arm_sim.nodes.controller import (
     check_angles, descriptor_refusal, float_list, MAX_ANGLE, unchanged_read_only)
-from planar_arm_sim.model import JOINT_NAMES, ModelError
-from planar_arm_sim.plant import (
+from planar_arm_sim.arm.model import JOINT_NAMES, ModelError
+from planar_arm_sim.nodes.plant import (
     ADVANCE, command_lag_ns, HOLD, LockstepProtocol, MAX_SPEED, parse_command, PlantCore,
     PUBLISH, realtime_stale, stamp_from_label, state_digest, StateLedger, UNANSWERED, ZERO)
-from planar_arm_sim.ros_common import (
+from planar_arm_sim.nodes.ros_common import (
     CLOCK_QOS, CLOCK_TOPIC, COMMANDS_TOPIC, current_values, declare_model_parameters, describe,
     diagnostics, DIAGNOSTICS_TOPIC, DuplicateWatch, END_EFFECTOR_TOPIC, JOINT_STATES_TOPIC,
     LOOP_READER_QOS, MODEL_PREFIX, model_from, plain, run, STATE_QOS, StartupError,
     steady_clock)
-from planar_arm_sim.timing import LoopTiming
+from planar_arm_sim.nodes.timing import LoopTiming
 
 NODE_NAME = 'planar_arm_plant'
 MODES = ('lockstep', 'realtime')

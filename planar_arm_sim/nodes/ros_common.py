@@ -26,7 +26,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 
-from planar_arm_sim.model import ArmModel, ModelError, PARAMETER_DOC
+from planar_arm_sim.arm.model import ArmModel, ModelError, PARAMETER_DOC
 
 # Node-relative names (ROS convention), so `-r __ns:=/arm2` and remapping give each arm its own
 # pair of topics; /clock and /diagnostics are global by convention (one sim clock, one

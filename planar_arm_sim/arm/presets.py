@@ -10,7 +10,7 @@ import sys
 import numpy as np
 import yaml
 
-from planar_arm_sim.model import ArmModel, joint_to_link
+from planar_arm_sim.arm.model import ArmModel, joint_to_link
 
 PACKAGE = 'planar_arm_sim'
 PRESETS = ('fig2', 'fig3', 'fig4', 'fig5', 'fig6', 'fig7', 'fig8')
@@ -20,7 +20,7 @@ CONTROLLER_NODE = 'planar_arm_controller'
 
 def share_dir() -> Path:
     """Where config/ and urdf/ live: the source tree, the ament index, or <prefix>/share."""
-    source = Path(__file__).resolve().parent.parent
+    source = Path(__file__).resolve().parents[2]  # planar_arm_sim/arm/presets.py -> repo
     if (source / 'config' / 'arm.yaml').is_file():
         return source
     candidates = []

@@ -45,7 +45,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
-from planar_arm_sim.ros_common import (
+from planar_arm_sim.nodes.ros_common import (
     CLOCK_TOPIC, COMMANDS_TOPIC, JOINT_STATES_TOPIC, namespace_arg, non_ros_args,
     PARAMETER_EVENTS_TOPIC, RECORD_QOS, resolve, steady_clock)
 

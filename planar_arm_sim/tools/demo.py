@@ -23,13 +23,13 @@ import time
 
 import numpy as np
 
-from planar_arm_sim.launch_support import (
+from planar_arm_sim.nodes.launch_support import (
     CONTROLLER_NODE, LaunchArgumentError, namespace, pair_parameters, params_file_text,
     PLANT_NODE)
-from planar_arm_sim.localhost import claim_domain_id, local_ros_env
-from planar_arm_sim.metrics import metrics_from_joint_states
-from planar_arm_sim.model import JOINT_NAMES
-from planar_arm_sim.presets import load_case
+from planar_arm_sim.tools.localhost import claim_domain_id, local_ros_env
+from planar_arm_sim.arm.metrics import metrics_from_joint_states
+from planar_arm_sim.arm.model import JOINT_NAMES
+from planar_arm_sim.arm.presets import load_case
 
 STARTUP_TIMEOUT_S = 60.0
 STOP_TIMEOUT_S = 15.0
@@ -76,7 +76,7 @@ class Monitor:
     def __init__(self, domain: int, ns: str = '') -> None:
         from sensor_msgs.msg import JointState
         from std_msgs.msg import Float64MultiArray
-        from planar_arm_sim.ros_common import (
+        from planar_arm_sim.nodes.ros_common import (
             CATCH_UP_QOS, COMMANDS_TOPIC, JOINT_STATES_TOPIC, LocalNode, RECORD_QOS, resolve)
         self.local = LocalNode('planar_arm_demo_monitor', domain, ns)
         self.node = self.local.node

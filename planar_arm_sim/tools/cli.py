@@ -16,12 +16,12 @@ import numpy as np
 import yaml
 
 from planar_arm_sim.controllers.conditions import GainError, parse_matrix, parse_vector, validate
-from planar_arm_sim.controller import gain_limit_error, MAX_MODEL_VALUE, VELOCITY_BOUND_RANGE
+from planar_arm_sim.nodes.controller import gain_limit_error, MAX_MODEL_VALUE, VELOCITY_BOUND_RANGE
 from planar_arm_sim.controllers.laws import ControlLaw, LAW_NAMES, LawError
-from planar_arm_sim.integrate import DEFAULT_DT, simulate, SimulationError
-from planar_arm_sim.metrics import run_metrics, summary_lines
-from planar_arm_sim.model import ArmModel, joint_to_link, ModelError
-from planar_arm_sim.presets import load_case, PRESETS
+from planar_arm_sim.arm.integrate import DEFAULT_DT, simulate, SimulationError
+from planar_arm_sim.arm.metrics import run_metrics, summary_lines
+from planar_arm_sim.arm.model import ArmModel, joint_to_link, ModelError
+from planar_arm_sim.arm.presets import load_case, PRESETS
 
 EXIT_OK, EXIT_REFUSED, EXIT_BAD_INPUT, EXIT_DIVERGED = 0, 1, 2, 3
 PAPER_Q0_JOINT_DEG = (0.0, 0.0)
@@ -383,12 +383,12 @@ def print_run_summary(out: dict[str, Any]) -> None:
 # --- reproduce, demo: separate modules (matplotlib, rclpy are imported only there) ------------
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
-    from planar_arm_sim.reproduce import reproduce
+    from planar_arm_sim.tools.reproduce import reproduce
     return reproduce(args.out, dt=args.dt, figures=not args.no_figures)
 
 
 def _namespace(text: str) -> str:
-    from planar_arm_sim.ros_common import namespace_arg
+    from planar_arm_sim.nodes.ros_common import namespace_arg
     try:
         return namespace_arg(text)
     except ValueError as err:
@@ -396,22 +396,22 @@ def _namespace(text: str) -> str:
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    from planar_arm_sim.demo import run_demo
+    from planar_arm_sim.tools.demo import run_demo
     return run_demo(args)
 
 
 def cmd_analyze(args: argparse.Namespace) -> int:
-    from planar_arm_sim.analyze import run_analyze
+    from planar_arm_sim.tools.analyze import run_analyze
     return run_analyze(args)
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from planar_arm_sim.bench import run_bench
+    from planar_arm_sim.tools.bench import run_bench
     return run_bench(args)
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from planar_arm_sim.sweep import cli_sweep
+    from planar_arm_sim.tools.sweep import cli_sweep
     return cli_sweep(args)
 
 

@@ -12,7 +12,7 @@ from typing import Callable
 
 import numpy as np
 
-from planar_arm_sim.model import ArmModel
+from planar_arm_sim.arm.model import ArmModel
 
 State = tuple[float, float, float, float]  # q1, q2, q1', q2' (link coordinates)
 Law = Callable[[np.ndarray, np.ndarray], np.ndarray]

@@ -3,8 +3,9 @@
 Reads any rosbag2 bag (this package's recorder or ``ros2 bag record``; MCAP or sqlite3; also a
 single ``.mcap`` / ``.db3`` file) with ``rosbags``, rebuilds the run in the paper's link
 coordinates from ``/joint_states`` and prints the fields ``planar_arm simulate --json`` prints
-(computed by the same code, :func:`planar_arm_sim.metrics.metrics_from_joint_states`), plus every
-parameter change seen on ``/parameter_events`` with its sim time.
+(computed by the same code,
+:func:`planar_arm_sim.arm.metrics.metrics_from_joint_states`), plus every parameter change seen
+on ``/parameter_events`` with its sim time.
 
 Sim time of a parameter change: rclpy stamps a ParameterEvent with the changing node's clock. For
 a node on sim time (the controller, ``use_sim_time`` true by default) that stamp IS the sim time
@@ -26,8 +27,8 @@ from typing import Any, Callable
 
 import numpy as np
 
-from planar_arm_sim.metrics import metrics_from_joint_states, summary_lines
-from planar_arm_sim.model import JOINT_NAMES, JOINT_TO_LINK
+from planar_arm_sim.arm.metrics import metrics_from_joint_states, summary_lines
+from planar_arm_sim.arm.model import JOINT_NAMES, JOINT_TO_LINK
 
 JOINT_STATES_TOPIC = '/joint_states'
 COMMANDS_TOPIC = '/effort_controller/commands'
@@ -369,7 +370,7 @@ def _start_values(run: BagRun, node: str) -> dict[str, Any]:
 
 
 def _model(values: dict[str, Any]) -> Any:
-    from planar_arm_sim.model import ArmModel, ModelError
+    from planar_arm_sim.arm.model import ArmModel, ModelError
     mapping = {k[len(MODEL_PREFIX):]: v for k, v in values.items() if k.startswith(MODEL_PREFIX)}
     try:
         return ArmModel.from_mapping(mapping)
@@ -383,7 +384,7 @@ def offline_run(run: BagRun, result: dict[str, Any]) -> dict[str, Any]:
     The law, gains, set-point and both models are the values at the start of the bag; the run
     is compared with the bag up to the first change of one of LOOP_PARAMETERS or the model.
     """
-    from planar_arm_sim.cli import run_case
+    from planar_arm_sim.tools.cli import run_case
     ctrl = _start_values(run, CONTROLLER_NODE)
     plant = _start_values(run, PLANT_NODE)
     missing = [n for n in ('control_law', 'kp', 'kv') if n not in ctrl]
@@ -393,7 +394,7 @@ def offline_run(run: BagRun, result: dict[str, Any]) -> dict[str, Any]:
     qd_joint = np.asarray(ctrl.get('q_desired', np.radians(DEFAULT_QD_JOINT_DEG)), dtype=float)
     dt = result['dt'] or float(plant.get('dt', 1e-3))
     duration = float(run.t[-1] - run.t[0])
-    from planar_arm_sim.integrate import SimulationError
+    from planar_arm_sim.arm.integrate import SimulationError
     try:
         traj, _ = run_case(ctrl['control_law'], np.asarray(ctrl['kp'], dtype=float),
                            np.asarray(ctrl['kv'], dtype=float), run.position[0], qd_joint,
@@ -535,7 +536,7 @@ def print_summary(out: dict[str, Any]) -> None:
 
 def run_analyze(args: argparse.Namespace) -> int:
     """``planar_arm analyze``; BagError / ValueError reach cli.main as exit code 2."""
-    from planar_arm_sim.cli import dump_json, EXIT_OK
+    from planar_arm_sim.tools.cli import dump_json, EXIT_OK
     from planar_arm_sim.controllers.conditions import parse_vector
 
     qd = parse_vector(args.qd_deg, '--qd-deg') if args.qd_deg is not None else None

@@ -13,7 +13,7 @@ from typing import Any
 
 import yaml
 
-from planar_arm_sim.presets import CONTROLLER_NODE, PLANT_NODE, preset_path, PRESETS
+from planar_arm_sim.arm.presets import CONTROLLER_NODE, PLANT_NODE, preset_path, PRESETS
 
 MODES = ('lockstep', 'realtime')
 BASE_FRAME = 'base_link'

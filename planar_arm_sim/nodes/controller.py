@@ -17,7 +17,8 @@ from planar_arm_sim.controllers.suggest import nearest_passing
 from planar_arm_sim.controllers.uncertainty import parse_model_ranges, RangeError, \
     robust_validation
 from planar_arm_sim.controllers.laws import check_law_name, ControlLaw, LawError
-from planar_arm_sim.model import ArmModel, JOINT_NAMES, joint_to_link, joint_to_link2, ModelError
+from planar_arm_sim.arm.model import (ArmModel, JOINT_NAMES, joint_to_link, joint_to_link2,
+                                      ModelError)
 
 MODEL_PREFIX = 'model.'
 # Beyond this the validator's eigenvalues overflow to nan and the law's torques to inf; no real

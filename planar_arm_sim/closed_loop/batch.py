@@ -1,6 +1,6 @@
 """N closed loops stepped at once: one law, N gain sets, numpy arrays over the batch.
 
-The same sampled loop as :func:`planar_arm_sim.integrate.simulate` (the command computed from
+The same sampled loop as :func:`planar_arm_sim.arm.integrate.simulate` (the command computed from
 the state at the start of each step and held over it, classical RK4), with the laws' closed-form
 kernels (:func:`planar_arm_sim.controllers.laws.law_kernel`) and ``ArmModel.accel`` written on
 arrays, so a loop of the batch equals the scalar simulation to rounding (~1e-12 rad).
@@ -20,9 +20,9 @@ from typing import Any, Callable
 import numpy as np
 
 from planar_arm_sim.controllers.laws import check_law_name, law_kernel, LawError
-from planar_arm_sim.integrate import DEFAULT_DT, MAX_RATE
-from planar_arm_sim.metrics import SETTLE_BAND_DEG
-from planar_arm_sim.model import ArmModel
+from planar_arm_sim.arm.integrate import DEFAULT_DT, MAX_RATE
+from planar_arm_sim.arm.metrics import SETTLE_BAND_DEG
+from planar_arm_sim.arm.model import ArmModel
 
 Progress = Callable[[int, int], None]  # (steps done, steps in all)
 

@@ -25,10 +25,10 @@ from scipy.integrate import solve_ivp
 
 from planar_arm_sim.controllers.conditions import validate, ValidationResult
 from planar_arm_sim.controllers.laws import ControlLaw
-from planar_arm_sim.integrate import DEFAULT_DT, simulate, SimulationError, Trajectory
-from planar_arm_sim.metrics import run_metrics, settle_time, SETTLE_BAND_DEG
-from planar_arm_sim.model import ArmModel
-from planar_arm_sim.presets import Case, load_case, PRESETS
+from planar_arm_sim.arm.integrate import DEFAULT_DT, simulate, SimulationError, Trajectory
+from planar_arm_sim.arm.metrics import run_metrics, settle_time, SETTLE_BAND_DEG
+from planar_arm_sim.arm.model import ArmModel
+from planar_arm_sim.arm.presets import Case, load_case, PRESETS
 
 DURATION = 20.0
 ODE_METHOD = 'DOP853'
@@ -559,7 +559,7 @@ def reproduce(out_dir: str | Path, dt: float = DEFAULT_DT, figures: bool = True,
     0: written, every verdict agrees with the paper; 1: written, some verdict disagrees;
     2: bad input or the output directory cannot be written; 3: a run stopped (non-finite state).
     """
-    from planar_arm_sim.cli import dump_json, validation_dict  # the CLI's JSON conventions
+    from planar_arm_sim.tools.cli import dump_json, validation_dict  # the CLI's JSON conventions
 
     if not (isinstance(dt, (int, float)) and math.isfinite(dt) and 0 < dt <= 0.1):
         raise ValueError(f'--dt must be in (0, 0.1] s; got {dt}')
@@ -591,7 +591,8 @@ def reproduce(out_dir: str | Path, dt: float = DEFAULT_DT, figures: bool = True,
         'dt': dt, 'duration': duration, 'reference_grid': min(dt, REFERENCE_GRID),
         'continuous': {'method': ODE_METHOD, 'rtol': ODE_TOL, 'atol': ODE_TOL},
         'settle_definition': f'last sample at which either link angle is more than '
-                             f'{SETTLE_BAND_DEG:g}° from q_d (planar_arm_sim.metrics.settle_time)',
+                             f'{SETTLE_BAND_DEG:g}° from q_d '
+                             f'(planar_arm_sim.arm.metrics.settle_time)',
         'converged_definition': f"|q − q_d| < {CONVERGED_DEG}° and |q'| < {CONVERGED_DEG_S}°/s "
                                 'on both links at the end of the run',
         'figures': bool(figures),

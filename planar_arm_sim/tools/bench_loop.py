@@ -12,7 +12,7 @@ Measured in one run, rounds interleaved, each against its floor:
 - scaling: 1, 2, 4 namespaced pairs in one composed process and as separate processes.
 
 Rates come from the plants' own /diagnostics (``steps`` over their stamps), CPU from /proc.
-``python -m planar_arm_sim.bench_loop floor1`` is the one-process ping-pong.
+``python -m planar_arm_sim.tools.bench_loop floor1`` is the one-process ping-pong.
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from planar_arm_sim.presets import preset_path
+from planar_arm_sim.arm.presets import preset_path
 
 STARTUP_TIMEOUT_S = 60.0
 RUNS = itertools.count(1)
@@ -52,7 +52,7 @@ class PlantsMonitor:
 
     def __init__(self, domain: int) -> None:
         from diagnostic_msgs.msg import DiagnosticArray
-        from planar_arm_sim.ros_common import DIAGNOSTICS_TOPIC, LocalNode
+        from planar_arm_sim.nodes.ros_common import DIAGNOSTICS_TOPIC, LocalNode
         self.local = LocalNode('planar_arm_bench_loop_monitor', domain)
         self.series: dict[str, list[tuple[float, dict[str, str]]]] = {}
         self.local.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on, 50)
@@ -81,7 +81,7 @@ class PlantsMonitor:
 def loop_round(env: dict[str, str], monitor: PlantsMonitor, cmds: dict[str, list[str]],
                plants: int, seconds: float, warmup: float, logs: Path) -> dict[str, Any]:
     """Start ``cmds``; once ``plants`` plants step, measure ``seconds`` after ``warmup``."""
-    from planar_arm_sim.bench import _alive, _start, cpu_seconds, _stop
+    from planar_arm_sim.tools.bench import _alive, _start, cpu_seconds, _stop
     logs = logs / f'run{next(RUNS)}'  # a log file per process and run: one summary each
     logs.mkdir(parents=True, exist_ok=True)
     monitor.series.clear()
@@ -153,13 +153,13 @@ def bag_check(texts: dict[str, str]) -> dict[str, Any]:
 def floor_round(env: dict[str, str], one_process: bool, seconds: float, warmup: float,
                 logs: Path) -> dict[str, Any]:
     if one_process:
-        proc = subprocess.run([sys.executable, '-m', 'planar_arm_sim.bench_loop', 'floor1',
+        proc = subprocess.run([sys.executable, '-m', 'planar_arm_sim.tools.bench_loop', 'floor1',
                                '--seconds', str(seconds), '--warmup', str(warmup)], env=env,
                               capture_output=True, text=True, timeout=STARTUP_TIMEOUT_S + 60)
         if proc.returncode != 0:
             raise RuntimeError(f'one-process ping-pong failed: {proc.stderr[-2000:]}')
         return json.loads(proc.stdout.strip().splitlines()[-1])
-    from planar_arm_sim.bench import ping_pong_round
+    from planar_arm_sim.tools.bench import ping_pong_round
     return ping_pong_round(env, seconds, warmup, logs)
 
 
@@ -168,8 +168,8 @@ def one_process_floor(seconds: float, warmup: float) -> int:
     import rclpy
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
-    from planar_arm_sim.bench import PING_TOPIC, PONG_TOPIC  # the two-process floor's topics
-    from planar_arm_sim.ros_common import (
+    from planar_arm_sim.tools.bench import PING_TOPIC, PONG_TOPIC  # the two-process floor's topics
+    from planar_arm_sim.nodes.ros_common import (
         COMMAND_QOS, LOOP_READER_QOS, make_executor, NEWEST_STATE_QOS, STATE_QOS)
     rclpy.init()
     ping = rclpy.create_node('planar_arm_bench_ping')
@@ -238,9 +238,9 @@ def profile_composed(steps: int) -> dict[str, float]:
     import cProfile
     import pstats
     import rclpy
-    from planar_arm_sim.controller_node import ControllerNode
-    from planar_arm_sim.plant_node import PlantNode
-    from planar_arm_sim.ros_common import make_executor
+    from planar_arm_sim.nodes.controller_node import ControllerNode
+    from planar_arm_sim.nodes.plant_node import PlantNode
+    from planar_arm_sim.nodes.ros_common import make_executor
     rclpy.init(args=['bench', '--ros-args', '--params-file', str(preset_path('fig4'))])
     plant, controller = PlantNode(), ControllerNode()
     executor = make_executor(plant.context)
@@ -270,7 +270,7 @@ def profile_composed(steps: int) -> dict[str, float]:
 
 
 def _exe(name: str) -> list[str]:
-    from planar_arm_sim.demo import executable
+    from planar_arm_sim.tools.demo import executable
     return executable(name)
 
 
@@ -298,7 +298,7 @@ def composed_cmds(arms: int, mode: str = 'lockstep', record: Path | None = None
 
 
 def bench_loop(quick: bool, logs: Path) -> dict[str, Any]:
-    from planar_arm_sim.localhost import claim_domain_id, local_ros_env
+    from planar_arm_sim.tools.localhost import claim_domain_id, local_ros_env
     domain, lock = claim_domain_id()
     env = local_ros_env(domain)
     rounds, seconds, warmup = (1, 3.0, 1.0) if quick else (3, 6.0, 2.0)
@@ -350,7 +350,7 @@ def bench_loop(quick: bool, logs: Path) -> dict[str, Any]:
         rt.pop('logs')
         out['realtime_composed'] = rt
         log('loop: profile of the composed lockstep (cProfile)')
-        proc = subprocess.run([sys.executable, '-m', 'planar_arm_sim.bench_loop', 'profile',
+        proc = subprocess.run([sys.executable, '-m', 'planar_arm_sim.tools.bench_loop', 'profile',
                                '--steps', str(1000 if quick else 4000)], env=env,
                               capture_output=True, text=True, timeout=STARTUP_TIMEOUT_S + 600)
         if proc.returncode != 0:
@@ -510,7 +510,7 @@ def notes(loop: dict[str, Any], fmt: Callable[[Any], str], missed: set[str],
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog='planar_arm_sim.bench_loop')
+    p = argparse.ArgumentParser(prog='planar_arm_sim.tools.bench_loop')
     p.add_argument('role', choices=('floor1', 'profile'))
     p.add_argument('--seconds', type=float, default=3.0)
     p.add_argument('--warmup', type=float, default=1.0)

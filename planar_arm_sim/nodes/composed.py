@@ -30,10 +30,10 @@ from typing import Callable, Sequence
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from planar_arm_sim.controller_node import ControllerNode
-from planar_arm_sim.plant_node import PlantNode
-from planar_arm_sim.recorder import ComposedRecorder, DEFAULT_TOPICS, open_writer, STORAGES
-from planar_arm_sim.ros_common import (
+from planar_arm_sim.nodes.controller_node import ControllerNode
+from planar_arm_sim.nodes.plant_node import PlantNode
+from planar_arm_sim.nodes.recorder import ComposedRecorder, DEFAULT_TOPICS, open_writer, STORAGES
+from planar_arm_sim.nodes.ros_common import (
     CLOCK_TOPIC, COMMANDS_TOPIC, JOINT_STATES_TOPIC, non_ros_args, PARAMETER_EVENTS_TOPIC,
     resolve, run_nodes, StartupError)
 

@@ -9,9 +9,10 @@ Figures are measured side by side in one run, so the ratios hold on a shared, no
    (JointState out, Float64MultiArray back, the nodes' QoS), rounds interleaved;
 4. realtime at 1 kHz: achieved rate, period jitter, age of the applied command (the plant's
    own timing, from its /diagnostics);
-5. batch: trajectory-seconds per wall-second of planar_arm_sim.batch at N = 1, 100, 10 000.
+5. batch: trajectory-seconds per wall-second of planar_arm_sim.closed_loop.batch at N = 1, 100,
+   10 000.
 
-``python -m planar_arm_sim.bench ping|pong`` are the ping-pong's two processes.
+``python -m planar_arm_sim.tools.bench ping|pong`` are the ping-pong's two processes.
 """
 
 from __future__ import annotations
@@ -35,8 +36,8 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from planar_arm_sim.controllers.laws import ControlLaw, LAW_NAMES
-from planar_arm_sim.model import ArmModel
-from planar_arm_sim.presets import load_case, preset_path
+from planar_arm_sim.arm.model import ArmModel
+from planar_arm_sim.arm.presets import load_case, preset_path
 
 TOLERANCE_RAD = 1e-6
 PING_TOPIC = '/planar_arm_bench/state'
@@ -146,8 +147,8 @@ def continuous_rhs(model: ArmModel, law: ControlLaw):
 
 def bench_offline(quick: bool) -> dict[str, Any]:
     from scipy.integrate import solve_ivp
-    from planar_arm_sim.cli import run_case
-    from planar_arm_sim.integrate import simulate
+    from planar_arm_sim.tools.cli import run_case
+    from planar_arm_sim.arm.integrate import simulate
     case, law = case_law('fig4')
     m, dt = ArmModel(), 1e-3
     x0 = np.concatenate([case.q0_link, case.dq0_link])
@@ -218,7 +219,7 @@ class DiagnosticsMonitor:
 
     def __init__(self, domain: int) -> None:
         from diagnostic_msgs.msg import DiagnosticArray
-        from planar_arm_sim.ros_common import DIAGNOSTICS_TOPIC, LocalNode
+        from planar_arm_sim.nodes.ros_common import DIAGNOSTICS_TOPIC, LocalNode
         self.local = LocalNode('planar_arm_bench_monitor', domain)
         self.latest: tuple[float, dict[str, str]] | None = None  # (plant's stamp, values)
         self.local.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diag,
@@ -277,7 +278,7 @@ def cpu_seconds(pid: int) -> float:
 
 
 def _stop(procs: dict[str, subprocess.Popen]) -> None:
-    from planar_arm_sim.demo import stop
+    from planar_arm_sim.tools.demo import stop
     stop(procs)
 
 
@@ -285,10 +286,10 @@ def ping_pong_round(env: dict[str, str], seconds: float, warmup: float, logs: Pa
                     clock: bool = False) -> dict[str, Any]:
     py = sys.executable
     extra = ['--clock'] if clock else []
-    procs = {'pong': _start([py, '-m', 'planar_arm_sim.bench', 'pong', *extra], env,
+    procs = {'pong': _start([py, '-m', 'planar_arm_sim.tools.bench', 'pong', *extra], env,
                             logs / 'pong.log')}
     try:
-        ping = subprocess.run([py, '-m', 'planar_arm_sim.bench', 'ping', '--seconds',
+        ping = subprocess.run([py, '-m', 'planar_arm_sim.tools.bench', 'ping', '--seconds',
                                str(seconds), '--warmup', str(warmup), *extra], env=env,
                               capture_output=True, text=True, timeout=STARTUP_TIMEOUT_S + 60)
     finally:
@@ -299,7 +300,7 @@ def ping_pong_round(env: dict[str, str], seconds: float, warmup: float, logs: Pa
 
 
 def _node_cmd(name: str) -> list[str]:
-    from planar_arm_sim.demo import executable
+    from planar_arm_sim.tools.demo import executable
     return executable(name)
 
 
@@ -350,7 +351,7 @@ def nodes_round(env: dict[str, str], monitor: DiagnosticsMonitor, mode: str, sec
 
 
 def bench_dds(quick: bool, logs: Path) -> dict[str, Any]:
-    from planar_arm_sim.localhost import claim_domain_id, local_ros_env
+    from planar_arm_sim.tools.localhost import claim_domain_id, local_ros_env
     domain, lock = claim_domain_id()
     env = local_ros_env(domain)
     rounds, seconds, warmup = (1, 3.0, 1.0) if quick else (3, 6.0, 2.0)
@@ -412,7 +413,7 @@ def _ros_pingpong(role: str, seconds: float, warmup: float, clock: bool = False)
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
-    from planar_arm_sim.ros_common import (
+    from planar_arm_sim.nodes.ros_common import (
         CLOCK_QOS, CLOCK_TOPIC, COMMAND_QOS, LOOP_READER_QOS, make_executor, NEWEST_STATE_QOS,
         STATE_QOS)
     rclpy.init()
@@ -494,8 +495,8 @@ def _ros_pingpong(role: str, seconds: float, warmup: float, clock: bool = False)
 # --- 5. batch -------------------------------------------------------------------------------
 
 def bench_batch(quick: bool) -> dict[str, Any]:
-    from planar_arm_sim.batch import GainBatch, simulate_batch
-    from planar_arm_sim.integrate import simulate
+    from planar_arm_sim.closed_loop.batch import GainBatch, simulate_batch
+    from planar_arm_sim.arm.integrate import simulate
     case, law = case_law('fig2')
     m = ArmModel()
     kp0, kv0 = np.array(case.kp).reshape(2, 2), np.array(case.kv).reshape(2, 2)
@@ -518,7 +519,7 @@ def bench_batch(quick: bool) -> dict[str, Any]:
 
 def profile_batch(duration: float) -> dict[str, float]:
     """Where a batch step's time goes at N = 10 000 (cProfile, own time per function)."""
-    from planar_arm_sim import batch
+    from planar_arm_sim.closed_loop import batch
     case = load_case('fig2')
     kp0, kv0 = np.array(case.kp).reshape(2, 2), np.array(case.kv).reshape(2, 2)
     scale = np.linspace(0.5, 2.0, 10000)[:, None, None]
@@ -611,10 +612,10 @@ def bench_equilibria(quick: bool) -> dict[str, Any]:
             'speedup': old_cpu / new_cpu if new_cpu > 0 else None}
     out['max_cpu_s'] = max(v['cpu_s'] for v in out['cases'].values())
     repeat = 2 if quick else 3
-    out['import_cli'] = _import_seconds('import planar_arm_sim.cli', repeat)
+    out['import_cli'] = _import_seconds('import planar_arm_sim.tools.cli', repeat)
     # what the CLI imported before (scipy.optimize at the top of the validator)
     out['import_cli_with_scipy_optimize'] = _import_seconds(
-        'import planar_arm_sim.cli, scipy.optimize', repeat)
+        'import planar_arm_sim.tools.cli, scipy.optimize', repeat)
     return out
 
 
@@ -649,7 +650,7 @@ def goals(r: dict[str, Any]) -> list[dict[str, Any]]:
         j99 = rt.get('tick_jitter_p99_ms', math.nan)
         goal('realtime p99 period jitter, ms', j99, '<= 0.5 ms (idle machine)', j99 <= 0.5)
     if r.get('loop'):
-        from planar_arm_sim.bench_loop import goals as loop_goals
+        from planar_arm_sim.tools.bench_loop import goals as loop_goals
         for g in loop_goals(r['loop']):
             goal(*g)
     b = r.get('batch')
@@ -828,12 +829,12 @@ def markdown(r: dict[str, Any]) -> str:
                          f'{v["old_count"]} | {_f(v["old_cpu_s"])} | {_f(v["speedup"])} | '
                          f'{_f(v["old_agrees"])} |')
         ic, io = eq['import_cli'], eq['import_cli_with_scipy_optimize']
-        lines += ['', f'Importing the CLI (`import planar_arm_sim.cli`, fresh interpreter): '
+        lines += ['', f'Importing the CLI (`import planar_arm_sim.tools.cli`, fresh interpreter): '
                       f'{_f(ic["wall_s"])} s wall, {_f(ic["process_cpu_s"])} s CPU for the '
                       f'process; with scipy.optimize as it was imported before: '
                       f'{_f(io["wall_s"])} s wall, {_f(io["process_cpu_s"])} s CPU.']
     if r.get('loop'):
-        from planar_arm_sim.bench_loop import markdown as loop_markdown
+        from planar_arm_sim.tools.bench_loop import markdown as loop_markdown
         lines += loop_markdown(r['loop'], _f, r['machine']['cores'])
     if r.get('notes'):
         lines += ['', '## What bounds the missed goals', ''] + [f'- {n}' for n in r['notes']]
@@ -879,7 +880,7 @@ def notes(r: dict[str, Any]) -> list[str]:
             'the timer from its Python executor; an idle or isolated core, a real-time '
             'priority, or the cheaper per-message paths above would move it.')
     if r.get('loop'):
-        from planar_arm_sim.bench_loop import notes as loop_notes
+        from planar_arm_sim.tools.bench_loop import notes as loop_notes
         out += loop_notes(r['loop'], _f, missed, r['machine'])
     b = r.get('batch')
     if b and any(g.startswith('batch') for g in missed):
@@ -925,7 +926,7 @@ def run_bench(args: argparse.Namespace) -> int:
     if 'dds' in sections:
         r['dds'] = bench_dds(quick, logs)
     if 'loop' in sections:
-        from planar_arm_sim.bench_loop import bench_loop
+        from planar_arm_sim.tools.bench_loop import bench_loop
         r['loop'] = bench_loop(quick, logs)
     if 'batch' in sections:
         log('batch')
@@ -949,8 +950,8 @@ def run_bench(args: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m planar_arm_sim.bench ping|pong``: the ping-pong's processes."""
-    p = argparse.ArgumentParser(prog='planar_arm_sim.bench')
+    """``python -m planar_arm_sim.tools.bench ping|pong``: the ping-pong's processes."""
+    p = argparse.ArgumentParser(prog='planar_arm_sim.tools.bench')
     p.add_argument('role', choices=('ping', 'pong'))
     p.add_argument('--seconds', type=float, default=3.0)
     p.add_argument('--warmup', type=float, default=1.0)

@@ -57,9 +57,9 @@ def collect() -> tuple[NodeFacts, NodeFacts]:
     """Build a plant and a controller on a private context and read their interfaces."""
     import rclpy
 
-    from planar_arm_sim.controller_node import ControllerNode
-    from planar_arm_sim.localhost import claim_domain_id, local_ros_env
-    from planar_arm_sim.plant_node import PlantNode
+    from planar_arm_sim.nodes.controller_node import ControllerNode
+    from planar_arm_sim.tools.localhost import claim_domain_id, local_ros_env
+    from planar_arm_sim.nodes.plant_node import PlantNode
     import os
     domain, lock = claim_domain_id()
     os.environ.update(local_ros_env(domain))
@@ -166,7 +166,7 @@ def draw(plant: NodeFacts, controller: NodeFacts, path: str | Path) -> Any:
 
 def main(argv: list[str] | None = None) -> int:
     import argparse
-    p = argparse.ArgumentParser(prog='python -m planar_arm_sim.node_graph',
+    p = argparse.ArgumentParser(prog='python -m planar_arm_sim.tools.node_graph',
                                 description=__doc__)
     p.add_argument('--out', default=DEFAULT_OUT, help=f'PNG to write (default {DEFAULT_OUT})')
     args = p.parse_args(argv)

@@ -12,8 +12,8 @@ import math
 import struct
 from typing import Callable, Sequence
 
-from planar_arm_sim.integrate import is_finite_state, rk4_step, State
-from planar_arm_sim.model import ArmModel, joint_to_link, link_to_joint2
+from planar_arm_sim.arm.integrate import is_finite_state, rk4_step, State
+from planar_arm_sim.arm.model import ArmModel, joint_to_link, link_to_joint2
 
 # |q'| beyond this is not a simulation any more: stop and wait for a reset.
 MAX_SPEED = 1.0e4

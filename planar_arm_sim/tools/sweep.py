@@ -21,11 +21,11 @@ from typing import Any, Callable, Iterable
 
 import numpy as np
 
-from planar_arm_sim.batch import GainBatch, simulate_batch
+from planar_arm_sim.closed_loop.batch import GainBatch, simulate_batch
 from planar_arm_sim.controllers.conditions import parse_matrix, parse_vector, validate
 from planar_arm_sim.controllers.laws import LAW_NAMES
-from planar_arm_sim.model import ArmModel, joint_to_link
-from planar_arm_sim.presets import load_case
+from planar_arm_sim.arm.model import ArmModel, joint_to_link
+from planar_arm_sim.arm.presets import load_case
 
 # The paper's case for each law (contract §4): the base gains when none are given.
 BASE_CASE = {'pd_gravity': 'fig2', 'pd_desired_gravity': 'fig4', 'computed_torque': 'fig6',

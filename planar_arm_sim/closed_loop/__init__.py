@@ -1,0 +1,1 @@
+"""The arm and the laws together, offline: many closed loops at once; no ROS."""

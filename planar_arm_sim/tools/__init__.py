@@ -1,0 +1,1 @@
+"""The tools: the ``planar_arm`` commands (simulate, validate, demo, analyze, reproduce, ...)."""
