@@ -19,6 +19,7 @@ from planar_arm_sim.controllers.equilibria import Equilibrium, EquilibriumSearch
     search_equilibria
 from planar_arm_sim.controllers.laws import (
     augmented_omega, check_law_name, ControlLaw, LawError, LAW_NAMES)
+from planar_arm_sim.errors import GainError
 
 SYMMETRY_TOL = 1e-9
 N_DOF = 2
@@ -30,10 +31,6 @@ EQUATIONS = {
     'computed_torque': ('64a', '64b'),
     'augmented_pd': ('100a', '100b'),
 }
-
-
-class GainError(ValueError):
-    """The input is not a well-formed request: not numbers, wrong size, unknown law."""
 
 
 def parse_matrix(value: Any, name: str) -> np.ndarray:

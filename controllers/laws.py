@@ -13,12 +13,9 @@ from typing import Any, Callable
 import numpy as np
 
 from planar_arm_sim.arm.model import ArmModel, D_INV
+from planar_arm_sim.errors import LawError
 
 LAW_NAMES = ('pd_gravity', 'pd_desired_gravity', 'computed_torque', 'augmented_pd')
-
-
-class LawError(ValueError):
-    """A law cannot be built from the given name or gains."""
 
 
 def pd_gravity(m: ArmModel, kp: np.ndarray, kv: np.ndarray, q_d: np.ndarray,

@@ -32,13 +32,10 @@ import numpy as np
 from planar_arm_sim.arm.model import ArmModel, ModelError, PARAMETER_DOC
 from planar_arm_sim.controllers.equilibria import _static_form, search_equilibria
 from planar_arm_sim.controllers.laws import ControlLaw
+from planar_arm_sim.errors import RangeError
 
 MAX_MODEL_VALUE = 1.0e6  # the nodes' range for model parameters
 _ITEM = re.compile(r'^\s*([A-Za-z0-9_]+)\s*=\s*([^:]+?)\s*:\s*(.+?)\s*$')
-
-
-class RangeError(ValueError):
-    """A model range is malformed; the message names it and what is allowed."""
 
 
 def parse_model_ranges(items: str | Sequence[str], label: str = 'model_ranges'

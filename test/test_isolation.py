@@ -28,7 +28,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
-from planar_arm_sim.tools.cli import run_case
+from planar_arm_sim.closed_loop.run import run_case
 from planar_arm_sim.nodes.controller_node import ControllerNode
 from planar_arm_sim.arm.model import joint_to_link
 from planar_arm_sim.nodes.plant import (

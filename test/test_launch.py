@@ -383,7 +383,7 @@ def test_launched_pair_runs_the_paper_case(monkeypatch, colcon_install, ros, tmp
     """fig6 as the launch file starts it: the states equal simulate's; the tip is FK of q."""
     from geometry_msgs.msg import PointStamped
     from sensor_msgs.msg import JointState
-    from planar_arm_sim.tools.cli import run_case
+    from planar_arm_sim.closed_loop.run import run_case
     from planar_arm_sim.arm.model import ArmModel, joint_to_link
     from planar_arm_sim.arm.presets import load_case
     from planar_arm_sim.nodes.ros_common import (CATCH_UP_QOS, END_EFFECTOR_TOPIC,

@@ -19,7 +19,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
 from std_srvs.srv import Trigger
 
-from planar_arm_sim.tools.cli import run_case
+from planar_arm_sim.closed_loop.run import run_case
 from planar_arm_sim.nodes.controller_node import ControllerNode
 from planar_arm_sim.controllers.laws import ControlLaw
 from planar_arm_sim.tools.demo import executable

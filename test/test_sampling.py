@@ -7,7 +7,8 @@ Gains the conditions accept can still make the sampled loop diverge; the validat
 import numpy as np
 import pytest
 
-from planar_arm_sim.tools.cli import main, run_case
+from planar_arm_sim.closed_loop.run import run_case
+from planar_arm_sim.tools.cli import main
 from planar_arm_sim.controllers.conditions import validate
 from planar_arm_sim.arm.integrate import SimulationError
 

@@ -13,16 +13,13 @@ from typing import Callable
 import numpy as np
 
 from planar_arm_sim.arm.model import ArmModel
+from planar_arm_sim.errors import SimulationError
 
 State = tuple[float, float, float, float]  # q1, q2, q1', q2' (link coordinates)
 Law = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 DEFAULT_DT = 1e-3
 MAX_RATE = 1e6  # rad/s: beyond this the run is not a simulation any more
-
-
-class SimulationError(RuntimeError):
-    """The state or the command stopped being finite; the message says when and where."""
 
 
 def rk4_step(model: ArmModel, x: State, u1: float, u2: float, dt: float) -> State:

@@ -15,6 +15,8 @@ from typing import Any, Mapping
 import numpy as np
 import yaml
 
+from planar_arm_sim.errors import ModelError
+
 # Input matrix of eq. (101d): the elbow motor acts on both links.
 D = np.array([[1.0, -1.0], [0.0, 1.0]])
 D_INV = np.array([[1.0, 1.0], [0.0, 1.0]])
@@ -36,10 +38,6 @@ PARAMETER_DOC = {
     'I2': ('moment of inertia of link 2 about its CoM [kg m^2]', False),
     'g': ('gravitational acceleration [m/s^2]', True),
 }
-
-
-class ModelError(ValueError):
-    """A model parameter is missing, not a number, or out of its range."""
 
 
 @dataclass(frozen=True)

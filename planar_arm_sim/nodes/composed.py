@@ -32,12 +32,12 @@ from rclpy.parameter import Parameter
 
 from planar_arm_sim.nodes.controller_node import ControllerNode
 from planar_arm_sim.nodes.plant_node import PlantNode
+from planar_arm_sim.errors import EXIT_BAD_INPUT, EXIT_REFUSED
 from planar_arm_sim.nodes.recorder import ComposedRecorder, DEFAULT_TOPICS, open_writer, STORAGES
 from planar_arm_sim.nodes.ros_common import (
     CLOCK_TOPIC, COMMANDS_TOPIC, JOINT_STATES_TOPIC, non_ros_args, PARAMETER_EVENTS_TOPIC,
     resolve, run_nodes, StartupError)
 
-EXIT_USAGE = 2
 MAX_ARMS = 16
 
 
@@ -94,14 +94,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv if argv is None else ['arm', *argv])
     own = non_ros_args(argv)
     if own is None:
-        return 1
+        return EXIT_REFUSED
     args = build_parser().parse_args(own)
     extra = None
     if args.record is not None:
         if args.record.exists():  # before any node starts: nothing to undo
             print(f'arm: error: --record: output directory {args.record} already exists; bags '
                   'are never overwritten', file=sys.stderr)
-            return EXIT_USAGE
+            return EXIT_BAD_INPUT
 
         def start_recorder() -> ComposedRecorder:  # called once the nodes are up
             writer = open_writer(args.record, args.storage)

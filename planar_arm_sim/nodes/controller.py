@@ -19,6 +19,7 @@ from planar_arm_sim.controllers.uncertainty import parse_model_ranges, RangeErro
 from planar_arm_sim.controllers.laws import check_law_name, ControlLaw, LawError
 from planar_arm_sim.arm.model import (ArmModel, JOINT_NAMES, joint_to_link, joint_to_link2,
                                       ModelError)
+from planar_arm_sim.errors import ConfigError
 
 MODEL_PREFIX = 'model.'
 # Beyond this the validator's eigenvalues overflow to nan and the law's torques to inf; no real
@@ -31,10 +32,6 @@ VELOCITY_BOUND_RANGE = (1.0e-6, 1.0e3)
 # Joint angles (set-points, initial positions): |theta_i| <= 100 rad (16 turns) keeps every
 # torque and link sum finite; a set-point further out is a typo, not a pose.
 MAX_ANGLE = 100.0
-
-
-class ConfigError(ValueError):
-    """A parameter has the wrong shape or value; the message names it and what is allowed."""
 
 
 def gain_limit_error(name: str, k: np.ndarray) -> str:

@@ -14,6 +14,7 @@ from typing import Any
 import yaml
 
 from planar_arm_sim.arm.presets import CONTROLLER_NODE, PLANT_NODE, preset_path, PRESETS
+from planar_arm_sim.errors import LaunchArgumentError
 
 MODES = ('lockstep', 'realtime')
 BASE_FRAME = 'base_link'
@@ -25,10 +26,6 @@ RECORDER_NODE = 'planar_arm_recorder'
 # use_sim_time come from params_file).
 SHARED_ARGUMENTS = ('preset', 'params_file', 'mode', 'namespace', 'record')
 _NAME = re.compile(r'[A-Za-z_][A-Za-z0-9_]*')
-
-
-class LaunchArgumentError(ValueError):
-    """A launch argument or demo option with a value the pair cannot start with."""
 
 
 def namespace(text: str) -> str:

@@ -45,6 +45,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
+from planar_arm_sim.errors import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
 from planar_arm_sim.nodes.ros_common import (
     CLOCK_TOPIC, COMMANDS_TOPIC, JOINT_STATES_TOPIC, namespace_arg, non_ros_args,
     PARAMETER_EVENTS_TOPIC, RECORD_QOS, resolve, steady_clock)
@@ -64,7 +65,6 @@ BAG_VERSION = 9  # what rosbag2 on Jazzy writes
 DISCOVERY_PERIOD_S = 0.1
 DRAIN_IDLE_S = 0.25  # after a stop signal: keep writing until the topics are quiet this long
 DRAIN_MAX_S = 3.0
-EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
 
 
 @dataclass
@@ -351,7 +351,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     writer = open_writer(path, args.storage)
     if isinstance(writer, str):
         print(f'recorder: error: {writer}', file=sys.stderr)
-        return EXIT_USAGE
+        return EXIT_BAD_INPUT
     node = None
     code = EXIT_OK
     wall0 = time.monotonic()

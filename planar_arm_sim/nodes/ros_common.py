@@ -27,6 +27,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 
 from planar_arm_sim.arm.model import ArmModel, ModelError, PARAMETER_DOC
+from planar_arm_sim.errors import EXIT_OK, EXIT_REFUSED, StartupError
 
 # Node-relative names (ROS convention), so `-r __ns:=/arm2` and remapping give each arm its own
 # pair of topics; /clock and /diagnostics are global by convention (one sim clock, one
@@ -71,10 +72,6 @@ RECORD_QOS = _reliable(10000, DurabilityPolicy.VOLATILE)
 CATCH_UP_QOS = _reliable(10000, DurabilityPolicy.TRANSIENT_LOCAL)
 MODEL_PREFIX = 'model.'
 MAX_MODEL_VALUE = 1.0e6
-
-
-class StartupError(Exception):
-    """The node cannot start with the parameters it was given (exit code 1)."""
 
 
 def steady_clock() -> Clock:
@@ -361,7 +358,7 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | Non
     stop = StopSignals()
     nodes: list[Node] = []
     side = None
-    code = 0
+    code = EXIT_OK
     try:
         _init(args)
         for factory in factories:
@@ -397,13 +394,13 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | Non
         pass  # someone else shut the context down: the same quiet end
     except (StartupError, ModelError, ParameterException) as err:
         print(f'[FATAL] {err}', file=sys.stderr, flush=True)
-        code = 1
+        code = EXIT_REFUSED
     except RCLError as err:
         if nodes:
             raise  # while running: a bug (signals never shut the context down under us)
         # unreadable params file, bad -p/-r argument: rcl says which
         print(f'[FATAL] cannot start: {_rcl_reason(err)}', file=sys.stderr, flush=True)
-        code = 1
+        code = EXIT_REFUSED
     finally:
         if side is not None:
             side.stop(None)

@@ -29,6 +29,7 @@ import numpy as np
 
 from planar_arm_sim.arm.metrics import metrics_from_joint_states, summary_lines
 from planar_arm_sim.arm.model import JOINT_NAMES, JOINT_TO_LINK
+from planar_arm_sim.errors import BagError
 
 JOINT_STATES_TOPIC = '/joint_states'
 COMMANDS_TOPIC = '/effort_controller/commands'
@@ -52,10 +53,6 @@ PROGRESS_MIN_MESSAGES = 50_000
 PROGRESS_STEPS = 10
 # A ParameterEvent stamp later than the last sim sample by more than this is wall-clock time.
 SIM_STAMP_SLACK_S = 1.0
-
-
-class BagError(ValueError):
-    """The bag cannot be analysed; the message says why in one line (exit code 2)."""
 
 
 @dataclass
@@ -384,7 +381,7 @@ def offline_run(run: BagRun, result: dict[str, Any]) -> dict[str, Any]:
     The law, gains, set-point and both models are the values at the start of the bag; the run
     is compared with the bag up to the first change of one of LOOP_PARAMETERS or the model.
     """
-    from planar_arm_sim.tools.cli import run_case
+    from planar_arm_sim.closed_loop.run import run_case
     ctrl = _start_values(run, CONTROLLER_NODE)
     plant = _start_values(run, PLANT_NODE)
     missing = [n for n in ('control_law', 'kp', 'kv') if n not in ctrl]
@@ -536,7 +533,8 @@ def print_summary(out: dict[str, Any]) -> None:
 
 def run_analyze(args: argparse.Namespace) -> int:
     """``planar_arm analyze``; BagError / ValueError reach cli.main as exit code 2."""
-    from planar_arm_sim.tools.cli import dump_json, EXIT_OK
+    from planar_arm_sim.errors import EXIT_OK
+    from planar_arm_sim.tools.output import dump_json
     from planar_arm_sim.controllers.conditions import parse_vector
 
     qd = parse_vector(args.qd_deg, '--qd-deg') if args.qd_deg is not None else None

@@ -147,7 +147,7 @@ def continuous_rhs(model: ArmModel, law: ControlLaw):
 
 def bench_offline(quick: bool) -> dict[str, Any]:
     from scipy.integrate import solve_ivp
-    from planar_arm_sim.tools.cli import run_case
+    from planar_arm_sim.closed_loop.run import run_case
     from planar_arm_sim.arm.integrate import simulate
     case, law = case_law('fig4')
     m, dt = ArmModel(), 1e-3

@@ -7,7 +7,6 @@ Exit codes: 0 success / accepted, 1 refused by the gain conditions, 2 bad input,
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from typing import Any, Sequence
@@ -18,31 +17,18 @@ import yaml
 from planar_arm_sim.controllers.conditions import GainError, parse_matrix, parse_vector, validate
 from planar_arm_sim.nodes.controller import gain_limit_error, MAX_MODEL_VALUE, VELOCITY_BOUND_RANGE
 from planar_arm_sim.controllers.laws import ControlLaw, LAW_NAMES, LawError
-from planar_arm_sim.arm.integrate import DEFAULT_DT, simulate, SimulationError
-from planar_arm_sim.arm.metrics import run_metrics, summary_lines
+from planar_arm_sim.arm.integrate import DEFAULT_DT, SimulationError
+from planar_arm_sim.arm.metrics import summary_lines
 from planar_arm_sim.arm.model import ArmModel, joint_to_link, ModelError
 from planar_arm_sim.arm.presets import load_case, PRESETS
+from planar_arm_sim.closed_loop.run import run_case
+from planar_arm_sim.tools.output import dump_json, validation_dict
+from planar_arm_sim.errors import (EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_OK, EXIT_REFUSED,
+                                   UsageError)
 
-EXIT_OK, EXIT_REFUSED, EXIT_BAD_INPUT, EXIT_DIVERGED = 0, 1, 2, 3
 PAPER_Q0_JOINT_DEG = (0.0, 0.0)
 PAPER_QD_JOINT_DEG = (90.0, -135.0)
 MAX_ANGLE_DEG = 1.0e6
-
-
-class UsageError(Exception):
-    """Bad input from the command line: printed as one line, exit code 2."""
-
-
-def _json_default(obj: Any) -> Any:
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, (np.floating, np.integer, np.bool_)):
-        return obj.item()
-    raise TypeError(f'not JSON serializable: {type(obj).__name__}')
-
-
-def dump_json(obj: Any) -> str:
-    return json.dumps(obj, default=_json_default, indent=2, allow_nan=False)
 
 
 def _model(path: str | None, label: str = '--model') -> ArmModel:
@@ -86,14 +72,6 @@ def _velocity_bound(value: float) -> float:
 
 
 # --- validate ----------------------------------------------------------------------------------
-
-def validation_dict(result) -> dict[str, Any]:
-    out = result.to_dict()
-    for key in ('equilibria', 'equilibria_search'):
-        if out.get(key) is None:
-            out.pop(key, None)
-    return out
-
 
 def print_validation(result) -> None:
     verdict = 'ACCEPTED' if result.accepted else 'REFUSED'
@@ -307,19 +285,6 @@ def _angles_deg(values: np.ndarray, label: str) -> np.ndarray:
 
 
 # --- simulate ----------------------------------------------------------------------------------
-
-def run_case(law: str, kp: np.ndarray, kv: np.ndarray, q0_joint: np.ndarray,
-             qd_joint: np.ndarray, duration: float, dt: float = DEFAULT_DT,
-             plant: ArmModel | None = None, controller_model: ArmModel | None = None,
-             dq0_joint: np.ndarray | None = None):
-    """Run the closed loop from joint-coordinate inputs (rad); return (trajectory, metrics)."""
-    plant = plant or ArmModel()
-    q_d = joint_to_link(qd_joint)
-    ctrl = ControlLaw(law, kp, kv, q_d, controller_model or plant)
-    dq0 = joint_to_link(dq0_joint if dq0_joint is not None else np.zeros(2))
-    traj = simulate(plant, ctrl, joint_to_link(q0_joint), dq0, duration, dt)
-    return traj, run_metrics(traj.t, traj.q, traj.dq, traj.u, q_d)
-
 
 def write_csv(path: str, traj) -> None:
     theta = (traj.q @ np.array([[1.0, -1.0], [0.0, 1.0]]))  # rows: [q1, q2 - q1]

@@ -29,6 +29,7 @@ from planar_arm_sim.arm.integrate import DEFAULT_DT, simulate, SimulationError, 
 from planar_arm_sim.arm.metrics import run_metrics, settle_time, SETTLE_BAND_DEG
 from planar_arm_sim.arm.model import ArmModel
 from planar_arm_sim.arm.presets import Case, load_case, PRESETS
+from planar_arm_sim.errors import EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_MISMATCH, EXIT_OK
 
 DURATION = 20.0
 ODE_METHOD = 'DOP853'
@@ -39,7 +40,6 @@ SETTLE_BANDS_DEG = (2.0, 1.0, 0.5, 0.1)
 # "reaches q_d": the state at t = 20 s is this close to (q_d, 0).
 CONVERGED_DEG, CONVERGED_DEG_S = 0.01, 0.01
 
-EXIT_OK, EXIT_MISMATCH, EXIT_BAD_INPUT, EXIT_DIVERGED = 0, 1, 2, 3
 
 LAW_TITLES = {
     'pd_gravity': ('PD plus gravity compensation', '(11)'),
@@ -559,7 +559,7 @@ def reproduce(out_dir: str | Path, dt: float = DEFAULT_DT, figures: bool = True,
     0: written, every verdict agrees with the paper; 1: written, some verdict disagrees;
     2: bad input or the output directory cannot be written; 3: a run stopped (non-finite state).
     """
-    from planar_arm_sim.tools.cli import dump_json, validation_dict  # the CLI's JSON conventions
+    from planar_arm_sim.tools.output import dump_json, validation_dict
 
     if not (isinstance(dt, (int, float)) and math.isfinite(dt) and 0 < dt <= 0.1):
         raise ValueError(f'--dt must be in (0, 0.1] s; got {dt}')

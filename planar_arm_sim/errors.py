@@ -1,0 +1,54 @@
+"""Every error this package raises on bad input, and every exit code its commands return.
+
+One module, as python-control's ``exception.py``: each class says what went wrong in one line
+that names the value and the limit; the commands print that line (never a traceback) and exit
+with the code below. All are ``ValueError``s except where noted, so a caller may catch broadly.
+"""
+
+# Exit codes of every executable (planar_arm, plant, controller, recorder, arm).
+EXIT_OK = 0
+EXIT_REFUSED = 1  # understood, but no: gains break a condition, a node cannot start
+EXIT_MISMATCH = EXIT_REFUSED  # planar_arm reproduce: a case disagrees with the paper
+EXIT_FAILED = EXIT_REFUSED  # the recorder could not write or close its bag
+EXIT_BAD_INPUT = 2  # malformed input: a usage error, an unreadable file, an unknown name
+EXIT_DIVERGED = 3  # the simulation stopped: the state or the command stopped being finite
+
+
+class ModelError(ValueError):
+    """A model parameter is missing, not a number, or out of its range."""
+
+
+class SimulationError(RuntimeError):
+    """The state or the command stopped being finite; the message says when and where."""
+
+
+class LawError(ValueError):
+    """A law cannot be built from the given name or gains."""
+
+
+class GainError(ValueError):
+    """The input is not a well-formed request: not numbers, wrong size, unknown law."""
+
+
+class RangeError(ValueError):
+    """A model range is malformed; the message names it and what is allowed."""
+
+
+class ConfigError(ValueError):
+    """A parameter has the wrong shape or value; the message names it and what is allowed."""
+
+
+class LaunchArgumentError(ValueError):
+    """A launch argument or demo option with a value the pair cannot start with."""
+
+
+class StartupError(Exception):
+    """The node cannot start with the parameters it was given (exit code 1)."""
+
+
+class BagError(ValueError):
+    """The bag cannot be analysed; the message says why in one line (exit code 2)."""
+
+
+class UsageError(Exception):
+    """Bad input from the command line: printed as one line, exit code 2."""
