@@ -164,13 +164,13 @@ class _Static:
 def _static_form(law: ControlLaw, plant: ArmModel) -> tuple[np.ndarray, np.ndarray, tuple]:
     """alpha, beta and (m11, m22, C) of the rest-point equation (module docstring)."""
     ctrl = law.model
-    gp = np.array([plant._g1, plant._g2])
-    gc = np.array([ctrl._g1, ctrl._g2])
+    gp = np.array([plant.g1, plant.g2])
+    gc = np.array([ctrl.g1, ctrl.g2])
     if law.name == 'pd_desired_gravity':
         alpha, beta = gp, -gc * np.cos(law.q_desired)
     else:
         alpha, beta = gp - gc, np.zeros(2)
-    a_form = (ctrl._m11, ctrl._m22, ctrl.c) if law.name == 'computed_torque' else (1.0, 1.0, 0.0)
+    a_form = (ctrl.m11, ctrl.m22, ctrl.c) if law.name == 'computed_torque' else (1.0, 1.0, 0.0)
     return alpha, beta, a_form
 
 
@@ -181,7 +181,7 @@ def linearization(law: ControlLaw, plant: ArmModel, q: np.ndarray) -> np.ndarray
     """
     ctrl, kp, kv = law.model, law.kp, law.kv
     phi = q - law.q_desired
-    gc_jac = np.diag([-ctrl._g1 * math.sin(q[0]), -ctrl._g2 * math.sin(q[1])])
+    gc_jac = np.diag([-ctrl.g1 * math.sin(q[0]), -ctrl.g2 * math.sin(q[1])])
     if law.name == 'pd_gravity':  # eq. (11)
         jq, jv = gc_jac + kp, kv
     elif law.name == 'pd_desired_gravity':  # eq. (22)
@@ -193,7 +193,7 @@ def linearization(law: ControlLaw, plant: ArmModel, q: np.ndarray) -> np.ndarray
         m = ctrl.inertia(q)
         jq, jv = dmy + m @ kp + gc_jac, m @ kv
     else:  # eq. (71): G + Kp phi + Kv q' - M Omega q' - H(q, q') Omega phi
-        omega = law._extra['omega']
+        omega = law.omega
         w = omega @ phi
         s = ctrl.c * math.sin(q[0] - q[1])
         jq = gc_jac + kp
@@ -464,12 +464,12 @@ def find_equilibria_multistart(law: ControlLaw, plant: ArmModel | None = None
         from planar_arm_sim.arm.model import D
         return D @ law(q, np.zeros(2)) - plant.gravity(q)
 
-    gmax = sum(math.hypot(m._g1, m._g2) for m in (law.model, plant))
+    gmax = sum(math.hypot(m.g1, m.g2) for m in (law.model, plant))
     smin_kp = float(np.linalg.svd(law.kp, compute_uv=False)[-1])
     smin_a = 1.0
     if law.name == 'computed_torque':
         m = law.model
-        smin_a = min(1.0, 0.5 * (m._m11 + m._m22 - math.hypot(m._m11 - m._m22, 2 * m.c)))
+        smin_a = min(1.0, 0.5 * (m.m11 + m.m22 - math.hypot(m.m11 - m.m22, 2 * m.c)))
     radius = 6 * math.pi
     if smin_kp > 1e-12:
         radius = min(radius, max(math.pi, gmax / (smin_a * smin_kp)))

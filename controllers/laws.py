@@ -85,7 +85,7 @@ def law_kernel(name: str, m: ArmModel, kp: Any, kv: Any, q_d: Any,
     (p11, p12), (p21, p22) = kp
     (v11, v12), (v21, v22) = kv
     qd1, qd2 = q_d
-    g1, g2, c, m11, m22 = m._g1, m._g2, m.c, m._m11, m._m22
+    g1, g2, c, m11, m22 = m.g1, m.g2, m.c, m.m11, m.m22
 
     if name == 'pd_gravity':
         def kernel(q1, q2, w1, w2, c1, c2, sd, cd):  # eq. (11)
@@ -188,6 +188,7 @@ class ControlLaw:
         if self.name == 'augmented_pd':
             extra['omega'] = augmented_omega(self.kp, self.kv)
         object.__setattr__(self, '_extra', extra)
+        object.__setattr__(self, 'omega', extra.get('omega'))  # eq. (72), augmented_pd only
         object.__setattr__(self, '_fn', _LAWS[self.name])
         kernel = law_kernel(self.name, self.model, self.kp.tolist(), self.kv.tolist(),
                             q_d.tolist(), extra['omega'].tolist() if extra else None)

@@ -66,11 +66,12 @@ class ArmModel:
                 limit = '>= 0' if may_be_zero else '> 0'
                 raise ModelError(f'model parameter {f.name} must be {limit}; got {value}')
             object.__setattr__(self, f.name, float(value))
-        # Constants of eq. (101), precomputed for the integrator's scalar kernel.
-        object.__setattr__(self, '_m11', self.m1 * self.a1 ** 2 + self.m2 * self.l1 ** 2 + self.I1)
-        object.__setattr__(self, '_m22', self.m2 * self.a2 ** 2 + self.I2)
-        object.__setattr__(self, '_g1', self.g * (self.m1 * self.a1 + self.m2 * self.l1))
-        object.__setattr__(self, '_g2', self.g * self.m2 * self.a2)
+        # Constants of eq. (101), public for the laws' and the batch's closed forms:
+        # M = [[m11, c cos(q1 - q2)], [c cos(q1 - q2), m22]], G = [g1 cos q1, g2 cos q2].
+        object.__setattr__(self, 'm11', self.m1 * self.a1 ** 2 + self.m2 * self.l1 ** 2 + self.I1)
+        object.__setattr__(self, 'm22', self.m2 * self.a2 ** 2 + self.I2)
+        object.__setattr__(self, 'g1', self.g * (self.m1 * self.a1 + self.m2 * self.l1))
+        object.__setattr__(self, 'g2', self.g * self.m2 * self.a2)
 
     @property
     def c(self) -> float:
@@ -100,7 +101,7 @@ class ArmModel:
     def inertia(self, q: np.ndarray) -> np.ndarray:
         """M(q) of eq. (101a)."""
         m12 = self.c * math.cos(q[0] - q[1])
-        return np.array([[self._m11, m12], [m12, self._m22]])
+        return np.array([[self.m11, m12], [m12, self.m22]])
 
     def coriolis(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         """H(q, q') of eq. (101b); H(q, q') q' is the centrifugal/Coriolis vector."""
@@ -109,11 +110,11 @@ class ArmModel:
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
         """G(q) of eq. (101c)."""
-        return np.array([self._g1 * math.cos(q[0]), self._g2 * math.cos(q[1])])
+        return np.array([self.g1 * math.cos(q[0]), self.g2 * math.cos(q[1])])
 
     def gravity_jacobian(self, q: np.ndarray) -> np.ndarray:
         """dG/dq: diagonal for this arm (Property 3, eq. 5-7)."""
-        return np.diag([-self._g1 * math.sin(q[0]), -self._g2 * math.sin(q[1])])
+        return np.diag([-self.g1 * math.sin(q[0]), -self.g2 * math.sin(q[1])])
 
     def forward_dynamics(self, q: np.ndarray, dq: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Return q'' from eq. (1): M q'' = D U - H q' - G."""
@@ -126,10 +127,10 @@ class ArmModel:
         delta = q1 - q2
         s = self.c * math.sin(delta)
         m12 = self.c * math.cos(delta)
-        r1 = (u1 - u2) - s * w2 * w2 - self._g1 * math.cos(q1)
-        r2 = u2 + s * w1 * w1 - self._g2 * math.cos(q2)
-        det = self._m11 * self._m22 - m12 * m12
-        return (self._m22 * r1 - m12 * r2) / det, (self._m11 * r2 - m12 * r1) / det
+        r1 = (u1 - u2) - s * w2 * w2 - self.g1 * math.cos(q1)
+        r2 = u2 + s * w1 * w1 - self.g2 * math.cos(q2)
+        det = self.m11 * self.m22 - m12 * m12
+        return (self.m22 * r1 - m12 * r2) / det, (self.m11 * r2 - m12 * r1) / det
 
     def holding_torque(self, q: np.ndarray) -> np.ndarray:
         """U = D^-1 G(q): the effort that holds the arm still at q (contract §2)."""
@@ -138,7 +139,7 @@ class ArmModel:
     def energy(self, q: np.ndarray, dq: np.ndarray) -> float:
         """Return kinetic plus potential energy; the potential is P_e of eq. 25, zero at q = 0."""
         kinetic = 0.5 * dq @ self.inertia(q) @ dq
-        potential = self._g1 * math.sin(q[0]) + self._g2 * math.sin(q[1])
+        potential = self.g1 * math.sin(q[0]) + self.g2 * math.sin(q[1])
         return float(kinetic + potential)
 
     # --- kinematics ------------------------------------------------------------------------

@@ -79,20 +79,20 @@ class _Work:
         np.multiply(s, w2, out=r1)  # r1 = (u1 - u2) - s w2 w2 - g1 cos q1
         r1 *= w2
         np.subtract(self.ud, r1, out=r1)
-        np.multiply(self.c1, m._g1, out=a)
+        np.multiply(self.c1, m.g1, out=a)
         r1 -= a
         np.multiply(s, w1, out=r2)  # r2 = u2 + s w1 w1 - g2 cos q2
         r2 *= w1
         r2 += u2
-        np.multiply(self.c2, m._g2, out=a)
+        np.multiply(self.c2, m.g2, out=a)
         r2 -= a
         np.multiply(m12, m12, out=s)  # s := det M = m11 m22 - m12^2
-        np.subtract(m._m11 * m._m22, s, out=s)
-        np.multiply(r1, m._m22, out=a)
+        np.subtract(m.m11 * m.m22, s, out=s)
+        np.multiply(r1, m.m22, out=a)
         np.multiply(m12, r2, out=b)
         a -= b
         a /= s
-        np.multiply(r2, m._m11, out=b)
+        np.multiply(r2, m.m11, out=b)
         r1 *= m12
         b -= r1
         b /= s
