@@ -7,7 +7,7 @@
   - Both joints turn about -y, so a positive angle lifts +x toward +z: joint1 = 90 deg is link 1
     straight up, as the paper's q1.
   - joint2 is RELATIVE (theta2 = q2 - q1 of the paper's absolute link angles); /joint_states uses
-    these joint angles (SPEC section 5).
+    these joint angles (docs/contract.md §5).
   - Each link frame sits at its proximal joint with +x along the link: CoM at x = a_i, inertia
     about the CoM with iyy = I_i (the axis of rotation; the only term the planar dynamics see),
     izz = I_i and a tiny ixx so the tensor satisfies the triangle inequality.
