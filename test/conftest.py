@@ -15,6 +15,7 @@ from typing import Callable, Iterator
 import pytest
 
 from planar_arm_sim.tools.localhost import claim_domain_id, local_ros_env
+from test.procs import Procs
 
 REPO = Path(__file__).resolve().parent.parent
 VENV_BIN = Path(sys.executable).parent
@@ -169,6 +170,16 @@ def ros_env() -> dict[str, str]:
     env = dict(os.environ)
     env['PYTHONUNBUFFERED'] = '1'
     return env
+
+
+@pytest.fixture
+def procs(tmp_path, ros_env) -> Iterator[Procs]:
+    """Start the product's executables as processes (test/procs.py); teardown ends them all."""
+    launcher = Procs(tmp_path, ros_env)
+    try:
+        yield launcher
+    finally:
+        launcher.close()
 
 
 # CPU burners: each spins for at most this long (a guard: teardown ends them by PID first).

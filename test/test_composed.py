@@ -19,7 +19,7 @@ from std_srvs.srv import Trigger
 from planar_arm_sim.arm.presets import preset_path
 from planar_arm_sim.nodes.ros_common import CATCH_UP_QOS
 from test.test_isolation import (
-    assert_equals_offline, DT, offline, Proc, set_request, stamp_ns, VENV_BIN)
+    assert_equals_offline, DT, offline, set_request, stamp_ns, VENV_BIN)
 
 pytestmark = pytest.mark.xdist_group('composed')
 
@@ -27,20 +27,6 @@ pytestmark = pytest.mark.xdist_group('composed')
 def arm_args(case: str, ns: str, *extra: str) -> list[str]:
     return ['--params-file', str(preset_path(case)), '-r', f'__ns:={ns}', '-p',
             f'dt:={DT}', *extra]
-
-
-class Arm(Proc):
-    """``arm [ARM_ARGS] --ros-args ROS_ARGS`` in its own session, output to a file."""
-
-    def __init__(self, tmp, arm_argv: list[str], ros_args: list[str], env: dict) -> None:
-        import subprocess as sp
-        import time
-        self.name = 'arm'
-        self.log = tmp / f'arm-{time.monotonic_ns()}.log'
-        self._out = open(self.log, 'w+', encoding='utf-8')
-        self.proc = sp.Popen([str(VENV_BIN / 'arm'), *arm_argv, '--ros-args', *ros_args],
-                             env=env, stdout=self._out, stderr=sp.STDOUT, text=True,
-                             start_new_session=True)
 
 
 def call(ros, node, srv_type, name: str, request):
@@ -57,7 +43,7 @@ def bag_states(bag, topic: str) -> list[JointState]:
 
 
 @pytest.mark.parametrize('case, ns', [('fig4', '/arm1'), ('fig8', '/arm3')])
-def test_composed_lockstep_equals_offline_and_ends_cleanly(ros, ros_env, tmp_path, case, ns):
+def test_composed_lockstep_equals_offline_and_ends_cleanly(ros, procs, tmp_path, case, ns):
     """The states as the composed recorder took them, from t = 0, against the offline run.
 
     A probe in another process only tells how far the run is: on a loaded machine it can match
@@ -68,15 +54,12 @@ def test_composed_lockstep_equals_offline_and_ends_cleanly(ros, ros_env, tmp_pat
     probe = ros.node('composed_probe')
     seen: list[JointState] = []
     probe.create_subscription(JointState, f'{ns}/joint_states', seen.append, CATCH_UP_QOS)
-    arm = Arm(tmp_path, ['--record', str(bag)], arm_args(case, ns), ros_env)
-    try:
-        def done() -> bool:
-            assert arm.alive(), arm.output()[-2000:]
-            return bool(seen) and stamp_ns(seen[-1]) > steps * int(DT * 1e9)
-        assert ros.spin_until(done, timeout=900), f'{len(seen)} states'
-    finally:
-        code, text = arm.stop()
-    assert code == 0 and 'Traceback' not in text, text[-2000:]
+    arm = procs.start('arm', '--record', str(bag), ros_args=arm_args(case, ns))
+    assert ros.spin_until(lambda: procs.running() and bool(seen) and stamp_ns(
+        seen[-1]) > steps * int(DT * 1e9), timeout=900), f'{len(seen)} states'
+    result = arm.stop()
+    result.assert_clean()
+    text = result.text
     states = bag_states(bag, f'{ns}/joint_states')
     assert_equals_offline(states, offline(case, steps), steps, f'{case} composed')
     # both nodes, by their own names, in the namespace; each logs its start-up line
@@ -85,44 +68,40 @@ def test_composed_lockstep_equals_offline_and_ends_cleanly(ros, ros_env, tmp_pat
     assert 'plant: stopped at t = ' in text  # the one-line summary after SIGINT
 
 
-def test_composed_nodes_keep_their_parameters_and_services(ros, ros_env, tmp_path):
+def test_composed_nodes_keep_their_parameters_and_services(ros, procs, tmp_path):
     ns = '/arm2'
     probe = ros.node('composed_params')
     states: list[JointState] = []
     probe.create_subscription(JointState, f'{ns}/joint_states', states.append, CATCH_UP_QOS)
     bag = tmp_path / 'params_bag'  # the states as the composed recorder took them
-    arm = Arm(tmp_path, ['--record', str(bag)], arm_args('fig4', ns), ros_env)
+    arm = procs.start('arm', '--record', str(bag), ros_args=arm_args('fig4', ns))
     ctrl, plant = f'{ns}/planar_arm_controller', f'{ns}/planar_arm_plant'
-    try:
-        assert ros.spin_until(lambda: len(states) > 50 or not arm.alive(), timeout=300)
-        assert arm.alive(), arm.output()[-2000:]
-        # gains that break eq. (54a): refused with the validator's reason, nothing changes
-        res = call(ros, probe, SetParameters, f'{ctrl}/set_parameters',
-                   set_request([('kp', [-10.0, -1.0, -1.0, -20.0])])).results[0]
-        assert not res.successful and 'eq. 54a' in res.reason and '9.9010' in res.reason
-        res = call(ros, probe, SetParametersAtomically, f'{ctrl}/validate_gains',
-                   set_request([('kp', [-30.0, 0.0, 0.0, -30.0])], atomic=True)).result
-        assert res.successful, res.reason
-        res = call(ros, probe, SetParameters, f'{ctrl}/set_parameters',
-                   set_request([('kp', [-30.0, 0.0, 0.0, -30.0])])).results[0]
-        assert res.successful, res.reason
-        # the plant's read-only dt and its own service, under its own name
-        res = call(ros, probe, SetParameters, f'{plant}/set_parameters',
-                   set_request([('dt', 0.002)])).results[0]
-        assert not res.successful and 'read-only' in res.reason
-        # a controller parameter is not the plant's: each node declares only its own
-        res = call(ros, probe, SetParameters, f'{plant}/set_parameters',
-                   set_request([('kp', [-30.0, 0.0, 0.0, -30.0])])).results[0]
-        assert not res.successful and "'kp' is not declared" in res.reason
-        rsp = call(ros, probe, Trigger, f'{plant}/reset', Trigger.Request())
-        assert rsp.success, rsp.message
-        t_reset = int(round(float(rsp.message.rsplit('t = ', 1)[1].split()[0]) * 1e9))
-        # the probe may be behind the plant: wait for the states after the reset
-        assert ros.spin_until(lambda: stamp_ns(states[-1]) > t_reset + 20 * int(DT * 1e9),
-                              timeout=300)
-    finally:
-        code, text = arm.stop()
-    assert code == 0 and 'Traceback' not in text, text[-2000:]
+    assert ros.spin_until(lambda: procs.running() and len(states) > 50, timeout=300)
+    # gains that break eq. (54a): refused with the validator's reason, nothing changes
+    res = call(ros, probe, SetParameters, f'{ctrl}/set_parameters',
+               set_request([('kp', [-10.0, -1.0, -1.0, -20.0])])).results[0]
+    assert not res.successful and 'eq. 54a' in res.reason and '9.9010' in res.reason
+    res = call(ros, probe, SetParametersAtomically, f'{ctrl}/validate_gains',
+               set_request([('kp', [-30.0, 0.0, 0.0, -30.0])], atomic=True)).result
+    assert res.successful, res.reason
+    res = call(ros, probe, SetParameters, f'{ctrl}/set_parameters',
+               set_request([('kp', [-30.0, 0.0, 0.0, -30.0])])).results[0]
+    assert res.successful, res.reason
+    # the plant's read-only dt and its own service, under its own name
+    res = call(ros, probe, SetParameters, f'{plant}/set_parameters',
+               set_request([('dt', 0.002)])).results[0]
+    assert not res.successful and 'read-only' in res.reason
+    # a controller parameter is not the plant's: each node declares only its own
+    res = call(ros, probe, SetParameters, f'{plant}/set_parameters',
+               set_request([('kp', [-30.0, 0.0, 0.0, -30.0])])).results[0]
+    assert not res.successful and "'kp' is not declared" in res.reason
+    rsp = call(ros, probe, Trigger, f'{plant}/reset', Trigger.Request())
+    assert rsp.success, rsp.message
+    t_reset = int(round(float(rsp.message.rsplit('t = ', 1)[1].split()[0]) * 1e9))
+    # the probe may be behind the plant: wait for the states after the reset
+    assert ros.spin_until(lambda: stamp_ns(states[-1]) > t_reset + 20 * int(DT * 1e9),
+                          timeout=300)
+    arm.stop().assert_clean()
     states = bag_states(bag, f'{ns}/joint_states')
     stamps = [stamp_ns(m) for m in states]
     assert stamps == [k * int(DT * 1e9) for k in range(len(stamps))]  # sim time only grows
@@ -131,21 +110,19 @@ def test_composed_nodes_keep_their_parameters_and_services(ros, ros_env, tmp_pat
     assert after[5].position.tolist() != [0.0, 0.0], 'and the loop goes on from there'
 
 
-def test_composed_record_holds_every_state_and_analyze_equals_simulate(ros, ros_env, tmp_path):
+def test_composed_record_holds_every_state_and_analyze_equals_simulate(ros, ros_env, tmp_path,
+                                                                       procs):
     ns = '/arm4'
     bag = tmp_path / 'composed_bag'
     probe = ros.node('composed_rec')
     states: list[JointState] = []
     probe.create_subscription(JointState, f'{ns}/joint_states', states.append, CATCH_UP_QOS)
-    arm = Arm(tmp_path, ['--record', str(bag)], arm_args('fig4', ns), ros_env)
-    try:
-        assert ros.spin_until(lambda: (states and stamp_ns(states[-1]) >= int(2.0e9))
-                              or not arm.alive(), timeout=600)
-        assert arm.alive(), arm.output()[-2000:]
-    finally:
-        code, text = arm.stop()
-    assert code == 0 and 'Traceback' not in text, text[-2000:]
-    print(text[-1200:])
+    arm = procs.start('arm', '--record', str(bag), ros_args=arm_args('fig4', ns))
+    assert ros.spin_until(lambda: procs.running() and bool(states) and stamp_ns(
+        states[-1]) >= int(2.0e9), timeout=600)
+    result = arm.stop()
+    result.assert_clean()
+    print(result.text[-1200:])
     from rosbags.highlevel import AnyReader
     with AnyReader([bag]) as reader:
         counts = {c.topic: c.msgcount for c in reader.connections}

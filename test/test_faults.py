@@ -14,9 +14,7 @@ once, so the default it is).
 from __future__ import annotations
 
 import math
-from pathlib import Path
 import signal
-import subprocess
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -49,51 +47,6 @@ Q_D = load_case('fig4').q_desired_link
 RECOVERIES: dict[str, float] = {}
 
 
-class Proc:
-    """An installed executable in its own session (we signal only its PID); output to files."""
-
-    def __init__(self, install, tmp: Path, name: str, *ros_args: str) -> None:
-        self.name = name
-        self.log = tmp / f'{name}-{time.monotonic_ns()}.log'
-        self._out = open(self.log, 'w+', encoding='utf-8')  # a file: a pipe could fill up
-        self.started = time.monotonic()
-        self.proc = subprocess.Popen(
-            [str(install.executable(name)), '--ros-args', *ros_args], env=install.env(),
-            stdout=self._out, stderr=subprocess.STDOUT, text=True, start_new_session=True)
-
-    def alive(self) -> bool:
-        return self.proc.poll() is None
-
-    def output(self) -> str:
-        self._out.flush()
-        return self.log.read_text(encoding='utf-8')
-
-    def kill(self) -> None:
-        self.proc.kill()  # SIGKILL: no handler runs, as when a node crashes
-        self.proc.wait(timeout=10)
-        self._out.close()
-
-    def stop(self, sig: int) -> tuple[int, str]:
-        """Send ``sig``; the exit code and everything it printed."""
-        if self.alive():
-            self.proc.send_signal(sig)
-        try:
-            code = self.proc.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-            self.proc.wait()
-            pytest.fail(f'{self.name} did not exit within 20 s of signal {sig}')
-        text = self.output()
-        self._out.close()
-        return code, text
-
-
-def assert_clean_exit(proc: Proc, sig: int) -> None:
-    code, text = proc.stop(sig)
-    assert code == 0, f'{proc.name}: exit {code} on {signal.Signals(sig).name}\n{text[-2000:]}'
-    assert 'Traceback' not in text, text[-2000:]
-
-
 class Probe:
     """(receive time, message) of every /joint_states sample, and the diagnostics."""
 
@@ -115,9 +68,7 @@ class Probe:
         t0, n0 = time.monotonic(), len(self.states)
 
         def done() -> bool:
-            for p in procs:
-                assert p.alive(), f'{p.name} exited:\n{p.output()[-2000:]}'
-            return predicate(self.states[n0:])
+            return all(p.running() for p in procs) and predicate(self.states[n0:])
         assert self.ros.spin_until(done, timeout=timeout), f'{what}: not within {timeout} s'
         return time.monotonic() - t0
 
@@ -138,15 +89,14 @@ class Probe:
             return time.monotonic() - last[1] >= quiet
         assert self.ros.spin_until(settled, timeout=timeout), 'the probe never caught up'
 
-    def matched(self, proc: 'Proc') -> None:
+    def matched(self, proc) -> None:
         """Wait until this probe is matched to the plant's /joint_states publisher.
 
         So that it sees a lockstep run from its first step (the plant waits only for a
         controller).
         """
         assert self.ros.spin_until(
-            lambda: self.node.count_publishers(JOINT_STATES_TOPIC) > 0 or not proc.alive(), 60)
-        assert proc.alive(), proc.output()[-2000:]
+            lambda: proc.running() and self.node.count_publishers(JOINT_STATES_TOPIC) > 0, 60)
         self.ros.spin_for(0.3)
 
 
@@ -178,11 +128,22 @@ def fig4(install) -> str:
     return str(install.prefix / 'share' / 'planar_arm_sim' / 'config' / 'paper' / 'fig4.yaml')
 
 
-def plant_args(install, mode: str) -> list[str]:
-    return ['--params-file', fig4(install), '-p', f'mode:={mode}', '-p', 'dt:=0.005',
-            '-p', f'lockstep_timeout:={LOCKSTEP_TIMEOUT}',
-            '-p', f'command_timeout:={COMMAND_TIMEOUT}',
-            '-p', f'effort_limit:=[{EFFORT_LIMIT}, {EFFORT_LIMIT}]']
+def start_plant(procs, install, mode: str):
+    """Start the installed plant on Fig. 4 with this file's timeouts and effort limit."""
+    return procs.start('plant', install=install, ros_args=[
+        '--params-file', fig4(install), '-p', f'mode:={mode}', '-p', 'dt:=0.005',
+        '-p', f'lockstep_timeout:={LOCKSTEP_TIMEOUT}', '-p', f'command_timeout:={COMMAND_TIMEOUT}',
+        '-p', f'effort_limit:=[{EFFORT_LIMIT}, {EFFORT_LIMIT}]'])
+
+
+def start_controller(procs, install):
+    return procs.start('controller', install=install, ros_args=['--params-file', fig4(install)])
+
+
+def report(figures: dict[str, float]) -> None:
+    """Print the recovery figures measured so far (wall clock: printed, never asserted)."""
+    RECOVERIES.update(figures)
+    print('\n' + '\n'.join(f'{k}: {v:.2f}' for k, v in RECOVERIES.items()))
 
 
 def after_kill(probe: Probe, n_kill: int, t_kill: float):
@@ -334,76 +295,70 @@ def test_assert_fresh_passes_saturated_fresh_efforts_and_fails_a_stale_one():
         assert_fresh(wrong, COMMAND_TIMEOUT)
 
 
-def test_lockstep_controller_killed_restarted_then_plant_restarted(ros, colcon_install,
-                                                                   tmp_path):
+def test_lockstep_controller_killed_restarted_then_plant_restarted(ros, colcon_install, procs):
     probe = Probe(ros)
-    plant = Proc(colcon_install, tmp_path, 'plant', *plant_args(colcon_install, 'lockstep'))
+    plant = start_plant(procs, colcon_install, 'lockstep')
     probe.matched(plant)
-    ctrl = Proc(colcon_install, tmp_path, 'controller', '--params-file', fig4(colcon_install))
-    try:
-        probe.wait_for('first convergence', near_q_d, 90, [plant, ctrl])
+    ctrl = start_controller(procs, colcon_install)
+    probe.wait_for('first convergence', near_q_d, 90, [plant, ctrl])
 
-        # --- SIGKILL the controller: the plant waits while the graph still shows it (a
-        # silent controller: warned), then steps on with zero effort once it is gone
-        n_kill, t_kill = probe.mark(), time.monotonic()
-        ctrl.kill()
-        probe.wait_for('zero effort after the kill',
-                       lambda s: first_zero_after(s, t_kill) is not None, 120, [plant])
-        probe.wait_for('zero-effort steps', lambda s: sum(
-            tuple(m.effort) == ZERO for _, m in s) >= 20, 60, [plant])
-        seq, i_zero, to_zero = after_kill(probe, n_kill, t_kill)
-        out = plant.output()
-        assert 'a controller is connected but has not answered' in out
-        assert 'no controller on /effort_controller/commands: zero effort' in out
-        zero_states = seq[i_zero:]
-        stamps = [stamp(m) for _, m in zero_states]
-        assert all(b > a for a, b in zip(stamps, stamps[1:])), 'sim time must keep going'
-        assert error_deg(zero_states[-1][1]) > error_deg(zero_states[0][1]), \
-            'with zero effort the arm must fall away from q_d'
+    # --- SIGKILL the controller: the plant waits while the graph still shows it (a
+    # silent controller: warned), then steps on with zero effort once it is gone
+    n_kill, t_kill = probe.mark(), time.monotonic()
+    ctrl.kill()
+    probe.wait_for('zero effort after the kill',
+                   lambda s: first_zero_after(s, t_kill) is not None, 120, [plant])
+    probe.wait_for('zero-effort steps', lambda s: sum(
+        tuple(m.effort) == ZERO for _, m in s) >= 20, 60, [plant])
+    seq, i_zero, to_zero = after_kill(probe, n_kill, t_kill)
+    out = plant.output()
+    assert 'a controller is connected but has not answered' in out
+    assert 'no controller on /effort_controller/commands: zero effort' in out
+    zero_states = seq[i_zero:]
+    stamps = [stamp(m) for _, m in zero_states]
+    assert all(b > a for a, b in zip(stamps, stamps[1:])), 'sim time must keep going'
+    assert error_deg(zero_states[-1][1]) > error_deg(zero_states[0][1]), \
+        'with zero effort the arm must fall away from q_d'
 
-        # --- restart the controller: control resumes, the arm returns to q_d
-        ctrl = Proc(colcon_install, tmp_path, 'controller', '--params-file', fig4(colcon_install))
-        n_restart = probe.mark()
-        resume = probe.wait_for('commands after the controller restart', commanded, 60,
-                                [plant, ctrl])
-        back = resume + probe.wait_for('back at q_d', near_q_d, 90, [plant, ctrl])
-        in_step = assert_in_step(probe.states[n_restart:])
+    # --- restart the controller: control resumes, the arm returns to q_d
+    ctrl = start_controller(procs, colcon_install)
+    n_restart = probe.mark()
+    resume = probe.wait_for('commands after the controller restart', commanded, 60,
+                            [plant, ctrl])
+    back = resume + probe.wait_for('back at q_d', near_q_d, 90, [plant, ctrl])
+    in_step = assert_in_step(probe.states[n_restart:])
 
-        # --- restart the plant: the controller goes on with the new plant's states
-        assert_clean_exit(plant, signal.SIGINT)
-        probe.drain()  # everything the old plant sent
-        n_new = probe.mark()
-        n_diag = len(probe.diags)
-        plant = Proc(colcon_install, tmp_path, 'plant', *plant_args(colcon_install, 'lockstep'))
-        resume_plant = probe.wait_for('commands on the new plant', commanded, 60,
-                                      [plant, ctrl])
-        # a new run: sim time starts again from 0. The probe may join the new plant's
-        # /joint_states late (the plant waits for the controller only, and lockstep runs at
-        # thousands of steps/s), so read the new plant's /diagnostics: its sim time is exactly
-        # the steps it has taken (no reset here), which holds only for a clock started at 0.
+    # --- restart the plant: the controller goes on with the new plant's states
+    plant.stop(signal.SIGINT).assert_clean()
+    probe.drain()  # everything the old plant sent
+    n_new = probe.mark()
+    n_diag = len(probe.diags)
+    plant = start_plant(procs, colcon_install, 'lockstep')
+    resume_plant = probe.wait_for('commands on the new plant', commanded, 60,
+                                  [plant, ctrl])
+    # a new run: sim time starts again from 0. The probe may join the new plant's
+    # /joint_states late (the plant waits for the controller only, and lockstep runs at
+    # thousands of steps/s), so read the new plant's /diagnostics: its sim time is exactly
+    # the steps it has taken (no reset here), which holds only for a clock started at 0.
 
-        def new_plant_reports() -> list[dict[str, str]]:
-            return [{kv.key: kv.value for kv in s.values}
-                    for d in probe.diags[n_diag:] for s in d.status
-                    if s.name == 'planar_arm_plant: simulation']
-        assert ros.spin_until(lambda: bool(new_plant_reports()), timeout=30)
-        first = new_plant_reports()[0]
-        assert float(first['dt']) == 0.005
-        assert abs(float(first['sim_time']) - int(first['steps']) * 0.005) < 1e-9, first
-        assert int(first['resets']) == 0
-        back_plant = resume_plant + probe.wait_for('new plant at q_d', near_q_d, 90,
-                                                   [plant, ctrl])
-        settled_sim = stamp(probe.states[-1][1])
-        # the probe may have joined late (the new plant waits for the controller only)
-        probe.wait_for('samples of the new plant', lambda s: len(s) >= 200, 30, [plant, ctrl])
-        in_step_new = assert_in_step(probe.states[n_new:])
-        assert_clean_exit(ctrl, signal.SIGTERM)
-        assert_clean_exit(plant, signal.SIGINT)
-    finally:
-        for p in (plant, ctrl):
-            if p.alive():
-                p.proc.kill()
-    RECOVERIES.update({
+    def new_plant_reports() -> list[dict[str, str]]:
+        return [{kv.key: kv.value for kv in s.values}
+                for d in probe.diags[n_diag:] for s in d.status
+                if s.name == 'planar_arm_plant: simulation']
+    assert ros.spin_until(lambda: bool(new_plant_reports()), timeout=30)
+    first = new_plant_reports()[0]
+    assert float(first['dt']) == 0.005
+    assert abs(float(first['sim_time']) - int(first['steps']) * 0.005) < 1e-9, first
+    assert int(first['resets']) == 0
+    back_plant = resume_plant + probe.wait_for('new plant at q_d', near_q_d, 90,
+                                               [plant, ctrl])
+    settled_sim = stamp(probe.states[-1][1])
+    # the probe may have joined late (the new plant waits for the controller only)
+    probe.wait_for('samples of the new plant', lambda s: len(s) >= 200, 30, [plant, ctrl])
+    in_step_new = assert_in_step(probe.states[n_new:])
+    ctrl.stop(signal.SIGTERM).assert_clean()
+    plant.stop(signal.SIGINT).assert_clean()
+    report({
         'lockstep: kill -> zero effort (s, incl. the 20 s DDS lease)': to_zero,
         'lockstep: controller restart -> commands (s, incl. process start)': resume,
         'lockstep: controller restart -> within 1 deg of q_d (s)': back,
@@ -412,65 +367,57 @@ def test_lockstep_controller_killed_restarted_then_plant_restarted(ros, colcon_i
         'lockstep: plant restart -> within 1 deg of q_d (s)': back_plant,
         'lockstep: new plant settled within 1 deg at sim time (s)': settled_sim,
         'lockstep: samples in step on the new plant': in_step_new})
-    print('\n' + '\n'.join(f'{k}: {v:.2f}' for k, v in RECOVERIES.items()))
 
 
-def test_realtime_controller_killed_holds_then_zero_then_restarted(ros, colcon_install,
-                                                                   tmp_path):
+def test_realtime_controller_killed_holds_then_zero_then_restarted(ros, colcon_install, procs):
     probe = Probe(ros)
-    plant = Proc(colcon_install, tmp_path, 'plant', *plant_args(colcon_install, 'realtime'))
-    ctrl = Proc(colcon_install, tmp_path, 'controller', '--params-file', fig4(colcon_install))
-    try:
-        probe.wait_for('first convergence', near_q_d, 90, [plant, ctrl])
-        n_kill, t_kill = probe.mark(), time.monotonic()
-        last = tuple(probe.states[-1][1].effort)
-        assert last != ZERO
-        ctrl.kill()
-        probe.wait_for('zero effort after the kill',
-                       lambda s: first_zero_after(s, t_kill) is not None, 60, [plant])
-        # answers still queued when it died may come after a zero-effort tick, each applied
-        # only if fresh itself; then zero effort for good
-        probe.wait_for('zero effort for good', lambda s: len(s) >= 50 and all(
-            tuple(m.effort) == ZERO for _, m in s[-50:]), 60, [plant])
-        seq = probe.states[n_kill:]
-        i_zero = 1 + max((i for i, (_, m) in enumerate(seq) if tuple(m.effort) != ZERO),
-                         default=-1)
-        to_zero = seq[i_zero][0] - t_kill
-        # the last command is applied while the state it answers is at most command_timeout
-        # of sim time old, then never again: how long that is in sim time is exact
-        i_held = i_zero
-        while i_held > 0 and tuple(seq[i_held - 1][1].effort) == tuple(seq[i_zero - 1][1].effort):
-            i_held -= 1
-        held_sim = stamp(seq[i_zero][1]) - stamp(seq[i_held][1])
-        assert held_sim <= COMMAND_TIMEOUT + 0.005 + 1e-9, f'held {held_sim:.3f} s of sim time'
+    plant = start_plant(procs, colcon_install, 'realtime')
+    ctrl = start_controller(procs, colcon_install)
+    probe.wait_for('first convergence', near_q_d, 90, [plant, ctrl])
+    n_kill, t_kill = probe.mark(), time.monotonic()
+    last = tuple(probe.states[-1][1].effort)
+    assert last != ZERO
+    ctrl.kill()
+    probe.wait_for('zero effort after the kill',
+                   lambda s: first_zero_after(s, t_kill) is not None, 60, [plant])
+    # answers still queued when it died may come after a zero-effort tick, each applied
+    # only if fresh itself; then zero effort for good
+    probe.wait_for('zero effort for good', lambda s: len(s) >= 50 and all(
+        tuple(m.effort) == ZERO for _, m in s[-50:]), 60, [plant])
+    seq = probe.states[n_kill:]
+    i_zero = 1 + max((i for i, (_, m) in enumerate(seq) if tuple(m.effort) != ZERO),
+                     default=-1)
+    to_zero = seq[i_zero][0] - t_kill
+    # the last command is applied while the state it answers is at most command_timeout
+    # of sim time old, then never again: how long that is in sim time is exact
+    i_held = i_zero
+    while i_held > 0 and tuple(seq[i_held - 1][1].effort) == tuple(seq[i_zero - 1][1].effort):
+        i_held -= 1
+    held_sim = stamp(seq[i_zero][1]) - stamp(seq[i_held][1])
+    assert held_sim <= COMMAND_TIMEOUT + 0.005 + 1e-9, f'held {held_sim:.3f} s of sim time'
 
-        ctrl = Proc(colcon_install, tmp_path, 'controller', '--params-file', fig4(colcon_install))
-        # deadlock guards: until the killed controller's DDS lease runs out (20 s) the plant's
-        # writers may still be sending to its dead reader, and the live readers get their
-        # states late (answers to them stale: zero effort); the probe works through that
-        # backlog after the plant (48 s from restart to commands seen once under load)
-        resume = probe.wait_for('commands after the restart', commanded, 180, [plant, ctrl])
-        back = resume + probe.wait_for('back at q_d', near_q_d, 180, [plant, ctrl])
-        assert 'stale command at t = ' in plant.output()
-        checked, saturated = assert_fresh(probe.states, COMMAND_TIMEOUT)
-        assert checked > 200
-        assert_clean_exit(ctrl, signal.SIGTERM)
-        assert_clean_exit(plant, signal.SIGTERM)
-    finally:
-        for p in (plant, ctrl):
-            if p.alive():
-                p.proc.kill()
-    RECOVERIES.update({
+    ctrl = start_controller(procs, colcon_install)
+    # deadlock guards: until the killed controller's DDS lease runs out (20 s) the plant's
+    # writers may still be sending to its dead reader, and the live readers get their
+    # states late (answers to them stale: zero effort); the probe works through that
+    # backlog after the plant (48 s from restart to commands seen once under load)
+    resume = probe.wait_for('commands after the restart', commanded, 180, [plant, ctrl])
+    back = resume + probe.wait_for('back at q_d', near_q_d, 180, [plant, ctrl])
+    assert 'stale command at t = ' in plant.output()
+    checked, saturated = assert_fresh(probe.states, COMMAND_TIMEOUT)
+    assert checked > 200
+    ctrl.stop(signal.SIGTERM).assert_clean()
+    plant.stop(signal.SIGTERM).assert_clean()
+    report({
         'realtime: kill -> zero effort (s)': to_zero,
         'realtime: last command held (sim s)': held_sim,
         'realtime: controller restart -> commands (s, incl. process start)': resume,
         'realtime: controller restart -> within 1 deg of q_d (s)': back,
         'realtime: efforts checked fresh': checked,
         'realtime: efforts at the limit on both joints (not decidable)': saturated})
-    print('\n' + '\n'.join(f'{k}: {v:.2f}' for k, v in RECOVERIES.items()))
 
 
-def test_diverging_plant_stops_reports_and_resets(ros, colcon_install, tmp_path):
+def test_diverging_plant_stops_reports_and_resets(ros, colcon_install, procs):
     """An exploding state: integration stops, ERROR on /diagnostics and in the log, ~/reset.
 
     Twice: a torque that makes |q'| explode past the bound, and one so large that an RK4
@@ -485,9 +432,9 @@ def test_diverging_plant_stops_reports_and_resets(ros, colcon_install, tmp_path)
         JointState, JOINT_STATES_TOPIC,
         lambda _: answer[0] and pub.publish(Float64MultiArray(data=answer[0])), RECORD_QOS)
     # the largest effort_limit allowed (1e6 N m): enough to explode |q'| past the bound
-    plant = Proc(colcon_install, tmp_path, 'plant', '-p', 'effort_limit:=[1.0e6, 1.0e6]',
-                 '-p', f'lockstep_timeout:={LOCKSTEP_TIMEOUT}',
-                 '-p', f'command_timeout:={COMMAND_TIMEOUT}')
+    plant = procs.start('plant', install=colcon_install, ros_args=[
+        '-p', 'effort_limit:=[1.0e6, 1.0e6]', '-p', f'lockstep_timeout:={LOCKSTEP_TIMEOUT}',
+        '-p', f'command_timeout:={COMMAND_TIMEOUT}'])
     client = probe.node.create_client(Trigger, '/planar_arm_plant/reset')
 
     def plant_status(level: int):
@@ -498,39 +445,34 @@ def test_diverging_plant_stops_reports_and_resets(ros, colcon_install, tmp_path)
         return None
 
     times = {}
-    try:
-        probe.wait_for('first state', lambda s: bool(s), 60, [plant])
-        for huge in (1e9, 1e308):
-            probe.diags.clear()
-            answer[0] = [huge, -huge]
-            t0 = time.monotonic()
-            assert ros.spin_until(lambda: plant_status(DiagnosticStatus.ERROR) is not None or
-                                  not plant.alive(), 10), f'no ERROR diagnostic for {huge:g}'
-            assert plant.alive(), f'the plant died on {huge:g} N m:\n{plant.output()[-2000:]}'
-            times[f'divergence ({huge:g} N m) -> ERROR diagnostic (s)'] = time.monotonic() - t0
-            status = plant_status(DiagnosticStatus.ERROR)
-            assert '~/reset' in status.message and 'finite' in status.message
-            n = probe.mark()
-            ros.spin_for(0.5)  # stopped: no step, no timeout step either
-            assert probe.mark() == n, 'a diverged plant must stop publishing'
+    probe.wait_for('first state', lambda s: bool(s), 60, [plant])
+    for huge in (1e9, 1e308):
+        probe.diags.clear()
+        answer[0] = [huge, -huge]
+        t0 = time.monotonic()
+        assert ros.spin_until(lambda: plant_status(DiagnosticStatus.ERROR) is not None or
+                              not plant.alive(), 10), f'no ERROR diagnostic for {huge:g}'
+        assert plant.alive(), f'the plant died on {huge:g} N m:\n{plant.tail()}'
+        times[f'divergence ({huge:g} N m) -> ERROR diagnostic (s)'] = time.monotonic() - t0
+        status = plant_status(DiagnosticStatus.ERROR)
+        assert '~/reset' in status.message and 'finite' in status.message
+        n = probe.mark()
+        ros.spin_for(0.5)  # stopped: no step, no timeout step either
+        assert probe.mark() == n, 'a diverged plant must stop publishing'
 
-            answer[0] = [0.0, 0.0]  # the controller behaves again; reset
-            probe.diags.clear()
-            t0 = time.monotonic()
-            res = ros.call(client, Trigger.Request())
-            assert res.success, res.message
-            probe.wait_for('states after the reset', lambda s: len(s) >= 5, 10, [plant])
-            times[f'reset after {huge:g} N m -> states again (s)'] = time.monotonic() - t0
-            first = probe.states[n][1]
-            assert list(first.position) == [0.0, 0.0] and list(first.velocity) == [0.0, 0.0]
-            assert ros.spin_until(lambda: plant_status(DiagnosticStatus.OK) is not None, 10)
-        assert plant.output().count('integration stopped') == 2
-        assert_clean_exit(plant, signal.SIGINT)
-    finally:
-        if plant.alive():
-            plant.proc.kill()
-    RECOVERIES.update(times)
-    print('\n' + '\n'.join(f'{k}: {v:.2f}' for k, v in RECOVERIES.items()))
+        answer[0] = [0.0, 0.0]  # the controller behaves again; reset
+        probe.diags.clear()
+        t0 = time.monotonic()
+        res = ros.call(client, Trigger.Request())
+        assert res.success, res.message
+        probe.wait_for('states after the reset', lambda s: len(s) >= 5, 10, [plant])
+        times[f'reset after {huge:g} N m -> states again (s)'] = time.monotonic() - t0
+        first = probe.states[n][1]
+        assert list(first.position) == [0.0, 0.0] and list(first.velocity) == [0.0, 0.0]
+        assert ros.spin_until(lambda: plant_status(DiagnosticStatus.OK) is not None, 10)
+    assert plant.output().count('integration stopped') == 2
+    plant.stop(signal.SIGINT).assert_clean()
+    report(times)
 
 
 def test_lockstep_drops_a_late_answer_instead_of_running_a_step_behind(ros):

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-import signal
 import subprocess
 import sys
 import time
@@ -39,46 +38,6 @@ from planar_arm_sim.nodes.ros_common import CATCH_UP_QOS, RECORD_QOS, UNNAMED_PU
 
 VENV_BIN = Path(sys.executable).parent
 DT = 0.004  # the pairs run at 4 ms steps: short runs in sim time, few messages
-
-
-class Proc:
-    """A venv console script in its own session (we signal only its PID); output to a file."""
-
-    def __init__(self, tmp: Path, name: str, *ros_args: str, env: dict) -> None:
-        self.name = name
-        self.log = tmp / f'{name}-{time.monotonic_ns()}.log'
-        self._out = open(self.log, 'w+', encoding='utf-8')
-        args = ['--ros-args', *ros_args] if ros_args else []
-        self.proc = subprocess.Popen([str(VENV_BIN / name), *args], env=env, stdout=self._out,
-                                     stderr=subprocess.STDOUT, text=True,
-                                     start_new_session=True)
-
-    def alive(self) -> bool:
-        return self.proc.poll() is None
-
-    def output(self) -> str:
-        self._out.flush()
-        return self.log.read_text(encoding='utf-8')
-
-    def stop(self, sig: int = signal.SIGINT) -> tuple[int, str]:
-        if getattr(self, 'result', None) is not None:
-            return self.result  # stopped already
-        if self.alive():
-            self.proc.send_signal(sig)
-        try:
-            code = self.proc.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-            self.proc.wait()
-            pytest.fail(f'{self.name} did not exit within 20 s')
-        text = self.output()
-        self._out.close()
-        self.result = (code, text)
-        return self.result
-
-
-def stop_all(procs: list[Proc]) -> list[tuple[int, str]]:
-    return [p.stop() for p in procs]
 
 
 def case_args(case_name: str, ns: str, *extra: str) -> list[str]:
@@ -160,7 +119,7 @@ def test_ledger_tells_own_answers_from_foreign_ones():
 
 # --- namespaces ----------------------------------------------------------------------------
 
-def test_two_namespaced_pairs_run_two_paper_cases_side_by_side(ros, ros_env, tmp_path):
+def test_two_namespaced_pairs_run_two_paper_cases_side_by_side(ros, procs):
     """Run fig4 under /arm1, fig6 under /arm2, four processes in one domain.
 
     Each pair equals its own offline run sample by sample and reaches its q_d; neither sees the
@@ -177,28 +136,19 @@ def test_two_namespaced_pairs_run_two_paper_cases_side_by_side(ros, ros_env, tmp
                                   CATCH_UP_QOS)
     diags = Diagnostics(probe)
     assert ros.spin_until(lambda: True, timeout=1)
-    procs = []
-    try:
-        for ns, name in cases.items():
-            clock = [] if ns == '/arm1' else ['-p', 'publish_clock:=false']
-            ctrl_clock = [] if ns == '/arm1' else ['-p', 'use_sim_time:=false']
-            procs.append(Proc(tmp_path, 'plant', *case_args(name, ns, '-p', f'dt:={DT}',
-                                                            *clock), env=ros_env))
-            procs.append(Proc(tmp_path, 'controller', *case_args(name, ns, *ctrl_clock),
-                              env=ros_env))
-
-        def done() -> bool:
-            for p in procs:
-                assert p.alive(), p.output()[-2000:]
-            return all(len(states[ns]) > steps[ns] for ns in cases)
-        assert ros.spin_until(done, timeout=300), {ns: len(s) for ns, s in states.items()}
-        assert ros.spin_until(lambda: all(diags.last(f'{ns[1:]}/planar_arm_plant')
-                                          for ns in cases), timeout=10)
-    finally:
-        results = stop_all(procs)
-    for code, text in results:
-        assert code == 0 and 'Traceback' not in text, text[-2000:]
-        assert 'duplicate' not in text, text[-2000:]
+    for ns, name in cases.items():
+        clock = [] if ns == '/arm1' else ['-p', 'publish_clock:=false']
+        ctrl_clock = [] if ns == '/arm1' else ['-p', 'use_sim_time:=false']
+        procs.start('plant', ros_args=case_args(name, ns, '-p', f'dt:={DT}', *clock))
+        procs.start('controller', ros_args=case_args(name, ns, *ctrl_clock))
+    assert ros.spin_until(lambda: procs.running() and all(
+        len(states[ns]) > steps[ns] for ns in cases), timeout=300), {
+        ns: len(s) for ns, s in states.items()}
+    assert ros.spin_until(lambda: all(diags.last(f'{ns[1:]}/planar_arm_plant')
+                                      for ns in cases), timeout=10)
+    for result in procs.stop_all():
+        result.assert_clean()
+        assert 'duplicate' not in result.text, result.text[-2000:]
     for ns, name in cases.items():
         assert_equals_offline(states[ns], offline(name, steps[ns]), steps[ns], ns)
         q_end = np.degrees(joint_to_link(states[ns][steps[ns]].position))
@@ -215,8 +165,7 @@ def test_two_namespaced_pairs_run_two_paper_cases_side_by_side(ros, ros_env, tmp
 
 # --- duplicates ----------------------------------------------------------------------------
 
-def test_a_second_plant_is_reported_and_never_driven_by_the_other_plants_state(
-        ros, ros_env, tmp_path):
+def test_a_second_plant_is_reported_and_never_driven_by_the_other_plants_state(ros, procs):
     """Two plants on /joint_states and one controller, as processes.
 
     The second plant starts from other initial positions. ERROR on /diagnostics and in the log
@@ -231,48 +180,43 @@ def test_a_second_plant_is_reported_and_never_driven_by_the_other_plants_state(
     diags = Diagnostics(probe)
     plant_args = ['--params-file', str(preset_path('fig4')), '-p', f'dt:={DT}',
                   '-p', 'lockstep_timeout:=5.0']
-    procs = [Proc(tmp_path, 'plant', *plant_args, env=ros_env),
-             Proc(tmp_path, 'plant', *plant_args, '-r', '__node:=planar_arm_plant_b',
-                  '-p', f'initial_positions:={q0_b}', env=ros_env),
-             Proc(tmp_path, 'controller', '--params-file', str(preset_path('fig4')),
-                  env=ros_env)]
+    procs.start('plant', ros_args=plant_args)
+    procs.start('plant', ros_args=[*plant_args, '-r', '__node:=planar_arm_plant_b',
+                                   '-p', f'initial_positions:={q0_b}'])
+    procs.start('controller', ros_args=['--params-file', str(preset_path('fig4'))])
     names = ('planar_arm_plant:', 'planar_arm_plant_b', 'planar_arm_controller')
     states: list[JointState] = []
-    try:
-        def done() -> bool:  # a plant past the last step compared, all three reported
-            for p in procs:
-                assert p.alive(), p.output()[-2000:]
-            plants = [diags.last(n) for n in names[:2]]
-            return all(diags.errors(n) for n in names) and all(
-                d is not None for d in plants) and any(
-                float(values(d)['sim_time']) >= steps * DT for d in plants)
-        assert ros.spin_until(done, timeout=300), [
-            (n, diags.last(n) and (diags.last(n).message, values(diags.last(n)).get('sim_time')))
-            for n in names]
-        # A late transient-local reader gets both writers' histories (5000 states each, from
-        # t = 0): every state either plant published, without a probe racing the loop. The
-        # controller stays: with it gone a waiting plant would take zero-effort steps.
-        late = ros.node('dup_late_reader')
-        late.create_subscription(JointState, '/joint_states', states.append, QoSProfile(
-            history=HistoryPolicy.KEEP_LAST, depth=20000,
-            reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL))
-        ros.spin_until(lambda: sum(stamp_ns(m) == steps * int(DT * 1e9)
-                                   for m in states) >= 1 and len(states) > steps, timeout=60)
-        ros.spin_for(1.0)
-        diag_b = diags.last('planar_arm_plant_b')
-        ros.spin_until(lambda: diags.last('planar_arm_plant_b') is not diag_b, timeout=5)
-    finally:
-        results = stop_all(procs)
-    for code, text in results:
-        assert code == 0 and 'Traceback' not in text, text[-2000:]
-    for _, text in results:
-        assert 'duplicate:' in text, text[-3000:]
-        print([line for line in text.splitlines() if 'duplicate:' in line][0])
+
+    def done() -> bool:  # a plant past the last step compared, all three reported
+        plants = [diags.last(n) for n in names[:2]]
+        return procs.running() and all(diags.errors(n) for n in names) and all(
+            d is not None for d in plants) and any(
+            float(values(d)['sim_time']) >= steps * DT for d in plants)
+    assert ros.spin_until(done, timeout=300), [
+        (n, diags.last(n) and (diags.last(n).message, values(diags.last(n)).get('sim_time')))
+        for n in names]
+    # A late transient-local reader gets both writers' histories (5000 states each, from
+    # t = 0): every state either plant published, without a probe racing the loop. The
+    # controller stays: with it gone a waiting plant would take zero-effort steps.
+    late = ros.node('dup_late_reader')
+    late.create_subscription(JointState, '/joint_states', states.append, QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=20000,
+        reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    ros.spin_until(lambda: sum(stamp_ns(m) == steps * int(DT * 1e9)
+                               for m in states) >= 1 and len(states) > steps, timeout=60)
+    ros.spin_for(1.0)
+    diag_b = diags.last('planar_arm_plant_b')
+    ros.spin_until(lambda: diags.last('planar_arm_plant_b') is not diag_b, timeout=5)
+    results = procs.stop_all()
+    for result in results:
+        result.assert_clean()
+        assert 'duplicate:' in result.text, result.text[-3000:]
+        print([line for line in result.text.splitlines() if 'duplicate:' in line][0])
     assert ('another plant publishes states on /joint_states: /planar_arm_plant_b'
-            in results[0][1])
-    assert 'another plant publishes the sim clock' in results[1][1]
+            in results[0].text)
+    assert 'another plant publishes the sim clock' in results[1].text
     assert ('several plants publish states on /joint_states: /planar_arm_plant, '
-            '/planar_arm_plant_b' in results[2][1])
+            '/planar_arm_plant_b' in results[2].text)
     for name in ('planar_arm_plant:', 'planar_arm_plant_b', 'planar_arm_controller'):
         print(name, '->', diags.errors(name)[0][1].message)
     # Every state either plant published is its own closed loop's, to the last bit of 1e-9:
@@ -297,45 +241,42 @@ def test_a_second_plant_is_reported_and_never_driven_by_the_other_plants_state(
     assert sum(foreign) > 0
 
 
-def test_a_second_controller_is_reported_by_the_plant_and_both_controllers(
-        ros, ros_env, tmp_path):
+def test_a_second_controller_is_reported_by_the_plant_and_both_controllers(ros, procs):
     probe = ros.node('dup_ctrl_probe')
     diags = Diagnostics(probe)
-    procs = [Proc(tmp_path, 'plant', '-p', f'dt:={DT}', env=ros_env),
-             Proc(tmp_path, 'controller', env=ros_env)]
-    try:
-        assert ros.spin_until(lambda: diags.last('planar_arm_plant') is not None
-                              and diags.last('planar_arm_controller') is not None
-                              and probe.count_publishers('/effort_controller/commands') == 1,
-                              timeout=120)
-        assert not diags.errors('planar_arm')
-        procs.append(Proc(tmp_path, 'controller', '-r', '__node:=planar_arm_controller_b',
-                          '-p', 'kp:=[-16.0, -1.0, -1.0, -20.0]', env=ros_env))
-        assert ros.spin_until(
-            lambda: probe.count_publishers('/effort_controller/commands') == 2, timeout=120)
-        seen = time.monotonic()  # both controllers on the graph, as the probe sees it
+    procs.start('plant', ros_args=['-p', f'dt:={DT}'])
+    procs.start('controller')
+    assert ros.spin_until(lambda: diags.last('planar_arm_plant') is not None
+                          and diags.last('planar_arm_controller') is not None
+                          and probe.count_publishers('/effort_controller/commands') == 1,
+                          timeout=120)
+    assert not diags.errors('planar_arm')
+    procs.start('controller', ros_args=['-r', '__node:=planar_arm_controller_b',
+                                        '-p', 'kp:=[-16.0, -1.0, -1.0, -20.0]'])
+    assert ros.spin_until(
+        lambda: probe.count_publishers('/effort_controller/commands') == 2, timeout=120)
+    seen = time.monotonic()  # both controllers on the graph, as the probe sees it
 
-        names = ('planar_arm_plant', 'planar_arm_controller:', 'planar_arm_controller_b')
+    names = ('planar_arm_plant', 'planar_arm_controller:', 'planar_arm_controller_b')
 
-        def reported() -> bool:  # by name: the graph may list an endpoint before its name
-            return all(diags.errors(n) and UNNAMED_PUBLISHER not in
-                       diags.errors(n)[-1][1].message for n in names)
-        assert ros.spin_until(reported, timeout=30)
-        latency = max(diags.errors(n)[0][0] for n in (
-            'planar_arm_plant', 'planar_arm_controller:', 'planar_arm_controller_b')) - seen
-        print(f'second controller reported by all three nodes {latency:.2f} s after the probe '
-              'saw it on the graph')
-        assert latency < 5.0  # "about a second" (0.5 s graph checks), loose on a loaded box
-    finally:
-        results = stop_all(procs)
-    for code, text in results:
-        assert code == 0 and 'Traceback' not in text, text[-2000:]
+    def reported() -> bool:  # by name: the graph may list an endpoint before its name
+        return all(diags.errors(n) and UNNAMED_PUBLISHER not in
+                   diags.errors(n)[-1][1].message for n in names)
+    assert ros.spin_until(reported, timeout=30)
+    latency = max(diags.errors(n)[0][0] for n in (
+        'planar_arm_plant', 'planar_arm_controller:', 'planar_arm_controller_b')) - seen
+    print(f'second controller reported by all three nodes {latency:.2f} s after the probe '
+          'saw it on the graph')
+    assert latency < 5.0  # "about a second" (0.5 s graph checks), loose on a loaded box
+    results = procs.stop_all()
+    for result in results:
+        result.assert_clean()
     assert ('several controllers publish commands on /effort_controller/commands: '
-            '/planar_arm_controller, /planar_arm_controller_b') in results[0][1]
+            '/planar_arm_controller, /planar_arm_controller_b') in results[0].text
     assert ('another controller publishes commands on /effort_controller/commands: '
-            '/planar_arm_controller_b') in results[1][1]
+            '/planar_arm_controller_b') in results[1].text
     assert ('another controller publishes commands on /effort_controller/commands: '
-            '/planar_arm_controller') in results[2][1]
+            '/planar_arm_controller') in results[2].text
     for name in ('planar_arm_plant', 'planar_arm_controller:', 'planar_arm_controller_b'):
         print(name, '->', diags.errors(name)[0][1].message)
 
@@ -343,7 +284,7 @@ def test_a_second_controller_is_reported_by_the_plant_and_both_controllers(
 # --- recordings from t = 0 -----------------------------------------------------------------
 
 def test_recorder_started_first_holds_every_state_from_t0_and_analyze_equals_simulate(
-        ros, ros_env, tmp_path):
+        ros, ros_env, tmp_path, procs):
     """Recorder process, then plant and controller processes started together, in /arm2.
 
     The bag holds states 0...N with no gap, and `analyze` equals `simulate` for the whole run.
@@ -356,54 +297,40 @@ def test_recorder_started_first_holds_every_state_from_t0_and_analyze_equals_sim
     bag = tmp_path / 'arm2_run'
     probe = ros.node('rec_probe')
     diags = Diagnostics(probe)
-    rec = subprocess.Popen([str(VENV_BIN / 'recorder'), '-o', str(bag), '--namespace', '/arm2'],
-                           env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                           text=True, start_new_session=True)
-    procs = []
-    try:
-        # the recorder is up (its /parameter_events reader is on the graph) before the nodes
-        assert ros.spin_until(lambda: probe.count_subscribers('/parameter_events') >= 1
-                              or rec.poll() is not None, timeout=60)
-        assert rec.poll() is None, rec.stderr.read()
-        procs = [Proc(tmp_path, 'plant', *case_args('fig4', '/arm2', '-p', f'dt:={DT}'),
-                      env=ros_env),
-                 Proc(tmp_path, 'controller', *case_args('fig4', '/arm2'), env=ros_env)]
-        sub_states: list[JointState] = []
-        probe.create_subscription(JointState, '/arm2/joint_states', sub_states.append,
-                                  RECORD_QOS)
+    rec = procs.start('recorder', '-o', str(bag), '--namespace', '/arm2')
+    # the recorder is up (its /parameter_events reader is on the graph) before the nodes
+    assert ros.spin_until(lambda: procs.running() and probe.count_subscribers(
+        '/parameter_events') >= 1, timeout=60)
+    plant = procs.start('plant', ros_args=case_args('fig4', '/arm2', '-p', f'dt:={DT}'))
+    ctrl = procs.start('controller', ros_args=case_args('fig4', '/arm2'))
+    sub_states: list[JointState] = []
+    probe.create_subscription(JointState, '/arm2/joint_states', sub_states.append, RECORD_QOS)
 
-        def running() -> bool:
-            for p in procs:
-                assert p.alive(), p.output()[-2000:]
-            return bool(sub_states) and stamp_ns(sub_states[-1]) >= int(2.0e9)
-
-        def recorder_matched() -> bool:
-            # the recorder subscribes a topic when it sees its publisher; the plant reports
-            # how many readers it has matched: every one the graph lists, the recorder's too
-            status = diags.last('arm2/planar_arm_plant: simulation')
-            if status is None:
+    def recorder_matched() -> bool:
+        # the recorder subscribes a topic when it sees its publisher; the plant reports
+        # how many readers it has matched: every one the graph lists, the recorder's too
+        status = diags.last('arm2/planar_arm_plant: simulation')
+        if status is None:
+            return False
+        matched = values(status)
+        for topic, key in (('/arm2/joint_states', 'state_readers'),
+                           ('/clock', 'clock_readers')):
+            readers = probe.get_subscriptions_info_by_topic(topic)
+            if not any(i.node_name == 'planar_arm_recorder' for i in readers) or int(
+                    matched[key]) < len(readers):
                 return False
-            matched = values(status)
-            for topic, key in (('/arm2/joint_states', 'state_readers'),
-                               ('/clock', 'clock_readers')):
-                readers = probe.get_subscriptions_info_by_topic(topic)
-                if not any(i.node_name == 'planar_arm_recorder' for i in readers) or int(
-                        matched[key]) < len(readers):
-                    return False
-            return True
-        assert ros.spin_until(lambda: running() and recorder_matched(), timeout=120), (
-            diags.last('arm2/planar_arm_plant'), procs[0].output()[-2000:])
-        plant_code, plant_log = procs[0].stop()
-        assert 'had not taken every sample' not in plant_log, plant_log[-2000:]
-        ros.spin_for(1.0)  # the controller answers the last state; the recorder writes it
-    finally:
-        results = stop_all(procs[1:]) if procs else []
-        if rec.poll() is None:
-            rec.send_signal(signal.SIGINT)
-        out, err = rec.communicate(timeout=30)
-    assert rec.returncode == 0, err
-    assert plant_code == 0 and all(code == 0 for code, _ in results), plant_log[-2000:]
-    print(out)
+        return True
+    assert ros.spin_until(lambda: procs.running() and bool(sub_states) and stamp_ns(
+        sub_states[-1]) >= int(2.0e9) and recorder_matched(), timeout=120), (
+        diags.last('arm2/planar_arm_plant'), plant.tail())
+    stopped = plant.stop()
+    stopped.assert_clean()
+    assert 'had not taken every sample' not in stopped.text, stopped.text[-2000:]
+    ros.spin_for(1.0)  # the controller answers the last state; the recorder writes it
+    ctrl.stop().assert_clean()
+    recorded = rec.stop()
+    recorded.assert_clean()
+    print(recorded.out)
 
     proc = subprocess.run([str(VENV_BIN / 'planar_arm'), 'analyze', str(bag), '--json',
                            '--namespace', '/arm2'], env=ros_env, capture_output=True,
@@ -578,17 +505,16 @@ def test_start_errors_give_one_line_and_exit_1(ros_env, tmp_path, executable, ar
     print(lines[0])
 
 
-def test_logs_show_plain_lists_and_no_numpy_warning(ros, ros_env, tmp_path):
+def test_logs_show_plain_lists_and_no_numpy_warning(ros, procs):
     client = ros.node('log_client')
-    ctrl = Proc(tmp_path, 'controller', env=ros_env)
-    try:
-        for params in ([('kp', [-16.0, -1.0, -1.0, -20.0])], [('q_desired', [1e308, 1e308])]):
-            res = call(ros, client, SetParameters, '/planar_arm_controller/set_parameters',
-                       set_request(params)).results[0]
-            assert res.successful == (params[0][0] == 'kp'), res.reason
-    finally:
-        code, text = ctrl.stop()
-    assert code == 0
+    ctrl = procs.start('controller')
+    for params in ([('kp', [-16.0, -1.0, -1.0, -20.0])], [('q_desired', [1e308, 1e308])]):
+        res = call(ros, client, SetParameters, '/planar_arm_controller/set_parameters',
+                   set_request(params)).results[0]
+        assert res.successful == (params[0][0] == 'kp'), res.reason
+    result = ctrl.stop()
+    result.assert_clean()
+    text = result.text
     assert 'applied kp=[-16.0, -1.0, -1.0, -20.0]' in text, text[-2000:]
     assert "array('d'" not in text and 'Warning' not in text, text[-2000:]
 

@@ -378,7 +378,7 @@ def command_line(colcon_install, node: Node, tmp: Path) -> list[str]:
 
 
 @pytest.mark.parametrize('namespace', ['', 'arm1'])
-def test_launched_pair_runs_the_paper_case(monkeypatch, colcon_install, ros, tmp_path,
+def test_launched_pair_runs_the_paper_case(monkeypatch, colcon_install, ros, procs, tmp_path,
                                            namespace):
     """fig6 as the launch file starts it: the states equal simulate's; the tip is FK of q."""
     from geometry_msgs.msg import PointStamped
@@ -401,30 +401,19 @@ def test_launched_pair_runs_the_paper_case(monkeypatch, colcon_install, ros, tmp
                               lambda m: states.append(m), CATCH_UP_QOS)
     tip_sub = probe.create_subscription(PointStamped, resolve(ns, END_EFFECTOR_TOPIC),
                                         lambda m: tips.append(m), CATCH_UP_QOS)
-    env = colcon_install.env()
-    procs = []
-    try:
-        for exe in ('plant', 'controller'):
-            procs.append(subprocess.Popen(command_line(colcon_install, nodes[exe], tmp_path),
-                                          env=env, start_new_session=True,
-                                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                          text=True))
-            if exe == 'plant':  # volatile: match the plant before it steps
-                assert ros.spin_until(lambda: tip_sub.get_publisher_count() > 0, 120)
-        n = 300
-        assert ros.spin_until(lambda: len(states) >= n and len(tips) >= n, 180), \
-            (len(states), len(tips))
-    finally:
-        out = []
-        for p in procs:
-            p.send_signal(signal.SIGINT)
-        for p in procs:
-            try:
-                out.append(p.communicate(timeout=30)[0])
-            except subprocess.TimeoutExpired:
-                p.kill()
-                out.append(p.communicate()[0])
-    assert [p.returncode for p in procs] == [0, 0], '\n'.join(out)
+    for exe in ('plant', 'controller'):
+        procs.spawn(command_line(colcon_install, nodes[exe], tmp_path), name=exe,
+                    env=colcon_install.env())
+        if exe == 'plant':  # volatile: match the plant before it steps
+            assert ros.spin_until(lambda: procs.running() and tip_sub.get_publisher_count() > 0,
+                                  120)
+    n = 300
+    assert ros.spin_until(lambda: procs.running() and len(states) >= n and len(tips) >= n,
+                          180), (len(states), len(tips))
+    for p in procs.started:  # as launch does on Ctrl-C: SIGINT to all, then wait
+        p.send_signal(signal.SIGINT)
+    for p in procs.started:
+        p.wait().assert_clean()
     case = load_case('fig6')
     traj, _ = run_case(case.law, np.array(case.kp), np.array(case.kv),
                        np.array(case.initial_positions), np.array(case.q_desired_joint),

@@ -7,7 +7,6 @@ import math
 from pathlib import Path
 import re
 import signal
-import subprocess
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import numpy as np
@@ -442,7 +441,7 @@ def test_lockstep_under_cpu_load_equals_offline_simulation(ros, cpu_load, case_n
     assert all(p.poll() is None for p in cpu_load), 'the load must last the whole run'
 
 
-def test_realtime_under_cpu_load_never_applies_a_stale_answer(ros, cpu_load, tmp_path):
+def test_realtime_under_cpu_load_never_applies_a_stale_answer(ros, cpu_load, procs):
     """Fig. 4 in realtime, plant and controller separate processes (as `ros2 run` starts them).
 
     Every effort applied is the law at a state at most command_timeout of sim time before the
@@ -460,25 +459,16 @@ def test_realtime_under_cpu_load_never_applies_a_stale_answer(ros, cpu_load, tmp
     diags: list[DiagnosticArray] = []
     probe.node.create_subscription(DiagnosticArray, '/diagnostics', diags.append, 10)
     params = str(REPO / 'config' / 'paper' / 'fig4.yaml')
-    procs, logs = {}, {}
     for name, extra in (('plant', ['-p', 'mode:=realtime', '-p', f'dt:={dt}',
                                    '-p', f'command_timeout:={timeout}']), ('controller', [])):
-        logs[name] = open(tmp_path / f'{name}.err', 'w+', encoding='utf-8')
-        procs[name] = subprocess.Popen(
-            executable(name) + ['--ros-args', '--params-file', params, *extra],
-            stdout=subprocess.DEVNULL, stderr=logs[name], start_new_session=True)
-    try:
-        assert ros.spin_until(lambda: len(probe.states) >= 3000 or any(
-            p.poll() is not None for p in procs.values()), timeout=600)
-        assert all(p.poll() is None for p in procs.values()), 'a node exited'
-        n_diag = len(diags)
-        assert ros.spin_until(lambda: len(diags) > n_diag + 2, timeout=300)
-    finally:
-        for p in procs.values():
-            if p.poll() is None:
-                p.send_signal(signal.SIGINT)
-        codes = {n: p.wait(timeout=60) for n, p in procs.items()}
-    assert codes == {'plant': 0, 'controller': 0}
+        procs.spawn(executable(name) + ['--ros-args', '--params-file', params, *extra],
+                    name=name)
+    assert ros.spin_until(lambda: procs.running() and len(probe.states) >= 3000, timeout=600)
+    n_diag = len(diags)
+    assert ros.spin_until(lambda: procs.running() and len(diags) > n_diag + 2, timeout=300)
+    for p in procs.started:
+        p.send_signal(signal.SIGINT)
+    assert {p.name: p.wait().code for p in procs.started} == {'plant': 0, 'controller': 0}
     assert all(p.poll() is None for p in cpu_load), 'the load must last the whole run'
 
     law = fig4_law()

@@ -7,12 +7,9 @@ and compared with what a probe subscriber received from the same live run, byte 
 from __future__ import annotations
 
 from pathlib import Path
-import queue
 import signal
 import subprocess
 import sys
-import threading
-import time
 
 import numpy as np
 from rclpy.parameter import Parameter
@@ -40,50 +37,6 @@ STEPS = 300  # 0.3 s of sim time at dt = 1 ms: a few seconds on a loaded machine
 DT = 0.001
 
 
-class Recorder:
-    """``recorder`` as a child process; its stdout lines are collected by a thread."""
-
-    def __init__(self, args: list[str], env: dict[str, str]) -> None:
-        self.proc = subprocess.Popen([str(VENV_BIN / 'recorder'), *args], env=env,
-                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                                     start_new_session=True)
-        self.lines: queue.Queue[str] = queue.Queue()
-        self.out: list[str] = []
-        self._reader = threading.Thread(target=self._read, daemon=True)
-        self._reader.start()
-
-    def _read(self) -> None:
-        for line in self.proc.stdout:
-            self.lines.put(line)
-
-    def wait_for(self, prefix: str, timeout: float = 60.0) -> str:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            try:
-                line = self.lines.get(timeout=0.1)
-            except queue.Empty:
-                assert self.proc.poll() is None, f'recorder exited: {self.proc.stderr.read()}'
-                continue
-            self.out.append(line)
-            if line.startswith(prefix):
-                return line
-        raise AssertionError(f'recorder printed no {prefix!r} within {timeout} s')
-
-    def stop(self, sig: int = signal.SIGINT, timeout: float = 30.0) -> tuple[int, str, str]:
-        if self.proc.poll() is None:
-            self.proc.send_signal(sig)
-        try:
-            code = self.proc.wait(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-            self.proc.wait()
-            raise
-        self._reader.join(timeout=5)
-        while not self.lines.empty():
-            self.out.append(self.lines.get())
-        return code, ''.join(self.out), self.proc.stderr.read()
-
-
 class RawProbe:
     """Every message of the recorded topics as the DDS bytes this process received."""
 
@@ -102,40 +55,36 @@ class RawProbe:
             self.node.count_subscribers(t) >= 1 for t in DATA_TOPICS)
 
 
-def record_closed_loop(ros, ros_env, bag: Path, steps: int, sig: int):
+def record_closed_loop(ros, procs, bag: Path, steps: int, sig: int):
     """Start the recorder process, then plant + controller; stop the plant after ``steps``."""
-    rec = Recorder(['-o', str(bag)], ros_env)
-    try:
-        rec.wait_for('recorder: recording')
-        probe = RawProbe(ros)
-        # The probe's and the recorder's subscriptions: both seen on the graph.
-        assert ros.spin_until(probe.matched, timeout=30), 'recorder not on the graph'
-        plant = ros.add(PlantNode)
-        ctrl = ros.add(ControllerNode)
-        assert ros.spin_until(lambda: plant.core.k >= steps // 2, timeout=120)
-        # A parameter change mid-run, so /parameter_events carries something recorded live.
-        assert ctrl.set_parameters([Parameter('velocity_bound', value=1.5)])[0].successful
-        assert ros.spin_until(lambda: plant.core.k >= steps, timeout=120)
-        hashes = {t: {str(i.topic_type_hash) for i in probe.node.get_publishers_info_by_topic(t)}
-                  for t in TYPES}
-        ros.executor.remove_node(plant)  # the loop stops: no state after the last answered
-        ros.spin_until(lambda: ctrl.stats['states'] == plant.core.k + 1, timeout=10)
-        ros.spin_for(1.0)  # the recorder writes what it has queued
-        code, out, err = rec.stop(sig)
-        ros.executor.add_node(plant)  # so the harness tears it down with the rest
-    finally:
-        if rec.proc.poll() is None:
-            rec.stop(signal.SIGKILL)
+    rec = procs.start('recorder', '-o', str(bag))
+    rec.wait_printed('recorder: recording')
+    probe = RawProbe(ros)
+    # The probe's and the recorder's subscriptions: both seen on the graph.
+    assert ros.spin_until(probe.matched, timeout=30), 'recorder not on the graph'
+    plant = ros.add(PlantNode)
+    ctrl = ros.add(ControllerNode)
+    assert ros.spin_until(lambda: plant.core.k >= steps // 2, timeout=120)
+    # A parameter change mid-run, so /parameter_events carries something recorded live.
+    assert ctrl.set_parameters([Parameter('velocity_bound', value=1.5)])[0].successful
+    assert ros.spin_until(lambda: plant.core.k >= steps, timeout=120)
+    hashes = {t: {str(i.topic_type_hash) for i in probe.node.get_publishers_info_by_topic(t)}
+              for t in TYPES}
+    ros.executor.remove_node(plant)  # the loop stops: no state after the last answered
+    ros.spin_until(lambda: ctrl.stats['states'] == plant.core.k + 1, timeout=10)
+    ros.spin_for(1.0)  # the recorder writes what it has queued
+    code, out, err = rec.stop(sig)
+    ros.executor.add_node(plant)  # so the harness tears it down with the rest
     return code, out, err, probe, plant, hashes
 
 
-def test_recorded_run_reads_back_with_rosbags_and_mcap(ros, ros_env, tmp_path):
+def test_recorded_run_reads_back_with_rosbags_and_mcap(ros, procs, tmp_path):
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
     from rosbags.highlevel import AnyReader
 
     bag = tmp_path / 'run'
-    code, out, err, probe, plant, hashes = record_closed_loop(ros, ros_env, bag, STEPS,
+    code, out, err, probe, plant, hashes = record_closed_loop(ros, procs, bag, STEPS,
                                                               signal.SIGINT)
     assert code == 0, err
     assert 'Traceback' not in err
@@ -239,13 +188,14 @@ def test_refuses_an_existing_output_directory(ros_env, tmp_path):
     assert sorted(p.name for p in bag.iterdir()) == ['keep.txt']
 
 
-def test_sigterm_closes_the_bag_with_no_publisher(ros_env, tmp_path):
+def test_sigterm_closes_the_bag_with_no_publisher(procs, tmp_path):
     """Stopped with nothing published: a valid, empty bag that lists the topics with 0."""
     from rosbags.highlevel import AnyReader
 
     bag = tmp_path / 'quiet'
-    rec = Recorder(['-o', str(bag), '--storage', 'sqlite3', '/joint_states', 'clock'], ros_env)
-    rec.wait_for('recorder: recording')
+    rec = procs.start('recorder', '-o', str(bag), '--storage', 'sqlite3', '/joint_states',
+                      'clock')
+    rec.wait_printed('recorder: recording')
     code, out, err = rec.stop(signal.SIGTERM)
     assert code == 0, err
     assert 'closed' in out and '0 messages' in out
