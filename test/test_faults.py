@@ -14,6 +14,7 @@ once, so the default it is).
 from __future__ import annotations
 
 import math
+import re
 import signal
 import time
 
@@ -75,19 +76,18 @@ class Probe:
     def mark(self) -> int:
         return len(self.states)
 
-    def drain(self, quiet: float = 0.5, timeout: float = 30.0) -> None:
-        """Spin until no state has come for ``quiet`` s.
+    def drain(self, exited, dt: float = 0.005, guard: float = 600.0) -> None:
+        """Spin until this probe has the last state of a plant that has exited.
 
-        The lockstep loop can outrun this probe, which then still has a backlog of a stopped
-        plant's states queued.
+        The lockstep loop can outrun the probe, which then still has a backlog of the stopped
+        plant's states queued. The plant's exit line says its sim time: its last state.
         """
-        last = [len(self.states), time.monotonic()]
-
-        def settled() -> bool:
-            if len(self.states) != last[0]:
-                last[:] = [len(self.states), time.monotonic()]
-            return time.monotonic() - last[1] >= quiet
-        assert self.ros.spin_until(settled, timeout=timeout), 'the probe never caught up'
+        t_last = float(re.search(r'plant: stopped at t = ([0-9.]+) s', exited.err)[1])
+        k_last = round(t_last / dt)
+        assert self.ros.spin_until(lambda: bool(self.states) and round(
+            stamp(self.states[-1][1]) / dt) >= k_last, timeout=guard), \
+            f'the probe never got the state at t = {t_last} s (last: ' \
+            f'{stamp(self.states[-1][1]) if self.states else None})'
 
     def matched(self, proc) -> None:
         """Wait until this probe is matched to the plant's /joint_states publisher.
@@ -329,8 +329,9 @@ def test_lockstep_controller_killed_restarted_then_plant_restarted(ros, colcon_i
     in_step = assert_in_step(probe.states[n_restart:])
 
     # --- restart the plant: the controller goes on with the new plant's states
-    plant.stop(signal.SIGINT).assert_clean()
-    probe.drain()  # everything the old plant sent
+    stopped = plant.stop(signal.SIGINT)
+    stopped.assert_clean()
+    probe.drain(stopped)  # everything the old plant sent
     n_new = probe.mark()
     n_diag = len(probe.diags)
     plant = start_plant(procs, colcon_install, 'lockstep')
