@@ -110,6 +110,14 @@ def endpoints(nodes):
             for key, node in nodes.items()}
 
 
+def undocumented(endpoints, kind: str, documented: dict[str, set[str]]) -> list[str]:
+    """The topics a node publishes (``kind`` 'pub') or reads ('sub') that no row names."""
+    verb = {'pub': 'publishes', 'sub': 'reads'}[kind]
+    return [f'{topic}: the {key} {verb} it, the README table does not list it'
+            for key, found in endpoints.items()
+            for topic in sorted(set(found[kind]) - documented[key])]
+
+
 def writer_mismatches(rows: list[list[str]], endpoints) -> list[str]:
     """Compare the README's topic table (topic | type | from | QoS) with the nodes' writers."""
     bad, documented, rows_qos = [], {k: set() for k in NODES}, {}
@@ -131,10 +139,7 @@ def writer_mismatches(rows: list[list[str]], endpoints) -> list[str]:
                 bad.append(f'{topic} ({key}): README type {type_cell}, code {got[0]}')
             if got[1] != want_qos:
                 bad.append(f'{topic} ({key}): README {words(want_qos)}, code {words(got[1])}')
-    for key, pubs in endpoints.items():
-        for topic in sorted(set(pubs['pub']) - documented[key]):
-            bad.append(f'{topic}: the {key} publishes it, the README table does not list it')
-    return bad
+    return bad + undocumented(endpoints, 'pub', documented)
 
 
 def reader_mismatches(rows: list[list[str]], endpoints) -> list[str]:
@@ -154,10 +159,7 @@ def reader_mismatches(rows: list[list[str]], endpoints) -> list[str]:
             bad.append(f'{topic}: the {reader} has no reader of it')
         elif got[1] != want:
             bad.append(f'{topic} ({reader} reader): README {words(want)}, code {words(got[1])}')
-    for key, subs in endpoints.items():
-        for topic in sorted(set(subs['sub']) - documented[key]):
-            bad.append(f'{topic}: the {key} reads it, the README table does not list it')
-    return bad
+    return bad + undocumented(endpoints, 'sub', documented)
 
 
 def test_readme_topic_qos_table_is_what_the_nodes_publish_with(endpoints):
