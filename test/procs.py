@@ -24,6 +24,7 @@ from pathlib import Path
 import signal
 import subprocess
 import sys
+import threading
 import time
 from typing import Iterator, Mapping, Sequence
 
@@ -60,6 +61,25 @@ class Exited:
             f'{self.name}: exit {self.code}\n{self.text[-2000:]}'
 
 
+def _ignore(signum, frame) -> None:
+    pass
+
+
+def _children_start_with_default_signals() -> None:
+    """Let children start with SIGINT and SIGTERM at their defaults, as from a terminal.
+
+    A test run started in the background (``make test &``, nohup) ignores SIGINT, and SIG_IGN
+    survives exec: every child would ignore it too. A handler does not survive exec, so a
+    handler that does nothing keeps this process as deaf as before and gives the children
+    the default. (Only the main thread may set one; pytest runs the tests there.)
+    """
+    if threading.current_thread() is not threading.main_thread():
+        return
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        if signal.getsignal(sig) == signal.SIG_IGN:
+            signal.signal(sig, _ignore)
+
+
 class Proc:
     """One started executable; its output in ``<name>-<n>.out`` and ``.err`` in the log dir."""
 
@@ -71,6 +91,7 @@ class Proc:
         self.out_path, self.err_path = stem.with_suffix('.out'), stem.with_suffix('.err')
         self._out = open(self.out_path, 'w', encoding='utf-8')
         self._err = open(self.err_path, 'w', encoding='utf-8')
+        _children_start_with_default_signals()
         self.popen = subprocess.Popen(self.argv, env=dict(env), stdin=subprocess.DEVNULL,
                                       stdout=self._out, stderr=self._err, text=True,
                                       start_new_session=True)

@@ -1,8 +1,8 @@
 """The tests' process launcher (test/procs.py) on plain Python children, no ROS.
 
 A child that writes more than a pipe holds does not block; SIGINT reaches it by PID in its own
-session; a child that ignores the signal fails the test at the guard and is killed; teardown
-ends what a test left running.
+session, even when the test run itself ignores SIGINT; a child that ignores the signal fails
+the test at the guard and is killed; teardown ends what a test left running.
 """
 
 from __future__ import annotations
@@ -46,6 +46,18 @@ def test_a_chatty_child_neither_blocks_nor_misses_its_signal(procs):
     assert code == 0 and out.endswith('ready\nbye\n') and len(err) > 2**20
     assert child.stop() is child.result  # stopped once; the same answer again
     child.result.assert_clean()
+
+
+def test_a_child_of_a_run_that_ignores_sigint_still_gets_it(procs):
+    """As when the tests run in the background (bash ``&`` ignores SIGINT in its children)."""
+    before = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        child = procs.spawn(python(CHATTY), name='chatty')
+    finally:
+        signal.signal(signal.SIGINT, before)
+    child.wait_printed('ready')
+    code, out, _ = child.stop(signal.SIGINT)
+    assert code == 0 and out.endswith('bye\n')
 
 
 def test_a_child_that_ignores_the_signal_fails_at_the_guard_and_is_killed(procs):
