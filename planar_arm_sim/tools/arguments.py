@@ -1,0 +1,104 @@
+"""The options and input checks that ``planar_arm validate`` and ``simulate`` share.
+
+The gain options (``--preset``, ``--law``, ``--kp``, ``--kv``, ``--qd-deg``, ``--velocity-bound``,
+``--model``) and the checks of the model file, the step and the velocity bound: each raises
+UsageError naming the option, the value and what is allowed, with the nodes' ranges.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+import numpy as np
+import yaml
+
+from planar_arm_sim.arm.model import ArmModel, ModelError
+from planar_arm_sim.arm.presets import load_case, PRESETS
+from planar_arm_sim.controllers.conditions import parse_matrix, parse_vector
+from planar_arm_sim.controllers.laws import LAW_NAMES
+from planar_arm_sim.errors import UsageError
+from planar_arm_sim.nodes.controller import gain_limit_error, MAX_MODEL_VALUE, VELOCITY_BOUND_RANGE
+
+PAPER_Q0_JOINT_DEG = (0.0, 0.0)
+PAPER_QD_JOINT_DEG = (90.0, -135.0)
+MAX_ANGLE_DEG = 1.0e6
+
+
+def add_gain_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument('--preset', choices=PRESETS, help='load a paper case (config/paper/NAME.yaml)')
+    p.add_argument('--law', help=f'one of {", ".join(LAW_NAMES)}')
+    p.add_argument('--kp', help="Kp, 4 numbers row-major: --kp=-20,5,5,-10 or --kp='[...]'")
+    p.add_argument('--kv', help='Kv, 4 numbers row-major (negative definite, paper sign)')
+    p.add_argument('--qd-deg', help='desired joint position, deg (default 90,-135)')
+    p.add_argument('--velocity-bound', type=float, default=1.0,
+                   help="|q'| bound for k_c of eq. (94), rad/s (default 1.0)")
+    p.add_argument('--model', help='params file with the model (default: Table 1)')
+
+
+def load_model(path: str | None, label: str = '--model') -> ArmModel:
+    if path is None:
+        return ArmModel()
+    try:
+        model = ArmModel.from_yaml(path)
+    except FileNotFoundError:
+        raise UsageError(f'{label}: no such file: {path}') from None
+    except OSError as err:  # a directory, no permission
+        raise UsageError(f'{label} {path}: cannot read it: {err.strerror}') from None
+    except yaml.YAMLError as err:
+        problem, mark = getattr(err, 'problem', None), getattr(err, 'problem_mark', None)
+        where = f' at line {mark.line + 1}, column {mark.column + 1}' if mark else ''
+        raise UsageError(f'{label} {path}: not valid YAML: {problem or type(err).__name__}'
+                         f'{where}') from None
+    except (ModelError, TypeError) as err:
+        raise UsageError(f'{label} {path}: {err}') from None
+    for name, value in model.to_dict().items():
+        if value > MAX_MODEL_VALUE:  # the nodes' parameter range
+            raise UsageError(f'{label} {path}: model parameter {name} must be <= '
+                             f"{MAX_MODEL_VALUE:g} (the nodes' range); got {value}")
+    return model
+
+
+def check_dt(value: float) -> float:
+    if not (math.isfinite(value) and 0 < value <= 0.1):
+        raise UsageError(f'--dt must be in (0, 0.1] s; got {value}')
+    return value
+
+
+def check_velocity_bound(value: float) -> float:
+    low, high = VELOCITY_BOUND_RANGE  # the controller node's range
+    if not (math.isfinite(value) and value > 0):
+        raise UsageError(f'--velocity-bound must be a positive finite number of rad/s; '
+                         f'got {value}')
+    if not low <= value <= high:
+        raise UsageError(f'--velocity-bound must lie in [{low:g}, {high:g}] rad/s (the '
+                         f"controller node's range); got {value}")
+    return value
+
+
+def law_and_gains(args: argparse.Namespace) -> tuple[str, np.ndarray, np.ndarray, np.ndarray]:
+    case = load_case(args.preset) if getattr(args, 'preset', None) else None
+    law = args.law or (case.law if case else None)
+    if law is None:
+        raise UsageError('--law is required (or --preset)')
+    if law not in LAW_NAMES:
+        raise UsageError(f'unknown law {law!r}; allowed: {", ".join(LAW_NAMES)}')
+    kp = args.kp if args.kp is not None else (list(case.kp) if case else None)
+    kv = args.kv if args.kv is not None else (list(case.kv) if case else None)
+    if kp is None or kv is None:
+        raise UsageError('--kp and --kv are required (or --preset)')
+    qd = args.qd_deg if args.qd_deg is not None else (
+        np.degrees(case.q_desired_joint) if case else PAPER_QD_JOINT_DEG)
+    kp, kv = parse_matrix(kp, 'kp'), parse_matrix(kv, 'kv')
+    for name, k in (('kp', kp), ('kv', kv)):
+        if gain_limit_error(name, k):  # the nodes' limit: beyond it the numbers overflow
+            raise UsageError(gain_limit_error(name, k))
+    return law, kp, kv, angles_deg(parse_vector(qd, '--qd-deg'), '--qd-deg')
+
+
+def angles_deg(values: np.ndarray, label: str) -> np.ndarray:
+    # Beyond this an angle has no meaning left and its conversions overflow.
+    if np.abs(values).max() > MAX_ANGLE_DEG:
+        raise UsageError(f'{label} entries must lie within +-{MAX_ANGLE_DEG:g} deg; got '
+                         f'{values.tolist()}')
+    return values

@@ -1,0 +1,85 @@
+"""``planar_arm simulate``: the closed loop offline (RK4, zero-order hold), after the validator.
+
+Refuses gains the validator refuses unless ``--no-enforce``; prints the run's metrics (``--json``:
+the same as a dict) and writes the trajectory with ``--csv``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from typing import Any
+
+import numpy as np
+
+from planar_arm_sim.arm.integrate import DEFAULT_DT, SimulationError
+from planar_arm_sim.arm.metrics import summary_lines
+from planar_arm_sim.arm.model import joint_to_link
+from planar_arm_sim.arm.presets import load_case
+from planar_arm_sim.closed_loop.run import run_case
+from planar_arm_sim.controllers.conditions import parse_vector, validate
+from planar_arm_sim.controllers.laws import LawError
+from planar_arm_sim.errors import EXIT_DIVERGED, EXIT_OK, EXIT_REFUSED, UsageError
+from planar_arm_sim.tools.arguments import (
+    angles_deg, check_dt, check_velocity_bound, law_and_gains, load_model, PAPER_Q0_JOINT_DEG)
+from planar_arm_sim.tools.output import dump_json
+
+
+def write_csv(path: str, traj) -> None:
+    theta = (traj.q @ np.array([[1.0, -1.0], [0.0, 1.0]]))  # rows: [q1, q2 - q1]
+    data = np.column_stack([traj.t, traj.q, traj.dq, theta, traj.u])
+    header = ('t_s,q1_link_rad,q2_link_rad,dq1_link_rad_s,dq2_link_rad_s,'
+              'theta1_joint_rad,theta2_joint_rad,u1_Nm,u2_Nm')
+    np.savetxt(path, data, delimiter=',', header=header, comments='', fmt='%.12g')
+
+
+def main(args: argparse.Namespace) -> int:
+    law, kp, kv, qd_deg = law_and_gains(args)
+    case = load_case(args.preset) if args.preset else None
+    q0_deg = angles_deg(parse_vector(args.q0_deg, '--q0-deg'), '--q0-deg') \
+        if args.q0_deg is not None else (
+        np.degrees(case.initial_positions) if case else np.array(PAPER_Q0_JOINT_DEG))
+    dt = check_dt(args.dt if args.dt is not None else (case.dt if case else DEFAULT_DT))
+    if not (math.isfinite(args.duration) and 0 <= args.duration <= 3600):
+        raise UsageError(f'--duration must be in [0, 3600] s; got {args.duration}')
+    enforce = not args.no_enforce and (case.enforce_conditions if case else True)
+    plant = load_model(args.model)
+    ctrl_model = load_model(args.controller_model, '--controller-model') if args.controller_model \
+        else plant
+    result = validate(law, kp, kv, ctrl_model, check_velocity_bound(args.velocity_bound),
+                      q_desired=joint_to_link(np.radians(qd_deg)), dt=dt, plant=plant)
+    if result.sampling is not None and not result.sampling.holds:
+        print(f'warning: {result.sampling.reason}', file=sys.stderr)
+    if not result.accepted and enforce:
+        print(f'refused: {result.reason} (pass --no-enforce to run it anyway)', file=sys.stderr)
+        return EXIT_REFUSED
+    if not result.accepted:
+        print(f'warning: conditions broken, running anyway: {result.reason}', file=sys.stderr)
+    try:
+        traj, metrics = run_case(law, kp, kv, np.radians(q0_deg), np.radians(qd_deg),
+                                 args.duration, dt, plant, ctrl_model)
+    except LawError as err:
+        raise UsageError(str(err)) from None
+    except SimulationError as err:
+        print(f'simulation stopped: {err}', file=sys.stderr)
+        return EXIT_DIVERGED
+    out = {'accepted': result.accepted, 'reason': result.reason, 'law': law,
+           'kp': kp.ravel().tolist(), 'kv': kv.ravel().tolist(), 'dt': dt,
+           'duration': args.duration, 'q0_joint_deg': list(map(float, q0_deg)),
+           'qd_joint_deg': list(map(float, qd_deg)), **metrics}
+    if args.csv:
+        try:
+            write_csv(args.csv, traj)
+        except OSError as err:
+            raise UsageError(f'--csv {args.csv}: cannot write it: {err.strerror}') from None
+    if args.json:
+        print(dump_json(out))
+    else:
+        print_run_summary(out)
+    return EXIT_OK
+
+
+def print_run_summary(out: dict[str, Any]) -> None:
+    print(f'{out["law"]}: {"accepted" if out["accepted"] else "REFUSED"} - {out["reason"]}')
+    print('\n'.join(summary_lines(out)))
