@@ -531,6 +531,36 @@ def print_summary(out: dict[str, Any]) -> None:
               f'{"(deleted)" if c["deleted"] else c["value"]}')
 
 
+HELP = 'metrics, parameter changes and figure of a rosbag2 bag'
+
+
+def _namespace(text: str) -> str:
+    from planar_arm_sim.nodes.ros_common import namespace_arg
+    try:
+        return namespace_arg(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument('bag', metavar='BAG_DIR', help='rosbag2 directory (MCAP or sqlite3)')
+    p.add_argument('--json', action='store_true', help='the simulate --json fields, and more')
+    p.add_argument('--plot', metavar='FILE.png', help="draw q, q' and U against sim time, "
+                   'with q_d, the settle band and the settle time')
+    p.add_argument('--compare-offline', action='store_true',
+                   help='also run simulate with the parameters found in the bag, from its first '
+                   'state: the largest difference (and a dotted overlay with --plot)')
+    p.add_argument('--qd-deg', help="set-point, joint deg (default: the controller's "
+                   'q_desired from /parameter_events, else 90,-135)')
+    p.add_argument('--namespace', type=_namespace, default='/',
+                   help='the pair to analyse: <ns>/joint_states, <ns>/effort_controller/'
+                   'commands and the parameters of <ns>/planar_arm_controller (default /)')
+
+
+def main(args: argparse.Namespace) -> int:
+    return run_analyze(args)
+
+
 def run_analyze(args: argparse.Namespace) -> int:
     """``planar_arm analyze``; BagError / ValueError reach cli.main as exit code 2."""
     from planar_arm_sim.errors import EXIT_OK

@@ -907,6 +907,24 @@ def notes(r: dict[str, Any]) -> list[str]:
     return out
 
 
+HELP = 'every hot path against its floor; writes BENCHMARKS.md'
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument('--quick', action='store_true', help='short runs (< 1 min); writes nothing '
+                   'unless --write')
+    p.add_argument('--json', action='store_true', help='print the figures as JSON')
+    p.add_argument('--write', metavar='FILE.md', help='the Markdown report (default: '
+                   'BENCHMARKS.md, none with --quick)')
+    p.add_argument('--only', help='comma-separated sections: laws,offline,dds,loop,batch,'
+                   'equilibria')
+    p.add_argument('--logs', help='directory for the output of the node processes')
+
+
+def main(args: argparse.Namespace) -> int:
+    return run_bench(args)
+
+
 def run_bench(args: argparse.Namespace) -> int:
     quick = bool(args.quick)
     logs = Path(args.logs or ('out/bench' if not quick else '/tmp/planar_arm_bench'))
@@ -949,7 +967,7 @@ def run_bench(args: argparse.Namespace) -> int:
     return 0
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+def role_main(argv: Sequence[str] | None = None) -> int:
     """``python -m planar_arm_sim.tools.bench ping|pong``: the ping-pong's processes."""
     p = argparse.ArgumentParser(prog='planar_arm_sim.tools.bench')
     p.add_argument('role', choices=('ping', 'pong'))
@@ -961,4 +979,4 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == '__main__':
-    raise SystemExit(main())
+    raise SystemExit(role_main())

@@ -29,11 +29,32 @@ from planar_arm_sim.nodes.launch_support import (
 from planar_arm_sim.tools.localhost import claim_domain_id, local_ros_env
 from planar_arm_sim.arm.metrics import metrics_from_joint_states
 from planar_arm_sim.arm.model import JOINT_NAMES
-from planar_arm_sim.arm.presets import load_case
+from planar_arm_sim.arm.presets import load_case, PRESETS
 
 STARTUP_TIMEOUT_S = 60.0
 STOP_TIMEOUT_S = 15.0
 RECORDER_MATCH_S = 1.0
+
+HELP = 'plant + controller nodes in closed loop over DDS'
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    # The arguments of launch/arm.launch.py (preset, params_file, mode, namespace, record).
+    p.add_argument('--preset', choices=PRESETS, default='fig4',
+                   help='paper case, config/paper/PRESET.yaml (default fig4)')
+    p.add_argument('--params-file', help='a params file for both nodes; replaces --preset')
+    p.add_argument('--mode', choices=('lockstep', 'realtime'),
+                   help="plant mode (default: the params file's; lockstep in every preset)")
+    p.add_argument('--namespace', default='', help='namespace of the pair (default: the root)')
+    p.add_argument('--record', help='also record the run to this rosbag2 directory')
+    p.add_argument('--duration', type=float, default=10.0, help='sim seconds (default 10)')
+    p.add_argument('--domain-id', type=int, help='ROS_DOMAIN_ID (default: a free one)')
+    p.add_argument('--composed', action='store_true',
+                   help='run both nodes (and the recorder) in one process, one executor: the '
+                   '`arm` executable')
+    p.add_argument('--no-clock', action='store_true',
+                   help='the plant does not publish /clock (publish_clock:=false) and the '
+                   'controller runs on wall time: for a second pair in a shared domain')
 
 
 def executable(name: str) -> list[str]:
@@ -114,7 +135,7 @@ class Monitor:
         self.local.close()
 
 
-def run_demo(args: argparse.Namespace) -> int:
+def main(args: argparse.Namespace) -> int:
     try:
         ns = namespace(args.namespace or '')
         params = pair_parameters(args.preset, args.params_file or '', args.mode or '', ns)

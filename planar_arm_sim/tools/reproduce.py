@@ -14,6 +14,7 @@ paper's figures. matplotlib is an optional extra: it is imported only when drawi
 
 from __future__ import annotations
 
+import argparse
 from dataclasses import asdict, dataclass
 import math
 from pathlib import Path
@@ -21,7 +22,6 @@ import time
 from typing import Any, Sequence
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from planar_arm_sim.controllers.conditions import validate, ValidationResult
 from planar_arm_sim.controllers.laws import ControlLaw
@@ -132,6 +132,8 @@ def _gains(case: Case) -> tuple[np.ndarray, np.ndarray]:
 def continuous_run(plant: ArmModel, law: ControlLaw, q0: np.ndarray, dq0: np.ndarray,
                    duration: float, t_eval: np.ndarray) -> tuple[Trajectory, Any]:
     """Run the law inside the ODE (no hold): DOP853, rtol = atol = 1e-10, read at ``t_eval``."""
+    from scipy.integrate import solve_ivp  # ~1 s to import: not at `planar_arm`'s start
+
     def rhs(_t: float, x: np.ndarray) -> tuple[float, float, float, float]:
         u = law(x[:2], x[2:])
         a1, a2 = plant.accel(x[0], x[1], x[2], x[3], float(u[0]), float(u[1]))
@@ -549,6 +551,19 @@ def draw_figure(path: Path, name: str, run: CaseRun, dt: float) -> None:
              f'max |sampled − continuous|: q {h["q_deg"]:.2g}°, q\' {h["dq_deg_s"]:.2g}°/s, '
              f'u {h["u_Nm"]:.2g} N m', fontsize='x-small', color='dimgray')
     fig.savefig(path)
+
+
+HELP = 'the seven paper cases: table and figures'
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument('--out', default='out/reproduce', help='output directory')
+    p.add_argument('--dt', type=float, default=DEFAULT_DT)
+    p.add_argument('--no-figures', action='store_true', help='skip the PNG figures')
+
+
+def main(args: argparse.Namespace) -> int:
+    return reproduce(args.out, dt=args.dt, figures=not args.no_figures)
 
 
 def reproduce(out_dir: str | Path, dt: float = DEFAULT_DT, figures: bool = True,

@@ -22,8 +22,23 @@ from planar_arm_sim.controllers.conditions import parse_vector, validate
 from planar_arm_sim.controllers.laws import LawError
 from planar_arm_sim.errors import EXIT_DIVERGED, EXIT_OK, EXIT_REFUSED, UsageError
 from planar_arm_sim.tools.arguments import (
-    angles_deg, check_dt, check_velocity_bound, law_and_gains, load_model, PAPER_Q0_JOINT_DEG)
+    add_gain_arguments, angles_deg, check_dt, check_velocity_bound, law_and_gains, load_model,
+    PAPER_Q0_JOINT_DEG)
 from planar_arm_sim.tools.output import dump_json
+
+HELP = 'closed loop offline (RK4, zero-order hold)'
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    add_gain_arguments(p)
+    p.add_argument('--controller-model', help="params file for the controller's model "
+                   "(model mismatch); default: the plant's")
+    p.add_argument('--q0-deg', help='initial joint position, deg (default 0,0)')
+    p.add_argument('--duration', type=float, default=20.0, help='s (default 20)')
+    p.add_argument('--dt', type=float, default=None, help='integration step, s (default 0.001)')
+    p.add_argument('--no-enforce', action='store_true', help='run gains the validator refuses')
+    p.add_argument('--json', action='store_true')
+    p.add_argument('--csv', help='write the trajectory to this CSV file')
 
 
 def write_csv(path: str, traj) -> None:

@@ -21,6 +21,7 @@ from typing import Any, Callable, Iterable
 
 import numpy as np
 
+from planar_arm_sim.arm.integrate import DEFAULT_DT
 from planar_arm_sim.closed_loop.batch import GainBatch, simulate_batch
 from planar_arm_sim.controllers.conditions import parse_matrix, parse_vector, validate
 from planar_arm_sim.controllers.laws import LAW_NAMES
@@ -290,7 +291,34 @@ def draw_map(path: Path, r: SweepResult) -> None:
     fig.savefig(path, dpi=110)
 
 
-def cli_sweep(args: argparse.Namespace) -> int:
+HELP = 'a gain grid: validator accepts vs converges (CSV, PNG)'
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument('--law', required=True, help=f'one of {", ".join(LAW_NAMES)}')
+    p.add_argument('--kp-grid', help='diag(Kp) grid: START:STOP:NUM (both entries) or '
+                   'X0:X1:NX,Y0:Y1:NY, e.g. --kp-grid=-30:-1:40')
+    p.add_argument('--kv-grid', help='diag(Kv) grid, same form')
+    p.add_argument('--kp', help="base Kp, 4 numbers row-major (default: the law's paper case)")
+    p.add_argument('--kv', help='base Kv, 4 numbers row-major')
+    p.add_argument('--q0-deg', help='initial joint position, deg (default 0,0)')
+    p.add_argument('--qd-deg', help='desired joint position, deg (default 90,-135)')
+    p.add_argument('--duration', type=float, default=20.0, help='sim s per gain set (20)')
+    p.add_argument('--dt', type=float, default=DEFAULT_DT, help='integration step, s (0.001)')
+    p.add_argument('--tol-deg', type=float, default=0.1, help='converged: |q - q_d| (deg) and '
+                   "|q'| (deg/s) within this at the end (0.1)")
+    p.add_argument('--velocity-bound', type=float, default=1.0,
+                   help="|q'| bound for k_c of eq. (94), rad/s (1.0)")
+    p.add_argument('--workers', type=int, default=1, help='local processes (1)')
+    p.add_argument('--scheduler', metavar='ADDRESS', help='a dask.distributed scheduler, e.g. '
+                   'tcp://127.0.0.1:8786 (optional extra)')
+    p.add_argument('--out', default='out/sweep', help='output directory (out/sweep)')
+    p.add_argument('--no-plot', action='store_true', help='CSV only')
+    p.add_argument('--no-progress', action='store_true', help='no progress bar on stderr')
+    p.add_argument('--json', action='store_true', help='print the summary as JSON')
+
+
+def main(args: argparse.Namespace) -> int:
     law = args.law
     if law not in LAW_NAMES:
         raise ValueError(f'unknown law {law!r}; allowed: {", ".join(LAW_NAMES)}')

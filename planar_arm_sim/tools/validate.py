@@ -19,8 +19,29 @@ from planar_arm_sim.controllers.conditions import validate
 from planar_arm_sim.controllers.laws import ControlLaw, LawError
 from planar_arm_sim.errors import EXIT_OK, EXIT_REFUSED, UsageError
 from planar_arm_sim.tools.arguments import (
-    check_dt, check_velocity_bound, law_and_gains, load_model, PAPER_Q0_JOINT_DEG)
+    add_gain_arguments, check_dt, check_velocity_bound, law_and_gains, load_model,
+    PAPER_Q0_JOINT_DEG)
 from planar_arm_sim.tools.output import dump_json, validation_dict
+
+HELP = 'check gains against the conditions of contract §3'
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    add_gain_arguments(p)
+    p.add_argument('--dt', type=float, default=None,
+                   help='step of the sampled loop for the zero-order-hold check, s (0.001)')
+    p.add_argument('--suggest', action='store_true',
+                   help='print the nearest gains that pass (always in --json)')
+    p.add_argument('--margin', type=float, default=0.05,
+                   help='margin of the suggestion, fraction of each bound (0.05)')
+    p.add_argument('--model-range', action='append', metavar='NAME=LOW:HIGH',
+                   help='a range of a plant parameter, e.g. m2=1:1.5 (repeatable): the verdict '
+                   'is for every arm in the box')
+    p.add_argument('--controller-model', help="params file for the controller's model "
+                   "(model mismatch); default: the plant's (--model)")
+    p.add_argument('--sim-duration', type=float, default=20.0,
+                   help='s of the simulated run next to the steady-state error (20)')
+    p.add_argument('--json', action='store_true')
 
 
 def print_validation(result) -> None:
