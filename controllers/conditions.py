@@ -107,10 +107,9 @@ class Constant:
 
 def gravity_lipschitz(model: ArmModel) -> Constant:
     """k_g = max_q ||dG/dq||_2 (eq. 7; exact: dG/dq is diagonal), with eq. (6) for reference."""
-    # dG/dq = diag(-g(m1 a1 + m2 l1) sin q1, -g m2 a2 sin q2): its 2-norm peaks at |sin| = 1.
-    g1 = model.g * (model.m1 * model.a1 + model.m2 * model.l1)
-    g2 = model.g * model.m2 * model.a2
-    exact = max(abs(g1), abs(g2))
+    # dG/dq = diag(-g1 sin q1, -g2 sin q2) (the model's gravity_jacobian): a diagonal matrix's
+    # 2-norm is its largest |entry|, and that peaks at |sin q_i| = 1.
+    exact = float(np.abs(np.diag(model.gravity_jacobian(np.full(N_DOF, math.pi / 2)))).max())
     eq6 = N_DOF * exact  # n max_ij |dG_i/dq_j|, eq. (6): what the paper states, twice too large
     return Constant(exact, 'eq. (7): max over q of the spectral norm of dG/dq (exact)', eq6)
 

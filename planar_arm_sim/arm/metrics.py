@@ -10,6 +10,8 @@ from typing import Any
 
 import numpy as np
 
+from planar_arm_sim.arm.model import JOINT_TO_LINK
+
 SETTLE_BAND_DEG = 2.0
 
 
@@ -83,11 +85,10 @@ def metrics_from_joint_states(stamps_s: np.ndarray, positions: np.ndarray,
     sample k is the effort of sample k + 1; the last sample's command is ``last_command`` (the
     last /effort_controller/commands message) when known, else the last applied effort.
     """
-    t2j = np.array([[1.0, 0.0], [1.0, 1.0]])  # joint -> link (q = T theta), applied row-wise
-    q = np.asarray(positions, dtype=float) @ t2j.T
-    dq = np.asarray(velocities, dtype=float) @ t2j.T
+    q = np.asarray(positions, dtype=float) @ JOINT_TO_LINK.T  # q = T theta, row-wise
+    dq = np.asarray(velocities, dtype=float) @ JOINT_TO_LINK.T
     eff = np.asarray(efforts, dtype=float)
     tail = eff[-1:] if last_command is None else np.asarray(last_command, dtype=float)[None, :]
     u = np.vstack([eff[1:], tail])
     return run_metrics(np.asarray(stamps_s, dtype=float), q, dq, u,
-                       t2j @ np.asarray(q_d_joint, dtype=float))
+                       JOINT_TO_LINK @ np.asarray(q_d_joint, dtype=float))

@@ -10,7 +10,7 @@ import sys
 import numpy as np
 import yaml
 
-from planar_arm_sim.arm.model import ArmModel, joint_to_link
+from planar_arm_sim.arm.model import joint_to_link
 
 PACKAGE = 'planar_arm_sim'
 PRESETS = ('fig2', 'fig3', 'fig4', 'fig5', 'fig6', 'fig7', 'fig8')
@@ -92,8 +92,3 @@ def load_case(name: str) -> Case:
         initial_velocities=tuple(plant.get('initial_velocities', (0.0, 0.0))),
         dt=float(plant.get('dt', 1e-3)),
         enforce_conditions=bool(ctrl.get('enforce_conditions', True)))
-
-
-def default_model() -> ArmModel:
-    """Table 1, read from the shipped config/arm.yaml."""
-    return ArmModel.from_yaml(share_dir() / 'config' / 'arm.yaml')

@@ -15,7 +15,7 @@ import numpy as np
 
 from planar_arm_sim.arm.integrate import DEFAULT_DT, SimulationError
 from planar_arm_sim.arm.metrics import summary_lines
-from planar_arm_sim.arm.model import joint_to_link
+from planar_arm_sim.arm.model import joint_to_link, LINK_TO_JOINT
 from planar_arm_sim.arm.presets import load_case
 from planar_arm_sim.closed_loop.run import run_case
 from planar_arm_sim.controllers.conditions import parse_vector, validate
@@ -42,7 +42,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def write_csv(path: str, traj) -> None:
-    theta = (traj.q @ np.array([[1.0, -1.0], [0.0, 1.0]]))  # rows: [q1, q2 - q1]
+    theta = traj.q @ LINK_TO_JOINT.T  # rows: [q1, q2 - q1]
     data = np.column_stack([traj.t, traj.q, traj.dq, theta, traj.u])
     header = ('t_s,q1_link_rad,q2_link_rad,dq1_link_rad_s,dq2_link_rad_s,'
               'theta1_joint_rad,theta2_joint_rad,u1_Nm,u2_Nm')

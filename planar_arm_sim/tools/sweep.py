@@ -145,7 +145,7 @@ def run_chunk(task: dict[str, Any]) -> dict[str, Any]:
     mid = int(round(task['duration'] / task['dt'])) // 2
     res = simulate_batch(model, gains, task['q0'], task['dq0'], task['duration'], task['dt'],
                          progress=task.get('progress'), checkpoints=[mid])
-    err = np.degrees(np.abs(res.q - gains.q_desired).max(axis=1))
+    err = np.degrees(res.final_error(gains.q_desired))
     mid_err = np.degrees(np.abs(res.q_at(mid) - gains.q_desired).max(axis=1))
     speed = np.degrees(np.abs(res.dq).max(axis=1))
     return {'start': task['start'], 'final_error_deg': err, 'mid_error_deg': mid_err,
