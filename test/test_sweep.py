@@ -13,7 +13,7 @@ from planar_arm_sim.controllers.laws import ControlLaw
 from planar_arm_sim.arm.integrate import simulate
 from planar_arm_sim.arm.model import ArmModel
 from planar_arm_sim.tools.sweep import (APPROACHING, CONVERGED, NOT_CONVERGING, parse_grid,
-                                        ProgressBar, run_sweep)
+                                        ProgressBar, run_sweep, SweepSpec)
 
 Q_D = np.array([math.pi / 2, -math.pi / 4])
 KP4 = np.array([[-15.0, -1.0], [-1.0, -20.0]])  # (107a)
@@ -26,8 +26,8 @@ DURATION = 6.0
 
 @pytest.fixture(scope='module')
 def grid():
-    return run_sweep('pd_desired_gravity', KP4, KV4, 'kp', XS, YS, np.zeros(2), Q_D, DURATION,
-                     chunk=2)
+    return run_sweep(SweepSpec('pd_desired_gravity', KP4, KV4, 'kp', XS, YS, np.zeros(2), Q_D,
+                               DURATION), chunk=2)
 
 
 def test_the_validator_column_is_eq_54a(grid):
@@ -69,8 +69,8 @@ def test_the_paper_cases_land_where_the_paper_says(grid):
 def test_slow_convergence_is_told_apart_from_none():
     """Augmented PD+ with a large |Kv| converges at the rate of Omega = Kv^-1 Kp: slowly."""
     kp, kv = np.array([[-3.0, 1.0], [1.0, -2.0]]), np.array([[-2.0, 1.0], [1.0, -3.0]])
-    r = run_sweep('augmented_pd', kp, kv, 'kv', np.array([-3.0, -12.0]), np.array([-3.0]),
-                  np.zeros(2), Q_D, 10.0)
+    r = run_sweep(SweepSpec('augmented_pd', kp, kv, 'kv', np.array([-3.0, -12.0]),
+                            np.array([-3.0]), np.zeros(2), Q_D, 10.0))
     plant = ArmModel()
     for i, want in enumerate((CONVERGED, APPROACHING)):
         assert r.accepted[i] and r.outcome[i] == want
@@ -85,16 +85,16 @@ def test_slow_convergence_is_told_apart_from_none():
 def test_workers_and_dask_give_the_same_map():
     """--workers N (local processes) and --scheduler (dask.distributed on loopback)."""
     from distributed import LocalCluster
-    args = ('pd_gravity', np.array([[-20.0, 5.0], [5.0, -10.0]]),
-            np.array([[-10.0, 5.0], [5.0, -20.0]]), 'kv', np.linspace(-20, -2, 3),
-            np.array([-20.0, -4.0]), np.zeros(2), Q_D, 1.0)
-    one = run_sweep(*args, chunk=2)
-    two = run_sweep(*args, chunk=2, workers=2)
+    spec = SweepSpec('pd_gravity', np.array([[-20.0, 5.0], [5.0, -10.0]]),
+                     np.array([[-10.0, 5.0], [5.0, -20.0]]), 'kv', np.linspace(-20, -2, 3),
+                     np.array([-20.0, -4.0]), np.zeros(2), Q_D, 1.0)
+    one = run_sweep(spec, chunk=2)
+    two = run_sweep(spec, chunk=2, workers=2)
     with LocalCluster(n_workers=1, threads_per_worker=2, processes=False, host='127.0.0.1',
                       protocol='tcp', scheduler_port=0, dashboard_address=None) as cluster:
         assert cluster.scheduler_address.startswith('tcp://127.0.0.1:')
         seen = []
-        dask = run_sweep(*args, chunk=2, scheduler=cluster.scheduler_address,
+        dask = run_sweep(spec, chunk=2, scheduler=cluster.scheduler_address,
                          progress=lambda done, total: seen.append((done, total)))
     for other in (two, dask):
         np.testing.assert_array_equal(other.final_error_deg, one.final_error_deg)
@@ -153,3 +153,8 @@ def test_grid_and_progress_bar():
     quiet = io.StringIO()
     ProgressBar('sweep', stream=quiet, enabled=False)(5, 10)
     assert quiet.getvalue() == ''
+
+
+def test_the_spec_names_a_bad_axis():
+    with pytest.raises(ValueError, match="axis must be kp or kv; got 'kd'"):
+        SweepSpec('pd_gravity', KP4, KV4, 'kd', XS, YS, np.zeros(2), Q_D, 1.0)

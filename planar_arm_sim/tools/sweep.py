@@ -11,7 +11,7 @@ processes; ``--scheduler ADDRESS`` on a dask.distributed cluster (the optional `
 from __future__ import annotations
 
 import argparse
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 import json
 import math
 from pathlib import Path
@@ -69,13 +69,52 @@ def parse_grid(text: str, label: str) -> tuple[np.ndarray, np.ndarray]:
     return axes[0], axes[1]
 
 
-@dataclass
-class SweepResult:
+@dataclass(frozen=True, eq=False)
+class SweepSpec:
+    """What a sweep runs: the grid over one gain's diagonal, and the case of every gain set.
+
+    Kp (or Kv, ``axis``) = the base gain with its (1, 1) entry from ``xs`` and its (2, 2) entry
+    from ``ys``; every other entry stays at the base. Angles are link angles, rad.
+    """
+
     law: str
+    kp: np.ndarray  # base gains, 2x2
+    kv: np.ndarray
     axis: str  # 'kp' or 'kv': whose diagonal the grid spans
     xs: np.ndarray  # entry (1, 1)
     ys: np.ndarray  # entry (2, 2)
-    kp: np.ndarray  # (N, 2, 2), N = len(ys) * len(xs), x fastest
+    q0: np.ndarray
+    q_desired: np.ndarray
+    duration: float
+    dt: float = DEFAULT_DT
+    model: ArmModel = field(default_factory=ArmModel)
+    velocity_bound: float = 1.0  # for k_c of eq. (94)
+    tol_deg: float = 0.1  # converged: |q - q_d| (deg) and |q'| (deg/s) within this at the end
+
+    def __post_init__(self) -> None:
+        if self.axis not in ('kp', 'kv'):
+            raise ValueError(f'axis must be kp or kv; got {self.axis!r}')
+        for name in ('xs', 'ys'):
+            object.__setattr__(self, name, np.asarray(getattr(self, name), dtype=float))
+
+    @property
+    def points(self) -> int:
+        return len(self.xs) * len(self.ys)
+
+    def gains(self) -> tuple[np.ndarray, np.ndarray]:
+        """Kp and Kv of every grid point, (N, 2, 2) each, N = len(ys) * len(xs), x fastest."""
+        gx, gy = np.meshgrid(self.xs, self.ys)  # rows: y, columns: x
+        kp = np.broadcast_to(self.kp, (gx.size, 2, 2)).copy()
+        kv = np.broadcast_to(self.kv, (gx.size, 2, 2)).copy()
+        grid = kp if self.axis == 'kp' else kv
+        grid[:, 0, 0], grid[:, 1, 1] = gx.ravel(), gy.ravel()
+        return kp, kv
+
+
+@dataclass
+class SweepResult:
+    spec: SweepSpec
+    kp: np.ndarray  # (N, 2, 2), as SweepSpec.gains
     kv: np.ndarray
     accepted: np.ndarray
     outcome: np.ndarray  # CONVERGED, APPROACHING or NOT_CONVERGING per gain set
@@ -83,10 +122,16 @@ class SweepResult:
     final_error_deg: np.ndarray
     settle_time_s: np.ndarray
     reasons: list[str]
-    duration: float
-    dt: float
-    tol_deg: float
     wall_s: float
+
+    # the spec's fields that the summary, the CSV and the map name
+    law = property(lambda self: self.spec.law)
+    axis = property(lambda self: self.spec.axis)
+    xs = property(lambda self: self.spec.xs)
+    ys = property(lambda self: self.spec.ys)
+    duration = property(lambda self: self.spec.duration)
+    dt = property(lambda self: self.spec.dt)
+    tol_deg = property(lambda self: self.spec.tol_deg)
 
     @property
     def converged(self) -> np.ndarray:
@@ -153,12 +198,11 @@ def run_chunk(task: dict[str, Any]) -> dict[str, Any]:
             'settle_time_s': res.settle_time}
 
 
-def _tasks(law: str, kp: np.ndarray, kv: np.ndarray, q_d: np.ndarray, q0: np.ndarray,
-           dq0: np.ndarray, duration: float, dt: float, model: ArmModel,
-           chunk: int) -> list[dict[str, Any]]:
-    return [{'start': i, 'law': law, 'kp': kp[i:i + chunk], 'kv': kv[i:i + chunk],
-             'q_desired': q_d, 'q0': q0, 'dq0': dq0, 'duration': duration, 'dt': dt,
-             'model': model.to_dict()} for i in range(0, len(kp), chunk)]
+def _tasks(spec: SweepSpec, kp: np.ndarray, kv: np.ndarray, chunk: int) -> list[dict[str, Any]]:
+    return [{'start': i, 'law': spec.law, 'kp': kp[i:i + chunk], 'kv': kv[i:i + chunk],
+             'q_desired': spec.q_desired, 'q0': spec.q0, 'dq0': np.zeros(2),
+             'duration': spec.duration, 'dt': spec.dt, 'model': spec.model.to_dict()}
+            for i in range(0, len(kp), chunk)]
 
 
 def _map_local(tasks: list[dict[str, Any]], workers: int,
@@ -203,47 +247,56 @@ def _map_dask(tasks: list[dict[str, Any]], address: str,
             yield out
 
 
-def run_sweep(law: str, kp_base: np.ndarray, kv_base: np.ndarray, axis: str, xs: np.ndarray,
-              ys: np.ndarray, q0_link: np.ndarray, qd_link: np.ndarray, duration: float,
-              dt: float = 1e-3, model: ArmModel | None = None, velocity_bound: float = 1.0,
-              tol_deg: float = 0.1, workers: int = 1, scheduler: str | None = None,
+def run_sweep(spec: SweepSpec, workers: int = 1, scheduler: str | None = None,
               chunk: int = CHUNK, progress: Callable[[float, float], None] | None = None
               ) -> SweepResult:
-    """Run every (x, y) of the grid, Kp (or Kv) = base with diag(x, y): accepted, converges."""
-    if axis not in ('kp', 'kv'):
-        raise ValueError(f'axis must be kp or kv; got {axis!r}')
-    model = model or ArmModel()
+    """Run every gain set of the grid: does the validator accept it, does the loop converge?
+
+    ``workers`` local processes, or a dask.distributed ``scheduler``; ``chunk`` gain sets per
+    task; ``progress(done, total)`` as gain sets finish.
+    """
     t0 = time.monotonic()
-    gx, gy = np.meshgrid(xs, ys)  # rows: y, columns: x
-    n = gx.size
-    kp = np.broadcast_to(kp_base, (n, 2, 2)).copy()
-    kv = np.broadcast_to(kv_base, (n, 2, 2)).copy()
-    grid = kp if axis == 'kp' else kv
-    grid[:, 0, 0], grid[:, 1, 1] = gx.ravel(), gy.ravel()
-    results = [validate(law, kp[i], kv[i], model, velocity_bound) for i in range(n)]
-    accepted = np.array([r.accepted for r in results])
-    reasons = ['' if r.accepted else '; '.join(f'eq. {c.equation}' for c in r.failed())
-               for r in results]
-    tasks = _tasks(law, kp, kv, qd_link, q0_link, np.zeros(2), duration, dt, model, chunk)
-    err = np.full(n, np.nan)
-    mid_err = np.full(n, np.nan)
-    speed = np.full(n, np.nan)
-    diverged = np.zeros(n, dtype=bool)
-    settle = np.full(n, np.nan)
+    kp, kv = spec.gains()
+    accepted, reasons = _verdicts(spec, kp, kv)
+    tasks = _tasks(spec, kp, kv, chunk)
     progress = progress or (lambda done, total: None)
     stream = (_map_dask(tasks, scheduler, progress) if scheduler
               else _map_local(tasks, workers, progress))
+    runs = _gather(stream, len(kp))
+    return SweepResult(spec, kp, kv, accepted, _outcome(runs, spec.tol_deg), runs['diverged'],
+                       runs['final_error_deg'], runs['settle_time_s'], reasons,
+                       time.monotonic() - t0)
+
+
+def _verdicts(spec: SweepSpec, kp: np.ndarray, kv: np.ndarray) -> tuple[np.ndarray, list[str]]:
+    """The validator on each gain set: accepted, and the equations of the refused ones."""
+    results = [validate(spec.law, kp[i], kv[i], spec.model, spec.velocity_bound)
+               for i in range(len(kp))]
+    accepted = np.array([r.accepted for r in results])
+    reasons = ['' if r.accepted else '; '.join(f'eq. {c.equation}' for c in r.failed())
+               for r in results]
+    return accepted, reasons
+
+
+def _gather(stream: Iterable[dict[str, Any]], n: int) -> dict[str, np.ndarray]:
+    """The chunks' outputs (in any order) into arrays of the n gain sets."""
+    keys = ('final_error_deg', 'mid_error_deg', 'final_speed_deg_s', 'settle_time_s')
+    runs = {key: np.full(n, np.nan) for key in keys}
+    runs['diverged'] = np.zeros(n, dtype=bool)
     for out in stream:
         s = slice(out['start'], out['start'] + len(out['final_error_deg']))
-        err[s], speed[s] = out['final_error_deg'], out['final_speed_deg_s']
-        mid_err[s] = out['mid_error_deg']
-        diverged[s], settle[s] = out['diverged'], out['settle_time_s']
-    outcome = np.full(n, NOT_CONVERGING)
-    outcome[~diverged & (err < 0.5 * mid_err)] = APPROACHING
-    outcome[~diverged & (err <= tol_deg) & (speed <= tol_deg)] = CONVERGED
-    return SweepResult(law, axis, np.asarray(xs, dtype=float), np.asarray(ys, dtype=float),
-                       kp, kv, accepted, outcome, diverged, err, settle, reasons, duration,
-                       dt, tol_deg, time.monotonic() - t0)
+        for key, values in runs.items():
+            values[s] = out[key]
+    return runs
+
+
+def _outcome(runs: dict[str, np.ndarray], tol_deg: float) -> np.ndarray:
+    """CONVERGED, APPROACHING (the end error below half the mid-run one) or NOT_CONVERGING."""
+    err, live = runs['final_error_deg'], ~runs['diverged']
+    outcome = np.full(len(err), NOT_CONVERGING)
+    outcome[live & (err < 0.5 * runs['mid_error_deg'])] = APPROACHING
+    outcome[live & (err <= tol_deg) & (runs['final_speed_deg_s'] <= tol_deg)] = CONVERGED
+    return outcome
 
 
 def write_csv(path: Path, r: SweepResult) -> None:
@@ -344,9 +397,9 @@ def main(args: argparse.Namespace) -> int:
     # a bar when the sweep is long (> ~2 s at ~250 ns per loop-step), unless told otherwise
     bar = ProgressBar(f'sweep {law} ({n} gain sets)',
                       enabled=not args.no_progress and n * steps * 2.5e-7 > 2.0)
-    r = run_sweep(law, kp, kv, axis, xs, ys, q0, qd, args.duration, args.dt,
-                  velocity_bound=args.velocity_bound, tol_deg=args.tol_deg,
-                  workers=args.workers, scheduler=args.scheduler, progress=bar)
+    spec = SweepSpec(law, kp, kv, axis, xs, ys, q0, qd, args.duration, args.dt,
+                     velocity_bound=args.velocity_bound, tol_deg=args.tol_deg)
+    r = run_sweep(spec, workers=args.workers, scheduler=args.scheduler, progress=bar)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     csv_path, png_path = out / f'sweep_{law}_{axis}.csv', out / f'sweep_{law}_{axis}.png'
