@@ -12,6 +12,8 @@ stops both with SIGINT and reports their exit codes. The PyPI-only equivalent of
 from __future__ import annotations
 
 import argparse
+import contextlib
+from dataclasses import dataclass
 import os
 from pathlib import Path
 import shutil
@@ -20,6 +22,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from typing import Iterator
 
 import numpy as np
 
@@ -34,6 +37,7 @@ from planar_arm_sim.arm.presets import load_case, PRESETS
 STARTUP_TIMEOUT_S = 60.0
 STOP_TIMEOUT_S = 15.0
 RECORDER_MATCH_S = 1.0
+_NODE_OF = {'plant': PLANT_NODE, 'controller': CONTROLLER_NODE}  # executable -> node name
 
 HELP = 'plant + controller nodes in closed loop over DDS'
 
@@ -135,113 +139,178 @@ class Monitor:
         self.local.close()
 
 
-def main(args: argparse.Namespace) -> int:
-    try:
+@dataclass(frozen=True)
+class Pair:
+    """The pair a demo starts: each node's parameters and what the report needs of them."""
+
+    ns: str
+    params: dict[str, dict]  # node name -> its parameters
+    source: str  # 'preset fig4' or the params file
+    law: str
+    q_desired: np.ndarray  # joint angles, rad
+    dt: float
+    mode: str
+    enforce: bool
+
+    @classmethod
+    def from_args(cls, args: argparse.Namespace) -> 'Pair':
+        """From the demo's options (launch_support's rules); raises LaunchArgumentError."""
         ns = namespace(args.namespace or '')
         params = pair_parameters(args.preset, args.params_file or '', args.mode or '', ns)
+        plant_p, ctrl_p = params[PLANT_NODE], params[CONTROLLER_NODE]
+        paper = load_case('fig4')  # the controller's defaults, for what a params file leaves out
+        return cls(ns, params, args.params_file or f'preset {args.preset}',
+                   ctrl_p.get('control_law', paper.law),
+                   np.array(ctrl_p.get('q_desired', paper.q_desired_joint), dtype=float),
+                   float(plant_p.get('dt', paper.dt)), plant_p.get('mode', 'lockstep'),
+                   bool(ctrl_p.get('enforce_conditions', True)))
+
+
+def ros_arguments(pair: Pair, folder: str, no_clock: bool) -> dict[str, list[str]]:
+    """Each node's ROS arguments: its namespace and a params file written into ``folder``."""
+    ros_args = {}
+    for node, values in pair.params.items():
+        # keyed by the node's fully qualified name, as launch_ros writes its parameter files
+        path = Path(folder) / f'{node}.yaml'
+        path.write_text(params_file_text(node, pair.ns, values), encoding='utf-8')
+        ros_args[node] = (['--ros-args'] + (['-r', f'__ns:={pair.ns}'] if pair.ns else [])
+                          + ['--params-file', str(path)])
+    if no_clock:  # another plant publishes /clock: this pair runs on the wall clock
+        ros_args[PLANT_NODE] += ['-p', 'publish_clock:=false']
+        ros_args[CONTROLLER_NODE] += ['-p', 'use_sim_time:=false']
+    return ros_args
+
+
+@contextlib.contextmanager
+def stop_signals(stopped: list[int]) -> Iterator[None]:
+    """Append SIGINT / SIGTERM to ``stopped`` while inside (the watching ends; the pair stops)."""
+    previous = {sig: signal.signal(sig, lambda signum, _frame: stopped.append(signum))
+                for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def start_pair(args: argparse.Namespace, pair: Pair, ros_args: dict[str, list[str]],
+               env: dict[str, str], monitor: Monitor, procs: dict[str, subprocess.Popen],
+               stopped: list[int]) -> None:
+    """Start the processes into ``procs``, in the order that lets the readers see state 0."""
+    if getattr(args, 'composed', False):
+        # one process: both nodes (and the recorder) in one executor; the ROS arguments are
+        # both nodes' (params files keyed by node name)
+        merged = ros_args[PLANT_NODE] + ros_args[CONTROLLER_NODE][1:]
+        merged += ['-p', 'use_sim_time:=false'] if args.no_clock else []
+        procs['arm'] = start('arm', (['--record', args.record] if args.record else []) + merged,
+                             env)
+        return  # the nodes find each other within the process; the monitor catches up
+    if args.record:
+        procs['recorder'] = start('recorder', ['-o', args.record, '--namespace', pair.ns or '/'],
+                                  env)
+    readers = 2 if args.record else 1
+    until = time.monotonic() + STARTUP_TIMEOUT_S
+
+    def wait_for(publishers: int, subscribers: int) -> None:
+        # decided from the ROS graph: the state topic's writers and readers
+        while ((monitor.state_sub.get_publisher_count() < publishers
+                or monitor.node.count_subscribers(monitor.state_topic) < subscribers)
+               and all(p.poll() is None for p in procs.values())
+               and time.monotonic() < until and not stopped):
+            monitor.spin_once()
+
+    # realtime: the plant steps on a wall-clock timer from its start, so the controller (and
+    # the readers) first, or the arm falls until the controller has started. lockstep (volatile
+    # QoS): the readers that must see the first state (this monitor, the recorder) match the
+    # plant before it steps; it steps once a controller is up, so that is last.
+    first, then = (('controller', 'plant') if pair.mode == 'realtime'
+                   else ('plant', 'controller'))
+    publishers, subscribers = (0, readers + 1) if pair.mode == 'realtime' else (1, readers)
+    procs[first] = start(first, ros_args[_NODE_OF[first]], env)
+    wait_for(publishers, subscribers)
+    if args.record and not stopped:
+        monitor.spin_for(RECORDER_MATCH_S)  # the recorder's side of the discovery
+    if not stopped:
+        procs[then] = start(then, ros_args[_NODE_OF[then]], env)
+
+
+def watch(duration: float, monitor: Monitor, procs: dict[str, subprocess.Popen],
+          stopped: list[int]) -> tuple[int, float | None]:
+    """Spin the monitor until ``duration`` s of sim time: (exit code, wall time of 1st state)."""
+    deadline = time.monotonic() + STARTUP_TIMEOUT_S
+    first_wall = None
+    while monitor.sim_time() < duration - 1e-9 and not stopped:
+        monitor.spin_once()
+        dead = {n: p.returncode for n, p in procs.items() if p.poll() is not None}
+        if dead:
+            print(f'demo: process exited early: {dead}', file=sys.stderr)
+            return 1, first_wall
+        if monitor.samples and first_wall is None:
+            first_wall = time.monotonic()
+        if first_wall is None and time.monotonic() > deadline:
+            print('demo: no /joint_states within '
+                  f'{STARTUP_TIMEOUT_S:g} s', file=sys.stderr)
+            return 1, first_wall
+    return 0, first_wall
+
+
+def report(pair: Pair, monitor: Monitor, wall: float, codes: dict[str, int | None]) -> None:
+    """Print the run's rate, its final state against q_d, the settle time and the exit codes."""
+    t, pos, vel, eff = (np.array(x) for x in zip(*monitor.samples))
+    m = metrics_from_joint_states(t, pos, vel, eff, pair.q_desired, monitor.last_command)
+    r = lambda v: np.round(v, 4).tolist()  # noqa: E731
+    # the rate over what this monitor saw: from its first state (t = 0 unless it matched late)
+    steps = int(round((t[-1] - t[0]) / pair.dt))
+    missed = steps + 1 - len(t)
+    print(f'demo: {steps} {pair.mode} steps in {wall:.2f} s wall = '
+          f'{steps / max(wall, 1e-9):.0f} steps/s ({(t[-1] - t[0]) / max(wall, 1e-9):.2f}x '
+          'real time)'
+          + (f'; the monitor matched late, at t = {t[0]:.3f} s' if t[0] > 0 else '')
+          + (f'; the monitor missed {missed} states' if missed else ''))
+    print(f'  final t = {t[-1]:.3f} s: q = {r(m["q_final_link_deg"])} deg (link), '
+          f'q_d = {r(m["q_desired_link_deg"])} deg, error = {r(m["final_error_link_deg"])} deg')
+    print(f'  joint angles {r(m["q_final_joint_deg"])} deg; u = {r(m["u_final"])} N m')
+    settle = m['settle_time_s']
+    settle_text = 'never settles' if settle is None else f'{settle:.3f} s'
+    print(f'  settle time (2 deg band): {settle_text}')
+    converged = max(abs(e) for e in m['final_error_link_deg']) < 0.01
+    print(f'  {"converged to q_d" if converged else "did NOT reach q_d"}'
+          + ('' if converged or pair.enforce else
+             ' (expected: this preset breaks the uniqueness condition on purpose)'))
+    print(f'  exit codes: {codes}')
+
+
+def main(args: argparse.Namespace) -> int:
+    try:
+        pair = Pair.from_args(args)
     except LaunchArgumentError as err:
         print(f'demo: error: {err}', file=sys.stderr)
         return 2
-    plant_p, ctrl_p = params[PLANT_NODE], params[CONTROLLER_NODE]
-    paper = load_case('fig4')  # the controller's defaults, for what a params file leaves out
-    law = ctrl_p.get('control_law', paper.law)
-    q_desired = np.array(ctrl_p.get('q_desired', paper.q_desired_joint), dtype=float)
-    dt = float(plant_p.get('dt', paper.dt))
-    mode = plant_p.get('mode', 'lockstep')
-    enforce = bool(ctrl_p.get('enforce_conditions', True))
-    source = args.params_file or f'preset {args.preset}'
     lock = None
     if args.domain_id is None:
         domain, lock = claim_domain_id()
     else:
         domain = args.domain_id
     env = local_ros_env(domain)
-    print(f'demo: {source} ({law}), {args.duration:g} s of sim time, {mode}'
-          + (f', namespace {ns}' if ns else '')
+    print(f'demo: {pair.source} ({pair.law}), {args.duration:g} s of sim time, {pair.mode}'
+          + (f', namespace {pair.ns}' if pair.ns else '')
           + f', ROS_DOMAIN_ID={domain}, discovery LOCALHOST', flush=True)
-    monitor = Monitor(domain, ns)
+    monitor = Monitor(domain, pair.ns)
     files = tempfile.TemporaryDirectory(prefix='planar_arm_demo_')
-    ros_args = {}
-    for node, values in params.items():
-        # keyed by the node's fully qualified name, as launch_ros writes its parameter files
-        path = Path(files.name) / f'{node}.yaml'
-        path.write_text(params_file_text(node, ns, values), encoding='utf-8')
-        ros_args[node] = (['--ros-args'] + (['-r', f'__ns:={ns}'] if ns else [])
-                          + ['--params-file', str(path)])
-    if args.no_clock:  # another plant publishes /clock: this pair runs on the wall clock
-        ros_args[PLANT_NODE] += ['-p', 'publish_clock:=false']
-        ros_args[CONTROLLER_NODE] += ['-p', 'use_sim_time:=false']
+    ros_args = ros_arguments(pair, files.name, args.no_clock)
     procs: dict[str, subprocess.Popen] = {}
-    code = 0
     wall0 = time.monotonic()
-    # Ctrl-C / SIGTERM end the watching; the children are then stopped as at the end of a run
     stopped: list[int] = []
-    previous = {sig: signal.signal(sig, lambda signum, _frame: stopped.append(signum))
-                for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
-        if getattr(args, 'composed', False):
-            # one process: both nodes (and the recorder) in one executor; the ROS arguments
-            # are both nodes' (params files keyed by node name)
-            merged = ros_args[PLANT_NODE] + ros_args[CONTROLLER_NODE][1:]
-            merged += ['-p', 'use_sim_time:=false'] if args.no_clock else []
-            procs['arm'] = start('arm', (['--record', args.record] if args.record else [])
-                                 + merged, env)
-        elif args.record:
-            procs['recorder'] = start('recorder', ['-o', args.record, '--namespace', ns or '/'],
-                                      env)
-        readers = 2 if args.record else 1
-        until = time.monotonic() + STARTUP_TIMEOUT_S
-
-        def wait_for(publishers: int, subscribers: int) -> None:
-            # decided from the ROS graph: the state topic's writers and readers
-            while ((monitor.state_sub.get_publisher_count() < publishers
-                    or monitor.node.count_subscribers(monitor.state_topic) < subscribers)
-                   and all(p.poll() is None for p in procs.values())
-                   and time.monotonic() < until and not stopped):
-                monitor.spin_once()
-
-        if 'arm' in procs:
-            pass  # the nodes find each other within the process; this monitor catches up
-        elif mode == 'realtime':
-            # The plant steps on a wall-clock timer from its start: the controller (and the
-            # readers) first, or the arm falls until the controller has started.
-            procs['controller'] = start('controller', ros_args[CONTROLLER_NODE], env)
-            wait_for(0, readers + 1)
-            if args.record and not stopped:
-                monitor.spin_for(RECORDER_MATCH_S)
-            if not stopped:
-                procs['plant'] = start('plant', ros_args[PLANT_NODE], env)
-        else:
-            procs['plant'] = start('plant', ros_args[PLANT_NODE], env)
-            # Volatile QoS: the readers that must see the first state (this monitor, the
-            # recorder) match the plant before it steps. It steps once a controller is up, so
-            # that is last.
-            wait_for(1, readers)
-            if args.record and not stopped:
-                monitor.spin_for(RECORDER_MATCH_S)  # the recorder's side of the discovery
-            if not stopped:
-                procs['controller'] = start('controller', ros_args[CONTROLLER_NODE], env)
-        deadline = time.monotonic() + STARTUP_TIMEOUT_S
-        first_wall = None
-        while monitor.sim_time() < args.duration - 1e-9 and not stopped:
-            monitor.spin_once()
-            dead = {n: p.returncode for n, p in procs.items() if p.poll() is not None}
-            if dead:
-                print(f'demo: process exited early: {dead}', file=sys.stderr)
-                code = 1
-                break
-            if monitor.samples and first_wall is None:
-                first_wall = time.monotonic()
-            if first_wall is None and time.monotonic() > deadline:
-                print('demo: no /joint_states within '
-                      f'{STARTUP_TIMEOUT_S:g} s', file=sys.stderr)
-                code = 1
-                break
-        wall = time.monotonic() - (first_wall or wall0)
+        # Ctrl-C / SIGTERM end the watching; the children are then stopped as at the end of a run
+        with stop_signals(stopped):
+            try:
+                start_pair(args, pair, ros_args, env, monitor, procs, stopped)
+                code, first_wall = watch(args.duration, monitor, procs, stopped)
+                wall = time.monotonic() - (first_wall or wall0)
+            finally:
+                codes = stop(procs)
     finally:
-        codes = stop(procs)
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
         if stopped:
             print(f'demo: stopped by {signal.Signals(stopped[0]).name} at t = '
                   f'{monitor.sim_time():.3f} s of sim time', flush=True)
@@ -253,27 +322,5 @@ def main(args: argparse.Namespace) -> int:
         files.cleanup()
     if not monitor.samples:
         return code or 1
-    t, pos, vel, eff = (np.array(x) for x in zip(*monitor.samples))
-    m = metrics_from_joint_states(t, pos, vel, eff, q_desired, monitor.last_command)
-    r = lambda v: np.round(v, 4).tolist()  # noqa: E731
-    # the rate over what this monitor saw: from its first state (t = 0 unless it matched late)
-    steps = int(round((t[-1] - t[0]) / dt))
-    missed = steps + 1 - len(t)
-    print(f'demo: {steps} {mode} steps in {wall:.2f} s wall = {steps / max(wall, 1e-9):.0f} '
-          f'steps/s ({(t[-1] - t[0]) / max(wall, 1e-9):.2f}x real time)'
-          + (f'; the monitor matched late, at t = {t[0]:.3f} s' if t[0] > 0 else '')
-          + (f'; the monitor missed {missed} states' if missed else ''))
-    print(f'  final t = {t[-1]:.3f} s: q = {r(m["q_final_link_deg"])} deg (link), '
-          f'q_d = {r(m["q_desired_link_deg"])} deg, error = {r(m["final_error_link_deg"])} deg')
-    print(f'  joint angles {r(m["q_final_joint_deg"])} deg; u = {r(m["u_final"])} N m')
-    settle = m['settle_time_s']
-    settle_text = 'never settles' if settle is None else f'{settle:.3f} s'
-    print(f'  settle time (2 deg band): {settle_text}')
-    converged = max(abs(e) for e in m['final_error_link_deg']) < 0.01
-    print(f'  {"converged to q_d" if converged else "did NOT reach q_d"}'
-          + ('' if converged or enforce else
-             ' (expected: this preset breaks the uniqueness condition on purpose)'))
-    print(f'  exit codes: {codes}')
-    if any(c != 0 for c in codes.values()):
-        code = code or 1
-    return code
+    report(pair, monitor, wall, codes)
+    return code or (1 if any(c != 0 for c in codes.values()) else 0)
