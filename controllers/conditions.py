@@ -9,7 +9,6 @@ reported, never a reason to refuse.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
-import json
 import math
 from typing import Any, Sequence
 
@@ -19,10 +18,10 @@ from planar_arm_sim.controllers.equilibria import Equilibrium, EquilibriumSearch
     search_equilibria
 from planar_arm_sim.controllers.laws import (
     augmented_omega, check_law_name, ControlLaw, LawError, LAW_NAMES)
+from planar_arm_sim.controllers.numbers import N_DOF, parse_matrix, parse_vector
 from planar_arm_sim.errors import GainError
 
 SYMMETRY_TOL = 1e-9
-N_DOF = 2
 
 # law -> (equation of the Kp condition, equation of the Kv condition)
 EQUATIONS = {
@@ -31,69 +30,6 @@ EQUATIONS = {
     'computed_torque': ('64a', '64b'),
     'augmented_pd': ('100a', '100b'),
 }
-
-
-def parse_matrix(value: Any, name: str) -> np.ndarray:
-    """Four numbers, row-major (or a 2x2 nesting), as a finite 2x2 float matrix."""
-    if isinstance(value, str):
-        text = value.strip()
-        try:
-            value = json.loads(text) if text.startswith('[') else text.split(',')
-        except json.JSONDecodeError as err:
-            raise GainError(f'{name}: not a JSON list of 4 numbers: {value!r} ({err.msg})')
-    if isinstance(value, np.ndarray):
-        value = value.tolist()
-    if not isinstance(value, (list, tuple)):
-        raise GainError(f'{name} must be 4 numbers (a 2x2 matrix, row-major); got {value!r}')
-    nested = [isinstance(row, (list, tuple)) for row in value]
-    if any(nested):
-        # A nesting must be the 2x2 matrix itself: two rows of two, not any 4 numbers.
-        if not all(nested) or len(value) != N_DOF or any(len(row) != N_DOF for row in value):
-            shape = [len(row) if isinstance(row, (list, tuple)) else 'number' for row in value]
-            raise GainError(f'{name} as nested rows must be 2 rows of 2 numbers (a 2x2 matrix); '
-                            f'got rows {shape}: {value!r}')
-        flat = [x for row in value for x in row]
-    else:
-        flat = list(value)
-    if len(flat) != N_DOF * N_DOF:
-        raise GainError(f'{name} must have exactly 4 numbers (a 2x2 matrix, row-major); '
-                        f'got {len(flat)}: {flat!r}')
-    numbers = []
-    for i, x in enumerate(flat):
-        if isinstance(x, str):
-            try:
-                x = float(x.strip())
-            except ValueError:
-                raise GainError(f'{name}[{i}] is not a number: {x.strip()!r}') from None
-        if isinstance(x, bool) or not isinstance(x, (int, float, np.floating, np.integer)):
-            raise GainError(f'{name}[{i}] is not a number: {x!r}')
-        if not math.isfinite(float(x)):
-            raise GainError(f'{name}[{i}] must be finite; got {float(x)}')
-        numbers.append(float(x))
-    return np.array(numbers).reshape(2, 2)
-
-
-def parse_vector(value: Any, name: str, length: int = 2) -> np.ndarray:
-    if isinstance(value, str):
-        text = value.strip()
-        try:
-            value = json.loads(text) if text.startswith('[') else text.split(',')
-        except json.JSONDecodeError as err:
-            raise GainError(f'{name}: not a JSON list of {length} numbers: {value!r} ({err.msg})')
-    if not isinstance(value, (list, tuple, np.ndarray)) or len(value) != length:
-        raise GainError(f'{name} must be {length} numbers; got {value!r}')
-    out = []
-    for i, x in enumerate(value):
-        try:
-            if isinstance(x, bool):
-                raise ValueError
-            f = float(x.strip() if isinstance(x, str) else x)
-        except (TypeError, ValueError):
-            raise GainError(f'{name}[{i}] is not a number: {x!r}') from None
-        if not math.isfinite(f):
-            raise GainError(f'{name}[{i}] must be finite; got {f}')
-        out.append(f)
-    return np.array(out)
 
 
 # --- the constants of Property 3 and eq. (93)-(94) ------------------------------------------

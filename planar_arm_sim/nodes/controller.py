@@ -17,6 +17,7 @@ from planar_arm_sim.controllers.suggest import nearest_passing
 from planar_arm_sim.controllers.uncertainty import parse_model_ranges, RangeError, \
     robust_validation
 from planar_arm_sim.controllers.laws import check_law_name, ControlLaw, LawError
+from planar_arm_sim.controllers.numbers import parse_numbers
 from planar_arm_sim.arm.model import (ArmModel, JOINT_NAMES, joint_to_link, joint_to_link2,
                                       ModelError)
 from planar_arm_sim.errors import ConfigError
@@ -43,18 +44,7 @@ def gain_limit_error(name: str, k: np.ndarray) -> str:
 
 def float_list(value: Any, name: str, length: int) -> list[float]:
     """Return a parameter value as ``length`` finite floats, or raise ConfigError saying why."""
-    items = list(value.tolist() if hasattr(value, 'tolist') else value) \
-        if isinstance(value, (list, tuple)) or hasattr(value, 'tolist') else None
-    if items is None:
-        raise ConfigError(f'{name} must be an array of {length} doubles; got {value!r}')
-    if len(items) != length:
-        raise ConfigError(f'{name} must have {length} elements; got {len(items)}: {items}')
-    for i, x in enumerate(items):
-        if isinstance(x, bool) or not isinstance(x, (int, float)):
-            raise ConfigError(f'{name}[{i}] must be a double; got {x!r}')
-        if not math.isfinite(x):
-            raise ConfigError(f'{name}[{i}] must be finite; got {x}')
-    return [float(x) for x in items]
+    return parse_numbers(value, name, length, doubles=True, error=ConfigError).tolist()
 
 
 def check_angles(value: Any, name: str) -> list[float]:

@@ -15,8 +15,8 @@ import yaml
 
 from planar_arm_sim.arm.model import ArmModel, ModelError
 from planar_arm_sim.arm.presets import load_case, PRESETS
-from planar_arm_sim.controllers.conditions import parse_matrix, parse_vector
 from planar_arm_sim.controllers.laws import LAW_NAMES
+from planar_arm_sim.controllers.numbers import parse_matrix, parse_vector
 from planar_arm_sim.errors import UsageError
 from planar_arm_sim.nodes.controller import gain_limit_error, MAX_MODEL_VALUE, VELOCITY_BOUND_RANGE
 

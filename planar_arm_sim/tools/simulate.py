@@ -18,8 +18,9 @@ from planar_arm_sim.arm.metrics import summary_lines
 from planar_arm_sim.arm.model import joint_to_link, LINK_TO_JOINT
 from planar_arm_sim.arm.presets import load_case
 from planar_arm_sim.closed_loop.run import run_case
-from planar_arm_sim.controllers.conditions import parse_vector, validate
+from planar_arm_sim.controllers.conditions import validate
 from planar_arm_sim.controllers.laws import LawError
+from planar_arm_sim.controllers.numbers import parse_vector
 from planar_arm_sim.errors import EXIT_DIVERGED, EXIT_OK, EXIT_REFUSED, UsageError
 from planar_arm_sim.tools.arguments import (
     add_gain_arguments, angles_deg, check_dt, check_velocity_bound, law_and_gains, load_model,

@@ -23,8 +23,9 @@ import numpy as np
 
 from planar_arm_sim.arm.integrate import DEFAULT_DT
 from planar_arm_sim.closed_loop.batch import GainBatch, simulate_batch
-from planar_arm_sim.controllers.conditions import parse_matrix, parse_vector, validate
+from planar_arm_sim.controllers.conditions import validate
 from planar_arm_sim.controllers.laws import LAW_NAMES
+from planar_arm_sim.controllers.numbers import parse_matrix, parse_vector
 from planar_arm_sim.arm.model import ArmModel, joint_to_link
 from planar_arm_sim.arm.presets import load_case
 
