@@ -9,7 +9,6 @@ reported, never a reason to refuse.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
-import json
 import math
 from typing import Any, Sequence
 
@@ -19,10 +18,10 @@ from planar_arm_sim.controllers.equilibria import Equilibrium, EquilibriumSearch
     search_equilibria
 from planar_arm_sim.controllers.laws import (
     augmented_omega, check_law_name, ControlLaw, LawError, LAW_NAMES)
+from planar_arm_sim.controllers.numbers import N_DOF, parse_matrix, parse_vector
 from planar_arm_sim.errors import GainError
 
 SYMMETRY_TOL = 1e-9
-N_DOF = 2
 
 # law -> (equation of the Kp condition, equation of the Kv condition)
 EQUATIONS = {
@@ -31,69 +30,6 @@ EQUATIONS = {
     'computed_torque': ('64a', '64b'),
     'augmented_pd': ('100a', '100b'),
 }
-
-
-def parse_matrix(value: Any, name: str) -> np.ndarray:
-    """Four numbers, row-major (or a 2x2 nesting), as a finite 2x2 float matrix."""
-    if isinstance(value, str):
-        text = value.strip()
-        try:
-            value = json.loads(text) if text.startswith('[') else text.split(',')
-        except json.JSONDecodeError as err:
-            raise GainError(f'{name}: not a JSON list of 4 numbers: {value!r} ({err.msg})')
-    if isinstance(value, np.ndarray):
-        value = value.tolist()
-    if not isinstance(value, (list, tuple)):
-        raise GainError(f'{name} must be 4 numbers (a 2x2 matrix, row-major); got {value!r}')
-    nested = [isinstance(row, (list, tuple)) for row in value]
-    if any(nested):
-        # A nesting must be the 2x2 matrix itself: two rows of two, not any 4 numbers.
-        if not all(nested) or len(value) != N_DOF or any(len(row) != N_DOF for row in value):
-            shape = [len(row) if isinstance(row, (list, tuple)) else 'number' for row in value]
-            raise GainError(f'{name} as nested rows must be 2 rows of 2 numbers (a 2x2 matrix); '
-                            f'got rows {shape}: {value!r}')
-        flat = [x for row in value for x in row]
-    else:
-        flat = list(value)
-    if len(flat) != N_DOF * N_DOF:
-        raise GainError(f'{name} must have exactly 4 numbers (a 2x2 matrix, row-major); '
-                        f'got {len(flat)}: {flat!r}')
-    numbers = []
-    for i, x in enumerate(flat):
-        if isinstance(x, str):
-            try:
-                x = float(x.strip())
-            except ValueError:
-                raise GainError(f'{name}[{i}] is not a number: {x.strip()!r}') from None
-        if isinstance(x, bool) or not isinstance(x, (int, float, np.floating, np.integer)):
-            raise GainError(f'{name}[{i}] is not a number: {x!r}')
-        if not math.isfinite(float(x)):
-            raise GainError(f'{name}[{i}] must be finite; got {float(x)}')
-        numbers.append(float(x))
-    return np.array(numbers).reshape(2, 2)
-
-
-def parse_vector(value: Any, name: str, length: int = 2) -> np.ndarray:
-    if isinstance(value, str):
-        text = value.strip()
-        try:
-            value = json.loads(text) if text.startswith('[') else text.split(',')
-        except json.JSONDecodeError as err:
-            raise GainError(f'{name}: not a JSON list of {length} numbers: {value!r} ({err.msg})')
-    if not isinstance(value, (list, tuple, np.ndarray)) or len(value) != length:
-        raise GainError(f'{name} must be {length} numbers; got {value!r}')
-    out = []
-    for i, x in enumerate(value):
-        try:
-            if isinstance(x, bool):
-                raise ValueError
-            f = float(x.strip() if isinstance(x, str) else x)
-        except (TypeError, ValueError):
-            raise GainError(f'{name}[{i}] is not a number: {x!r}') from None
-        if not math.isfinite(f):
-            raise GainError(f'{name}[{i}] must be finite; got {f}')
-        out.append(f)
-    return np.array(out)
 
 
 # --- the constants of Property 3 and eq. (93)-(94) ------------------------------------------
@@ -107,10 +43,9 @@ class Constant:
 
 def gravity_lipschitz(model: ArmModel) -> Constant:
     """k_g = max_q ||dG/dq||_2 (eq. 7; exact: dG/dq is diagonal), with eq. (6) for reference."""
-    # dG/dq = diag(-g(m1 a1 + m2 l1) sin q1, -g m2 a2 sin q2): its 2-norm peaks at |sin| = 1.
-    g1 = model.g * (model.m1 * model.a1 + model.m2 * model.l1)
-    g2 = model.g * model.m2 * model.a2
-    exact = max(abs(g1), abs(g2))
+    # dG/dq = diag(-g1 sin q1, -g2 sin q2) (the model's gravity_jacobian): a diagonal matrix's
+    # 2-norm is its largest |entry|, and that peaks at |sin q_i| = 1.
+    exact = float(np.abs(np.diag(model.gravity_jacobian(np.full(N_DOF, math.pi / 2)))).max())
     eq6 = N_DOF * exact  # n max_ij |dG_i/dq_j|, eq. (6): what the paper states, twice too large
     return Constant(exact, 'eq. (7): max over q of the spectral norm of dG/dq (exact)', eq6)
 
