@@ -1,17 +1,17 @@
 from glob import glob
 
-from setuptools import setup
+from setuptools import find_packages, setup
 
 PACKAGE = 'planar_arm_sim'
-LAYERS = ('arm', 'closed_loop', 'nodes', 'tools')
 
 setup(
     name=PACKAGE,
     version='0.1.0',
     # One sub-package per layer (tools -> nodes -> closed_loop -> controllers -> arm).
     # controllers/ sits at the top of the repo (ROS-free control math) and installs as
-    # planar_arm_sim.controllers.
-    packages=[PACKAGE] + [f'{PACKAGE}.{layer}' for layer in LAYERS] + [f'{PACKAGE}.controllers'],
+    # planar_arm_sim.controllers. find_packages: the layers and their sub-packages.
+    packages=[PACKAGE] + [f'{PACKAGE}.{sub}' for sub in find_packages(PACKAGE)]
+    + [f'{PACKAGE}.controllers'],
     package_dir={PACKAGE: PACKAGE, f'{PACKAGE}.controllers': 'controllers'},
     data_files=[
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),

@@ -15,6 +15,7 @@ from typing import Any, Sequence
 
 import numpy as np
 from planar_arm_sim.arm.model import ArmModel, D
+from planar_arm_sim.arm.paper import QD_LINK
 from planar_arm_sim.controllers.equilibria import Equilibrium, EquilibriumSearch, \
     search_equilibria
 from planar_arm_sim.controllers.laws import (
@@ -276,7 +277,7 @@ def validate(law: str, kp: Any, kv: Any, model: ArmModel | None = None,
             result.notes.append(f'the gains follow the pole design of eq. (70) with w = '
                                 f'{[round(float(x), 6) for x in w]}')
     if equilibria or dt is not None:
-        q_d = np.array([math.pi / 2, -math.pi / 4]) if q_desired is None else np.asarray(
+        q_d = np.array(QD_LINK) if q_desired is None else np.asarray(
             q_desired, dtype=float)
         try:
             ctrl = ControlLaw(law, kp_m, kv_m, q_d, model)

@@ -30,6 +30,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from planar_arm_sim.arm.model import ArmModel, ModelError, PARAMETER_DOC
+from planar_arm_sim.arm.paper import QD_LINK
 from planar_arm_sim.controllers.equilibria import _static_form, search_equilibria
 from planar_arm_sim.controllers.laws import ControlLaw
 from planar_arm_sim.errors import RangeError
@@ -211,7 +212,7 @@ def robust_validation(law_name: str, kp: Any, kv: Any, controller_model: ArmMode
         k_c_worst=result.k_c, accepted=result.accepted, reason=result.reason)
     if not equilibria:
         return result, report
-    q_d = np.array([math.pi / 2, -math.pi / 4]) if q_desired is None else np.asarray(
+    q_d = np.array(QD_LINK) if q_desired is None else np.asarray(
         q_desired, dtype=float)
     try:
         law = ControlLaw(law_name, kp, kv, q_d, controller_model)

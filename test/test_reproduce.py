@@ -286,7 +286,8 @@ def test_fig5_paper_value_is_the_continuous_state_at_5_s():
 
     To all four decimals (the equilibrium it creeps towards is [27.2483, -42.1068] deg).
     """
-    from planar_arm_sim.tools.reproduce import _explain, fig5_paper_time_state, run_one
+    from planar_arm_sim.tools.reproduce.rows import _explain, fig5_paper_time_state
+    from planar_arm_sim.tools.reproduce.runs import run_one
     run = run_one('fig5', 1e-3, duration=6.0)
     at = fig5_paper_time_state(run)
     assert [round(x, 4) for x in at] == list(PAPER_Q_INF)

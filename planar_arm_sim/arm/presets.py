@@ -11,9 +11,9 @@ import numpy as np
 import yaml
 
 from planar_arm_sim.arm.model import ArmModel, joint_to_link
+from planar_arm_sim.arm.paper import PRESETS
 
 PACKAGE = 'planar_arm_sim'
-PRESETS = ('fig2', 'fig3', 'fig4', 'fig5', 'fig6', 'fig7', 'fig8')
 PLANT_NODE = 'planar_arm_plant'
 CONTROLLER_NODE = 'planar_arm_controller'
 

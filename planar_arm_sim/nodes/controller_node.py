@@ -21,6 +21,7 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
 
+from planar_arm_sim.arm.paper import QD_JOINT
 from planar_arm_sim.nodes.controller import (
     decide, Decision, descriptor_refusal, MAX_ANGLE, MAX_GAIN, read_joint_state,
     unchanged_read_only)
@@ -38,7 +39,7 @@ GRAPH_CHECK_S = 0.5  # a second controller or plant is reported within this
 DEFAULT_LAW = 'pd_desired_gravity'
 DEFAULT_KP = [-15.0, -1.0, -1.0, -20.0]
 DEFAULT_KV = [-2.0, -1.0, -1.0, -6.0]
-DEFAULT_Q_DESIRED = [math.pi / 2, -3 * math.pi / 4]
+DEFAULT_Q_DESIRED = list(QD_JOINT)
 
 
 def refusal_reason(params: Sequence[Parameter], decision: Decision) -> str:

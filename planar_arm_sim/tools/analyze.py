@@ -29,7 +29,9 @@ import numpy as np
 
 from planar_arm_sim.arm.metrics import metrics_from_joint_states, summary_lines
 from planar_arm_sim.arm.model import JOINT_NAMES, JOINT_TO_LINK
+from planar_arm_sim.arm.paper import QD_JOINT_DEG
 from planar_arm_sim.errors import BagError
+from planar_arm_sim.tools import figures
 
 JOINT_STATES_TOPIC = '/joint_states'
 COMMANDS_TOPIC = '/effort_controller/commands'
@@ -47,7 +49,6 @@ MODEL_PREFIX = 'model.'
 # Parameters that change the closed loop: an offline run with the bag's start values is
 # compared only up to the first change of one of them.
 LOOP_PARAMETERS = ('control_law', 'kp', 'kv', 'q_desired', 'velocity_bound', 'effort_limit')
-DEFAULT_QD_JOINT_DEG = (90.0, -135.0)
 # Progress on stderr for bags at least this long, every tenth of the way.
 PROGRESS_MIN_MESSAGES = 50_000
 PROGRESS_STEPS = 10
@@ -313,7 +314,7 @@ def analyze_run(run: BagRun, qd_joint_deg: np.ndarray | None = None,
         # q_desired may change mid-run: the metrics are against the final set-point.
         qd_joint, qd_source = np.asarray(qd_times[-1][1], dtype=float), 'parameter_events'
     else:
-        qd_joint, qd_source = np.radians(DEFAULT_QD_JOINT_DEG), 'default'
+        qd_joint, qd_source = np.radians(QD_JOINT_DEG), 'default'
     metrics = metrics_from_joint_states(run.t, run.position, run.velocity, run.effort,
                                         qd_joint, run.last_command)
     steps = np.diff(run.t)
@@ -388,7 +389,7 @@ def offline_run(run: BagRun, result: dict[str, Any]) -> dict[str, Any]:
     if missing:
         raise BagError(f'--compare-offline needs the controller\'s {", ".join(missing)} in the '
                        'bag (/parameter_events): start the recorder before the controller')
-    qd_joint = np.asarray(ctrl.get('q_desired', np.radians(DEFAULT_QD_JOINT_DEG)), dtype=float)
+    qd_joint = np.asarray(ctrl.get('q_desired', np.radians(QD_JOINT_DEG)), dtype=float)
     dt = result['dt'] or float(plant.get('dt', 1e-3))
     duration = float(run.t[-1] - run.t[0])
     from planar_arm_sim.arm.integrate import SimulationError
@@ -429,22 +430,14 @@ def plot_run(run: BagRun, result: dict[str, Any], path: str | Path,
     q_d (dashed), the settle band around it and the settle time, the parameter changes
     (dash-dot), and the offline run with the bag's parameters (dotted) when given.
     """
-    from matplotlib.figure import Figure  # optional extra, no pyplot: no global backend state
-
     q = np.degrees(run.position @ JOINT_TO_LINK.T)
     dq = np.degrees(run.velocity @ JOINT_TO_LINK.T)
     # Command of sample k = effort of sample k + 1 (see metrics_from_joint_states).
     tail = run.effort[-1:] if run.last_command is None else run.last_command[None, :]
     u = np.vstack([run.effort[1:], tail])
-    fig = Figure(figsize=(7.0, 9.0), dpi=100, layout='constrained')
-    axes = fig.subplots(3, 1, sharex=True)
-    colors = ('tab:blue', 'tab:red')
-    qd_times = _timeline(run, CONTROLLER_NODE, 'q_desired')
-    for i in range(2):
-        axes[0].plot(run.t, q[:, i], color=colors[i], label=f'$q_{i + 1}$')
-        axes[1].plot(run.t, dq[:, i], color=colors[i], label=f'$\\dot q_{i + 1}$')
-        axes[2].plot(run.t, u[:, i], color=colors[i], label=f'$u_{i + 1}$')
-    _plot_setpoint(axes[0], run, result, qd_times, colors)
+    fig, axes = figures.three_panels()
+    figures.plot_states(axes, run.t, q, dq, u)
+    _plot_setpoint(axes[0], run, result, _timeline(run, CONTROLLER_NODE, 'q_desired'))
     if offline is not None:
         series = (offline['q_link_deg'], offline['dq_link_deg'], offline['u'])
         for ax, values in zip(axes, series):
@@ -460,13 +453,7 @@ def plot_run(run: BagRun, result: dict[str, Any], path: str | Path,
             axes[0].annotate(c['name'], (c['time_s'], 1.0),
                              xycoords=('data', 'axes fraction'), xytext=(2, -2 - 10 * (k % 4)),
                              textcoords='offset points', fontsize='x-small', va='top')
-    for ax, label, unit in zip(axes, ('(a)', '(b)', '(c)'), ('deg', 'deg/s', 'N m')):
-        ax.set_ylabel(f'{label}  [{unit}]')
-        ax.grid(True, alpha=0.3)
-        ax.legend(loc='upper right', fontsize='small', ncol=2)
-    axes[2].set_xlabel('sim time [s]')
-    if run.t[-1] > run.t[0]:
-        axes[2].set_xlim(run.t[0], run.t[-1])
+    figures.finish(axes, run.t, 'sim time [s]')
     law = result['law'] or 'law unknown (no /parameter_events)'
     gains = '' if result['kp'] is None else f'\n$K_p$ {result["kp"]}, $K_v$ {result["kv"]}'
     offline_text = ''
@@ -478,13 +465,14 @@ def plot_run(run: BagRun, result: dict[str, Any], path: str | Path,
     fig.suptitle(f'{run.path.name}: {law}{gains}'
                  + (f'\n{len(changes)} parameter change(s), dash-dot lines' if changes else '')
                  + offline_text)
-    fig.savefig(path)
+    figures.save(fig, path)
     return fig
 
 
 def _plot_setpoint(ax: Any, run: BagRun, result: dict[str, Any],
-                   qd_times: list[tuple[float, Any]], colors: tuple[str, str]) -> None:
+                   qd_times: list[tuple[float, Any]]) -> None:
     """q_d (dashed), the settle band around it (shaded) and the settle time."""
+    colors = figures.COLORS
     band = result['settle_band_deg']
     if result['qd_source'] == 'parameter_events' and len(qd_times) > 1:
         times = [max(run.t[0], tq) for tq, _ in qd_times] + [run.t[-1]]
@@ -498,8 +486,7 @@ def _plot_setpoint(ax: Any, run: BagRun, result: dict[str, Any],
     else:
         q_d = result['q_desired_link_deg']
         for i in range(2):
-            ax.axhline(q_d[i], color=colors[i], ls='--', lw=1.0,
-                       label=f'$q_{{d{i + 1}}}$ = {q_d[i]:g}°')
+            figures.setpoint_line(ax, i, q_d[i])
             ax.axhspan(q_d[i] - band, q_d[i] + band, color=colors[i], alpha=0.12, lw=0,
                        label=f'±{band:g}° settle band' if i else None)
     settle = result['settle_time_s']
@@ -531,7 +518,35 @@ def print_summary(out: dict[str, Any]) -> None:
               f'{"(deleted)" if c["deleted"] else c["value"]}')
 
 
-def run_analyze(args: argparse.Namespace) -> int:
+HELP = 'metrics, parameter changes and figure of a rosbag2 bag'
+
+
+def _namespace(text: str) -> str:
+    from planar_arm_sim.nodes.ros_common import namespace_arg
+    try:
+        return namespace_arg(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument('bag', metavar='BAG_DIR', help='rosbag2 directory (MCAP or sqlite3)')
+    parser.add_argument('--json', action='store_true',
+                        help='the simulate --json fields, and more')
+    parser.add_argument('--plot', metavar='FILE.png', help="draw q, q' and U against sim time, "
+                        'with q_d, the settle band and the settle time')
+    parser.add_argument('--compare-offline', action='store_true',
+                        help='also run simulate with the parameters found in the bag, from its '
+                        'first state: the largest difference (and a dotted overlay with --plot)')
+    parser.add_argument('--qd-deg', help="set-point, joint deg (default: the controller's "
+                        'q_desired from /parameter_events, else '
+                        f'{QD_JOINT_DEG[0]:g},{QD_JOINT_DEG[1]:g})')
+    parser.add_argument('--namespace', type=_namespace, default='/',
+                        help='the pair to analyse: <ns>/joint_states, <ns>/effort_controller/'
+                        'commands and the parameters of <ns>/planar_arm_controller (default /)')
+
+
+def main(args: argparse.Namespace) -> int:
     """``planar_arm analyze``; BagError / ValueError reach cli.main as exit code 2."""
     from planar_arm_sim.errors import EXIT_OK
     from planar_arm_sim.tools.output import dump_json

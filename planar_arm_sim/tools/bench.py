@@ -37,6 +37,7 @@ import numpy as np
 
 from planar_arm_sim.controllers.laws import ControlLaw, LAW_NAMES
 from planar_arm_sim.arm.model import ArmModel
+from planar_arm_sim.arm.paper import LAW_PRESETS, QD_LINK
 from planar_arm_sim.arm.presets import load_case, preset_path
 
 TOLERANCE_RAD = 1e-6
@@ -44,8 +45,7 @@ PING_TOPIC = '/planar_arm_bench/state'
 PONG_TOPIC = '/planar_arm_bench/command'
 STARTUP_TIMEOUT_S = 60.0
 # One case per law (contract §4): the gains the paper runs it with.
-LAW_CASES = {'pd_gravity': 'fig2', 'pd_desired_gravity': 'fig4', 'computed_torque': 'fig6',
-             'augmented_pd': 'fig7'}
+LAW_CASES = LAW_PRESETS
 
 
 def log(text: str) -> None:
@@ -595,7 +595,7 @@ def bench_equilibria(quick: bool) -> dict[str, Any]:
     """
     from planar_arm_sim.controllers.equilibria import (
         find_equilibria_multistart, search_equilibria)
-    q_d = np.array([math.pi / 2, -math.pi / 4])
+    q_d = np.array(QD_LINK)
     out: dict[str, Any] = {'cases': {}}
     for name, (law_name, kp, kv, plant_values) in EQUILIBRIA_CASES.items():
         plant = ArmModel(**plant_values)

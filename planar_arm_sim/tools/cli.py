@@ -20,14 +20,15 @@ from planar_arm_sim.controllers.laws import ControlLaw, LAW_NAMES, LawError
 from planar_arm_sim.arm.integrate import DEFAULT_DT, SimulationError
 from planar_arm_sim.arm.metrics import summary_lines
 from planar_arm_sim.arm.model import ArmModel, joint_to_link, ModelError
+from planar_arm_sim.arm.paper import Q0_JOINT_DEG as PAPER_Q0_JOINT_DEG, \
+    QD_JOINT_DEG as PAPER_QD_JOINT_DEG
 from planar_arm_sim.arm.presets import load_case, PRESETS
 from planar_arm_sim.closed_loop.run import run_case
+from planar_arm_sim.tools import analyze, reproduce
 from planar_arm_sim.tools.output import dump_json, validation_dict
 from planar_arm_sim.errors import (EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_OK, EXIT_REFUSED,
                                    UsageError)
 
-PAPER_Q0_JOINT_DEG = (0.0, 0.0)
-PAPER_QD_JOINT_DEG = (90.0, -135.0)
 MAX_ANGLE_DEG = 1.0e6
 
 
@@ -347,27 +348,9 @@ def print_run_summary(out: dict[str, Any]) -> None:
 
 # --- reproduce, demo: separate modules (matplotlib, rclpy are imported only there) ------------
 
-def cmd_reproduce(args: argparse.Namespace) -> int:
-    from planar_arm_sim.tools.reproduce import reproduce
-    return reproduce(args.out, dt=args.dt, figures=not args.no_figures)
-
-
-def _namespace(text: str) -> str:
-    from planar_arm_sim.nodes.ros_common import namespace_arg
-    try:
-        return namespace_arg(text)
-    except ValueError as err:
-        raise argparse.ArgumentTypeError(str(err)) from None
-
-
 def cmd_demo(args: argparse.Namespace) -> int:
     from planar_arm_sim.tools.demo import run_demo
     return run_demo(args)
-
-
-def cmd_analyze(args: argparse.Namespace) -> int:
-    from planar_arm_sim.tools.analyze import run_analyze
-    return run_analyze(args)
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
@@ -427,11 +410,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--csv', help='write the trajectory to this CSV file')
     p.set_defaults(func=cmd_simulate)
 
-    p = sub.add_parser('reproduce', help='the seven paper cases: table and figures')
-    p.add_argument('--out', default='out/reproduce', help='output directory')
-    p.add_argument('--dt', type=float, default=DEFAULT_DT)
-    p.add_argument('--no-figures', action='store_true', help='skip the PNG figures')
-    p.set_defaults(func=cmd_reproduce)
+    p = sub.add_parser('reproduce', help=reproduce.HELP)
+    reproduce.add_arguments(p)
+    p.set_defaults(func=reproduce.main)
 
     p = sub.add_parser('demo', help='plant + controller nodes in closed loop over DDS')
     # The arguments of launch/arm.launch.py (preset, params_file, mode, namespace, record).
@@ -452,20 +433,9 @@ def build_parser() -> argparse.ArgumentParser:
                    'controller runs on wall time: for a second pair in a shared domain')
     p.set_defaults(func=cmd_demo)
 
-    p = sub.add_parser('analyze', help='metrics, parameter changes and figure of a rosbag2 bag')
-    p.add_argument('bag', metavar='BAG_DIR', help='rosbag2 directory (MCAP or sqlite3)')
-    p.add_argument('--json', action='store_true', help='the simulate --json fields, and more')
-    p.add_argument('--plot', metavar='FILE.png', help="draw q, q' and U against sim time, "
-                   'with q_d, the settle band and the settle time')
-    p.add_argument('--compare-offline', action='store_true',
-                   help='also run simulate with the parameters found in the bag, from its first '
-                   'state: the largest difference (and a dotted overlay with --plot)')
-    p.add_argument('--qd-deg', help="set-point, joint deg (default: the controller's "
-                   'q_desired from /parameter_events, else 90,-135)')
-    p.add_argument('--namespace', type=_namespace, default='/',
-                   help='the pair to analyse: <ns>/joint_states, <ns>/effort_controller/'
-                   'commands and the parameters of <ns>/planar_arm_controller (default /)')
-    p.set_defaults(func=cmd_analyze)
+    p = sub.add_parser('analyze', help=analyze.HELP)
+    analyze.add_arguments(p)
+    p.set_defaults(func=analyze.main)
 
     p = sub.add_parser('bench', help='every hot path against its floor; writes BENCHMARKS.md')
     p.add_argument('--quick', action='store_true', help='short runs (< 1 min); writes nothing '

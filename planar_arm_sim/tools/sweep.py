@@ -25,11 +25,11 @@ from planar_arm_sim.closed_loop.batch import GainBatch, simulate_batch
 from planar_arm_sim.controllers.conditions import parse_matrix, parse_vector, validate
 from planar_arm_sim.controllers.laws import LAW_NAMES
 from planar_arm_sim.arm.model import ArmModel, joint_to_link
+from planar_arm_sim.arm.paper import LAW_PRESETS
 from planar_arm_sim.arm.presets import load_case
 
 # The paper's case for each law (contract §4): the base gains when none are given.
-BASE_CASE = {'pd_gravity': 'fig2', 'pd_desired_gravity': 'fig4', 'computed_torque': 'fig6',
-             'augmented_pd': 'fig7'}
+BASE_CASE = LAW_PRESETS
 CHUNK = 4096  # gain sets per task: one batch block
 # Outcome of a simulation: at q_d (within tolerance) by the end; still closing in on it (the
 # error at the end below half the error at mid-run: slow, not stuck); neither (another
