@@ -28,6 +28,7 @@ QD_JOINT = (math.pi / 2, -3 * math.pi / 4)
 # --- the cases ---------------------------------------------------------------------------------
 
 PRESETS = ('fig2', 'fig3', 'fig4', 'fig5', 'fig6', 'fig7', 'fig8')
+DURATION = 20.0  # s: the time axis of Figs. 2-8
 
 # The four laws: their names in the paper and the equation that defines each.
 LAW_TITLES = {

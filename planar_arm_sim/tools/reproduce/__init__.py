@@ -13,6 +13,9 @@ The work is split by what it does:
 * :mod:`.rows`: the table's rows, ours against the paper's numbers (``arm/paper.py``);
 * :mod:`.report`: the JSON document, the Markdown and the console lines;
 * :mod:`.figures`: the figures (drawn by :mod:`planar_arm_sim.tools.figures`, shared with analyze).
+
+Importing this package is light (no scipy, no matplotlib): ``planar_arm`` imports it to build its
+parser; the work's modules load when :func:`reproduce` runs.
 """
 
 from __future__ import annotations
@@ -21,17 +24,15 @@ import argparse
 import math
 from pathlib import Path
 import time
-from typing import Sequence
+from typing import Any, Sequence
 
 from planar_arm_sim.arm.integrate import DEFAULT_DT, SimulationError
 from planar_arm_sim.arm.model import ArmModel
-from planar_arm_sim.arm.paper import PRESETS
+from planar_arm_sim.arm.paper import DURATION, PRESETS
 from planar_arm_sim.errors import EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_MISMATCH, EXIT_OK
-from planar_arm_sim.tools.reproduce import report
-from planar_arm_sim.tools.reproduce.rows import build_rows, worst_deviations
-from planar_arm_sim.tools.reproduce.runs import CaseRun, continuous_run, DURATION, run_one
 
 __all__ = ['HELP', 'add_arguments', 'main', 'reproduce', 'run_one', 'continuous_run']
+_FROM_RUNS = ('run_one', 'continuous_run', 'CaseRun')
 
 HELP = 'the seven paper cases: table and figures'
 
@@ -62,6 +63,10 @@ def reproduce(out_dir: str | Path, dt: float = DEFAULT_DT, figures: bool = True,
     0: written, every verdict agrees with the paper; 1: written, some verdict disagrees;
     2: bad input or the output directory cannot be written; 3: a run stopped (non-finite state).
     """
+    from planar_arm_sim.tools.reproduce import report
+    from planar_arm_sim.tools.reproduce.rows import build_rows, worst_deviations
+    from planar_arm_sim.tools.reproduce.runs import run_one
+
     _check(dt, cases)
     out = Path(out_dir)
     try:
@@ -71,7 +76,7 @@ def reproduce(out_dir: str | Path, dt: float = DEFAULT_DT, figures: bool = True,
         return EXIT_BAD_INPUT
     start, cpu_start = time.perf_counter(), time.process_time()
     plant = ArmModel()
-    runs: dict[str, CaseRun] = {}
+    runs = {}
     try:
         for name in cases:
             runs[name] = run_one(name, dt, duration, plant)
@@ -93,3 +98,11 @@ def reproduce(out_dir: str | Path, dt: float = DEFAULT_DT, figures: bool = True,
     if not quiet:
         report.headlines(out, doc, disagree)
     return EXIT_MISMATCH if disagree else EXIT_OK
+
+
+def __getattr__(name: str) -> Any:
+    # run_one, continuous_run, CaseRun: loaded from .runs (scipy) on first use.
+    if name in _FROM_RUNS:
+        from planar_arm_sim.tools.reproduce import runs
+        return getattr(runs, name)
+    raise AttributeError(f'module {__name__!r} has no attribute {name!r}')

@@ -17,12 +17,11 @@ from scipy.integrate import solve_ivp
 from planar_arm_sim.arm.integrate import simulate, SimulationError, Trajectory
 from planar_arm_sim.arm.metrics import run_metrics, settle_time
 from planar_arm_sim.arm.model import ArmModel
-from planar_arm_sim.arm.paper import CASES, PaperCase
+from planar_arm_sim.arm.paper import CASES, DURATION, PaperCase
 from planar_arm_sim.arm.presets import Case, load_case
 from planar_arm_sim.controllers.conditions import validate, ValidationResult
 from planar_arm_sim.controllers.laws import ControlLaw
 
-DURATION = 20.0
 ODE_METHOD = 'DOP853'
 ODE_TOL = 1e-10
 # The continuous reference is read on a grid no coarser than this (peaks, settle times).
