@@ -14,14 +14,13 @@ import numpy as np
 import yaml
 
 from planar_arm_sim.arm.model import ArmModel, ModelError
+from planar_arm_sim.arm.paper import QD_JOINT_DEG as PAPER_QD_JOINT_DEG
 from planar_arm_sim.arm.presets import load_case, PRESETS
 from planar_arm_sim.controllers.laws import LAW_NAMES
 from planar_arm_sim.controllers.numbers import parse_matrix, parse_vector
 from planar_arm_sim.errors import UsageError
 from planar_arm_sim.nodes.controller import gain_limit_error, MAX_MODEL_VALUE, VELOCITY_BOUND_RANGE
 
-PAPER_Q0_JOINT_DEG = (0.0, 0.0)
-PAPER_QD_JOINT_DEG = (90.0, -135.0)
 MAX_ANGLE_DEG = 1.0e6
 
 

@@ -17,14 +17,14 @@ from planar_arm_sim.arm.integrate import DEFAULT_DT, SimulationError
 from planar_arm_sim.arm.metrics import summary_lines
 from planar_arm_sim.arm.model import joint_to_link, LINK_TO_JOINT
 from planar_arm_sim.arm.presets import load_case
+from planar_arm_sim.arm.paper import Q0_JOINT_DEG
 from planar_arm_sim.closed_loop.run import run_case
 from planar_arm_sim.controllers.conditions import validate
 from planar_arm_sim.controllers.laws import LawError
 from planar_arm_sim.controllers.numbers import parse_vector
 from planar_arm_sim.errors import EXIT_DIVERGED, EXIT_OK, EXIT_REFUSED, UsageError
 from planar_arm_sim.tools.arguments import (
-    add_gain_arguments, angles_deg, check_dt, check_velocity_bound, law_and_gains, load_model,
-    PAPER_Q0_JOINT_DEG)
+    add_gain_arguments, angles_deg, check_dt, check_velocity_bound, law_and_gains, load_model)
 from planar_arm_sim.tools.output import dump_json
 
 HELP = 'closed loop offline (RK4, zero-order hold)'
@@ -55,7 +55,7 @@ def main(args: argparse.Namespace) -> int:
     case = load_case(args.preset) if args.preset else None
     q0_deg = angles_deg(parse_vector(args.q0_deg, '--q0-deg'), '--q0-deg') \
         if args.q0_deg is not None else (
-        np.degrees(case.initial_positions) if case else np.array(PAPER_Q0_JOINT_DEG))
+        np.degrees(case.initial_positions) if case else np.array(Q0_JOINT_DEG))
     dt = check_dt(args.dt if args.dt is not None else (case.dt if case else DEFAULT_DT))
     if not (math.isfinite(args.duration) and 0 <= args.duration <= 3600):
         raise UsageError(f'--duration must be in [0, 3600] s; got {args.duration}')

@@ -14,13 +14,13 @@ import numpy as np
 
 from planar_arm_sim.arm.integrate import DEFAULT_DT, SimulationError
 from planar_arm_sim.arm.model import ArmModel, joint_to_link
+from planar_arm_sim.arm.paper import Q0_JOINT_DEG
 from planar_arm_sim.closed_loop.run import run_case
 from planar_arm_sim.controllers.conditions import validate
 from planar_arm_sim.controllers.laws import ControlLaw, LawError
 from planar_arm_sim.errors import EXIT_OK, EXIT_REFUSED, UsageError
 from planar_arm_sim.tools.arguments import (
-    add_gain_arguments, check_dt, check_velocity_bound, law_and_gains, load_model,
-    PAPER_Q0_JOINT_DEG)
+    add_gain_arguments, check_dt, check_velocity_bound, law_and_gains, load_model)
 from planar_arm_sim.tools.output import dump_json, validation_dict
 
 HELP = 'check gains against the conditions of contract §3'
@@ -161,7 +161,7 @@ def steady_state_report(law: str, kp: np.ndarray, kv: np.ndarray, q_d: np.ndarra
                            'offset_first_order_deg': check.offset_first_order_deg,
                            'simulated': None}
     try:
-        traj, metrics = run_case(law, kp, kv, np.radians(PAPER_Q0_JOINT_DEG),
+        traj, metrics = run_case(law, kp, kv, np.radians(Q0_JOINT_DEG),
                                  np.radians(qd_joint_deg), duration, dt, arm, ctrl_model)
     except (SimulationError, LawError) as err:
         out['simulated'] = {'duration_s': duration, 'stopped': str(err)}
@@ -169,7 +169,7 @@ def steady_state_report(law: str, kp: np.ndarray, kv: np.ndarray, q_d: np.ndarra
         final = metrics['q_final_link_deg']
         gap = None if check.rest_point_deg is None else float(
             np.abs(np.array(final) - np.array(check.rest_point_deg)).max())
-        out['simulated'] = {'duration_s': duration, 'q0_joint_deg': list(PAPER_Q0_JOINT_DEG),
+        out['simulated'] = {'duration_s': duration, 'q0_joint_deg': list(Q0_JOINT_DEG),
                             'q_final_link_deg': final, 'gap_to_rest_point_deg': gap}
     return out
 

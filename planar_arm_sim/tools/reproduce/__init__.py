@@ -1,0 +1,108 @@
+"""``planar_arm reproduce``: the paper's seven cases (Figs. 2-8) against every number it states.
+
+Each case runs twice for 20 s from q0 = [0, 0] deg towards q_d = [90, -45] deg (link angles):
+sampled (this project's loop, zero-order hold) and continuous (the law inside the ODE, the loop
+the paper simulated); their difference is the hold's effect. Writes ``reproduce.md`` (one table
+row per number the paper states), ``reproduce.json`` (the same, machine-readable) and, unless
+``figures`` is false, ``figN.png`` in the style of the paper's figures. matplotlib is an
+optional extra: it is imported only when drawing.
+
+The work is split by what it does:
+
+* :mod:`.runs`: running the cases (sampled and continuous);
+* :mod:`.rows`: the table's rows, ours against the paper's numbers (``arm/paper.py``);
+* :mod:`.report`: the JSON document, the Markdown and the console lines;
+* :mod:`.figures`: the figures (drawn by :mod:`planar_arm_sim.tools.figures`, shared with analyze).
+
+Importing this package is light (no scipy, no matplotlib): ``planar_arm`` imports it to build its
+parser; the work's modules load when :func:`reproduce` runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+import time
+from typing import Any, Sequence
+
+from planar_arm_sim.arm.integrate import DEFAULT_DT, SimulationError
+from planar_arm_sim.arm.model import ArmModel
+from planar_arm_sim.arm.paper import DURATION, PRESETS
+from planar_arm_sim.errors import EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_MISMATCH, EXIT_OK
+
+__all__ = ['HELP', 'add_arguments', 'main', 'reproduce', 'run_one', 'continuous_run']
+_FROM_RUNS = ('run_one', 'continuous_run', 'CaseRun')
+
+HELP = 'the seven paper cases: table and figures'
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument('--out', default='out/reproduce', help='output directory')
+    parser.add_argument('--dt', type=float, default=DEFAULT_DT)
+    parser.add_argument('--no-figures', action='store_true', help='skip the PNG figures')
+
+
+def main(args: argparse.Namespace) -> int:
+    return reproduce(args.out, dt=args.dt, figures=not args.no_figures)
+
+
+def _check(dt: float, cases: Sequence[str]) -> None:
+    if not (isinstance(dt, (int, float)) and math.isfinite(dt) and 0 < dt <= 0.1):
+        raise ValueError(f'--dt must be in (0, 0.1] s; got {dt}')
+    unknown = [c for c in cases if c not in PRESETS]
+    if unknown or not cases:
+        raise ValueError(f'cases must be among {", ".join(PRESETS)}; got {list(cases)}')
+
+
+def reproduce(out_dir: str | Path, dt: float = DEFAULT_DT, figures: bool = True,
+              cases: Sequence[str] = PRESETS, duration: float = DURATION,
+              quiet: bool = False) -> int:
+    """Run the paper's cases, write reproduce.md / .json (and figN.png); return an exit code.
+
+    0: written, every verdict agrees with the paper; 1: written, some verdict disagrees;
+    2: bad input or the output directory cannot be written; 3: a run stopped (non-finite state).
+    """
+    from planar_arm_sim.tools.reproduce import report
+    from planar_arm_sim.tools.reproduce.rows import build_rows, worst_deviations
+    from planar_arm_sim.tools.reproduce.runs import run_one
+
+    _check(dt, cases)
+    out = Path(out_dir)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        print(f'planar_arm reproduce: cannot create {out}: {err}')
+        return EXIT_BAD_INPUT
+    start, cpu_start = time.perf_counter(), time.process_time()
+    plant = ArmModel()
+    runs = {}
+    try:
+        for name in cases:
+            runs[name] = run_one(name, dt, duration, plant)
+    except SimulationError as err:
+        print(f'planar_arm reproduce: {name}: simulation stopped: {err}')
+        return EXIT_DIVERGED
+    rows = build_rows(runs, plant)
+    worst = worst_deviations(rows, runs)
+    if figures:
+        from planar_arm_sim.tools.reproduce.figures import draw_figure
+        for name, run in runs.items():
+            draw_figure(out / f'{name}.png', name, run, dt)
+    doc = report.document(runs, rows, worst, dt, duration, figures)
+    doc['runtime_s'] = time.perf_counter() - start
+    doc['cpu_s'] = time.process_time() - cpu_start  # wall time depends on the machine's load
+    report.write_markdown(out / 'reproduce.md', doc)
+    report.write_json(out / 'reproduce.json', doc)
+    disagree = [r for r in rows if r['kind'] == 'verdict' and not r['agrees']]
+    if not quiet:
+        report.headlines(out, doc, disagree)
+    return EXIT_MISMATCH if disagree else EXIT_OK
+
+
+def __getattr__(name: str) -> Any:
+    # run_one, continuous_run, CaseRun: loaded from .runs (scipy) on first use.
+    if name in _FROM_RUNS:
+        from planar_arm_sim.tools.reproduce import runs
+        return getattr(runs, name)
+    raise AttributeError(f'module {__name__!r} has no attribute {name!r}')
