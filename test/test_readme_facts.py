@@ -32,7 +32,7 @@ QOS = re.compile(r'^(reliable|best-effort), (transient-local|volatile), keep-las
 
 
 def table(text: str, header: str, after: str = '') -> list[list[str]]:
-    """The rows (cells stripped) of the Markdown table whose header line is ``header``.
+    """Return the rows (cells stripped) of the Markdown table whose header line is ``header``.
 
     The first such table after the line starting with ``after``.
     """
@@ -84,7 +84,7 @@ def readme_qos(cell: str, rows_qos: dict[str, tuple]) -> tuple:
 
 @pytest.fixture(scope='module')
 def nodes():
-    """A plant and a controller with their defaults, root namespace; never spun."""
+    """Make a plant and a controller with their defaults, root namespace; never spun."""
     import os
     import rclpy
     context = rclpy.Context()
@@ -102,7 +102,7 @@ def nodes():
 
 @pytest.fixture(scope='module')
 def endpoints(nodes):
-    """What each node creates: {node: {'pub'|'sub': {topic: (type, QoS)}}}."""
+    """Return what each node creates: {node: {'pub'|'sub': {topic: (type, QoS)}}}."""
     return {key: {'pub': {p.topic_name: (msg_type(p.msg_type), qos_of(p.qos_profile))
                           for p in node.publishers},
                   'sub': {s.topic_name: (msg_type(s.msg_type), qos_of(s.qos_profile))
@@ -111,7 +111,7 @@ def endpoints(nodes):
 
 
 def undocumented(endpoints, kind: str, documented: dict[str, set[str]]) -> list[str]:
-    """The topics a node publishes (``kind`` 'pub') or reads ('sub') that no row names."""
+    """Return the topics a node publishes (``kind`` 'pub') or reads ('sub') no row names."""
     verb = {'pub': 'publishes', 'sub': 'reads'}[kind]
     return [f'{topic}: the {key} {verb} it, the README table does not list it'
             for key, found in endpoints.items()
