@@ -11,7 +11,8 @@ setup(
     # One sub-package per layer (tools -> nodes -> closed_loop -> controllers -> arm).
     # controllers/ sits at the top of the repo (ROS-free control math) and installs as
     # planar_arm_sim.controllers.
-    packages=[PACKAGE] + [f'{PACKAGE}.{layer}' for layer in LAYERS] + [f'{PACKAGE}.controllers'],
+    packages=[PACKAGE] + [f'{PACKAGE}.{layer}' for layer in LAYERS] + [f'{PACKAGE}.controllers']
+    + [f'{PACKAGE}.tools.bench'],  # the bench's sub-package (laws, offline, dds, ..., report)
     package_dir={PACKAGE: PACKAGE, f'{PACKAGE}.controllers': 'controllers'},
     data_files=[
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),

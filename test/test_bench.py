@@ -100,7 +100,7 @@ def test_loop_figures(bench):
 
 
 def test_recorder_accounting_counts_what_the_logs_say():
-    from planar_arm_sim.tools.bench_loop import bag_check
+    from planar_arm_sim.tools.bench.loop import bag_check
     texts = {'plant1': '[INFO] [1.0] [planar_arm_plant]: plant: stopped at t = 2.000 s of sim '
                        'time after 2000 steps (0 without an answer, 0 late answers dropped)\n',
              'recorder': 'recorder: closed b (mcap, rosbag2 metadata version 9): 6 messages\n'

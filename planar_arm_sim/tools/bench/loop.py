@@ -12,7 +12,7 @@ Measured in one run, rounds interleaved, each against its floor:
 - scaling: 1, 2, 4 namespaced pairs in one composed process and as separate processes.
 
 Rates come from the plants' own /diagnostics (``steps`` over their stamps), CPU from /proc.
-``python -m planar_arm_sim.tools.bench_loop floor1`` is the one-process ping-pong.
+``python -m planar_arm_sim.tools.bench.loop floor1`` is the one-process ping-pong.
 """
 
 from __future__ import annotations
@@ -153,7 +153,7 @@ def bag_check(texts: dict[str, str]) -> dict[str, Any]:
 def floor_round(env: dict[str, str], one_process: bool, seconds: float, warmup: float,
                 logs: Path) -> dict[str, Any]:
     if one_process:
-        proc = subprocess.run([sys.executable, '-m', 'planar_arm_sim.tools.bench_loop', 'floor1',
+        proc = subprocess.run([sys.executable, '-m', 'planar_arm_sim.tools.bench.loop', 'floor1',
                                '--seconds', str(seconds), '--warmup', str(warmup)], env=env,
                               capture_output=True, text=True, timeout=STARTUP_TIMEOUT_S + 60)
         if proc.returncode != 0:
@@ -350,7 +350,7 @@ def bench_loop(quick: bool, logs: Path) -> dict[str, Any]:
         rt.pop('logs')
         out['realtime_composed'] = rt
         log('loop: profile of the composed lockstep (cProfile)')
-        proc = subprocess.run([sys.executable, '-m', 'planar_arm_sim.tools.bench_loop', 'profile',
+        proc = subprocess.run([sys.executable, '-m', 'planar_arm_sim.tools.bench.loop', 'profile',
                                '--steps', str(1000 if quick else 4000)], env=env,
                               capture_output=True, text=True, timeout=STARTUP_TIMEOUT_S + 600)
         if proc.returncode != 0:
@@ -510,7 +510,7 @@ def notes(loop: dict[str, Any], fmt: Callable[[Any], str], missed: set[str],
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog='planar_arm_sim.tools.bench_loop')
+    p = argparse.ArgumentParser(prog='planar_arm_sim.tools.bench.loop')
     p.add_argument('role', choices=('floor1', 'profile'))
     p.add_argument('--seconds', type=float, default=3.0)
     p.add_argument('--warmup', type=float, default=1.0)

@@ -650,7 +650,7 @@ def goals(r: dict[str, Any]) -> list[dict[str, Any]]:
         j99 = rt.get('tick_jitter_p99_ms', math.nan)
         goal('realtime p99 period jitter, ms', j99, '<= 0.5 ms (idle machine)', j99 <= 0.5)
     if r.get('loop'):
-        from planar_arm_sim.tools.bench_loop import goals as loop_goals
+        from planar_arm_sim.tools.bench.loop import goals as loop_goals
         for g in loop_goals(r['loop']):
             goal(*g)
     b = r.get('batch')
@@ -834,7 +834,7 @@ def markdown(r: dict[str, Any]) -> str:
                       f'process; with scipy.optimize as it was imported before: '
                       f'{_f(io["wall_s"])} s wall, {_f(io["process_cpu_s"])} s CPU.']
     if r.get('loop'):
-        from planar_arm_sim.tools.bench_loop import markdown as loop_markdown
+        from planar_arm_sim.tools.bench.loop import markdown as loop_markdown
         lines += loop_markdown(r['loop'], _f, r['machine']['cores'])
     if r.get('notes'):
         lines += ['', '## What bounds the missed goals', ''] + [f'- {n}' for n in r['notes']]
@@ -880,7 +880,7 @@ def notes(r: dict[str, Any]) -> list[str]:
             'the timer from its Python executor; an idle or isolated core, a real-time '
             'priority, or the cheaper per-message paths above would move it.')
     if r.get('loop'):
-        from planar_arm_sim.tools.bench_loop import notes as loop_notes
+        from planar_arm_sim.tools.bench.loop import notes as loop_notes
         out += loop_notes(r['loop'], _f, missed, r['machine'])
     b = r.get('batch')
     if b and any(g.startswith('batch') for g in missed):
@@ -926,7 +926,7 @@ def run_bench(args: argparse.Namespace) -> int:
     if 'dds' in sections:
         r['dds'] = bench_dds(quick, logs)
     if 'loop' in sections:
-        from planar_arm_sim.tools.bench_loop import bench_loop
+        from planar_arm_sim.tools.bench.loop import bench_loop
         r['loop'] = bench_loop(quick, logs)
     if 'batch' in sections:
         log('batch')
