@@ -5,40 +5,18 @@ import time
 
 import numpy as np
 import pytest
-from scipy.integrate import ode, solve_ivp
+from scipy.integrate import solve_ivp
 
 from planar_arm_sim.controllers.laws import ControlLaw
-from planar_arm_sim.arm.integrate import rk4_step, simulate, SimulationError
+from planar_arm_sim.arm import integrate
+from planar_arm_sim.arm.integrate import reference_solution, rk4_step, simulate, SimulationError
 from planar_arm_sim.arm.model import ArmModel
 from planar_arm_sim.arm.presets import load_case
 
 DT = 1e-3
 DURATION = 20.0
 PLANT = ArmModel()
-
-
-def held_rhs(_t, x, u1, u2):
-    a, b = PLANT.accel(x[0], x[1], x[2], x[3], u1, u2)
-    return [x[2], x[3], a, b]
-
-
-def dop853_zoh_reference(law, x0, steps, dt=DT, tol=1e-13):
-    """Run the same sampled loop, each step solved by DOP853 (Hairer's code, scipy's `ode`).
-
-    The command is computed from the reference's own state at the start of each step and held
-    over it, so the only difference from `simulate` is how each step is integrated.
-    """
-    solver = ode(held_rhs).set_integrator('dop853', rtol=tol, atol=tol, nsteps=100000)
-    xs = np.empty((steps + 1, 4))
-    x = np.asarray(x0, dtype=float)
-    xs[0] = x
-    for k in range(steps):
-        u = law(x[:2], x[2:])
-        solver.set_initial_value(x, k * dt).set_f_params(float(u[0]), float(u[1]))
-        x = solver.integrate((k + 1) * dt)
-        assert solver.successful(), f'DOP853 failed at step {k}'
-        xs[k + 1] = x
-    return xs
+held_rhs = integrate.held_rhs(PLANT)  # eq. (1) under a held command, for solve_ivp
 
 
 def case_law(name, model=PLANT):
@@ -53,7 +31,7 @@ def runs(request):
     t0 = time.perf_counter()
     traj = simulate(PLANT, law, c.q0_link, c.dq0_link, DURATION, DT)
     t1 = time.perf_counter()
-    ref = dop853_zoh_reference(law, x0, len(traj.t) - 1)
+    ref = reference_solution(PLANT, law, x0, len(traj.t) - 1, DT)  # DOP853, same hold
     t2 = time.perf_counter()
     print(f'\n{request.param}: RK4 {t1 - t0:.2f} s, DOP853 reference {t2 - t1:.2f} s '
           f'for {DURATION:g} s at dt = {DT:g} s')

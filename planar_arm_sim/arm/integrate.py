@@ -102,3 +102,35 @@ def simulate(plant: ArmModel, law: Law, q0: np.ndarray, dq0: np.ndarray,
                 f'(step {k}); last finite state q = {list(x[:2])} rad, dq = {list(x[2:])} rad/s')
         x = nxt
     return Trajectory(t=t, q=xs[:, :2].copy(), dq=xs[:, 2:].copy(), u=us)
+
+
+def held_rhs(model: ArmModel) -> Callable[[float, np.ndarray, float, float], list[float]]:
+    """Eq. (1) as ``f(t, x, u1, u2)`` for scipy: the state's derivative under a held command."""
+    def rhs(_t: float, x: np.ndarray, u1: float, u2: float) -> list[float]:
+        a, b = model.accel(x[0], x[1], x[2], x[3], u1, u2)
+        return [x[2], x[3], a, b]
+    return rhs
+
+
+def reference_solution(model: ArmModel, law: Law, x0: np.ndarray, steps: int,
+                       dt: float = DEFAULT_DT, tol: float = 1e-13) -> np.ndarray:
+    """Run the sampled loop of :func:`simulate`, each held step solved by DOP853 at ``tol``.
+
+    Hairer's DOP853 (scipy's ``ode``) instead of one RK4 step; the command is computed from the
+    reference's own state at the start of each step and held over it (contract §6), so the only
+    difference from :func:`simulate` is how a step is integrated. Rows k = 0..steps of
+    (q1, q2, q1', q2'), link coordinates. The accuracy reference of the tests and the bench.
+    """
+    from scipy.integrate import ode  # deferred: the CLI's start does not pay for scipy
+    solver = ode(held_rhs(model)).set_integrator('dop853', rtol=tol, atol=tol, nsteps=100000)
+    xs = np.empty((steps + 1, 4))
+    xs[0] = x = np.asarray(x0, dtype=float)
+    for k in range(steps):
+        u = law(x[:2], x[2:])
+        solver.set_initial_value(x, k * dt).set_f_params(float(u[0]), float(u[1]))
+        x = solver.integrate((k + 1) * dt)
+        if not solver.successful():
+            raise SimulationError(f'the DOP853 reference failed at step {k} (t = {k * dt:.6g} s,'
+                                  f' return code {solver.get_return_code()})')
+        xs[k + 1] = x
+    return xs
