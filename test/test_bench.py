@@ -4,8 +4,10 @@ No timing assertions (the machine is shared): only that each measurement ran and
 number, the goals table covers every goal of the issue, and the Markdown report is written.
 """
 
+import copy
 import json
 import math
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -13,6 +15,7 @@ from pathlib import Path
 import pytest
 
 from planar_arm_sim.controllers.laws import LAW_NAMES
+from planar_arm_sim.tools.bench import report
 
 BIN = Path(sys.executable).parent
 
@@ -41,6 +44,7 @@ def test_law_cost_figures(bench):
         for key in ('call_us', 'evaluate_us', 'matrix_form_us'):
             assert finite(v[key]) and v[key] > 0, (name, key)
     assert sorted(r['ranking_call']) == sorted(LAW_NAMES)
+    assert r['repeats'] >= 2 and 0 <= r['repeat_spread_median'] <= r['repeat_spread']
     assert isinstance(r['paper_claim']['textbook_form_confirms'], bool)
 
 
@@ -66,7 +70,8 @@ def test_dds_figures(bench):
     for key in ('steps_per_s', 'step_time_p50_ms', 'step_time_p99_ms',
                 'plant_cpu_ms_per_step', 'controller_cpu_ms_per_step'):
         assert finite(r['lockstep'][key]) and r['lockstep'][key] > 0, key
-    for floor in ('ping_pong', 'ping_pong_clock'):
+    assert r['executor'] in ('events', 'single')
+    for floor in ('ping_pong', 'ping_pong_clock', 'ping_pong_single_executor'):
         for key in ('round_trips_per_s', 'p50_ms', 'p99_ms', 'ping_cpu_ms_per_round_trip'):
             assert finite(r[floor][key]) and r[floor][key] > 0, (floor, key)
     assert finite(r['floor_over_lockstep']) and finite(r['clock_floor_over_lockstep'])
@@ -92,6 +97,7 @@ def test_loop_figures(bench):
     for key, v in r['record'].items():
         assert v['plant_steps'] > 0 and v['states_recorded'] > 0, key
         assert finite(v['slowdown']), key
+    assert r['state_history_depth'] > 0
     rt = r['realtime_composed']
     assert finite(rt['tick_rate_hz']) and finite(rt['tick_jitter_p99_ms'])
     for key in ('composed', 'two_process'):
@@ -122,6 +128,7 @@ def test_batch_figures(bench):
     shares = r['profile_n10000']
     assert sum(shares.values()) == pytest.approx(1.0, abs=1e-6)
     assert shares['trigonometry (half-angle tan)'] > 0
+    assert finite(r['numpy_pass_ns_per_element']) and r['numpy_pass_ns_per_element'] > 0
 
 
 def test_equilibria_figures(bench):
@@ -132,7 +139,7 @@ def test_equilibria_figures(bench):
         assert v['count'] >= v['old_count'] >= 1, name
     far = r['cases']['Kp = diag(-0.1, -20), 79 rest points']
     assert (far['count'], far['old_count']) == (79, 61)
-    for key in ('import_cli', 'import_cli_with_scipy_optimize'):
+    for key in ('import_cli', 'import_cli_with_scipy_optimize', 'import_numpy'):
         assert finite(r[key]['wall_s']) and finite(r[key]['process_cpu_s'])
 
 
@@ -154,3 +161,54 @@ def test_goals_and_report(bench):
     missed = [g for g in goals if not g['met']]
     if missed:  # every missed goal gets a measured note
         assert '## What bounds the missed goals' in report and r['notes']
+
+
+def _scaled(x, count=None):
+    """``x`` with its i-th float figure multiplied by 1.3 + 0.01 i (ints, names kept).
+
+    A different factor for each figure: a ratio of two figures changes too.
+    """
+    count = count if count is not None else [0]
+    if isinstance(x, dict):
+        return {k: _scaled(v, count) for k, v in x.items()}
+    if isinstance(x, list):
+        return [_scaled(v, count) for v in x]
+    if isinstance(x, float):
+        count[0] += 1
+        return x * (1.3 + 0.01 * count[0])
+    return x
+
+
+def _fixed(x):
+    """Return the numbers the run holds as integers or in its names (counts, case names)."""
+    if isinstance(x, dict):
+        return {n for k, v in x.items() for n in _fixed(v) | set(NUMBER.findall(str(k)))}
+    if isinstance(x, list):
+        return {n for v in x for n in _fixed(v)}
+    if isinstance(x, str):
+        return set(NUMBER.findall(x))
+    return {str(x)} if isinstance(x, int) and not isinstance(x, bool) else set()
+
+
+NUMBER = re.compile(r'(?<![\w.])\d+(?:\.\d+)?(?:e[+-]?\d+)?')
+
+
+def test_the_prose_is_generated_from_the_run(bench):
+    """Every note, with every goal missed, changes with the figures: no frozen number in it.
+
+    The same run with each of its float figures scaled by its own factor renders each note
+    again; a number that reads the same in both renderings is frozen text, unless the run holds
+    it as an integer or in a name (counts, cores, case names) or it is a label (section 3, 1 ms,
+    N = 10 000, 1 / CPU).
+    """
+    r = copy.deepcopy(bench[0])
+    r['goals'] = [dict(g, met=False) for g in r['goals']]
+    notes = report.notes(r)
+    assert len(notes) == 8  # lockstep, realtime, the loop's four, batch, equilibria
+    scaled = _scaled(r)
+    allowed = _fixed(r) | {'0', '1', '3', '7', '10', '000'}
+    for note, other in zip(notes, report.notes(scaled)):
+        assert note != other, note
+        frozen = set(NUMBER.findall(note)) & set(NUMBER.findall(other)) - allowed
+        assert not frozen, f'frozen figures {sorted(frozen)} in: {note}'
+    assert 'py-spy' not in bench[1] and 'when this bench was written' not in bench[1]

@@ -274,10 +274,11 @@ EXECUTORS = ('events', 'single')
 def make_executor(context: Context) -> Executor:
     """Make the executor the processes spin with: ``PLANAR_ARM_EXECUTOR`` = events | single.
 
-    rclpy's EventsExecutor (experimental in Jazzy) halves the CPU per message against the
-    SingleThreadedExecutor, which rebuilds its wait set for every callback: measured 1800-2050
-    vs 690-940 lockstep steps/s for the two-process demo on this 2-core machine. Driven by
-    ``spin_once(timeout)`` it idles at ~1 % CPU. ``single`` is the conservative fallback.
+    rclpy's EventsExecutor (experimental in Jazzy) costs less CPU per message than the
+    SingleThreadedExecutor, which rebuilds its wait set for every callback; ``make bench``
+    measures the two on its ping-pong (BENCHMARKS.md, section 3). Driven by
+    ``spin_once(timeout)`` it idles instead of busy-spinning as its ``spin()`` does.
+    ``single`` is the conservative fallback.
     """
     choice = os.environ.get('PLANAR_ARM_EXECUTOR', 'events')
     if choice not in EXECUTORS:

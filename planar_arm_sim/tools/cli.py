@@ -22,6 +22,7 @@ from planar_arm_sim.arm.metrics import summary_lines
 from planar_arm_sim.arm.model import ArmModel, joint_to_link, ModelError
 from planar_arm_sim.arm.presets import load_case, PRESETS
 from planar_arm_sim.closed_loop.run import run_case
+from planar_arm_sim.tools import bench
 from planar_arm_sim.tools.output import dump_json, validation_dict
 from planar_arm_sim.errors import (EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_OK, EXIT_REFUSED,
                                    UsageError)
@@ -370,11 +371,6 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     return run_analyze(args)
 
 
-def cmd_bench(args: argparse.Namespace) -> int:
-    from planar_arm_sim.tools.bench import run_bench
-    return run_bench(args)
-
-
 def cmd_sweep(args: argparse.Namespace) -> int:
     from planar_arm_sim.tools.sweep import cli_sweep
     return cli_sweep(args)
@@ -467,16 +463,9 @@ def build_parser() -> argparse.ArgumentParser:
                    'commands and the parameters of <ns>/planar_arm_controller (default /)')
     p.set_defaults(func=cmd_analyze)
 
-    p = sub.add_parser('bench', help='every hot path against its floor; writes BENCHMARKS.md')
-    p.add_argument('--quick', action='store_true', help='short runs (< 1 min); writes nothing '
-                   'unless --write')
-    p.add_argument('--json', action='store_true', help='print the figures as JSON')
-    p.add_argument('--write', metavar='FILE.md', help='the Markdown report (default: '
-                   'BENCHMARKS.md, none with --quick)')
-    p.add_argument('--only', help='comma-separated sections: laws,offline,dds,loop,batch,'
-                   'equilibria')
-    p.add_argument('--logs', help='directory for the output of the node processes')
-    p.set_defaults(func=cmd_bench)
+    p = sub.add_parser('bench', help=bench.HELP)
+    bench.add_arguments(p)
+    p.set_defaults(func=bench.main)
 
     p = sub.add_parser('sweep', help='a gain grid: validator accepts vs converges (CSV, PNG)')
     p.add_argument('--law', required=True, help=f'one of {", ".join(LAW_NAMES)}')

@@ -1,5 +1,9 @@
-"""``python -m planar_arm_sim.tools.bench ping|pong``: the ping-pong's processes."""
+"""``python -m planar_arm_sim.tools.bench [options]``: the ``planar_arm bench`` command."""
 
-from planar_arm_sim.tools.bench import main
+import argparse
 
-raise SystemExit(main())
+from planar_arm_sim.tools.bench import add_arguments, HELP, main
+
+parser = argparse.ArgumentParser(prog='planar_arm bench', description=HELP)
+add_arguments(parser)
+raise SystemExit(main(parser.parse_args()))

@@ -1,0 +1,58 @@
+"""What every section of the bench shares: timing, the paper case of each law, the machine."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+import platform
+import sys
+import timeit
+from typing import Any, Callable
+
+import numpy as np
+
+from planar_arm_sim.arm.model import ArmModel
+from planar_arm_sim.arm.presets import load_case
+from planar_arm_sim.controllers.laws import ControlLaw
+
+STARTUP_TIMEOUT_S = 60.0  # a deadlock guard for a process to start, never a measurement
+# One case per law (contract §4): the gains the paper runs it with.
+LAW_CASES = {'pd_gravity': 'fig2', 'pd_desired_gravity': 'fig4', 'computed_torque': 'fig6',
+             'augmented_pd': 'fig7'}
+
+
+def log(text: str) -> None:
+    print(f'bench: {text}', file=sys.stderr, flush=True)
+
+
+def repeat_times(fn: Callable[[], Any], number: int, repeat: int) -> list[float]:
+    """Seconds per call of each of ``repeat`` runs of ``number`` calls."""
+    return [t / number for t in timeit.repeat(fn, number=number, repeat=repeat)]
+
+
+def best_time(fn: Callable[[], Any], number: int, repeat: int) -> float:
+    """Return seconds per call: the minimum over ``repeat`` runs of ``number`` calls.
+
+    The least disturbed run: other processes only ever add time.
+    """
+    return min(repeat_times(fn, number, repeat))
+
+
+def case_law(name: str, model: ArmModel | None = None) -> tuple[Any, ControlLaw]:
+    c = load_case(name)
+    return c, ControlLaw(c.law, c.kp, c.kv, c.q_desired_link, model or ArmModel())
+
+
+def machine() -> dict[str, Any]:
+    cpu = ''
+    try:
+        for line in Path('/proc/cpuinfo').read_text().splitlines():
+            if line.startswith('model name'):
+                cpu = line.split(':', 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {'host': platform.node(), 'cpu': cpu or platform.processor(),
+            'cores': os.cpu_count(), 'python': platform.python_version(),
+            'numpy': np.__version__, 'platform': platform.platform(),
+            'load_average': [round(x, 2) for x in os.getloadavg()]}

@@ -1,0 +1,97 @@
+"""Section 6: the equilibria search of one gain set against the multi-start it replaced.
+
+Also what the CLI's start costs: importing it in a fresh interpreter (wall and process CPU),
+against numpy alone and against the CLI with scipy.optimize as it was imported before.
+"""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+import time
+from typing import Any, Callable
+
+import numpy as np
+
+from planar_arm_sim.arm.model import ArmModel
+from planar_arm_sim.controllers.laws import ControlLaw
+
+EQUILIBRIA_CASES = {
+    # name: (law, Kp, Kv, plant parameters differing from Table 1)
+    'fig5 (108)': ('pd_desired_gravity', [[-10.0, -1.0], [-1.0, -20.0]],
+                   [[-2.0, -1.0], [-1.0, -6.0]], {}),
+    'Kp = diag(-0.1, -20), 79 rest points': ('pd_desired_gravity', [[-0.1, 0.0], [0.0, -20.0]],
+                                             [[-2.0, -1.0], [-1.0, -6.0]], {}),
+    '(114a) with Kp = [[-3, 1], [1, -2]]': ('pd_desired_gravity', [[-3.0, 1.0], [1.0, -2.0]],
+                                            [[-2.0, 1.0], [1.0, -3.0]], {}),
+    'fig8, exact model (theory)': ('augmented_pd', [[-3.0, 1.0], [1.0, -2.0]],
+                                   [[-2.0, 1.0], [1.0, -3.0]], {}),
+    'fig6, plant m2 = 1.5 kg': ('computed_torque', [[-4.0, 0.0], [0.0, -4.0]],
+                                [[-4.0, 0.0], [0.0, -4.0]], {'m2': 1.5}),
+}
+
+
+def _cpu_best(fn: Callable[[], Any], repeat: int) -> float:
+    best = math.inf
+    for _ in range(repeat):
+        t0 = time.process_time()
+        fn()
+        best = min(best, time.process_time() - t0)
+    return best
+
+
+def _same(new: list, old: list) -> bool:
+    # every rest point the old method found is in the new list, same class, to 1e-10 rad
+    for o in old:
+        d = [float(np.abs(np.array(o.q_link) - e.q_link).max()) for e in new]
+        if not d or min(d) > 1e-10 or new[int(np.argmin(d))].stable is not o.stable:
+            return False
+    return True
+
+
+def import_seconds(code: str, repeat: int) -> dict[str, float]:
+    """Wall and process CPU of ``code`` in a fresh interpreter, best of ``repeat``."""
+    prog = ('import resource, time; t = time.perf_counter(); ' + code + '; '
+            'w = time.perf_counter() - t; u = resource.getrusage(resource.RUSAGE_SELF); '
+            'print(w, u.ru_utime + u.ru_stime)')
+    walls, cpus = [], []
+    for _ in range(repeat):
+        out = subprocess.run([sys.executable, '-c', prog], capture_output=True, text=True,
+                             check=True).stdout.split()
+        walls.append(float(out[0]))
+        cpus.append(float(out[1]))
+    return {'wall_s': min(walls), 'process_cpu_s': min(cpus)}
+
+
+def bench_equilibria(quick: bool) -> dict[str, Any]:
+    """Benchmark controllers.equilibria against the method it replaced.
+
+    controllers.equilibria (cell exclusion + vectorized Newton) against the method it replaced
+    (scipy hybr from a grid of starts, kept as find_equilibria_multistart).
+    """
+    from planar_arm_sim.controllers.equilibria import (
+        find_equilibria_multistart, search_equilibria)
+    q_d = np.array([math.pi / 2, -math.pi / 4])
+    out: dict[str, Any] = {'cases': {}}
+    for name, (law_name, kp, kv, plant_values) in EQUILIBRIA_CASES.items():
+        plant = ArmModel(**plant_values)
+        law = ControlLaw(law_name, kp, kv, q_d)
+        eqs, search = search_equilibria(law, plant)
+        new_cpu = _cpu_best(lambda: search_equilibria(law, plant), 2 if quick else 5)
+        old = find_equilibria_multistart(law, plant)
+        old_cpu = _cpu_best(lambda: find_equilibria_multistart(law, plant), 1)
+        out['cases'][name] = {
+            'law': law_name, 'cells_tested': search.cells_tested, 'count': len(eqs),
+            'stable': sum(e.stable for e in eqs),
+            'complete': search.complete, 'method': search.method, 'cpu_s': new_cpu,
+            'old_count': len(old), 'old_cpu_s': old_cpu, 'old_agrees': _same(eqs, old),
+            'speedup': old_cpu / new_cpu if new_cpu > 0 else None}
+    out['max_cpu_s'] = max(v['cpu_s'] for v in out['cases'].values())
+    repeat = 2 if quick else 3
+    out['import_cli'] = import_seconds('import planar_arm_sim.tools.cli', repeat)
+    # what the CLI imported before (scipy.optimize at the top of the validator)
+    out['import_cli_with_scipy_optimize'] = import_seconds(
+        'import planar_arm_sim.tools.cli, scipy.optimize', repeat)
+    out['import_numpy'] = import_seconds('import numpy', repeat)  # the floor of any import
+    return out

@@ -1,0 +1,111 @@
+"""The bench's child processes: start, watch, stop them, their CPU, and the plants' diagnostics.
+
+Every rate of the DDS sections comes from the plants' own /diagnostics (``steps`` over their
+stamps), every CPU figure from /proc; nothing is read from the hot topics.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+import re
+import subprocess
+import time
+from typing import Callable
+
+# '<ns>planar_arm_plant: ...': the status of a plant, namespaced or not
+PLANT_DIAG = re.compile(r'^(?P<ns>.*?)planar_arm_plant: ')
+ROOT_PLANT = 'planar_arm_plant'
+
+
+def start(cmd: list[str], env: dict[str, str], log_path: Path) -> subprocess.Popen:
+    # Own session: SIGINT reaches a child of a backgrounded process too; output to a log file.
+    out = open(log_path, 'ab')
+    try:
+        return subprocess.Popen(cmd, env=env, start_new_session=True, stdout=out,
+                                stderr=subprocess.STDOUT)
+    finally:
+        out.close()
+
+
+def alive(procs: dict[str, subprocess.Popen]) -> Callable[[], None]:
+    """Return a check that raises once any of ``procs`` has exited."""
+    def check() -> None:
+        dead = {n: p.returncode for n, p in procs.items() if p.poll() is not None}
+        if dead:
+            raise RuntimeError(f'process exited early: {dead}')
+    return check
+
+
+def stop(procs: dict[str, subprocess.Popen]) -> None:
+    from planar_arm_sim.tools.demo import stop as stop_children
+    stop_children(procs)
+
+
+def node_command(name: str) -> list[str]:
+    """Return the command of the installed executable ``name`` (plant, controller, ...)."""
+    from planar_arm_sim.tools.demo import executable
+    return executable(name)
+
+
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time of a process so far (Linux /proc), s; NaN elsewhere."""
+    try:
+        fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    except OSError:
+        return math.nan
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+class PlantsMonitor:
+    """Every plant's /diagnostics (1 Hz) in this process: name -> [(stamp, values)]."""
+
+    def __init__(self, domain: int) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray
+        from planar_arm_sim.nodes.ros_common import DIAGNOSTICS_TOPIC, LocalNode
+        self.local = LocalNode('planar_arm_bench_monitor', domain)
+        self.series: dict[str, list[tuple[float, dict[str, str]]]] = {}
+        self.since = -math.inf
+        self.local.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on, 50)
+
+    def _on(self, msg) -> None:
+        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        # A report from before reset() is queued from a plant of an earlier run (plants stamp
+        # their diagnostics with the system clock, time.time()'s).
+        if stamp < self.since:
+            return
+        for status in msg.status:
+            m = PLANT_DIAG.match(status.name)
+            if m:
+                values = {kv.key: kv.value for kv in status.values}
+                self.series.setdefault(m['ns'] + ROOT_PLANT, []).append((stamp, values))
+
+    def spin_until(self, done: Callable[[], bool], timeout: float,
+                   check: Callable[[], None]) -> None:
+        deadline = time.monotonic() + timeout
+        while not done():
+            if time.monotonic() > deadline:
+                raise RuntimeError(f'plants: {sorted(self.series)}; not ready in {timeout:g} s')
+            check()
+            self.local.spin_once(0.1)
+
+    def next(self, timeout: float, after: float = -1.0,
+             check: Callable[[], None] | None = None) -> tuple[float, dict[str, str]]:
+        """Return the root plant's first diagnostics stamped later than ``after``."""
+        def newer() -> bool:
+            s = self.series.get(ROOT_PLANT)
+            return bool(s) and s[-1][0] > after
+        try:
+            self.spin_until(newer, timeout, check or (lambda: None))
+        except RuntimeError:
+            raise RuntimeError(f'no plant /diagnostics within {timeout:g} s') from None
+        return self.series[ROOT_PLANT][-1]
+
+    def reset(self) -> None:
+        """Forget every plant: from now on only reports stamped after this call count."""
+        self.series.clear()
+        self.since = time.time()
+
+    def close(self) -> None:
+        self.local.close()
