@@ -191,6 +191,37 @@ def composed_cmds(arms: int, mode: str = 'lockstep', record: Path | None = None
         '--ros-args', '--params-file', str(preset_path('fig4')), '-p', f'mode:={mode}']}
 
 
+PAIRS = (('composed', composed_cmds), ('two_process', two_process_cmds))
+
+
+def _medians(rs: list[dict[str, Any]]) -> dict[str, Any]:
+    """The interleaved rounds' medians: rates, CPU per step, each loop against its floor."""
+    med = lambda xs: float(np.median(xs))  # noqa: E731
+    out: dict[str, Any] = {}
+    for key in ('composed', 'two_process'):
+        out[key] = {'steps_per_s': med([x[key]['steps_per_s'] for x in rs]),
+                    'cpu_ms_per_step': {n: med([x[key]['cpu_ms_per_step'][n] for x in rs])
+                                        for n in rs[0][key]['cpu_ms_per_step']}}
+    for key in ('floor_one_process', 'floor_two_process'):
+        out[key] = med([x[key]['round_trips_per_s'] for x in rs])
+    out['composed_over_two_process'] = med([x['composed']['steps_per_s']
+                                            / x['two_process']['steps_per_s'] for x in rs])
+    out['floor1_over_composed'] = med([x['floor_one_process']['round_trips_per_s']
+                                       / x['composed']['steps_per_s'] for x in rs])
+    out['floor2_over_two_process'] = med([x['floor_two_process']['round_trips_per_s']
+                                          / x['two_process']['steps_per_s'] for x in rs])
+    return out
+
+
+def _profile(env: dict[str, str], steps: int) -> dict[str, float]:
+    proc = subprocess.run([sys.executable, '-m', PROGRAM, 'profile', '--steps', str(steps)],
+                          env=env, capture_output=True, text=True,
+                          timeout=STARTUP_TIMEOUT_S + 600)
+    if proc.returncode != 0:
+        raise RuntimeError(f'profile failed: {proc.stderr[-2000:]}')
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
 def bench_loop(quick: bool, logs: Path) -> dict[str, Any]:
     from planar_arm_sim.nodes.ros_common import STATE_QOS
     from planar_arm_sim.tools.localhost import claim_domain_id, local_ros_env
@@ -203,62 +234,44 @@ def bench_loop(quick: bool, logs: Path) -> dict[str, Any]:
     # what a recorder may fall behind the plant's state writer before it loses the oldest
     out: dict[str, Any] = {'domain_id': domain, 'rounds': [],
                            'state_history_depth': STATE_QOS.depth}
-    med = lambda xs: float(np.median(xs))  # noqa: E731
+
+    def measure(cmds: dict[str, list[str]], plants: int = 1, secs: float = seconds,
+                keep_logs: bool = False) -> dict[str, Any]:
+        run = loop_round(env, monitor, cmds, plants, secs, warmup, logs)
+        if not keep_logs:
+            run.pop('logs')
+        return run
     try:
         for r in range(rounds):
             log(f'loop round {r + 1}/{rounds}: one-process floor, composed, two-process floor, '
                 'two processes')
-            row = {'floor_one_process': one_process_round(env, seconds, warmup),
-                   'composed': loop_round(env, monitor, composed_cmds(1), 1, seconds, warmup,
-                                          logs),
-                   'floor_two_process': two_process_round(env, seconds, warmup, logs),
-                   'two_process': loop_round(env, monitor, two_process_cmds(1), 1, seconds,
-                                             warmup, logs)}
-            for key in ('composed', 'two_process'):
-                row[key].pop('logs')
-            out['rounds'].append(row)
-        rs = out['rounds']
-        for key in ('composed', 'two_process'):
-            out[key] = {'steps_per_s': med([x[key]['steps_per_s'] for x in rs]),
-                        'cpu_ms_per_step': {n: med([x[key]['cpu_ms_per_step'][n] for x in rs])
-                                            for n in rs[0][key]['cpu_ms_per_step']}}
-        for key in ('floor_one_process', 'floor_two_process'):
-            out[key] = med([x[key]['round_trips_per_s'] for x in rs])
-        out['composed_over_two_process'] = med([x['composed']['steps_per_s']
-                                                / x['two_process']['steps_per_s'] for x in rs])
-        out['floor1_over_composed'] = med([x['floor_one_process']['round_trips_per_s']
-                                           / x['composed']['steps_per_s'] for x in rs])
-        out['floor2_over_two_process'] = med([x['floor_two_process']['round_trips_per_s']
-                                              / x['two_process']['steps_per_s'] for x in rs])
+            out['rounds'].append({
+                'floor_one_process': one_process_round(env, seconds, warmup),
+                'composed': measure(composed_cmds(1)),
+                'floor_two_process': two_process_round(env, seconds, warmup, logs),
+                'two_process': measure(two_process_cmds(1))})
+        out.update(_medians(out['rounds']))
         out['record'] = {}
-        for key, cmds in (('composed', composed_cmds), ('two_process', two_process_cmds)):
+        for key, cmds in PAIRS:
             log(f'loop: {key} without and with the recorder')
             bag = logs / f'bag_{key}'
             shutil.rmtree(bag, ignore_errors=True)
-            plain = loop_round(env, monitor, cmds(1), 1, seconds, warmup, logs)
-            rec = loop_round(env, monitor, cmds(1, record=bag), 1, seconds, warmup, logs)
+            plain = measure(cmds(1))
+            rec = measure(cmds(1, record=bag), keep_logs=True)
             out['record'][key] = {'steps_per_s': plain['steps_per_s'],
                                   'steps_per_s_recording': rec['steps_per_s'],
                                   'slowdown': 1.0 - rec['steps_per_s'] / plain['steps_per_s'],
                                   **bag_check(rec['logs'])}
         log('loop: realtime at 1 kHz, composed')
-        rt = loop_round(env, monitor, composed_cmds(1, 'realtime'), 1,
-                        3.0 if quick else 10.0, warmup, logs)
-        rt.pop('logs')
-        out['realtime_composed'] = rt
+        out['realtime_composed'] = measure(composed_cmds(1, 'realtime'),
+                                           secs=3.0 if quick else 10.0)
         log('loop: profile of the composed lockstep (cProfile)')
-        proc = subprocess.run([sys.executable, '-m', PROGRAM, 'profile',
-                               '--steps', str(1000 if quick else 4000)], env=env,
-                              capture_output=True, text=True, timeout=STARTUP_TIMEOUT_S + 600)
-        if proc.returncode != 0:
-            raise RuntimeError(f'profile failed: {proc.stderr[-2000:]}')
-        out['profile_composed'] = json.loads(proc.stdout.strip().splitlines()[-1])
+        out['profile_composed'] = _profile(env, 1000 if quick else 4000)
         out['scaling'] = {'composed': {}, 'two_process': {}}
         for arms in (1, 2) if quick else (1, 2, 4):
-            for key, cmds in (('composed', composed_cmds), ('two_process', two_process_cmds)):
+            for key, cmds in PAIRS:
                 log(f'loop: {arms} arm(s), {key}')
-                run = loop_round(env, monitor, cmds(arms), arms, seconds, warmup, logs)
-                run.pop('logs')
+                run = measure(cmds(arms), arms)
                 out['scaling'][key][str(arms)] = {
                     'steps_per_s_total': run['steps_per_s'],
                     'steps_per_s_per_arm': run['steps_per_s_per_arm'],
