@@ -195,7 +195,7 @@ PAIRS = (('composed', composed_cmds), ('two_process', two_process_cmds))
 
 
 def _medians(rs: list[dict[str, Any]]) -> dict[str, Any]:
-    """The interleaved rounds' medians: rates, CPU per step, each loop against its floor."""
+    """Take the medians of the interleaved rounds: rates, CPU per step, each loop vs its floor."""
     med = lambda xs: float(np.median(xs))  # noqa: E731
     out: dict[str, Any] = {}
     for key in ('composed', 'two_process'):
