@@ -1,0 +1,103 @@
+"""``make bench`` / ``planar_arm bench [--json] [--quick]``: every hot path against its floor.
+
+Figures are measured side by side in one run, so the ratios hold on a shared, noisy machine.
+One module per thing measured, and one that renders:
+
+1. ``laws``: us per evaluation of each law and of forward_dynamics, against one 2x2 numpy solve;
+2. ``offline``: sim-seconds per wall-second of ``planar_arm simulate`` (dt = 1 ms), and the wall
+   time to 1e-6 rad against scipy's solve_ivp (DOP853, RK45) on the same sampled loop;
+3. ``dds``: plant and controller as two processes in lockstep against the raw rclpy ping-pong
+   of ``pingpong`` (JointState out, Float64MultiArray back, the nodes' QoS), rounds
+   interleaved;
+4. ``dds``: realtime at 1 kHz: achieved rate, period jitter, age of the applied command (the
+   plant's own timing, from its /diagnostics);
+5. ``batch``: trajectory-seconds per wall-second of closed_loop.batch at N = 1, 100, 10 000;
+6. ``equilibria``: the equilibria search of one gain set, and the CLI's import;
+7. ``loop``: composed against two processes, the recorder, realtime composed, scaling, and a
+   cProfile split of a composed step;
+
+``report`` turns the figures into the goals and BENCHMARKS.md (prose included); ``processes``
+and ``common`` hold what the sections share. This module is the ``planar_arm bench`` command.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import os
+from pathlib import Path
+import time
+from typing import Any
+
+HELP = 'every hot path against its floor; writes BENCHMARKS.md'
+SECTIONS = ('laws', 'offline', 'dds', 'loop', 'batch', 'equilibria')
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument('--quick', action='store_true', help='short runs (< 1 min); writes '
+                        'nothing unless --write')
+    parser.add_argument('--json', action='store_true', help='print the figures as JSON')
+    parser.add_argument('--write', metavar='FILE.md', help='the Markdown report (default: '
+                        'BENCHMARKS.md, none with --quick)')
+    parser.add_argument('--only', help='comma-separated sections: laws,offline,dds,loop,batch,'
+                        'equilibria')
+    parser.add_argument('--logs', help='directory for the output of the node processes')
+
+
+def run(quick: bool, sections: list[str], logs: Path) -> dict[str, Any]:
+    """Measure ``sections`` (in the report's order of measuring); the figures, goals, notes."""
+    # deferred: `planar_arm --help` and the other commands do not import the sections
+    from planar_arm_sim.tools.bench import report
+    from planar_arm_sim.tools.bench.common import log, machine
+    r: dict[str, Any] = {'quick': quick, 'machine': machine(),
+                         'date': datetime.datetime.now().astimezone().isoformat(
+                             timespec='seconds')}
+    t0 = time.monotonic()
+    if 'laws' in sections:
+        from planar_arm_sim.tools.bench.laws import bench_laws
+        log('law cost')
+        r['laws'] = bench_laws(quick)
+    if 'offline' in sections:
+        from planar_arm_sim.tools.bench.offline import bench_offline
+        log('offline simulation and solve_ivp')
+        r['offline'] = bench_offline(quick)
+    if 'dds' in sections:
+        from planar_arm_sim.tools.bench.dds import bench_dds
+        r['dds'] = bench_dds(quick, logs)
+    if 'loop' in sections:
+        from planar_arm_sim.tools.bench.loop import bench_loop
+        r['loop'] = bench_loop(quick, logs)
+    if 'batch' in sections:
+        from planar_arm_sim.tools.bench.batch import bench_batch
+        log('batch')
+        r['batch'] = bench_batch(quick)
+    if 'equilibria' in sections:
+        from planar_arm_sim.tools.bench.equilibria import bench_equilibria
+        log('equilibria')
+        r['equilibria'] = bench_equilibria(quick)
+    r['load_average_end'] = [round(x, 2) for x in os.getloadavg()]
+    r['wall_s'] = time.monotonic() - t0
+    r['goals'] = report.goals(r)
+    r['notes'] = report.notes(r)
+    return r
+
+
+def main(args: argparse.Namespace) -> int:
+    from planar_arm_sim.errors import EXIT_OK
+    from planar_arm_sim.tools.bench import report
+    from planar_arm_sim.tools.bench.common import log
+    quick = bool(args.quick)
+    logs = Path(args.logs or ('out/bench' if not quick else '/tmp/planar_arm_bench'))
+    logs.mkdir(parents=True, exist_ok=True)
+    sections = args.only.split(',') if args.only else list(SECTIONS)
+    r = run(quick, sections, logs)
+    write = args.write if args.write is not None else (None if quick else 'BENCHMARKS.md')
+    if write:
+        Path(write).write_text(report.markdown(r), encoding='utf-8')
+        log(f'wrote {write}')
+    if args.json:
+        print(json.dumps(r, indent=2, default=float, allow_nan=True))
+    else:
+        print(report.markdown(r))
+    return EXIT_OK
