@@ -29,12 +29,11 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from planar_arm_sim.arm.model import ArmModel, ModelError, PARAMETER_DOC
+from planar_arm_sim.arm.model import ArmModel, MAX_MODEL_VALUE, ModelError, PARAMETER_DOC
 from planar_arm_sim.controllers.equilibria import _static_form, search_equilibria
 from planar_arm_sim.controllers.laws import ControlLaw
 from planar_arm_sim.errors import RangeError
 
-MAX_MODEL_VALUE = 1.0e6  # the nodes' range for model parameters
 _ITEM = re.compile(r'^\s*([A-Za-z0-9_]+)\s*=\s*([^:]+?)\s*:\s*(.+?)\s*$')
 
 

@@ -21,8 +21,9 @@ from launch_ros.actions import Node
 from launch_ros.substitutions import FindPackageShare
 
 from planar_arm_sim.nodes.launch_support import (
-    CONTROLLER_NODE, frame_prefix, MODES, namespace, pair_parameters, PLANT_NODE, RECORDER_NODE,
-    rviz_config)
+    frame_prefix, namespace, pair_parameters, rviz_config)
+from planar_arm_sim.nodes.names import CONTROLLER_NODE, PLANT_NODE, RECORDER_NODE
+from planar_arm_sim.nodes.plant import MODES
 from planar_arm_sim.arm.presets import PRESETS
 
 PACKAGE = 'planar_arm_sim'

@@ -25,6 +25,7 @@ from planar_arm_sim.controllers.laws import ControlLaw
 from planar_arm_sim.arm.integrate import simulate
 from planar_arm_sim.arm.metrics import run_metrics
 from planar_arm_sim.arm.model import ArmModel, JOINT_TO_LINK, joint_to_link, LINK_TO_JOINT
+from planar_arm_sim.nodes.names import seconds_to_stamp
 from planar_arm_sim.nodes.plant_node import PlantNode
 from planar_arm_sim.arm.presets import load_case
 from planar_arm_sim.nodes.recorder import DEFAULT_TOPICS, RecorderNode
@@ -178,7 +179,7 @@ def test_gain_change_mid_run_is_placed_at_its_sim_time(ros, tmp_path):
 # --- bags written by another writer (as `ros2 bag record` would) --------------------------------
 
 def _time(seconds: float):
-    sec, nsec = divmod(int(round(seconds * 1e9)), 1_000_000_000)
+    sec, nsec = seconds_to_stamp(seconds)
     return TS.types['builtin_interfaces/msg/Time'](sec=sec, nanosec=nsec)
 
 

@@ -29,11 +29,12 @@ from std_srvs.srv import Trigger
 
 from planar_arm_sim.controllers.laws import ControlLaw
 from planar_arm_sim.arm.model import ArmModel, joint_to_link
-from planar_arm_sim.nodes.plant import PlantCore, stamp_label
+from planar_arm_sim.nodes.names import (
+    COMMANDS_TOPIC, DIAGNOSTICS_TOPIC, JOINT_STATES_TOPIC, stamp_label, stamp_seconds as stamp)
+from planar_arm_sim.nodes.plant import PlantCore
 from planar_arm_sim.nodes.plant_node import PlantNode
 from planar_arm_sim.arm.presets import load_case
-from planar_arm_sim.nodes.ros_common import (
-    COMMANDS_TOPIC, DIAGNOSTICS_TOPIC, JOINT_STATES_TOPIC, RECORD_QOS)
+from planar_arm_sim.nodes.ros_common import RECORD_QOS
 
 LOCKSTEP_TIMEOUT = 0.05
 COMMAND_TIMEOUT = 0.1
@@ -168,10 +169,6 @@ def commanded(states) -> bool:
 
 def first_zero_after(states, t_kill: float):
     return next(((t, m) for t, m in states if t > t_kill and tuple(m.effort) == ZERO), None)
-
-
-def stamp(msg: JointState) -> float:
-    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
 
 
 def fig4(install) -> str:

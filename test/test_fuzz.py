@@ -25,11 +25,13 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayou
 
 from planar_arm_sim.nodes.controller_node import ControllerNode
 from planar_arm_sim.controllers.laws import ControlLaw, LAW_NAMES
+from planar_arm_sim.arm.integrate import DIVERGENCE_RATE
 from planar_arm_sim.arm.model import ArmModel, joint_to_link, PARAMETER_DOC
-from planar_arm_sim.nodes.plant import MAX_SPEED, PlantCore
+from planar_arm_sim.nodes.plant import PlantCore
 from planar_arm_sim.nodes.plant_node import PlantNode, WARN_PERIOD_S
 from planar_arm_sim.arm.presets import load_case
-from planar_arm_sim.nodes.ros_common import COMMANDS_TOPIC, JOINT_STATES_TOPIC, RECORD_QOS
+from planar_arm_sim.nodes.names import COMMANDS_TOPIC, JOINT_STATES_TOPIC
+from planar_arm_sim.nodes.ros_common import RECORD_QOS
 
 EXAMPLES = 500
 NAN, INF = math.nan, math.inf
@@ -437,7 +439,7 @@ def plant_state(plant):
     core = PlantCore(plant.core.model, 0.001, values['initial_positions'],
                      values['initial_velocities'])
     assert all(math.isfinite(x) for x in [*core.x, *sum(core.joint_state(), [])]), core.x
-    assert max(abs(core.x[2]), abs(core.x[3])) <= MAX_SPEED
+    assert max(abs(core.x[2]), abs(core.x[3])) <= DIVERGENCE_RATE
     assert plant.core.effort_limit == tuple(values['effort_limit'])
     assert plant.core.model.to_dict() == {k[6:]: v for k, v in values.items()
                                           if k.startswith('model.')}

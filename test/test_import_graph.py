@@ -19,9 +19,16 @@ PACKAGE = 'planar_arm_sim'
 # Layer of each sub-package, bottom first. controllers/ installs as planar_arm_sim.controllers.
 LAYERS = ('errors', 'arm', 'controllers', 'closed_loop', 'nodes', 'tools')
 RANK = {name: rank for rank, name in enumerate(LAYERS)}
-# What must import without rclpy (and without any ROS message package).
+# What must import without rclpy (and without any ROS message package): layers, or modules.
 ROS_FREE = ('planar_arm_sim.errors', 'planar_arm_sim.arm', 'planar_arm_sim.controllers',
-            'planar_arm_sim.closed_loop')
+            'planar_arm_sim.closed_loop', 'planar_arm_sim.nodes.controller',
+            'planar_arm_sim.nodes.plant', 'planar_arm_sim.nodes.names',
+            'planar_arm_sim.nodes.params', 'planar_arm_sim.nodes.launch_support')
+
+
+def _ros_free(module: str) -> bool:
+    # 'planar_arm_sim.nodes.plant' is ROS-free; 'planar_arm_sim.nodes.plant_node' is not
+    return any(module == r or module.startswith(r + '.') for r in ROS_FREE)
 
 
 def _module_files():
@@ -110,7 +117,9 @@ def test_controllers_use_the_models_public_api_only():
 
 def test_ros_free_layers_import_without_rclpy():
     # rclpy and the message packages made unimportable: the math must still load.
-    modules = [m for m in MODULES if m.startswith(ROS_FREE)]
+    modules = [m for m in MODULES if _ros_free(m)]
+    assert 'planar_arm_sim.nodes.plant' in modules
+    assert 'planar_arm_sim.nodes.plant_node' not in modules
     code = ('import sys\n'
             'for name in ("rclpy", "std_msgs", "sensor_msgs", "rcl_interfaces",\n'
             '             "rosgraph_msgs"):\n'

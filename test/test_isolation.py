@@ -30,9 +30,11 @@ from sensor_msgs.msg import JointState
 
 from planar_arm_sim.closed_loop.run import run_case
 from planar_arm_sim.nodes.controller_node import ControllerNode
+from planar_arm_sim.arm.integrate import DIVERGENCE_RATE
 from planar_arm_sim.arm.model import joint_to_link
-from planar_arm_sim.nodes.plant import (
-    StateLedger, stamp_from_label, stamp_label, state_digest, state_from_label)
+from planar_arm_sim.nodes.names import (
+    stamp_from_label, stamp_label, stamp_ns, state_digest, state_from_label)
+from planar_arm_sim.nodes.plant import StateLedger
 from planar_arm_sim.nodes.plant_node import PlantNode
 from planar_arm_sim.arm.presets import load_case, preset_path
 from planar_arm_sim.nodes.ros_common import CATCH_UP_QOS, RECORD_QOS, UNNAMED_PUBLISHER
@@ -91,10 +93,6 @@ def offline(case_name: str, steps: int, q0=None):
                        np.array(q0 if q0 is not None else case.initial_positions),
                        np.array(case.q_desired_joint), steps * DT, DT)
     return traj
-
-
-def stamp_ns(msg: JointState) -> int:
-    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
 
 
 def assert_equals_offline(states: list[JointState], traj, steps: int, what: str) -> None:
@@ -528,7 +526,7 @@ def test_array_parameters_describe_their_size_and_bounds(ros):
     ros.add(ControllerNode)
     client = ros.node('describe_client')
     want = {'/planar_arm_plant': {'initial_positions': '[-100, 100] rad',
-                                  'initial_velocities': '<= 10000 rad/s',
+                                  'initial_velocities': f'<= {DIVERGENCE_RATE:g} rad/s',
                                   'effort_limit': '[0.001, 1e+06] N m'},
             '/planar_arm_controller': {'kp': 'within [-1e+06, 1e+06]',
                                        'kv': 'within [-1e+06, 1e+06]',

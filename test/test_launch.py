@@ -26,9 +26,10 @@ import pytest
 import yaml
 
 from planar_arm_sim.nodes.launch_support import (
-    LaunchArgumentError, node_parameters, pair_parameters, params_file_text, resolve,
-    rviz_config, RVIZ_FIXED_FRAME, RVIZ_TF_PREFIX, RVIZ_TOPICS, SHARED_ARGUMENTS)
-from planar_arm_sim.arm.presets import CONTROLLER_NODE, PLANT_NODE, PRESETS
+    LaunchArgumentError, node_parameters, pair_parameters, params_file_text, rviz_config,
+    RVIZ_FIXED_FRAME, RVIZ_TF_PREFIX, RVIZ_TOPICS, SHARED_ARGUMENTS)
+from planar_arm_sim.arm.presets import PRESETS
+from planar_arm_sim.nodes.names import CONTROLLER_NODE, PLANT_NODE, resolve
 
 REPO = Path(__file__).resolve().parent.parent
 LAUNCH_FILE = REPO / 'launch' / 'arm.launch.py'
@@ -330,7 +331,7 @@ def test_rviz_config_shows_what_the_package_publishes():
     # robot_state_publisher publishes robot_description transient-local
     assert model['Description Topic']['Durability Policy'] == 'Transient Local'
     assert 'rviz_default_plugins/TF' in displays
-    from planar_arm_sim.nodes.ros_common import END_EFFECTOR_TOPIC
+    from planar_arm_sim.nodes.names import END_EFFECTOR_TOPIC
     point = displays['rviz_default_plugins/PointStamped']
     assert point['Topic']['Value'] == resolve('', END_EFFECTOR_TOPIC)
     urdf_links = {link.get('name') for link in
@@ -386,8 +387,8 @@ def test_launched_pair_runs_the_paper_case(monkeypatch, colcon_install, ros, tmp
     from planar_arm_sim.closed_loop.run import run_case
     from planar_arm_sim.arm.model import ArmModel, joint_to_link
     from planar_arm_sim.arm.presets import load_case
-    from planar_arm_sim.nodes.ros_common import (CATCH_UP_QOS, END_EFFECTOR_TOPIC,
-                                                 JOINT_STATES_TOPIC)
+    from planar_arm_sim.nodes.names import END_EFFECTOR_TOPIC, JOINT_STATES_TOPIC, stamp_ns
+    from planar_arm_sim.nodes.ros_common import CATCH_UP_QOS
 
     _, actions, _ = run_launch(LAUNCH_FILE, monkeypatch, REPO, preset='fig6',
                                namespace=namespace)
@@ -430,15 +431,12 @@ def test_launched_pair_runs_the_paper_case(monkeypatch, colcon_install, ros, tmp
                        np.array(case.initial_positions), np.array(case.q_desired_joint),
                        duration=(n - 1) * case.dt, dt=case.dt)
     # by stamp: the plant may re-send its first state (README); a copy is the same sample
-
-    def stamp_ns(msg) -> int:
-        return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-
     by_stamp, tip_at = {}, {}
     for m in states:
-        assert by_stamp.setdefault(stamp_ns(m), m).position.tolist() == m.position.tolist()
+        stamp = stamp_ns(m.header.stamp)
+        assert by_stamp.setdefault(stamp, m).position.tolist() == m.position.tolist()
     for t in tips:
-        tip_at.setdefault(stamp_ns(t), t)
+        tip_at.setdefault(stamp_ns(t.header.stamp), t)
     stamps = sorted(by_stamp)[:n]
     assert stamps == [round(k * case.dt * 1e9) for k in range(n)], 'a gap in the states'
     got = np.array([joint_to_link(np.array(by_stamp[k].position)) for k in stamps])

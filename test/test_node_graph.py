@@ -5,7 +5,7 @@ from pathlib import Path
 from planar_arm_sim.nodes.controller_node import ControllerNode
 from planar_arm_sim.tools.node_graph import draw, facts_of
 from planar_arm_sim.nodes.plant_node import PlantNode
-from planar_arm_sim.nodes.ros_common import END_EFFECTOR_TOPIC
+from planar_arm_sim.nodes.names import END_EFFECTOR_TOPIC
 
 REPO = Path(__file__).resolve().parent.parent
 

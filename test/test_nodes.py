@@ -24,10 +24,10 @@ from planar_arm_sim.nodes.controller_node import ControllerNode
 from planar_arm_sim.controllers.laws import ControlLaw
 from planar_arm_sim.tools.demo import executable
 from planar_arm_sim.arm.model import ArmModel, joint_to_link
-from planar_arm_sim.nodes.plant import stamp_label
+from planar_arm_sim.nodes.names import COMMANDS_TOPIC, stamp_label, stamp_seconds as stamp_s
 from planar_arm_sim.nodes.plant_node import PlantNode
 from planar_arm_sim.arm.presets import load_case
-from planar_arm_sim.nodes.ros_common import COMMANDS_TOPIC, RECORD_QOS
+from planar_arm_sim.nodes.ros_common import RECORD_QOS
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -53,10 +53,6 @@ class Probe:
         self.node = ros.node('probe')
         self.states: list[JointState] = []
         self.node.create_subscription(JointState, '/joint_states', self.states.append, RECORD_QOS)
-
-
-def stamp_s(msg: JointState) -> float:
-    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
 
 
 def param_msg(name: str, value) -> ParameterMsg:

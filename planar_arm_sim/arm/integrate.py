@@ -19,7 +19,21 @@ State = tuple[float, float, float, float]  # q1, q2, q1', q2' (link coordinates)
 Law = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 DEFAULT_DT = 1e-3
-MAX_RATE = 1e6  # rad/s: beyond this the run is not a simulation any more
+# The divergence rule, one for every integrator of eq. (1): the offline run (simulate), the
+# batch and the ROS plant. A link rate |q_i'| above this (rad/s; a whole turn in 6 us) is a run
+# that blew up, not an arm: it stops there, with the last finite state (simulate raises
+# SimulationError, the batch marks the case diverged, the plant holds and waits for ~/reset).
+# It protects the results: far below float overflow (the Coriolis term ~ c q'^2 = 1e11 N m
+# here), so no inf or NaN ever reaches a metric, a message or a sum; and one rule for all,
+# so a lockstep run stops at the very step its offline twin does.
+DIVERGENCE_RATE = 1e6
+
+
+def diverged(x: State) -> bool:
+    """Tell whether ``x`` is past the divergence rule: not finite, or |q_i'| > DIVERGENCE_RATE."""
+    # NaN fails every comparison: this also catches a non-finite state.
+    return not (abs(x[2]) <= DIVERGENCE_RATE and abs(x[3]) <= DIVERGENCE_RATE
+                and math.isfinite(x[0]) and math.isfinite(x[1]))
 
 
 def rk4_step(model: ArmModel, x: State, u1: float, u2: float, dt: float) -> State:
@@ -94,11 +108,10 @@ def simulate(plant: ArmModel, law: Law, q0: np.ndarray, dq0: np.ndarray,
             nxt = rk4_step(plant, x, u1, u2, dt)
         except (ValueError, OverflowError):  # an RK4 stage overflowed: math.cos(inf)
             nxt = (math.nan,) * 4
-        # NaN fails every comparison: this also catches a non-finite state.
-        if not (abs(nxt[2]) <= MAX_RATE and abs(nxt[3]) <= MAX_RATE
-                and math.isfinite(nxt[0]) and math.isfinite(nxt[1])):
+        if diverged(nxt):
             raise SimulationError(
-                f'the state stopped being finite (or |dq| > 1e6 rad/s) after t = {t[k]:.6g} s '
+                f'the state stopped being finite (or |dq| > {DIVERGENCE_RATE:g} rad/s) after '
+                f't = {t[k]:.6g} s '
                 f'(step {k}); last finite state q = {list(x[:2])} rad, dq = {list(x[2:])} rad/s')
         x = nxt
     return Trajectory(t=t, q=xs[:, :2].copy(), dq=xs[:, 2:].copy(), u=us)

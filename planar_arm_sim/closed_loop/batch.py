@@ -20,7 +20,7 @@ from typing import Any, Callable
 import numpy as np
 
 from planar_arm_sim.controllers.laws import check_law_name, law_kernel, LawError
-from planar_arm_sim.arm.integrate import DEFAULT_DT, MAX_RATE
+from planar_arm_sim.arm.integrate import DEFAULT_DT, DIVERGENCE_RATE
 from planar_arm_sim.arm.metrics import SETTLE_BAND_DEG
 from planar_arm_sim.arm.model import ArmModel
 
@@ -345,10 +345,11 @@ def _run_block(plant: ArmModel, gains: GainBatch, live: np.ndarray, x0: np.ndarr
             sw += acc[3]
             sw *= s6
             np.add(wi, sw, out=vi)
-        # max() is NaN when any entry is: two reductions test the whole block.
-        if not (np.abs(v1).max() <= MAX_RATE and np.abs(v2).max() <= MAX_RATE
+        # integrate.diverged, vectorized; max() is NaN when any entry is: two reductions test
+        # the whole block.
+        if not (np.abs(v1).max() <= DIVERGENCE_RATE and np.abs(v2).max() <= DIVERGENCE_RATE
                 and math.isfinite(p1.sum() + p2.sum())):
-            ok = ((np.abs(v1) <= MAX_RATE) & (np.abs(v2) <= MAX_RATE)
+            ok = ((np.abs(v1) <= DIVERGENCE_RATE) & (np.abs(v2) <= DIVERGENCE_RATE)
                   & np.isfinite(p1) & np.isfinite(p2))
             bad = ~ok
             # as simulate raises: the last finite state and its command are the result

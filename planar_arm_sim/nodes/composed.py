@@ -34,9 +34,9 @@ from planar_arm_sim.nodes.controller_node import ControllerNode
 from planar_arm_sim.nodes.plant_node import PlantNode
 from planar_arm_sim.errors import EXIT_BAD_INPUT, EXIT_REFUSED
 from planar_arm_sim.nodes.recorder import ComposedRecorder, DEFAULT_TOPICS, open_writer, STORAGES
-from planar_arm_sim.nodes.ros_common import (
-    CLOCK_TOPIC, COMMANDS_TOPIC, JOINT_STATES_TOPIC, non_ros_args, PARAMETER_EVENTS_TOPIC,
-    resolve, run_nodes, StartupError)
+from planar_arm_sim.nodes.names import (
+    CLOCK_TOPIC, COMMANDS_TOPIC, JOINT_STATES_TOPIC, PARAMETER_EVENTS_TOPIC, resolve)
+from planar_arm_sim.nodes.ros_common import non_ros_args, run_nodes, StartupError
 
 MAX_ARMS = 16
 

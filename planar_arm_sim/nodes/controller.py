@@ -1,4 +1,4 @@
-"""The controller node's logic without ROS: parameter sets -> a checked law, joint states -> U.
+"""The controller node's logic without ROS: its parameters, parameter sets -> a law, states -> U.
 
 Parameters use the wire's conventions (joint coordinates, rad); gains act on the paper's
 absolute-angle error (contract §5), so the law runs in link coordinates.
@@ -6,9 +6,9 @@ absolute-angle error (contract §5), so the law runs in link coordinates.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import math
-from typing import Any, Callable, Iterable, Mapping, Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
@@ -16,53 +16,61 @@ from planar_arm_sim.controllers.conditions import validate, ValidationResult
 from planar_arm_sim.controllers.suggest import nearest_passing
 from planar_arm_sim.controllers.uncertainty import parse_model_ranges, RangeError, \
     robust_validation
-from planar_arm_sim.controllers.laws import check_law_name, ControlLaw, LawError
-from planar_arm_sim.arm.model import (ArmModel, JOINT_NAMES, joint_to_link, joint_to_link2,
-                                      ModelError)
+from planar_arm_sim.controllers.laws import ControlLaw, LAW_NAMES, LawError
+from planar_arm_sim.arm.model import ArmModel, JOINT_NAMES, joint_to_link, joint_to_link2, \
+    ModelError
 from planar_arm_sim.errors import ConfigError
+from planar_arm_sim.nodes.params import (  # noqa: F401 (MAX_MODEL_VALUE: the CLI's range too)
+    angles_parameter, BOOL, by_name, DOUBLE, DOUBLE_ARRAY, MAX_MODEL_VALUE, MODEL_PARAMETERS,
+    model_from, ParameterSpec, STRING, table_refusal, value_refusal)
 
-MODEL_PREFIX = 'model.'
 # Beyond this the validator's eigenvalues overflow to nan and the law's torques to inf; no real
 # gain for this arm comes near it (Table 1 torques are tens of N m).
 MAX_GAIN = 1.0e6
-# The model parameters' upper limit in the nodes (ros_common.MAX_MODEL_VALUE, which imports rclpy).
-MAX_MODEL_VALUE = 1.0e6
-# velocity_bound's descriptor range in controller_node.py (the CLI applies the same).
+# velocity_bound's range (the CLI applies the same).
 VELOCITY_BOUND_RANGE = (1.0e-6, 1.0e3)
-# Joint angles (set-points, initial positions): |theta_i| <= 100 rad (16 turns) keeps every
-# torque and link sum finite; a set-point further out is a typo, not a pose.
-MAX_ANGLE = 100.0
+# The paper's Fig. 4 case (eq. 107) and set-point (eq. 102) in joint coordinates.
+DEFAULT_LAW = 'pd_desired_gravity'
+DEFAULT_KP = [-15.0, -1.0, -1.0, -20.0]
+DEFAULT_KV = [-2.0, -1.0, -1.0, -6.0]
+DEFAULT_Q_DESIRED = [math.pi / 2, -3 * math.pi / 4]
+
+
+def _gain(name: str, default: list[float], description: str) -> ParameterSpec:
+    return ParameterSpec(name, DOUBLE_ARRAY, default, description, size=4,
+                         bounds=(-MAX_GAIN, MAX_GAIN), per='entry', shape='[k11, k12, k21, k22]',
+                         constraints='symmetric, negative definite (the conditions of the law)')
+
+
+# The controller's parameters, in declaration order (README "Controller parameters").
+CONTROLLER_PARAMETERS: tuple[ParameterSpec, ...] = (
+    ParameterSpec('control_law', STRING, DEFAULT_LAW,
+                  'the law: pd_gravity (eq. 11), pd_desired_gravity (eq. 22), computed_torque '
+                  '(eq. 55-56), augmented_pd (eq. 71)', choices=LAW_NAMES),
+    _gain('kp', DEFAULT_KP, 'Kp, 2x2 row-major, NEGATIVE definite (paper sign), acting on the '
+                            'absolute link angle error phi = q - q_d'),
+    _gain('kv', DEFAULT_KV, "Kv, 2x2 row-major, NEGATIVE definite (paper sign), acting on q'"),
+    angles_parameter('q_desired', DEFAULT_Q_DESIRED, 'set-point in joint coordinates [theta1, '
+                                                     'theta2], rad (paper: [pi/2, -3pi/4])'),
+    ParameterSpec('enforce_conditions', BOOL, True,
+                  "refuse law/gain/model changes that break the paper's conditions (eq. 21, 54, "
+                  '64, 100); false: apply them with a warning'),
+    ParameterSpec('velocity_bound', DOUBLE, 1.0, "|q'| bound used for k_c of eq. (94), rad/s",
+                  bounds=VELOCITY_BOUND_RANGE),
+    ParameterSpec('model_ranges', STRING, '',
+                  "ranges of the arm's parameters the gains must pass for (a payload), "
+                  "NAME=LOW:HIGH separated by spaces or commas, e.g. 'm2=1:1.5 a2=0.25:0.3'; '' "
+                  '= the model is exact', constraints='NAME=LOW:HIGH ...'),
+    ParameterSpec('diagnostics_period', DOUBLE, 1.0, 'period of /diagnostics, wall-clock s',
+                  read_only=True, bounds=(0.01, 3600.0)),
+    *MODEL_PARAMETERS,
+)
+CONTROLLER_TABLE = by_name(CONTROLLER_PARAMETERS)
 
 
 def gain_limit_error(name: str, k: np.ndarray) -> str:
     """Why the gain matrix ``k`` is outside the nodes' limits (|entry| <= MAX_GAIN), or ''."""
-    if np.abs(k).max() > MAX_GAIN:
-        return f'{name} entries must lie within +-{MAX_GAIN:g}; got {k.ravel().tolist()}'
-    return ''
-
-
-def float_list(value: Any, name: str, length: int) -> list[float]:
-    """Return a parameter value as ``length`` finite floats, or raise ConfigError saying why."""
-    items = list(value.tolist() if hasattr(value, 'tolist') else value) \
-        if isinstance(value, (list, tuple)) or hasattr(value, 'tolist') else None
-    if items is None:
-        raise ConfigError(f'{name} must be an array of {length} doubles; got {value!r}')
-    if len(items) != length:
-        raise ConfigError(f'{name} must have {length} elements; got {len(items)}: {items}')
-    for i, x in enumerate(items):
-        if isinstance(x, bool) or not isinstance(x, (int, float)):
-            raise ConfigError(f'{name}[{i}] must be a double; got {x!r}')
-        if not math.isfinite(x):
-            raise ConfigError(f'{name}[{i}] must be finite; got {x}')
-    return [float(x) for x in items]
-
-
-def check_angles(value: Any, name: str) -> list[float]:
-    """Two joint angles within +-MAX_ANGLE rad, or ConfigError naming the value and the bound."""
-    angles = float_list(value, name, 2)
-    if max(abs(a) for a in angles) > MAX_ANGLE:
-        raise ConfigError(f'{name} must lie within +-{MAX_ANGLE:g} rad per joint; got {angles}')
-    return angles
+    return value_refusal(replace(CONTROLLER_TABLE['kp'], name=name), k.ravel().tolist())
 
 
 @dataclass(frozen=True)
@@ -79,33 +87,19 @@ class ControllerConfig:
 
     @classmethod
     def from_values(cls, values: Mapping[str, Any]) -> 'ControllerConfig':
-        """From the node's parameter values (names as declared); raises ConfigError."""
+        """From the node's parameter values, which passed the table; raises ConfigError."""
         try:
-            law = check_law_name(values['control_law'])
-        except LawError as err:
-            raise ConfigError(f'control_law: {err}') from None
-        kp = np.array(float_list(values['kp'], 'kp', 4)).reshape(2, 2)
-        kv = np.array(float_list(values['kv'], 'kv', 4)).reshape(2, 2)
-        for name, k in (('kp', kp), ('kv', kv)):
-            if gain_limit_error(name, k):
-                raise ConfigError(gain_limit_error(name, k))
-        q_d = np.array(check_angles(values['q_desired'], 'q_desired'))
-        vb = values['velocity_bound']
-        if isinstance(vb, bool) or not isinstance(vb, (int, float)) or not (
-                math.isfinite(vb) and vb > 0):
-            raise ConfigError(f'velocity_bound must be a positive finite double (rad/s); '
-                              f'got {vb!r}')
-        try:
-            model = ArmModel.from_mapping({k[len(MODEL_PREFIX):]: v for k, v in values.items()
-                                           if k.startswith(MODEL_PREFIX)})
+            model = model_from(values)
         except (ModelError, TypeError) as err:
             raise ConfigError(str(err)) from None
-        ranges_value = values.get('model_ranges', '')
         try:
-            ranges = parse_model_ranges(ranges_value, 'model_ranges')
+            ranges = parse_model_ranges(values.get('model_ranges', ''), 'model_ranges')
         except RangeError as err:
             raise ConfigError(str(err)) from None
-        return cls(law, kp, kv, q_d, bool(values['enforce_conditions']), float(vb), model,
+        return cls(str(values['control_law']), np.array(values['kp'], dtype=float).reshape(2, 2),
+                   np.array(values['kv'], dtype=float).reshape(2, 2),
+                   np.array(values['q_desired'], dtype=float),
+                   bool(values['enforce_conditions']), float(values['velocity_bound']), model,
                    ranges or None)
 
     def validation(self) -> ValidationResult:
@@ -132,7 +126,10 @@ class Decision:
 
 
 def decide(values: Mapping[str, Any]) -> Decision:
-    """Check a change: well-formed, and (if enforced) meeting the law's conditions."""
+    """Check a parameter set: the table's bounds, and (if enforced) the law's conditions."""
+    reason = table_refusal(CONTROLLER_TABLE, values)
+    if reason:
+        return Decision(False, reason)
     try:
         cfg = ControllerConfig.from_values(values)
     except ConfigError as err:
@@ -148,64 +145,6 @@ def decide(values: Mapping[str, Any]) -> Decision:
         return Decision(False, str(err), cfg, result)
     reason = '' if result.accepted else f'conditions broken, applied anyway: {result.reason}'
     return Decision(True, reason, cfg, result, law)
-
-
-def _plain(value: Any) -> Any:
-    return value.tolist() if hasattr(value, 'tolist') else value  # array.array -> list
-
-
-def unchanged_read_only(params: Iterable[Any], declared: Callable[[str], bool],
-                        describe: Callable[[str], Any], current: Callable[[str], Any]
-                        ) -> list[Any]:
-    """Return the read-only parameters in ``params`` set to the value they have: no change at all.
-
-    ``ros2 param load`` of a ``ros2 param dump`` sends every parameter, read-only ones included;
-    those must succeed (and are then left out of the change), not fail as if changed.
-    """
-    same = []
-    for p in params:
-        if declared(p.name) and describe(p.name).read_only:
-            now = current(p.name)
-            arrays = hasattr(now, 'tolist') and hasattr(p.value, 'tolist')
-            if (type(now) is type(p.value) or arrays) and _plain(now) == _plain(p.value):
-                same.append(p)
-    return same
-
-
-def descriptor_refusal(params: Iterable[Any], declared: Callable[[str], bool],
-                       describe: Callable[[str], Any]) -> str:
-    """Why the descriptors (declared, read-only, range, type) refuse ``params``, or ''.
-
-    rclpy refuses these itself, but its type reason names neither the parameter nor the value
-    ("Wrong parameter type, expected 'Type.DOUBLE_ARRAY' got 'Type.INTEGER_ARRAY'"), it lets the
-    empty name '' through, and a dry run (~/validate_gains) must give the same answer without
-    setting anything.
-    """
-    for p in params:
-        value = _plain(p.value)
-        if not p.name or not declared(p.name):
-            return (f'parameter {p.name!r} is not declared by this node (undeclared parameters '
-                    f'are refused); refused {value!r}')
-        d = describe(p.name)
-        if d.read_only:
-            return (f'{p.name} is read-only: set it at start (-p {p.name}:=... or '
-                    f'--params-file); refused {value!r}')
-        allowed = '; '.join(x for x in (d.description, d.additional_constraints) if x)
-        allowed = f' ({allowed})' if allowed else ''
-        if d.floating_point_range and isinstance(value, float):
-            low, high = d.floating_point_range[0].from_value, d.floating_point_range[0].to_value
-            if not low <= value <= high:  # nan too
-                return f'{p.name} must lie in [{low:g}, {high:g}]{allowed}; got {value!r}'
-        if d.dynamic_typing or p.type_.value in (0, d.type):  # 0: NOT_SET, left to rclpy
-            continue
-        expected = type(p.type_)(d.type).name.lower()
-        got = p.type_.name.lower()
-        hint = ''
-        if got.startswith('integer') and expected.startswith('double'):
-            hint = ': write the numbers with a decimal point (2.0, not 2)'
-        return (f'{p.name} must be of type {expected}{allowed}; got {got} {value!r}'
-                f'{hint}')
-    return ''
 
 
 def read_joint_state(names: Sequence[str], positions: Sequence[float],

@@ -14,7 +14,7 @@ import math
 from typing import Sequence
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from rcl_interfaces.msg import ParameterType, SetParametersResult
+from rcl_interfaces.msg import SetParametersResult
 from rcl_interfaces.srv import SetParametersAtomically
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -22,23 +22,17 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
 
 from planar_arm_sim.nodes.controller import (
-    decide, Decision, descriptor_refusal, MAX_ANGLE, MAX_GAIN, read_joint_state,
-    unchanged_read_only)
-from planar_arm_sim.controllers.laws import LAW_NAMES
-from planar_arm_sim.nodes.plant import stamp_label, state_digest
+    CONTROLLER_PARAMETERS, decide, Decision, read_joint_state)
+from planar_arm_sim.nodes.names import (
+    COMMANDS_TOPIC, CONTROLLER_NODE as NODE_NAME, DIAGNOSTICS_TOPIC, JOINT_STATES_TOPIC,
+    stamp_label, state_digest)
 from planar_arm_sim.nodes.ros_common import (
-    COMMAND_QOS, COMMANDS_TOPIC, current_values, declare_model_parameters, default_use_sim_time,
-    describe, diagnostics, DIAGNOSTICS_TOPIC, DuplicateWatch, JOINT_STATES_TOPIC,
-    NEWEST_STATE_QOS, plain, quiet_on_shutdown, run, StartupError, steady_clock)
+    COMMAND_QOS, default_use_sim_time, diagnostics, DuplicateWatch, NEWEST_STATE_QOS, plain,
+    quiet_on_shutdown, run, StartupError, steady_clock)
+from planar_arm_sim.nodes.ros_params import TableParameters
 
-NODE_NAME = 'planar_arm_controller'
 WARN_PERIOD_S = 2.0
 GRAPH_CHECK_S = 0.5  # a second controller or plant is reported within this
-# The paper's Fig. 4 case (eq. 107) and set-point (eq. 102) in joint coordinates.
-DEFAULT_LAW = 'pd_desired_gravity'
-DEFAULT_KP = [-15.0, -1.0, -1.0, -20.0]
-DEFAULT_KV = [-2.0, -1.0, -1.0, -6.0]
-DEFAULT_Q_DESIRED = [math.pi / 2, -3 * math.pi / 4]
 
 
 def refusal_reason(params: Sequence[Parameter], decision: Decision) -> str:
@@ -51,42 +45,13 @@ def refusal_reason(params: Sequence[Parameter], decision: Decision) -> str:
     return f'{changed} refused: {decision.reason}'
 
 
-class ControllerNode(Node):
+class ControllerNode(TableParameters, Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__(NODE_NAME, **kwargs)
         self.stats = {'states': 0, 'commands': 0, 'invalid_states': 0, 'nonfinite_commands': 0,
                       'refused_changes': 0}
-        gain = (f'4 doubles [k11, k12, k21, k22], each within [-{MAX_GAIN:g}, {MAX_GAIN:g}]; '
-                'symmetric, negative definite (the conditions of the law)')
-        inherited = set(self._parameters)
-        array = ParameterType.PARAMETER_DOUBLE_ARRAY
-        self.declare_parameter('control_law', DEFAULT_LAW, describe(
-            'the law: pd_gravity (eq. 11), pd_desired_gravity (eq. 22), computed_torque '
-            '(eq. 55-56), augmented_pd (eq. 71)', constraints=' | '.join(LAW_NAMES)))
-        self.declare_parameter('kp', DEFAULT_KP, describe(
-            'Kp, 2x2 row-major, NEGATIVE definite (paper sign), acting on the absolute link '
-            'angle error phi = q - q_d', type_=array, constraints=gain))
-        self.declare_parameter('kv', DEFAULT_KV, describe(
-            "Kv, 2x2 row-major, NEGATIVE definite (paper sign), acting on q'", type_=array,
-            constraints=gain))
-        self.declare_parameter('q_desired', DEFAULT_Q_DESIRED, describe(
-            'set-point in joint coordinates [theta1, theta2], rad (paper: [pi/2, -3pi/4])',
-            type_=array, constraints=f'2 doubles, each within [-{MAX_ANGLE:g}, {MAX_ANGLE:g}] '
-                                     'rad'))
-        self.declare_parameter('enforce_conditions', True, describe(
-            "refuse law/gain/model changes that break the paper's conditions (eq. 21, 54, 64, "
-            '100); false: apply them with a warning'))
-        self.declare_parameter('velocity_bound', 1.0, describe(
-            "|q'| bound used for k_c of eq. (94), rad/s", low=1e-6, high=1e3))
-        self.declare_parameter('model_ranges', '', describe(
-            "ranges of the arm's parameters the gains must pass for (a payload), NAME=LOW:HIGH "
-            "separated by spaces or commas, e.g. 'm2=1:1.5 a2=0.25:0.3'; '' = the model is "
-            'exact', constraints='NAME=LOW:HIGH ...'))
-        self.declare_parameter('diagnostics_period', 1.0, describe(
-            'period of /diagnostics, wall-clock s', read_only=True, low=0.01, high=3600.0))
-        declare_model_parameters(self)
-        self._param_names = [n for n in self._parameters if n not in inherited]
+        self.declare_parameter_table(CONTROLLER_PARAMETERS)
         default_use_sim_time(self, True)
 
         decision = decide(self._values())
@@ -119,40 +84,15 @@ class ControllerNode(Node):
     # --- parameters ------------------------------------------------------------------------
 
     def _values(self, changes: Sequence[Parameter] = ()) -> dict:
-        values = current_values(self, self._param_names)
-        values.update({p.name: p.value for p in changes})
-        return values
+        return self.parameter_values(changes)
 
     def _apply(self, decision: Decision) -> None:
         self.decision = decision
         if decision.reason:
             self.get_logger().warning(decision.reason)
 
-    def set_parameters(self, parameter_list: Sequence[Parameter]) -> list[SetParametersResult]:
-        # One at a time, as rclpy does, but through the check below.
-        return [self.set_parameters_atomically([p]) for p in parameter_list]
-
-    def _without_no_ops(self, params: Sequence[Parameter]) -> list[Parameter]:
-        """``params`` less read-only ones set to their value (a loaded dump): not a change."""
-        same = unchanged_read_only(params, self.has_parameter, self.describe_parameter,
-                                   lambda n: self.get_parameter(n).value)
-        return [p for p in params if p not in same]
-
-    def set_parameters_atomically(self, parameter_list: Sequence[Parameter]
-                                  ) -> SetParametersResult:
-        # The /set_parameters services land here too: refuse undeclared, type and read-only
-        # errors with a reason naming the parameter and the value (rclpy's own names neither).
-        changes = self._without_no_ops(parameter_list)
-        reason = descriptor_refusal(changes, self.has_parameter, self.describe_parameter)
-        if reason:
-            result = SetParametersResult(successful=False, reason=reason)
-        elif not changes:
-            result = SetParametersResult(successful=True)
-        else:
-            result = super().set_parameters_atomically(changes)
-        if not result.successful:
-            self.stats['refused_changes'] += 1
-        return result
+    def parameters_refused(self) -> None:
+        self.stats['refused_changes'] += 1
 
     def _on_set_parameters(self, params: Sequence[Parameter]) -> SetParametersResult:
         # Validate only: no side effects here (the change may still be refused by another check).
@@ -177,8 +117,7 @@ class ControllerNode(Node):
                                                   reason=f'malformed parameters: {err}')
             return response
         # exactly the checks set_parameters_atomically makes, in the same order
-        changes = self._without_no_ops(changes)
-        reason = descriptor_refusal(changes, self.has_parameter, self.describe_parameter)
+        changes, reason = self.changes_and_refusal(changes)
         if reason:
             response.result = SetParametersResult(successful=False, reason=reason)
             return response

@@ -13,12 +13,11 @@ from typing import Any
 
 import yaml
 
-from planar_arm_sim.arm.presets import CONTROLLER_NODE, PLANT_NODE, preset_path, PRESETS
+from planar_arm_sim.arm.presets import preset_path, PRESETS
 from planar_arm_sim.errors import LaunchArgumentError
+from planar_arm_sim.nodes.names import BASE_FRAME, CONTROLLER_NODE, PLANT_NODE
+from planar_arm_sim.nodes.plant import MODES
 
-MODES = ('lockstep', 'realtime')
-BASE_FRAME = 'base_link'
-RECORDER_NODE = 'planar_arm_recorder'
 # The launch arguments (launch/arm.launch.py) and the demo options with the same meaning.
 # rviz is launch-only (rviz2 and robot_state_publisher are not PyPI packages); the demo's
 # --duration and --domain-id have no launch counterpart (a launch runs until Ctrl-C, on the
@@ -42,11 +41,6 @@ def namespace(text: str) -> str:
 def frame_prefix(ns: str) -> str:
     """Return the TF prefix of a pair: ``'/arm1'`` -> ``'arm1/'`` (robot_state_publisher)."""
     return f'{ns.strip("/")}/' if ns.strip('/') else ''
-
-
-def resolve(ns: str, topic: str) -> str:
-    """Return the name a node in ``ns`` resolves ``topic`` to (absolute names stay)."""
-    return topic if topic.startswith('/') else f'{ns}/{topic}'
 
 
 def params_path(preset: str, params_file: str) -> Path:

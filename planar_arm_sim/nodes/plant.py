@@ -1,4 +1,4 @@
-"""The simulated arm as the plant node runs it, without ROS: state, stepping, command checks.
+"""The simulated arm as the plant node runs it, without ROS: parameters, state, stepping, commands.
 
 State is kept in the paper's link coordinates; the wire sees joint coordinates (contract §5).
 """
@@ -7,67 +7,76 @@ from __future__ import annotations
 
 from collections import OrderedDict
 from dataclasses import dataclass
-import hashlib
 import math
-import struct
-from typing import Callable, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
-from planar_arm_sim.arm.integrate import is_finite_state, rk4_step, State
-from planar_arm_sim.arm.model import ArmModel, joint_to_link, link_to_joint2
+from planar_arm_sim.arm.integrate import DIVERGENCE_RATE, diverged, rk4_step, State
+from planar_arm_sim.arm.model import ArmModel, joint_to_link, link_to_joint2, ModelError
+from planar_arm_sim.nodes.names import BASE_FRAME, stamp_from_label, state_from_label
+from planar_arm_sim.nodes.params import (
+    angles_parameter, BOOL, by_name, DOUBLE, DOUBLE_ARRAY, MODEL_PARAMETERS, model_from,
+    ParameterSpec, STRING, table_refusal)
 
-# |q'| beyond this is not a simulation any more: stop and wait for a reset.
-MAX_SPEED = 1.0e4
-# The controller names the state it answers in the command's layout.dim[0].label, so that in
-# lockstep an answer to a state the plant has left is dropped instead of being
-# applied to the next state (which would leave the loop a step behind for good), and in realtime
-# a command is as old as the state it answers.
-# Several plants can publish the same stamps (each starts at t = 0), so the answer also names
-# the state itself: ``stamp=<sec>.<nanosec>;state=<digest>``, the digest a 64-bit BLAKE2b of
-# the positions and velocities exactly as received (float64 survives the wire bit for bit).
-# rclpy's MessageInfo (7.1) has timestamps and sequence numbers but no publisher gid, and
-# JointState has no field for a plant id that is not meaningful already (frame_id), so the
-# state's own bits are its identity: a plant applies an answer only if it published that state.
-STAMP_PREFIX = 'stamp='
-STATE_PREFIX = 'state='
-LABEL_SEPARATOR = ';'
+MODES = ('lockstep', 'realtime')
+# effort_limit per joint, N m: below, the arm is effectively unactuated; above, no motor.
+EFFORT_LIMIT_RANGE = (1e-3, 1e6)
+
+# The plant's parameters, in declaration order (README "Plant parameters").
+PLANT_PARAMETERS: tuple[ParameterSpec, ...] = (
+    *MODEL_PARAMETERS,
+    angles_parameter('initial_positions', [0.0, 0.0],
+                     'initial joint positions [theta1, theta2], rad (URDF convention); used at '
+                     'start and on ~/reset'),
+    ParameterSpec('initial_velocities', DOUBLE_ARRAY, [0.0, 0.0],
+                  'initial joint velocities, rad/s', size=2,
+                  constraints=f'link rates |dq1| = |dtheta1|, |dq2| = |dtheta1 + dtheta2| <= '
+                              f'{DIVERGENCE_RATE:g} rad/s'),
+    ParameterSpec('dt', DOUBLE, 0.001, 'integration step, s (RK4, command held over the step)',
+                  read_only=True, bounds=(1e-5, 0.1)),
+    ParameterSpec('mode', STRING, 'lockstep',
+                  'lockstep: one step per command (deterministic); realtime: wall-clock timer at '
+                  '1/dt', read_only=True, choices=MODES),
+    ParameterSpec('command_timeout', DOUBLE, 0.1,
+                  'realtime: a command answering a state more than this much sim time (s) '
+                  'before the current one is stale (zero effort instead); unlabelled commands: '
+                  'received more than this wall-clock time ago', bounds=(1e-4, 60.0)),
+    ParameterSpec('lockstep_timeout', DOUBLE, 0.5,
+                  'lockstep: with no commands publisher matched, one zero-effort step per this '
+                  'wall-clock time (s); with a controller matched but silent for longer, a '
+                  'warning (the plant keeps waiting for its answer)', bounds=(1e-3, 60.0)),
+    ParameterSpec('effort_limit', DOUBLE_ARRAY, [1000.0, 1000.0],
+                  'per-joint effort saturation |u_i| <= limit_i, N m', size=2,
+                  bounds=EFFORT_LIMIT_RANGE, unit='N m', per='joint'),
+    ParameterSpec('publish_clock', BOOL, True,
+                  'publish /clock (sim time). /clock is global: with several plants in one graph '
+                  '(namespaces), at most one may publish it; a second is reported as an ERROR',
+                  read_only=True),
+    ParameterSpec('frame_id', STRING, BASE_FRAME,
+                  f'frame of the end-effector point (the URDF base; with a TF frame_prefix, '
+                  f'<prefix>{BASE_FRAME})', read_only=True),
+)
+PLANT_TABLE = by_name(PLANT_PARAMETERS)
 
 
-def state_digest(position: Sequence[float], velocity: Sequence[float]) -> str:
-    """Return the 16-hex-digit name of a state (positions then velocities, as float64)."""
-    values = [*position, *velocity]
-    data = struct.pack(f'<{len(values)}d', *values)
-    return hashlib.blake2b(data, digest_size=8).hexdigest()
+def plant_refusal(values: Mapping[str, Any]) -> str:
+    """Why the plant cannot run with these parameter values, or ''.
 
-
-def stamp_label(sec: int, nanosec: int, state: str | None = None) -> str:
-    """Label an answer to the state stamped ``sec.nanosec`` (with its digest, if given)."""
-    label = f'{STAMP_PREFIX}{sec}.{nanosec:09d}'
-    return f'{label}{LABEL_SEPARATOR}{STATE_PREFIX}{state}' if state else label
-
-
-def state_from_label(label: str) -> str | None:
-    """Return the state digest a label names (``...;state=<16 hex>``); None if it names none."""
-    _, sep, rest = label.partition(LABEL_SEPARATOR)
-    if not sep or not rest.startswith(STATE_PREFIX):
-        return None
-    digest = rest[len(STATE_PREFIX):]
-    if len(digest) != 16 or any(c not in '0123456789abcdef' for c in digest):
-        return None
-    return digest
-
-
-def stamp_from_label(label: str) -> int | None:
-    """Return the sim time (ns) a ``stamp_label`` names (with or without a state part).
-
-    None for any other label.
+    The table's bounds, then what no single entry can say: the initial rates in link
+    coordinates (q2' = theta1' + theta2') within the divergence bound, or the plant would stop
+    at once; the model as a whole.
     """
-    if not label.startswith(STAMP_PREFIX):
-        return None
-    label = label.partition(LABEL_SEPARATOR)[0]
-    sec, _, nanosec = label[len(STAMP_PREFIX):].partition('.')
-    if not (sec.isdigit() and nanosec.isdigit() and len(nanosec) == 9):
-        return None
-    return int(sec) * 1_000_000_000 + int(nanosec)
+    reason = table_refusal(PLANT_TABLE, values)
+    if reason:
+        return reason
+    dq0 = list(values['initial_velocities'])
+    if not max(abs(dq0[0]), abs(dq0[0] + dq0[1])) <= DIVERGENCE_RATE:
+        return (f'initial_velocities must keep |dq| <= {DIVERGENCE_RATE:g} rad/s (link '
+                f'coordinates); got {dq0}')
+    try:
+        model_from(values)
+    except ModelError as err:
+        return str(err)
+    return ''
 
 
 class StateLedger:
@@ -187,8 +196,8 @@ class PlantCore:
         except (ArithmeticError, ValueError):  # math.cos(inf) in an RK4 stage: exploded too
             nxt = (math.nan,) * 4
         self.k += 1
-        if not is_finite_state(nxt) or max(abs(nxt[2]), abs(nxt[3])) > MAX_SPEED:
-            self.diverged = (f'state stopped being finite or |dq| > {MAX_SPEED:g} rad/s at '
+        if diverged(nxt):  # the divergence rule of the offline run: lockstep stops with it
+            self.diverged = (f'state stopped being finite or |dq| > {DIVERGENCE_RATE:g} rad/s at '
                              f't = {self.sim_time_ns * 1e-9:.6f} s; holding the last finite '
                              f'state q = {list(self.x[:2])} (link, rad); call ~/reset')
             return (0.0, 0.0)

@@ -23,7 +23,7 @@ from typing import Sequence
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PointStamped
-from rcl_interfaces.msg import ParameterType, SetParametersResult
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -31,21 +31,20 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
-from planar_arm_sim.nodes.controller import (
-    check_angles, descriptor_refusal, float_list, MAX_ANGLE, unchanged_read_only)
-from planar_arm_sim.arm.model import JOINT_NAMES, ModelError
+from planar_arm_sim.arm.model import JOINT_NAMES
+from planar_arm_sim.nodes.names import (
+    CLOCK_TOPIC, COMMANDS_TOPIC, DIAGNOSTICS_TOPIC, END_EFFECTOR_TOPIC, JOINT_STATES_TOPIC,
+    PLANT_NODE as NODE_NAME, stamp_from_label, state_digest)
+from planar_arm_sim.nodes.params import MODEL_PREFIX, model_from
 from planar_arm_sim.nodes.plant import (
-    ADVANCE, command_lag_ns, HOLD, LockstepProtocol, MAX_SPEED, parse_command, PlantCore,
-    PUBLISH, realtime_stale, stamp_from_label, state_digest, StateLedger, UNANSWERED, ZERO)
+    ADVANCE, command_lag_ns, HOLD, LockstepProtocol, parse_command, PLANT_PARAMETERS,
+    plant_refusal, PlantCore, PUBLISH, realtime_stale, StateLedger, UNANSWERED, ZERO)
 from planar_arm_sim.nodes.ros_common import (
-    CLOCK_QOS, CLOCK_TOPIC, COMMANDS_TOPIC, current_values, declare_model_parameters, describe,
-    diagnostics, DIAGNOSTICS_TOPIC, DuplicateWatch, END_EFFECTOR_TOPIC, JOINT_STATES_TOPIC,
-    LOOP_READER_QOS, MODEL_PREFIX, model_from, plain, run, STATE_QOS, StartupError,
-    steady_clock)
+    CLOCK_QOS, diagnostics, DuplicateWatch, LOOP_READER_QOS, plain, run, STATE_QOS,
+    StartupError, steady_clock)
+from planar_arm_sim.nodes.ros_params import TableParameters
 from planar_arm_sim.nodes.timing import LoopTiming
 
-NODE_NAME = 'planar_arm_plant'
-MODES = ('lockstep', 'realtime')
 # After both peers are matched, give discovery a moment to finish on their side too, so the
 # very first state is not sent before the controller's reader can take it.
 START_SETTLE_S = 0.3
@@ -53,57 +52,16 @@ START_RESEND_S = 0.1
 START_RESENDS = 5  # copies of a state while the graph shows no controller reader for it
 WARN_PERIOD_S = 2.0
 GRAPH_CHECK_S = 0.5  # duplicates (a second plant or controller) are reported within this
-# effort_limit per joint, N m: below, the arm is effectively unactuated; above, no motor.
-EFFORT_LIMIT_RANGE = (1e-3, 1e6)
 
 
-class PlantNode(Node):
+class PlantNode(TableParameters, Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__(NODE_NAME, **kwargs)
-        inherited = set(self._parameters)  # use_sim_time and rclpy's own
-        declare_model_parameters(self)
-        self.declare_parameter('initial_positions', [0.0, 0.0], describe(
-            'initial joint positions [theta1, theta2], rad (URDF convention); used at start '
-            'and on ~/reset', type_=ParameterType.PARAMETER_DOUBLE_ARRAY,
-            constraints=f'2 doubles, each within [-{MAX_ANGLE:g}, {MAX_ANGLE:g}] rad'))
-        self.declare_parameter('initial_velocities', [0.0, 0.0], describe(
-            'initial joint velocities, rad/s', type_=ParameterType.PARAMETER_DOUBLE_ARRAY,
-            constraints=f'2 doubles; link rates |dq1| = |dtheta1|, |dq2| = |dtheta1 + '
-                        f'dtheta2| <= {MAX_SPEED:g} rad/s'))
-        self.declare_parameter('dt', 0.001, describe(
-            'integration step, s (RK4, command held over the step)', read_only=True,
-            low=1e-5, high=0.1))
-        self.declare_parameter('mode', 'lockstep', describe(
-            'lockstep: one step per command (deterministic); realtime: wall-clock timer at 1/dt',
-            read_only=True, constraints='lockstep | realtime'))
-        self.declare_parameter('command_timeout', 0.1, describe(
-            'realtime: a command answering a state more than this much sim time (s) before the '
-            'current one is stale (zero effort instead); unlabelled commands: received more '
-            'than this wall-clock time ago',
-            low=1e-4, high=60.0))
-        self.declare_parameter('lockstep_timeout', 0.5, describe(
-            'lockstep: with no commands publisher matched, one zero-effort step per this '
-            'wall-clock time (s); with a controller matched but silent for longer, a warning '
-            '(the plant keeps waiting for its answer)',
-            low=1e-3, high=60.0))
-        self.declare_parameter('effort_limit', [1000.0, 1000.0], describe(
-            'per-joint effort saturation |u_i| <= limit_i, N m',
-            type_=ParameterType.PARAMETER_DOUBLE_ARRAY,
-            constraints=f'2 doubles, each within [{EFFORT_LIMIT_RANGE[0]:g}, '
-                        f'{EFFORT_LIMIT_RANGE[1]:g}] N m'))
-        self.declare_parameter('publish_clock', True, describe(
-            'publish /clock (sim time). /clock is global: with several plants in one graph '
-            '(namespaces), at most one may publish it; a second is reported as an ERROR',
-            read_only=True))
-        self.declare_parameter('frame_id', 'base_link', describe(
-            'frame of the end-effector point (the URDF base; with a TF frame_prefix, '
-            '<prefix>base_link)', read_only=True))
-        self._param_names = [n for n in self._parameters if n not in inherited]
-        try:
-            self._check(current_values(self, self._param_names))
-        except (ValueError, ModelError) as err:
-            raise StartupError(f'{NODE_NAME}: {err}') from None
+        self.declare_parameter_table(PLANT_PARAMETERS)
+        reason = plant_refusal(self._values())
+        if reason:
+            raise StartupError(f'{NODE_NAME}: {reason}')
         p = self._values()
         self.mode = p['mode']
         self.core = PlantCore(model_from(p), p['dt'], p['initial_positions'],
@@ -159,54 +117,12 @@ class PlantNode(Node):
     # --- parameters ------------------------------------------------------------------------
 
     def _values(self) -> dict:
-        return current_values(self, self._param_names)
-
-    @staticmethod
-    def _check(values: dict) -> None:
-        """Raise ValueError/ModelError naming the parameter, the value and what is allowed."""
-        if values['mode'] not in MODES:
-            raise ValueError(f'mode must be one of {", ".join(MODES)}; got {values["mode"]!r}')
-        check_angles(values['initial_positions'], 'initial_positions')
-        dq0 = float_list(values['initial_velocities'], 'initial_velocities', 2)
-        # the state lives in link coordinates (q2 = theta1 + theta2): it must be inside the
-        # divergence bound there, or the plant would stop at once
-        if not max(abs(dq0[0]), abs(dq0[0] + dq0[1])) <= MAX_SPEED:
-            raise ValueError(f'initial_velocities must keep |dq| <= {MAX_SPEED:g} rad/s (link '
-                             f'coordinates); got {dq0}')
-        limits = float_list(values['effort_limit'], 'effort_limit', 2)
-        low, high = EFFORT_LIMIT_RANGE
-        if not all(low <= x <= high for x in limits):
-            raise ValueError(f'effort_limit must lie in [{low:g}, {high:g}] N m per joint; '
-                             f'got {limits}')
-        model_from(values)
-
-    def set_parameters(self, parameter_list: Sequence[Parameter]) -> list[SetParametersResult]:
-        # One at a time, as rclpy does, but through the check below.
-        return [self.set_parameters_atomically([p]) for p in parameter_list]
-
-    def set_parameters_atomically(self, parameter_list: Sequence[Parameter]
-                                  ) -> SetParametersResult:
-        # Also what the /set_parameters services call: undeclared, type and read-only refusals
-        # with a reason naming the parameter and the value (rclpy's own names neither). A
-        # read-only parameter set to its value (a loaded dump) is no change: it succeeds.
-        same = unchanged_read_only(parameter_list, self.has_parameter, self.describe_parameter,
-                                   lambda n: self.get_parameter(n).value)
-        changes = [p for p in parameter_list if p not in same]
-        reason = descriptor_refusal(changes, self.has_parameter, self.describe_parameter)
-        if reason:
-            return SetParametersResult(successful=False, reason=reason)
-        if not changes:
-            return SetParametersResult(successful=True)
-        return super().set_parameters_atomically(changes)
+        return self.parameter_values()
 
     def _on_set_parameters(self, params: Sequence[Parameter]) -> SetParametersResult:
-        values = self._values()
-        values.update({p.name: p.value for p in params})
-        try:
-            self._check(values)
-        except (ValueError, ModelError) as err:
-            return SetParametersResult(successful=False, reason=str(err))
-        return SetParametersResult(successful=True)
+        # Validate only: no side effects here (the change may still be refused by another check).
+        reason = plant_refusal(self.parameter_values(params))
+        return SetParametersResult(successful=not reason, reason=reason)
 
     def _on_parameters_set(self, params: Sequence[Parameter]) -> None:
         names = {p.name for p in params}

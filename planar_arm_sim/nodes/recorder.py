@@ -46,20 +46,15 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 
 from planar_arm_sim.errors import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
-from planar_arm_sim.nodes.ros_common import (
-    CLOCK_TOPIC, COMMANDS_TOPIC, JOINT_STATES_TOPIC, namespace_arg, non_ros_args,
-    PARAMETER_EVENTS_TOPIC, RECORD_QOS, resolve, steady_clock)
+from planar_arm_sim.nodes.names import (
+    CLOCK_TOPIC, COMMANDS_TOPIC, JOINT_STATES_TOPIC, PARAMETER_EVENTS_TOPIC,
+    RECORDER_NODE as NODE_NAME, resolve, TOPIC_TYPES)
+from planar_arm_sim.nodes.ros_common import namespace_arg, non_ros_args, RECORD_QOS, steady_clock
 
-NODE_NAME = 'planar_arm_recorder'
 # Relative names resolve in --namespace (default /): one arm's pair, the global clock.
 DEFAULT_TOPICS = (JOINT_STATES_TOPIC, COMMANDS_TOPIC, CLOCK_TOPIC, PARAMETER_EVENTS_TOPIC)
 # The types of this package's topics: listed in the bag (0 messages) even if never published.
-KNOWN_TYPES = {
-    JOINT_STATES_TOPIC: 'sensor_msgs/msg/JointState',
-    COMMANDS_TOPIC: 'std_msgs/msg/Float64MultiArray',
-    CLOCK_TOPIC: 'rosgraph_msgs/msg/Clock',
-    PARAMETER_EVENTS_TOPIC: 'rcl_interfaces/msg/ParameterEvent',
-}
+KNOWN_TYPES = TOPIC_TYPES
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 BAG_VERSION = 9  # what rosbag2 on Jazzy writes
 DISCOVERY_PERIOD_S = 0.1

@@ -1,4 +1,7 @@
-"""What the plant and controller nodes share: topic names, QoS, model parameters, the main loop."""
+"""What the plant and controller nodes share in ROS: QoS, parameters, the main loop.
+
+The names (topics, nodes, frames, labels) are in the ROS-free ``planar_arm_sim.nodes.names``.
+"""
 
 from __future__ import annotations
 
@@ -11,7 +14,6 @@ import sys
 import time
 from typing import Any, Callable, Sequence
 
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.clock import Clock, ClockType
@@ -26,19 +28,9 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 
-from planar_arm_sim.arm.model import ArmModel, ModelError, PARAMETER_DOC
+from planar_arm_sim.arm.model import ModelError
 from planar_arm_sim.errors import EXIT_OK, EXIT_REFUSED, StartupError
-
-# Node-relative names (ROS convention), so `-r __ns:=/arm2` and remapping give each arm its own
-# pair of topics; /clock and /diagnostics are global by convention (one sim clock, one
-# aggregator). Services are private (~/reset, ~/validate_gains).
-JOINT_STATES_TOPIC = 'joint_states'
-COMMANDS_TOPIC = 'effort_controller/commands'
-CLOCK_TOPIC = '/clock'
-DIAGNOSTICS_TOPIC = '/diagnostics'
-# geometry_msgs/PointStamped: the tip by forward kinematics, node-relative (as ROS expects)
-END_EFFECTOR_TOPIC = 'end_effector'
-PARAMETER_EVENTS_TOPIC = '/parameter_events'
+from planar_arm_sim.nodes.names import resolve
 
 
 def _reliable(depth: int, durability: DurabilityPolicy) -> QoSProfile:
@@ -70,8 +62,6 @@ NEWEST_STATE_QOS = _reliable(1, DurabilityPolicy.VOLATILE)
 RECORD_QOS = _reliable(10000, DurabilityPolicy.VOLATILE)
 # The recorder's readers of this package's writers: transient-local, to catch up from t = 0.
 CATCH_UP_QOS = _reliable(10000, DurabilityPolicy.TRANSIENT_LOCAL)
-MODEL_PREFIX = 'model.'
-MAX_MODEL_VALUE = 1.0e6
 
 
 def steady_clock() -> Clock:
@@ -133,14 +123,6 @@ def diagnostics(node: Node, status, values: dict[str, object]):
     msg = DiagnosticArray(status=[status])
     msg.header.stamp = node.get_clock().now().to_msg()
     return msg
-
-
-def resolve(namespace: str, name: str) -> str:
-    """``name`` as a node in ``namespace`` resolves it: /arm2 + joint_states; /clock stays."""
-    if name.startswith('/'):
-        return name
-    ns = '/' + namespace.strip('/') if namespace.strip('/') else ''
-    return f'{ns}/{name}'
 
 
 def namespace_arg(text: str) -> str:
@@ -227,38 +209,6 @@ class LocalNode:
         self.executor.shutdown(timeout_sec=1.0)
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
-
-
-def describe(description: str, *, read_only: bool = False, low: float | None = None,
-             high: float | None = None, constraints: str = '',
-             type_: int = ParameterType.PARAMETER_NOT_SET) -> ParameterDescriptor:
-    desc = ParameterDescriptor(description=description, read_only=read_only,
-                               additional_constraints=constraints, type=type_)
-    if low is not None and high is not None:
-        desc.floating_point_range = [FloatingPointRange(from_value=low, to_value=high, step=0.0)]
-    return desc
-
-
-def declare_model_parameters(node: Node, read_only: bool = False) -> None:
-    """model.m1 ... model.g, defaults Table 1, positive ranges (a1, a2, g may be zero)."""
-    defaults = ArmModel()
-    for name, (doc, may_be_zero) in PARAMETER_DOC.items():
-        low = 0.0 if may_be_zero else 1e-9
-        node.declare_parameter(
-            MODEL_PREFIX + name, getattr(defaults, name),
-            describe(f'{doc} (Table 1 default)', read_only=read_only, low=low,
-                     high=MAX_MODEL_VALUE,
-                     constraints=f'{">=" if may_be_zero else ">"} 0'))
-
-
-def model_from(values: dict[str, object]) -> ArmModel:
-    """Build an ArmModel from ``{'model.m1': 2.0, ...}``; raise ModelError with a reason."""
-    return ArmModel.from_mapping({k[len(MODEL_PREFIX):]: v for k, v in values.items()
-                                  if k.startswith(MODEL_PREFIX)})
-
-
-def current_values(node: Node, names: Sequence[str]) -> dict[str, object]:
-    return {n: node.get_parameter(n).value for n in names}
 
 
 def default_use_sim_time(node: Node, value: bool) -> None:

@@ -30,20 +30,11 @@ import numpy as np
 from planar_arm_sim.arm.metrics import metrics_from_joint_states, summary_lines
 from planar_arm_sim.arm.model import JOINT_NAMES, JOINT_TO_LINK
 from planar_arm_sim.errors import BagError
+from planar_arm_sim.nodes.names import (
+    CLOCK_TOPIC, COMMANDS_TOPIC, CONTROLLER_NODE, JOINT_STATES_TOPIC, PARAMETER_EVENTS_TOPIC,
+    PLANT_NODE, resolve as _resolve, stamp_seconds as _stamp, TOPIC_TYPES as TYPES)
+from planar_arm_sim.nodes.params import MODEL_PREFIX
 
-JOINT_STATES_TOPIC = '/joint_states'
-COMMANDS_TOPIC = '/effort_controller/commands'
-CLOCK_TOPIC = '/clock'
-PARAMETER_EVENTS_TOPIC = '/parameter_events'
-TYPES = {
-    JOINT_STATES_TOPIC: 'sensor_msgs/msg/JointState',
-    COMMANDS_TOPIC: 'std_msgs/msg/Float64MultiArray',
-    CLOCK_TOPIC: 'rosgraph_msgs/msg/Clock',
-    PARAMETER_EVENTS_TOPIC: 'rcl_interfaces/msg/ParameterEvent',
-}
-CONTROLLER_NODE = 'planar_arm_controller'
-PLANT_NODE = 'planar_arm_plant'
-MODEL_PREFIX = 'model.'
 # Parameters that change the closed loop: an offline run with the bag's start values is
 # compared only up to the first change of one of them.
 LOOP_PARAMETERS = ('control_law', 'kp', 'kv', 'q_desired', 'velocity_bound', 'effort_limit')
@@ -112,10 +103,6 @@ def parameter_value(msg: Any) -> Any:
     return value
 
 
-def _stamp(msg: Any) -> float:
-    return msg.sec + msg.nanosec * 1e-9
-
-
 def _open_error(path: Path, err: Exception) -> BagError:
     # One line, whatever the library said (YAML errors come with a multi-line excerpt).
     text = ' '.join(str(err).split()) or type(err).__name__
@@ -126,19 +113,6 @@ def _open_error(path: Path, err: Exception) -> BagError:
         hint = (' (truncated or corrupt: a recorder killed before closing leaves the file '
                 'without its index)')
     return BagError(f'cannot read bag {path}: {text}{hint}')
-
-
-def _resolve(namespace: str, name: str) -> str:
-    """Resolve a topic or node name in ``namespace``.
-
-    A pair topic ('/joint_states', '/effort_controller/commands') or a relative name (the
-    controller node) is resolved in ``namespace``; /clock and /parameter_events are global.
-    """
-    ns = namespace.strip('/')
-    if name in (JOINT_STATES_TOPIC, COMMANDS_TOPIC) or not name.startswith('/'):
-        rel = name.lstrip('/')
-        return f'/{ns}/{rel}' if ns else f'/{rel}'
-    return name
 
 
 def read_bag(path: str | Path, progress: Callable[[int, int], None] | None = None,

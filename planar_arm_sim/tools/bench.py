@@ -38,6 +38,7 @@ import numpy as np
 from planar_arm_sim.controllers.laws import ControlLaw, LAW_NAMES
 from planar_arm_sim.arm.model import ArmModel
 from planar_arm_sim.arm.presets import load_case, preset_path
+from planar_arm_sim.nodes.names import DIAGNOSTICS_TOPIC, PLANT_NODE, stamp_seconds
 
 TOLERANCE_RAD = 1e-6
 PING_TOPIC = '/planar_arm_bench/state'
@@ -219,7 +220,7 @@ class DiagnosticsMonitor:
 
     def __init__(self, domain: int) -> None:
         from diagnostic_msgs.msg import DiagnosticArray
-        from planar_arm_sim.nodes.ros_common import DIAGNOSTICS_TOPIC, LocalNode
+        from planar_arm_sim.nodes.ros_common import LocalNode
         self.local = LocalNode('planar_arm_bench_monitor', domain)
         self.latest: tuple[float, dict[str, str]] | None = None  # (plant's stamp, values)
         self.local.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diag,
@@ -227,8 +228,8 @@ class DiagnosticsMonitor:
 
     def _on_diag(self, msg) -> None:
         for status in msg.status:
-            if status.name.startswith('planar_arm_plant'):
-                stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+            if status.name.startswith(PLANT_NODE):
+                stamp = stamp_seconds(msg.header.stamp)
                 self.latest = (stamp, {kv.key: kv.value for kv in status.values})
 
     def next(self, timeout: float, after: float = -1.0,

@@ -33,13 +33,14 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from planar_arm_sim.arm.presets import preset_path
+from planar_arm_sim.nodes.names import CLOCK_TOPIC, DIAGNOSTICS_TOPIC, PLANT_NODE, stamp_seconds
 
 STARTUP_TIMEOUT_S = 60.0
 RUNS = itertools.count(1)
-PLANT_DIAG = re.compile(r'^(?P<ns>.*?)planar_arm_plant: ')
+PLANT_DIAG = re.compile(rf'^(?P<ns>.*?){PLANT_NODE}: ')
 # what the recorder prints per topic at the end: '  /joint_states   1234  sensor_msgs/...'
 RECORDED = re.compile(r'^\s+(?P<topic>/\S+)\s+(?P<count>\d+)\s+\S+/msg/\S+$', re.M)
-PLANT_STEPS = re.compile(r'\[(?P<node>[\w.]*planar_arm_plant)\]: plant: stopped at t = '
+PLANT_STEPS = re.compile(rf'\[(?P<node>[\w.]*{PLANT_NODE})\]: plant: stopped at t = '
                          r'[\d.]+ s of sim time after (?P<steps>\d+) steps')
 
 
@@ -52,18 +53,18 @@ class PlantsMonitor:
 
     def __init__(self, domain: int) -> None:
         from diagnostic_msgs.msg import DiagnosticArray
-        from planar_arm_sim.nodes.ros_common import DIAGNOSTICS_TOPIC, LocalNode
+        from planar_arm_sim.nodes.ros_common import LocalNode
         self.local = LocalNode('planar_arm_bench_loop_monitor', domain)
         self.series: dict[str, list[tuple[float, dict[str, str]]]] = {}
         self.local.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on, 50)
 
     def _on(self, msg) -> None:
-        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        stamp = stamp_seconds(msg.header.stamp)
         for status in msg.status:
             m = PLANT_DIAG.match(status.name)
             if m:
                 values = {kv.key: kv.value for kv in status.values}
-                self.series.setdefault(m['ns'] + 'planar_arm_plant', []).append((stamp, values))
+                self.series.setdefault(m['ns'] + PLANT_NODE, []).append((stamp, values))
 
     def spin_until(self, done: Callable[[], bool], timeout: float,
                    check: Callable[[], None]) -> None:
@@ -144,7 +145,7 @@ def bag_check(texts: dict[str, str]) -> dict[str, Any]:
     commands = next((c for t, c in counts.items() if t.endswith('/commands')), None)
     n = steps[0] if steps else None
     return {'plant_steps': n, 'states_recorded': states, 'commands_recorded': commands,
-            'clock_recorded': counts.get('/clock'),
+            'clock_recorded': counts.get(CLOCK_TOPIC),
             # states 0..N are N + 1 messages; every step answered a state: N commands at least
             'lost_states': None if n is None or states is None else n + 1 - states,
             'lost_commands': None if n is None or commands is None else max(0, n - commands)}

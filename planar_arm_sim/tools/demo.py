@@ -24,8 +24,9 @@ import time
 import numpy as np
 
 from planar_arm_sim.nodes.launch_support import (
-    CONTROLLER_NODE, LaunchArgumentError, namespace, pair_parameters, params_file_text,
-    PLANT_NODE)
+    LaunchArgumentError, namespace, pair_parameters, params_file_text)
+from planar_arm_sim.nodes.names import (
+    COMMANDS_TOPIC, CONTROLLER_NODE, JOINT_STATES_TOPIC, PLANT_NODE, resolve, stamp_seconds)
 from planar_arm_sim.tools.localhost import claim_domain_id, local_ros_env
 from planar_arm_sim.arm.metrics import metrics_from_joint_states
 from planar_arm_sim.arm.model import JOINT_NAMES
@@ -76,8 +77,7 @@ class Monitor:
     def __init__(self, domain: int, ns: str = '') -> None:
         from sensor_msgs.msg import JointState
         from std_msgs.msg import Float64MultiArray
-        from planar_arm_sim.nodes.ros_common import (
-            CATCH_UP_QOS, COMMANDS_TOPIC, JOINT_STATES_TOPIC, LocalNode, RECORD_QOS, resolve)
+        from planar_arm_sim.nodes.ros_common import CATCH_UP_QOS, LocalNode, RECORD_QOS
         self.local = LocalNode('planar_arm_demo_monitor', domain, ns)
         self.node = self.local.node
         self.samples: list[tuple[float, list, list, list]] = []
@@ -92,7 +92,7 @@ class Monitor:
 
     def _on_state(self, msg) -> None:
         idx = [list(msg.name).index(j) for j in JOINT_NAMES]
-        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        t = stamp_seconds(msg.header.stamp)
         self.samples.append((t, [msg.position[i] for i in idx], [msg.velocity[i] for i in idx],
                              [msg.effort[i] for i in idx]))
 

@@ -1,0 +1,135 @@
+"""The names the nodes, the tools and the bags share, without ROS: nodes, topics, frames, labels.
+
+One place for each: the nodes declare them, the recorder records them, ``analyze`` reads a bag by
+them and the launch file starts the nodes by them, so none of those needs rclpy to know them.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import struct
+from typing import Any, Sequence
+
+# --- nodes -------------------------------------------------------------------------------------
+
+PLANT_NODE = 'planar_arm_plant'
+CONTROLLER_NODE = 'planar_arm_controller'
+RECORDER_NODE = 'planar_arm_recorder'
+
+# --- topics ------------------------------------------------------------------------------------
+
+# Node-relative names (ROS convention), so `-r __ns:=/arm2` and remapping give each arm its own
+# pair of topics; /clock and /diagnostics are global by convention (one sim clock, one
+# aggregator). Services are private (~/reset, ~/validate_gains).
+JOINT_STATES_TOPIC = 'joint_states'
+COMMANDS_TOPIC = 'effort_controller/commands'
+CLOCK_TOPIC = '/clock'
+DIAGNOSTICS_TOPIC = '/diagnostics'
+# geometry_msgs/PointStamped: the tip by forward kinematics, node-relative (as ROS expects)
+END_EFFECTOR_TOPIC = 'end_effector'
+PARAMETER_EVENTS_TOPIC = '/parameter_events'
+# The message type of each recorded topic (rosbag2's type names).
+TOPIC_TYPES = {
+    JOINT_STATES_TOPIC: 'sensor_msgs/msg/JointState',
+    COMMANDS_TOPIC: 'std_msgs/msg/Float64MultiArray',
+    CLOCK_TOPIC: 'rosgraph_msgs/msg/Clock',
+    PARAMETER_EVENTS_TOPIC: 'rcl_interfaces/msg/ParameterEvent',
+}
+
+# --- frames ------------------------------------------------------------------------------------
+
+# The URDF's root link: the end-effector point's frame (with a TF prefix, <prefix>base_link).
+BASE_FRAME = 'base_link'
+
+
+def resolve(namespace: str, name: str) -> str:
+    """``name`` as a node in ``namespace`` resolves it: /arm2 + joint_states; /clock stays."""
+    if name.startswith('/'):
+        return name
+    ns = '/' + namespace.strip('/') if namespace.strip('/') else ''
+    return f'{ns}/{name}'
+
+
+# --- stamps ------------------------------------------------------------------------------------
+
+NS_PER_S = 1_000_000_000
+
+
+def _time(stamp: Any) -> Any:
+    header = getattr(stamp, 'header', None)  # a stamped message: its header's stamp
+    return header.stamp if header is not None else stamp
+
+
+def stamp_ns(stamp: Any) -> int:
+    """Return a builtin_interfaces/Time (or a message's header stamp) as integer nanoseconds."""
+    stamp = _time(stamp)
+    return stamp.sec * NS_PER_S + stamp.nanosec
+
+
+def stamp_seconds(stamp: Any) -> float:
+    """Return a builtin_interfaces/Time (or a message's header stamp) as float seconds.
+
+    For plots and logs; compare stamps as :func:`stamp_ns`.
+    """
+    stamp = _time(stamp)
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def seconds_to_stamp(seconds: float) -> tuple[int, int]:
+    """Return ``(sec, nanosec)`` of a time in seconds, rounded to the nanosecond."""
+    return divmod(int(round(seconds * 1e9)), NS_PER_S)
+
+
+# --- the lockstep label ------------------------------------------------------------------------
+
+# The controller names the state it answers in the command's layout.dim[0].label, so that in
+# lockstep an answer to a state the plant has left is dropped instead of being
+# applied to the next state (which would leave the loop a step behind for good), and in realtime
+# a command is as old as the state it answers.
+# Several plants can publish the same stamps (each starts at t = 0), so the answer also names
+# the state itself: ``stamp=<sec>.<nanosec>;state=<digest>``, the digest a 64-bit BLAKE2b of
+# the positions and velocities exactly as received (float64 survives the wire bit for bit).
+# rclpy's MessageInfo (7.1) has timestamps and sequence numbers but no publisher gid, and
+# JointState has no field for a plant id that is not meaningful already (frame_id), so the
+# state's own bits are its identity: a plant applies an answer only if it published that state.
+STAMP_PREFIX = 'stamp='
+STATE_PREFIX = 'state='
+LABEL_SEPARATOR = ';'
+
+
+def state_digest(position: Sequence[float], velocity: Sequence[float]) -> str:
+    """Return the 16-hex-digit name of a state (positions then velocities, as float64)."""
+    values = [*position, *velocity]
+    data = struct.pack(f'<{len(values)}d', *values)
+    return hashlib.blake2b(data, digest_size=8).hexdigest()
+
+
+def stamp_label(sec: int, nanosec: int, state: str | None = None) -> str:
+    """Label an answer to the state stamped ``sec.nanosec`` (with its digest, if given)."""
+    label = f'{STAMP_PREFIX}{sec}.{nanosec:09d}'
+    return f'{label}{LABEL_SEPARATOR}{STATE_PREFIX}{state}' if state else label
+
+
+def state_from_label(label: str) -> str | None:
+    """Return the state digest a label names (``...;state=<16 hex>``); None if it names none."""
+    _, sep, rest = label.partition(LABEL_SEPARATOR)
+    if not sep or not rest.startswith(STATE_PREFIX):
+        return None
+    digest = rest[len(STATE_PREFIX):]
+    if len(digest) != 16 or any(c not in '0123456789abcdef' for c in digest):
+        return None
+    return digest
+
+
+def stamp_from_label(label: str) -> int | None:
+    """Return the sim time (ns) a ``stamp_label`` names (with or without a state part).
+
+    None for any other label.
+    """
+    if not label.startswith(STAMP_PREFIX):
+        return None
+    label = label.partition(LABEL_SEPARATOR)[0]
+    sec, _, nanosec = label[len(STAMP_PREFIX):].partition('.')
+    if not (sec.isdigit() and nanosec.isdigit() and len(nanosec) == 9):
+        return None
+    return int(sec) * NS_PER_S + int(nanosec)

@@ -1,0 +1,188 @@
+"""The nodes' parameters declared as data, and the one check of a value against its declaration.
+
+Each node lists its parameters in one table (``PLANT_PARAMETERS`` in ``nodes/plant.py``,
+``CONTROLLER_PARAMETERS`` in ``nodes/controller.py``, both with ``MODEL_PARAMETERS``): name, type,
+default, description, read-only, size, bounds and allowed values, in the shape of
+generate_parameter_library's YAML (``ros2_controllers``' forward_command_controller parameters).
+``nodes/ros_params.py`` builds the rclpy descriptors from a table; :func:`value_refusal` is the
+only place a value is checked against it. What involves several parameters (the paper's gain
+conditions, link-coordinate rates, the model as a whole) stays in the node cores.
+
+No ROS here: the tools, the README test and the node cores read the tables without rclpy.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+from typing import Any, Iterable, Mapping
+
+from planar_arm_sim.arm.model import ArmModel, MAX_MODEL_VALUE, PARAMETER_DOC
+
+# The parameter types, named as rcl_interfaces/ParameterType (lower case, no PARAMETER_).
+BOOL, INTEGER, DOUBLE, STRING, DOUBLE_ARRAY = 'bool', 'integer', 'double', 'string', 'double_array'
+NOT_SET = 'not_set'
+
+MODEL_PREFIX = 'model.'
+# A model parameter that must be > 0 is at least this (rcl ranges are closed intervals).
+MIN_POSITIVE = 1e-9
+# Joint angles (set-points, initial positions): |theta_i| <= 100 rad (16 turns) keeps every
+# torque and link sum finite; a set-point further out is a typo, not a pose.
+MAX_ANGLE = 100.0
+
+
+@dataclass(frozen=True)
+class ParameterSpec:
+    """One parameter: what ``ros2 param describe`` shows, and what a value must be."""
+
+    name: str
+    type: str                                 # BOOL, INTEGER, DOUBLE, STRING, DOUBLE_ARRAY
+    default: Any
+    description: str
+    read_only: bool = False
+    size: int | None = None                   # DOUBLE_ARRAY: exactly this many elements
+    bounds: tuple[float, float] | None = None  # [from, to]: the value, or each element
+    choices: tuple[str, ...] = ()             # STRING: one of these
+    unit: str = ''                            # of the bounds, in reasons: 'rad', 'N m'
+    per: str = ''                             # arrays: 'joint' or 'entry' (how reasons say it)
+    shape: str = ''                           # arrays: the elements' names, '[k11, k12, ...]'
+    constraints: str = ''                     # what else holds (said, checked elsewhere)
+
+    def additional_constraints(self) -> str:
+        """Return the descriptor's additional_constraints: size, element bounds, choices, more."""
+        if self.choices:
+            text = ' | '.join(self.choices)
+        elif self.type == DOUBLE_ARRAY:
+            text = f'{self.size} doubles' + (f' {self.shape}' if self.shape else '')
+            if self.bounds:
+                low, high = self.bounds
+                unit = f' {self.unit}' if self.unit else ''
+                text += f', each within [{low:g}, {high:g}]{unit}'
+        else:
+            text = ''  # scalar bounds are the descriptor's floating_point_range
+        return '; '.join(x for x in (text, self.constraints) if x)
+
+    def scalar_range(self) -> tuple[float, float] | None:
+        """Return the ``floating_point_range`` of a DOUBLE (arrays state theirs in text)."""
+        return self.bounds if self.type == DOUBLE else None
+
+
+def value_type(value: Any) -> str:
+    """Return the ParameterType name rclpy's ``Parameter`` would give a Python value."""
+    if value is None:
+        return NOT_SET
+    for kind, name in ((bool, BOOL), (int, INTEGER), (float, DOUBLE), (str, STRING)):
+        if isinstance(value, kind):
+            return name
+    typecode = getattr(value, 'typecode', None)  # array.array: rclpy's array values
+    if typecode is not None:
+        return DOUBLE_ARRAY if typecode in 'fd' else 'integer_array'
+    if isinstance(value, (list, tuple)) and value:
+        for kind, name in ((bool, 'bool_array'), (int, 'integer_array'), (float, DOUBLE_ARRAY),
+                           (str, 'string_array')):
+            if all(isinstance(x, kind) and (kind is bool or not isinstance(x, bool))
+                   for x in value):
+                return name
+    return type(value).__name__
+
+
+def _plain(value: Any) -> Any:
+    return value.tolist() if hasattr(value, 'tolist') else value  # array.array -> list
+
+
+def value_refusal(spec: ParameterSpec, value: Any, type_name: str | None = None) -> str:
+    """Why ``value`` is not a value of ``spec`` (type, size, finite, bounds, choices), or ''.
+
+    ``type_name``: the ParameterType name the value came with (rclpy's ``Parameter.type_``);
+    by default the one rclpy would give it. NOT_SET (a deletion) is left to rclpy.
+    """
+    type_name = type_name or value_type(value)
+    value = _plain(value)
+    if type_name == NOT_SET:
+        return ''
+    allowed = '; '.join(x for x in (spec.description, spec.additional_constraints()) if x)
+    allowed = f' ({allowed})' if allowed else ''
+    low, high = spec.bounds or (-math.inf, math.inf)
+    if spec.type == DOUBLE and spec.bounds and isinstance(value, float):
+        if not low <= value <= high:  # nan too
+            return f'{spec.name} must lie in [{low:g}, {high:g}]{allowed}; got {value!r}'
+    if type_name != spec.type:
+        hint = ''
+        if type_name.startswith('integer') and spec.type.startswith('double'):
+            hint = ': write the numbers with a decimal point (2.0, not 2)'
+        return f'{spec.name} must be of type {spec.type}{allowed}; got {type_name} {value!r}{hint}'
+    if spec.type == DOUBLE_ARRAY:
+        return _array_refusal(spec, list(value))
+    if spec.choices and value not in spec.choices:
+        return f'{spec.name} must be one of {", ".join(spec.choices)}; got {value!r}'
+    return ''
+
+
+def _array_refusal(spec: ParameterSpec, items: list) -> str:
+    name = spec.name
+    if spec.size is not None and len(items) != spec.size:
+        return f'{name} must have {spec.size} elements; got {len(items)}: {items}'
+    for i, x in enumerate(items):
+        if isinstance(x, bool) or not isinstance(x, (int, float)):
+            return f'{name}[{i}] must be a double; got {x!r}'
+        if not math.isfinite(x):
+            return f'{name}[{i}] must be finite; got {x}'
+    if spec.bounds:
+        low, high = spec.bounds
+        if not all(low <= x <= high for x in items):
+            subject = f'{name} entries' if spec.per == 'entry' else name
+            where = f'within +-{high:g}' if low == -high else f'in [{low:g}, {high:g}]'
+            unit = f' {spec.unit}' if spec.unit else ''
+            per = f' per {spec.per}' if spec.per and spec.per != 'entry' else ''
+            return f'{subject} must lie {where}{unit}{per}; got {[float(x) for x in items]}'
+    return ''
+
+
+def table_refusal(table: Mapping[str, ParameterSpec], values: Mapping[str, Any]) -> str:
+    """Return the first reason a value in ``values`` is refused by its table entry, or ''.
+
+    Names the table does not list (rclpy's own ``use_sim_time``) are not checked here.
+    """
+    for name, value in values.items():
+        spec = table.get(name)
+        reason = value_refusal(spec, value) if spec is not None else ''
+        if reason:
+            return reason
+    return ''
+
+
+def by_name(*tables: Iterable[ParameterSpec]) -> dict[str, ParameterSpec]:
+    """Return one mapping name -> spec of the tables given, in order; a name twice is a bug."""
+    out: dict[str, ParameterSpec] = {}
+    for table in tables:
+        for spec in table:
+            assert spec.name not in out, f'parameter {spec.name} declared twice'
+            out[spec.name] = spec
+    return out
+
+
+def model_parameters(read_only: bool = False) -> tuple[ParameterSpec, ...]:
+    """model.m1 ... model.g: defaults Table 1, positive ranges (a1, a2, g may be zero)."""
+    defaults = ArmModel()
+    return tuple(
+        ParameterSpec(MODEL_PREFIX + name, DOUBLE, getattr(defaults, name),
+                      f'{doc} (Table 1 default)', read_only=read_only,
+                      bounds=(0.0 if may_be_zero else MIN_POSITIVE, MAX_MODEL_VALUE),
+                      constraints=f'{">=" if may_be_zero else ">"} 0')
+        for name, (doc, may_be_zero) in PARAMETER_DOC.items())
+
+
+MODEL_PARAMETERS = model_parameters()
+
+
+def model_from(values: Mapping[str, Any]) -> ArmModel:
+    """Build an ArmModel from ``{'model.m1': 2.0, ...}``; raise ModelError with a reason."""
+    return ArmModel.from_mapping({k[len(MODEL_PREFIX):]: v for k, v in values.items()
+                                  if k.startswith(MODEL_PREFIX)})
+
+
+def angles_parameter(name: str, default: list[float], description: str,
+                     read_only: bool = False) -> ParameterSpec:
+    """Two joint angles [theta1, theta2], each within +-MAX_ANGLE rad."""
+    return ParameterSpec(name, DOUBLE_ARRAY, default, description, read_only=read_only, size=2,
+                         bounds=(-MAX_ANGLE, MAX_ANGLE), unit='rad', per='joint')

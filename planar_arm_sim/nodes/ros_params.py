@@ -1,0 +1,124 @@
+"""A node's parameter table in rclpy: its descriptors, and the one set_parameters path.
+
+``nodes/params.py`` holds the tables and the pure check; this module only converts them to
+rclpy's ParameterDescriptor and routes every change (``set_parameters``, the /set_parameters
+services, a dry run) through that check first.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Iterable, Sequence
+
+from rcl_interfaces.msg import (FloatingPointRange, ParameterDescriptor, ParameterType,
+                                SetParametersResult)
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from planar_arm_sim.nodes.params import ParameterSpec, value_refusal
+
+TYPES = {'bool': ParameterType.PARAMETER_BOOL, 'integer': ParameterType.PARAMETER_INTEGER,
+         'double': ParameterType.PARAMETER_DOUBLE, 'string': ParameterType.PARAMETER_STRING,
+         'double_array': ParameterType.PARAMETER_DOUBLE_ARRAY}
+TYPE_NAMES = {v: k for k, v in TYPES.items()}
+
+
+def descriptor(spec: ParameterSpec) -> ParameterDescriptor:
+    """Return the ParameterDescriptor of a table entry (what ``ros2 param describe`` shows)."""
+    desc = ParameterDescriptor(name=spec.name, type=TYPES[spec.type],
+                               description=spec.description, read_only=spec.read_only,
+                               additional_constraints=spec.additional_constraints())
+    scalar = spec.scalar_range()
+    if scalar is not None:
+        desc.floating_point_range = [FloatingPointRange(from_value=scalar[0],
+                                                        to_value=scalar[1], step=0.0)]
+    return desc
+
+
+def declare_table(node: Node, table: Iterable[ParameterSpec]) -> None:
+    """Declare every parameter of ``table`` on ``node``: default, descriptor (rclpy order)."""
+    for spec in table:
+        node.declare_parameter(spec.name, spec.default, descriptor(spec))
+
+
+def _plain(value: Any) -> Any:
+    return value.tolist() if hasattr(value, 'tolist') else value  # array.array -> list
+
+
+class TableParameters:
+    """Mixin for a Node whose parameters are declared from a table.
+
+    Every change (``set_parameters``, ``set_parameters_atomically``, which the /set_parameters
+    services call) is checked against the table first, with a reason naming the parameter, the
+    value and the bound: rclpy's own reasons name neither ("Wrong parameter type, expected
+    'Type.DOUBLE_ARRAY' got 'Type.INTEGER_ARRAY'"), and it lets the empty name '' through. A
+    read-only parameter set to the value it has (``ros2 param load`` of a dump) is no change:
+    it succeeds. What passes goes to rclpy, then to the node's on-set callback (the rules that
+    involve several parameters), then to its post-set callback (apply).
+    """
+
+    def declare_parameter_table(self: Any, table: Sequence[ParameterSpec]) -> None:
+        """Declare ``table``; remember it (and rclpy's own parameters, by their descriptors)."""
+        inherited = set(self._parameters)  # use_sim_time and rclpy's own
+        declare_table(self, table)
+        self.parameter_table = {s.name: s for s in table}
+        self.parameter_names = [n for n in self._parameters if n not in inherited]
+
+    def parameter_values(self: Any, changes: Sequence[Parameter] = ()) -> dict[str, Any]:
+        """Return the table's parameter values with ``changes`` applied (to check them)."""
+        values = {n: self.get_parameter(n).value for n in self.parameter_names}
+        values.update({p.name: p.value for p in changes if p.name in values})
+        return values
+
+    def _spec(self: Any, name: str) -> ParameterSpec:
+        spec = self.parameter_table.get(name)
+        if spec is None:  # rclpy's own (use_sim_time): as its descriptor says
+            d = self.describe_parameter(name)
+            kind = 'not_set' if d.dynamic_typing else TYPE_NAMES.get(d.type, 'not_set')
+            spec = ParameterSpec(name, kind, None, d.description,
+                                 read_only=d.read_only,
+                                 constraints=d.additional_constraints)
+        return spec
+
+    def changes_and_refusal(self: Any, params: Sequence[Parameter]
+                            ) -> tuple[list[Parameter], str]:
+        """Return ``params`` less no-op read-only ones, and why the table refuses them (or '')."""
+        changes = []
+        for p in params:
+            value = _plain(p.value)
+            if not p.name or not self.has_parameter(p.name):
+                return [], (f'parameter {p.name!r} is not declared by this node (undeclared '
+                            f'parameters are refused); refused {value!r}')
+            spec = self._spec(p.name)
+            if spec.read_only:
+                now = self.get_parameter(p.name)
+                if now.type_ == p.type_ and _plain(now.value) == value:
+                    continue  # a loaded dump: the value it has, no change
+                return [], (f'{p.name} is read-only: set it at start (-p {p.name}:=... or '
+                            f'--params-file); refused {value!r}')
+            if spec.type != 'not_set':
+                reason = value_refusal(spec, p.value, p.type_.name.lower())
+                if reason:
+                    return [], reason
+            changes.append(p)
+        return changes, ''
+
+    def set_parameters(self: Any, parameter_list: Sequence[Parameter]
+                       ) -> list[SetParametersResult]:
+        # One at a time, as rclpy does, but through the table first.
+        return [self.set_parameters_atomically([p]) for p in parameter_list]
+
+    def set_parameters_atomically(self: Any, parameter_list: Sequence[Parameter]
+                                  ) -> SetParametersResult:
+        changes, reason = self.changes_and_refusal(parameter_list)
+        if reason:
+            result = SetParametersResult(successful=False, reason=reason)
+        elif not changes:
+            result = SetParametersResult(successful=True)
+        else:
+            result = super().set_parameters_atomically(changes)
+        if not result.successful:
+            self.parameters_refused()
+        return result
+
+    def parameters_refused(self) -> None:
+        """Count a refused change (the controller reports them on /diagnostics)."""
