@@ -213,6 +213,12 @@ def test_lockstep_plant_diverges_at_the_step_simulate_does():
     assert max(abs(core.x[2]), abs(core.x[3])) > 1e4  # the old plant-only bound would have cut
 
 
+def test_the_presets_read_the_sections_of_the_node_names():
+    from planar_arm_sim.arm import presets
+    from planar_arm_sim.nodes.names import CONTROLLER_NODE, PLANT_NODE
+    assert (presets._PLANT_SECTION, presets._CONTROLLER_SECTION) == (PLANT_NODE, CONTROLLER_NODE)
+
+
 # --- stamps ------------------------------------------------------------------------------------
 
 class _Time:

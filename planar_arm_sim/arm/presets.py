@@ -14,8 +14,10 @@ from planar_arm_sim.arm.model import ArmModel, joint_to_link
 
 PACKAGE = 'planar_arm_sim'
 PRESETS = ('fig2', 'fig3', 'fig4', 'fig5', 'fig6', 'fig7', 'fig8')
-PLANT_NODE = 'planar_arm_plant'
-CONTROLLER_NODE = 'planar_arm_controller'
+# The params files' sections: the node names of nodes/names.py (PLANT_NODE, CONTROLLER_NODE),
+# which this layer cannot import (test_node_params checks that they agree).
+_PLANT_SECTION = 'planar_arm_plant'
+_CONTROLLER_SECTION = 'planar_arm_controller'
 
 
 def share_dir() -> Path:
@@ -83,8 +85,8 @@ def _node_params(doc: dict, node: str) -> dict:
 def load_case(name: str) -> Case:
     with open(preset_path(name), encoding='utf-8') as stream:
         doc = yaml.safe_load(stream)
-    plant = _node_params(doc, PLANT_NODE)
-    ctrl = _node_params(doc, CONTROLLER_NODE)
+    plant = _node_params(doc, _PLANT_SECTION)
+    ctrl = _node_params(doc, _CONTROLLER_SECTION)
     return Case(
         name=name, law=ctrl['control_law'], kp=tuple(ctrl['kp']), kv=tuple(ctrl['kv']),
         q_desired_joint=tuple(ctrl['q_desired']),

@@ -15,7 +15,8 @@ import yaml
 
 from planar_arm_sim.arm.presets import preset_path, PRESETS
 from planar_arm_sim.errors import LaunchArgumentError
-from planar_arm_sim.nodes.names import BASE_FRAME, CONTROLLER_NODE, PLANT_NODE
+from planar_arm_sim.nodes.names import (
+    BASE_FRAME, CONTROLLER_NODE, END_EFFECTOR_TOPIC, PLANT_NODE, resolve)
 from planar_arm_sim.nodes.plant import MODES
 
 # The launch arguments (launch/arm.launch.py) and the demo options with the same meaning.
@@ -111,7 +112,7 @@ def params_file_text(node_name: str, ns: str, params: dict[str, Any]) -> str:
 # Lines of rviz/planar_arm.rviz that name a frame or a topic: rewritten for a namespaced pair.
 RVIZ_FIXED_FRAME = f'    Fixed Frame: {BASE_FRAME}'
 RVIZ_TF_PREFIX = '      TF Prefix: ""'
-RVIZ_TOPICS = ('/robot_description', '/end_effector')
+RVIZ_TOPICS = ('/robot_description', resolve('', END_EFFECTOR_TOPIC))
 
 
 def rviz_config(text: str, ns: str) -> str:

@@ -34,7 +34,7 @@ from std_srvs.srv import Trigger
 from planar_arm_sim.arm.model import JOINT_NAMES
 from planar_arm_sim.nodes.names import (
     CLOCK_TOPIC, COMMANDS_TOPIC, DIAGNOSTICS_TOPIC, END_EFFECTOR_TOPIC, JOINT_STATES_TOPIC,
-    PLANT_NODE as NODE_NAME, stamp_from_label, state_digest)
+    NS_PER_S, PLANT_NODE as NODE_NAME, stamp_from_label, state_digest)
 from planar_arm_sim.nodes.params import MODEL_PREFIX, model_from
 from planar_arm_sim.nodes.plant import (
     ADVANCE, command_lag_ns, HOLD, LockstepProtocol, parse_command, PLANT_PARAMETERS,
@@ -196,7 +196,7 @@ class PlantNode(TableParameters, Node):
         # The three messages are made once and refilled: rclpy serializes inside publish().
         msg, clock, tip = self._state_msg, self._clock_msg, self._tip_msg
         ns = self.core.sim_time_ns
-        sec, nanosec = divmod(ns, 1_000_000_000)
+        sec, nanosec = divmod(ns, NS_PER_S)
         for stamp in (msg.header.stamp, clock.clock, tip.header.stamp):
             stamp.sec, stamp.nanosec = sec, nanosec
         if self._clock_pub is not None:

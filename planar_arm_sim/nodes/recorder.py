@@ -47,7 +47,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from planar_arm_sim.errors import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
 from planar_arm_sim.nodes.names import (
-    CLOCK_TOPIC, COMMANDS_TOPIC, JOINT_STATES_TOPIC, PARAMETER_EVENTS_TOPIC,
+    CLOCK_TOPIC, COMMANDS_TOPIC, JOINT_STATES_TOPIC, NS_PER_S, PARAMETER_EVENTS_TOPIC,
     RECORDER_NODE as NODE_NAME, resolve, TOPIC_TYPES)
 from planar_arm_sim.nodes.ros_common import namespace_arg, non_ros_args, RECORD_QOS, steady_clock
 
@@ -76,7 +76,7 @@ class Recorded:
 def bag_qos(profile: QoSProfile) -> Qos:
     """Convert an rclpy QoS profile to rosbags' Qos (the enums share rmw's numbering)."""
     def span(duration: Any) -> QosTime:
-        sec, nsec = divmod(int(duration.nanoseconds), 1_000_000_000)
+        sec, nsec = divmod(int(duration.nanoseconds), NS_PER_S)
         return QosTime(sec, nsec)
     return Qos(QosHistory(int(profile.history)), int(profile.depth),
                QosReliability(int(profile.reliability)), QosDurability(int(profile.durability)),

@@ -33,7 +33,8 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from planar_arm_sim.arm.presets import preset_path
-from planar_arm_sim.nodes.names import CLOCK_TOPIC, DIAGNOSTICS_TOPIC, PLANT_NODE, stamp_seconds
+from planar_arm_sim.nodes.names import (
+    CLOCK_TOPIC, DIAGNOSTICS_TOPIC, JOINT_STATES_TOPIC, PLANT_NODE, stamp_seconds)
 
 STARTUP_TIMEOUT_S = 60.0
 RUNS = itertools.count(1)
@@ -141,7 +142,7 @@ def bag_check(texts: dict[str, str]) -> dict[str, Any]:
     text = '\n'.join(texts.values())
     counts = {m['topic']: int(m['count']) for m in RECORDED.finditer(text)}
     steps = [int(m['steps']) for m in PLANT_STEPS.finditer(text)]
-    states = next((c for t, c in counts.items() if t.endswith('/joint_states')), None)
+    states = next((c for t, c in counts.items() if t.endswith('/' + JOINT_STATES_TOPIC)), None)
     commands = next((c for t, c in counts.items() if t.endswith('/commands')), None)
     n = steps[0] if steps else None
     return {'plant_steps': n, 'states_recorded': states, 'commands_recorded': commands,

@@ -12,6 +12,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from planar_arm_sim.nodes.names import (
+    CLOCK_TOPIC, COMMANDS_TOPIC, END_EFFECTOR_TOPIC, JOINT_STATES_TOPIC, PARAMETER_EVENTS_TOPIC)
+
 DEFAULT_OUT = 'docs/node_graph.png'
 # rclpy's own, on every node: shown once in a note, not per node
 STANDARD_SERVICES = ('describe_parameters', 'get_parameter_types', 'get_parameters',
@@ -40,10 +43,10 @@ def _type_name(cls: Any) -> str:
 def facts_of(node: Any) -> NodeFacts:
     facts = NodeFacts(node.get_name())
     for pub in node.publishers:
-        if pub.topic_name not in ('/rosout', '/parameter_events'):
+        if pub.topic_name not in ('/rosout', PARAMETER_EVENTS_TOPIC):
             facts.publishes[pub.topic_name] = _type_name(pub.msg_type)
     for sub in node.subscriptions:
-        if sub.topic_name != '/parameter_events':
+        if sub.topic_name != PARAMETER_EVENTS_TOPIC:
             facts.subscribes[sub.topic_name] = _type_name(sub.msg_type)
     for srv in node.services:
         short = srv.srv_name.rsplit('/', 1)[-1]
@@ -120,11 +123,11 @@ def draw(plant: NodeFacts, controller: NodeFacts, path: str | Path) -> Any:
     box(4, 24, 40, 36, f'/{plant.name}  (plant)', node_lines(plant), '#dbe8f6')
     box(81, 24, 40, 36, f'/{controller.name}  (controller)', node_lines(controller),
         '#fde3c8')
-    state = next(t for t in plant.publishes if t.endswith('joint_states'))
-    command = next(t for t in controller.publishes if t.endswith('commands'))
+    state = next(t for t in plant.publishes if t.endswith(JOINT_STATES_TOPIC))
+    command = next(t for t in controller.publishes if t.endswith(COMMANDS_TOPIC))
     arrow((45, 50), (80, 50), state, plant.publishes[state], color='tab:blue')
     arrow((80, 34), (45, 34), command, controller.publishes[command], color='tab:orange')
-    clock = next(t for t in plant.publishes if t.endswith('clock'))
+    clock = next(t for t in plant.publishes if t.endswith(CLOCK_TOPIC))
     arrow((45, 42), (80, 42), clock + '  (sim time)', plant.publishes[clock], color='0.35')
 
     # what launch adds around it
@@ -143,7 +146,7 @@ def draw(plant: NodeFacts, controller: NodeFacts, path: str | Path) -> Any:
     arrow((75, 74), (84, 74), '', '', color='0.5')
     ax.text(79.7, 75.0, '/tf\n/robot_\ndescription', ha='center', va='bottom', fontsize=6.8,
             color='0.4')
-    tip = next(t for t in plant.publishes if t.endswith('end_effector'))
+    tip = next(t for t in plant.publishes if t.endswith(END_EFFECTOR_TOPIC))
     arrow((45, 57), (100, 67), tip, plant.publishes[tip], color='tab:red', label_at=0.5,
           dy=0.4)
 
