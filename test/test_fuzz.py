@@ -389,7 +389,7 @@ def changes(table: dict) -> st.SearchStrategy[list[Parameter]]:
 
 
 def snapshot(node) -> dict:
-    return {n: repr(node.get_parameter(n).value) for n in node._param_names}
+    return {n: repr(node.get_parameter(n).value) for n in node.parameter_names}
 
 
 def same_value(a, b) -> bool:
