@@ -13,12 +13,12 @@ from typing import Any
 
 import yaml
 
-from planar_arm_sim.arm.presets import CONTROLLER_NODE, PLANT_NODE, preset_path, PRESETS
+from planar_arm_sim.arm.presets import preset_path, PRESETS
 from planar_arm_sim.errors import LaunchArgumentError
+from planar_arm_sim.nodes.names import (
+    BASE_FRAME, CONTROLLER_NODE, END_EFFECTOR_TOPIC, PLANT_NODE, resolve)
+from planar_arm_sim.nodes.plant import MODES
 
-MODES = ('lockstep', 'realtime')
-BASE_FRAME = 'base_link'
-RECORDER_NODE = 'planar_arm_recorder'
 # The launch arguments (launch/arm.launch.py) and the demo options with the same meaning.
 # rviz is launch-only (rviz2 and robot_state_publisher are not PyPI packages); the demo's
 # --duration and --domain-id have no launch counterpart (a launch runs until Ctrl-C, on the
@@ -42,11 +42,6 @@ def namespace(text: str) -> str:
 def frame_prefix(ns: str) -> str:
     """Return the TF prefix of a pair: ``'/arm1'`` -> ``'arm1/'`` (robot_state_publisher)."""
     return f'{ns.strip("/")}/' if ns.strip('/') else ''
-
-
-def resolve(ns: str, topic: str) -> str:
-    """Return the name a node in ``ns`` resolves ``topic`` to (absolute names stay)."""
-    return topic if topic.startswith('/') else f'{ns}/{topic}'
 
 
 def params_path(preset: str, params_file: str) -> Path:
@@ -117,7 +112,7 @@ def params_file_text(node_name: str, ns: str, params: dict[str, Any]) -> str:
 # Lines of rviz/planar_arm.rviz that name a frame or a topic: rewritten for a namespaced pair.
 RVIZ_FIXED_FRAME = f'    Fixed Frame: {BASE_FRAME}'
 RVIZ_TF_PREFIX = '      TF Prefix: ""'
-RVIZ_TOPICS = ('/robot_description', '/end_effector')
+RVIZ_TOPICS = ('/robot_description', resolve('', END_EFFECTOR_TOPIC))
 
 
 def rviz_config(text: str, ns: str) -> str:

@@ -33,6 +33,7 @@ import numpy as np
 
 from planar_arm_sim.arm.presets import preset_path
 from planar_arm_sim.tools.bench.common import log, STARTUP_TIMEOUT_S
+from planar_arm_sim.nodes.names import CLOCK_TOPIC, JOINT_STATES_TOPIC, PLANT_NODE
 from planar_arm_sim.tools.bench.pingpong import one_process_round, two_process_round
 from planar_arm_sim.tools.bench.processes import (
     alive, cpu_seconds, node_command, PlantsMonitor, start, stop)
@@ -41,7 +42,7 @@ PROGRAM = 'planar_arm_sim.tools.bench.loop'
 RUNS = itertools.count(1)
 # what the recorder prints per topic at the end: '  /joint_states   1234  sensor_msgs/...'
 RECORDED = re.compile(r'^\s+(?P<topic>/\S+)\s+(?P<count>\d+)\s+\S+/msg/\S+$', re.M)
-PLANT_STEPS = re.compile(r'\[(?P<node>[\w.]*planar_arm_plant)\]: plant: stopped at t = '
+PLANT_STEPS = re.compile(rf'\[(?P<node>[\w.]*{PLANT_NODE})\]: plant: stopped at t = '
                          r'[\d.]+ s of sim time after (?P<steps>\d+) steps')
 
 
@@ -106,11 +107,11 @@ def bag_check(texts: dict[str, str]) -> dict[str, Any]:
     text = '\n'.join(texts.values())
     counts = {m['topic']: int(m['count']) for m in RECORDED.finditer(text)}
     steps = [int(m['steps']) for m in PLANT_STEPS.finditer(text)]
-    states = next((c for t, c in counts.items() if t.endswith('/joint_states')), None)
+    states = next((c for t, c in counts.items() if t.endswith('/' + JOINT_STATES_TOPIC)), None)
     commands = next((c for t, c in counts.items() if t.endswith('/commands')), None)
     n = steps[0] if steps else None
     return {'plant_steps': n, 'states_recorded': states, 'commands_recorded': commands,
-            'clock_recorded': counts.get('/clock'),
+            'clock_recorded': counts.get(CLOCK_TOPIC),
             # states 0..N are N + 1 messages; every step answered a state: N commands at least
             'lost_states': None if n is None or states is None else n + 1 - states,
             'lost_commands': None if n is None or commands is None else max(0, n - commands)}

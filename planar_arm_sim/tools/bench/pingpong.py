@@ -44,7 +44,8 @@ def state_sender(node, clock: bool = False) -> tuple[Callable[[], float], Any]:
     """
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
-    from planar_arm_sim.nodes.ros_common import CLOCK_QOS, CLOCK_TOPIC, STATE_QOS
+    from planar_arm_sim.nodes.names import CLOCK_TOPIC
+    from planar_arm_sim.nodes.ros_common import CLOCK_QOS, STATE_QOS
     pub = node.create_publisher(JointState, PING_TOPIC, STATE_QOS)
     clock_pub = node.create_publisher(Clock, CLOCK_TOPIC, CLOCK_QOS) if clock else None
 

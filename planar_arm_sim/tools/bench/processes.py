@@ -14,9 +14,11 @@ import subprocess
 import time
 from typing import Callable
 
+from planar_arm_sim.nodes.names import DIAGNOSTICS_TOPIC, PLANT_NODE, stamp_seconds
+
 # '<ns>planar_arm_plant: ...': the status of a plant, namespaced or not
-PLANT_DIAG = re.compile(r'^(?P<ns>.*?)planar_arm_plant: ')
-ROOT_PLANT = 'planar_arm_plant'
+PLANT_DIAG = re.compile(rf'^(?P<ns>.*?){PLANT_NODE}: ')
+ROOT_PLANT = PLANT_NODE
 
 
 def start(cmd: list[str], env: dict[str, str], log_path: Path) -> subprocess.Popen:
@@ -63,14 +65,14 @@ class PlantsMonitor:
 
     def __init__(self, domain: int) -> None:
         from diagnostic_msgs.msg import DiagnosticArray
-        from planar_arm_sim.nodes.ros_common import DIAGNOSTICS_TOPIC, LocalNode
+        from planar_arm_sim.nodes.ros_common import LocalNode
         self.local = LocalNode('planar_arm_bench_monitor', domain)
         self.series: dict[str, list[tuple[float, dict[str, str]]]] = {}
         self.since = -math.inf
         self.local.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on, 50)
 
     def _on(self, msg) -> None:
-        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        stamp = stamp_seconds(msg.header.stamp)
         # A report from before reset() is queued from a plant of an earlier run (plants stamp
         # their diagnostics with the system clock, time.time()'s).
         if stamp < self.since:
