@@ -1,6 +1,7 @@
 """The one parser of gain and vector input (controllers/numbers.py), in each of its uses."""
 
 import array
+from dataclasses import replace
 import math
 
 import numpy as np
@@ -9,7 +10,7 @@ import pytest
 from planar_arm_sim.controllers import conditions
 from planar_arm_sim.controllers.numbers import parse_matrix, parse_numbers, parse_vector
 from planar_arm_sim.errors import ConfigError, GainError
-from planar_arm_sim.nodes import controller
+from planar_arm_sim.nodes import controller, params
 from planar_arm_sim.tools import arguments, simulate, sweep
 
 
@@ -52,14 +53,15 @@ def test_a_vector_is_refused_naming_the_input_the_value_and_the_rule(value, mess
 ])
 def test_a_parameter_array_is_refused_in_the_nodes_words(value, message):
     with pytest.raises(ConfigError) as err:
-        controller.float_list(value, 'q_desired', 2)
-    assert str(err.value) == message
-    with pytest.raises(ConfigError) as err:
         parse_numbers(value, 'q_desired', 2, doubles=True, error=ConfigError)
     assert str(err.value) == message
+    if not isinstance(value, str):  # a typed array: the nodes' table check says the same
+        spec = replace(controller.CONTROLLER_TABLE['q_desired'], bounds=None)
+        assert params._array_refusal(spec, list(value)) == message
 
 
-def test_a_parameter_array_comes_back_as_python_floats():
-    out = controller.float_list(array.array('d', [0.5, -1.0]), 'initial_positions', 2)
-    assert out == [0.5, -1.0] and all(type(x) is float for x in out)
-    assert controller.float_list([1, 2], 'effort_limit', 2) == [1.0, 2.0]
+def test_a_parameter_array_comes_back_as_floats():
+    out = parse_numbers(array.array('d', [0.5, -1.0]), 'initial_positions', 2, doubles=True,
+                        error=ConfigError)
+    assert out.tolist() == [0.5, -1.0] and out.dtype == float
+    assert parse_numbers([1, 2], 'effort_limit', 2, doubles=True).tolist() == [1.0, 2.0]

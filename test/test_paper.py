@@ -66,7 +66,7 @@ def test_each_law_has_a_title_and_its_first_case():
 
 def test_the_controller_nodes_default_set_point_is_the_papers():
     # The node's defaults are Fig. 4's params file; its q_desired default is paper.QD_JOINT.
-    from planar_arm_sim.nodes.controller_node import DEFAULT_Q_DESIRED
+    from planar_arm_sim.nodes.controller import DEFAULT_Q_DESIRED
     assert DEFAULT_Q_DESIRED == list(paper.QD_JOINT)
     doc = yaml.safe_load(preset_path('fig4').read_text())
     assert doc['/**/planar_arm_controller']['ros__parameters']['q_desired'] == DEFAULT_Q_DESIRED

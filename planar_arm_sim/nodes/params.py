@@ -18,6 +18,8 @@ import math
 from typing import Any, Iterable, Mapping
 
 from planar_arm_sim.arm.model import ArmModel, MAX_MODEL_VALUE, PARAMETER_DOC
+from planar_arm_sim.controllers.numbers import parse_numbers
+from planar_arm_sim.errors import ConfigError
 
 # The parameter types, named as rcl_interfaces/ParameterType (lower case, no PARAMETER_).
 BOOL, INTEGER, DOUBLE, STRING, DOUBLE_ARRAY = 'bool', 'integer', 'double', 'string', 'double_array'
@@ -120,13 +122,11 @@ def value_refusal(spec: ParameterSpec, value: Any, type_name: str | None = None)
 
 def _array_refusal(spec: ParameterSpec, items: list) -> str:
     name = spec.name
-    if spec.size is not None and len(items) != spec.size:
-        return f'{name} must have {spec.size} elements; got {len(items)}: {items}'
-    for i, x in enumerate(items):
-        if isinstance(x, bool) or not isinstance(x, (int, float)):
-            return f'{name}[{i}] must be a double; got {x!r}'
-        if not math.isfinite(x):
-            return f'{name}[{i}] must be finite; got {x}'
+    try:  # size, element type, finite: the one parser of numbers, in the nodes' words
+        parse_numbers(items, name, len(items) if spec.size is None else spec.size, doubles=True,
+                      error=ConfigError)
+    except ConfigError as err:
+        return str(err)
     if spec.bounds:
         low, high = spec.bounds
         if not all(low <= x <= high for x in items):
