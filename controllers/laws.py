@@ -13,6 +13,7 @@ from typing import Any, Callable
 import numpy as np
 
 from planar_arm_sim.arm.model import ArmModel, D_INV
+from planar_arm_sim.controllers.numbers import parse_matrix, parse_vector
 from planar_arm_sim.errors import LawError
 
 LAW_NAMES = ('pd_gravity', 'pd_desired_gravity', 'computed_torque', 'augmented_pd')
@@ -148,17 +149,6 @@ def check_law_name(name: object) -> str:
     return str(name)
 
 
-def _as_array(value: object, label: str, shape: tuple[int, ...], what: str) -> np.ndarray:
-    # numpy's own errors (cannot reshape, could not convert) do not say which input was wrong.
-    try:
-        out = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise LawError(f'{label} must be {what}; got {value!r}') from None
-    if out.size != math.prod(shape):
-        raise LawError(f'{label} must be {what}; got {value!r}')
-    return out.reshape(shape)
-
-
 @dataclass(frozen=True)
 class ControlLaw:
     """A law bound to its gains, set-point (link coordinates, rad) and the controller's model.
@@ -174,15 +164,11 @@ class ControlLaw:
 
     def __post_init__(self) -> None:
         check_law_name(self.name)
-        for label in ('kp', 'kv'):
-            value = _as_array(getattr(self, label), label, (2, 2),
-                              '4 numbers (a 2x2 matrix, row-major)')
-            if not np.all(np.isfinite(value)):
-                raise LawError(f'{label} must be finite; got {value.ravel().tolist()}')
-            object.__setattr__(self, label, value)
-        q_d = _as_array(self.q_desired, 'q_desired', (2,), '2 numbers (link angles, rad)')
-        if not np.all(np.isfinite(q_d)):
-            raise LawError(f'q_desired must be finite; got {q_d.tolist()}')
+        for label in ('kp', 'kv'):  # arrays or lists, not text: the CLI reads text
+            object.__setattr__(self, label, parse_matrix(getattr(self, label), label, LawError,
+                                                         text=False))
+        q_d = parse_vector(self.q_desired, 'q_desired', error=LawError, text=False,
+                           what='2 numbers (link angles, rad)')
         object.__setattr__(self, 'q_desired', q_d)
         extra = {}
         if self.name == 'augmented_pd':

@@ -23,19 +23,22 @@ MATRIX = '4 numbers (a 2x2 matrix, row-major)'
 
 
 def parse_numbers(value: Any, name: str, length: int, *, what: str | None = None,
-                  rows: int = 0, doubles: bool = False,
+                  rows: int = 0, text: bool = True, doubles: bool = False,
                   error: type[Exception] = GainError) -> np.ndarray:
     """Return ``length`` finite floats from ``value`` (flat), or raise ``error`` saying why.
 
     ``what`` describes the whole in messages (default ``'<length> numbers'``); ``rows`` > 0
-    also accepts the nesting ``rows`` x ``length // rows`` (a matrix's rows); ``doubles``: a
-    typed parameter array (no text; the messages say doubles and elements, as the nodes do).
+    also accepts the nesting ``rows`` x ``length // rows`` (a matrix's rows); ``text``: strings
+    are read too ('1,2' or '[1, 2]', and '1' as an item); ``doubles``: a typed parameter array
+    (no text; the messages say doubles and elements, as the nodes do).
     """
+    text = text and not doubles
     what = what or (f'an array of {length} doubles' if doubles else f'{length} numbers')
-    if isinstance(value, str) and not doubles:
-        text = value.strip()
+    if isinstance(value, str) and text:
+        stripped = value.strip()
         try:
-            value = json.loads(text) if text.startswith('[') else text.split(',')
+            value = (json.loads(stripped) if stripped.startswith('[')
+                     else stripped.split(','))
         except json.JSONDecodeError as err:
             raise error(f'{name}: not a JSON list of {length} numbers: {value!r} '
                         f'({err.msg})') from None
@@ -48,8 +51,8 @@ def parse_numbers(value: Any, name: str, length: int, *, what: str | None = None
         if doubles:
             raise error(f'{name} must have {length} elements; got {len(flat)}: {flat}')
         raise error(f'{name} must have exactly {what}; got {len(flat)}: {flat!r}')
-    return np.array([_number(x, f'{name}[{i}]', doubles, error) for i, x in enumerate(flat)],
-                    dtype=float)
+    return np.array([_number(x, f'{name}[{i}]', text, doubles, error)
+                     for i, x in enumerate(flat)], dtype=float)
 
 
 def _flatten(value: list | tuple, name: str, rows: int, length: int,
@@ -66,11 +69,11 @@ def _flatten(value: list | tuple, name: str, rows: int, length: int,
     return [x for row in value for x in row]
 
 
-def _number(x: Any, label: str, doubles: bool, error: type[Exception]) -> float:
+def _number(x: Any, label: str, text: bool, doubles: bool, error: type[Exception]) -> float:
     if doubles:
         if isinstance(x, bool) or not isinstance(x, (int, float)):
             raise error(f'{label} must be a double; got {x!r}')
-    elif isinstance(x, str):
+    elif isinstance(x, str) and text:
         try:
             x = float(x.strip())
         except ValueError:
@@ -82,13 +85,14 @@ def _number(x: Any, label: str, doubles: bool, error: type[Exception]) -> float:
     return float(x)
 
 
-def parse_matrix(value: Any, name: str, error: type[Exception] = GainError) -> np.ndarray:
+def parse_matrix(value: Any, name: str, error: type[Exception] = GainError,
+                 text: bool = True) -> np.ndarray:
     """Four numbers, row-major (or a 2x2 nesting), as a finite 2x2 float matrix."""
-    return parse_numbers(value, name, N_DOF * N_DOF, what=MATRIX, rows=N_DOF,
+    return parse_numbers(value, name, N_DOF * N_DOF, what=MATRIX, rows=N_DOF, text=text,
                          error=error).reshape(N_DOF, N_DOF)
 
 
-def parse_vector(value: Any, name: str, length: int = N_DOF,
-                 error: type[Exception] = GainError) -> np.ndarray:
+def parse_vector(value: Any, name: str, length: int = N_DOF, error: type[Exception] = GainError,
+                 text: bool = True, what: str | None = None) -> np.ndarray:
     """``length`` numbers (text, a list or an array) as a finite float vector."""
-    return parse_numbers(value, name, length, error=error)
+    return parse_numbers(value, name, length, what=what, text=text, error=error)

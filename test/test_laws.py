@@ -1,6 +1,7 @@
 """The four laws of contract §2: the holding torque, the formulas, the closed loops (58), (76)."""
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -260,25 +261,26 @@ def test_non_string_law_name(name):
 
 
 @pytest.mark.parametrize('kp, message', [
-    ([[-1.0, 0.0], [0.0, math.nan]], 'kp must be finite'),
-    ([-1.0, 0.0, 0.0, math.inf], 'kp must be finite'),
-    ([-1.0, 0.0, 0.0], 'kp must be 4 numbers'),
-    ([-1.0, 0.0, 0.0, -1.0, 0.0], 'kp must be 4 numbers'),
-    ('abc', 'kp must be 4 numbers'),
-    ([['a', 'b'], ['c', 'd']], 'kp must be 4 numbers'),
+    ([[-1.0, 0.0], [0.0, math.nan]], 'kp[3] must be finite; got nan'),
+    ([-1.0, 0.0, 0.0, math.inf], 'kp[3] must be finite; got inf'),
+    ([-1.0, 0.0, 0.0], 'kp must have exactly 4 numbers (a 2x2 matrix, row-major); got 3'),
+    ([-1.0, 0.0, 0.0, -1.0, 0.0], 'kp must have exactly 4 numbers'),
+    ('abc', "kp must be 4 numbers (a 2x2 matrix, row-major); got 'abc'"),  # no text here
+    ('-1,0,0,-1', 'kp must be 4 numbers'),
+    ([['a', 'b'], ['c', 'd']], "kp[0] is not a number: 'a'"),
     (None, 'kp must be 4 numbers'),
 ])
 def test_bad_gains(kp, message):
-    with pytest.raises(LawError, match=message):
+    with pytest.raises(LawError, match=re.escape(message)):
         ControlLaw('pd_gravity', kp, KV_104, Q_D)
 
 
 @pytest.mark.parametrize('q_d, message', [
-    ([math.nan, 0.0], 'q_desired must be finite'),
-    ([1.0, 2.0, 3.0], 'q_desired must be 2 numbers'),
+    ([math.nan, 0.0], 'q_desired[0] must be finite; got nan'),
+    ([1.0, 2.0, 3.0], 'q_desired must have exactly 2 numbers (link angles, rad); got 3'),
 ])
 def test_bad_set_point(q_d, message):
-    with pytest.raises(LawError, match=message):
+    with pytest.raises(LawError, match=re.escape(message)):
         ControlLaw('pd_gravity', KP_104, KV_104, q_d)
 
 

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from planar_arm_sim.controllers import conditions
+from planar_arm_sim.controllers import conditions, laws
 from planar_arm_sim.controllers.numbers import parse_matrix, parse_numbers, parse_vector
 from planar_arm_sim.errors import ConfigError, GainError
 from planar_arm_sim.nodes import controller
@@ -14,10 +14,10 @@ from planar_arm_sim.tools import arguments, simulate, sweep
 
 
 def test_every_user_of_four_numbers_calls_the_one_parser():
-    # the validator, the CLI's shared options, simulate, sweep: the same functions, not copies
-    for module in (conditions, arguments, sweep):
+    # the validator, the law, the CLI's options, simulate, sweep: the same functions, not copies
+    for module in (conditions, laws, arguments, sweep):
         assert module.parse_matrix is parse_matrix, module.__name__
-    for module in (conditions, arguments, simulate, sweep):
+    for module in (conditions, laws, arguments, simulate, sweep):
         assert module.parse_vector is parse_vector, module.__name__
 
 
