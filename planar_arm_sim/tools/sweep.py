@@ -372,7 +372,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('--json', action='store_true', help='print the summary as JSON')
 
 
-def main(args: argparse.Namespace) -> int:
+def spec_from_args(args: argparse.Namespace) -> SweepSpec:
+    """The sweep the options ask for; the gains the options leave out are the law's paper case."""
     law = args.law
     if law not in LAW_NAMES:
         raise ValueError(f'unknown law {law!r}; allowed: {", ".join(LAW_NAMES)}')
@@ -391,19 +392,35 @@ def main(args: argparse.Namespace) -> int:
                              ('--dt', args.dt, 1e-6, 0.1), ('--tol-deg', args.tol_deg, 0.0, 90.0)):
         if not (math.isfinite(v) and lo < v <= hi):
             raise ValueError(f'{label} must be in ({lo:g}, {hi:g}]; got {v}')
+    return SweepSpec(law, kp, kv, axis, xs, ys, q0, qd, args.duration, args.dt,
+                     velocity_bound=args.velocity_bound, tol_deg=args.tol_deg)
+
+
+def print_summary(r: SweepResult, summary: dict[str, Any]) -> None:
+    print(f'{r.law}: {r.spec.points} gain sets ({r.axis} diagonal), {r.duration:g} s each, '
+          f'{r.wall_s:.1f} s wall')
+    for label, count in r.counts().items():
+        print(f'  {label}: {count}')
+    share = summary['refused_share_of_converging']
+    if share is not None:
+        print(f'  the validator refuses {100 * share:.1f} % of the gain sets that converge')
+    print(f"  wrote {summary['csv']}" + ('' if summary['png'] is None
+                                         else f" and {summary['png']}"))
+
+
+def main(args: argparse.Namespace) -> int:
+    spec = spec_from_args(args)
     if args.workers < 1:
         raise ValueError(f'--workers must be >= 1; got {args.workers}')
-    n = len(xs) * len(ys)
-    steps = int(round(args.duration / args.dt))
+    steps = int(round(spec.duration / spec.dt))
     # a bar when the sweep is long (> ~2 s at ~250 ns per loop-step), unless told otherwise
-    bar = ProgressBar(f'sweep {law} ({n} gain sets)',
-                      enabled=not args.no_progress and n * steps * 2.5e-7 > 2.0)
-    spec = SweepSpec(law, kp, kv, axis, xs, ys, q0, qd, args.duration, args.dt,
-                     velocity_bound=args.velocity_bound, tol_deg=args.tol_deg)
+    bar = ProgressBar(f'sweep {spec.law} ({spec.points} gain sets)',
+                      enabled=not args.no_progress and spec.points * steps * 2.5e-7 > 2.0)
     r = run_sweep(spec, workers=args.workers, scheduler=args.scheduler, progress=bar)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    csv_path, png_path = out / f'sweep_{law}_{axis}.csv', out / f'sweep_{law}_{axis}.png'
+    name = f'sweep_{spec.law}_{spec.axis}'
+    csv_path, png_path = out / f'{name}.csv', out / f'{name}.png'
     write_csv(csv_path, r)
     if not args.no_plot:
         draw_map(png_path, r)
@@ -412,12 +429,5 @@ def main(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
-        print(f'{law}: {n} gain sets ({axis} diagonal), {r.duration:g} s each, {r.wall_s:.1f} s '
-              'wall')
-        for label, count in r.counts().items():
-            print(f'  {label}: {count}')
-        share = summary['refused_share_of_converging']
-        if share is not None:
-            print(f'  the validator refuses {100 * share:.1f} % of the gain sets that converge')
-        print(f'  wrote {csv_path}' + ('' if args.no_plot else f' and {png_path}'))
+        print_summary(r, summary)
     return 0
