@@ -251,7 +251,7 @@ def _map_dask(tasks: list[dict[str, Any]], address: str,
 def run_sweep(spec: SweepSpec, workers: int = 1, scheduler: str | None = None,
               chunk: int = CHUNK, progress: Callable[[float, float], None] | None = None
               ) -> SweepResult:
-    """Run every gain set of the grid: does the validator accept it, does the loop converge?
+    """Run every gain set of the grid: whether the validator accepts it, whether it converges.
 
     ``workers`` local processes, or a dask.distributed ``scheduler``; ``chunk`` gain sets per
     task; ``progress(done, total)`` as gain sets finish.
@@ -270,7 +270,7 @@ def run_sweep(spec: SweepSpec, workers: int = 1, scheduler: str | None = None,
 
 
 def _verdicts(spec: SweepSpec, kp: np.ndarray, kv: np.ndarray) -> tuple[np.ndarray, list[str]]:
-    """The validator on each gain set: accepted, and the equations of the refused ones."""
+    """Run the validator on each gain set: accepted, and the equations of the refused ones."""
     results = [validate(spec.law, kp[i], kv[i], spec.model, spec.velocity_bound)
                for i in range(len(kp))]
     accepted = np.array([r.accepted for r in results])
@@ -280,7 +280,7 @@ def _verdicts(spec: SweepSpec, kp: np.ndarray, kv: np.ndarray) -> tuple[np.ndarr
 
 
 def _gather(stream: Iterable[dict[str, Any]], n: int) -> dict[str, np.ndarray]:
-    """The chunks' outputs (in any order) into arrays of the n gain sets."""
+    """Collect the chunks' outputs (in any order) into arrays of the n gain sets."""
     keys = ('final_error_deg', 'mid_error_deg', 'final_speed_deg_s', 'settle_time_s')
     runs = {key: np.full(n, np.nan) for key in keys}
     runs['diverged'] = np.zeros(n, dtype=bool)
@@ -373,7 +373,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def spec_from_args(args: argparse.Namespace) -> SweepSpec:
-    """The sweep the options ask for; the gains the options leave out are the law's paper case."""
+    """Return the sweep the options ask for (what they leave out: the law's paper case)."""
     law = args.law
     if law not in LAW_NAMES:
         raise ValueError(f'unknown law {law!r}; allowed: {", ".join(LAW_NAMES)}')
