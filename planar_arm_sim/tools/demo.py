@@ -72,7 +72,7 @@ def executable(name: str) -> list[str]:
         return [found]
     module = {'plant': 'plant_node', 'controller': 'controller_node',
               'recorder': 'recorder', 'arm': 'composed'}[name]
-    return [sys.executable, '-m', f'planar_arm_sim.{module}']
+    return [sys.executable, '-m', f'planar_arm_sim.nodes.{module}']
 
 
 def start(name: str, args: list[str], env: dict[str, str]) -> subprocess.Popen:
@@ -81,19 +81,25 @@ def start(name: str, args: list[str], env: dict[str, str]) -> subprocess.Popen:
 
 
 def stop(procs: dict[str, subprocess.Popen]) -> dict[str, int | None]:
-    """SIGINT each child we started (by PID), wait, escalate to SIGKILL only on a hang."""
-    for p in procs.values():
-        if p.poll() is None:
-            p.send_signal(signal.SIGINT)
+    """SIGINT each child we started (by PID), wait, escalate to SIGKILL only on a hang.
+
+    The recorder last: the plant and the controller wait at exit until their readers have
+    taken every sample, and the recorder is one of those readers.
+    """
     codes: dict[str, int | None] = {}
-    for name, p in procs.items():
-        try:
-            codes[name] = p.wait(timeout=STOP_TIMEOUT_S)
-        except subprocess.TimeoutExpired:
-            p.kill()
-            p.wait()
-            codes[name] = None
-    return codes
+    last = {name: p for name, p in procs.items() if name == 'recorder'}
+    for wave in ({name: p for name, p in procs.items() if name not in last}, last):
+        for p in wave.values():
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+        for name, p in wave.items():
+            try:
+                codes[name] = p.wait(timeout=STOP_TIMEOUT_S)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+                codes[name] = None
+    return {name: codes[name] for name in procs}
 
 
 class Monitor:
