@@ -67,6 +67,57 @@ class _Work:
         np.multiply(t3[2], tt3[2], out=self.sd)
         self.sd *= 2.0
 
+    def rk4(self, plant: ArmModel, dt: float, q1: np.ndarray, q2: np.ndarray, w1: np.ndarray,
+            w2: np.ndarray, u1: np.ndarray, u2: np.ndarray, p1: np.ndarray, p2: np.ndarray,
+            v1: np.ndarray, v2: np.ndarray) -> None:
+        """Step as integrate.rk4_step with U held: the next state into p (angles), v (rates).
+
+        Stage 1 reuses the law's trigonometry (the ``trig(q1, q2)`` just before).
+        """
+        w, h, s6 = self, 0.5 * dt, dt / 6.0
+        sq1, sq2, sw1, sw2, t = w.sq1, w.sq2, w.sw1, w.sw2, w.t
+        # Stage i: rates k_i = w + c a_(i-1) at q + c k_(i-1); s = w + 2 k2 + 2 k3 + k4.
+        np.subtract(u1, u2, out=w.ud)
+        w.accel(plant, w1, w2, u2, w.a1, w.b1)
+        for pi, qi, wi, vi, ai, si in ((p1, q1, w1, v1, w.a1, sq1), (p2, q2, w2, v2, w.b1, sq2)):
+            np.multiply(wi, h, out=pi)
+            pi += qi
+            np.multiply(ai, h, out=vi)
+            vi += wi
+            np.multiply(vi, 2.0, out=si)
+            si += wi
+        w.trig(p1, p2)
+        w.accel(plant, v1, v2, u2, w.a2, w.b2)
+        for pi, qi, wi, vi, ai, si in ((p1, q1, w1, v1, w.a2, sq1), (p2, q2, w2, v2, w.b2, sq2)):
+            np.multiply(vi, h, out=pi)
+            pi += qi
+            np.multiply(ai, h, out=vi)
+            vi += wi
+            np.multiply(vi, 2.0, out=t)
+            si += t
+        w.trig(p1, p2)
+        w.accel(plant, v1, v2, u2, w.a3, w.b3)
+        for pi, qi, wi, vi, ai, si in ((p1, q1, w1, v1, w.a3, sq1), (p2, q2, w2, v2, w.b3, sq2)):
+            np.multiply(vi, dt, out=pi)
+            pi += qi
+            np.multiply(ai, dt, out=vi)
+            vi += wi
+            si += vi
+        w.trig(p1, p2)
+        w.accel(plant, v1, v2, u2, w.a4, w.b4)
+        # x_k+1 = x_k + dt/6 (k1 + 2 k2 + 2 k3 + k4), into p (angles) and v (rates)
+        for pi, qi, si, vi, wi, sw, acc in ((p1, q1, sq1, v1, w1, sw1, (w.a1, w.a2, w.a3, w.a4)),
+                                            (p2, q2, sq2, v2, w2, sw2, (w.b1, w.b2, w.b3, w.b4))):
+            si *= s6
+            np.add(qi, si, out=pi)
+            np.multiply(acc[1], 2.0, out=sw)
+            sw += acc[0]
+            np.multiply(acc[2], 2.0, out=t)
+            sw += t
+            sw += acc[3]
+            sw *= s6
+            np.add(wi, sw, out=vi)
+
     def accel(self, m: ArmModel, w1: np.ndarray, w2: np.ndarray, u2: np.ndarray,
               a: np.ndarray, b: np.ndarray) -> None:
         """Return a, b = ArmModel.accel at the angles of the last trig(), rates w1, w2.
@@ -283,11 +334,9 @@ def _run_block(plant: ArmModel, gains: GainBatch, live: np.ndarray, x0: np.ndarr
     w = _Work(n)
     q1, q2, w1, w2 = (x0[live, i].copy() for i in range(4))
     p1, p2, v1, v2 = w.p1, w.p2, w.v1, w.v2  # the stage points, then the next state
-    sq1, sq2, sw1, sw2, t = w.sq1, w.sq2, w.sw1, w.sw2, w.t
     kern = gains.kernel(live)
     qd1, qd2 = gains.q_desired[live, 0].copy(), gains.q_desired[live, 1].copy()
     last_out = np.full(n, -1, dtype=np.int64)
-    h, s6 = 0.5 * dt, dt / 6.0
     every = max(1, steps // 100)
     for k in range(steps + 1):
         w.trig(q1, q2)
@@ -303,48 +352,7 @@ def _run_block(plant: ArmModel, gains: GainBatch, live: np.ndarray, x0: np.ndarr
             np.putmask(last_out, outside, k)
         if k == steps:
             break
-        # RK4 as integrate.rk4_step with U held; stage 1 reuses the law's trigonometry.
-        # Stage i: rates k_i = w + c a_(i-1) at q + c k_(i-1); s = w + 2 k2 + 2 k3 + k4.
-        np.subtract(u1, u2, out=w.ud)
-        w.accel(plant, w1, w2, u2, w.a1, w.b1)
-        for pi, qi, wi, vi, ai, si in ((p1, q1, w1, v1, w.a1, sq1), (p2, q2, w2, v2, w.b1, sq2)):
-            np.multiply(wi, h, out=pi)
-            pi += qi
-            np.multiply(ai, h, out=vi)
-            vi += wi
-            np.multiply(vi, 2.0, out=si)
-            si += wi
-        w.trig(p1, p2)
-        w.accel(plant, v1, v2, u2, w.a2, w.b2)
-        for pi, qi, wi, vi, ai, si in ((p1, q1, w1, v1, w.a2, sq1), (p2, q2, w2, v2, w.b2, sq2)):
-            np.multiply(vi, h, out=pi)
-            pi += qi
-            np.multiply(ai, h, out=vi)
-            vi += wi
-            np.multiply(vi, 2.0, out=t)
-            si += t
-        w.trig(p1, p2)
-        w.accel(plant, v1, v2, u2, w.a3, w.b3)
-        for pi, qi, wi, vi, ai, si in ((p1, q1, w1, v1, w.a3, sq1), (p2, q2, w2, v2, w.b3, sq2)):
-            np.multiply(vi, dt, out=pi)
-            pi += qi
-            np.multiply(ai, dt, out=vi)
-            vi += wi
-            si += vi
-        w.trig(p1, p2)
-        w.accel(plant, v1, v2, u2, w.a4, w.b4)
-        # x_k+1 = x_k + dt/6 (k1 + 2 k2 + 2 k3 + k4), into p (angles) and v (rates)
-        for pi, qi, si, vi, wi, sw, acc in ((p1, q1, sq1, v1, w1, sw1, (w.a1, w.a2, w.a3, w.a4)),
-                                            (p2, q2, sq2, v2, w2, sw2, (w.b1, w.b2, w.b3, w.b4))):
-            si *= s6
-            np.add(qi, si, out=pi)
-            np.multiply(acc[1], 2.0, out=sw)
-            sw += acc[0]
-            np.multiply(acc[2], 2.0, out=t)
-            sw += t
-            sw += acc[3]
-            sw *= s6
-            np.add(wi, sw, out=vi)
+        w.rk4(plant, dt, q1, q2, w1, w2, u1, u2, p1, p2, v1, v2)
         # integrate.diverged, vectorized; max() is NaN when any entry is: two reductions test
         # the whole block.
         if not (np.abs(v1).max() <= DIVERGENCE_RATE and np.abs(v2).max() <= DIVERGENCE_RATE
@@ -362,7 +370,6 @@ def _run_block(plant: ArmModel, gains: GainBatch, live: np.ndarray, x0: np.ndarr
                 return
             w = _Work(len(live))
             p1, p2, v1, v2 = w.p1, w.p2, w.v1, w.v2
-            sq1, sq2, sw1, sw2, t = w.sq1, w.sq2, w.sw1, w.sw2, w.t
             kern = gains.kernel(live)
         else:  # the next state is in p, v: swap the buffers
             q1, p1, q2, p2, w1, v1, w2, v2 = p1, q1, p2, q2, v1, w1, v2, w2
