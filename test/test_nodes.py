@@ -22,6 +22,7 @@ from planar_arm_sim.closed_loop.run import run_case
 from planar_arm_sim.nodes.controller_node import ControllerNode
 from planar_arm_sim.controllers.laws import ControlLaw
 from planar_arm_sim.tools.demo import executable
+from planar_arm_sim.arm.integrate import rk4_step
 from planar_arm_sim.arm.model import ArmModel, joint_to_link
 from planar_arm_sim.nodes.names import COMMANDS_TOPIC, stamp_label, stamp_seconds as stamp_s
 from planar_arm_sim.nodes.plant_node import PlantNode
@@ -437,6 +438,64 @@ def test_lockstep_under_cpu_load_equals_offline_simulation(ros, cpu_load, case_n
     assert all(p.poll() is None for p in cpu_load), 'the load must last the whole run'
 
 
+# The realtime test's energy bound holds while zero-effort stretches (a starved controller)
+# last at most this many steps of the loop; test_the_energy_bound_needs_short_zero_effort_
+# stretches shows it offline, and that longer ones break it.
+ENERGY_BOUND_STRETCH = 50
+
+
+def longest_zero_effort_stretch(efforts: list[list[float]]) -> int:
+    """Return the longest run of zero-effort samples after the first non-zero one."""
+    longest = run = 0
+    started = False
+    for effort in efforts:
+        if effort != [0.0, 0.0]:
+            started, run = True, 0
+        elif started:
+            run += 1
+            longest = max(longest, run)
+    return longest
+
+
+def starved_fig4_energy(dt: float, stretch: int, max_lag: int, seed: int, steps: int = 3000,
+                        per_step: float = 0.01) -> float:
+    """Return the peak energy of an offline Fig. 4 run with old answers and zero-effort gaps.
+
+    Answers up to ``max_lag`` steps old; zero effort for stretches of up to ``stretch`` steps,
+    each starting with probability ``per_step`` (a starved controller).
+    """
+    rng = np.random.default_rng(seed)
+    law, model = fig4_law(), ArmModel()
+    x = (0.0, 0.0, 0.0, 0.0)
+    history, zero_until, peak = [x], -1, 0.0
+    for k in range(steps):
+        if zero_until < k and rng.random() < per_step:
+            zero_until = k + int(rng.integers(1, stretch + 1))
+        if k <= zero_until:
+            u = (0.0, 0.0)
+        else:
+            old = history[max(0, len(history) - 1 - int(rng.integers(0, max_lag + 1)))]
+            u = law(np.array(old[:2]), np.array(old[2:]))
+        x = rk4_step(model, x, float(u[0]), float(u[1]), dt)
+        history.append(x)
+        peak = max(peak, model.energy(np.array(x[:2]), np.array(x[2:])))
+    return peak
+
+
+def test_the_energy_bound_needs_short_zero_effort_stretches():
+    # The premise of the realtime test's energy bound, offline: with its 5-step lag rule and
+    # zero-effort stretches of at most ENERGY_BOUND_STRETCH steps the arm stays under the
+    # bound; with stretches of 300 steps (a controller starved for 0.6 s) it does not.
+    model = ArmModel()
+    e_bound = model.energy(np.array([math.pi / 2, math.pi / 2]), np.zeros(2)) + 5.0
+    short = [starved_fig4_energy(0.002, ENERGY_BOUND_STRETCH, 5, seed) for seed in range(6)]
+    assert max(short) < e_bound, short
+    long = [starved_fig4_energy(0.002, 300, 0, seed, per_step=0.003) for seed in range(6)]
+    assert max(long) > e_bound, long
+    assert longest_zero_effort_stretch([[0.0, 0.0], [1.0, 2.0], [0.0, 0.0], [0.0, 0.0],
+                                        [3.0, 1.0], [0.0, 0.0]]) == 2
+
+
 def test_realtime_under_cpu_load_never_applies_a_stale_answer(ros, cpu_load, procs):
     """Fig. 4 in realtime, plant and controller separate processes (as `ros2 run` starts them).
 
@@ -449,6 +508,12 @@ def test_realtime_under_cpu_load_never_applies_a_stale_answer(ros, cpu_load, pro
     keeps its energy (from q_d that reaches 40 rad/s at the elbow), a converging loop takes
     energy out (its peak is 11.0 J from q = 0, 11.3 J with a 12 ms lag). A loop driven by old
     answers pumps energy in without bound: the arm spinning up that the lag rule prevents.
+    The energy bound holds while the controller is never starved for long: zero effort
+    (the right answer to a stale command) for longer stretches lets the arm fall and the
+    returning law pump energy in even with fresh answers (offline: stretches of 0.2 s reach
+    24 J, of 1.2 s 500 J; see test_the_energy_bound_needs_short_zero_effort_stretches). On a
+    run whose longest stretch exceeds ENERGY_BOUND_STRETCH the lag checks still hold and the
+    energy is reported, not bounded.
     """
     dt, timeout = 0.002, 0.01
     probe = Probe(ros)
@@ -475,10 +540,13 @@ def test_realtime_under_cpu_load_never_applies_a_stale_answer(ros, cpu_load, pro
     e_bound = model.energy(np.array([math.pi / 2, math.pi / 2]), np.zeros(2)) + 5.0
     energy = {k: model.energy(joint_to_link(m.position), joint_to_link(m.velocity))
               for k, m in by_stamp.items()}
+    stretch = longest_zero_effort_stretch([list(by_stamp[k].effort) for k in sorted(by_stamp)])
+    bounded = stretch <= ENERGY_BOUND_STRETCH
     applied = unchecked = 0
     for k, m in by_stamp.items():
         assert all(math.isfinite(x) for x in [*m.position, *m.velocity, *m.effort])
-        assert energy[k] < e_bound, f'the arm ran away at step {k}: {energy[k]:.1f} J'
+        assert energy[k] < e_bound or not bounded, \
+            f'the arm ran away at step {k}: {energy[k]:.1f} J'
         if list(m.effort) == [0.0, 0.0]:
             continue
         # applied over [t_(k-1), t_k]: it must answer a state j with k - 1 - j <= lag_max
@@ -499,4 +567,6 @@ def test_realtime_under_cpu_load_never_applies_a_stale_answer(ros, cpu_load, pro
     print(f'\nrealtime under load: {len(by_stamp)} samples, {applied} under control (all '
           f'fresh), {report["stale_commands"]} stale-command ticks (zero effort), '
           f'{report["overruns"]} overruns, {report.get("tick_rate_hz")} Hz, lag p50/p99/max '
-          f'{lag} steps, energy max {max(energy.values()):.2f} J (bound {e_bound:.2f} J)')
+          f'{lag} steps, energy max {max(energy.values()):.2f} J (bound {e_bound:.2f} J, '
+          f'{"checked" if bounded else "not applicable"}: longest zero-effort stretch after '
+          f'the first answer {stretch} steps)')
