@@ -27,8 +27,9 @@ from planar_arm_sim.nodes.names import (
     COMMANDS_TOPIC, CONTROLLER_NODE as NODE_NAME, DIAGNOSTICS_TOPIC, JOINT_STATES_TOPIC,
     stamp_label, state_digest)
 from planar_arm_sim.nodes.ros_common import (
-    COMMAND_QOS, default_use_sim_time, diagnostics, DuplicateWatch, NEWEST_STATE_QOS, plain,
+    COMMAND_QOS, default_use_sim_time, diagnostics, DuplicateWatch, NEWEST_STATE_QOS,
     quiet_on_shutdown, run, StartupError, steady_clock)
+from planar_arm_sim.nodes.params import plain
 from planar_arm_sim.nodes.ros_params import TableParameters
 
 WARN_PERIOD_S = 2.0

@@ -88,8 +88,9 @@ def value_type(value: Any) -> str:
     return type(value).__name__
 
 
-def _plain(value: Any) -> Any:
-    return value.tolist() if hasattr(value, 'tolist') else value  # array.array -> list
+def plain(value: Any) -> Any:
+    """Return a parameter value as plain Python: rclpy's array('d', [...]) as a list."""
+    return value.tolist() if hasattr(value, 'tolist') else value
 
 
 def value_refusal(spec: ParameterSpec, value: Any, type_name: str | None = None) -> str:
@@ -99,7 +100,7 @@ def value_refusal(spec: ParameterSpec, value: Any, type_name: str | None = None)
     by default the one rclpy would give it. NOT_SET (a deletion) is left to rclpy.
     """
     type_name = type_name or value_type(value)
-    value = _plain(value)
+    value = plain(value)
     if type_name == NOT_SET:
         return ''
     allowed = '; '.join(x for x in (spec.description, spec.additional_constraints()) if x)

@@ -35,12 +35,12 @@ from planar_arm_sim.arm.model import JOINT_NAMES
 from planar_arm_sim.nodes.names import (
     CLOCK_TOPIC, COMMANDS_TOPIC, DIAGNOSTICS_TOPIC, END_EFFECTOR_TOPIC, JOINT_STATES_TOPIC,
     NS_PER_S, PLANT_NODE as NODE_NAME, stamp_from_label, state_digest)
-from planar_arm_sim.nodes.params import MODEL_PREFIX, model_from
+from planar_arm_sim.nodes.params import MODEL_PREFIX, model_from, plain
 from planar_arm_sim.nodes.plant import (
     ADVANCE, command_lag_ns, HOLD, LockstepProtocol, parse_command, PLANT_PARAMETERS,
     plant_refusal, PlantCore, PUBLISH, realtime_stale, StateLedger, UNANSWERED, ZERO)
 from planar_arm_sim.nodes.ros_common import (
-    CLOCK_QOS, diagnostics, DuplicateWatch, LOOP_READER_QOS, plain, run, STATE_QOS,
+    CLOCK_QOS, diagnostics, DuplicateWatch, LOOP_READER_QOS, run, STATE_QOS,
     StartupError, steady_clock)
 from planar_arm_sim.nodes.ros_params import TableParameters
 from planar_arm_sim.nodes.timing import LoopTiming

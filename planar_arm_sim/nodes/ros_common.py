@@ -125,20 +125,6 @@ def diagnostics(node: Node, status, values: dict[str, object]):
     return msg
 
 
-def namespace_arg(text: str) -> str:
-    """Return a ``--namespace`` value as an absolute namespace ('' / '/' = the root)."""
-    ns = text.strip()
-    if any(c.isspace() for c in ns) or '//' in ns or not all(
-            c.isalnum() or c in '_/' for c in ns):
-        raise ValueError(f'not a ROS namespace: {text!r} (letters, digits, _ and /)')
-    return '/' + ns.strip('/') if ns.strip('/') else '/'
-
-
-def plain(value: object) -> object:
-    """Return a parameter value for a log line or a reason: array('d', [...]) as a plain list."""
-    return value.tolist() if hasattr(value, 'tolist') else value
-
-
 # The DDS graph can list an endpoint before its node's name arrives (rmw_dds_common's
 # graph cache fills it in later); such a publisher is counted but not given a wrong name.
 UNKNOWN_NODE_NAME = '_NODE_NAME_UNKNOWN_'

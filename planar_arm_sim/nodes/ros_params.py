@@ -14,7 +14,7 @@ from rcl_interfaces.msg import (FloatingPointRange, ParameterDescriptor, Paramet
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from planar_arm_sim.nodes.params import ParameterSpec, value_refusal
+from planar_arm_sim.nodes.params import ParameterSpec, plain, value_refusal
 
 TYPES = {'bool': ParameterType.PARAMETER_BOOL, 'integer': ParameterType.PARAMETER_INTEGER,
          'double': ParameterType.PARAMETER_DOUBLE, 'string': ParameterType.PARAMETER_STRING,
@@ -38,10 +38,6 @@ def declare_table(node: Node, table: Iterable[ParameterSpec]) -> None:
     """Declare every parameter of ``table`` on ``node``: default, descriptor (rclpy order)."""
     for spec in table:
         node.declare_parameter(spec.name, spec.default, descriptor(spec))
-
-
-def _plain(value: Any) -> Any:
-    return value.tolist() if hasattr(value, 'tolist') else value  # array.array -> list
 
 
 class TableParameters:
@@ -84,14 +80,14 @@ class TableParameters:
         """Return ``params`` less no-op read-only ones, and why the table refuses them (or '')."""
         changes = []
         for p in params:
-            value = _plain(p.value)
+            value = plain(p.value)
             if not p.name or not self.has_parameter(p.name):
                 return [], (f'parameter {p.name!r} is not declared by this node (undeclared '
                             f'parameters are refused); refused {value!r}')
             spec = self._spec(p.name)
             if spec.read_only:
                 now = self.get_parameter(p.name)
-                if now.type_ == p.type_ and _plain(now.value) == value:
+                if now.type_ == p.type_ and plain(now.value) == value:
                     continue  # a loaded dump: the value it has, no change
                 return [], (f'{p.name} is read-only: set it at start (-p {p.name}:=... or '
                             f'--params-file); refused {value!r}')
