@@ -42,6 +42,15 @@ TOPIC_TYPES = {
 BASE_FRAME = 'base_link'
 
 
+def namespace_arg(text: str) -> str:
+    """Return a ``--namespace`` value as an absolute namespace ('' / '/' = the root)."""
+    ns = text.strip()
+    if any(c.isspace() for c in ns) or '//' in ns or not all(
+            c.isalnum() or c in '_/' for c in ns):
+        raise ValueError(f'not a ROS namespace: {text!r} (letters, digits, _ and /)')
+    return '/' + ns.strip('/') if ns.strip('/') else '/'
+
+
 def resolve(namespace: str, name: str) -> str:
     """``name`` as a node in ``namespace`` resolves it: /arm2 + joint_states; /clock stays."""
     if name.startswith('/'):

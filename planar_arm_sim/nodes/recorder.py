@@ -47,9 +47,9 @@ from rclpy.signals import SignalHandlerOptions
 
 from planar_arm_sim.errors import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
 from planar_arm_sim.nodes.names import (
-    CLOCK_TOPIC, COMMANDS_TOPIC, JOINT_STATES_TOPIC, NS_PER_S, PARAMETER_EVENTS_TOPIC,
-    RECORDER_NODE as NODE_NAME, resolve, TOPIC_TYPES)
-from planar_arm_sim.nodes.ros_common import namespace_arg, non_ros_args, RECORD_QOS, steady_clock
+    CLOCK_TOPIC, COMMANDS_TOPIC, JOINT_STATES_TOPIC, namespace_arg, NS_PER_S,
+    PARAMETER_EVENTS_TOPIC, RECORDER_NODE as NODE_NAME, resolve, TOPIC_TYPES)
+from planar_arm_sim.nodes.ros_common import non_ros_args, RECORD_QOS, steady_clock
 
 # Relative names resolve in --namespace (default /): one arm's pair, the global clock.
 DEFAULT_TOPICS = (JOINT_STATES_TOPIC, COMMANDS_TOPIC, CLOCK_TOPIC, PARAMETER_EVENTS_TOPIC)

@@ -32,8 +32,9 @@ from planar_arm_sim.arm.model import JOINT_NAMES, JOINT_TO_LINK
 from planar_arm_sim.arm.paper import QD_JOINT_DEG
 from planar_arm_sim.errors import BagError
 from planar_arm_sim.nodes.names import (
-    CLOCK_TOPIC, COMMANDS_TOPIC, CONTROLLER_NODE, JOINT_STATES_TOPIC, PARAMETER_EVENTS_TOPIC,
-    PLANT_NODE, resolve as _resolve, stamp_seconds as _stamp, TOPIC_TYPES as TYPES)
+    CLOCK_TOPIC, COMMANDS_TOPIC, CONTROLLER_NODE, JOINT_STATES_TOPIC, namespace_arg,
+    PARAMETER_EVENTS_TOPIC, PLANT_NODE, resolve as _resolve, stamp_seconds as _stamp,
+    TOPIC_TYPES as TYPES)
 from planar_arm_sim.nodes.params import MODEL_PREFIX
 from planar_arm_sim.tools import figures
 
@@ -496,7 +497,6 @@ HELP = 'metrics, parameter changes and figure of a rosbag2 bag'
 
 
 def _namespace(text: str) -> str:
-    from planar_arm_sim.nodes.ros_common import namespace_arg
     try:
         return namespace_arg(text)
     except ValueError as err:
