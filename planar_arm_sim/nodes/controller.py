@@ -21,9 +21,9 @@ from planar_arm_sim.arm.model import ArmModel, JOINT_NAMES, joint_to_link, joint
     ModelError
 from planar_arm_sim.arm.paper import QD_JOINT
 from planar_arm_sim.errors import ConfigError
-from planar_arm_sim.nodes.params import (  # noqa: F401 (MAX_MODEL_VALUE: the CLI's range too)
-    angles_parameter, BOOL, by_name, DOUBLE, DOUBLE_ARRAY, MAX_MODEL_VALUE, MODEL_PARAMETERS,
-    model_from, ParameterSpec, STRING, table_refusal, value_refusal)
+from planar_arm_sim.nodes.params import (
+    angles_parameter, BOOL, by_name, DOUBLE, DOUBLE_ARRAY, MODEL_PARAMETERS, model_from,
+    ParameterSpec, STRING, table_refusal, value_refusal)
 
 # Beyond this the validator's eigenvalues overflow to nan and the law's torques to inf; no real
 # gain for this arm comes near it (Table 1 torques are tens of N m).

@@ -13,13 +13,13 @@ import math
 import numpy as np
 import yaml
 
-from planar_arm_sim.arm.model import ArmModel, ModelError
+from planar_arm_sim.arm.model import ArmModel, MAX_MODEL_VALUE, ModelError
 from planar_arm_sim.arm.paper import QD_JOINT_DEG as PAPER_QD_JOINT_DEG
 from planar_arm_sim.arm.presets import load_case, PRESETS
 from planar_arm_sim.controllers.laws import LAW_NAMES
 from planar_arm_sim.controllers.numbers import parse_matrix, parse_vector
 from planar_arm_sim.errors import UsageError
-from planar_arm_sim.nodes.controller import gain_limit_error, MAX_MODEL_VALUE, VELOCITY_BOUND_RANGE
+from planar_arm_sim.nodes.controller import gain_limit_error, VELOCITY_BOUND_RANGE
 
 MAX_ANGLE_DEG = 1.0e6
 
@@ -29,7 +29,8 @@ def add_gain_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('--law', help=f'one of {", ".join(LAW_NAMES)}')
     p.add_argument('--kp', help="Kp, 4 numbers row-major: --kp=-20,5,5,-10 or --kp='[...]'")
     p.add_argument('--kv', help='Kv, 4 numbers row-major (negative definite, paper sign)')
-    p.add_argument('--qd-deg', help='desired joint position, deg (default 90,-135)')
+    p.add_argument('--qd-deg', help='desired joint position, deg (default '
+                   f'{PAPER_QD_JOINT_DEG[0]:g},{PAPER_QD_JOINT_DEG[1]:g})')
     p.add_argument('--velocity-bound', type=float, default=1.0,
                    help="|q'| bound for k_c of eq. (94), rad/s (default 1.0)")
     p.add_argument('--model', help='params file with the model (default: Table 1)')
@@ -90,8 +91,9 @@ def law_and_gains(args: argparse.Namespace) -> tuple[str, np.ndarray, np.ndarray
         np.degrees(case.q_desired_joint) if case else PAPER_QD_JOINT_DEG)
     kp, kv = parse_matrix(kp, 'kp'), parse_matrix(kv, 'kv')
     for name, k in (('kp', kp), ('kv', kv)):
-        if gain_limit_error(name, k):  # the nodes' limit: beyond it the numbers overflow
-            raise UsageError(gain_limit_error(name, k))
+        reason = gain_limit_error(name, k)  # the nodes' limit: beyond it the numbers overflow
+        if reason:
+            raise UsageError(reason)
     return law, kp, kv, angles_deg(parse_vector(qd, '--qd-deg'), '--qd-deg')
 
 

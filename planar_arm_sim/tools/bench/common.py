@@ -12,13 +12,13 @@ from typing import Any, Callable
 import numpy as np
 
 from planar_arm_sim.arm.model import ArmModel
+from planar_arm_sim.arm.paper import LAW_PRESETS
 from planar_arm_sim.arm.presets import load_case
 from planar_arm_sim.controllers.laws import ControlLaw
 
 STARTUP_TIMEOUT_S = 60.0  # a deadlock guard for a process to start, never a measurement
 # One case per law (contract §4): the gains the paper runs it with.
-LAW_CASES = {'pd_gravity': 'fig2', 'pd_desired_gravity': 'fig4', 'computed_torque': 'fig6',
-             'augmented_pd': 'fig7'}
+LAW_CASES = LAW_PRESETS
 
 
 def log(text: str) -> None:

@@ -15,6 +15,7 @@ from typing import Any, Callable
 import numpy as np
 
 from planar_arm_sim.arm.model import ArmModel
+from planar_arm_sim.arm.paper import QD_LINK
 from planar_arm_sim.controllers.laws import ControlLaw
 
 EQUILIBRIA_CASES = {
@@ -72,7 +73,7 @@ def bench_equilibria(quick: bool) -> dict[str, Any]:
     """
     from planar_arm_sim.controllers.equilibria import (
         find_equilibria_multistart, search_equilibria)
-    q_d = np.array([math.pi / 2, -math.pi / 4])
+    q_d = np.array(QD_LINK)
     out: dict[str, Any] = {'cases': {}}
     for name, (law_name, kp, kv, plant_values) in EQUILIBRIA_CASES.items():
         plant = ArmModel(**plant_values)
