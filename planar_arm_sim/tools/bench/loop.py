@@ -76,9 +76,7 @@ def loop_round(env: dict[str, str], monitor: PlantsMonitor, cmds: dict[str, list
         last = {n: s[-1] for n, s in monitor.series.items()}
         cpu1 = {n: cpu_seconds(p.pid) for n, p in procs.items()}
     finally:
-        # the loop first, then a recorder process: it writes what is still on its way
-        stop({n: p for n, p in procs.items() if n != 'recorder'})
-        stop({n: p for n, p in procs.items() if n == 'recorder'})
+        stop(procs)  # the loop first, then a recorder process (demo.stop's order)
         for name in procs:
             texts[name] = (logs / f'{name}.log').read_text(encoding='utf-8', errors='replace')
     rates = {}

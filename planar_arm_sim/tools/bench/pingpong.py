@@ -79,6 +79,16 @@ def on_answers(node, callback: Callable[[Any], None]):
     return node.create_subscription(Float64MultiArray, PONG_TOPIC, callback, LOOP_READER_QOS)
 
 
+def _matched(executor, pub, sub) -> bool:
+    """Spin until the state publisher has a reader and the answer reader a writer (or give up)."""
+    deadline = time.monotonic() + STARTUP_TIMEOUT_S
+    while pub.get_subscription_count() == 0 or sub.get_publisher_count() == 0:
+        if time.monotonic() > deadline:
+            return False
+        executor.spin_once(timeout_sec=0.05)
+    return True
+
+
 def _ros_pingpong(role: str, seconds: float, warmup: float, clock: bool = False) -> int:
     """One side of the two-process floor: ``ping`` (the plant's part) or ``pong``."""
     import rclpy
@@ -108,12 +118,9 @@ def _ros_pingpong(role: str, seconds: float, warmup: float, clock: bool = False)
                 times.append(time.perf_counter() - state['sent'])
             state['sent'] = send()
         sub = on_answers(node, on_answer)
-        deadline = time.monotonic() + STARTUP_TIMEOUT_S
-        while pub.get_subscription_count() == 0 or sub.get_publisher_count() == 0:
-            if time.monotonic() > deadline:
-                print('ping: no peer', file=sys.stderr)
-                return 1
-            executor.spin_once(timeout_sec=0.05)
+        if not _matched(executor, pub, sub):
+            print('ping: no peer', file=sys.stderr)
+            return 1
         executor.spin_once(timeout_sec=0.3)  # let discovery settle on the peer's side too
         state['sent'] = send()
         start_t = time.monotonic()
@@ -165,12 +172,9 @@ def one_process_floor(seconds: float, warmup: float) -> int:
         count[0] += 1
         send()
     sub = on_answers(ping, on_answer)
-    deadline = time.monotonic() + STARTUP_TIMEOUT_S
-    while pub.get_subscription_count() == 0 or sub.get_publisher_count() == 0:
-        if time.monotonic() > deadline:
-            print('floor1: the two nodes never matched', file=sys.stderr)
-            return 1
-        executor.spin_once(timeout_sec=0.05)
+    if not _matched(executor, pub, sub):
+        print('floor1: the two nodes never matched', file=sys.stderr)
+        return 1
     gc.freeze()
     send()
     start_t = time.monotonic()
