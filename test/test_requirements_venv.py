@@ -11,6 +11,7 @@ import json
 import os
 from pathlib import Path
 import re
+import shutil
 import subprocess
 import sys
 
@@ -27,7 +28,16 @@ def runtime_venv(tmp_path_factory) -> Path:
     py = venv / 'bin' / 'python'
     pip = [str(py), '-m', 'pip', 'install', '--quiet', '--disable-pip-version-check',
            '--no-compile']
-    for args in (['-r', str(REPO / 'requirements.txt')], ['--no-deps', str(REPO)]):
+    # pip builds the wheel inside the source tree (build/bdist...): from a copy of the tracked
+    # files, so a build running beside this one (another worker, colcon) shares no directory.
+    source = venv.parent / 'source'
+    tracked = subprocess.run(['git', 'ls-files', '-z'], cwd=REPO, capture_output=True,
+                             check=True, timeout=60).stdout.decode().split('\0')
+    for name in filter(None, tracked):
+        if (REPO / name).is_file():
+            (source / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(REPO / name, source / name)
+    for args in (['-r', str(REPO / 'requirements.txt')], ['--no-deps', str(source)]):
         proc = subprocess.run(pip + args, capture_output=True, text=True, timeout=PIP_TIMEOUT_S,
                               env={k: v for k, v in os.environ.items() if k != 'PYTHONPATH'})
         assert proc.returncode == 0, f'pip install {args} failed:\n{proc.stderr[-3000:]}'
