@@ -197,8 +197,12 @@ def _param_event(node: str, stamp_s: float, name: str, value: list[float], new: 
         changed_parameters=[] if new else params, deleted_parameters=[])
 
 
-def write_run_bag(path: Path, storage: str, traj, extra=(), joint_states: bool = True) -> None:
-    """Write an offline trajectory as /joint_states, commands, /clock in another writer's bag."""
+def write_run_bag(path: Path, storage: str, traj, extra=(), joint_states: bool = True,
+                  copies=()) -> None:
+    """Write an offline trajectory as /joint_states, commands, /clock in another writer's bag.
+
+    Sample k in ``copies`` goes out twice, as the lockstep plant re-sends a state.
+    """
     JointState = TS.types['sensor_msgs/msg/JointState']
     Header = TS.types['std_msgs/msg/Header']
     Clock = TS.types['rosgraph_msgs/msg/Clock']
@@ -222,15 +226,18 @@ def write_run_bag(path: Path, storage: str, traj, extra=(), joint_states: bool =
         for k, t in enumerate(traj.t):
             ns = wall0 + 1_000_000 + k * 2_000_000  # 2 ms of wall time per step
             stamp = _time(t)
-            w.write(conns['clock'], ns, TS.serialize_cdr(Clock(clock=stamp), Clock.__msgtype__))
             # effort of sample k: the command held over the step that ended at k.
             eff = np.zeros(2) if k == 0 else traj.u[k - 1]
-            if joint_states:
-                msg = JointState(header=Header(stamp=stamp, frame_id=''),
-                                 name=['joint2', 'joint1'],  # by name, not by position
-                                 position=theta[k, ::-1].copy(), velocity=dtheta[k, ::-1].copy(),
-                                 effort=eff[::-1].copy())
-                w.write(conns['js'], ns + 1, TS.serialize_cdr(msg, JointState.__msgtype__))
+            for copy in range(2 if k in copies else 1):
+                w.write(conns['clock'], ns + 3 * copy,
+                        TS.serialize_cdr(Clock(clock=stamp), Clock.__msgtype__))
+                if joint_states:
+                    msg = JointState(header=Header(stamp=stamp, frame_id=''),
+                                     name=['joint2', 'joint1'],  # by name, not by position
+                                     position=theta[k, ::-1].copy(),
+                                     velocity=dtheta[k, ::-1].copy(), effort=eff[::-1].copy())
+                    w.write(conns['js'], ns + 3 * copy + 1,
+                            TS.serialize_cdr(msg, JointState.__msgtype__))
             cmd = Cmd(layout=Layout(dim=[], data_offset=0), data=np.asarray(traj.u[k]))
             w.write(conns['cmd'], ns + 2, TS.serialize_cdr(cmd, Cmd.__msgtype__))
 
@@ -269,6 +276,22 @@ def test_other_writers_bag_gives_the_offline_metrics(fig4_traj, tmp_path, storag
         ('kv', 0.25, 'node_clock')]
     progress = [ln for ln in captured.err.splitlines() if ln.startswith('analyze:')]
     assert len(progress) == analyze.PROGRESS_STEPS and progress[-1].startswith('analyze: 100%')
+
+
+def test_a_re_sent_state_is_one_sample(fig4_traj, tmp_path, capsys):
+    """The lockstep plant's copy of a state (same stamp, same values) is not a second sample."""
+    traj, q_d = fig4_traj
+    bag = tmp_path / 'copies'
+    write_run_bag(bag, 'mcap', traj, copies=(0, 37))
+    assert main(['analyze', str(bag), '--json', '--qd-deg',
+                 ','.join(map(str, np.degrees(LINK_TO_JOINT @ q_d)))]) == 0
+    got = json.loads(capsys.readouterr().out)
+    assert got['topics']['/joint_states']['messages'] == len(traj.t) + 2
+    assert got['samples'] == len(traj.t) and got['resent_samples'] == 2
+    assert got['missing_samples'] == 0
+    want = run_metrics(traj.t, traj.q, traj.dq, traj.u, q_d)
+    for key in METRIC_KEYS:
+        assert_close(got[key], want[key], key, tol=1e-12)
 
 
 # --- bad input ---------------------------------------------------------------------------------

@@ -18,6 +18,7 @@ from std_srvs.srv import Trigger
 
 from planar_arm_sim.arm.presets import preset_path
 from planar_arm_sim.nodes.ros_common import CATCH_UP_QOS
+from test.samples import distinct_states
 from test.test_isolation import (
     assert_equals_offline, DT, offline, set_request, stamp_ns, VENV_BIN)
 
@@ -102,7 +103,7 @@ def test_composed_nodes_keep_their_parameters_and_services(ros, procs, tmp_path)
     assert ros.spin_until(lambda: stamp_ns(states[-1]) > t_reset + 20 * int(DT * 1e9),
                           timeout=300)
     arm.stop().assert_clean()
-    states = bag_states(bag, f'{ns}/joint_states')
+    states = distinct_states(bag_states(bag, f'{ns}/joint_states'))  # a re-sent state is one
     stamps = [stamp_ns(m) for m in states]
     assert stamps == [k * int(DT * 1e9) for k in range(len(stamps))]  # sim time only grows
     after = [m for m in states if stamp_ns(m) > t_reset]  # a step of sim time holds the reset
@@ -127,13 +128,15 @@ def test_composed_record_holds_every_state_and_analyze_equals_simulate(ros, ros_
     with AnyReader([bag]) as reader:
         counts = {c.topic: c.msgcount for c in reader.connections}
         conns = [c for c in reader.connections if c.topic == f'{ns}/joint_states']
-        stamps = [stamp_ns(reader.deserialize(raw, c.msgtype))
-                  for c, _, raw in reader.messages(connections=conns)]
+        recorded = [reader.deserialize(raw, c.msgtype)
+                    for c, _, raw in reader.messages(connections=conns)]
+    stamps = [stamp_ns(m) for m in distinct_states(recorded)]  # a re-sent state is one sample
     n = len(stamps)
-    assert stamps == [k * int(DT * 1e9) for k in range(n)], 'states 0...N, no gap, no repeat'
-    assert n >= len(states) - 1  # the recorder lost nothing the probe got (at most the last)
+    assert stamps == [k * int(DT * 1e9) for k in range(n)], 'states 0...N, no gap'
+    # the recorder lost nothing the probe got (but the last); a re-sent state is one sample
+    assert n >= len(distinct_states(states)) - 1
     assert counts[f'{ns}/effort_controller/commands'] >= n - 1
-    assert counts['/clock'] == n
+    assert counts['/clock'] == len(recorded)  # one clock per state sent, a copy's too
     got = json.loads(subprocess.run(
         [str(VENV_BIN / 'planar_arm'), 'analyze', str(bag), '--json', '--namespace', ns],
         env=ros_env, capture_output=True, text=True, timeout=120, check=True).stdout)
@@ -142,6 +145,7 @@ def test_composed_record_holds_every_state_and_analyze_equals_simulate(ros, ros_
          '--duration', f'{got["t_final"]:.9f}', '--json'], env=ros_env, capture_output=True,
         text=True, timeout=120, check=True).stdout)
     assert got['samples'] == sim['samples'] == n and got['missing_samples'] == 0
+    assert got['resent_samples'] == len(recorded) - n
     for key in ('q_final_link_deg', 'dq_final_link_deg_s', 'u_max', 'u_min'):
         np.testing.assert_allclose(np.asarray(got[key], dtype=float),
                                    np.asarray(sim[key], dtype=float), rtol=0, atol=1e-6,

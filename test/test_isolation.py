@@ -37,6 +37,7 @@ from planar_arm_sim.nodes.plant import StateLedger
 from planar_arm_sim.nodes.plant_node import PlantNode
 from planar_arm_sim.arm.presets import load_case, preset_path
 from planar_arm_sim.nodes.ros_common import CATCH_UP_QOS, RECORD_QOS, UNNAMED_PUBLISHER
+from test.samples import DistinctCount, distinct_states
 
 VENV_BIN = Path(sys.executable).parent
 DT = 0.004  # the pairs run at 4 ms steps: short runs in sim time, few messages
@@ -55,7 +56,7 @@ def offline(case_name: str, steps: int, q0=None):
 
 
 def assert_equals_offline(states: list[JointState], traj, steps: int, what: str) -> None:
-    got = states[:steps + 1]
+    got = distinct_states(states)[:steps + 1]  # a re-sent state is one sample
     assert [stamp_ns(m) for m in got] == [k * int(DT * 1e9) for k in range(steps + 1)], what
     q = np.array([joint_to_link(m.position) for m in got])
     dq = np.array([joint_to_link(m.velocity) for m in got])
@@ -338,13 +339,15 @@ def test_recorder_started_first_holds_every_state_from_t0_and_analyze_equals_sim
     from rosbags.highlevel import AnyReader
     with AnyReader([bag]) as reader:
         conns = [c for c in reader.connections if c.topic == '/arm2/joint_states']
-        stamps = [stamp_ns(reader.deserialize(raw, c.msgtype))
-                  for c, _, raw in reader.messages(connections=conns)]
+        recorded = [reader.deserialize(raw, c.msgtype)
+                    for c, _, raw in reader.messages(connections=conns)]
+    stamps = [stamp_ns(m) for m in distinct_states(recorded)]  # a re-sent state is one sample
     n = len(stamps)
-    print(f'bag: {n} states, first at t = {stamps[0] * 1e-9:.3f} s, last at '
-          f'{stamps[-1] * 1e-9:.3f} s')
-    assert stamps == [k * int(DT * 1e9) for k in range(n)], 'states 0...N, no gap, no repeat'
-    assert got['samples'] == n and got['t_start'] == 0.0 and got['missing_samples'] == 0
+    print(f'bag: {n} states ({len(recorded) - n} re-sent), first at t = {stamps[0] * 1e-9:.3f} '
+          f's, last at {stamps[-1] * 1e-9:.3f} s')
+    assert stamps == [k * int(DT * 1e9) for k in range(n)], 'states 0...N, no gap'
+    assert got['samples'] == n and got['resent_samples'] == len(recorded) - n
+    assert got['t_start'] == 0.0 and got['missing_samples'] == 0
     assert n - 1 >= int(2.0 / DT)
     sim = subprocess.run([str(VENV_BIN / 'planar_arm'), 'simulate', '--preset', 'fig4',
                           '--dt', str(DT), '--duration', f'{got["t_final"]:.9f}', '--json'],
@@ -375,8 +378,9 @@ def test_a_reader_matched_late_catches_up_from_t0(ros):
     late.create_subscription(JointState, '/joint_states', got.append, QoSProfile(
         history=HistoryPolicy.KEEP_LAST, depth=10000, reliability=ReliabilityPolicy.RELIABLE,
         durability=DurabilityPolicy.TRANSIENT_LOCAL))
-    assert ros.spin_until(lambda: len(got) > 300, timeout=120)
-    stamps = [stamp_ns(m) for m in got]
+    distinct = DistinctCount(got)
+    assert ros.spin_until(lambda: distinct() > 300, timeout=120)
+    stamps = [stamp_ns(m) for m in distinct_states(got)]  # a re-sent state is one sample
     assert stamps[:301] == [k * int(DT * 1e9) for k in range(301)]
 
 

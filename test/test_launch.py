@@ -30,6 +30,7 @@ from planar_arm_sim.nodes.launch_support import (
     RVIZ_FIXED_FRAME, RVIZ_TF_PREFIX, RVIZ_TOPICS, SHARED_ARGUMENTS)
 from planar_arm_sim.arm.presets import PRESETS
 from planar_arm_sim.nodes.names import CONTROLLER_NODE, PLANT_NODE, resolve
+from test.samples import DistinctCount, distinct_states
 
 REPO = Path(__file__).resolve().parent.parent
 LAUNCH_FILE = REPO / 'launch' / 'arm.launch.py'
@@ -408,9 +409,10 @@ def test_launched_pair_runs_the_paper_case(monkeypatch, colcon_install, ros, pro
         if exe == 'plant':  # volatile: match the plant before it steps
             assert ros.spin_until(lambda: procs.running() and tip_sub.get_publisher_count() > 0,
                                   120)
-    n = 300
-    assert ros.spin_until(lambda: procs.running() and len(states) >= n and len(tips) >= n,
-                          180), (len(states), len(tips))
+    n = 300  # distinct samples: the plant may re-send a state (README), a copy is one sample
+    n_states, n_tips = DistinctCount(states), DistinctCount(tips)
+    assert ros.spin_until(lambda: procs.running() and n_states() >= n and n_tips() >= n, 180), (
+        n_states(), n_tips())
     for p in procs.started:  # as launch does on Ctrl-C: SIGINT to all, then wait
         p.send_signal(signal.SIGINT)
     for p in procs.started:
@@ -419,11 +421,8 @@ def test_launched_pair_runs_the_paper_case(monkeypatch, colcon_install, ros, pro
     traj, _ = run_case(case.law, np.array(case.kp), np.array(case.kv),
                        np.array(case.initial_positions), np.array(case.q_desired_joint),
                        duration=(n - 1) * case.dt, dt=case.dt)
-    # by stamp: the plant may re-send its first state (README); a copy is the same sample
-    by_stamp, tip_at = {}, {}
-    for m in states:
-        stamp = stamp_ns(m.header.stamp)
-        assert by_stamp.setdefault(stamp, m).position.tolist() == m.position.tolist()
+    by_stamp = {stamp_ns(m): m for m in distinct_states(states)}
+    tip_at = {}
     for t in tips:
         tip_at.setdefault(stamp_ns(t.header.stamp), t)
     stamps = sorted(by_stamp)[:n]

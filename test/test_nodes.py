@@ -28,6 +28,7 @@ from planar_arm_sim.nodes.names import COMMANDS_TOPIC, stamp_label, stamp_second
 from planar_arm_sim.nodes.plant_node import PlantNode
 from planar_arm_sim.arm.presets import load_case
 from planar_arm_sim.nodes.ros_common import RECORD_QOS
+from test.samples import DistinctCount, distinct_states
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -71,7 +72,9 @@ def run_lockstep_against_offline(ros, case_name: str, steps: int, dt: float = 0.
     probe = Probe(ros)
     plant = ros.add(PlantNode, parameter_overrides=plant_params(dt=dt))
     ros.add(ControllerNode, parameter_overrides=controller_params(case_name))
-    assert ros.spin_until(lambda: len(probe.states) > steps, timeout=deadlock_guard_s)
+    # distinct samples: a re-sent state (README) is one
+    distinct = DistinctCount(probe.states)
+    assert ros.spin_until(lambda: distinct() > steps, timeout=deadlock_guard_s)
     counts = plant.lockstep.counts
     # every step on the answer to its own state: none without one, none held
     assert counts['unanswered_steps'] == 0 and counts['held_steps'] == 0, counts
@@ -82,7 +85,7 @@ def run_lockstep_against_offline(ros, case_name: str, steps: int, dt: float = 0.
     traj, _ = run_case(case.law, np.reshape(case.kp, (2, 2)), np.reshape(case.kv, (2, 2)),
                        np.array(case.initial_positions), np.array(case.q_desired_joint),
                        steps * dt, dt)
-    got = probe.states[:steps + 1]
+    got = distinct_states(probe.states)[:steps + 1]
     t = np.array([stamp_s(m) for m in got])
     assert np.allclose(t, traj.t, atol=1e-12, rtol=0), 'stamps are k * dt in sim time'
     q = np.array([joint_to_link(m.position) for m in got])

@@ -89,7 +89,8 @@ def test_recorded_run_reads_back_with_rosbags_and_mcap(ros, procs, tmp_path):
     assert code == 0, err
     assert 'Traceback' not in err
     n_states = plant.core.k + 1
-    assert len(probe.raw['/joint_states']) == n_states
+    resent = plant.lockstep.counts['resent_states']  # a copy of a state: same stamp (README)
+    assert len(probe.raw['/joint_states']) == n_states + resent
     # The recorder's report: messages per topic, as written.
     for topic in DATA_TOPICS:
         assert any(line.split()[:2] == [topic, str(len(probe.raw[topic]))]
@@ -139,7 +140,8 @@ def test_recorded_run_reads_back_with_rosbags_and_mcap(ros, procs, tmp_path):
     assert any(e.node == '/planar_arm_controller'
                and [p.name for p in e.changed_parameters] == ['velocity_bound'] for e in events)
     t = np.array([s.sec + s.nanosec * 1e-9 for s in stamps])
-    np.testing.assert_allclose(t, np.arange(n_states) * DT, rtol=0, atol=1e-12)
+    assert np.all(np.diff(t) >= 0) and len(t) == n_states + resent
+    np.testing.assert_allclose(np.unique(t), np.arange(n_states) * DT, rtol=0, atol=1e-12)
 
     # mcap + mcap_ros2, an independent reader and decoder.
     with open(bag / 'run.mcap', 'rb') as f:

@@ -78,6 +78,7 @@ class BagRun:
     time_sim: np.ndarray  # their sim times, s
     parameters: list[ParameterRecord] = field(default_factory=list)
     skipped: int = 0
+    resent: int = 0  # re-sent copies of a state (same stamp, same values), counted once
     runs_in_bag: int = 1
     namespace: str = '/'  # the pair analysed: <ns>/joint_states, <ns>/planar_arm_controller
 
@@ -176,7 +177,7 @@ def _read(path: Path, reader: Any, progress: Callable[[int, int], None] | None,
     time_order, time_sim = [], []
     commands: list[tuple[int, np.ndarray]] = []
     params: list[ParameterRecord] = []
-    skipped = 0
+    skipped = resent = 0
     for i, (conn, bag_ns, raw) in enumerate(reader.messages(connections=wanted)):
         if every and progress and i and i % every == 0:
             progress(i, total)
@@ -187,6 +188,9 @@ def _read(path: Path, reader: Any, progress: Callable[[int, int], None] | None,
                 skipped += 1
                 continue
             stamp = _stamp(msg.header.stamp)
+            if t and stamp == t[-1] and sample == (pos[-1], vel[-1], eff[-1]):
+                resent += 1  # the lockstep plant sent this state again: one sample
+                continue
             t.append(stamp)
             order.append(i)
             pos.append(sample[0])
@@ -229,8 +233,8 @@ def _read(path: Path, reader: Any, progress: Callable[[int, int], None] | None,
                   position=np.asarray(pos)[start:], velocity=np.asarray(vel)[start:],
                   effort=np.asarray(eff)[start:], last_command=last_command,
                   time_order=np.asarray(time_order), time_sim=np.asarray(time_sim),
-                  parameters=params, skipped=skipped, runs_in_bag=int(restarts.size) + 1,
-                  namespace=namespace)
+                  parameters=params, skipped=skipped, resent=resent,
+                  runs_in_bag=int(restarts.size) + 1, namespace=namespace)
 
 
 def _storage(path: Path) -> str:
@@ -322,7 +326,8 @@ def analyze_run(run: BagRun, qd_joint_deg: np.ndarray | None = None,
         'qd_joint_deg': np.degrees(qd_joint).tolist(), 'qd_source': qd_source,
         **metrics,
         't_start': float(run.t[0]), 'missing_samples': missing,
-        'skipped_samples': run.skipped, 'runs_in_bag': run.runs_in_bag,
+        'skipped_samples': run.skipped, 'resent_samples': run.resent,
+        'runs_in_bag': run.runs_in_bag,
         'last_command_recorded': run.last_command is not None,
         'parameter_changes': changes,
         'parameters': parameters,
