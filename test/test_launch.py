@@ -299,6 +299,27 @@ def test_bad_arguments_are_one_clear_error(monkeypatch, arguments, message):
 
 # --- the pieces the launch file and the demo share ------------------------------------------
 
+@pytest.mark.parametrize('text', ['arm1', '/arm1/', '', '/', 'a/_b2', 'a__b', '_1', 'a//b',
+                                  '1arm', 'arm 1', 'a/2b', 'é', 'a-b', 'a.b'])
+def test_one_namespace_rule_and_it_is_rcl_s(text):
+    """The launch file's rule is --namespace's (demo, recorder, analyze), and rcl agrees."""
+    import argparse
+    from rclpy.validate_namespace import validate_namespace
+    from planar_arm_sim.nodes.launch_support import namespace
+    from planar_arm_sim.nodes.names import namespace_arg
+    try:
+        launched = namespace(text)
+    except LaunchArgumentError as err:
+        with pytest.raises(argparse.ArgumentTypeError) as refused:
+            namespace_arg(text)
+        assert str(refused.value) == str(err) and f'namespace {text!r}:' in str(err)
+        with pytest.raises(Exception, match='Invalid namespace'):
+            validate_namespace('/' + text.strip('/'))
+        return
+    assert namespace_arg(text) == (launched or '/')
+    assert validate_namespace(launched or '/')
+
+
 def test_node_parameters_merge_order():
     doc = {'/**': {'ros__parameters': {'a': 1, 'b': 1, 'c': 1, 'd': 1}},
            '/**/n': {'ros__parameters': {'b': 2, 'c': 2, 'd': 2}},

@@ -8,7 +8,6 @@ both through these functions.
 from __future__ import annotations
 
 from pathlib import Path
-import re
 from typing import Any
 
 import yaml
@@ -16,7 +15,7 @@ import yaml
 from planar_arm_sim.arm.presets import preset_path, PRESETS
 from planar_arm_sim.errors import LaunchArgumentError
 from planar_arm_sim.nodes.names import (
-    BASE_FRAME, CONTROLLER_NODE, END_EFFECTOR_TOPIC, PLANT_NODE, resolve)
+    BASE_FRAME, CONTROLLER_NODE, END_EFFECTOR_TOPIC, namespace_parts, PLANT_NODE, resolve)
 from planar_arm_sim.nodes.plant import MODES
 
 # The launch arguments (launch/arm.launch.py) and the demo options with the same meaning.
@@ -25,18 +24,14 @@ from planar_arm_sim.nodes.plant import MODES
 # ROS_DOMAIN_ID of its environment), nor --no-clock (with a launch, publish_clock and
 # use_sim_time come from params_file).
 SHARED_ARGUMENTS = ('preset', 'params_file', 'mode', 'namespace', 'record')
-_NAME = re.compile(r'[A-Za-z_][A-Za-z0-9_]*')
 
 
 def namespace(text: str) -> str:
     """``'arm1'``, ``'/arm1/'`` -> ``'/arm1'``; ``''`` or ``'/'`` -> ``''`` (the root)."""
-    parts = [p for p in text.strip().split('/') if p]
-    for p in parts:
-        if not _NAME.fullmatch(p):
-            raise LaunchArgumentError(
-                f'namespace {text!r}: each part must be letters, digits and underscores, not '
-                f'starting with a digit; got {p!r}')
-    return ''.join(f'/{p}' for p in parts)
+    try:
+        return ''.join(f'/{p}' for p in namespace_parts(text))
+    except ValueError as err:
+        raise LaunchArgumentError(str(err)) from None
 
 
 def frame_prefix(ns: str) -> str:

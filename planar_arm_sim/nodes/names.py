@@ -6,7 +6,9 @@ them and the launch file starts the nodes by them, so none of those needs rclpy 
 
 from __future__ import annotations
 
+import argparse
 import hashlib
+import re
 import struct
 from typing import Any, Sequence
 
@@ -42,13 +44,31 @@ TOPIC_TYPES = {
 BASE_FRAME = 'base_link'
 
 
+# A part of a namespace, as ROS 2 names allow (rmw_validate_namespace): ASCII letters, digits
+# and underscores, not starting with a digit.
+_NAME_PART = re.compile(r'[A-Za-z_][A-Za-z0-9_]*')
+
+
+def namespace_parts(text: str) -> list[str]:
+    """Return the parts of a namespace ('arm1', '/arm1/' -> ['arm1']; '' or '/' -> []).
+
+    The one namespace rule of the launch file, the demo, the recorder and ``analyze``; a
+    ValueError names the part that breaks it.
+    """
+    parts = [p for p in text.strip().split('/') if p]
+    for p in parts:
+        if not _NAME_PART.fullmatch(p):
+            raise ValueError(f'namespace {text!r}: each part must be letters, digits and '
+                             f'underscores, not starting with a digit; got {p!r}')
+    return parts
+
+
 def namespace_arg(text: str) -> str:
-    """Return a ``--namespace`` value as an absolute namespace ('' / '/' = the root)."""
-    ns = text.strip()
-    if any(c.isspace() for c in ns) or '//' in ns or not all(
-            c.isalnum() or c in '_/' for c in ns):
-        raise ValueError(f'not a ROS namespace: {text!r} (letters, digits, _ and /)')
-    return '/' + ns.strip('/') if ns.strip('/') else '/'
+    """Return a ``--namespace`` value as an absolute namespace ('/' is the root); a type=."""
+    try:
+        return '/' + '/'.join(namespace_parts(text))
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
 
 
 def resolve(namespace: str, name: str) -> str:

@@ -223,13 +223,6 @@ def topic_name(text: str) -> str:
     return text
 
 
-def namespace_type(text: str) -> str:
-    try:
-        return namespace_arg(text)
-    except ValueError as err:
-        raise argparse.ArgumentTypeError(str(err)) from None
-
-
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog='recorder', description='Record topics to a rosbag2 bag (MCAP or sqlite3, metadata '
@@ -240,7 +233,7 @@ def build_parser() -> argparse.ArgumentParser:
                    'rosbag2_YYYY_MM_DD-HH_MM_SS)')
     p.add_argument('-s', '--storage', choices=sorted(STORAGES), default='mcap',
                    help='storage plugin (default mcap, as on Jazzy)')
-    p.add_argument('--namespace', type=namespace_type, default=None,
+    p.add_argument('--namespace', type=namespace_arg, default=None,
                    help='resolve relative topics (and the defaults joint_states, '
                    'effort_controller/commands) in this namespace, e.g. /arm2 (default: the '
                    "node's own namespace, / unless remapped with -r __ns:=...)")

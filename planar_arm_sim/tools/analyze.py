@@ -501,13 +501,6 @@ def print_summary(out: dict[str, Any]) -> None:
 HELP = 'metrics, parameter changes and figure of a rosbag2 bag'
 
 
-def _namespace(text: str) -> str:
-    try:
-        return namespace_arg(text)
-    except ValueError as err:
-        raise argparse.ArgumentTypeError(str(err)) from None
-
-
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('bag', metavar='BAG_DIR', help='rosbag2 directory (MCAP or sqlite3)')
     parser.add_argument('--json', action='store_true',
@@ -520,7 +513,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--qd-deg', help="set-point, joint deg (default: the controller's "
                         'q_desired from /parameter_events, else '
                         f'{QD_JOINT_DEG[0]:g},{QD_JOINT_DEG[1]:g})')
-    parser.add_argument('--namespace', type=_namespace, default='/',
+    parser.add_argument('--namespace', type=namespace_arg, default='/',
                         help='the pair to analyse: <ns>/joint_states, <ns>/effort_controller/'
                         'commands and the parameters of <ns>/planar_arm_controller (default /)')
 
