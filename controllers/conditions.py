@@ -164,31 +164,12 @@ def validate(law: str, kp: Any, kv: Any, model: ArmModel | None = None,
     kv_s = 0.5 * (kv_m + kv_m.T)
     lp = np.linalg.eigvalsh(kp_s)  # ascending: lp[0] = lambda_min, lp[-1] = lambda_max
     lv = np.linalg.eigvalsh(kv_s)
-    checks = [_symmetry_check(kp_m, 'Kp', eq_p, law, symmetry_tol)]
     tol = definiteness_tolerance(kp_m, kv_m)
-    below_zero = f'0 − {tol:.3g} (definiteness tolerance)'
-    if law == 'pd_desired_gravity':
-        checks.append(_upper_check(lp[-1], -kg.value, 'λmax(Kp)', f'−k_g = {_fmt(-kg.value)}',
-                                   eq_p, law))
-    else:
-        checks.append(_upper_check(lp[-1], -tol, 'λmax(Kp)', below_zero, eq_p, law,
-                                   'λmax(Kp) < 0'))
-    checks.append(_symmetry_check(kv_m, 'Kv', eq_v, law, symmetry_tol))
-    kv_bound: float | None = None
-    if law == 'augmented_pd':
-        if lp[-1] < 0:
-            kv_bound = -kc.value * lp[0] / lp[-1]
-            checks.append(_upper_check(
-                lv[-1], kv_bound, 'λmax(Kv)',
-                f'−k_c·λmin(Kp)/λmax(Kp) = {_fmt(kv_bound)}', eq_v, law))
-        else:
-            checks.append(Check(
-                eq_v, 'λmax(Kv) < −k_c·λmin(Kp)/λmax(Kp)', False, float(lv[-1]), None, None,
-                f'{law}: the bound of eq. {eq_v} on Kv is undefined because Kp is not negative '
-                f'definite (eq. {eq_p}); got λmax(Kp) = {_fmt(lp[-1])}'))
-    else:
-        checks.append(_upper_check(lv[-1], -tol, 'λmax(Kv)', below_zero, eq_v, law,
-                                   'λmax(Kv) < 0'))
+    kv_check, kv_bound = _kv_condition(law, lp, lv, kc.value, tol)
+    checks = [_symmetry_check(kp_m, 'Kp', eq_p, law, symmetry_tol),
+              _kp_condition(law, lp, kg.value, tol),
+              _symmetry_check(kv_m, 'Kv', eq_v, law, symmetry_tol),
+              kv_check]
     failed = [c for c in checks if not c.holds]
     if failed:
         reason = '; '.join(c.reason for c in failed)
@@ -201,30 +182,70 @@ def validate(law: str, kp: Any, kv: Any, model: ArmModel | None = None,
         k_c=kc.value, k_c_method=kc.method, velocity_bound=float(velocity_bound),
         kp_eigenvalues=[float(x) for x in lp], kv_eigenvalues=[float(x) for x in lv],
         kv_bound=kv_bound)
+    result.notes.extend(_law_notes(law, kp_m, kv_m))
+    if equilibria or dt is not None:
+        q_d = np.array(QD_LINK) if q_desired is None else np.asarray(
+            q_desired, dtype=float)
+        _add_loop_checks(result, kp_m, kv_m, q_d, model, plant or model, equilibria, dt)
+    return result
+
+
+def _below_zero(tol: float) -> str:
+    return f'0 − {tol:.3g} (definiteness tolerance)'
+
+
+def _kp_condition(law: str, lp: np.ndarray, kg: float, tol: float) -> Check:
+    """λmax(Kp) < −k_g for eq. (54a); λmax(Kp) < 0 for eq. (21a), (64a), (100a)."""
+    eq_p = EQUATIONS[law][0]
+    if law == 'pd_desired_gravity':
+        return _upper_check(lp[-1], -kg, 'λmax(Kp)', f'−k_g = {_fmt(-kg)}', eq_p, law)
+    return _upper_check(lp[-1], -tol, 'λmax(Kp)', _below_zero(tol), eq_p, law, 'λmax(Kp) < 0')
+
+
+def _kv_condition(law: str, lp: np.ndarray, lv: np.ndarray, kc: float,
+                  tol: float) -> tuple[Check, float | None]:
+    """λmax(Kv) < −k_c·λmin(Kp)/λmax(Kp) for eq. (100b), < 0 for the others; and that bound."""
+    eq_p, eq_v = EQUATIONS[law]
+    if law != 'augmented_pd':
+        return _upper_check(lv[-1], -tol, 'λmax(Kv)', _below_zero(tol), eq_v, law,
+                            'λmax(Kv) < 0'), None
+    if not lp[-1] < 0:
+        return Check(
+            eq_v, 'λmax(Kv) < −k_c·λmin(Kp)/λmax(Kp)', False, float(lv[-1]), None, None,
+            f'{law}: the bound of eq. {eq_v} on Kv is undefined because Kp is not negative '
+            f'definite (eq. {eq_p}); got λmax(Kp) = {_fmt(lp[-1])}'), None
+    kv_bound = -kc * lp[0] / lp[-1]
+    return _upper_check(lv[-1], kv_bound, 'λmax(Kv)',
+                        f'−k_c·λmin(Kp)/λmax(Kp) = {_fmt(kv_bound)}', eq_v, law), kv_bound
+
+
+def _add_loop_checks(result: ValidationResult, kp_m: np.ndarray, kv_m: np.ndarray,
+                     q_d: np.ndarray, model: ArmModel, plant: ArmModel, equilibria: bool,
+                     dt: float | None) -> None:
+    """Add the loop's rest points and its zero-order-hold check (``dt``) to ``result``."""
+    try:
+        ctrl = ControlLaw(result.law, kp_m, kv_m, q_d, model)
+    except LawError as err:
+        result.notes.append(f'equilibria and sampling not computed: {err}')
+        return
+    if equilibria:
+        result.equilibria, result.equilibria_search = search_equilibria(ctrl, plant)
+    if dt is not None:
+        result.sampling = sampling_check(ctrl, dt, plant)
+
+
+def _law_notes(law: str, kp_m: np.ndarray, kv_m: np.ndarray) -> list[str]:
+    """Return the notes beyond the conditions: eq. (84) at rest, the pole design of eq. (70)."""
     if law == 'augmented_pd':
-        result.notes.append(
-            'at rest H(q, 0) = 0, so eq. (84) reduces to Kp phi = 0: the uniqueness condition '
-            '(100b) is sufficient but not needed for this arm')
+        return ['at rest H(q, 0) = 0, so eq. (84) reduces to Kp phi = 0: the uniqueness '
+                'condition (100b) is sufficient but not needed for this arm']
     if law == 'computed_torque':
         diag = all(np.allclose(k, np.diag(np.diag(k))) for k in (kp_m, kv_m))
         w = np.sqrt(np.clip(-np.diag(kp_m), 0, None))
         if diag and np.all(w > 0) and np.allclose(-np.diag(kv_m), 2 * w):
-            result.notes.append(f'the gains follow the pole design of eq. (70) with w = '
-                                f'{[round(float(x), 6) for x in w]}')
-    if equilibria or dt is not None:
-        q_d = np.array(QD_LINK) if q_desired is None else np.asarray(
-            q_desired, dtype=float)
-        try:
-            ctrl = ControlLaw(law, kp_m, kv_m, q_d, model)
-        except LawError as err:
-            result.notes.append(f'equilibria and sampling not computed: {err}')
-        else:
-            if equilibria:
-                result.equilibria, result.equilibria_search = search_equilibria(
-                    ctrl, plant or model)
-            if dt is not None:
-                result.sampling = sampling_check(ctrl, dt, plant or model)
-    return result
+            return [f'the gains follow the pole design of eq. (70) with w = '
+                    f'{[round(float(x), 6) for x in w]}']
+    return []
 
 
 # --- the zero-order hold (beyond the paper) -----------------------------------------------------

@@ -146,20 +146,21 @@ def read_bag(path: str | Path, progress: Callable[[int, int], None] | None = Non
         reader.close()
 
 
-def _read(path: Path, reader: Any, progress: Callable[[int, int], None] | None,
-          namespace: str = '/') -> BagRun:
-    states_topic = _resolve(namespace, JOINT_STATES_TOPIC)
-    commands_topic = _resolve(namespace, COMMANDS_TOPIC)
-    # In a namespace, /clock may be another pair's (only one plant publishes it): that pair's
-    # own states are its sim time.
-    clock_topic = CLOCK_TOPIC if not namespace.strip('/') else None
-    types = {states_topic: TYPES[JOINT_STATES_TOPIC], commands_topic: TYPES[COMMANDS_TOPIC],
-             CLOCK_TOPIC: TYPES[CLOCK_TOPIC],
-             PARAMETER_EVENTS_TOPIC: TYPES[PARAMETER_EVENTS_TOPIC]}
+def _topic_counts(reader: Any) -> dict[str, dict[str, Any]]:
+    """Return each topic of the bag with its type and message count."""
     topics: dict[str, dict[str, Any]] = {}
     for c in reader.connections:
         entry = topics.setdefault(c.topic, {'type': c.msgtype, 'messages': 0})
         entry['messages'] += c.msgcount
+    return topics
+
+
+def _wanted_connections(path: Path, reader: Any, topics: dict[str, dict[str, Any]],
+                        states_topic: str, commands_topic: str, namespace: str) -> list[Any]:
+    """Return the connections analyze reads; a BagError if the pair's states are not there."""
+    types = {states_topic: TYPES[JOINT_STATES_TOPIC], commands_topic: TYPES[COMMANDS_TOPIC],
+             CLOCK_TOPIC: TYPES[CLOCK_TOPIC],
+             PARAMETER_EVENTS_TOPIC: TYPES[PARAMETER_EVENTS_TOPIC]}
     if states_topic not in topics:
         listed = ', '.join(sorted(topics)) or 'none'
         hint = '; pass --namespace for a namespaced pair' if namespace == '/' else ''
@@ -169,6 +170,29 @@ def _read(path: Path, reader: Any, progress: Callable[[int, int], None] | None,
         raise BagError(f'{path}: {states_topic} has type '
                        f'{topics[states_topic]["type"]}, expected '
                        f'{TYPES[JOINT_STATES_TOPIC]}')
+    return wanted
+
+
+def _parameter_records(msg: Any, index: int, bag_ns: int) -> list[ParameterRecord]:
+    """Return one record per parameter a ParameterEvent declares, changes or deletes."""
+    stamp = _stamp(msg.stamp)
+    return [ParameterRecord(index, bag_ns, stamp, msg.node, kind, p.name,
+                            None if kind == 'deleted' else parameter_value(p.value))
+            for kind, plist in (('declared', msg.new_parameters),
+                                ('changed', msg.changed_parameters),
+                                ('deleted', msg.deleted_parameters))
+            for p in plist]
+
+
+def _read(path: Path, reader: Any, progress: Callable[[int, int], None] | None,
+          namespace: str = '/') -> BagRun:
+    states_topic = _resolve(namespace, JOINT_STATES_TOPIC)
+    commands_topic = _resolve(namespace, COMMANDS_TOPIC)
+    # In a namespace, /clock may be another pair's (only one plant publishes it): that pair's
+    # own states are its sim time.
+    clock_topic = CLOCK_TOPIC if not namespace.strip('/') else None
+    topics = _topic_counts(reader)
+    wanted = _wanted_connections(path, reader, topics, states_topic, commands_topic, namespace)
     storage = _storage(path)
     total = sum(c.msgcount for c in wanted)
     every = max(1, math.ceil(total / PROGRESS_STEPS)) if total >= PROGRESS_MIN_MESSAGES else 0
@@ -207,14 +231,7 @@ def _read(path: Path, reader: Any, progress: Callable[[int, int], None] | None,
                 time_order.append(i)
                 time_sim.append(_stamp(msg.clock))
         else:
-            stamp = _stamp(msg.stamp)
-            for kind, plist in (('declared', msg.new_parameters),
-                                ('changed', msg.changed_parameters),
-                                ('deleted', msg.deleted_parameters)):
-                for p in plist:
-                    value = None if kind == 'deleted' else parameter_value(p.value)
-                    params.append(ParameterRecord(i, bag_ns, stamp, msg.node, kind, p.name,
-                                                  value))
+            params.extend(_parameter_records(msg, i, bag_ns))
     if progress and every:
         progress(total, total)
     if not t:
