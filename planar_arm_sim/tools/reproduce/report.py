@@ -11,8 +11,8 @@ import numpy as np
 from planar_arm_sim.arm.metrics import SETTLE_BAND_DEG
 from planar_arm_sim.arm.paper import K_C, K_G, Q0_LINK_DEG, Q_INF_FIG5, QD_LINK_DEG, U_INF
 from planar_arm_sim.tools.reproduce.rows import CONVERGED_DEG, CONVERGED_DEG_S, minus, num, pair
-from planar_arm_sim.tools.reproduce.runs import (CaseRun, ODE_METHOD, ODE_TOL, REFERENCE_GRID,
-                                                 SETTLE_BANDS_DEG)
+from planar_arm_sim.tools.reproduce.runs import (
+    CaseRun, ODE_METHOD, ODE_TOL, REFERENCE_ACCURACY, REFERENCE_GRID, SETTLE_BANDS_DEG)
 
 Doc = dict[str, Any]
 
@@ -77,6 +77,7 @@ def _dev(row: dict[str, Any]) -> str:
 
 def _intro(doc: Doc) -> list[str]:
     dt_ms = doc['dt'] * 1e3
+    accuracy = f'{REFERENCE_ACCURACY:g}'.replace('e-0', 'e-')  # 1e-8, as 1e-10 above
     return [
         "# The paper's seven cases, reproduced",
         '',
@@ -96,6 +97,11 @@ def _intro(doc: Doc) -> list[str]:
         'sampled − continuous. Validator rows do not simulate: their value is in the sampled '
         'column. Peaks and settle times are taken on the sample grid. Settle time: '
         f'{doc["settle_definition"]}.',
+        '',
+        f'The continuous run is accurate to about {accuracy} (N m, deg): its last '
+        'digits differ between CPUs, since the adaptive step follows the rounding of the '
+        "CPU's math kernels. A hold effect below that size is the reference's error, not the "
+        "hold's.",
         '',
     ]
 
@@ -129,12 +135,15 @@ def _hold(doc: Doc) -> list[str]:
     out = ['', "## The zero-order hold's effect on the trajectories", '',
            f'max over the run of |sampled − continuous| at the sample instants (dt = '
            f'{doc["dt"] * 1e3:g} ms):', '',
-           "| case | law | q [deg] | q' [deg/s] | u [N m] | ODE evaluations |",
-           '|---|---|---|---|---|---|']
+           "| case | law | q [deg] | q' [deg/s] | u [N m] |",
+           '|---|---|---|---|---|']
     for name, c in doc['cases'].items():
         h = c['hold_effect']
         out.append(f'| {name} | {c["law"]} | {h["q_deg"]:.3g} | {h["dq_deg_s"]:.3g} | '
-                   f'{h["u_Nm"]:.3g} | {c["continuous_nfev"]} |')
+                   f'{h["u_Nm"]:.3g} |')
+    # how many steps the adaptive solver took depends on the CPU's rounding: not in the table
+    out += ['', 'The ODE evaluations each continuous run took are in reproduce.json '
+            '(`continuous_nfev`).']
     return out
 
 

@@ -24,6 +24,10 @@ from planar_arm_sim.controllers.laws import ControlLaw
 
 ODE_METHOD = 'DOP853'
 ODE_TOL = 1e-10
+# What the continuous results can be trusted to, absolute (in N m and deg at 20 s):
+# runs on two machines differed by up to 8e-10 (fig2's u2 at 20 s), since the adaptive step
+# follows the rounding of each CPU's math kernels; tenfold that, rounded up.
+REFERENCE_ACCURACY = 1e-8
 # The continuous reference is read on a grid no coarser than this (peaks, settle times).
 REFERENCE_GRID = 1e-3
 SETTLE_BANDS_DEG = (2.0, 1.0, 0.5, 0.1)
