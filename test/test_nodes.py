@@ -35,6 +35,15 @@ REPO = Path(__file__).resolve().parent.parent
 CTRL = '/planar_arm_controller'
 
 
+def loop_guard(steps: int) -> float:
+    """Return the wall seconds after which an in-process loop of ``steps`` steps is hung.
+
+    A deadlock guard, never a performance bound: at load 18 the in-process loop (plant,
+    controller and probe on one executor) ran under 20 steps/s; the guard allows 4.
+    """
+    return max(120.0, steps / 4.0)
+
+
 def controller_params(case_name: str, **extra) -> list[Parameter]:
     case = load_case(case_name)
     values = {'control_law': case.law, 'kp': [float(x) for x in case.kp],
@@ -63,7 +72,7 @@ def param_msg(name: str, value) -> ParameterMsg:
 # --- closed loop -------------------------------------------------------------------------------
 
 def run_lockstep_against_offline(ros, case_name: str, steps: int, dt: float = 0.004,
-                                 deadlock_guard_s: float = 120.0):
+                                 deadlock_guard_s: float | None = None):
     """Run plant + controller over DDS for ``steps`` steps; return the link angles.
 
     Check every sample against `planar_arm simulate` and that each step was taken on its
@@ -74,7 +83,8 @@ def run_lockstep_against_offline(ros, case_name: str, steps: int, dt: float = 0.
     ros.add(ControllerNode, parameter_overrides=controller_params(case_name))
     # distinct samples: a re-sent state (README) is one
     distinct = DistinctCount(probe.states)
-    assert ros.spin_until(lambda: distinct() > steps, timeout=deadlock_guard_s)
+    assert ros.spin_until(lambda: distinct() > steps,
+                          timeout=deadlock_guard_s or loop_guard(steps))
     counts = plant.lockstep.counts
     # every step on the answer to its own state: none without one, none held
     assert counts['unanswered_steps'] == 0 and counts['held_steps'] == 0, counts
@@ -119,7 +129,7 @@ def test_fig5_settles_at_the_wrong_equilibrium_with_enforcement_off(ros):
     ros.add(PlantNode, parameter_overrides=plant_params(dt=0.005))
     ctrl = ros.add(ControllerNode, parameter_overrides=controller_params('fig5'))
     assert not ctrl.decision.result.accepted
-    assert ros.spin_until(lambda: len(probe.states) > 2400, timeout=120)  # 12 s
+    assert ros.spin_until(lambda: len(probe.states) > 2400, timeout=loop_guard(2400))  # 12 s
     q_final = np.degrees(joint_to_link(probe.states[-1].position))
     case = load_case('fig5')
     eqs = validate(case.law, case.kp, case.kv, q_desired=case.q_desired_link,
@@ -306,7 +316,7 @@ def test_reset_returns_to_the_initial_state_and_time_keeps_going(ros):
     plant = ros.add(PlantNode, parameter_overrides=plant_params(dt=0.005))
     ros.add(ControllerNode, parameter_overrides=controller_params('fig4'))
     cn = ros.node('reset_client')
-    assert ros.spin_until(lambda: len(probe.states) > 300, timeout=60)
+    assert ros.spin_until(lambda: len(probe.states) > 300, timeout=loop_guard(300))
     assert abs(probe.states[-1].position[0]) > 0.5
     res = ros.call(cn.create_client(Trigger, '/planar_arm_plant/reset'), Trigger.Request())
     assert res.success, res.message
