@@ -10,6 +10,7 @@ qualified name) from a ``colcon build`` install, and must run the paper's case s
 
 from __future__ import annotations
 
+import argparse
 import ast
 import importlib.util
 import os
@@ -26,10 +27,10 @@ import pytest
 import yaml
 
 from planar_arm_sim.nodes.launch_support import (
-    LaunchArgumentError, node_parameters, pair_parameters, params_file_text, rviz_config,
-    RVIZ_FIXED_FRAME, RVIZ_TF_PREFIX, RVIZ_TOPICS, SHARED_ARGUMENTS)
+    LaunchArgumentError, namespace as launch_namespace, node_parameters, pair_parameters,
+    params_file_text, rviz_config, RVIZ_FIXED_FRAME, RVIZ_TF_PREFIX, RVIZ_TOPICS, SHARED_ARGUMENTS)
 from planar_arm_sim.arm.presets import PRESETS
-from planar_arm_sim.nodes.names import CONTROLLER_NODE, PLANT_NODE, resolve
+from planar_arm_sim.nodes.names import CONTROLLER_NODE, namespace_arg, PLANT_NODE, resolve
 from test.samples import DistinctCount, distinct_states
 
 REPO = Path(__file__).resolve().parent.parent
@@ -303,12 +304,9 @@ def test_bad_arguments_are_one_clear_error(monkeypatch, arguments, message):
                                   '1arm', 'arm 1', 'a/2b', 'é', 'a-b', 'a.b'])
 def test_one_namespace_rule_and_it_is_rcl_s(text):
     """The launch file's rule is --namespace's (demo, recorder, analyze), and rcl agrees."""
-    import argparse
     from rclpy.validate_namespace import validate_namespace
-    from planar_arm_sim.nodes.launch_support import namespace
-    from planar_arm_sim.nodes.names import namespace_arg
     try:
-        launched = namespace(text)
+        launched = launch_namespace(text)
     except LaunchArgumentError as err:
         with pytest.raises(argparse.ArgumentTypeError) as refused:
             namespace_arg(text)
