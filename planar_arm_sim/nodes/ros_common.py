@@ -39,29 +39,25 @@ def _reliable(depth: int, durability: DurabilityPolicy) -> QoSProfile:
                       reliability=ReliabilityPolicy.RELIABLE, durability=durability)
 
 
-# Writers (plant: states, clock; controller: commands): reliable + TRANSIENT_LOCAL, keep-last
-# 5000 (5 s at 1 kHz, ~1 MB). Reliable keep-last drops what a slow reader has not acknowledged
-# once the history is full, so a Python reader lagging the ~2 kHz lockstep loop still gets
-# every sample; transient-local lets a reader matched late (a recorder started first, whose
-# match with the new writer completes after the first states went out, or `ros2 bag record`,
-# which subscribes when it discovers the topic and requests transient-local because every
-# publisher offers it) catch up on those 5000 samples: a bag starts at t = 0.
-STATE_QOS = _reliable(5000, DurabilityPolicy.TRANSIENT_LOCAL)
+# Writers (plant: states, end effector, clock; controller: commands): reliable, VOLATILE, as
+# joint_state_broadcaster publishes, so a reader that joins (`ros2 topic echo`, PlotJuggler) gets
+# the current sample and no backlog. The depth is the repair buffer of reliable delivery: a
+# sample a reader has not acknowledged stays there for resending, so a reader that falls up to
+# this many samples behind (a recorder on a loaded core) still gets every one.
+STATE_QOS = _reliable(5000, DurabilityPolicy.VOLATILE)
 COMMAND_QOS = STATE_QOS
 CLOCK_QOS = STATE_QOS  # reliable publisher: matches rclpy's best-effort /clock reader too
-# The loop's own readers (controller: states, plant: commands) stay VOLATILE: a restarted node
-# must answer / apply the live samples, never a writer's history. Volatile readers match the
-# transient-local writers. The plant reads every command (a second answer to a state is seen
-# and counted as late).
+# The loop's own readers (controller: states, plant: commands). The plant reads every command (a
+# second answer to a state is seen and counted as late).
 LOOP_READER_QOS = _reliable(5000, DurabilityPolicy.VOLATILE)
-# The controller keeps only the newest state (keep-last 1): lockstep has one state in flight,
-# and in realtime a controller that fell behind must answer the newest state, not work through
-# a backlog of old ones (each answer would then be stale).
+# The controller keeps only the newest state (keep-last 1): lockstep has one state in flight
+# (and sends it again until it is answered), and in realtime a controller that fell behind must
+# answer the newest state, not work through a backlog of old ones.
 NEWEST_STATE_QOS = _reliable(1, DurabilityPolicy.VOLATILE)
-# Readers that must see every sample (the demo's monitor, test probes): volatile, deep.
+# Readers that must see every sample (the recorder, the demo's monitor, test probes).
 RECORD_QOS = _reliable(10000, DurabilityPolicy.VOLATILE)
-# The recorder's readers of this package's writers: transient-local, to catch up from t = 0.
-CATCH_UP_QOS = _reliable(10000, DurabilityPolicy.TRANSIENT_LOCAL)
+# The recorder's acknowledgements: the newest per topic, kept for a plant that matches late.
+ACK_QOS = _reliable(16, DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def steady_clock() -> Clock:
