@@ -8,8 +8,8 @@ from __future__ import annotations
 import pytest
 
 from planar_arm_sim.nodes.plant import (
-    ADVANCE, command_lag_ns, HOLD, LockstepProtocol, PUBLISH, realtime_stale, UNANSWERED, WAIT,
-    ZERO)
+    ADVANCE, command_lag_ns, HOLD, LockstepProtocol, PUBLISH, realtime_stale, RESEND, UNANSWERED,
+    WAIT, ZERO)
 
 TIMEOUT = 0.5
 DT_NS = 1_000_000
@@ -19,7 +19,7 @@ class Loop:
     """A protocol and the plant's sim clock, advanced the way the node does it."""
 
     def __init__(self) -> None:
-        self.p = LockstepProtocol(settle_s=0.3, resend_s=0.1, max_blind_resends=5)
+        self.p = LockstepProtocol(settle_s=0.3, resend_s=0.1)
         self.state_ns = 0
         self.published: list[int] = []  # stamps of every state that went out, copies included
         self.applied: list[tuple[float, float]] = []
@@ -38,13 +38,16 @@ class Loop:
             self.published.append(self.state_ns)
         return action.kind
 
-    def tick(self, now: float, controller: bool = True, readers: bool = True) -> str:
+    def tick(self, now: float, controller: bool = True, readers: bool = True,
+             blocked: bool = False, ready=lambda since: True) -> str:
         return self.do(self.p.tick(now, controller=controller, readers=readers,
-                                   listening=self._listening, timeout=TIMEOUT))
+                                   listening=self._listening, timeout=TIMEOUT, blocked=blocked,
+                                   ready=ready))
 
-    def answer(self, now: float, u=(1.0, 2.0), stamp: int | None | str = 'current') -> str:
+    def answer(self, now: float, u=(1.0, 2.0), stamp: int | None | str = 'current',
+               blocked: bool = False) -> str:
         answers = self.state_ns if stamp == 'current' else stamp
-        return self.do(self.p.command(u, answers, self.state_ns, now))
+        return self.do(self.p.command(u, answers, self.state_ns, now, blocked=blocked))
 
     def start(self) -> float:
         assert self.tick(0.0) == WAIT
@@ -70,15 +73,33 @@ def test_a_matched_controller_is_waited_for_however_long_it_takes():
     now = loop.start()
     for k in range(1, 4):  # answers on time
         assert loop.answer(now + 0.001 * k) == ADVANCE
-    # a silent controller: an hour of ticks, never a step, never a copy (it was delivered)
-    for i in range(1, 3601):
-        assert loop.tick(now + i) == WAIT
-    assert loop.state_ns == 3 * DT_NS and loop.published == [0, DT_NS, 2 * DT_NS, 3 * DT_NS]
-    assert loop.p.waiting_s(now + 3600.0) == pytest.approx(3600.0 - 0.003)
-    assert loop.answer(now + 3601) == ADVANCE and loop.applied[-1] == (1.0, 2.0)
-    assert loop.p.waiting_s(now + 3601) == 0.0
+    t3 = now + 0.003
+    # a silent controller: an hour of ticks, never a step; the state out goes again each timeout
+    kinds = [loop.tick(t3 + 0.01 * i) for i in range(1, 360_001)]
+    assert set(kinds) == {WAIT, RESEND}
+    assert kinds.count(RESEND) == pytest.approx(3600 / TIMEOUT, abs=1)
+    assert loop.state_ns == 3 * DT_NS
+    assert set(loop.published[3:]) == {3 * DT_NS}  # copies of the one state out
+    assert loop.p.waiting_s(t3 + 3600.0) == pytest.approx(3600.0)
+    assert loop.answer(t3 + 3601) == ADVANCE and loop.applied[-1] == (1.0, 2.0)
+    assert loop.p.waiting_s(t3 + 3601) == 0.0
     assert loop.p.counts == {'answered_steps': 4, 'unanswered_steps': 0, 'held_steps': 0,
-                             'late_commands': 0, 'resent_states': 0}
+                             'late_commands': 0, 'resent_states': kinds.count(RESEND)}
+
+
+def test_a_lost_state_or_answer_costs_one_period_and_the_copies_answers_are_dropped():
+    loop = Loop()
+    now = loop.start()
+    assert loop.answer(now) == ADVANCE  # state 1 ms goes out ... and is lost
+    stamp = loop.state_ns
+    assert all(loop.tick(now + 0.01 * i) == WAIT for i in range(1, 50))
+    assert loop.tick(now + TIMEOUT) == RESEND  # one period later: the same state again
+    assert loop.answer(now + TIMEOUT + 0.001) == ADVANCE  # its answer: the loop goes on
+    # the answer to the lost original arrives after all (it was only late): dropped
+    assert loop.answer(now + TIMEOUT + 0.002, stamp=stamp) == WAIT
+    assert loop.published == [0, stamp, stamp, 2 * DT_NS]
+    assert loop.applied == [(1.0, 2.0)] * 2
+    assert loop.p.counts['late_commands'] == 1 and loop.p.counts['resent_states'] == 1
 
 
 def test_no_controller_matched_steps_on_with_zero_effort_one_step_per_timeout():
@@ -100,34 +121,68 @@ def test_a_controller_that_comes_back_gets_the_state_again_and_the_loop_is_in_st
     now = loop.start()
     assert loop.tick(now + 0.5, controller=False) == UNANSWERED  # state 1 ms: no controller
     stamp = loop.state_ns
-    # the controller is back: its reader is not matched yet, wait for the graph to say so
+    # the controller is back: its reader is not matched yet
     loop.listening = False
-    assert loop.tick(now + 0.6) == WAIT  # settling
-    assert loop.tick(now + 0.95) == PUBLISH  # a blind copy (the graph shows no reader)
-    assert loop.tick(now + 0.96) == WAIT  # no sooner than resend_s after the last copy
+    assert loop.tick(now + 0.6) == WAIT  # discovery settles
+    assert loop.tick(now + 0.95) == WAIT  # the graph shows no reader: no copy before a period
     loop.listening = True
-    assert loop.tick(now + 1.06) == PUBLISH  # delivered now: no more copies
-    assert all(loop.tick(now + 1.1 + i) == WAIT for i in range(100))
-    assert loop.published[-3:] == [stamp, stamp, stamp]
-    assert loop.answer(now + 200) == ADVANCE  # the answer to that state
-    assert loop.answer(now + 200, stamp=stamp) == WAIT  # its answer to a copy: dropped
-    assert loop.p.counts['late_commands'] == 1 and loop.p.counts['resent_states'] == 2
+    assert loop.tick(now + 0.96) == RESEND  # matched now: a copy at once
+    assert all(loop.tick(now + 0.97 + 0.01 * i) == WAIT for i in range(40))  # < one period
+    assert loop.published[-2:] == [stamp, stamp]
+    assert loop.answer(now + 1.4) == ADVANCE  # the answer to that state
+    assert loop.answer(now + 1.4, stamp=stamp) == WAIT  # its answer to a copy: dropped
+    assert loop.p.counts['late_commands'] == 1 and loop.p.counts['resent_states'] == 1
 
 
-def test_blind_copies_are_bounded_when_the_graph_never_shows_the_reader():
+def test_copies_never_stop_while_the_graph_never_shows_the_reader():
     loop = Loop()
     loop.listening = False
     now = loop.start()
-    kinds = [loop.tick(now + 0.1 * i) for i in range(1, 100)]
-    assert kinds.count(PUBLISH) == 5 and loop.published == [0] * 6
+    times = [now + 0.1 * i for i in range(1, 101)]  # 10 s of ticks
+    copies = [now] + [t for t in times if loop.tick(t) == RESEND]
+    # a copy a period after the last one, to within a tick
+    assert all(TIMEOUT <= b - a <= TIMEOUT + 0.1 + 1e-9 for a, b in zip(copies, copies[1:]))
+    assert times[-1] - copies[-1] < TIMEOUT + 0.1
+    assert loop.published == [0] * len(copies)
     assert loop.state_ns == 0  # still waiting for the answer: no step without it
 
 
-def test_no_copy_when_the_first_state_reached_the_controller():
+def test_no_early_copy_when_the_first_state_reached_the_controller():
     loop = Loop()
     now = loop.start()
-    assert all(loop.tick(now + 0.1 * i) == WAIT for i in range(1, 50))
+    assert all(loop.tick(now + 0.01 * i) == WAIT for i in range(1, 50))
     assert loop.published == [0] and loop.listening_asked == 1
+
+
+def test_the_start_waits_until_ready_since_the_peers_matched():
+    loop = Loop()
+    asked = []
+
+    def ready(since: float) -> bool:
+        asked.append(since)
+        return len(asked) > 2
+    assert loop.tick(0.0, ready=ready) == WAIT
+    assert loop.tick(0.31, ready=ready) == WAIT and loop.tick(0.4, ready=ready) == WAIT
+    assert loop.tick(0.5, ready=ready) == PUBLISH
+    assert asked == [0.0, 0.0, 0.0] and loop.published == [0]
+
+
+def test_a_blocked_step_is_held_then_taken_once_the_block_is_lifted():
+    loop = Loop()
+    now = loop.start()
+    assert loop.answer(now, u=(3.0, 4.0), blocked=True) == WAIT  # paused, or a recorder behind
+    assert loop.answer(now, u=(3.0, 4.0), blocked=True) == WAIT  # the answer to a copy
+    assert all(loop.tick(now + 0.1 * i, blocked=True) == WAIT for i in range(1, 100))
+    assert loop.published == [0] and loop.p.waiting_s(now + 5) == 0.0  # no copies: answered
+    assert loop.tick(now + 10.0) == ADVANCE and loop.applied == [(3.0, 4.0)]
+    assert loop.answer(now + 10.0, blocked=True) == WAIT
+    assert loop.do(loop.p.unblocked(now + 11.0)) == ADVANCE
+    assert loop.do(loop.p.unblocked(now + 11.0)) == WAIT  # nothing held
+    assert loop.published == [0, DT_NS, 2 * DT_NS]
+    assert loop.p.counts['late_commands'] == 1  # the copy's answer
+    # no controller and blocked: no zero-effort step either
+    assert loop.tick(now + 20, controller=False, blocked=True) == WAIT
+    assert loop.tick(now + 20, controller=False) == UNANSWERED
 
 
 def test_a_late_labelled_answer_is_dropped_and_an_unlabelled_one_applied():

@@ -35,7 +35,8 @@ from planar_arm_sim.nodes.plant_node import PlantNode
 from planar_arm_sim.errors import EXIT_BAD_INPUT, EXIT_REFUSED
 from planar_arm_sim.nodes.recorder import ComposedRecorder, DEFAULT_TOPICS, open_writer, STORAGES
 from planar_arm_sim.nodes.names import (
-    CLOCK_TOPIC, COMMANDS_TOPIC, JOINT_STATES_TOPIC, PARAMETER_EVENTS_TOPIC, resolve)
+    CLOCK_TOPIC, COMMANDS_TOPIC, JOINT_STATES_TOPIC, PARAMETER_EVENTS_TOPIC, RECORDER_NODE,
+    resolve)
 from planar_arm_sim.nodes.ros_common import non_ros_args, run_nodes, StartupError
 
 MAX_ARMS = 16
@@ -52,8 +53,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help='storage plugin of --record (default mcap)')
     p.add_argument('--arms', type=arm_count, default=1, metavar='N',
                    help=f'N plant/controller pairs (1-{MAX_ARMS}), in namespaces /arm1 ... /armN '
-                   'when N > 1; only the first pair publishes /clock, the others run their '
-                   'controller on the wall clock (as two pairs of processes would)')
+                   'when N > 1; only the first pair publishes /clock')
     return p
 
 
@@ -67,18 +67,22 @@ def arm_count(text: str) -> int:
     return n
 
 
-def pair_factories(arms: int) -> list[Callable[[], Node]]:
-    """Return the nodes of ``arms`` pairs: one pair as given, or /arm1 ... /armN (one /clock)."""
+def pair_factories(arms: int, record: bool = False) -> list[Callable[[], Node]]:
+    """Return the nodes of ``arms`` pairs: one pair as given, or /arm1 ... /armN (one /clock).
+
+    ``record``: the process's recorder is part of each plant's loop (``recorders``).
+    """
+    recorder = [Parameter('recorders', value=RECORDER_NODE if arms == 1 else f'/{RECORDER_NODE}')]
     if arms == 1:
-        return [PlantNode, ControllerNode]
+        return [functools.partial(PlantNode, parameter_overrides=recorder if record else []),
+                ControllerNode]
     factories: list[Callable[[], Node]] = []
     for k in range(1, arms + 1):
         ns = f'/arm{k}'
-        first = k == 1
-        factories.append(functools.partial(PlantNode, namespace=ns, parameter_overrides=(
-            [] if first else [Parameter('publish_clock', value=False)])))
-        factories.append(functools.partial(ControllerNode, namespace=ns, parameter_overrides=(
-            [] if first else [Parameter('use_sim_time', value=False)])))
+        overrides = ([] if k == 1 else [Parameter('publish_clock', value=False)]) + (
+            recorder if record else [])
+        factories.append(functools.partial(PlantNode, namespace=ns, parameter_overrides=overrides))
+        factories.append(functools.partial(ControllerNode, namespace=ns))
     return factories
 
 
@@ -110,7 +114,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             return ComposedRecorder(writer, args.record, args.storage,
                                     recorded_topics(args.arms))
         extra = start_recorder
-    return run_nodes(pair_factories(args.arms), argv, extra)
+    return run_nodes(pair_factories(args.arms, args.record is not None), argv, extra)
 
 
 if __name__ == '__main__':

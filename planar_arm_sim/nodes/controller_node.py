@@ -25,9 +25,9 @@ from planar_arm_sim.nodes.controller import (
     CONTROLLER_PARAMETERS, decide, Decision, read_joint_state)
 from planar_arm_sim.nodes.names import (
     COMMANDS_TOPIC, CONTROLLER_NODE as NODE_NAME, DIAGNOSTICS_TOPIC, JOINT_STATES_TOPIC,
-    stamp_label, state_digest)
+    stamp_label, state_id)
 from planar_arm_sim.nodes.ros_common import (
-    COMMAND_QOS, default_use_sim_time, diagnostics, DuplicateWatch, NEWEST_STATE_QOS,
+    COMMAND_QOS, diagnostics, DuplicateWatch, follow_stamps, NEWEST_STATE_QOS,
     quiet_on_shutdown, run, StartupError, steady_clock)
 from planar_arm_sim.nodes.params import plain
 from planar_arm_sim.nodes.ros_params import TableParameters
@@ -53,7 +53,9 @@ class ControllerNode(TableParameters, Node):
         self.stats = {'states': 0, 'commands': 0, 'invalid_states': 0, 'nonfinite_commands': 0,
                       'refused_changes': 0}
         self.declare_parameter_table(CONTROLLER_PARAMETERS)
-        default_use_sim_time(self, True)
+        # The node's clock is the sim time of the state it answered last, without /clock
+        self._answered = (0, 0)  # the stamp (sec, nanosec) of that state
+        self._follow = follow_stamps(self.get_clock())
 
         decision = decide(self._values())
         if not decision.successful:
@@ -96,7 +98,9 @@ class ControllerNode(TableParameters, Node):
         self.stats['refused_changes'] += 1
 
     def _on_set_parameters(self, params: Sequence[Parameter]) -> SetParametersResult:
-        # Validate only: no side effects here (the change may still be refused by another check).
+        # Validate only: no side effects here (the change may still be refused by another check)
+        # but the clock: the ParameterEvent rclpy publishes next is stamped with it.
+        self._follow(*self._answered)
         decision = decide(self._values(params))
         return SetParametersResult(successful=decision.successful,
                                    reason=refusal_reason(params, decision))
@@ -154,9 +158,10 @@ class ControllerNode(TableParameters, Node):
         # the layout names the state answered, by stamp and digest: the plant drops late
         # answers (lockstep) and answers to another plant's state (both modes)
         stamp = msg.header.stamp
+        self._answered = (stamp.sec, stamp.nanosec)
         out = self._command  # one message, refilled: rclpy serializes it inside publish()
         out.layout.dim[0].label = stamp_label(stamp.sec, stamp.nanosec,
-                                              state_digest(msg.position, msg.velocity))
+                                              state_id(msg.position, msg.velocity))
         out.data[0], out.data[1] = float(u[0]), float(u[1])
         self._cmd_pub.publish(out)
         self.stats['commands'] += 1
@@ -172,6 +177,7 @@ class ControllerNode(TableParameters, Node):
 
     @quiet_on_shutdown
     def _publish_diagnostics(self) -> None:
+        self._follow(*self._answered)
         result = self.decision.result
         cfg = self.decision.config
         status = DiagnosticStatus(name=f'{self.get_fully_qualified_name().lstrip("/")}: gain '

@@ -7,7 +7,6 @@ them and the launch file starts the nodes by them, so none of those needs rclpy 
 from __future__ import annotations
 
 import argparse
-import hashlib
 import re
 import struct
 from typing import Any, Sequence
@@ -123,38 +122,47 @@ def seconds_to_stamp(seconds: float) -> tuple[int, int]:
 # applied to the next state (which would leave the loop a step behind for good), and in realtime
 # a command is as old as the state it answers.
 # Several plants can publish the same stamps (each starts at t = 0), so the answer also names
-# the state itself: ``stamp=<sec>.<nanosec>;state=<digest>``, the digest a 64-bit BLAKE2b of
-# the positions and velocities exactly as received (float64 survives the wire bit for bit).
-# rclpy's MessageInfo (7.1) has timestamps and sequence numbers but no publisher gid, and
-# JointState has no field for a plant id that is not meaningful already (frame_id), so the
-# state's own bits are its identity: a plant applies an answer only if it published that state.
+# the state itself: ``stamp=<sec>.<nanosec>;state=<hex>``, the hex the positions and velocities
+# as float64 exactly as received (float64 survives the wire bit for bit): an identity, not a
+# hash, so two different states never share a name. rclpy's MessageInfo (7.1) has timestamps
+# and sequence numbers but no publisher gid, and JointState has no field for a plant id that is
+# not meaningful already (frame_id), so the state's own bits are its identity: a plant applies
+# an answer only if it published that state. The plant builds the label a right answer must
+# carry when it publishes the state, so checking an answer is one string comparison.
 STAMP_PREFIX = 'stamp='
 STATE_PREFIX = 'state='
 LABEL_SEPARATOR = ';'
+_HEX = frozenset('0123456789abcdef')
 
 
-def state_digest(position: Sequence[float], velocity: Sequence[float]) -> str:
-    """Return the 16-hex-digit name of a state (positions then velocities, as float64)."""
+def state_id(position: Sequence[float], velocity: Sequence[float]) -> str:
+    """Return the name of a state: its positions then velocities as little-endian float64, hex."""
     values = [*position, *velocity]
-    data = struct.pack(f'<{len(values)}d', *values)
-    return hashlib.blake2b(data, digest_size=8).hexdigest()
+    return struct.pack(f'<{len(values)}d', *values).hex()
+
+
+def answer_label(sec: int, nanosec: int, position: Sequence[float],
+                 velocity: Sequence[float]) -> str:
+    """Return the label of an answer to the state stamped ``sec.nanosec`` with these values."""
+    return (f'{STAMP_PREFIX}{sec}.{nanosec:09d}{LABEL_SEPARATOR}{STATE_PREFIX}'
+            f'{state_id(position, velocity)}')
 
 
 def stamp_label(sec: int, nanosec: int, state: str | None = None) -> str:
-    """Label an answer to the state stamped ``sec.nanosec`` (with its digest, if given)."""
+    """Label an answer to the state stamped ``sec.nanosec`` (with its ``state_id``, if given)."""
     label = f'{STAMP_PREFIX}{sec}.{nanosec:09d}'
     return f'{label}{LABEL_SEPARATOR}{STATE_PREFIX}{state}' if state else label
 
 
 def state_from_label(label: str) -> str | None:
-    """Return the state digest a label names (``...;state=<16 hex>``); None if it names none."""
+    """Return the state a label names (``...;state=<hex>``, 16 hex digits a value); else None."""
     _, sep, rest = label.partition(LABEL_SEPARATOR)
     if not sep or not rest.startswith(STATE_PREFIX):
         return None
-    digest = rest[len(STATE_PREFIX):]
-    if len(digest) != 16 or any(c not in '0123456789abcdef' for c in digest):
+    state = rest[len(STATE_PREFIX):]
+    if not state or len(state) % 16 or not _HEX.issuperset(state):
         return None
-    return digest
+    return state
 
 
 def stamp_from_label(label: str) -> int | None:

@@ -12,7 +12,8 @@ from typing import Any, Callable, Mapping, Sequence
 
 from planar_arm_sim.arm.integrate import DIVERGENCE_RATE, diverged, rk4_step, State
 from planar_arm_sim.arm.model import ArmModel, joint_to_link, link_to_joint2, ModelError
-from planar_arm_sim.nodes.names import BASE_FRAME, stamp_from_label, state_from_label
+from planar_arm_sim.nodes.names import (
+    BASE_FRAME, namespace_parts, RECORD_WINDOW, resolve, stamp_from_label, state_from_label)
 from planar_arm_sim.nodes.params import (
     angles_parameter, BOOL, by_name, DOUBLE, DOUBLE_ARRAY, MODEL_PARAMETERS, model_from,
     ParameterSpec, STRING, table_refusal)
@@ -51,6 +52,22 @@ PLANT_PARAMETERS: tuple[ParameterSpec, ...] = (
                   'publish /clock (sim time). /clock is global: with several plants in one graph '
                   '(namespaces), at most one may publish it; a second is reported as an ERROR',
                   read_only=True),
+    ParameterSpec('clock_publish_rate', DOUBLE, 100.0,
+                  '/clock messages per second of sim time (every round(1/(rate dt)) steps; at '
+                  'least 1/dt: every step)', bounds=(1e-3, 1e6), unit='Hz'),
+    ParameterSpec('start_paused', BOOL, False,
+                  'start paused: no state goes out and no sim time passes until ~/unpause',
+                  read_only=True),
+    ParameterSpec('wait_for_readers', STRING, '',
+                  'nodes whose joint_states reader must be matched before the first state goes '
+                  'out (names separated by spaces or commas; relative names resolve in the '
+                  "plant's namespace), e.g. a probe or `ros2 bag record`'s node",
+                  read_only=True, constraints='node names'),
+    ParameterSpec('recorders', STRING, '',
+                  'recorder nodes (planar_arm_sim recorder) that are part of the loop: the plant '
+                  'starts on their first acknowledgement and, in lockstep, never runs more than '
+                  f'{RECORD_WINDOW} steps past the newest state each has written',
+                  read_only=True, constraints='node names'),
     ParameterSpec('frame_id', STRING, BASE_FRAME,
                   f'frame of the end-effector point (the URDF base; with a TF frame_prefix, '
                   f'<prefix>{BASE_FRAME})', read_only=True),
@@ -72,6 +89,11 @@ def plant_refusal(values: Mapping[str, Any]) -> str:
     if not max(abs(dq0[0]), abs(dq0[0] + dq0[1])) <= DIVERGENCE_RATE:
         return (f'initial_velocities must keep |dq| <= {DIVERGENCE_RATE:g} rad/s (link '
                 f'coordinates); got {dq0}')
+    for name in ('wait_for_readers', 'recorders'):
+        try:
+            node_names(values[name], '/')
+        except ValueError as err:
+            return f'{name}: {err}'
     try:
         model_from(values)
     except ModelError as err:
@@ -79,10 +101,31 @@ def plant_refusal(values: Mapping[str, Any]) -> str:
     return ''
 
 
-class StateLedger:
-    """Remember the states this plant published lately (stamp -> digest).
+def node_names(text: str, namespace: str) -> list[str]:
+    """Return the fully qualified node names in ``text`` (spaces or commas between them).
 
-    Is an answer to one of them? ``foreign(label)``: the label names a state (stamp and digest)
+    Relative names resolve in ``namespace``; each part follows ROS's name rule (a ValueError
+    names the one that breaks it).
+    """
+    names = []
+    for name in text.replace(',', ' ').split():
+        parts = namespace_parts(name)
+        if not parts:
+            raise ValueError(f'{name!r} is not a node name')
+        names.append(resolve(namespace, '/'.join(parts)) if not name.startswith('/')
+                     else '/' + '/'.join(parts))
+    return list(dict.fromkeys(names))
+
+
+def clock_every(rate_hz: float, dt: float) -> int:
+    """Return how many steps lie between two /clock messages at ``rate_hz`` of sim time."""
+    return max(1, round(1.0 / (rate_hz * dt)))
+
+
+class StateLedger:
+    """Remember the states this plant published lately (stamp -> ``state_id``).
+
+    Is an answer to one of them? ``foreign(label)``: the label names a state (stamp and state_id)
     this plant did not publish among its last ``size`` states - an answer computed from another
     plant's state, which must never be applied. Labels without a state part (``ros2 topic
     pub``, stamp-only) are never foreign: they say nothing about the state.
@@ -92,21 +135,21 @@ class StateLedger:
         self.size = size
         self._states: OrderedDict[int, str] = OrderedDict()
 
-    def published(self, stamp_ns: int, digest: str) -> None:
-        self._states[stamp_ns] = digest
+    def published(self, stamp_ns: int, state: str) -> None:
+        self._states[stamp_ns] = state
         self._states.move_to_end(stamp_ns)
         while len(self._states) > self.size:
             self._states.popitem(last=False)
 
     def foreign(self, label: str) -> bool:
-        digest = state_from_label(label)
-        if digest is None:
+        state = state_from_label(label)
+        if state is None:
             return False
         stamp = stamp_from_label(label)
         if stamp is None:
             return True  # a state part without a readable stamp names nothing of ours
         if stamp in self._states:
-            return self._states[stamp] != digest
+            return self._states[stamp] != state
         # not among the recent states: older than the window (then too late anyway, and
         # judged so by the caller) or never published here
         oldest = next(iter(self._states), None)
@@ -209,7 +252,8 @@ class PlantCore:
 # --- lockstep: when the plant publishes, steps on an answer, or steps without one ---------------
 
 WAIT = 'wait'              # nothing to do now
-PUBLISH = 'publish'        # publish the current state (the first one, or a copy of it)
+PUBLISH = 'publish'        # publish the current state (the first one)
+RESEND = 'resend'          # publish the current state again (same stamp, same bits)
 ADVANCE = 'advance'        # step with the answer's effort, publish the new state
 UNANSWERED = 'unanswered'  # no controller matched: step with zero effort, publish
 HOLD = 'hold'              # after a reset: one step of sim time with the reset state held
@@ -230,18 +274,22 @@ class LockstepProtocol:
 
     While a controller is matched (a publisher on the commands topic), the state out is waited
     for until its answer comes, however long that takes: no timer ever changes the physics.
-    Only while no commands publisher is matched does the plant step on, with zero effort, one
-    step per ``timeout`` (``lockstep_timeout``). A state that went out before the controller's
-    ``/joint_states`` reader was matched is sent again (same stamp) once it is: at the start,
-    and when a controller comes back; our controller labels each answer with the stamp of the
-    state it answers, so an answer to a state the plant has left is dropped (``late``).
+    The state out is sent again (same stamp, same bits) every ``timeout`` (``lockstep_timeout``)
+    until it is answered, so a state or an answer lost anywhere (a controller restarted, a
+    reader's queue overrun by another publisher) costs one period, never the loop; a copy sent
+    before the controller's ``/joint_states`` reader was matched goes out again as soon as it is
+    (``resend_s`` after the last one). Answers name the state they answer, so the answer to a
+    copy of a state the plant has left is dropped (``late``). Only while no commands publisher is
+    matched does the plant step on, with zero effort, one step per ``timeout``.
+
+    ``blocked`` (paused, or a recorder the plant waits for is ``RECORD_WINDOW`` steps behind)
+    holds the step an answer asks for until it is lifted; ``ready(since)`` (the readers and
+    recorders the plant waits for are there, and it is not paused) gates the start.
     """
 
-    def __init__(self, settle_s: float = 0.3, resend_s: float = 0.1,
-                 max_blind_resends: int = 5) -> None:
+    def __init__(self, settle_s: float = 0.3, resend_s: float = 0.1) -> None:
         self.settle_s = settle_s        # after the peers match, let discovery finish their side
-        self.resend_s = resend_s        # a copy no sooner than this after the last one
-        self.max_blind_resends = max_blind_resends  # copies while the graph shows no reader
+        self.resend_s = resend_s        # a copy for a reader just matched: this after the last
         self.started = False
         self.awaiting = False           # a state is out and its answer is awaited
         self.halted = False             # the plant stopped integrating (diverged)
@@ -250,16 +298,17 @@ class LockstepProtocol:
         self.sent_at = 0.0              # steady time of the last publish of the state out
         self.state_since = 0.0          # steady time of its first publish
         self.controller = False         # a commands publisher was matched at the last tick
+        self.held: tuple[float, float] | None = None  # an answer whose step is blocked
         self._peers_since: float | None = None
         self._matched_since: float | None = None
-        self._blind_left = 0
         self.counts = {'answered_steps': 0, 'unanswered_steps': 0, 'held_steps': 0,
                        'late_commands': 0, 'resent_states': 0}
 
     # --- inputs ------------------------------------------------------------------------------
 
     def tick(self, now: float, *, controller: bool, readers: bool,
-             listening: Callable[[], bool], timeout: float) -> LockstepAction:
+             listening: Callable[[], bool], timeout: float, blocked: bool = False,
+             ready: Callable[[float], bool] = lambda since: True) -> LockstepAction:
         """Handle a watchdog tick.
 
         ``controller``: a commands publisher is matched; ``readers``: the state publisher has a
@@ -274,33 +323,35 @@ class LockstepProtocol:
                 self._peers_since = None
                 return LockstepAction(WAIT)
             self._peers_since = self._peers_since if self._peers_since is not None else now
-            if now - self._peers_since < self.settle_s:
+            if now - self._peers_since < self.settle_s or not ready(self._peers_since):
                 return LockstepAction(WAIT)
             self.started = True
             self._matched_since = now
             return self._publish(now, first=True, delivered=listening())
+        if self.held is not None:
+            return LockstepAction(WAIT) if blocked else self._release(now)
         if not self.awaiting:
             return LockstepAction(WAIT)
         if not controller:
             # The controller is gone (the graph says so, not a timer): step on without it.
             self._matched_since = None
-            if now - self.sent_at >= timeout:
+            if now - self.sent_at >= timeout and not blocked:
                 return self._step(now, UNANSWERED, ZERO, delivered=False)
             return LockstepAction(WAIT)
         if self._matched_since is None:
             self._matched_since = now  # a controller (back): let its discovery settle
-        if (not self.delivered and now - self.sent_at >= self.resend_s
-                and now - self._matched_since >= self.settle_s):
-            seen = listening()
-            if seen or self._blind_left > 0:
-                if not seen:
-                    self._blind_left -= 1
-                self.counts['resent_states'] += 1
-                return self._publish(now, first=False, delivered=seen)
+        if now - self._matched_since < self.settle_s:
+            return LockstepAction(WAIT)
+        due = now - self.sent_at >= timeout
+        if not due and not self.delivered and now - self.sent_at >= self.resend_s:
+            due = listening()  # the reader was just matched: no need to wait a whole period
+        if due:
+            self.counts['resent_states'] += 1
+            return self._publish(now, first=False, delivered=self.delivered or listening())
         return LockstepAction(WAIT)
 
     def command(self, efforts: tuple[float, float], answers_ns: int | None,
-                state_ns: int, now: float) -> LockstepAction:
+                state_ns: int, now: float, blocked: bool = False) -> LockstepAction:
         """Handle a valid command that arrived.
 
         ``answers_ns``: the stamp its label names (None: no label); ``state_ns``: the stamp of
@@ -312,8 +363,18 @@ class LockstepProtocol:
             self.counts['late_commands'] += 1
             return LockstepAction(WAIT)
         if not self.awaiting:
+            if answers_ns is not None and self.held is not None:
+                self.counts['late_commands'] += 1  # the answer to a copy of the held state
             return LockstepAction(WAIT)  # nothing out to answer (not started, or stopped)
+        if blocked:
+            self.awaiting = False
+            self.held = efforts
+            return LockstepAction(WAIT)
         return self._step(now, ADVANCE, efforts, delivered=True)
+
+    def unblocked(self, now: float) -> LockstepAction:
+        """The block is lifted (unpaused, a recorder caught up): take the held step, if any."""
+        return self._release(now) if self.held is not None else LockstepAction(WAIT)
 
     def reset(self, now: float) -> LockstepAction:
         """~/reset: the state changed under the loop; sim time did not."""
@@ -322,9 +383,10 @@ class LockstepProtocol:
         if self.halted:  # integration had stopped: restart the loop from the reset state
             self.halted = False
             return self._publish(now, first=True, delivered=True)
-        if self.awaiting:
-            # The answer in flight was computed for the state before the reset: the step it
-            # triggers becomes a held step, and the reset state goes out as the next sample.
+        if self.awaiting or self.held is not None:
+            # The answer in flight (or held) was computed for the state before the reset: the
+            # step it triggers becomes a held step, and the reset state goes out as the next
+            # sample.
             self.reset_pending = True
         return LockstepAction(WAIT)
 
@@ -332,6 +394,7 @@ class LockstepProtocol:
         """Integration stopped (diverged): nothing is awaited until a reset."""
         self.halted = True
         self.awaiting = False
+        self.held = None
 
     # --- reporting ---------------------------------------------------------------------------
 
@@ -343,15 +406,17 @@ class LockstepProtocol:
 
     # --- internals ---------------------------------------------------------------------------
 
+    def _release(self, now: float) -> LockstepAction:
+        efforts, self.held = self.held, None
+        return self._step(now, ADVANCE, efforts, delivered=True)
+
     def _publish(self, now: float, first: bool, delivered: bool) -> LockstepAction:
         self.awaiting = True
         self.sent_at = now
         if first:
             self.state_since = now
         self.delivered = delivered
-        if first and not delivered:
-            self._blind_left = self.max_blind_resends
-        return LockstepAction(PUBLISH)
+        return LockstepAction(PUBLISH if first else RESEND)
 
     def _step(self, now: float, kind: str, effort: tuple[float, float],
               delivered: bool) -> LockstepAction:

@@ -17,6 +17,7 @@ received more than ``command_timeout`` ago) is stale: zero effort instead, count
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from typing import Sequence
@@ -28,19 +29,21 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, Header
 from std_srvs.srv import Trigger
 
 from planar_arm_sim.arm.model import JOINT_NAMES
 from planar_arm_sim.nodes.names import (
-    CLOCK_TOPIC, COMMANDS_TOPIC, DIAGNOSTICS_TOPIC, END_EFFECTOR_TOPIC, JOINT_STATES_TOPIC,
-    NS_PER_S, PLANT_NODE as NODE_NAME, stamp_from_label, state_digest)
+    ACK_TOPIC, CLOCK_TOPIC, COMMANDS_TOPIC, DIAGNOSTICS_TOPIC, END_EFFECTOR_TOPIC,
+    JOINT_STATES_TOPIC, NS_PER_S, PLANT_NODE as NODE_NAME, RECORD_WINDOW, resolve,
+    stamp_from_label, stamp_label, stamp_ns, state_id)
 from planar_arm_sim.nodes.params import MODEL_PREFIX, model_from, plain
 from planar_arm_sim.nodes.plant import (
-    ADVANCE, command_lag_ns, HOLD, LockstepProtocol, parse_command, PLANT_PARAMETERS,
-    plant_refusal, PlantCore, PUBLISH, realtime_stale, StateLedger, UNANSWERED, ZERO)
+    ADVANCE, clock_every, command_lag_ns, HOLD, LockstepProtocol, node_names, parse_command,
+    PLANT_PARAMETERS, plant_refusal, PlantCore, PUBLISH, realtime_stale, RESEND, StateLedger,
+    UNANSWERED, ZERO)
 from planar_arm_sim.nodes.ros_common import (
-    CLOCK_QOS, diagnostics, DuplicateWatch, LOOP_READER_QOS, run, STATE_QOS,
+    ACK_QOS, CLOCK_QOS, diagnostics, DuplicateWatch, LOOP_READER_QOS, run, STATE_QOS,
     StartupError, steady_clock)
 from planar_arm_sim.nodes.ros_params import TableParameters
 from planar_arm_sim.nodes.timing import LoopTiming
@@ -48,8 +51,7 @@ from planar_arm_sim.nodes.timing import LoopTiming
 # After both peers are matched, give discovery a moment to finish on their side too, so the
 # very first state is not sent before the controller's reader can take it.
 START_SETTLE_S = 0.3
-START_RESEND_S = 0.1
-START_RESENDS = 5  # copies of a state while the graph shows no controller reader for it
+START_RESEND_S = 0.1  # a copy for a controller reader just matched, no sooner than this
 WARN_PERIOD_S = 2.0
 GRAPH_CHECK_S = 0.5  # duplicates (a second plant or controller) are reported within this
 
@@ -79,9 +81,24 @@ class PlantNode(TableParameters, Node):
         self._clock_msg = ClockMsg()
         self._tip_msg = PointStamped()
         self._tip_msg.header.frame_id = p['frame_id']
+        self._clock_every = clock_every(p['clock_publish_rate'], self.core.dt)
+        self._expected = ''  # the label of an answer to the state out
         self._cmd_sub = self.create_subscription(
             Float64MultiArray, COMMANDS_TOPIC, self._on_command, LOOP_READER_QOS)
         self.create_service(Trigger, '~/reset', self._on_reset)
+        self.create_service(Trigger, '~/pause', self._on_pause)
+        self.create_service(Trigger, '~/unpause', self._on_unpause)
+        # Completeness by design: readers and recorders the plant is told to wait for.
+        self.paused = p['start_paused']
+        namespace = self.get_namespace()
+        self.recorders = node_names(p['recorders'], namespace)
+        self.wait_for = list(dict.fromkeys(
+            node_names(p['wait_for_readers'], namespace) + self.recorders))
+        self._acks: dict[str, tuple[int, float]] = {}  # recorder -> (stamp ns, steady receipt)
+        self._window_ns = RECORD_WINDOW * self.core.dt_ns
+        for name in self.recorders:
+            self.create_subscription(Header, resolve(name, ACK_TOPIC.lstrip('~/')),
+                                     functools.partial(self._on_ack, name), ACK_QOS)
 
         self.stats = {'steps': 0, 'stale_commands': 0, 'invalid_commands': 0,
                       'foreign_commands': 0, 'overruns': 0, 'resets': 0}
@@ -97,7 +114,7 @@ class PlantNode(TableParameters, Node):
         self._last_readers: dict[str, int] = {}  # as last reported on /diagnostics
         # realtime: the latest valid command (efforts, wall receipt time, stamp it answers)
         self._last_cmd: tuple[tuple[float, float], float, int | None] | None = None
-        self.lockstep = LockstepProtocol(START_SETTLE_S, START_RESEND_S, START_RESENDS)
+        self.lockstep = LockstepProtocol(START_SETTLE_S, START_RESEND_S)
         self._last_tick: float | None = None
         self.timing = LoopTiming(self.core.dt)  # wall-clock loop timing, on /diagnostics
         clock = steady_clock()
@@ -112,7 +129,9 @@ class PlantNode(TableParameters, Node):
             f'plant: mode {self.mode}, dt {self.core.dt:g} s, initial joint positions '
             f'{p["initial_positions"]} rad, command timeout {p["command_timeout"]:g} s, '
             f'lockstep timeout {p["lockstep_timeout"]:g} s, effort limit '
-            f'{plain(p["effort_limit"])} N m, publish_clock {p["publish_clock"]}')
+            f'{plain(p["effort_limit"])} N m, publish_clock {p["publish_clock"]}'
+            + (f', waiting for {", ".join(self.wait_for)}' if self.wait_for else '')
+            + (', paused (~/unpause starts it)' if self.paused else ''))
 
     # --- parameters ------------------------------------------------------------------------
 
@@ -132,27 +151,23 @@ class PlantNode(TableParameters, Node):
             self.get_logger().info(f'plant model changed: {self.core.model.to_dict()}')
         if 'effort_limit' in names:
             self.core.effort_limit = tuple(values['effort_limit'])
+        if 'clock_publish_rate' in names:
+            self._clock_every = clock_every(values['clock_publish_rate'], self.core.dt)
 
     # --- commands and stepping ---------------------------------------------------------------
 
     def _on_command(self, msg: Float64MultiArray) -> None:
         layout = msg.layout
+        label = layout.dim[0].label if layout.dim else ''
+        if label and label == self._expected:
+            answers: int | None = self.core.sim_time_ns  # the answer to the state out
+        elif self._ledger.foreign(label):
+            self._foreign(label)  # computed from a state this plant never published
+            return
+        else:
+            answers = stamp_from_label(label) if layout.dim else None
         cmd = parse_command(msg.data, dims=[d.size for d in layout.dim],
                             data_offset=layout.data_offset)
-        label = layout.dim[0].label if layout.dim else ''
-        if self._ledger.foreign(label):
-            # computed from a state this plant never published: another plant's
-            self.stats['foreign_commands'] += 1
-            now = time.monotonic()
-            if now - self._foreign_warned > WARN_PERIOD_S:
-                # throttled by hand: rclpy's throttle inspects the stack on every call, too
-                # slow for a flood of another loop's answers (this plant would starve)
-                self._foreign_warned = now
-                self.get_logger().warning(
-                    f'command dropped: it answers a state this plant did not publish ({label}); '
-                    f'{self.stats["foreign_commands"]} so far (another plant on '
-                    f'{self._state_pub.topic_name}?)')
-            return
         if cmd.efforts is None:
             if cmd.no_command:
                 self._last_cmd = None
@@ -161,17 +176,86 @@ class PlantNode(TableParameters, Node):
                 self.get_logger().warning(f'command refused: {cmd.reason}',
                                           throttle_duration_sec=WARN_PERIOD_S)
             return
-        answers = stamp_from_label(layout.dim[0].label) if layout.dim else None
         if self.mode == 'realtime':
             self._last_cmd = (cmd.efforts, time.monotonic(), answers)
             return
         self._do(self.lockstep.command(cmd.efforts, answers, self.core.sim_time_ns,
-                                       time.monotonic()))
+                                       time.monotonic(), blocked=self._blocked()))
+
+    def _foreign(self, label: str) -> None:
+        self.stats['foreign_commands'] += 1
+        now = time.monotonic()
+        if now - self._foreign_warned > WARN_PERIOD_S:
+            # throttled by hand: rclpy's throttle inspects the stack on every call, too
+            # slow for a flood of another loop's answers (this plant would starve)
+            self._foreign_warned = now
+            self.get_logger().warning(
+                f'command dropped: it answers a state this plant did not publish ({label}); '
+                f'{self.stats["foreign_commands"]} so far (another plant on '
+                f'{self._state_pub.topic_name}?)')
+
+    # --- pause, readers and recorders waited for --------------------------------------------
+
+    def _blocked(self) -> bool:
+        """Tell whether the next step must wait: paused, or a recorder is a window behind."""
+        if self.paused:
+            return True
+        if not self.recorders:
+            return False
+        limit = self.core.sim_time_ns + self.core.dt_ns - self._window_ns
+        return any(self._acks.get(r, (-1, 0.0))[0] < limit for r in self.recorders)
+
+    def _ready(self, since: float) -> bool:
+        """Tell whether the run may start: not paused, every reader waited for is matched.
+
+        A recorder counts once it acknowledged at or after ``since`` (when the plant saw its
+        controller): it then had its readers matched with the controller's writer too.
+        """
+        if self.paused:
+            return False
+        if not self.wait_for:
+            return True
+        infos = self.get_subscriptions_info_by_topic(self._state_pub.topic_name)
+        readers = {resolve(i.node_namespace, i.node_name) for i in infos}
+        return (all(n in readers for n in self.wait_for)
+                and self._state_pub.get_subscription_count() >= len(infos)
+                and all(self._acks.get(r, (0, -math.inf))[1] >= since for r in self.recorders))
+
+    def _on_ack(self, recorder: str, msg: Header) -> None:
+        if msg.frame_id != self._state_pub.topic_name:
+            return  # the recorder's acknowledgement for another arm's states
+        self._acks[recorder] = (stamp_ns(msg.stamp), time.monotonic())
+        if self.mode == 'lockstep' and not self._blocked():
+            self._do(self.lockstep.unblocked(time.monotonic()))
+
+    def _on_pause(self, request: Trigger.Request, response: Trigger.Response
+                  ) -> Trigger.Response:
+        response.success = True
+        response.message = (f'paused at t = {self.core.sim_time_ns * 1e-9:.6f} s'
+                            if not self.paused else 'already paused')
+        self.paused = True
+        self.get_logger().info(response.message)
+        return response
+
+    def _on_unpause(self, request: Trigger.Request, response: Trigger.Response
+                    ) -> Trigger.Response:
+        response.success = True
+        response.message = (f'running from t = {self.core.sim_time_ns * 1e-9:.6f} s'
+                            if self.paused else 'not paused')
+        self.paused = False
+        self.get_logger().info(response.message)
+        if self.mode == 'lockstep' and not self._blocked():
+            self._do(self.lockstep.unblocked(time.monotonic()))
+        return response
 
     def _do(self, action) -> None:
         """Carry out what the lockstep protocol decided."""
         if action.kind == PUBLISH:
             self._publish_state()
+            return
+        if action.kind == RESEND:
+            self.timing.published(time.monotonic())
+            self._state_pub.publish(self._state_msg)  # the same message: same stamp, same bits
             return
         if action.kind == HOLD:
             self.core.hold()  # the answer was for the state before a reset
@@ -193,22 +277,29 @@ class PlantNode(TableParameters, Node):
         return True
 
     def _publish_state(self) -> None:
-        # The three messages are made once and refilled: rclpy serializes inside publish().
-        msg, clock, tip = self._state_msg, self._clock_msg, self._tip_msg
+        # The messages are made once and refilled: rclpy serializes inside publish().
+        msg = self._state_msg
         ns = self.core.sim_time_ns
         sec, nanosec = divmod(ns, NS_PER_S)
-        for stamp in (msg.header.stamp, clock.clock, tip.header.stamp):
-            stamp.sec, stamp.nanosec = sec, nanosec
-        if self._clock_pub is not None:
-            self._clock_pub.publish(clock)
+        stamp = msg.header.stamp
+        stamp.sec, stamp.nanosec = sec, nanosec
         position, velocity = self.core.joint_state()
         msg.position, msg.velocity, msg.effort = position, velocity, self.core.applied
-        self._ledger.published(ns, state_digest(position, velocity))
+        state = state_id(position, velocity)
+        self._expected = stamp_label(sec, nanosec, state)
+        self._ledger.published(ns, state)
         self.timing.published(time.monotonic())
         self._state_pub.publish(msg)
-        # the arm moves in the URDF's x-z plane; model.tip gives (x, z)
-        tip.point.x, tip.point.z = self.core.model.tip2(self.core.x[0], self.core.x[1])
-        self._tip_pub.publish(tip)
+        if self._clock_pub is not None and self.core.k % self._clock_every == 0:
+            clock = self._clock_msg.clock
+            clock.sec, clock.nanosec = sec, nanosec
+            self._clock_pub.publish(self._clock_msg)
+        if self._tip_pub.get_subscription_count():  # a plot's topic: only while it is read
+            tip = self._tip_msg
+            tip.header.stamp.sec, tip.header.stamp.nanosec = sec, nanosec
+            # the arm moves in the URDF's x-z plane; model.tip gives (x, z)
+            tip.point.x, tip.point.z = self.core.model.tip2(self.core.x[0], self.core.x[1])
+            self._tip_pub.publish(tip)
 
     def _lockstep_watchdog(self) -> None:
         now = time.monotonic()
@@ -217,11 +308,11 @@ class PlantNode(TableParameters, Node):
         was_started = self.lockstep.started
         action = self.lockstep.tick(
             now, controller=controller, readers=self._state_pub.get_subscription_count() > 0,
-            listening=self._controller_listening, timeout=timeout)
+            listening=self._controller_listening, timeout=timeout, blocked=self._blocked(),
+            ready=self._ready)
         if not was_started and not self.lockstep.started:
-            self.get_logger().info(
-                f'waiting for a controller on {self._cmd_sub.topic_name} and '
-                f'{self._state_pub.topic_name}', throttle_duration_sec=5.0)
+            self.get_logger().info(f'waiting for {self._waiting_for()}',
+                                   throttle_duration_sec=5.0)
         if action.kind == UNANSWERED:
             self.get_logger().warning(
                 f'no controller on {self._cmd_sub.topic_name}: zero effort, one step per '
@@ -249,11 +340,28 @@ class PlantNode(TableParameters, Node):
                      & nodes(readers))
                 and self._state_pub.get_subscription_count() >= len(readers))
 
+    def _waiting_for(self) -> str:
+        if self.paused:
+            return 'an ~/unpause (started paused)'
+        what = [] if self.mode == 'realtime' else [
+            f'a controller on {self._cmd_sub.topic_name} and {self._state_pub.topic_name}']
+        what += [f'{n} (its reader of {self._state_pub.topic_name}'
+                 + (', its first acknowledgement)' if n in self.recorders else ')')
+                 for n in self.wait_for]
+        return ', '.join(what)
+
     def _realtime_tick(self) -> None:
         now = time.monotonic()
         if self.core.diverged:
             return
+        if self.paused:
+            self._last_tick = None  # no sim time passes; the period starts over on ~/unpause
+            return
         if self._last_tick is None:
+            if not self._ready(-math.inf):
+                self.get_logger().info(f'waiting for {self._waiting_for()}',
+                                       throttle_duration_sec=5.0)
+                return
             self._last_tick = now
             self._publish_state()
             return
@@ -328,8 +436,11 @@ class PlantNode(TableParameters, Node):
             status.message = 'duplicate: ' + '; '.join(self._duplicates.problems)
         elif self.core.diverged:
             status.level, status.message = DiagnosticStatus.ERROR, self.core.diverged
+        elif self.paused:
+            status.level, status.message = DiagnosticStatus.OK, 'paused (~/unpause runs it)'
         elif self.mode == 'lockstep' and not self.lockstep.started:
-            status.level, status.message = DiagnosticStatus.WARN, 'waiting for a controller'
+            status.level = DiagnosticStatus.WARN
+            status.message = f'waiting for {self._waiting_for()}'
         elif waited > timeout:
             status.level = DiagnosticStatus.WARN
             status.message = (f'lockstep: the controller is connected but silent: the state at '
@@ -342,7 +453,12 @@ class PlantNode(TableParameters, Node):
             status.level, status.message = DiagnosticStatus.OK, f'{self.mode}, running'
         self._last_readers = self._readers()
         values = {'mode': self.mode, 'dt': self.core.dt,
-                  'sim_time': self.core.sim_time_ns * 1e-9, **self.stats, **self._last_readers}
+                  'sim_time': self.core.sim_time_ns * 1e-9, 'paused': self.paused,
+                  **self.stats, **self._last_readers}
+        for name in self.recorders:
+            acked = self._acks.get(name)
+            values[f'acknowledged by {name}'] = 'nothing yet' if acked is None else \
+                f't = {acked[0] * 1e-9:.3f} s'
         if self.mode == 'lockstep':
             values.update(self.lockstep.counts, waiting_for_answer_s=round(waited, 3))
         values.update(self.timing.summary())

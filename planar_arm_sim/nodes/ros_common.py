@@ -23,9 +23,9 @@ from rclpy.exceptions import ParameterException
 import rclpy.logging
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
+from rclpy.time import Time
 from rclpy.utilities import remove_ros_args
 
 from planar_arm_sim.arm.model import ModelError
@@ -193,11 +193,22 @@ class LocalNode:
         rclpy.try_shutdown(context=self.context)
 
 
-def default_use_sim_time(node: Node, value: bool) -> None:
-    """Make ``use_sim_time`` default to ``value`` unless the user set it (-p or params file)."""
-    # rclpy keeps the command-line and params-file overrides here; a user's value must win.
-    if 'use_sim_time' not in node._parameter_overrides:
-        node.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, value)])
+def follow_stamps(clock: Clock) -> Callable[[int, int], None]:
+    """Make a node's ROS clock report sim time set by hand; return the setter ``(sec, nsec)``.
+
+    A node that answers stamped states takes its time from them instead of subscribing to
+    /clock: ``setter(sec, nanosec)`` makes ``clock.now()`` that time (ROS time override, as a
+    TimeSource does from /clock). The override is enabled through the clock's handle (rclpy's
+    ``ClockHandle.set_ros_time_override_is_enabled``); ``use_sim_time`` later set on the node
+    hands the clock to /clock, as for any node.
+    """
+    with clock.handle:
+        clock.handle.set_ros_time_override_is_enabled(True)
+
+    def setter(sec: int, nanosec: int) -> None:
+        clock.set_ros_time_override(Time(seconds=sec, nanoseconds=nanosec,
+                                         clock_type=ClockType.ROS_TIME))
+    return setter
 
 
 EXECUTORS = ('events', 'single')

@@ -29,7 +29,8 @@ import numpy as np
 from planar_arm_sim.nodes.launch_support import (
     LaunchArgumentError, namespace, pair_parameters, params_file_text)
 from planar_arm_sim.nodes.names import (
-    COMMANDS_TOPIC, CONTROLLER_NODE, JOINT_STATES_TOPIC, PLANT_NODE, resolve, stamp_seconds)
+    COMMANDS_TOPIC, CONTROLLER_NODE, JOINT_STATES_TOPIC, PLANT_NODE, RECORDER_NODE, resolve,
+    stamp_seconds)
 from planar_arm_sim.tools.localhost import claim_domain_id, local_ros_env
 from planar_arm_sim.arm.metrics import metrics_from_joint_states
 from planar_arm_sim.arm.model import JOINT_NAMES
@@ -37,7 +38,7 @@ from planar_arm_sim.arm.presets import load_case, PRESETS
 
 STARTUP_TIMEOUT_S = 60.0
 STOP_TIMEOUT_S = 15.0
-RECORDER_MATCH_S = 1.0
+MONITOR_NODE = 'planar_arm_demo_monitor'
 _NODE_OF = {'plant': PLANT_NODE, 'controller': CONTROLLER_NODE}  # executable -> node name
 
 HELP = 'plant + controller nodes in closed loop over DDS'
@@ -108,16 +109,15 @@ class Monitor:
     def __init__(self, domain: int, ns: str = '') -> None:
         from sensor_msgs.msg import JointState
         from std_msgs.msg import Float64MultiArray
-        from planar_arm_sim.nodes.ros_common import CATCH_UP_QOS, LocalNode, RECORD_QOS
-        self.local = LocalNode('planar_arm_demo_monitor', domain, ns)
+        from planar_arm_sim.nodes.ros_common import LocalNode, RECORD_QOS
+        self.local = LocalNode(MONITOR_NODE, domain, ns)
         self.node = self.local.node
         self.samples: list[tuple[float, list, list, list]] = []
         self.last_command = None
         self.state_topic = resolve(ns, JOINT_STATES_TOPIC)
-        # transient-local: the states sent before this reader matched come too (composed, the
-        # plant steps as soon as its controller is matched inside the process)
+        # the plant waits for this reader (wait_for_readers) before its first state
         self.state_sub = self.node.create_subscription(JointState, self.state_topic,
-                                                       self._on_state, CATCH_UP_QOS)
+                                                       self._on_state, RECORD_QOS)
         self.node.create_subscription(Float64MultiArray, resolve(ns, COMMANDS_TOPIC),
                                       self._on_command, RECORD_QOS)
 
@@ -172,8 +172,14 @@ class Pair:
                    bool(ctrl_p.get('enforce_conditions', True)))
 
 
-def ros_arguments(pair: Pair, folder: str, no_clock: bool) -> dict[str, list[str]]:
-    """Each node's ROS arguments: its namespace and a params file written into ``folder``."""
+def ros_arguments(pair: Pair, folder: str, no_clock: bool,
+                  recorder: bool = False) -> dict[str, list[str]]:
+    """Each node's ROS arguments: its namespace and a params file written into ``folder``.
+
+    The plant waits for this demo's monitor (and in realtime for the controller) before its
+    first state, and with ``recorder`` for the recorder process (``recorders``), so what they
+    see starts at t = 0 whatever the order the processes come up in.
+    """
     ros_args = {}
     for node, values in pair.params.items():
         # keyed by the node's fully qualified name, as launch_ros writes its parameter files
@@ -181,9 +187,12 @@ def ros_arguments(pair: Pair, folder: str, no_clock: bool) -> dict[str, list[str
         path.write_text(params_file_text(node, pair.ns, values), encoding='utf-8')
         ros_args[node] = (['--ros-args'] + (['-r', f'__ns:={pair.ns}'] if pair.ns else [])
                           + ['--params-file', str(path)])
-    if no_clock:  # another plant publishes /clock: this pair runs on the wall clock
+    waits = [MONITOR_NODE] + ([CONTROLLER_NODE] if pair.mode == 'realtime' else [])
+    ros_args[PLANT_NODE] += ['-p', f'wait_for_readers:={",".join(waits)}']
+    if recorder:  # the recorder process: root namespace, the pair's topics by --namespace
+        ros_args[PLANT_NODE] += ['-p', f'recorders:=/{RECORDER_NODE}']
+    if no_clock:  # another plant publishes /clock
         ros_args[PLANT_NODE] += ['-p', 'publish_clock:=false']
-        ros_args[CONTROLLER_NODE] += ['-p', 'use_sim_time:=false']
     return ros_args
 
 
@@ -200,44 +209,20 @@ def stop_signals(stopped: list[int]) -> Iterator[None]:
 
 
 def start_pair(args: argparse.Namespace, pair: Pair, ros_args: dict[str, list[str]],
-               env: dict[str, str], monitor: Monitor, procs: dict[str, subprocess.Popen],
-               stopped: list[int]) -> None:
-    """Start the processes into ``procs``, in the order that lets the readers see state 0."""
+               env: dict[str, str], procs: dict[str, subprocess.Popen]) -> None:
+    """Start the processes into ``procs``; the plant waits for its readers (ros_arguments)."""
     if getattr(args, 'composed', False):
         # one process: both nodes (and the recorder) in one executor; the ROS arguments are
         # both nodes' (params files keyed by node name)
         merged = ros_args[PLANT_NODE] + ros_args[CONTROLLER_NODE][1:]
-        merged += ['-p', 'use_sim_time:=false'] if args.no_clock else []
         procs['arm'] = start('arm', (['--record', args.record] if args.record else []) + merged,
                              env)
-        return  # the nodes find each other within the process; the monitor catches up
+        return
     if args.record:
         procs['recorder'] = start('recorder', ['-o', args.record, '--namespace', pair.ns or '/'],
                                   env)
-    readers = 2 if args.record else 1
-    until = time.monotonic() + STARTUP_TIMEOUT_S
-
-    def wait_for(publishers: int, subscribers: int) -> None:
-        # decided from the ROS graph: the state topic's writers and readers
-        while ((monitor.state_sub.get_publisher_count() < publishers
-                or monitor.node.count_subscribers(monitor.state_topic) < subscribers)
-               and all(p.poll() is None for p in procs.values())
-               and time.monotonic() < until and not stopped):
-            monitor.spin_once()
-
-    # realtime: the plant steps on a wall-clock timer from its start, so the controller (and
-    # the readers) first, or the arm falls until the controller has started. lockstep (volatile
-    # QoS): the readers that must see the first state (this monitor, the recorder) match the
-    # plant before it steps; it steps once a controller is up, so that is last.
-    first, then = (('controller', 'plant') if pair.mode == 'realtime'
-                   else ('plant', 'controller'))
-    publishers, subscribers = (0, readers + 1) if pair.mode == 'realtime' else (1, readers)
-    procs[first] = start(first, ros_args[_NODE_OF[first]], env)
-    wait_for(publishers, subscribers)
-    if args.record and not stopped:
-        monitor.spin_for(RECORDER_MATCH_S)  # the recorder's side of the discovery
-    if not stopped:
-        procs[then] = start(then, ros_args[_NODE_OF[then]], env)
+    for name in ('controller', 'plant'):
+        procs[name] = start(name, ros_args[_NODE_OF[name]], env)
 
 
 def watch(duration: float, monitor: Monitor, procs: dict[str, subprocess.Popen],
@@ -303,7 +288,8 @@ def main(args: argparse.Namespace) -> int:
           + f', ROS_DOMAIN_ID={domain}, discovery LOCALHOST', flush=True)
     monitor = Monitor(domain, pair.ns)
     files = tempfile.TemporaryDirectory(prefix='planar_arm_demo_')
-    ros_args = ros_arguments(pair, files.name, args.no_clock)
+    ros_args = ros_arguments(pair, files.name, args.no_clock,
+                             bool(args.record) and not getattr(args, 'composed', False))
     procs: dict[str, subprocess.Popen] = {}
     wall0 = time.monotonic()
     stopped: list[int] = []
@@ -311,7 +297,7 @@ def main(args: argparse.Namespace) -> int:
         # Ctrl-C / SIGTERM end the watching; the children are then stopped as at the end of a run
         with stop_signals(stopped):
             try:
-                start_pair(args, pair, ros_args, env, monitor, procs, stopped)
+                start_pair(args, pair, ros_args, env, procs)
                 code, first_wall = watch(args.duration, monitor, procs, stopped)
                 wall = time.monotonic() - (first_wall or wall0)
             finally:
