@@ -1,24 +1,26 @@
-# QoS overrides for `ros2 bag record` (rosbag2 on Jazzy) so a bag holds every sample from t = 0:
-#   ros2 bag record --qos-profile-overrides-path config/rosbag2_qos.yaml \
+# QoS overrides for `ros2 bag record` (rosbag2 on Jazzy):
+#   ros2 bag record --qos-profile-overrides-path \
+#       $(ros2 pkg prefix planar_arm_sim)/share/planar_arm_sim/config/rosbag2_qos.yaml \
 #       /joint_states /effort_controller/commands /clock /parameter_events
-# The plant and controller offer reliable + transient-local with a history of 5000 samples.
-# Without this file rosbag2 already requests transient-local when it discovers the topic through
-# its publisher (it adapts to what every publisher offers), but with a history of 10 and volatile
-# when it first sees the topic through a subscriber (e.g. the controller started before the
-# plant); this file makes both certain. For a namespaced pair, prefix the two pair topics
-# (e.g. /arm2/joint_states).
+# The plant and the controller offer reliable + volatile (keep-last 5000, their repair buffer).
+# rosbag2 adapts to what the publishers offer when it discovers a topic through them; this file
+# makes the reliable, volatile request certain whichever it sees first, and deepens rosbag2's
+# reader queue from 10 to 10000 so a burst is never cut short. A bag holds every state from
+# t = 0 when the recorder is matched before the first state: start the plant with
+# start_paused:=true and call ~/unpause once `ros2 bag record` runs (docs/wire.md). For a
+# namespaced pair, prefix the two pair topics (e.g. /arm2/joint_states).
 /joint_states:
   history: keep_last
   depth: 10000
   reliability: reliable
-  durability: transient_local
+  durability: volatile
 /effort_controller/commands:
   history: keep_last
   depth: 10000
   reliability: reliable
-  durability: transient_local
+  durability: volatile
 /clock:
   history: keep_last
   depth: 10000
   reliability: reliable
-  durability: transient_local
+  durability: volatile

@@ -1,15 +1,16 @@
 """The one place the tests collapse a re-sent state: a copy is the same sample, not two.
 
-The lockstep plant sends the state out again (same stamp) when the controller's reader was not
-matched when it first went out (README: at the start, when a controller comes back). Every
-reader (a probe, a recorder, a late transient-local reader) may get such a copy, so a test that
-compares the samples with an offline run compares the distinct ones, and checks that each copy
-equals the sample it copies.
+The lockstep plant sends the state out again (same stamp) until it is answered (README). Every
+reader (a probe, a recorder) may get such a copy, so a test that compares the samples with an
+offline run compares the distinct ones, and checks that each copy equals the sample it copies.
+The comparison with ``planar_arm simulate`` is here too, once for every DDS test.
 """
 
 from __future__ import annotations
 
 from typing import Any, Sequence
+
+import numpy as np
 
 from planar_arm_sim.nodes.names import stamp_ns
 
@@ -49,3 +50,27 @@ class DistinctCount:
             self.stamps.add(stamp_ns(m))
         self.seen = len(self.msgs)
         return len(self.stamps)
+
+
+def offline(case_name: str, steps: int, dt: float, q0: Sequence[float] | None = None) -> Any:
+    """Return ``planar_arm simulate``'s run of a paper case: ``steps`` steps of ``dt``."""
+    from planar_arm_sim.arm.presets import load_case
+    from planar_arm_sim.closed_loop.run import run_case
+    case = load_case(case_name)
+    traj, _ = run_case(case.law, np.reshape(case.kp, (2, 2)), np.reshape(case.kv, (2, 2)),
+                       np.array(q0 if q0 is not None else case.initial_positions),
+                       np.array(case.q_desired_joint), steps * dt, dt)
+    return traj
+
+
+def assert_equals_offline(states: Sequence[Any], traj: Any, steps: int, dt: float,
+                          what: str = '') -> None:
+    """Assert the distinct states are t = 0, dt, ... steps dt and equal ``traj`` to 1e-9."""
+    from planar_arm_sim.arm.model import joint_to_link
+    got = distinct_states(states)[:steps + 1]
+    assert [stamp_ns(m) for m in got] == [k * int(round(dt * 1e9)) for k in range(steps + 1)], \
+        what
+    q = np.array([joint_to_link(m.position) for m in got])
+    dq = np.array([joint_to_link(m.velocity) for m in got])
+    assert np.abs(q - traj.q).max() <= 1e-9, what
+    assert np.abs(dq - traj.dq).max() <= 1e-9, what

@@ -17,7 +17,7 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from planar_arm_sim.arm.presets import preset_path
-from planar_arm_sim.nodes.ros_common import CATCH_UP_QOS
+from planar_arm_sim.nodes.ros_common import RECORD_QOS
 from test.samples import distinct_states
 from test.test_isolation import (
     assert_equals_offline, DT, offline, set_request, stamp_ns, VENV_BIN)
@@ -54,7 +54,7 @@ def test_composed_lockstep_equals_offline_and_ends_cleanly(ros, procs, tmp_path,
     bag = tmp_path / f'{case}_bag'
     probe = ros.node('composed_probe')
     seen: list[JointState] = []
-    probe.create_subscription(JointState, f'{ns}/joint_states', seen.append, CATCH_UP_QOS)
+    probe.create_subscription(JointState, f'{ns}/joint_states', seen.append, RECORD_QOS)
     arm = procs.start('arm', '--record', str(bag), ros_args=arm_args(case, ns))
     assert ros.spin_until(lambda: procs.running() and bool(seen) and stamp_ns(
         seen[-1]) > steps * int(DT * 1e9), timeout=900), f'{len(seen)} states'
@@ -73,7 +73,7 @@ def test_composed_nodes_keep_their_parameters_and_services(ros, procs, tmp_path)
     ns = '/arm2'
     probe = ros.node('composed_params')
     states: list[JointState] = []
-    probe.create_subscription(JointState, f'{ns}/joint_states', states.append, CATCH_UP_QOS)
+    probe.create_subscription(JointState, f'{ns}/joint_states', states.append, RECORD_QOS)
     bag = tmp_path / 'params_bag'  # the states as the composed recorder took them
     arm = procs.start('arm', '--record', str(bag), ros_args=arm_args('fig4', ns))
     ctrl, plant = f'{ns}/planar_arm_controller', f'{ns}/planar_arm_plant'
@@ -117,7 +117,7 @@ def test_composed_record_holds_every_state_and_analyze_equals_simulate(ros, ros_
     bag = tmp_path / 'composed_bag'
     probe = ros.node('composed_rec')
     states: list[JointState] = []
-    probe.create_subscription(JointState, f'{ns}/joint_states', states.append, CATCH_UP_QOS)
+    probe.create_subscription(JointState, f'{ns}/joint_states', states.append, RECORD_QOS)
     arm = procs.start('arm', '--record', str(bag), ros_args=arm_args('fig4', ns))
     assert ros.spin_until(lambda: procs.running() and bool(states) and stamp_ns(
         states[-1]) >= int(2.0e9), timeout=600)

@@ -29,11 +29,13 @@ from std_srvs.srv import Trigger
 from planar_arm_sim.controllers.laws import ControlLaw
 from planar_arm_sim.arm.model import ArmModel, joint_to_link
 from planar_arm_sim.nodes.names import (
-    COMMANDS_TOPIC, DIAGNOSTICS_TOPIC, JOINT_STATES_TOPIC, stamp_label, stamp_seconds as stamp)
+    COMMANDS_TOPIC, DIAGNOSTICS_TOPIC, JOINT_STATES_TOPIC, stamp_label, stamp_ns,
+    stamp_seconds as stamp)
 from planar_arm_sim.nodes.plant import PlantCore
 from planar_arm_sim.nodes.plant_node import PlantNode
 from planar_arm_sim.arm.presets import load_case
 from planar_arm_sim.nodes.ros_common import RECORD_QOS
+from test.samples import distinct_states
 
 LOCKSTEP_TIMEOUT = 0.05
 COMMAND_TIMEOUT = 0.1
@@ -495,18 +497,21 @@ def test_lockstep_drops_a_late_answer_instead_of_running_a_step_behind(ros):
         dim = MultiArrayDimension(label=stamp_label(st.sec, st.nanosec), size=2, stride=2)
         pub.publish(Float64MultiArray(layout=MultiArrayLayout(dim=[dim]), data=u))
 
-    assert ros.spin_until(lambda: len(states) >= 1, timeout=60)
-    answer(states[0], [1.0, 0.5])                       # state 0 answered: state 1
-    assert ros.spin_until(lambda: len(states) >= 2, timeout=30)
-    assert list(states[1].effort) == [1.0, 0.5]
-    answer(states[0], [7.0, 7.0])                       # late: for state 0, now at state 1
-    answer(states[1], [2.0, -1.0])                      # the answer to state 1
-    assert ros.spin_until(lambda: len(states) >= 3, timeout=30)
-    assert list(states[2].effort) == [2.0, -1.0], 'the late answer was applied'
+    def seen(n: int) -> list[JointState]:  # once n distinct states came (a copy is one)
+        assert ros.spin_until(lambda: len(distinct_states(states)) >= n, timeout=60)
+        return distinct_states(states)
+    answer(seen(1)[0], [1.0, 0.5])                      # state 0 answered: state 1
+    assert list(seen(2)[1].effort) == [1.0, 0.5]
+    answer(seen(2)[0], [7.0, 7.0])                      # late: for state 0, now at state 1
+    answer(seen(2)[1], [2.0, -1.0])                     # the answer to state 1
+    assert list(seen(3)[2].effort) == [2.0, -1.0], 'the late answer was applied'
     assert plant.lockstep.counts['late_commands'] == 1
     pub.publish(Float64MultiArray(data=[3.0, 3.0]))     # unlabelled (ros2 topic pub): applied
-    assert ros.spin_until(lambda: len(states) >= 4, timeout=30)
-    assert list(states[3].effort) == [3.0, 3.0]
-    ros.spin_for(0.5)  # 10 x lockstep_timeout with the controller connected and silent
-    assert len(states) == 4 and plant.lockstep.counts['unanswered_steps'] == 0
-    assert plant.lockstep.waiting_s(time.monotonic()) > 0.4
+    assert list(seen(4)[3].effort) == [3.0, 3.0]
+    # the controller connected and silent: state 3 goes out again every lockstep_timeout, and
+    # no step is taken without its answer (counted in copies, not in seconds)
+    last = stamp_ns(seen(4)[3])
+    assert ros.spin_until(lambda: sum(stamp_ns(m) == last for m in states) >= 6, timeout=60)
+    assert len(distinct_states(states)) == 4 and plant.lockstep.counts['unanswered_steps'] == 0
+    assert plant.lockstep.counts['resent_states'] >= 5
+    assert plant.lockstep.waiting_s(time.monotonic()) >= 5 * 0.05  # five periods at least

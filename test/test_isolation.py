@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+import struct
 import subprocess
 import sys
 import time
@@ -32,7 +33,7 @@ from planar_arm_sim.nodes.controller_node import ControllerNode
 from planar_arm_sim.arm.integrate import DIVERGENCE_RATE
 from planar_arm_sim.arm.model import joint_to_link
 from planar_arm_sim.nodes.names import (
-    stamp_from_label, stamp_label, stamp_ns, state_digest, state_from_label)
+    stamp_from_label, stamp_label, stamp_ns, state_from_label, state_id)
 from planar_arm_sim.nodes.plant import StateLedger
 from planar_arm_sim.nodes.plant_node import PlantNode
 from planar_arm_sim.arm.presets import load_case, preset_path
@@ -90,23 +91,25 @@ def values(status: DiagnosticStatus) -> dict[str, str]:
 # --- the label: stamp and state ------------------------------------------------------------
 
 def test_answer_label_names_the_stamp_and_the_state():
-    digest = state_digest([0.1, -0.2], [0.0, 1.5])
-    label = stamp_label(12, 3_000_000, digest)
-    assert label == f'stamp=12.003000000;state={digest}' and len(digest) == 16
-    assert stamp_from_label(label) == 12_003_000_000  # the issue-9 reader keeps working
+    state = state_id([0.1, -0.2], [0.0, 1.5])
+    label = stamp_label(12, 3_000_000, state)
+    assert label == f'stamp=12.003000000;state={state}' and len(state) == 64
+    assert bytes.fromhex(state) == struct.pack('<4d', 0.1, -0.2, 0.0, 1.5)  # the values' bits
+    assert stamp_from_label(label) == 12_003_000_000
     assert stamp_from_label(stamp_label(12, 3_000_000)) == 12_003_000_000
-    assert state_from_label(label) == digest
+    assert state_from_label(label) == state
     assert state_from_label(stamp_label(12, 3_000_000)) is None
     assert state_from_label('stamp=1.000000000;state=xyz') is None
-    assert state_digest([0.1, -0.2], [0.0, 1.5 + 1e-15]) != digest  # bit-exact
+    assert state_from_label(f'stamp=1.000000000;state={state[:-1]}') is None
+    assert state_id([0.1, -0.2], [0.0, 1.5 + 1e-15]) != state  # bit-exact
 
 
 def test_ledger_tells_own_answers_from_foreign_ones():
     ledger = StateLedger(size=3)
-    mine = [state_digest([k * 0.1, 0.0], [0.0, 0.0]) for k in range(5)]
+    mine = [state_id([k * 0.1, 0.0], [0.0, 0.0]) for k in range(5)]
     for k, d in enumerate(mine):
         ledger.published(k * 1000, d)
-    other = state_digest([9.0, 9.0], [0.0, 0.0])
+    other = state_id([9.0, 9.0], [0.0, 0.0])
     assert not ledger.foreign(stamp_label(0, 4000, mine[4]))
     assert ledger.foreign(stamp_label(0, 4000, other))  # same stamp, another plant's state
     assert ledger.foreign(stamp_label(0, 2500, mine[2]))  # a stamp this plant never had
@@ -524,8 +527,8 @@ def test_logs_show_plain_lists_and_no_numpy_warning(ros, procs):
 def test_rosbag2_override_file_requests_what_the_writers_offer():
     """Check config/rosbag2_qos.yaml (for `ros2 bag record --qos-profile-overrides-path`).
 
-    Every topic this package writes, transient-local and reliable, at least as deep as the
-    writers.
+    Every topic this package writes, reliable and volatile as the writers offer (a
+    transient-local request would not match them), at least as deep as their repair buffer.
     """
     import yaml
     from planar_arm_sim.nodes.ros_common import STATE_QOS
@@ -534,9 +537,9 @@ def test_rosbag2_override_file_requests_what_the_writers_offer():
     assert set(doc) == {'/joint_states', '/effort_controller/commands', '/clock'}
     for topic, qos in doc.items():
         assert (qos['reliability'], qos['durability'], qos['history']) == (
-            'reliable', 'transient_local', 'keep_last'), topic
+            'reliable', 'volatile', 'keep_last'), topic
         assert qos['depth'] >= STATE_QOS.depth
-    assert STATE_QOS.durability == DurabilityPolicy.TRANSIENT_LOCAL
+    assert STATE_QOS.durability == DurabilityPolicy.VOLATILE
 
 
 def test_demo_runs_a_pair_in_a_namespace(ros_env, tmp_path):

@@ -386,12 +386,15 @@ def test_installed_launch_file_names_only_installed_files(monkeypatch, colcon_in
         assert Path(rviz.arguments[1]).is_relative_to(share)
 
 
-def command_line(colcon_install, node: Node, tmp: Path) -> list[str]:
-    """Return what launch_ros runs for ``node`` (Jazzy: -r __node:=, -r __ns:=, params)."""
+def command_line(colcon_install, node: Node, tmp: Path, **extra) -> list[str]:
+    """Return what launch_ros runs for ``node`` (Jazzy: -r __node:=, -r __ns:=, params).
+
+    ``extra``: more parameters for the node's params file.
+    """
     ns = node.final_namespace()
     params = tmp / f'{node.name}.yaml'
     params.write_text(yaml.dump({f'{ns}/{node.name}': {'ros__parameters':
-                                                       node.parameters[0]}},
+                                                       {**node.parameters[0], **extra}}},
                                 default_flow_style=False))
     return ([str(colcon_install.executable(node.executable)), *node.arguments, '--ros-args',
              '-r', f'__node:={node.name}'] + (['-r', f'__ns:={ns}'] if ns else [])
@@ -408,7 +411,7 @@ def test_launched_pair_runs_the_paper_case(monkeypatch, colcon_install, ros, pro
     from planar_arm_sim.arm.model import ArmModel, joint_to_link
     from planar_arm_sim.arm.presets import load_case
     from planar_arm_sim.nodes.names import END_EFFECTOR_TOPIC, JOINT_STATES_TOPIC, stamp_ns
-    from planar_arm_sim.nodes.ros_common import CATCH_UP_QOS
+    from planar_arm_sim.nodes.ros_common import RECORD_QOS
 
     _, actions, _ = run_launch(LAUNCH_FILE, monkeypatch, REPO, preset='fig6',
                                namespace=namespace)
@@ -416,18 +419,16 @@ def test_launched_pair_runs_the_paper_case(monkeypatch, colcon_install, ros, pro
     ns = nodes['plant'].final_namespace()
     probe = ros.node('launch_probe')
     states, tips = [], []
-    # transient-local: a reader whose match the plant's writer completes late still gets the
-    # samples from t = 0 (seen once: the first end-effector points missing with volatile)
     probe.create_subscription(JointState, resolve(ns, JOINT_STATES_TOPIC),
-                              lambda m: states.append(m), CATCH_UP_QOS)
-    tip_sub = probe.create_subscription(PointStamped, resolve(ns, END_EFFECTOR_TOPIC),
-                                        lambda m: tips.append(m), CATCH_UP_QOS)
+                              lambda m: states.append(m), RECORD_QOS)
+    probe.create_subscription(PointStamped, resolve(ns, END_EFFECTOR_TOPIC),
+                              lambda m: tips.append(m), RECORD_QOS)
+    # the plant starts once the probe's state reader is matched; the tip reader was made
+    # before it, so it is in the graph first
+    extra = {'plant': {'wait_for_readers': '/launch_probe'}, 'controller': {}}
     for exe in ('plant', 'controller'):
-        procs.spawn(command_line(colcon_install, nodes[exe], tmp_path), name=exe,
+        procs.spawn(command_line(colcon_install, nodes[exe], tmp_path, **extra[exe]), name=exe,
                     env=colcon_install.env())
-        if exe == 'plant':  # volatile: match the plant before it steps
-            assert ros.spin_until(lambda: procs.running() and tip_sub.get_publisher_count() > 0,
-                                  120)
     n = 300  # distinct samples: the plant may re-send a state (README), a copy is one sample
     n_states, n_tips = DistinctCount(states), DistinctCount(tips)
     assert ros.spin_until(lambda: procs.running() and n_states() >= n and n_tips() >= n, 180), (

@@ -373,7 +373,7 @@ class LockstepProtocol:
         return self._step(now, ADVANCE, efforts, delivered=True)
 
     def unblocked(self, now: float) -> LockstepAction:
-        """The block is lifted (unpaused, a recorder caught up): take the held step, if any."""
+        """Take the held step, if any: the block is lifted (unpaused, a recorder caught up)."""
         return self._release(now) if self.held is not None else LockstepAction(WAIT)
 
     def reset(self, now: float) -> LockstepAction:

@@ -206,7 +206,7 @@ class PlantNode(TableParameters, Node):
         return any(self._acks.get(r, (-1, 0.0))[0] < limit for r in self.recorders)
 
     def _ready(self, since: float) -> bool:
-        """Tell whether the run may start: not paused, every reader waited for is matched.
+        """Tell whether the run may start: not paused, every reader waited for is there.
 
         A recorder counts once it acknowledged at or after ``since`` (when the plant saw its
         controller): it then had its readers matched with the controller's writer too.
@@ -217,8 +217,11 @@ class PlantNode(TableParameters, Node):
             return True
         infos = self.get_subscriptions_info_by_topic(self._state_pub.topic_name)
         readers = {resolve(i.node_namespace, i.node_name) for i in infos}
-        return (all(n in readers for n in self.wait_for)
-                and self._state_pub.get_subscription_count() >= len(infos)
+        # and every reader the graph lists for the plant's topics is matched (a tip plot too)
+        matched = all(pub.get_subscription_count() >= len(
+            self.get_subscriptions_info_by_topic(pub.topic_name))
+            for pub in self.flushed_on_exit())
+        return (all(n in readers for n in self.wait_for) and matched
                 and all(self._acks.get(r, (0, -math.inf))[1] >= since for r in self.recorders))
 
     def _on_ack(self, recorder: str, msg: Header) -> None:

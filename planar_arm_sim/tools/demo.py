@@ -221,7 +221,7 @@ def start_pair(args: argparse.Namespace, pair: Pair, ros_args: dict[str, list[st
     if args.record:
         procs['recorder'] = start('recorder', ['-o', args.record, '--namespace', pair.ns or '/'],
                                   env)
-    for name in ('controller', 'plant'):
+    for name in ('plant', 'controller'):
         procs[name] = start(name, ros_args[_NODE_OF[name]], env)
 
 
