@@ -1,7 +1,9 @@
 """The recorder as users start it (a process), on a lockstep closed loop run in this process.
 
 The bag is read back with ``rosbags`` and with the independent ``mcap`` + ``mcap_ros2`` readers
-and compared with what a probe subscriber received from the same live run, byte for byte.
+and compared with what a probe subscriber received from the same live run, byte for byte. Also
+its parts: the stamp read from the CDR bytes, gap detection, and its acknowledgements (a node in
+this process fed by a probe publisher).
 """
 
 from __future__ import annotations
@@ -12,18 +14,26 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 from rclpy.parameter import Parameter
-from rclpy.serialization import deserialize_message
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message, serialize_message
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import get_typestore, Stores
 import yaml
 
+from geometry_msgs.msg import PointStamped
 from rcl_interfaces.msg import ParameterEvent
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, Header
 
 from planar_arm_sim.nodes.controller_node import ControllerNode
+from planar_arm_sim.nodes.names import ACK_EVERY, NS_PER_S
 from planar_arm_sim.nodes.plant_node import PlantNode
-from planar_arm_sim.nodes.ros_common import RECORD_QOS
+from planar_arm_sim.nodes.recorder import (
+    Gap, header_stamp_ns, RecorderNode, seconds_text, StateStream)
+from planar_arm_sim.nodes.ros_common import ACK_QOS, RECORD_QOS
 
 VENV_BIN = Path(sys.executable).parent
 TYPES = {
@@ -50,7 +60,7 @@ class RawProbe:
     def matched(self) -> bool:
         # The recorder subscribes a topic once it has a publisher (its offered QoS decides):
         # /parameter_events has one at once (the recorder's own); the data topics come with
-        # the plant and controller, whose transient-local history it then catches up on.
+        # the plant and controller.
         return self.node.count_subscribers('/parameter_events') >= 2 and all(
             self.node.count_subscribers(t) >= 1 for t in DATA_TOPICS)
 
@@ -95,6 +105,9 @@ def test_recorded_run_reads_back_with_rosbags_and_mcap(ros, procs, tmp_path):
     for topic in DATA_TOPICS:
         assert any(line.split()[:2] == [topic, str(len(probe.raw[topic]))]
                    for line in out.splitlines()), out
+    # ... and for the states what they were: every step once, the copies, no gap.
+    assert (f'      {n_states} distinct states, {resent} copies (resent), 0 gaps, 0 states '
+            'missing\n') in out, out
 
     # The directory rosbag2 expects: metadata version 9, MCAP, QoS profiles, type hashes.
     meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
@@ -110,7 +123,7 @@ def test_recorded_run_reads_back_with_rosbags_and_mcap(ros, procs, tmp_path):
         assert {tm['type_description_hash']} == hashes[name]  # RIHS01 as rmw announces it
         assert tm['offered_qos_profiles'], name
     for qos in topics['/joint_states']['topic_metadata']['offered_qos_profiles']:
-        assert (qos['reliability'], qos['durability']) == ('reliable', 'transient_local')
+        assert (qos['reliability'], qos['durability']) == ('reliable', 'volatile')
     assert meta['message_count'] == sum(t['message_count'] for t in topics.values())
 
     # rosbags: counts, order, the very bytes the live run published.
@@ -206,3 +219,141 @@ def test_sigterm_closes_the_bag_with_no_publisher(procs, tmp_path):
     with AnyReader([bag]) as reader:
         assert sorted(c.topic for c in reader.connections) == ['/clock', '/joint_states']
         assert all(c.msgcount == 0 for c in reader.connections)
+
+
+# --- the parts: the stamp in the CDR bytes, gaps, acknowledgements -----------------------------
+
+STAMPS = [(0, 0), (0, 1), (1, 500_000_000), (12, 345_678_901), (2**31 - 1, 999_999_999),
+          (-3, 7)]
+
+
+@pytest.mark.parametrize('sec, nanosec', STAMPS)
+def test_header_stamp_is_read_from_the_cdr_bytes(sec, nanosec):
+    want = sec * NS_PER_S + nanosec
+    state = JointState(name=['joint1', 'joint2'], position=[0.1, -0.2], velocity=[1.0, 2.0],
+                       effort=[3.0, 4.0])
+    state.header.stamp.sec, state.header.stamp.nanosec = sec, nanosec
+    state.header.frame_id = 'a frame id of some length'
+    point = PointStamped()
+    point.header.stamp = state.header.stamp
+    for msg in (state, point, Header(stamp=state.header.stamp)):
+        assert header_stamp_ns(serialize_message(msg)) == want, type(msg).__name__
+    # big-endian CDR (encapsulation 0x0000), as another DDS may send it
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    msg = ts.deserialize_cdr(serialize_message(state), 'sensor_msgs/msg/JointState')
+    big = bytes(ts.serialize_cdr(msg, 'sensor_msgs/msg/JointState', little_endian=False))
+    assert big[:2] == b'\x00\x00'
+    assert header_stamp_ns(big) == want
+
+
+MS = 1_000_000
+
+
+def feed(stamps_ms):
+    stream = StateStream()
+    gaps = [g for g in (stream.add(k * MS) for k in stamps_ms) if g is not None]
+    return stream, gaps
+
+
+def test_gaps_are_found_where_states_are_missing_and_copies_are_not_gaps():
+    stamps = [*range(0, 40), 39, 39, *range(40, 100), *range(137, 150), 149, *range(152, 160)]
+    stream, gaps = feed(stamps)
+    assert gaps == [Gap(99 * MS, 137 * MS, 37), Gap(149 * MS, 152 * MS, 2)]
+    assert (stream.distinct, stream.copies, stream.gaps, stream.missing) == (
+        len(set(stamps)), 3, 2, 39)
+    assert stream.newest == 159 * MS and stream.first == 0 and stream.step == MS
+    assert stream.summary() == '121 distinct states, 3 copies (resent), 2 gaps, 39 states missing'
+    assert [seconds_text(g.after_ns) for g in gaps] == ['0.099', '0.149']
+    # up to 1.5 steps is not a gap (jitter of a stamp), more is one
+    _, gaps = feed([0, 2, 4, 7, 9, 12])
+    assert gaps == []
+    _, gaps = feed([0, 2, 4, 8])
+    assert gaps == [Gap(4 * MS, 8 * MS, 1)]
+
+
+def test_a_late_start_and_a_restart_are_said_and_are_not_gaps():
+    stream, gaps = feed([*range(500, 600), *range(0, 50)])
+    assert gaps == [] and (stream.distinct, stream.restarts, stream.newest) == (150, 1, 49 * MS)
+    assert stream.summary() == ('150 distinct states, 0 copies (resent), 0 gaps, 0 states '
+                                'missing; the states before t = 0.5 s were not recorded; sim '
+                                'time restarted 1 time(s)')
+    assert StateStream().summary() == 'no state'
+
+
+class AckProbe:
+    """A JointState writer as the plant's (volatile) and a reader of the recorder's acks."""
+
+    def __init__(self, ros) -> None:
+        self.node = ros.node('ack_probe')
+        self.states = self.node.create_publisher(JointState, '/joint_states', RECORD_QOS)
+        self.acks: list[tuple[str, int]] = []
+        self.node.create_subscription(
+            Header, '/planar_arm_recorder/acknowledged',
+            lambda m: self.acks.append((m.frame_id, m.stamp.sec * NS_PER_S + m.stamp.nanosec)),
+            ACK_QOS)
+
+    def publish(self, stamps_ms) -> None:
+        msg = JointState(name=['joint1', 'joint2'], position=[0.0, 0.0], velocity=[0.0, 0.0],
+                         effort=[0.0, 0.0])
+        for k in stamps_ms:
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(k * MS, NS_PER_S)
+            self.states.publish(msg)
+
+
+def test_recorder_acknowledges_the_newest_state_written(ros, tmp_path, capfd):
+    writer = Writer(tmp_path / 'acks', version=9, storage_plugin=StoragePlugin.MCAP)
+    writer.open()
+    probe = AckProbe(ros)
+    rec = ros.add(RecorderNode, writer=writer, topics=['joint_states'])
+    try:
+        # The first acknowledgement (the steady timer's, stamp 0) says the recorder is matched
+        # with the probe's writer; the writer must see the reader too before it publishes.
+        assert ros.spin_until(lambda: ('/joint_states', 0) in probe.acks, timeout=30)
+        assert ros.spin_until(lambda: probe.states.get_subscription_count() >= 1, timeout=30)
+        assert rec.matched()
+        before = len(probe.acks)
+        # a copy (state 50 again) and a gap (states 150..159 missing)
+        stamps = [*range(0, 51), 50, *range(51, 150), *range(160, 2 * ACK_EVERY + 60)]
+        probe.publish(stamps)
+        assert ros.spin_until(lambda: rec.records['/joint_states'].count == len(stamps),
+                              timeout=60)
+        newest = stamps[-1] * MS
+        assert ros.spin_until(lambda: ('/joint_states', newest) in probe.acks, timeout=30)
+    finally:
+        writer.close()
+    got = probe.acks[before:]
+    assert {topic for topic, _ in got} == {'/joint_states'}
+    written = {k * MS for k in stamps} | {0}
+    assert all(stamp in written for _, stamp in got), got  # only stamps written
+    assert [s for _, s in got] == sorted(s for _, s in got)  # never older than one before
+    # one every ACK_EVERY states written (a copy is a state written), with its stamp
+    due = [stamps[i] * MS for i in range(ACK_EVERY - 1, len(stamps), ACK_EVERY)]
+    assert set(due) <= {s for _, s in got}, (due, got)
+    states = rec.records['/joint_states'].states
+    assert (states.distinct, states.copies, states.gaps, states.missing) == (
+        len(set(stamps)), 1, 1, 10)
+    assert states.newest == newest
+    gaps = [ln for ln in capfd.readouterr().err.splitlines() if 'gap on' in ln]
+    assert len(gaps) == 1 and gaps[0].endswith(
+        '[planar_arm_recorder]: gap on /joint_states: 10 states missing between t = 0.149 s '
+        'and t = 0.16 s'), gaps
+
+
+def test_a_publisher_the_recorder_cannot_take_does_not_stop_its_acks(ros, tmp_path):
+    writer = Writer(tmp_path / 'other', version=9, storage_plugin=StoragePlugin.MCAP)
+    writer.open()
+    probe = AckProbe(ros)
+    rec = ros.add(RecorderNode, writer=writer, topics=['joint_states'])
+    try:
+        assert ros.spin_until(lambda: ('/joint_states', 0) in probe.acks, timeout=30)
+        # A best-effort writer joins: the recorder's reliable reader never matches it.
+        other = ros.node('best_effort_states')
+        other.create_publisher(JointState, '/joint_states', QoSProfile(
+            depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+        assert ros.spin_until(lambda: rec.count_publishers('/joint_states') == 2, timeout=30)
+        before = len(probe.acks)
+        assert ros.spin_until(lambda: len(probe.acks) >= before + 3, timeout=30)
+        assert rec.records['/joint_states'].subscription.get_publisher_count() == 1
+        assert rec.matched()
+    finally:
+        writer.close()

@@ -11,9 +11,31 @@ The messages' own header stamps are untouched (the plant stamps ``/joint_states`
 
 Every topic is subscribed once it appears on the graph, by the type its publishers announce, with
 the QoS they offer, as ``ros2 bag record`` does: reliable if all are, transient-local if all are.
-The plant and the controller offer transient-local with a deep history, so the samples they sent
-before this reader was matched are delivered too: a run started after the recorder is recorded
-from t = 0. ``--namespace /arm2`` records that arm's pair (``/arm2/joint_states``,
+The plant and the controller publish volatile (as joint_state_broadcaster does), so a reader gets
+nothing sent before it was matched; a complete record from t = 0 comes from the plant instead:
+its ``wait_for_readers`` (no state goes out before this node's reader is matched),
+``start_paused`` (unpaused once the recorder runs) and ``recorders`` parameters. A plant told
+about this node in ``recorders`` starts on its first acknowledgement and in lockstep never runs
+more than RECORD_WINDOW steps past the newest one, so a recorder that falls behind slows the loop
+and loses nothing.
+
+Acknowledgements (``~/acknowledged``, std_msgs/Header, transient-local): for each recorded
+JointState topic, ``frame_id`` the topic and ``stamp`` the header stamp of the newest state
+written to the bag (0 before the first), read from the CDR bytes. One every ACK_EVERY states
+written on the topic and one per topic every ACK_PERIOD_S of steady time, but only while the node
+is matched: every requested topic that has publishers is subscribed, and the subscription is
+matched with every publisher on the graph it can take (its type and a compatible QoS). Until
+then there is no acknowledgement, so a plant waiting for one does not start (or stops within
+its window).
+
+Loss that can still happen (a realtime plant, a plant not told about this recorder) is detected
+on the JointState topics: a copy of a state (the lockstep plant sends a state again, same stamp)
+is counted as resent; the step is the smallest positive stamp increment seen, and an increment of
+more than 1.5 steps is a gap, warned about once with its size and place. The report at the end
+says per state topic: distinct states, copies, gaps and states missing, and whether the states
+before the first one recorded were not.
+
+``--namespace /arm2`` records that arm's pair (``/arm2/joint_states``,
 ``/arm2/effort_controller/commands``; ``/clock`` and ``/parameter_events`` are global).
 SIGINT/SIGTERM: drain what DDS still holds, close the bag
 (index, summary and metadata.yaml written), print the messages written per topic, exit 0.
@@ -29,6 +51,7 @@ import importlib
 import os
 from pathlib import Path
 import signal
+import struct
 import sys
 import time
 from typing import Any, Sequence
@@ -44,12 +67,13 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
+from std_msgs.msg import Header
 
 from planar_arm_sim.errors import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
 from planar_arm_sim.nodes.names import (
-    CLOCK_TOPIC, COMMANDS_TOPIC, JOINT_STATES_TOPIC, namespace_arg, NS_PER_S,
-    PARAMETER_EVENTS_TOPIC, RECORDER_NODE as NODE_NAME, resolve, TOPIC_TYPES)
-from planar_arm_sim.nodes.ros_common import non_ros_args, RECORD_QOS, steady_clock
+    ACK_EVERY, ACK_TOPIC, CLOCK_TOPIC, COMMANDS_TOPIC, JOINT_STATES_TOPIC, namespace_arg,
+    NS_PER_S, PARAMETER_EVENTS_TOPIC, RECORDER_NODE as NODE_NAME, resolve, TOPIC_TYPES)
+from planar_arm_sim.nodes.ros_common import ACK_QOS, non_ros_args, RECORD_QOS, steady_clock
 
 # Relative names resolve in --namespace (default /): one arm's pair, the global clock.
 DEFAULT_TOPICS = (JOINT_STATES_TOPIC, COMMANDS_TOPIC, CLOCK_TOPIC, PARAMETER_EVENTS_TOPIC)
@@ -58,19 +82,120 @@ KNOWN_TYPES = TOPIC_TYPES
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 BAG_VERSION = 9  # what rosbag2 on Jazzy writes
 DISCOVERY_PERIOD_S = 0.1
+ACK_PERIOD_S = 0.1  # steady time between two acknowledgements of every state topic
+STATE_TYPE = TOPIC_TYPES[JOINT_STATES_TOPIC]  # the topics acknowledged and checked for gaps
 DRAIN_IDLE_S = 0.25  # after a stop signal: keep writing until the topics are quiet this long
 DRAIN_MAX_S = 3.0
 
 
+# A stamped message's CDR: the 4-byte encapsulation header (its second byte odd for little
+# endian), then std_msgs/Header's stamp: int32 sec, uint32 nanosec.
+_STAMP_LE = struct.Struct('<iI').unpack_from
+_STAMP_BE = struct.Struct('>iI').unpack_from
+CDR_HEADER_BYTES = 4
+
+
+def header_stamp_ns(data: bytes) -> int:
+    """Return the header stamp (ns) of a serialized stamped message, read from its CDR bytes."""
+    sec, nanosec = (_STAMP_LE if data[1] & 1 else _STAMP_BE)(data, CDR_HEADER_BYTES)
+    return sec * NS_PER_S + nanosec
+
+
+def seconds_text(ns: int) -> str:
+    """Return a stamp in seconds, exact to the nanosecond, without trailing zeros ('1.234')."""
+    sec, nanosec = divmod(ns, NS_PER_S)
+    return f'{sec}.{nanosec:09d}'.rstrip('0').rstrip('.')
+
+
+@dataclass(frozen=True)
+class Gap:
+    """States missing between two consecutive distinct states of a topic (stamps in ns)."""
+
+    after_ns: int
+    before_ns: int
+    missing: int
+
+
+class StateStream:
+    """The header stamps of one state topic in the order written: copies, gaps, the newest.
+
+    A copy (the stamp of the state before it) is counted as resent. The step is the smallest
+    positive increment seen so far; an increment of more than 1.5 steps is a gap of
+    round(increment / step) - 1 states. A stamp below the one before it is a restart of sim
+    time (a new run), neither a gap nor a copy.
+    """
+
+    __slots__ = ('newest', 'first', 'step', 'distinct', 'copies', 'gaps', 'missing', 'restarts')
+
+    def __init__(self) -> None:
+        self.newest = 0  # the stamp of the newest state written (ns), 0 before the first
+        self.first: int | None = None
+        self.step: int | None = None
+        self.distinct = self.copies = self.gaps = self.missing = self.restarts = 0
+
+    def add(self, stamp: int) -> Gap | None:
+        """Take the stamp of the next state written; return the gap before it, if any."""
+        increment = stamp - self.newest
+        self.newest = stamp
+        if increment == self.step:  # the common case: the next step
+            self.distinct += 1
+            return None
+        return self._irregular(stamp, increment)
+
+    def _irregular(self, stamp: int, increment: int) -> Gap | None:
+        if self.first is None:
+            self.first = stamp
+            self.distinct = 1
+            return None
+        if increment == 0:
+            self.copies += 1
+            return None
+        self.distinct += 1
+        if increment < 0:
+            self.restarts += 1
+            return None
+        if self.step is None or increment < self.step:
+            self.step = increment
+            return None
+        if 2 * increment <= 3 * self.step:
+            return None
+        missing = (increment + self.step // 2) // self.step - 1
+        self.gaps += 1
+        self.missing += missing
+        return Gap(stamp - increment, stamp, missing)
+
+    def summary(self) -> str:
+        """Say what was recorded: distinct states, copies, gaps, states missing."""
+        if self.first is None:
+            return 'no state'
+        text = (f'{self.distinct} distinct states, {self.copies} copies (resent), '
+                f'{self.gaps} gaps, {self.missing} states missing')
+        if self.first > 0:
+            text += f'; the states before t = {seconds_text(self.first)} s were not recorded'
+        if self.restarts:
+            text += f'; sim time restarted {self.restarts} time(s)'
+        return text
+
+
 @dataclass
 class Recorded:
-    """One topic: its subscription, the bag connection (made at the first message), the count."""
+    """One topic: its subscription, the bag connection (made at the first message), the count.
+
+    A state topic (JointState) also has its stamps (``states``), the states written since its
+    last acknowledgement and the acknowledgement message it reuses.
+    """
 
     topic: str
     msgtype: str
     subscription: Any = None
     connection: Any = None
     count: int = 0
+    states: StateStream | None = None
+    unacknowledged: int = 0
+    ack: Any = None
+    # the publishers on the graph when last counted, and how many of them it cannot take
+    publishers: int = -1
+    incompatible: int = 0
 
 
 def bag_qos(profile: QoSProfile) -> Qos:
@@ -135,6 +260,8 @@ class RecorderNode(Node):
     def __init__(self, writer: Writer, topics: Sequence[str], namespace: str | None = None,
                  **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
+        # First, so a plant that waits for acknowledgements can match it before it has any.
+        self.acks = self.create_publisher(Header, ACK_TOPIC, ACK_QOS)
         # no --namespace: the node's own (-r __ns:=/arm2, a launch file's namespace=)
         namespace = self.get_namespace() if namespace is None else namespace
         self.writer = writer
@@ -145,6 +272,7 @@ class RecorderNode(Node):
         self.total = 0
         self._discover()
         self.create_timer(DISCOVERY_PERIOD_S, self._discover, clock=steady_clock())
+        self.create_timer(ACK_PERIOD_S, self._acknowledge_all, clock=steady_clock())
 
     def _subscribe(self, topic: str, msgtype: str, qos: QoSProfile) -> None:
         try:
@@ -154,9 +282,14 @@ class RecorderNode(Node):
             self.get_logger().error(f'{topic}: cannot record {msgtype}: {err}')
             return
         rec = Recorded(topic, msgtype)
+        on_message = self._on_message
+        if msgtype == STATE_TYPE:
+            rec.states = StateStream()
+            rec.ack = Header(frame_id=topic)
+            on_message = self._on_state
         # raw: the CDR bytes as DDS delivered them, which is what rosbag2 stores.
         rec.subscription = self.create_subscription(
-            cls, topic, lambda data, rec=rec: self._on_message(rec, data), qos, raw=True)
+            cls, topic, lambda data, rec=rec: on_message(rec, data), qos, raw=True)
         self.records[topic] = rec
 
     def _discover(self) -> None:
@@ -164,7 +297,7 @@ class RecorderNode(Node):
         for topic in list(self.pending):
             # Wait for a publisher (a topic seen only through a subscriber, e.g. the controller
             # started before the plant, has nothing to record yet), so the QoS requested is
-            # adapted to what the writers offer: transient-local catches up their history.
+            # adapted to what the writers offer (transient-local ones: their history too).
             types = sorted({i.topic_type for i in self.get_publishers_info_by_topic(topic)})
             if not types:
                 continue
@@ -198,6 +331,69 @@ class RecorderNode(Node):
         self.writer.write(rec.connection, self.get_clock().now().nanoseconds, data)
         rec.count += 1
         self.total += 1
+
+    def _on_state(self, rec: Recorded, data: bytes) -> None:
+        if rec.connection is None:
+            self._connect(rec)
+        self.writer.write(rec.connection, self.get_clock().now().nanoseconds, data)
+        rec.count += 1
+        self.total += 1
+        gap = rec.states.add(header_stamp_ns(data))
+        if gap is not None:
+            self._warn(rec, gap)
+        rec.unacknowledged += 1
+        if rec.unacknowledged >= ACK_EVERY:
+            rec.unacknowledged = 0
+            if self.matched():
+                self._acknowledge(rec)
+
+    def _warn(self, rec: Recorded, gap: Gap) -> None:
+        states = 'states' if gap.missing > 1 else 'state'
+        self.get_logger().warning(
+            f'gap on {rec.topic}: {gap.missing} {states} missing between '
+            f't = {seconds_text(gap.after_ns)} s and t = {seconds_text(gap.before_ns)} s')
+
+    def _acknowledge(self, rec: Recorded) -> None:
+        """Publish the newest stamp written on a state topic."""
+        rec.ack.stamp.sec, rec.ack.stamp.nanosec = divmod(rec.states.newest, NS_PER_S)
+        self.acks.publish(rec.ack)
+
+    def _acknowledge_all(self) -> None:
+        if not self.matched(recount=True):
+            return
+        for rec in self.records.values():
+            if rec.states is not None:
+                self._acknowledge(rec)
+
+    def matched(self, recount: bool = False) -> bool:
+        """Whether every publisher of a requested topic on the graph delivers to this node.
+
+        Every requested topic with publishers is subscribed, and each subscription is matched
+        with every publisher it can take (the recorded type, a QoS compatible with its own). The
+        graph's publisher count is cheap; which of them are incompatible is looked up again
+        when that count changed (or with ``recount``).
+        """
+        if any(self.count_publishers(topic) for topic in self.pending):
+            return False
+        for rec in self.records.values():
+            publishers = self.count_publishers(rec.topic)
+            if publishers != rec.publishers or recount:
+                rec.publishers = publishers
+                rec.incompatible = self._incompatible(rec)
+            if rec.subscription.get_publisher_count() < publishers - rec.incompatible:
+                return False
+        return True
+
+    def _incompatible(self, rec: Recorded) -> int:
+        """Count the publishers of ``rec``'s topic its subscription can never be matched with."""
+        qos = rec.subscription.qos_profile
+        reliable = qos.reliability == ReliabilityPolicy.RELIABLE
+        latched = qos.durability == DurabilityPolicy.TRANSIENT_LOCAL
+        return sum(
+            1 for i in self.get_publishers_info_by_topic(rec.topic)
+            if i.topic_type != rec.msgtype
+            or (reliable and i.qos_profile.reliability != ReliabilityPolicy.RELIABLE)
+            or (latched and i.qos_profile.durability != DurabilityPolicy.TRANSIENT_LOCAL))
 
     def finish(self) -> None:
         """Topics that got no message still appear in the bag, with a count of 0."""
@@ -275,6 +471,8 @@ def report(node: RecorderNode, path: Path, storage: str, wall_s: float) -> None:
     width = max([len(t) for t in node.records] + [5])
     for rec in node.records.values():
         print(f'  {rec.topic:<{width}}  {rec.count:>8}  {rec.msgtype}', flush=True)
+        if rec.states is not None:
+            print(f'      {rec.states.summary()}', flush=True)
     for topic in node.pending:
         print(f'  {topic:<{width}}  {0:>8}  (never appeared: not in the bag)', flush=True)
 
