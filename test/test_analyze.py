@@ -198,10 +198,11 @@ def _param_event(node: str, stamp_s: float, name: str, value: list[float], new: 
 
 
 def write_run_bag(path: Path, storage: str, traj, extra=(), joint_states: bool = True,
-                  copies=()) -> None:
+                  copies=(), lost=()) -> None:
     """Write an offline trajectory as /joint_states, commands, /clock in another writer's bag.
 
-    Sample k in ``copies`` goes out twice, as the lockstep plant re-sends a state.
+    Sample k in ``copies`` goes out twice, as the lockstep plant re-sends a state; the states
+    in ``lost`` are not in the bag (their /clock and command are).
     """
     JointState = TS.types['sensor_msgs/msg/JointState']
     Header = TS.types['std_msgs/msg/Header']
@@ -231,7 +232,7 @@ def write_run_bag(path: Path, storage: str, traj, extra=(), joint_states: bool =
             for copy in range(2 if k in copies else 1):
                 w.write(conns['clock'], ns + 3 * copy,
                         TS.serialize_cdr(Clock(clock=stamp), Clock.__msgtype__))
-                if joint_states:
+                if joint_states and k not in lost:
                     msg = JointState(header=Header(stamp=stamp, frame_id=''),
                                      name=['joint2', 'joint1'],  # by name, not by position
                                      position=theta[k, ::-1].copy(),
@@ -292,6 +293,52 @@ def test_a_re_sent_state_is_one_sample(fig4_traj, tmp_path, capsys):
     want = run_metrics(traj.t, traj.q, traj.dq, traj.u, q_d)
     for key in METRIC_KEYS:
         assert_close(got[key], want[key], key, tol=1e-12)
+
+
+def _bag_t(traj, k: int) -> float:
+    """Return sample k's time as the bag has it (its header stamp, in s)."""
+    sec, nanosec = seconds_to_stamp(traj.t[k])
+    return sec + nanosec * 1e-9
+
+
+def test_gaps_in_the_states_are_listed_and_warned_about(fig4_traj, tmp_path, capsys):
+    traj, _ = fig4_traj
+    bag = tmp_path / 'gaps'
+    # 37 states lost after t = 0.099 s, 1 after 0.2 s (next to a copy: a copy is no gap), 3 at
+    # the end but for the last state
+    lost = {*range(100, 137), 201, *range(len(traj.t) - 4, len(traj.t) - 1)}
+    write_run_bag(bag, 'mcap', traj, copies=(200, 202), lost=lost)
+    assert main(['analyze', str(bag), '--json']) == 0
+    got = json.loads(capsys.readouterr().out)
+    end = len(traj.t) - 1
+    assert got['gaps'] == [
+        {'after_t': _bag_t(traj, 99), 'before_t': _bag_t(traj, 137), 'missing': 37},
+        {'after_t': _bag_t(traj, 200), 'before_t': _bag_t(traj, 202), 'missing': 1},
+        {'after_t': _bag_t(traj, end - 4), 'before_t': _bag_t(traj, end), 'missing': 3}]
+    assert got['missing_samples'] == 41 and got['resent_samples'] == 2
+    assert got['samples'] == len(traj.t) - 41 and got['dt'] == 0.001
+    assert main(['analyze', str(bag)]) == 0
+    lines = [ln for ln in capsys.readouterr().out.splitlines() if 'missing' in ln]
+    assert lines == [
+        '  warning: 37 states missing from the bag between t = 0.099 s and t = 0.137 s',
+        '  warning: 1 state missing from the bag between t = 0.2 s and t = 0.202 s',
+        '  warning: 3 states missing from the bag between t = 0.496 s and t = 0.5 s']
+
+
+def test_many_gaps_are_five_lines_and_a_count(fig4_traj, tmp_path, capsys):
+    traj, _ = fig4_traj
+    bag = tmp_path / 'many'
+    lost = {*range(10, 400, 20), 401, 402}  # 20 gaps of one state, one of two
+    write_run_bag(bag, 'sqlite3', traj, lost=lost)
+    out = analyze.analyze_run(analyze.read_bag(bag))
+    assert [g['missing'] for g in out['gaps']] == [1] * 20 + [2]
+    assert [g['after_t'] for g in out['gaps'][:2]] == [_bag_t(traj, 9), _bag_t(traj, 29)]
+    assert out['missing_samples'] == 22
+    assert main(['analyze', str(bag)]) == 0
+    lines = [ln for ln in capsys.readouterr().out.splitlines() if 'missing' in ln]
+    assert len(lines) == 6 and lines[-1] == '  ... and 16 more (22 states missing in all)'
+    assert lines[0] == ('  warning: 1 state missing from the bag between t = 0.009 s and '
+                        't = 0.011 s')
 
 
 # --- bad input ---------------------------------------------------------------------------------

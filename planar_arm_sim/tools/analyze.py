@@ -5,7 +5,9 @@ single ``.mcap`` / ``.db3`` file) with ``rosbags``, rebuilds the run in the pape
 coordinates from ``/joint_states`` and prints the fields ``planar_arm simulate --json`` prints
 (computed by the same code,
 :func:`planar_arm_sim.arm.metrics.metrics_from_joint_states`), plus every parameter change seen
-on ``/parameter_events`` with its sim time.
+on ``/parameter_events`` with its sim time. A copy of a state (same stamp, same values: the
+lockstep plant sent it again) is one sample; an increment of the stamps of more than 1.5 steps is
+a gap, listed with the states it lacks (``gaps``; a warning line each).
 
 Sim time of a parameter change: rclpy stamps a ParameterEvent with the changing node's clock. For
 a node on sim time (the controller, ``use_sim_time`` true by default) that stamp IS the sim time
@@ -46,6 +48,7 @@ PROGRESS_MIN_MESSAGES = 50_000
 PROGRESS_STEPS = 10
 # A ParameterEvent stamp later than the last sim sample by more than this is wall-clock time.
 SIM_STAMP_SLACK_S = 1.0
+MAX_GAP_LINES = 5  # the human output names this many gaps, then counts the rest
 
 
 @dataclass
@@ -300,6 +303,21 @@ def _timeline(run: BagRun, node: str, name: str) -> list[tuple[float, Any]]:
             and p.kind != 'deleted']
 
 
+def state_gaps(t: np.ndarray) -> tuple[float | None, list[dict[str, Any]]]:
+    """Return the step (the median increment of the distinct stamps) and the gaps in them.
+
+    An increment of more than 1.5 steps is a gap of round(increment / step) - 1 states, given
+    as {'after_t': s, 'before_t': s, 'missing': n}: the states either side of it.
+    """
+    steps = np.diff(t)
+    dt = float(np.round(np.median(steps), 9)) if steps.size else None
+    if not dt:
+        return dt, []
+    where = np.flatnonzero(steps > 1.5 * dt)
+    return dt, [{'after_t': float(t[i]), 'before_t': float(t[i + 1]),
+                 'missing': int(np.round(steps[i] / dt)) - 1} for i in where]
+
+
 def analyze_run(run: BagRun, qd_joint_deg: np.ndarray | None = None,
                 controller_node: str = CONTROLLER_NODE) -> dict[str, Any]:
     """Return the simulate --json fields for the run, plus its parameter changes."""
@@ -313,9 +331,8 @@ def analyze_run(run: BagRun, qd_joint_deg: np.ndarray | None = None,
         qd_joint, qd_source = np.radians(QD_JOINT_DEG), 'default'
     metrics = metrics_from_joint_states(run.t, run.position, run.velocity, run.effort,
                                         qd_joint, run.last_command)
-    steps = np.diff(run.t)
-    dt = float(np.round(np.median(steps), 9)) if steps.size else None
-    missing = int(np.sum(np.round(steps[steps > 1.5 * dt] / dt) - 1)) if dt else 0
+    dt, gaps = state_gaps(run.t)
+    missing = sum(g['missing'] for g in gaps)
 
     def last(name: str) -> Any:
         values = _timeline(run, controller_node, name)
@@ -342,7 +359,7 @@ def analyze_run(run: BagRun, qd_joint_deg: np.ndarray | None = None,
         'q0_joint_deg': np.degrees(run.position[0]).tolist(),
         'qd_joint_deg': np.degrees(qd_joint).tolist(), 'qd_source': qd_source,
         **metrics,
-        't_start': float(run.t[0]), 'missing_samples': missing,
+        't_start': float(run.t[0]), 'missing_samples': missing, 'gaps': gaps,
         'skipped_samples': run.skipped, 'resent_samples': run.resent,
         'runs_in_bag': run.runs_in_bag,
         'last_command_recorded': run.last_command is not None,
@@ -499,6 +516,11 @@ def _progress(done: int, total: int) -> None:
           flush=True)
 
 
+def _seconds(t: float) -> str:
+    """Return a time in s to the nanosecond, without trailing zeros ('1.234')."""
+    return f'{t:.9f}'.rstrip('0').rstrip('.')
+
+
 def print_summary(out: dict[str, Any]) -> None:
     r = lambda v: np.round(v, 4).tolist()  # noqa: E731
     print(f'{out["bag"]} ({out["storage"]}): {out["samples"]} states, t = {out["t_start"]:.3f} '
@@ -507,8 +529,13 @@ def print_summary(out: dict[str, Any]) -> None:
         print(f'  Kp {out["kp"]}, Kv {out["kv"]}')
     print(f'  q_d = {r(out["qd_joint_deg"])} deg (joint) from {out["qd_source"]}')
     print('\n'.join(summary_lines(out)))
-    if out['missing_samples']:
-        print(f'  warning: {out["missing_samples"]} states missing from the bag')
+    for g in out['gaps'][:MAX_GAP_LINES]:
+        states = 'states' if g['missing'] > 1 else 'state'
+        print(f'  warning: {g["missing"]} {states} missing from the bag between '
+              f't = {_seconds(g["after_t"])} s and t = {_seconds(g["before_t"])} s')
+    if len(out['gaps']) > MAX_GAP_LINES:
+        print(f'  ... and {len(out["gaps"]) - MAX_GAP_LINES} more '
+              f'({out["missing_samples"]} states missing in all)')
     print(f'  parameter changes: {len(out["parameter_changes"])}')
     for c in out['parameter_changes']:
         print(f'    t = {c["time_s"]:.6f} s ({c["time_source"]}): {c["node"]} {c["name"]} = '
