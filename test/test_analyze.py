@@ -25,7 +25,7 @@ from planar_arm_sim.controllers.laws import ControlLaw
 from planar_arm_sim.arm.integrate import simulate
 from planar_arm_sim.arm.metrics import run_metrics
 from planar_arm_sim.arm.model import ArmModel, JOINT_TO_LINK, joint_to_link, LINK_TO_JOINT
-from planar_arm_sim.nodes.names import seconds_to_stamp
+from planar_arm_sim.nodes.names import RECORDER_NODE, seconds_to_stamp
 from planar_arm_sim.nodes.plant_node import PlantNode
 from planar_arm_sim.arm.presets import load_case
 from planar_arm_sim.nodes.recorder import DEFAULT_TOPICS, RecorderNode
@@ -50,6 +50,10 @@ def assert_close(a, b, key: str, tol: float = 1e-6) -> None:
 
 # --- recorded lockstep runs --------------------------------------------------------------------
 
+# The plant waits for the recorder and never runs more than a window ahead of it.
+RECORDED = Parameter('recorders', value=f'/{RECORDER_NODE}')
+
+
 class InProcessRecording:
     """The recorder node on the test's own executor, writing ``bag`` until :meth:`close`."""
 
@@ -73,7 +77,7 @@ def stop_loop(ros, plant, ctrl) -> None:
 def test_analyze_equals_simulate_for_the_recorded_fig4_run(ros, ros_env, tmp_path):
     bag = tmp_path / 'fig4'
     rec = InProcessRecording(ros, bag, 'mcap')
-    plant = ros.add(PlantNode)
+    plant = ros.add(PlantNode, parameter_overrides=[RECORDED])  # the recorder in the loop
     ctrl = ros.add(ControllerNode)  # defaults: the paper's Fig. 4 case
     assert ros.spin_until(lambda: plant.core.k >= 300, timeout=120)
     stop_loop(ros, plant, ctrl)
@@ -110,7 +114,8 @@ def test_gain_change_mid_run_is_placed_at_its_sim_time(ros, tmp_path):
     bag = tmp_path / 'switch'
     rec = InProcessRecording(ros, bag, 'sqlite3')
     # A long lockstep timeout: the pause below must not turn into a zero-effort step.
-    plant = ros.add(PlantNode, parameter_overrides=[Parameter('lockstep_timeout', value=60.0)])
+    plant = ros.add(PlantNode, parameter_overrides=[Parameter('lockstep_timeout', value=60.0),
+                                                    RECORDED])
     ctrl = ros.add(ControllerNode)
     helper = ros.node('gain_changer')
     client = helper.create_client(SetParameters, '/planar_arm_controller/set_parameters')
@@ -120,8 +125,7 @@ def test_gain_change_mid_run_is_placed_at_its_sim_time(ros, tmp_path):
     # state k (old gains) and state k + 1 (new gains) exactly.
     ros.executor.remove_node(plant)
     k, t_k_ns = plant.core.k, plant.core.sim_time_ns
-    assert ros.spin_until(lambda: ctrl.stats['states'] == k + 1
-                          and ctrl.get_clock().now().nanoseconds == t_k_ns, timeout=10)
+    assert ros.spin_until(lambda: ctrl.stats['states'] == k + 1, timeout=10)
     ros.spin_for(0.3)
     request = SetParameters.Request(parameters=[Parameter('kp', value=NEW_KP).to_parameter_msg()])
     assert ros.call(client, request).results[0].successful  # through the parameter service

@@ -28,7 +28,6 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
-from planar_arm_sim.closed_loop.run import run_case
 from planar_arm_sim.nodes.controller_node import ControllerNode
 from planar_arm_sim.arm.integrate import DIVERGENCE_RATE
 from planar_arm_sim.arm.model import joint_to_link
@@ -37,8 +36,9 @@ from planar_arm_sim.nodes.names import (
 from planar_arm_sim.nodes.plant import StateLedger
 from planar_arm_sim.nodes.plant_node import PlantNode
 from planar_arm_sim.arm.presets import load_case, preset_path
-from planar_arm_sim.nodes.ros_common import CATCH_UP_QOS, RECORD_QOS, UNNAMED_PUBLISHER
-from test.samples import DistinctCount, distinct_states
+from planar_arm_sim.nodes.ros_common import RECORD_QOS, UNNAMED_PUBLISHER
+from test import samples
+from test.samples import distinct_states
 
 VENV_BIN = Path(sys.executable).parent
 DT = 0.004  # the pairs run at 4 ms steps: short runs in sim time, few messages
@@ -49,20 +49,11 @@ def case_args(case_name: str, ns: str, *extra: str) -> list[str]:
 
 
 def offline(case_name: str, steps: int, q0=None):
-    case = load_case(case_name)
-    traj, _ = run_case(case.law, np.reshape(case.kp, (2, 2)), np.reshape(case.kv, (2, 2)),
-                       np.array(q0 if q0 is not None else case.initial_positions),
-                       np.array(case.q_desired_joint), steps * DT, DT)
-    return traj
+    return samples.offline(case_name, steps, DT, q0)
 
 
 def assert_equals_offline(states: list[JointState], traj, steps: int, what: str) -> None:
-    got = distinct_states(states)[:steps + 1]  # a re-sent state is one sample
-    assert [stamp_ns(m) for m in got] == [k * int(DT * 1e9) for k in range(steps + 1)], what
-    q = np.array([joint_to_link(m.position) for m in got])
-    dq = np.array([joint_to_link(m.velocity) for m in got])
-    assert np.abs(q - traj.q).max() <= 1e-9, what
-    assert np.abs(dq - traj.dq).max() <= 1e-9, what
+    samples.assert_equals_offline(states, traj, steps, DT, what)
 
 
 class Diagnostics:
@@ -132,17 +123,16 @@ def test_two_namespaced_pairs_run_two_paper_cases_side_by_side(ros, procs):
     probe = ros.node('ns_probe')
     states: dict[str, list[JointState]] = {ns: [] for ns in cases}
     for ns in cases:
-        # transient-local: the probe catches up from t = 0 even if its match with a plant
-        # completes after that plant's first steps (seen on a loaded machine)
+        # each plant waits for this reader (wait_for_readers): every state from t = 0
         probe.create_subscription(JointState, f'{ns}/joint_states', states[ns].append,
-                                  CATCH_UP_QOS)
+                                  RECORD_QOS)
     diags = Diagnostics(probe)
     assert ros.spin_until(lambda: True, timeout=1)
     for ns, name in cases.items():
         clock = [] if ns == '/arm1' else ['-p', 'publish_clock:=false']
-        ctrl_clock = [] if ns == '/arm1' else ['-p', 'use_sim_time:=false']
-        procs.start('plant', ros_args=case_args(name, ns, '-p', f'dt:={DT}', *clock))
-        procs.start('controller', ros_args=case_args(name, ns, *ctrl_clock))
+        procs.start('plant', ros_args=case_args(name, ns, '-p', f'dt:={DT}', '-p',
+                                                'wait_for_readers:=/ns_probe', *clock))
+        procs.start('controller', ros_args=case_args(name, ns))
     assert ros.spin_until(lambda: procs.running() and all(
         len(states[ns]) > steps[ns] for ns in cases), timeout=300), {
         ns: len(s) for ns, s in states.items()}
@@ -153,7 +143,7 @@ def test_two_namespaced_pairs_run_two_paper_cases_side_by_side(ros, procs):
         assert 'duplicate' not in result.text, result.text[-2000:]
     for ns, name in cases.items():
         assert_equals_offline(states[ns], offline(name, steps[ns]), steps[ns], ns)
-        q_end = np.degrees(joint_to_link(states[ns][steps[ns]].position))
+        q_end = np.degrees(joint_to_link(distinct_states(states[ns])[steps[ns]].position))
         err = np.abs(q_end - np.degrees(load_case(name).q_desired_link)).max()
         print(f'{ns} ({name}): t = {steps[ns] * DT:.3f} s, q = {np.round(q_end, 4).tolist()} '
               f'deg (link), q_d = {np.degrees(load_case(name).q_desired_link).tolist()}, '
@@ -173,21 +163,23 @@ def test_a_second_plant_is_reported_and_never_driven_by_the_other_plants_state(r
     The second plant starts from other initial positions. ERROR on /diagnostics and in the log
     of all three; each plant drops the answers to the other's states (counted) and runs its own
     closed loop exactly. The controller keeps only the newest state it has (keep-last 1), so
-    one plant may be left waiting for an answer: a misconfigured graph need not make progress,
-    but it must never mix the loops.
+    a state of one plant's may be displaced by the other's: it goes out again a
+    lockstep_timeout later. A misconfigured graph must never mix the loops.
     """
     q0_b = [0.5, -0.25]
     steps = 500
     probe = ros.node('dup_probe')
     diags = Diagnostics(probe)
+    states: list[JointState] = []
+    # both plants wait for this reader: every state either published, from t = 0
+    probe.create_subscription(JointState, '/joint_states', states.append, RECORD_QOS)
     plant_args = ['--params-file', str(preset_path('fig4')), '-p', f'dt:={DT}',
-                  '-p', 'lockstep_timeout:=5.0']
+                  '-p', 'wait_for_readers:=/dup_probe']
     procs.start('plant', ros_args=plant_args)
     procs.start('plant', ros_args=[*plant_args, '-r', '__node:=planar_arm_plant_b',
                                    '-p', f'initial_positions:={q0_b}'])
     procs.start('controller', ros_args=['--params-file', str(preset_path('fig4'))])
     names = ('planar_arm_plant:', 'planar_arm_plant_b', 'planar_arm_controller')
-    states: list[JointState] = []
 
     def done() -> bool:  # a plant past the last step compared, all three reported
         plants = [diags.last(n) for n in names[:2]]
@@ -197,16 +189,10 @@ def test_a_second_plant_is_reported_and_never_driven_by_the_other_plants_state(r
     assert ros.spin_until(done, timeout=300), [
         (n, diags.last(n) and (diags.last(n).message, values(diags.last(n)).get('sim_time')))
         for n in names]
-    # A late transient-local reader gets both writers' histories (5000 states each, from
-    # t = 0): every state either plant published, without a probe racing the loop. The
-    # controller stays: with it gone a waiting plant would take zero-effort steps.
-    late = ros.node('dup_late_reader')
-    late.create_subscription(JointState, '/joint_states', states.append, QoSProfile(
-        history=HistoryPolicy.KEEP_LAST, depth=20000,
-        reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL))
-    ros.spin_until(lambda: sum(stamp_ns(m) == steps * int(DT * 1e9)
-                               for m in states) >= 1 and len(states) > steps, timeout=60)
-    ros.spin_for(1.0)
+    # the probe has the states up to the last one compared (the controller stays: with it
+    # gone a waiting plant would take zero-effort steps)
+    assert ros.spin_until(lambda: any(stamp_ns(m) == steps * int(DT * 1e9) for m in states),
+                          timeout=120)
     diag_b = diags.last('planar_arm_plant_b')
     ros.spin_until(lambda: diags.last('planar_arm_plant_b') is not diag_b, timeout=5)
     results = procs.stop_all()
@@ -366,25 +352,26 @@ def test_recorder_started_first_holds_every_state_from_t0_and_analyze_equals_sim
                                    err_msg=key)
 
 
-def test_a_reader_matched_late_catches_up_from_t0(ros):
-    """What `ros2 bag record` gets: every state from t = 0, even when created late.
+def test_a_reader_that_joins_gets_the_current_state_not_a_backlog(ros):
+    """What `ros2 topic echo --once /joint_states` prints: the state out, at most a step old.
 
-    It subscribes when it discovers the plant's topic, with transient-local because the plant
-    offers it (and a deep history with the README's QoS override file). Created after 200
-    steps, it still receives every state from t = 0.
+    The writers are volatile: a reader created after 200 steps gets no history; its first
+    sample is the one the plant publishes next (or the one out, if a copy of it goes again).
     """
     plant = ros.add(PlantNode, parameter_overrides=[Parameter('dt', value=DT)])
     ros.add(ControllerNode)
     assert ros.spin_until(lambda: plant.core.k >= 200, timeout=120)
+    joined_at = plant.core.sim_time_ns
     late = ros.node('late_reader')
-    got: list[JointState] = []
-    late.create_subscription(JointState, '/joint_states', got.append, QoSProfile(
-        history=HistoryPolicy.KEEP_LAST, depth=10000, reliability=ReliabilityPolicy.RELIABLE,
-        durability=DurabilityPolicy.TRANSIENT_LOCAL))
-    distinct = DistinctCount(got)
-    assert ros.spin_until(lambda: distinct() > 300, timeout=120)
-    stamps = [stamp_ns(m) for m in distinct_states(got)]  # a re-sent state is one sample
-    assert stamps[:301] == [k * int(DT * 1e9) for k in range(301)]
+    got: list[tuple[int, int]] = []  # (the sample's stamp, the plant's sim time when it came)
+    late.create_subscription(JointState, '/joint_states', lambda m: got.append(
+        (stamp_ns(m), plant.core.sim_time_ns)), QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.VOLATILE))
+    assert ros.spin_until(lambda: len(got) >= 1, timeout=120)
+    stamp, now = got[0]
+    assert stamp >= joined_at, 'a sample from before the reader joined'
+    assert now - stamp <= int(DT * 1e9), f'{(now - stamp) / (DT * 1e9):g} steps old'
 
 
 # --- parameters ----------------------------------------------------------------------------

@@ -29,7 +29,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, Header
 
 from planar_arm_sim.nodes.controller_node import ControllerNode
-from planar_arm_sim.nodes.names import ACK_EVERY, NS_PER_S
+from planar_arm_sim.nodes.names import ACK_EVERY, NS_PER_S, RECORDER_NODE
 from planar_arm_sim.nodes.plant_node import PlantNode
 from planar_arm_sim.nodes.recorder import (
     Gap, header_stamp_ns, RecorderNode, seconds_text, StateStream)
@@ -72,7 +72,8 @@ def record_closed_loop(ros, procs, bag: Path, steps: int, sig: int):
     probe = RawProbe(ros)
     # The probe's and the recorder's subscriptions: both seen on the graph.
     assert ros.spin_until(probe.matched, timeout=30), 'recorder not on the graph'
-    plant = ros.add(PlantNode)
+    plant = ros.add(PlantNode, parameter_overrides=[  # the recorder is part of the loop
+        Parameter('recorders', value=f'/{RECORDER_NODE}')])
     ctrl = ros.add(ControllerNode)
     assert ros.spin_until(lambda: plant.core.k >= steps // 2, timeout=120)
     # A parameter change mid-run, so /parameter_events carries something recorded live.

@@ -92,9 +92,9 @@ FLUSH_POLL_S = 0.01
 def flush_writers(node: Node, publishers: Sequence, guard_s: float = FLUSH_GUARD_S) -> list[str]:
     """Before a node leaves: every reader of ``publishers`` gets all that was published.
 
-    A writer that is destroyed takes its unacknowledged samples with it. A recorder started
-    first subscribes when it discovers this node, and its transient-local catch-up may still be
-    under way when the node is told to stop; so first every reader the graph lists is matched,
+    A writer that is destroyed takes its unacknowledged samples with it, and a reader that fell
+    behind (a recorder on a loaded core) may still be taking the last ones from the repair
+    buffer when the node is told to stop; so first every reader the graph lists is matched,
     then every reliable reader acknowledges the whole history (rmw's wait_for_all_acked). No
     spinning: no callback runs, the loop does not step on. Return the topics whose readers had
     not done so within ``guard_s`` (then the node leaves anyway).

@@ -10,12 +10,12 @@ lockstep plant sent it again) is one sample; an increment of the stamps of more 
 a gap, listed with the states it lacks (``gaps``; a warning line each).
 
 Sim time of a parameter change: rclpy stamps a ParameterEvent with the changing node's clock. For
-a node on sim time (the controller, ``use_sim_time`` true by default) that stamp IS the sim time
-of the last ``/clock`` it had received when it applied the change (``time_source: node_clock``).
-A node on wall-clock time (the plant, by default) stamps wall time; its change is then placed at
-the sim time of the latest ``/clock`` (else ``/joint_states``) message the recorder had received
-before it (``time_source: receive_order``). In lockstep the new value first acts on the command for
-the next state after ``time_s``.
+a node on sim time (the controller, whose clock follows the stamps of the states it answers) that
+stamp IS the sim time of the last state it had answered when it applied the change
+(``time_source: node_clock``). A node on wall-clock time (the plant, by default) stamps wall
+time; its change is then placed at the newest sim time (``/joint_states`` or ``/clock``) the
+recorder had received before it (``time_source: receive_order``). In lockstep the new value
+first acts on the command for the next state after ``time_s``.
 """
 
 from __future__ import annotations
