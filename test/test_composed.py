@@ -17,6 +17,7 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from planar_arm_sim.arm.presets import preset_path
+from planar_arm_sim.nodes.plant import clock_every, PLANT_TABLE
 from planar_arm_sim.nodes.ros_common import RECORD_QOS
 from test.samples import distinct_states
 from test.test_isolation import (
@@ -136,7 +137,9 @@ def test_composed_record_holds_every_state_and_analyze_equals_simulate(ros, ros_
     # the recorder lost nothing the probe got (but the last); a re-sent state is one sample
     assert n >= len(distinct_states(states)) - 1
     assert counts[f'{ns}/effort_controller/commands'] >= n - 1
-    assert counts['/clock'] == len(recorded)  # one clock per state sent, a copy's too
+    # /clock every clock_every steps (a copy of a state sends none)
+    every = clock_every(PLANT_TABLE['clock_publish_rate'].default, DT)
+    assert counts['/clock'] == sum(k % every == 0 for k in range(n)) and every > 1
     got = json.loads(subprocess.run(
         [str(VENV_BIN / 'planar_arm'), 'analyze', str(bag), '--json', '--namespace', ns],
         env=ros_env, capture_output=True, text=True, timeout=120, check=True).stdout)

@@ -179,13 +179,13 @@ def test_the_qos_checks_reject_a_mutated_table(endpoints):
     writers = table(text, '| topic | type | from | QoS |')
     mutated = [list(r) for r in writers]
     mutated[0][3] = mutated[0][3].replace('keep-last 5000', 'keep-last 100')  # the old README
-    mutated[2][3] = mutated[2][3].replace('transient-local', 'volatile')      # /clock
+    mutated[2][3] = mutated[2][3].replace('volatile', 'transient-local')      # /clock
     mutated[1][1] = 'std_msgs/msg/Float64'
     bad = writer_mismatches(mutated[:-1], endpoints)  # and /diagnostics left out
     # /joint_states and /end_effector ("as /joint_states"), /clock, the type, /diagnostics twice
     assert len(bad) == 6, bad
-    assert '/joint_states (plant): README reliable, transient-local, keep-last 100, code ' \
-        'reliable, transient-local, keep-last 5000' in bad, bad
+    assert '/joint_states (plant): README reliable, volatile, keep-last 100, code ' \
+        'reliable, volatile, keep-last 5000' in bad, bad
     assert any(b.startswith('/end_effector (plant)') for b in bad), bad
     assert any(b.startswith('/clock (plant)') for b in bad), bad
     assert any('README type std_msgs/msg/Float64' in b for b in bad), bad
