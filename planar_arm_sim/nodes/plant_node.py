@@ -200,10 +200,12 @@ class PlantNode(TableParameters, Node):
         """Tell whether the next step must wait: paused, or a recorder is a window behind."""
         if self.paused:
             return True
-        if not self.recorders:
-            return False
+        return bool(self.recorders) and bool(self._behind())
+
+    def _behind(self) -> list[str]:
+        """Return the recorders the next step would run more than RECORD_WINDOW steps past."""
         limit = self.core.sim_time_ns + self.core.dt_ns - self._window_ns
-        return any(self._acks.get(r, (-1, 0.0))[0] < limit for r in self.recorders)
+        return [r for r in self.recorders if self._acks.get(r, (-1, 0.0))[0] < limit]
 
     def _ready(self, since: float) -> bool:
         """Tell whether the run may start: not paused, every reader waited for is there.
@@ -441,6 +443,14 @@ class PlantNode(TableParameters, Node):
             status.level, status.message = DiagnosticStatus.ERROR, self.core.diverged
         elif self.paused:
             status.level, status.message = DiagnosticStatus.OK, 'paused (~/unpause runs it)'
+        elif self.mode == 'lockstep' and self.lockstep.held is not None:
+            status.level = DiagnosticStatus.OK
+            behind = self._behind()
+            written = min(self._acks.get(r, (0, 0.0))[0] for r in behind) if behind else 0
+            status.message = (f'lockstep: waiting for {", ".join(behind) or "the block"}: '
+                              f'written up to t = {written * 1e-9:.3f} s, the plant at t = '
+                              f'{self.core.sim_time_ns * 1e-9:.3f} s (at most {RECORD_WINDOW} '
+                              'steps ahead of a recorder)')
         elif self.mode == 'lockstep' and not self.lockstep.started:
             status.level = DiagnosticStatus.WARN
             status.message = f'waiting for {self._waiting_for()}'

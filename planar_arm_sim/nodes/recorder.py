@@ -169,7 +169,7 @@ class StateStream:
         if self.first is None:
             return 'no state'
         text = (f'{self.distinct} distinct states, {self.copies} copies (resent), '
-                f'{self.gaps} gaps, {self.missing} states missing')
+                f'{self.gaps} gap{"" if self.gaps == 1 else "s"}, {self.missing} states missing')
         if self.first > 0:
             text += f'; the states before t = {seconds_text(self.first)} s were not recorded'
         if self.restarts:

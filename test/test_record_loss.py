@@ -1,0 +1,131 @@
+"""A record that cannot lose a state: a recorder the plant waits for, stopped, loses nothing.
+
+The recorder process is stopped with SIGSTOP (a core so loaded it gets no time at all) and
+continued. Told about it (``recorders``), the lockstep plant runs at most a window ahead and
+waits: the bag holds every state and every answer, counted as distinct stamps against the
+plant's last step. Not told about it, the plant runs on; what the recorder cannot get any more
+is reported by the recorder and by ``planar_arm analyze``, never passed over. Everything is
+waited for in steps and events; wall-clock guards only end a hung test.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+import re
+import signal
+import subprocess
+import sys
+
+from diagnostic_msgs.msg import DiagnosticArray
+
+from planar_arm_sim.nodes.names import (
+    ACK_EVERY, NS_PER_S, RECORD_WINDOW, RECORDER_NODE, stamp_from_label)
+from planar_arm_sim.nodes.ros_common import STATE_QOS
+
+VENV_BIN = Path(sys.executable).parent
+DT = 0.004
+DT_NS = int(DT * NS_PER_S)
+GUARD_S = 600.0
+
+
+class PlantStatus:
+    """The plant's /diagnostics: its sim time and status message, as they come."""
+
+    def __init__(self, ros) -> None:
+        self.seen: list[tuple[float, str]] = []
+        ros.node('loss_probe').create_subscription(DiagnosticArray, '/diagnostics', self._on, 100)
+
+    def _on(self, msg: DiagnosticArray) -> None:
+        for s in msg.status:
+            if s.name == 'planar_arm_plant: simulation':
+                values = {kv.key: kv.value for kv in s.values}
+                self.seen.append((float(values['sim_time']), s.message))
+
+    def sim_time(self) -> float:
+        return self.seen[-1][0] if self.seen else -1.0
+
+
+def bag_counts(bag: Path) -> tuple[list[int], set[int]]:
+    """Return the distinct state stamps (in order) and the stamps the commands answer."""
+    from rosbags.highlevel import AnyReader
+    states, answered = [], set()
+    with AnyReader([bag]) as reader:
+        for conn, _, raw in reader.messages():
+            if conn.topic == '/joint_states':
+                stamp = reader.deserialize(raw, conn.msgtype).header.stamp
+                states.append(stamp.sec * NS_PER_S + stamp.nanosec)
+            elif conn.topic == '/effort_controller/commands':
+                msg = reader.deserialize(raw, conn.msgtype)
+                answered.add(stamp_from_label(msg.layout.dim[0].label))
+    return sorted(set(states)), answered
+
+
+def plant_steps(result) -> int:
+    return int(re.search(r'plant: stopped at .* after (\d+) steps', result.text)[1])
+
+
+def run_with_stopped_recorder(ros, procs, bag: Path, plant_args: list[str], steps_stopped: int):
+    """Run the loop; SIGSTOP the recorder at 0.4 s for ``steps_stopped`` steps (or until the
+    plant waits for it), SIGCONT, 250 steps more; stop the plant, controller, recorder."""
+    status = PlantStatus(ros)
+    rec = procs.start('recorder', '-o', str(bag))
+    rec.wait_printed('recorder: recording')
+    plant = procs.start('plant', ros_args=['-p', f'dt:={DT}', *plant_args])
+    ctrl = procs.start('controller')
+    assert ros.spin_until(lambda: procs.running() and status.sim_time() > 0.4, GUARD_S)
+    rec.send_signal(signal.SIGSTOP)
+    stopped_at = status.sim_time()
+    waiting = f'waiting for /{RECORDER_NODE}'
+    assert ros.spin_until(lambda: procs.running() and (
+        waiting in status.seen[-1][1]
+        or status.sim_time() > stopped_at + steps_stopped * DT), GUARD_S), status.seen[-3:]
+    held_at = status.sim_time()
+    rec.send_signal(signal.SIGCONT)
+    assert ros.spin_until(lambda: procs.running() and status.sim_time() > held_at + 250 * DT,
+                          GUARD_S)
+    results = [plant.stop(), ctrl.stop(), rec.stop()]
+    for result in results:
+        result.assert_clean()
+    return results, stopped_at, held_at, status
+
+
+def test_a_recorder_the_plant_waits_for_loses_nothing_when_stopped(ros, procs, tmp_path):
+    bag = tmp_path / 'told'
+    (plant, _, rec), stopped_at, held_at, status = run_with_stopped_recorder(
+        ros, procs, bag, ['-p', f'recorders:=/{RECORDER_NODE}'], steps_stopped=10**9)
+    # the plant waited: at most the window (and the acknowledgement interval) past the last
+    # state the recorder had written when it stopped
+    assert any(f'waiting for /{RECORDER_NODE}' in m for _, m in status.seen)
+    assert held_at <= stopped_at + (RECORD_WINDOW + ACK_EVERY + 1) * DT + 1e-9
+    n = plant_steps(plant)
+    states, answered = bag_counts(bag)
+    assert states == [k * DT_NS for k in range(n + 1)], 'every state 0 ... N, no gap'
+    assert set(range(0, n * DT_NS, DT_NS)) <= answered, 'every answer that stepped the plant'
+    assert '0 gaps, 0 states missing' in rec.text, rec.text[-2000:]
+    out = subprocess.run([str(VENV_BIN / 'planar_arm'), 'analyze', str(bag), '--json'],
+                         capture_output=True, text=True, timeout=120)
+    got = json.loads(out.stdout)
+    assert got['missing_samples'] == 0 and got['gaps'] == [] and got['samples'] == n + 1
+
+
+def test_a_recorder_the_plant_was_not_told_about_reports_what_it_lost(ros, procs, tmp_path):
+    bag = tmp_path / 'untold'
+    beyond = STATE_QOS.depth + 1500  # past the writers' repair buffer while stopped
+    # matched before the first state (wait_for_readers), but not part of the loop
+    (plant, _, rec), stopped_at, held_at, _ = run_with_stopped_recorder(
+        ros, procs, bag, ['-p', f'wait_for_readers:=/{RECORDER_NODE}'], steps_stopped=beyond)
+    assert held_at > stopped_at + beyond * DT  # the plant never waited
+    n = plant_steps(plant)
+    states, _ = bag_counts(bag)
+    missing = n + 1 - len(states)
+    assert missing > 0, 'the stop outlasted the repair buffer: states must be lost'
+    assert states[0] == 0, 'the recorder was matched before the first state'
+    reported = re.search(r'(\d+) gaps?, (\d+) states missing', rec.text)
+    assert reported and int(reported[2]) == missing, rec.text[-2000:]
+    assert 'gap on /joint_states' in rec.text
+    out = subprocess.run([str(VENV_BIN / 'planar_arm'), 'analyze', str(bag), '--json'],
+                         capture_output=True, text=True, timeout=120)
+    got = json.loads(out.stdout)
+    assert got['gaps'] and got['missing_samples'] == sum(g['missing'] for g in got['gaps'])
+    assert got['missing_samples'] == (states[-1] - states[0]) // DT_NS + 1 - len(states)
