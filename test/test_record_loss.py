@@ -66,8 +66,11 @@ def plant_steps(result) -> int:
 
 
 def run_with_stopped_recorder(ros, procs, bag: Path, plant_args: list[str], steps_stopped: int):
-    """Run the loop; SIGSTOP the recorder at 0.4 s for ``steps_stopped`` steps (or until the
-    plant waits for it), SIGCONT, 250 steps more; stop the plant, controller, recorder."""
+    """Run the loop with the recorder stopped (SIGSTOP) for a while; stop all three.
+
+    Stopped at 0.4 s of sim time for ``steps_stopped`` steps (or until the plant waits for
+    it), then continued (SIGCONT) for 250 steps more.
+    """
     status = PlantStatus(ros)
     rec = procs.start('recorder', '-o', str(bag))
     rec.wait_printed('recorder: recording')

@@ -217,14 +217,23 @@ class PlantNode(TableParameters, Node):
             return False
         if not self.wait_for:
             return True
-        infos = self.get_subscriptions_info_by_topic(self._state_pub.topic_name)
-        readers = {resolve(i.node_namespace, i.node_name) for i in infos}
+        readers = self._state_readers()
+        # The graph lists the readers waited for (and in lockstep the controller's) before
+        # the writer counts them matched: the count alone could be another reader's.
+        if not all(n in readers for n in self.wait_for) or (
+                self.mode == 'lockstep' and not self._controllers() & set(readers)):
+            return False
         # and every reader the graph lists for the plant's topics is matched (a tip plot too)
         matched = all(pub.get_subscription_count() >= len(
             self.get_subscriptions_info_by_topic(pub.topic_name))
             for pub in self.flushed_on_exit())
-        return (all(n in readers for n in self.wait_for) and matched
-                and all(self._acks.get(r, (0, -math.inf))[1] >= since for r in self.recorders))
+        return matched and all(
+            self._acks.get(r, (0, -math.inf))[1] >= since for r in self.recorders)
+
+    def _controllers(self) -> set[str]:
+        """Return the nodes that publish on the commands topic (fully qualified)."""
+        return {resolve(i.node_namespace, i.node_name)
+                for i in self.get_publishers_info_by_topic(self._cmd_sub.topic_name)}
 
     def _on_ack(self, recorder: str, msg: Header) -> None:
         if msg.frame_id != self._state_pub.topic_name:
@@ -338,12 +347,14 @@ class PlantNode(TableParameters, Node):
         Some node both publishes commands and subscribes the joint states, and every reader
         the graph shows is matched here.
         """
-        def nodes(infos) -> set[tuple[str, str]]:
-            return {(i.node_namespace, i.node_name) for i in infos}
-        readers = self.get_subscriptions_info_by_topic(self._state_pub.topic_name)
-        return (bool(nodes(self.get_publishers_info_by_topic(self._cmd_sub.topic_name))
-                     & nodes(readers))
+        readers = self._state_readers()
+        return (bool(self._controllers() & set(readers))
                 and self._state_pub.get_subscription_count() >= len(readers))
+
+    def _state_readers(self) -> list[str]:
+        """Return the node of each reader the graph lists for the states (fully qualified)."""
+        return [resolve(i.node_namespace, i.node_name)
+                for i in self.get_subscriptions_info_by_topic(self._state_pub.topic_name)]
 
     def _waiting_for(self) -> str:
         if self.paused:
