@@ -6,9 +6,8 @@ State is kept in the paper's link coordinates; the wire sees joint coordinates (
 from __future__ import annotations
 
 from collections import OrderedDict
-from dataclasses import dataclass
 import math
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Callable, Mapping, NamedTuple, Sequence
 
 from planar_arm_sim.arm.integrate import DIVERGENCE_RATE, diverged, rk4_step, State
 from planar_arm_sim.arm.model import ArmModel, joint_to_link, link_to_joint2, ModelError
@@ -156,8 +155,7 @@ class StateLedger:
         return oldest is None or stamp > oldest
 
 
-@dataclass(frozen=True)
-class Command:
+class Command(NamedTuple):
     """A parsed effort command: ``efforts`` set, or ``reason`` why it was refused."""
 
     efforts: tuple[float, float] | None
@@ -181,12 +179,12 @@ def parse_command(data: Sequence[float], n_joints: int = 2, dims: Sequence[int] 
     if len(values) != n_joints:
         return Command(None, f'expected {n_joints} efforts [u1, u2], got {len(values)}: '
                              f'{values[:8]}')
+    if all(map(math.isfinite, values)):  # the usual case first: it is on every step
+        return Command((float(values[0]), float(values[1])))
     if all(isinstance(v, float) and math.isnan(v) for v in values):
         return Command(None, 'all-NaN command: no command', no_command=True)
     bad = [i for i, v in enumerate(values) if not math.isfinite(v)]
-    if bad:
-        return Command(None, f'efforts must be finite; got {values} (bad index {bad})')
-    return Command((float(values[0]), float(values[1])))
+    return Command(None, f'efforts must be finite; got {values} (bad index {bad})')
 
 
 def saturate(u: tuple[float, float], limit: Sequence[float]) -> tuple[float, float]:
@@ -260,8 +258,9 @@ HOLD = 'hold'              # after a reset: one step of sim time with the reset 
 ZERO = (0.0, 0.0)
 
 
-@dataclass(frozen=True)
-class LockstepAction:
+class LockstepAction(NamedTuple):
+    """What the plant does now (``kind``), with the effort of a step."""
+
     kind: str
     effort: tuple[float, float] = ZERO
 
