@@ -83,6 +83,7 @@ class PlantNode(TableParameters, Node):
         self._tip_msg.header.frame_id = p['frame_id']
         self._clock_every = clock_every(p['clock_publish_rate'], self.core.dt)
         self._expected = ''  # the label of an answer to the state out
+        self._halted = False  # halt_loop(): the process is stopping
         self._cmd_sub = self.create_subscription(
             Float64MultiArray, COMMANDS_TOPIC, self._on_command, LOOP_READER_QOS)
         self.create_service(Trigger, '~/reset', self._on_reset)
@@ -156,7 +157,16 @@ class PlantNode(TableParameters, Node):
 
     # --- commands and stepping ---------------------------------------------------------------
 
+    def halt_loop(self) -> None:
+        """Stop stepping for good (the process is stopping): commands and ticks do nothing.
+
+        The summary logged at exit is then the last word on how far the run got.
+        """
+        self._halted = True
+
     def _on_command(self, msg: Float64MultiArray) -> None:
+        if self._halted:
+            return
         layout = msg.layout
         label = layout.dim[0].label if layout.dim else ''
         if label and label == self._expected:
@@ -263,7 +273,9 @@ class PlantNode(TableParameters, Node):
         return response
 
     def _do(self, action) -> None:
-        """Carry out what the lockstep protocol decided."""
+        """Carry out what the lockstep protocol decided (nothing once the loop is halted)."""
+        if self._halted:
+            return
         if action.kind == PUBLISH:
             self._publish_state()
             return
@@ -316,6 +328,8 @@ class PlantNode(TableParameters, Node):
             self._tip_pub.publish(tip)
 
     def _lockstep_watchdog(self) -> None:
+        if self._halted:
+            return
         now = time.monotonic()
         timeout = self.get_parameter('lockstep_timeout').value
         controller = self._cmd_sub.get_publisher_count() > 0
@@ -368,7 +382,7 @@ class PlantNode(TableParameters, Node):
 
     def _realtime_tick(self) -> None:
         now = time.monotonic()
-        if self.core.diverged:
+        if self.core.diverged or self._halted:
             return
         if self.paused:
             self._last_tick = None  # no sim time passes; the period starts over on ~/unpause

@@ -319,6 +319,9 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | Non
         while not stop and nodes[0].context.ok():
             executor.spin_once(timeout_sec=0.1)
         for node in nodes:
+            halt = getattr(node, 'halt_loop', None)
+            if halt is not None:
+                halt()  # no step after this, whatever is still queued for the node
             if side is not None:
                 executor.remove_node(node)  # the loop stays stopped while the recorder drains
             summary = getattr(node, 'summary', None)
