@@ -6,16 +6,19 @@ One module per thing measured, and one that renders:
 1. ``laws``: us per evaluation of each law and of forward_dynamics, against one 2x2 numpy solve;
 2. ``offline``: sim-seconds per wall-second of ``planar_arm simulate`` (dt = 1 ms), and the wall
    time to 1e-6 rad against scipy's solve_ivp (DOP853, RK45) on the same sampled loop;
-3. ``dds``: plant and controller as two processes in lockstep against the raw rclpy ping-pong
-   of ``pingpong`` (JointState out, Float64MultiArray back, the nodes' QoS), rounds
-   interleaved;
-4. ``dds``: realtime at 1 kHz: achieved rate, period jitter, age of the applied command (the
-   plant's own timing, from its /diagnostics);
+3. ``dds``: the two-process two-message ping-pong of ``pingpong`` (JointState out,
+   Float64MultiArray back, the nodes' QoS) on the nodes' executor and on the
+   SingleThreadedExecutor, rounds interleaved;
+4. ``dds``: plant and controller as two processes in realtime at 1 kHz: achieved rate, period
+   jitter, age of the applied command (the plant's own timing, from its /diagnostics);
 5. ``batch``: trajectory-seconds per wall-second of closed_loop.batch at N = 1, 100, 10 000;
 6. ``equilibria``: the equilibria search of one gain set, and the CLI's import;
-7. ``loop``: composed against two processes, the recorder, realtime composed, scaling, and a
-   cProfile split of a composed step;
+7. ``loop``: the lockstep loop, composed and as two processes, against its two-message floors;
+   the recording's slow-down and what every recording lost; realtime composed; the spread of
+   rounds; scaling; a cProfile split of a composed step.
 
+The ROS sections run on ``ROS_DOMAIN_ID`` when it is set, else on a free domain the bench
+claims (``planar_arm_sim.tools.localhost``); discovery stays on this machine either way.
 ``report`` turns the figures into the goals and BENCHMARKS.md (prose included); ``processes``
 and ``common`` hold what the sections share. This module is the ``planar_arm bench`` command.
 """
@@ -32,6 +35,7 @@ from typing import Any
 
 HELP = 'every hot path against its floor; writes BENCHMARKS.md'
 SECTIONS = ('laws', 'offline', 'dds', 'loop', 'batch', 'equilibria')
+ROS_SECTIONS = ('dds', 'loop')
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -49,11 +53,29 @@ def run(quick: bool, sections: list[str], logs: Path) -> dict[str, Any]:
     """Measure ``sections`` (in the report's order of measuring); the figures, goals, notes."""
     # deferred: `planar_arm --help` and the other commands do not import the sections
     from planar_arm_sim.tools.bench import report
-    from planar_arm_sim.tools.bench.common import log, machine
+    from planar_arm_sim.tools.bench.common import machine, ros_domain
     r: dict[str, Any] = {'quick': quick, 'machine': machine(),
                          'date': datetime.datetime.now().astimezone().isoformat(
                              timespec='seconds')}
     t0 = time.monotonic()
+    lock = None
+    try:
+        if any(s in sections for s in ROS_SECTIONS):
+            r['domain_id'], lock = ros_domain()
+        _measure(r, quick, sections, logs)
+    finally:
+        if lock is not None:
+            lock.close()
+    r['load_average_end'] = [round(x, 2) for x in os.getloadavg()]
+    r['wall_s'] = time.monotonic() - t0
+    r['goals'] = report.goals(r)
+    r['notes'] = report.notes(r)
+    return r
+
+
+def _measure(r: dict[str, Any], quick: bool, sections: list[str], logs: Path) -> None:
+    """Run ``sections`` in the report's order of measuring; their figures go into ``r``."""
+    from planar_arm_sim.tools.bench.common import log
     if 'laws' in sections:
         from planar_arm_sim.tools.bench.laws import bench_laws
         log('law cost')
@@ -64,10 +86,10 @@ def run(quick: bool, sections: list[str], logs: Path) -> dict[str, Any]:
         r['offline'] = bench_offline(quick)
     if 'dds' in sections:
         from planar_arm_sim.tools.bench.dds import bench_dds
-        r['dds'] = bench_dds(quick, logs)
+        r['dds'] = bench_dds(quick, logs, r['domain_id'])
     if 'loop' in sections:
         from planar_arm_sim.tools.bench.loop import bench_loop
-        r['loop'] = bench_loop(quick, logs)
+        r['loop'] = bench_loop(quick, logs, r['domain_id'])
     if 'batch' in sections:
         from planar_arm_sim.tools.bench.batch import bench_batch
         log('batch')
@@ -76,11 +98,6 @@ def run(quick: bool, sections: list[str], logs: Path) -> dict[str, Any]:
         from planar_arm_sim.tools.bench.equilibria import bench_equilibria
         log('equilibria')
         r['equilibria'] = bench_equilibria(quick)
-    r['load_average_end'] = [round(x, 2) for x in os.getloadavg()]
-    r['wall_s'] = time.monotonic() - t0
-    r['goals'] = report.goals(r)
-    r['notes'] = report.notes(r)
-    return r
 
 
 def main(args: argparse.Namespace) -> int:

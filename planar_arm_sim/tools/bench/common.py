@@ -7,7 +7,7 @@ from pathlib import Path
 import platform
 import sys
 import timeit
-from typing import Any, Callable
+from typing import Any, Callable, IO
 
 import numpy as np
 
@@ -15,10 +15,33 @@ from planar_arm_sim.arm.model import ArmModel
 from planar_arm_sim.arm.paper import LAW_PRESETS
 from planar_arm_sim.arm.presets import load_case
 from planar_arm_sim.controllers.laws import ControlLaw
+from planar_arm_sim.errors import UsageError
 
 STARTUP_TIMEOUT_S = 60.0  # a deadlock guard for a process to start, never a measurement
 # One case per law (contract §4): the gains the paper runs it with.
 LAW_CASES = LAW_PRESETS
+
+
+# The ids rmw_fastrtps accepts: its ports (7400 + 250 id + offsets) stay below 65536.
+DOMAIN_IDS = range(0, 233)
+
+
+def ros_domain(environ: dict[str, str] | None = None) -> tuple[int, IO[str] | None]:
+    """Return the bench's ROS domain: ``ROS_DOMAIN_ID`` when it is set, else a free one.
+
+    A set (non-empty) ``ROS_DOMAIN_ID`` is the caller's choice and is used as it is (no lock:
+    the caller owns that domain); only when it is unset is an id claimed with
+    ``planar_arm_sim.tools.localhost.claim_domain_id``, held by the returned handle (close it
+    when done). A value that is not an id rmw accepts is a UsageError.
+    """
+    from planar_arm_sim.tools.localhost import claim_domain_id
+    text = (os.environ if environ is None else environ).get('ROS_DOMAIN_ID', '').strip()
+    if not text:
+        return claim_domain_id()
+    if not text.isdigit() or int(text) not in DOMAIN_IDS:
+        raise UsageError(f'ROS_DOMAIN_ID={text!r}: must be an integer in '
+                         f'{DOMAIN_IDS.start}..{DOMAIN_IDS.stop - 1}')
+    return int(text), None
 
 
 def log(text: str) -> None:

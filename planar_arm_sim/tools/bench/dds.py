@@ -1,13 +1,13 @@
-"""Sections 3 and 4: plant and controller as two processes over DDS, against the ping-pong floor.
+"""Sections 3 and 4: two processes over DDS: the executor, and realtime at 1 kHz.
 
-Lockstep rounds interleave the two-process ping-pong (without and with /clock, and once on the
-SingleThreadedExecutor) with the installed ``plant`` + ``controller`` on the Fig. 4 preset; then
-realtime mode at 1 kHz. Rates and timing are the plant's own, from its /diagnostics.
+Rounds interleave the two-process two-message ping-pong on the nodes' executor and on the
+SingleThreadedExecutor (what the executor choice is worth at the floor); then the installed
+``plant`` + ``controller`` in realtime mode at 1 kHz on the Fig. 4 preset, timed by the plant
+itself (its /diagnostics). The lockstep loop against its floors is section 7 (``loop``).
 """
 
 from __future__ import annotations
 
-import math
 import os
 from pathlib import Path
 import subprocess
@@ -21,6 +21,7 @@ from planar_arm_sim.tools.bench.common import log, STARTUP_TIMEOUT_S
 from planar_arm_sim.tools.bench.pingpong import two_process_round
 from planar_arm_sim.tools.bench.processes import (
     alive, cpu_seconds, node_command, PlantsMonitor, start, stop)
+from planar_arm_sim.tools.localhost import local_ros_env
 
 # what the plant's diagnostics report, copied into the figures when present
 TIMING_KEYS = ('step_time_p50_ms', 'step_time_p99_ms', 'tick_rate_hz', 'tick_jitter_p50_ms',
@@ -74,9 +75,8 @@ def nodes_round(env: dict[str, str], monitor: PlantsMonitor, mode: str, seconds:
     return out
 
 
-def bench_dds(quick: bool, logs: Path) -> dict[str, Any]:
-    from planar_arm_sim.tools.localhost import claim_domain_id, local_ros_env
-    domain, lock = claim_domain_id()
+def bench_dds(quick: bool, logs: Path, domain: int) -> dict[str, Any]:
+    """Measure the executor's share of the floor (rounds interleaved), then realtime at 1 kHz."""
     env = local_ros_env(domain)
     single = dict(env, PLANAR_ARM_EXECUTOR='single')  # the executor make_executor replaces
     rounds, seconds, warmup = (1, 3.0, 1.0) if quick else (3, 6.0, 2.0)
@@ -86,38 +86,17 @@ def bench_dds(quick: bool, logs: Path) -> dict[str, Any]:
                            'executor': os.environ.get('PLANAR_ARM_EXECUTOR', 'events')}
     try:
         for r in range(rounds):
-            log(f'DDS round {r + 1}/{rounds}: raw ping-pong')
+            log(f'DDS round {r + 1}/{rounds}: two-process ping-pong, the executor of the nodes')
             floor = two_process_round(env, seconds, warmup, logs)
-            log(f'DDS round {r + 1}/{rounds}: ping-pong with /clock as the nodes')
-            with_clock = two_process_round(env, seconds, warmup, logs, clock=True)
-            log(f'DDS round {r + 1}/{rounds}: raw ping-pong on the SingleThreadedExecutor')
+            log(f'DDS round {r + 1}/{rounds}: the same on the SingleThreadedExecutor')
             on_single = two_process_round(single, seconds, warmup, logs)
-            log(f'DDS round {r + 1}/{rounds}: plant + controller in lockstep')
-            lock_run = nodes_round(env, monitor, 'lockstep', seconds, warmup, logs)
-            out['rounds'].append({'ping_pong': floor, 'ping_pong_clock': with_clock,
-                                  'ping_pong_single_executor': on_single,
-                                  'lockstep': lock_run,
-                                  'floor_over_lockstep': floor['round_trips_per_s']
-                                  / lock_run['steps_per_s'],
-                                  'clock_floor_over_lockstep': with_clock['round_trips_per_s']
-                                  / lock_run['steps_per_s']})
+            out['rounds'].append({'ping_pong': floor, 'ping_pong_single_executor': on_single})
         log('DDS: plant realtime at 1 kHz + controller')
         out['realtime'] = nodes_round(env, monitor, 'realtime', rt_seconds, warmup, logs)
     finally:
         monitor.close()
-        lock.close()
     med = lambda xs: float(np.median(xs))  # noqa: E731
     rs = out['rounds']
-    out['lockstep'] = {
-        'steps_per_s': med([r['lockstep']['steps_per_s'] for r in rs]),
-        'step_time_p50_ms': med([r['lockstep'].get('step_time_p50_ms', math.nan) for r in rs]),
-        'step_time_p99_ms': med([r['lockstep'].get('step_time_p99_ms', math.nan) for r in rs]),
-        'unanswered_steps': sum(r['lockstep']['unanswered_steps'] for r in rs),
-        'plant_cpu_ms_per_step': med([r['lockstep']['plant_cpu_ms_per_step'] for r in rs]),
-        'controller_cpu_ms_per_step': med([r['lockstep']['controller_cpu_ms_per_step']
-                                           for r in rs])}
-    for floor in ('ping_pong', 'ping_pong_clock', 'ping_pong_single_executor'):
+    for floor in ('ping_pong', 'ping_pong_single_executor'):
         out[floor] = {k: med([r[floor][k] for r in rs]) for k in FLOOR_KEYS}
-    out['floor_over_lockstep'] = med([r['floor_over_lockstep'] for r in rs])
-    out['clock_floor_over_lockstep'] = med([r['clock_floor_over_lockstep'] for r in rs])
     return out

@@ -1,16 +1,17 @@
 """The floor of the DDS figures: a raw rclpy ping-pong with the nodes' messages, QoS, executor.
 
 A state (JointState) out, its answer (Float64MultiArray) back, as fast as it goes, and nothing
-else: what lockstep would cost if the plant and the controller did no work. Two shapes:
+else: two messages per round trip, what a lockstep step needs at least (no /clock, no
+end-effector point), and no work. Two shapes:
 
-- two processes (``ping`` and ``pong``), the floor of ``plant`` + ``controller``; with
-  ``--clock`` the ping also publishes /clock before each state and the pong runs on sim time,
-  as the plant and controller do;
+- two processes (``ping`` and ``pong``), the floor of ``plant`` + ``controller``;
 - one process (``floor1``): two nodes on one executor, the floor of the composed ``arm``.
 
-``python -m planar_arm_sim.tools.bench.pingpong ping|pong|floor1`` runs one of them; the
-functions ``two_process_round`` and ``one_process_round`` run a measurement and return its
-figures.
+Each reports the topics its nodes publish on (rclpy's own /rosout and /parameter_events aside,
+which carry nothing per round trip) and the messages it published per round trip, so the
+floor is seen to be the two-message one. ``python -m planar_arm_sim.tools.bench.pingpong
+ping|pong|floor1`` runs one of them; the functions ``two_process_round`` and
+``one_process_round`` run a measurement and return its figures.
 """
 
 from __future__ import annotations
@@ -36,18 +37,25 @@ PROGRAM = 'planar_arm_sim.tools.bench.pingpong'
 
 # --- the programs (run in the child processes) ------------------------------------------------
 
-def state_sender(node, clock: bool = False) -> tuple[Callable[[], float], Any]:
+# rclpy's own publishers of every node: they publish on events, never per round trip
+RCLPY_TOPICS = ('/rosout', '/parameter_events')
+
+
+def published_topics(*nodes) -> list[str]:
+    """Return the topics ``nodes`` publish on, rclpy's own (RCLPY_TOPICS) aside."""
+    return sorted({p.topic_name for n in nodes for p in n.publishers} - set(RCLPY_TOPICS))
+
+
+def state_sender(node) -> tuple[Callable[[], float], Any, list[int]]:
     """Make the ping's half: a publisher of states and ``send()``, which publishes one.
 
-    ``send()`` returns the ``perf_counter`` time it sent at; with ``clock`` it publishes the
-    state's stamp on /clock first, as the plant does. Returns (send, the state publisher).
+    ``send()`` returns the ``perf_counter`` time it sent at. Returns (send, the state
+    publisher, [states sent so far]).
     """
-    from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
-    from planar_arm_sim.nodes.names import CLOCK_TOPIC
-    from planar_arm_sim.nodes.ros_common import CLOCK_QOS, STATE_QOS
+    from planar_arm_sim.nodes.ros_common import STATE_QOS
     pub = node.create_publisher(JointState, PING_TOPIC, STATE_QOS)
-    clock_pub = node.create_publisher(Clock, CLOCK_TOPIC, CLOCK_QOS) if clock else None
+    sent_count = [0]
 
     def send() -> float:
         msg = JointState()
@@ -55,21 +63,25 @@ def state_sender(node, clock: bool = False) -> tuple[Callable[[], float], Any]:
         msg.name = ['joint1', 'joint2']
         msg.position, msg.velocity, msg.effort = [0.1, 0.2], [0.0, 0.0], [0.0, 0.0]
         sent = time.perf_counter()
-        if clock_pub is not None:
-            clock_pub.publish(Clock(clock=msg.header.stamp))
         pub.publish(msg)
+        sent_count[0] += 1
         return sent
-    return send, pub
+    return send, pub, sent_count
 
 
-def answer_states(node) -> None:
-    """Make the pong's half, the controller's part: one answer per state."""
+def answer_states(node) -> list[int]:
+    """Make the pong's half, the controller's part: one answer per state; [answers so far]."""
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
     from planar_arm_sim.nodes.ros_common import COMMAND_QOS, NEWEST_STATE_QOS
     pub = node.create_publisher(Float64MultiArray, PONG_TOPIC, COMMAND_QOS)
-    node.create_subscription(JointState, PING_TOPIC, lambda msg: pub.publish(
-        Float64MultiArray(data=[msg.position[0], msg.position[1]])), NEWEST_STATE_QOS)
+    answered = [0]
+
+    def answer(msg) -> None:
+        pub.publish(Float64MultiArray(data=[msg.position[0], msg.position[1]]))
+        answered[0] += 1
+    node.create_subscription(JointState, PING_TOPIC, answer, NEWEST_STATE_QOS)
+    return answered
 
 
 def on_answers(node, callback: Callable[[Any], None]):
@@ -89,16 +101,13 @@ def _matched(executor, pub, sub) -> bool:
     return True
 
 
-def _ros_pingpong(role: str, seconds: float, warmup: float, clock: bool = False) -> int:
+def _ros_pingpong(role: str, seconds: float, warmup: float) -> int:
     """One side of the two-process floor: ``ping`` (the plant's part) or ``pong``."""
     import rclpy
     from rclpy.executors import ExternalShutdownException
-    from rclpy.parameter import Parameter
     from planar_arm_sim.nodes.ros_common import make_executor
     rclpy.init()
-    overrides = [Parameter('use_sim_time', Parameter.Type.BOOL, True)] \
-        if clock and role == 'pong' else []
-    node = rclpy.create_node(f'planar_arm_bench_{role}', parameter_overrides=overrides)
+    node = rclpy.create_node(f'planar_arm_bench_{role}')
     executor = make_executor(node.context)  # the executor the nodes spin with
     executor.add_node(node)
     gc.freeze()  # as ros_common.run does for the nodes
@@ -109,13 +118,14 @@ def _ros_pingpong(role: str, seconds: float, warmup: float, clock: bool = False)
                 executor.spin_once(timeout_sec=0.1)
             return 0
         # ping, the plant's part: publish a state, wait for the answer, repeat
-        send, pub = state_sender(node, clock)
+        send, pub, sent_count = state_sender(node)
         times: list[float] = []
-        state = {'sent': 0.0, 'counting': False}
+        state = {'sent': 0.0, 'counting': False, 'answered': False}
 
         def on_answer(_msg) -> None:
             if state['counting']:
                 times.append(time.perf_counter() - state['sent'])
+            state['answered'] = True
             state['sent'] = send()
         sub = on_answers(node, on_answer)
         if not _matched(executor, pub, sub):
@@ -126,15 +136,18 @@ def _ros_pingpong(role: str, seconds: float, warmup: float, clock: bool = False)
         start_t = time.monotonic()
         t_count = None
         cpu0 = 0.0
+        sent0 = 0
         while True:
             now = time.monotonic()
             if t_count is None and now - start_t >= warmup:
                 state['counting'], t_count = True, time.perf_counter()
-                cpu0 = time.process_time()
+                cpu0, sent0 = time.process_time(), sent_count[0]
             if t_count is not None and now - start_t >= warmup + seconds:
                 break
             executor.spin_once(timeout_sec=0.1)
-            if time.perf_counter() - state['sent'] > 0.5:  # a state lost before discovery
+            # a first state lost before discovery settled: send it again, until an answer
+            # came (from then on the reliable writer delivers: one state per round trip)
+            if not state['answered'] and time.perf_counter() - state['sent'] > 0.5:
                 state['sent'] = send()
         wall = time.perf_counter() - t_count
         cpu = time.process_time() - cpu0
@@ -142,6 +155,9 @@ def _ros_pingpong(role: str, seconds: float, warmup: float, clock: bool = False)
         arr = np.array(times)
         print(json.dumps({'round_trips': len(arr), 'seconds': wall,
                           'round_trips_per_s': len(arr) / wall,
+                          # the ping's states per round trip (the pong answers each once)
+                          'states_per_round_trip': (sent_count[0] - sent0) / max(len(arr), 1),
+                          'ping_topics': published_topics(node),
                           'ping_cpu_ms_per_round_trip': 1e3 * cpu / max(len(arr), 1),
                           'p50_ms': 1e3 * float(np.percentile(arr, 50)),
                           'p99_ms': 1e3 * float(np.percentile(arr, 99))}), flush=True)
@@ -164,8 +180,8 @@ def one_process_floor(seconds: float, warmup: float) -> int:
     executor = make_executor(ping.context)
     executor.add_node(ping)
     executor.add_node(pong)
-    answer_states(pong)
-    send, pub = state_sender(ping)
+    answered = answer_states(pong)
+    send, pub, sent_count = state_sender(ping)
     count = [0]
 
     def on_answer(_msg) -> None:
@@ -181,10 +197,14 @@ def one_process_floor(seconds: float, warmup: float) -> int:
     while time.monotonic() - start_t < warmup:
         executor.spin_once(timeout_sec=0.1)
     n0, t0, c0 = count[0], time.perf_counter(), time.process_time()
+    published0 = sent_count[0] + answered[0]
     while time.perf_counter() - t0 < seconds:
         executor.spin_once(timeout_sec=0.1)
     wall, cpu, n = time.perf_counter() - t0, time.process_time() - c0, count[0] - n0
+    published = sent_count[0] + answered[0] - published0
     print(json.dumps({'round_trips': n, 'seconds': wall, 'round_trips_per_s': n / wall,
+                      'messages_per_round_trip': published / max(n, 1),
+                      'topics': published_topics(ping, pong),
                       'cpu_ms_per_round_trip': 1e3 * cpu / max(n, 1)}), flush=True)
     for node in (pong, ping):
         node.destroy_node()
@@ -200,15 +220,14 @@ def _last_json(proc: subprocess.CompletedProcess, what: str) -> dict[str, Any]:
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
-def two_process_round(env: dict[str, str], seconds: float, warmup: float, logs: Path,
-                      clock: bool = False) -> dict[str, Any]:
+def two_process_round(env: dict[str, str], seconds: float, warmup: float,
+                      logs: Path) -> dict[str, Any]:
     """Run pong in the background and ping for ``seconds`` after ``warmup``: ping's figures."""
     py = sys.executable
-    extra = ['--clock'] if clock else []
-    procs = {'pong': start([py, '-m', PROGRAM, 'pong', *extra], env, logs / 'pong.log')}
+    procs = {'pong': start([py, '-m', PROGRAM, 'pong'], env, logs / 'pong.log')}
     try:
         ping = subprocess.run([py, '-m', PROGRAM, 'ping', '--seconds', str(seconds),
-                               '--warmup', str(warmup), *extra], env=env,
+                               '--warmup', str(warmup)], env=env,
                               capture_output=True, text=True, timeout=STARTUP_TIMEOUT_S + 60)
     finally:
         stop(procs)
@@ -228,11 +247,10 @@ def process_main(argv: Sequence[str] | None = None) -> int:
     p.add_argument('role', choices=('ping', 'pong', 'floor1'))
     p.add_argument('--seconds', type=float, default=3.0)
     p.add_argument('--warmup', type=float, default=1.0)
-    p.add_argument('--clock', action='store_true', help='also /clock, as the nodes')
     a = p.parse_args(argv)
     if a.role == 'floor1':
         return one_process_floor(a.seconds, a.warmup)
-    return _ros_pingpong(a.role, a.seconds, a.warmup, a.clock)
+    return _ros_pingpong(a.role, a.seconds, a.warmup)
 
 
 if __name__ == '__main__':

@@ -6,13 +6,15 @@ stamps), every CPU figure from /proc; nothing is read from the hot topics.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 from pathlib import Path
 import re
 import subprocess
+import sys
 import time
-from typing import Callable
+from typing import Callable, Iterator
 
 from planar_arm_sim.nodes.names import DIAGNOSTICS_TOPIC, PLANT_NODE, stamp_seconds
 
@@ -40,9 +42,35 @@ def alive(procs: dict[str, subprocess.Popen]) -> Callable[[], None]:
     return check
 
 
-def stop(procs: dict[str, subprocess.Popen]) -> None:
+def stop(procs: dict[str, subprocess.Popen]) -> dict[str, int | None]:
+    """Stop ``procs`` as the demo does; each one's exit code (None: killed after a hang)."""
     from planar_arm_sim.tools.demo import stop as stop_children
-    stop_children(procs)
+    return stop_children(procs)
+
+
+# A burner ends by itself after this long, whatever happens to the bench (a guard: the bench
+# ends each one by its PID as soon as the run it loads is over).
+BURN_GUARD_S = 900
+
+
+@contextlib.contextmanager
+def cpu_burners(count: int) -> Iterator[list[subprocess.Popen]]:
+    """Run ``count`` busy-looping processes of our own while the block runs; end them by PID."""
+    code = (f'import time\nend = time.monotonic() + {BURN_GUARD_S}\n'
+            'while time.monotonic() < end:\n    pass\n')
+    procs: list[subprocess.Popen] = []
+    try:
+        for _ in range(count):
+            procs.append(subprocess.Popen([sys.executable, '-c', code], start_new_session=True,
+                                          stdout=subprocess.DEVNULL,
+                                          stderr=subprocess.DEVNULL))
+        yield procs
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.kill()
+        for p in procs:
+            p.wait(timeout=30)
 
 
 def node_command(name: str) -> list[str]:

@@ -31,7 +31,7 @@ def fmt(x: Any, digits: int = 3) -> str:
 
 
 def _pct(x: float) -> str:
-    return f'{100 * x:.0f} %'
+    return f'{100 * x:.0f} %' if math.isfinite(x) else 'n/a'
 
 
 def _shares(shares: dict[str, float]) -> str:
@@ -44,30 +44,61 @@ def _case_title(case: str) -> str:
 
 # --- goals --------------------------------------------------------------------------------------
 
+# The loop's targets, for an otherwise idle machine (load average below IDLE_LOAD at the start).
+IDLE_LOAD = 2.0
+COMPOSED_MIN_STEPS_PER_S = 4000
+COMPOSED_MIN_OVER_FLOOR = 0.6  # of the one-process two-message ping-pong
+TWO_PROCESS_MIN_OVER_FLOOR = 0.8  # of the two-process two-message ping-pong
+RECORDING_MAX_SLOWDOWN_PCT = 20.0
+REALTIME_HZ = 1000.0
+REALTIME_MAX_RATE_ERROR_PCT = 0.5
+REALTIME_MAX_JITTER_P99_MS = 0.3
+ROUNDS_MAX_SPREAD = 1.2  # max / min of the two-process rounds' steps/s: within 20 %
+
+
+def recording_label(mode: str, loop: dict[str, Any]) -> str:
+    """Name a way of recording (a key of ``loop['recordings']``) for the report."""
+    return {'composed': 'composed',
+            'two_process': 'two processes',
+            'two_process_burners': f'two processes, {loop["burners"]} CPU burners',
+            'two_process_recorder_stopped': 'two processes, the recorder stopped '
+                                            f'{loop["recorder_stopped_s"]} s'}[mode]
+
+
+def realtime_rate_error_pct(rt: dict[str, Any]) -> float:
+    """Return how far the realtime tick rate is from 1 kHz, in % of it."""
+    return 100 * abs(rt.get('tick_rate_hz', math.nan) - REALTIME_HZ) / REALTIME_HZ
+
+
 def _loop_goals(loop: dict[str, Any]) -> list[tuple[str, float, str, bool]]:
-    """(goal, value, target, met) of issue 12, from one run."""
-    rec = loop['record']
+    """(goal, value, target, met) of the ROS loop, from one run."""
     rt = loop['realtime_composed']
-    rate_err = abs(rt.get('tick_rate_hz', math.nan) - 1000.0) / 1000.0
+    rate_err = realtime_rate_error_pct(rt)
     j99 = rt.get('tick_jitter_p99_ms', math.nan)
-    worst_slow = max(rec[k]['slowdown'] for k in rec)
-    lost = sum((rec[k]['lost_states'] or 0) + (rec[k]['lost_commands'] or 0) for k in rec)
-    return [
-        ('composed lockstep steps/s', loop['composed']['steps_per_s'], '>= 2500',
-         loop['composed']['steps_per_s'] >= 2500),
-        ('one-process floor / composed rate', loop['floor1_over_composed'], '<= 1.3',
-         loop['floor1_over_composed'] <= 1.3),
-        ('two-process lockstep steps/s', loop['two_process']['steps_per_s'], '>= 1000',
-         loop['two_process']['steps_per_s'] >= 1000),
-        ('two-process floor / two-process rate', loop['floor2_over_two_process'], '<= 1.15',
-         loop['floor2_over_two_process'] <= 1.15),
-        ('composed realtime rate error vs 1 kHz', rate_err, '<= 1 %', rate_err <= 0.01),
-        ('composed realtime p99 period jitter, ms', j99, '<= 0.5 ms (idle machine)',
-         j99 <= 0.5),
-        ('recorder slow-down of the loop (worse of the two)', worst_slow, '<= 20 %',
-         worst_slow <= 0.2),
-        ('messages the recorder lost', float(lost), '0', lost == 0),
-    ]
+    rate = loop['composed']['steps_per_s']
+    slowdown = 100 * loop['recording_slowdown']
+    out = [
+        ('composed lockstep steps/s', rate, f'>= {COMPOSED_MIN_STEPS_PER_S}',
+         rate >= COMPOSED_MIN_STEPS_PER_S),
+        ('composed lockstep / one-process 2-message floor', loop['composed_over_floor'],
+         f'>= {COMPOSED_MIN_OVER_FLOOR}', loop['composed_over_floor'] >= COMPOSED_MIN_OVER_FLOOR),
+        ('two-process lockstep / two-process 2-message floor', loop['two_process_over_floor'],
+         f'>= {TWO_PROCESS_MIN_OVER_FLOOR}',
+         loop['two_process_over_floor'] >= TWO_PROCESS_MIN_OVER_FLOOR),
+        ('recording slow-down of the composed loop, %', slowdown,
+         f'<= {RECORDING_MAX_SLOWDOWN_PCT:g}', slowdown <= RECORDING_MAX_SLOWDOWN_PCT)]
+    for mode, v in loop['recordings'].items():
+        lost = v['lost_states'] + v['lost_commands']
+        out.append((f'messages lost recording ({recording_label(mode, loop)})', float(lost),
+                    '0', lost == 0))
+    out += [
+        ('composed realtime rate error vs 1 kHz, %', rate_err,
+         f'<= {REALTIME_MAX_RATE_ERROR_PCT:g}', rate_err <= REALTIME_MAX_RATE_ERROR_PCT),
+        ('composed realtime p99 period jitter, ms', j99, f'<= {REALTIME_MAX_JITTER_P99_MS:g}',
+         j99 <= REALTIME_MAX_JITTER_P99_MS),
+        ('two-process rounds, max / min steps/s', loop['two_process_spread'],
+         f'<= {ROUNDS_MAX_SPREAD:g}', loop['two_process_spread'] <= ROUNDS_MAX_SPREAD)]
+    return out
 
 
 def goals(r: dict[str, Any]) -> list[dict[str, Any]]:
@@ -88,17 +119,6 @@ def goals(r: dict[str, Any]) -> list[dict[str, Any]]:
         best = min(ratios) if ratios else None
         goal('solve_ivp wall time / simulate wall time, same 1e-6 rad', best, '>= 10',
              None if best is None else best >= 10)
-    dds = r.get('dds')
-    if dds:
-        rate = dds['lockstep']['steps_per_s']
-        goal('lockstep steps/s', rate, '>= 1000', rate >= 1000)
-        ratio = dds['floor_over_lockstep']
-        goal('raw ping-pong floor / lockstep rate', ratio, '<= 1.5', ratio <= 1.5)
-        rt = dds['realtime']
-        rate_err = abs(rt.get('tick_rate_hz', math.nan) - 1000.0) / 1000.0
-        goal('realtime rate error vs 1 kHz', rate_err, '<= 1 %', rate_err <= 0.01)
-        j99 = rt.get('tick_jitter_p99_ms', math.nan)
-        goal('realtime p99 period jitter, ms', j99, '<= 0.5 ms (idle machine)', j99 <= 0.5)
     if r.get('loop'):
         for g in _loop_goals(r['loop']):
             goal(*g)
@@ -119,16 +139,24 @@ def goals(r: dict[str, Any]) -> list[dict[str, Any]]:
 
 def _header(r: dict[str, Any]) -> Lines:
     mc = r['machine']
+    start = mc['load_average'][0]
+    idle = (f'below {IDLE_LOAD:g}: an otherwise idle machine, as the targets assume'
+            if start < IDLE_LOAD else
+            f'not below {IDLE_LOAD:g}: taken under load, the targets are for an otherwise idle '
+            'machine')
+    domain = f' ROS domain {r["domain_id"]}.' if 'domain_id' in r else ''
     lines = [
         '# Benchmarks', '',
         f'Written by `planar_arm bench{" --quick" if r["quick"] else ""}` on {r["date"]}, '
         f'{mc["cpu"]}, {mc["cores"]} cores ({mc["platform"]}), Python {mc["python"]}, '
-        f'numpy {mc["numpy"]}; load average at start {mc["load_average"]}, at end '
-        f'{r["load_average_end"]}. The machine is shared: absolute figures are noisy, the '
-        'ratios within this run are what count. Regenerate with `make bench`.', '',
-        '## Goals', '', '| goal | value | target | met |', '|---|---|---|---|']
+        f'numpy {mc["numpy"]}; load average (1, 5, 15 min) at the start {mc["load_average"]}, '
+        f'at the end {r["load_average_end"]} (at the start {idle}).{domain} The ratios '
+        'within this run are what count; regenerate with `make bench`.', '',
+        '## Goals', '', '| goal | value | target | pass |', '|---|---|---|---|']
+    verdict = {True: 'pass', False: 'fail', None: 'n/a'}
     for g in r['goals']:
-        lines.append(f'| {g["goal"]} | {fmt(g["value"])} | {g["target"]} | {fmt(g["met"])} |')
+        lines.append(f'| {g["goal"]} | {fmt(g["value"])} | {g["target"]} | '
+                     f'{verdict[g["met"]]} |')
     return lines
 
 
@@ -203,33 +231,19 @@ def _offline(off: dict[str, Any]) -> Lines:
 
 
 def _dds(dds: dict[str, Any]) -> Lines:
-    ll, pp, ppc = dds['lockstep'], dds['ping_pong'], dds['ping_pong_clock']
-    pps = dds['ping_pong_single_executor']
-    return ['', '## 3. Lockstep over DDS (two processes each, rounds interleaved)', '',
-            '| | steps (round trips) / s | p50 step, ms | p99 step, ms |',
-            '|---|---|---|---|',
-            f'| raw rclpy ping-pong (the floor) | {fmt(pp["round_trips_per_s"])} | '
-            f'{fmt(pp["p50_ms"])} | {fmt(pp["p99_ms"])} |',
-            f'| ping-pong + /clock each step (pong on sim time, as the nodes) | '
-            f'{fmt(ppc["round_trips_per_s"])} | {fmt(ppc["p50_ms"])} | '
-            f'{fmt(ppc["p99_ms"])} |',
-            f'| raw ping-pong on the SingleThreadedExecutor (PLANAR_ARM_EXECUTOR=single) | '
-            f'{fmt(pps["round_trips_per_s"])} | {fmt(pps["p50_ms"])} | '
-            f'{fmt(pps["p99_ms"])} |',
-            f'| plant + controller, lockstep | {fmt(ll["steps_per_s"])} | '
-            f'{fmt(ll["step_time_p50_ms"])} | {fmt(ll["step_time_p99_ms"])} |', '',
-            f'Floor / lockstep = **{fmt(dds["floor_over_lockstep"])}**, floor with '
-            f'/clock / lockstep = {fmt(dds["clock_floor_over_lockstep"])} (median of '
-            f'{len(dds["rounds"])} rounds: '
-            + ', '.join(fmt(x['floor_over_lockstep']) for x in dds['rounds'])
-            + f'); steps without an answer: {ll["unanswered_steps"]}. Per step the plant '
-            'publishes /clock and /joint_states and the controller receives both, where '
-            'the floor has one message each way. CPU per step: plant '
-            f'{fmt(ll["plant_cpu_ms_per_step"])} ms, controller '
-            f'{fmt(ll["controller_cpu_ms_per_step"])} ms; the ping side of the floor '
-            f'{fmt(pp["ping_cpu_ms_per_round_trip"])} ms per round trip on the nodes\' '
-            f'executor (`{dds["executor"]}`), {fmt(pps["ping_cpu_ms_per_round_trip"])} ms on '
-            'the SingleThreadedExecutor.']
+    pp, pps = dds['ping_pong'], dds['ping_pong_single_executor']
+    return ['', '## 3. The executor at the two-process floor (rounds interleaved)', '',
+            'The two-process ping-pong: a state out, its answer back, two messages per round '
+            'trip and no work (the floor of section 7).', '',
+            '| executor | round trips / s | p50 round trip, ms | p99 round trip, ms '
+            '| ping CPU per round trip, ms |', '|---|---|---|---|---|',
+            f"| the nodes' (`{dds['executor']}`) | {fmt(pp['round_trips_per_s'])} | "
+            f'{fmt(pp["p50_ms"])} | {fmt(pp["p99_ms"])} | '
+            f'{fmt(pp["ping_cpu_ms_per_round_trip"])} |',
+            f'| SingleThreadedExecutor (PLANAR_ARM_EXECUTOR=single) | '
+            f'{fmt(pps["round_trips_per_s"])} | {fmt(pps["p50_ms"])} | {fmt(pps["p99_ms"])} | '
+            f'{fmt(pps["ping_cpu_ms_per_round_trip"])} |', '',
+            f'Medians of {len(dds["rounds"])} rounds.']
 
 
 def _realtime(rt: dict[str, Any]) -> Lines:
@@ -287,39 +301,51 @@ def _equilibria(eq: dict[str, Any]) -> Lines:
 
 
 def _loop(loop: dict[str, Any], cores: int) -> Lines:
-    c, t = loop['composed'], loop['two_process']
-    lines = ['', '## 7. The ROS loop: composed (one process) against two processes', '',
-             '| | lockstep steps (round trips) / s | CPU per step, ms |', '|---|---|---|',
-             f'| one-process rclpy ping-pong (floor of composed) | '
-             f'{fmt(loop["floor_one_process"])} | |',
-             f'| `arm`: plant + controller composed | {fmt(c["steps_per_s"])} | '
-             + ', '.join(f'{n} {fmt(v)}' for n, v in c['cpu_ms_per_step'].items()) + ' |',
-             f'| two-process rclpy ping-pong (floor of two processes) | '
-             f'{fmt(loop["floor_two_process"])} | |',
-             f'| `plant` + `controller`, two processes | {fmt(t["steps_per_s"])} | '
-             + ', '.join(f'{n} {fmt(v)}' for n, v in t['cpu_ms_per_step'].items()) + ' |', '',
-             f'Composed / two processes = **{fmt(loop["composed_over_two_process"])}**; '
-             f'one-process floor / composed = **{fmt(loop["floor1_over_composed"])}**; '
-             f'two-process floor / two processes = {fmt(loop["floor2_over_two_process"])} '
-             f'(medians of {len(loop["rounds"])} interleaved rounds).', '',
-             '### The recorder', '',
-             '| | steps/s | steps/s recording | slow-down | plant steps | states in the bag '
-             '| commands in the bag | lost states / commands |',
+    lines = ['', '## 7. The ROS loop: lockstep against its floors, the record, realtime', '',
+             '### Lockstep, rounds interleaved (steps or round trips / s)', '',
+             '| round | one-process floor | composed | / floor | composed recording '
+             '| two-process floor | two processes | / floor |',
              '|---|---|---|---|---|---|---|---|']
-    for key, v in loop['record'].items():
-        lines.append(f'| {key.replace("_", " ")} | {fmt(v["steps_per_s"])} | '
-                     f'{fmt(v["steps_per_s_recording"])} | {_pct(v["slowdown"])} | '
-                     f'{fmt(v["plant_steps"])} | {fmt(v["states_recorded"])} | '
-                     f'{fmt(v["commands_recorded"])} | {fmt(v["lost_states"])} / '
-                     f'{fmt(v["lost_commands"])} |')
+    for k, x in enumerate(loop['rounds'], 1):
+        f1 = x['floor_one_process']['round_trips_per_s']
+        f2 = x['floor_two_process']['round_trips_per_s']
+        c, t = x['composed']['steps_per_s'], x['two_process']['steps_per_s']
+        lines.append(f'| {k} | {fmt(f1)} | {fmt(c)} | {fmt(c / f1)} | '
+                     f'{fmt(x["composed_recording"]["steps_per_s"])} | {fmt(f2)} | {fmt(t)} | '
+                     f'{fmt(t / f2)} |')
+    c, cr, t = loop['composed'], loop['composed_recording'], loop['two_process']
+    lines += [
+        f'| median | {fmt(loop["floor_one_process"])} | {fmt(c["steps_per_s"])} | '
+        f'{fmt(loop["composed_over_floor"])} | {fmt(cr["steps_per_s"])} | '
+        f'{fmt(loop["floor_two_process"])} | {fmt(t["steps_per_s"])} | '
+        f'{fmt(loop["two_process_over_floor"])} |', '',
+        'A floor is the two-message ping-pong of its shape (pingpong.py: the state and its '
+        "answer, nothing else); a ratio is the median of the rounds' ratios. Recording slows "
+        f'the composed loop by **{_pct(loop["recording_slowdown"])}**; the two-process rounds '
+        f'spread by **{fmt(loop["two_process_spread"])}x** (max / min). CPU per step (ms, '
+        'medians): composed ' + _cpu(c) + '; composed recording ' + _cpu(cr)
+        + '; two processes ' + _cpu(t) + '.', '',
+        '### What each recording lost', '',
+        "Counted in the bag against the plant's exit summary (loop.loss_figures): states "
+        'expected = plant steps + 1, commands expected = plant steps; a copy of a state (same '
+        'stamp) or of an answer counts once. Every recording plant is told about its recorder '
+        '(`recorders`), which holds it back.', '',
+        '| recording | runs | steps/s | plant steps | distinct states | state copies '
+        '| distinct answers | answer copies | lost states | lost commands |',
+        '|---|---|---|---|---|---|---|---|---|---|']
+    for mode, v in loop['recordings'].items():
+        lines.append(f'| {recording_label(mode, loop)} | {len(v["runs"])} | '
+                     f'{fmt(v["steps_per_s"])} | {v["plant_steps"]} | {v["states_distinct"]} | '
+                     f'{v["state_copies"]} | {v["answers_distinct"]} | {v["answer_copies"]} | '
+                     f'{v["lost_states"]} | {v["lost_commands"]} |')
     rt = loop['realtime_composed']
     lines += ['', '### Realtime at 1 kHz, composed', '',
-              '| rate, Hz | jitter p50, ms | jitter p99, ms | jitter max, ms | overruns | stale '
-              '| CPU per tick, ms |', '|---|---|---|---|---|---|---|',
-              f'| {fmt(rt.get("tick_rate_hz"))} | {fmt(rt.get("tick_jitter_p50_ms"))} | '
-              f'{fmt(rt.get("tick_jitter_p99_ms"))} | {fmt(rt.get("tick_jitter_max_ms"))} | '
-              f'{fmt(rt.get("overruns"))} | {fmt(rt.get("stale_commands"))} | '
-              f'{fmt(sum(rt["cpu_ms_per_step"].values()))} |']
+              '| rate, Hz | rate error, % | jitter p50, ms | jitter p99, ms | jitter max, ms '
+              '| overruns | stale | CPU per tick, ms |', '|---|---|---|---|---|---|---|---|',
+              f'| {fmt(rt.get("tick_rate_hz"), 5)} | {fmt(realtime_rate_error_pct(rt))} | '
+              f'{fmt(rt.get("tick_jitter_p50_ms"))} | {fmt(rt.get("tick_jitter_p99_ms"))} | '
+              f'{fmt(rt.get("tick_jitter_max_ms"))} | {fmt(rt.get("overruns"))} | '
+              f'{fmt(rt.get("stale_commands"))} | {fmt(sum(rt["cpu_ms_per_step"].values()))} |']
     lines += _scaling(loop['scaling'], cores)
     prof = loop.get('profile_composed')
     if prof:
@@ -327,6 +353,10 @@ def _loop(loop: dict[str, Any], cores: int) -> Lines:
                   '| part | share |', '|---|---|'] + [
                       f'| {k} | {_pct(v)} |' for k, v in prof.items()]
     return lines
+
+
+def _cpu(run: dict[str, Any]) -> str:
+    return ', '.join(f'{n} {fmt(v)}' for n, v in run['cpu_ms_per_step'].items())
 
 
 def _scaling(sc: dict[str, Any], cores: int) -> Lines:
@@ -371,56 +401,6 @@ def markdown(r: dict[str, Any]) -> str:
 
 # --- what bounds the missed goals: one note per missed area, in this run's figures -------------
 
-def _profile_part(prof: dict[str, float], *prefixes: str) -> float:
-    return sum(v for k, v in prof.items() if k.startswith(prefixes))
-
-
-def _note_lockstep(r: dict[str, Any]) -> str:
-    dds = r['dds']
-    ll, pp, ppc = dds['lockstep'], dds['ping_pong'], dds['ping_pong_clock']
-    pps = dds['ping_pong_single_executor']
-    text = (
-        f'Lockstep: a step costs the plant {fmt(ll["plant_cpu_ms_per_step"])} ms and the '
-        f'controller {fmt(ll["controller_cpu_ms_per_step"])} ms of CPU, one after the other '
-        '(each waits for the other), against '
-        f'{fmt(pp["ping_cpu_ms_per_round_trip"])} ms per round trip on each side of the raw '
-        f'ping-pong ({fmt(pp["round_trips_per_s"])}/s). The nodes carry one more message '
-        'per step, /clock (the plant publishes it, the controller on sim time takes it): '
-        'the ping-pong doing the same falls to '
-        f'{fmt(ppc["round_trips_per_s"])}/s ({fmt(ppc["ping_cpu_ms_per_round_trip"])} ms per '
-        f'round trip), {fmt(dds["clock_floor_over_lockstep"])}x the lockstep rate.')
-    prof = (r.get('loop') or {}).get('profile_composed')
-    if prof:
-        text += (
-            " This run's cProfile of the same two nodes composed in one process (section 7) "
-            'puts their own Python (plant and controller node code: RK4, the law, labels, '
-            f'ledger, timing) at {_pct(_profile_part(prof, "plant node", "controller node"))} '
-            "of a step, and Fast DDS publish, the executor, the message classes and rclpy's "
-            'Python layer at '
-            f'{_pct(_profile_part(prof, "Fast DDS", "executor", "message", "rclpy"))}.')
-    text += (
-        ' Both sides here spin on the executor of the nodes (ros_common.make_executor: '
-        f'`{dds["executor"]}`); on the SingleThreadedExecutor the raw ping-pong makes '
-        f'{fmt(pps["round_trips_per_s"])}/s at {fmt(pps["ping_cpu_ms_per_round_trip"])} ms of '
-        'CPU per round trip. What would move it: /clock at a lower rate than the states, or '
-        'plant and controller composed in one process.')
-    return text
-
-
-def _note_realtime(r: dict[str, Any]) -> str:
-    rt = r['dds']['realtime']
-    cpu = rt['plant_cpu_ms_per_step'] + rt['controller_cpu_ms_per_step']
-    return (
-        f'Realtime: one 1 ms tick costs the plant {fmt(rt["plant_cpu_ms_per_step"])} ms '
-        f'of CPU and the controller {fmt(rt["controller_cpu_ms_per_step"])} ms (its answer '
-        f'and the /clock it takes): {fmt(cpu)} core-ms per ms on a machine with '
-        f'{r["machine"]["cores"]} cores shared with other work (load average '
-        f'{r["machine"]["load_average"]} at the start). The plant is late whenever it '
-        'waits for a core, which is the jitter tail and the missed ticks. rclpy runs '
-        'the timer from its Python executor; an idle or isolated core, a real-time '
-        'priority, or the cheaper per-message paths above would move it.')
-
-
 def _note_composed(loop: dict[str, Any]) -> str:
     c, prof = loop['composed'], loop.get('profile_composed') or {}
     cpu = sum(c['cpu_ms_per_step'].values())
@@ -429,51 +409,66 @@ def _note_composed(loop: dict[str, Any]) -> str:
         f'Composed lockstep: {fmt(c["steps_per_s"])} steps/s at {fmt(cpu)} ms of CPU per '
         'step; everything runs on one core, one callback after the other, so the rate is '
         f'about 1 / CPU per step ({fmt(1e3 / cpu if cpu else None)}/s). Where it goes: '
-        f'{split}. The one-process floor (a state out, its answer back, no work) makes '
-        f'{fmt(loop["floor_one_process"])} round trips/s: the executor and Fast DDS cost '
-        'per message, not the arm, bound the loop; each step carries /clock, the state, the '
-        'end-effector point and the command, and the controller on sim time takes /clock '
-        'too. What would move it: fewer messages per step (no /clock subscription in the '
-        'controller: its time from the state), or an intra-process path that skips DDS '
-        "(rclpy has none; rclcpp's composition does).")
+        f'{split}. The one-process floor (the same two messages, no work) makes '
+        f"{fmt(loop['floor_one_process'])} round trips/s, so the nodes' own work per step "
+        f'is what stands between them ({fmt(loop["composed_over_floor"])}x the floor).')
 
 
 def _note_two_process(loop: dict[str, Any], machine: dict[str, Any]) -> str:
     t = loop['two_process']
     return (
         f'Two processes: {fmt(t["steps_per_s"])} steps/s against a floor of '
-        f'{fmt(loop["floor_two_process"])} round trips/s; CPU per step '
-        + ', '.join(f'{n} {fmt(v)} ms' for n, v in t['cpu_ms_per_step'].items())
-        + '. The two processes wait for each other, so a step costs the sum, on a machine '
-        f'whose load average was {machine["load_average"]} at the start of the run.')
+        f'{fmt(loop["floor_two_process"])} round trips/s '
+        f'({fmt(loop["two_process_over_floor"])}x); CPU per step '
+        + _cpu(t) + '. The two processes wait for each other, so a step costs the sum, on a '
+        f'machine whose load average was {machine["load_average"]} at the start of the run.')
 
 
-def _note_recorder(loop: dict[str, Any]) -> str:
-    rec = loop['record']
-    composed = rec.get('composed', {})
-    counts = [composed.get(k) for k in ('states_recorded', 'commands_recorded',
-                                        'clock_recorded')]
-    steps = composed.get('plant_steps')
-    per_step = (sum(counts) / steps if steps and None not in counts else None)
+def _note_recording(loop: dict[str, Any]) -> str:
+    c, cr = loop['composed'], loop['composed_recording']
+    extra = sum(cr['cpu_ms_per_step'].values()) - sum(c['cpu_ms_per_step'].values())
     return (
-        'The recorder: ' + '; '.join(
-            f'{k.replace("_", " ")} {fmt(v["steps_per_s"])} -> '
-            f'{fmt(v["steps_per_s_recording"])} steps/s, lost states {fmt(v["lost_states"])}'
-            for k, v in rec.items())
-        + ". In one process it shares the loop's core (a raw take and an MCAP write per "
-        f'message, {fmt(per_step, 2)} messages per step in its bag); as a process of its own '
-        "it competes for the cores, and a reader that falls more than the writers' history "
-        f'({fmt(loop.get("state_history_depth"))} samples) behind loses the oldest.')
+        f'Recording, composed: {fmt(c["steps_per_s"])} -> {fmt(cr["steps_per_s"])} steps/s '
+        '(rounds: ' + ', '.join(
+            f'{fmt(x["composed"]["steps_per_s"])} -> '
+            f'{fmt(x["composed_recording"]["steps_per_s"])}' for x in loop['rounds'])
+        + f"); the recorder node shares the loop's executor and core and adds {fmt(extra)} ms "
+        'of CPU per step (its takes and bag writes), and the plant waits for its '
+        'acknowledgements.')
 
 
-def _note_realtime_composed(loop: dict[str, Any]) -> str:
+def _note_loss(loop: dict[str, Any]) -> str:
+    return 'Recordings: ' + '; '.join(
+        f'{recording_label(mode, loop)}: {v["lost_states"]} states and {v["lost_commands"]} '
+        f'commands lost of {v["plant_steps"]} plant steps ({v["states_distinct"]} distinct '
+        f'states, {v["state_copies"]} copies)' for mode, v in loop['recordings'].items()) + (
+        '. A plant told about its recorder does not step past a state the recorder has not '
+        "acknowledged by more than a window; a loss means a state left the writer's repair "
+        'buffer before the recorder took it.')
+
+
+def _note_realtime_composed(loop: dict[str, Any], machine: dict[str, Any]) -> str:
     rt = loop['realtime_composed']
     return (
-        f'Realtime, composed: {fmt(rt.get("tick_rate_hz"))} Hz, p99 jitter '
-        f'{fmt(rt.get("tick_jitter_p99_ms"))} ms at '
-        f'{fmt(sum(rt["cpu_ms_per_step"].values()))} ms of CPU per 1 ms tick: the tick '
-        'fits the period only with a core to itself; on this shared machine the timer '
-        'waits for one (the jitter tail).')
+        f'Realtime, composed: {fmt(rt.get("tick_rate_hz"), 5)} Hz '
+        f'({fmt(realtime_rate_error_pct(rt))} % off), period jitter p50 / p99 / max '
+        f'{fmt(rt.get("tick_jitter_p50_ms"))} / {fmt(rt.get("tick_jitter_p99_ms"))} / '
+        f'{fmt(rt.get("tick_jitter_max_ms"))} ms, {fmt(rt.get("overruns"))} overruns, at '
+        f'{fmt(sum(rt["cpu_ms_per_step"].values()))} ms of CPU per tick: the tick fits the '
+        'period only while the process has a core when its timer is due; on this machine '
+        f'(load average {machine["load_average"]} at the start) it waits for one, which is '
+        'the jitter tail.')
+
+
+def _note_spread(loop: dict[str, Any], r: dict[str, Any]) -> str:
+    rates = [x['two_process']['steps_per_s'] for x in loop['rounds']]
+    floors = [x['floor_two_process']['round_trips_per_s'] for x in loop['rounds']]
+    return (
+        'Two-process rounds: ' + ', '.join(fmt(x) for x in rates)
+        + f' steps/s, max / min {fmt(loop["two_process_spread"])}, between floors of '
+        + ', '.join(fmt(x) for x in floors)
+        + f' round trips/s; load average {r["machine"]["load_average"]} at the start of the '
+        f'run, {r["load_average_end"]} at the end.')
 
 
 def _note_batch(b: dict[str, Any]) -> str:
@@ -509,12 +504,12 @@ def notes(r: dict[str, Any]) -> list[str]:
     missed = {g['goal'] for g in r['goals'] if g['met'] is False}
     loop = r.get('loop')
     rules: list[NoteRule] = [  # (the section it needs, goal prefixes, the note)
-        ('dds', ('lockstep', 'raw'), _note_lockstep),
-        ('dds', ('realtime',), _note_realtime),
-        ('loop', ('composed lockstep', 'one-process'), lambda r: _note_composed(loop)),
-        ('loop', ('two-process',), lambda r: _note_two_process(loop, r['machine'])),
-        ('loop', ('recorder', 'messages the recorder'), lambda r: _note_recorder(loop)),
-        ('loop', ('composed realtime',), lambda r: _note_realtime_composed(loop)),
+        ('loop', ('composed lockstep',), lambda r: _note_composed(loop)),
+        ('loop', ('two-process lockstep',), lambda r: _note_two_process(loop, r['machine'])),
+        ('loop', ('recording slow-down',), lambda r: _note_recording(loop)),
+        ('loop', ('messages lost',), lambda r: _note_loss(loop)),
+        ('loop', ('composed realtime',), lambda r: _note_realtime_composed(loop, r['machine'])),
+        ('loop', ('two-process rounds',), lambda r: _note_spread(loop, r)),
         ('batch', ('batch',), lambda r: _note_batch(r['batch'])),
         ('equilibria', ('equilibria', 'importing'), lambda r: _note_equilibria(r['equilibria'])),
     ]
