@@ -52,7 +52,7 @@ node-graph: $(STAMP)
 docs: reproduce node-graph
 
 # Every hot path against its floor (law cost, offline, DDS lockstep and realtime, batch);
-# writes BENCHMARKS.md. Claims its own ROS domain id; about 5 minutes.
+# writes BENCHMARKS.md. Runs on ROS_DOMAIN_ID if set, else claims a free one; about 5 minutes.
 bench: $(STAMP)
 	$(BIN)/planar_arm bench $(if $(QUICK),--quick)
 
