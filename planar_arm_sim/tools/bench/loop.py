@@ -52,8 +52,9 @@ RUNS = itertools.count(1)
 BURNERS = 4  # busy-looping processes of the loaded recording
 RECORDER_STOP_S = 5  # how long the recorder process is stopped (SIGSTOP) in its recording
 # A recording plant waits for its recorder's acknowledgements and runs at most a window past
-# them (the recorder's node name, resolved); the first state goes out once it is there.
-RECORDING_PARAMS = ['-p', f'recorders:=[/{RECORDER_NODE}]', '-p', 'start_paused:=false']
+# them (``recorders``: the recorder's node name, resolved); it is not started paused, so its
+# first state goes out once the controller is matched and the recorder has acknowledged.
+RECORDING_PARAMS = ['-p', f'recorders:=/{RECORDER_NODE}', '-p', 'start_paused:=false']
 # the plant's exit summary (plant_node.summary), one line per plant process; it prints the sim
 # time to 1 ms, so it is within half of that of steps x dt (plus float noise)
 SUMMARY_T_ROUNDING_S = 0.5e-3 + 1e-9
@@ -295,11 +296,9 @@ def two_process_cmds(arms: int = 1, mode: str = 'lockstep', record: Path | None 
     for k in range(1, arms + 1):
         ns = [] if arms == 1 else ['-r', f'__ns:=/arm{k}']
         clock = [] if k == 1 else ['-p', 'publish_clock:=false']
-        wall = [] if k == 1 else ['-p', 'use_sim_time:=false']
         cmds[f'plant{k}'] = node_command('plant') + ['--ros-args', *params, *ns, '-p',
                                                      f'mode:={mode}', *clock, *recording]
-        cmds[f'controller{k}'] = node_command('controller') + ['--ros-args', *params, *ns,
-                                                               *wall]
+        cmds[f'controller{k}'] = node_command('controller') + ['--ros-args', *params, *ns]
     return cmds
 
 
