@@ -152,6 +152,28 @@ def read_joint_state(names: Sequence[str], positions: Sequence[float],
                      velocities: Sequence[float]) -> tuple[float, float, float, float] | str:
     """Map JointState arrays to (q1, q2, q1', q2') in link coordinates, by name; or say why not."""
     names = list(names)
+    if names == _IN_ORDER and len(positions) == len(velocities) == 2:  # the plant's own order
+        theta, dtheta = [positions[0], positions[1]], [velocities[0], velocities[1]]
+    else:
+        picked = _by_name(names, positions, velocities)
+        if isinstance(picked, str):
+            return picked
+        theta, dtheta = picked
+    if not all(math.isfinite(v) for v in theta + dtheta):
+        return f'non-finite state: positions {theta}, velocities {dtheta}'
+    # q2 = theta1 + theta2 (and its rate) can overflow where both are finite
+    if not (math.isfinite(theta[0] + theta[1]) and math.isfinite(dtheta[0] + dtheta[1])):
+        return (f'state overflows in link coordinates (q2 = theta1 + theta2): positions '
+                f'{theta}, velocities {dtheta}')
+    return (*joint_to_link2(theta[0], theta[1]), *joint_to_link2(dtheta[0], dtheta[1]))
+
+
+_IN_ORDER = list(JOINT_NAMES)
+
+
+def _by_name(names: list[str], positions: Sequence[float], velocities: Sequence[float]
+             ) -> tuple[list[float], list[float]] | str:
+    """Pick the joints' positions and velocities by name, in joint order; or say why not."""
     if len(positions) != len(names) or len(velocities) != len(names):
         return (f'array lengths differ: {len(names)} names, {len(positions)} positions, '
                 f'{len(velocities)} velocities')
@@ -163,12 +185,4 @@ def read_joint_state(names: Sequence[str], positions: Sequence[float],
     if dup:
         return f'joint(s) {dup} listed more than once'
     idx = [names.index(j) for j in JOINT_NAMES]
-    theta = [positions[i] for i in idx]
-    dtheta = [velocities[i] for i in idx]
-    if not all(math.isfinite(v) for v in theta + dtheta):
-        return f'non-finite state: positions {theta}, velocities {dtheta}'
-    # q2 = theta1 + theta2 (and its rate) can overflow where both are finite
-    if not (math.isfinite(theta[0] + theta[1]) and math.isfinite(dtheta[0] + dtheta[1])):
-        return (f'state overflows in link coordinates (q2 = theta1 + theta2): positions '
-                f'{theta}, velocities {dtheta}')
-    return (*joint_to_link2(theta[0], theta[1]), *joint_to_link2(dtheta[0], dtheta[1]))
+    return [positions[i] for i in idx], [velocities[i] for i in idx]

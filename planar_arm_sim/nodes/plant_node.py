@@ -311,11 +311,13 @@ class PlantNode(TableParameters, Node):
         stamp.sec, stamp.nanosec = sec, nanosec
         position, velocity = self.core.joint_state()
         msg.position, msg.velocity, msg.effort = position, velocity, self.core.applied
+        self.timing.published(time.monotonic())
+        self._state_pub.publish(msg)
+        # The rest is done while the controller computes its answer (no callback of this
+        # node runs before this one returns, so the label is ready before the answer).
         state = state_id(position, velocity)
         self._expected = stamp_label(sec, nanosec, state)
         self._ledger.published(ns, state)
-        self.timing.published(time.monotonic())
-        self._state_pub.publish(msg)
         if self._clock_pub is not None and self.core.k % self._clock_every == 0:
             clock = self._clock_msg.clock
             clock.sec, clock.nanosec = sec, nanosec

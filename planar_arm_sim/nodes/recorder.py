@@ -54,7 +54,7 @@ import signal
 import struct
 import sys
 import time
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 from rosbags.interfaces import (
     Nodetype, Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime)
@@ -270,9 +270,20 @@ class RecorderNode(Node):
         self.pending = list(dict.fromkeys(resolve(namespace, t) for t in topics))
         self.known = {resolve(namespace, t): v for t, v in KNOWN_TYPES.items()}
         self.total = 0
+        # the receive time: the node's clock; system time read directly unless on sim time
+        self._now = self._receive_clock()
+        self.add_post_set_parameters_callback(lambda _: setattr(
+            self, '_now', self._receive_clock()))
         self._discover()
         self.create_timer(DISCOVERY_PERIOD_S, self._discover, clock=steady_clock())
         self.create_timer(ACK_PERIOD_S, self._acknowledge_all, clock=steady_clock())
+
+    def _receive_clock(self) -> Callable[[], int]:
+        """Return the node clock's now() in ns: time.time_ns while it is on system time."""
+        clock = self.get_clock()
+        if self.get_parameter('use_sim_time').value:
+            return lambda: clock.now().nanoseconds
+        return time.time_ns
 
     def _subscribe(self, topic: str, msgtype: str, qos: QoSProfile) -> None:
         try:
@@ -328,14 +339,14 @@ class RecorderNode(Node):
     def _on_message(self, rec: Recorded, data: bytes) -> None:
         if rec.connection is None:
             self._connect(rec)
-        self.writer.write(rec.connection, self.get_clock().now().nanoseconds, data)
+        self.writer.write(rec.connection, self._now(), data)
         rec.count += 1
         self.total += 1
 
     def _on_state(self, rec: Recorded, data: bytes) -> None:
         if rec.connection is None:
             self._connect(rec)
-        self.writer.write(rec.connection, self.get_clock().now().nanoseconds, data)
+        self.writer.write(rec.connection, self._now(), data)
         rec.count += 1
         self.total += 1
         gap = rec.states.add(header_stamp_ns(data))
