@@ -35,8 +35,7 @@ from planar_arm_sim.nodes.plant_node import PlantNode
 from planar_arm_sim.errors import EXIT_BAD_INPUT, EXIT_REFUSED
 from planar_arm_sim.nodes.recorder import ComposedRecorder, DEFAULT_TOPICS, open_writer, STORAGES
 from planar_arm_sim.nodes.names import (
-    CLOCK_TOPIC, COMMANDS_TOPIC, JOINT_STATES_TOPIC, PARAMETER_EVENTS_TOPIC, RECORDER_NODE,
-    resolve)
+    CLOCK_TOPIC, COMMANDS_TOPIC, JOINT_STATES_TOPIC, PARAMETER_EVENTS_TOPIC, resolve)
 from planar_arm_sim.nodes.ros_common import non_ros_args, run_nodes, StartupError
 
 MAX_ARMS = 16
@@ -70,18 +69,17 @@ def arm_count(text: str) -> int:
 def pair_factories(arms: int, record: bool = False) -> list[Callable[[], Node]]:
     """Return the nodes of ``arms`` pairs: one pair as given, or /arm1 ... /armN (one /clock).
 
-    ``record``: the process's recorder is part of each plant's loop (``recorders``).
+    ``record``: the process's recorder writes the pairs' messages as they are published, so no
+    plant waits for a recorder's acknowledgements (``recorders`` is cleared).
     """
-    recorder = [Parameter('recorders', value=RECORDER_NODE if arms == 1 else f'/{RECORDER_NODE}')]
+    in_process = [Parameter('recorders', value='')] if record else []
     if arms == 1:
-        return [functools.partial(PlantNode, parameter_overrides=recorder if record else []),
-                ControllerNode]
+        return [functools.partial(PlantNode, parameter_overrides=in_process), ControllerNode]
     factories: list[Callable[[], Node]] = []
     for k in range(1, arms + 1):
         ns = f'/arm{k}'
-        overrides = ([] if k == 1 else [Parameter('publish_clock', value=False)]) + (
-            recorder if record else [])
-        factories.append(functools.partial(PlantNode, namespace=ns, parameter_overrides=overrides))
+        factories.append(functools.partial(PlantNode, namespace=ns, parameter_overrides=(
+            [] if k == 1 else [Parameter('publish_clock', value=False)]) + in_process))
         factories.append(functools.partial(ControllerNode, namespace=ns))
     return factories
 
@@ -107,12 +105,14 @@ def main(argv: Sequence[str] | None = None) -> int:
                   'are never overwritten', file=sys.stderr)
             return EXIT_BAD_INPUT
 
-        def start_recorder() -> ComposedRecorder:  # called once the nodes are up
+        def start_recorder(nodes: list[Node]) -> ComposedRecorder:  # once the nodes are up
             writer = open_writer(args.record, args.storage)
             if isinstance(writer, str):
                 raise StartupError(f'--record: {writer}')
+            # the pairs' own writers are recorded as they publish, in this process
+            taps = [pub for node in nodes for pub in node.flushed_on_exit()]
             return ComposedRecorder(writer, args.record, args.storage,
-                                    recorded_topics(args.arms))
+                                    recorded_topics(args.arms), taps)
         extra = start_recorder
     return run_nodes(pair_factories(args.arms, args.record is not None), argv, extra)
 

@@ -62,10 +62,11 @@ from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
 from rosbags.typesys import get_types_from_msg, get_typestore, Stores, TypesysError
 
 import rclpy
-from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import serialize_message
 from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import Header
 
@@ -73,7 +74,8 @@ from planar_arm_sim.errors import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
 from planar_arm_sim.nodes.names import (
     ACK_EVERY, ACK_TOPIC, CLOCK_TOPIC, COMMANDS_TOPIC, JOINT_STATES_TOPIC, namespace_arg,
     NS_PER_S, PARAMETER_EVENTS_TOPIC, RECORDER_NODE as NODE_NAME, resolve, TOPIC_TYPES)
-from planar_arm_sim.nodes.ros_common import ACK_QOS, non_ros_args, RECORD_QOS, steady_clock
+from planar_arm_sim.nodes.ros_common import (
+    ACK_QOS, make_executor, non_ros_args, RECORD_QOS, steady_clock)
 
 # Relative names resolve in --namespace (default /): one arm's pair, the global clock.
 DEFAULT_TOPICS = (JOINT_STATES_TOPIC, COMMANDS_TOPIC, CLOCK_TOPIC, PARAMETER_EVENTS_TOPIC)
@@ -196,6 +198,7 @@ class Recorded:
     # the publishers on the graph when last counted, and how many of them it cannot take
     publishers: int = -1
     incompatible: int = 0
+    offered: list | None = None  # a tapped writer's QoS (else the graph's, at the first)
 
 
 def bag_qos(profile: QoSProfile) -> Qos:
@@ -258,7 +261,7 @@ def _referenced(fields: Any) -> list[str]:
 class RecorderNode(Node):
 
     def __init__(self, writer: Writer, topics: Sequence[str], namespace: str | None = None,
-                 **kwargs: Any) -> None:
+                 taps: Sequence[Any] = (), **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
         # First, so a plant that waits for acknowledgements can match it before it has any.
         self.acks = self.create_publisher(Header, ACK_TOPIC, ACK_QOS)
@@ -274,9 +277,44 @@ class RecorderNode(Node):
         self._now = self._receive_clock()
         self.add_post_set_parameters_callback(lambda _: setattr(
             self, '_now', self._receive_clock()))
+        for publisher in taps:
+            self._tap(publisher)
         self._discover()
         self.create_timer(DISCOVERY_PERIOD_S, self._discover, clock=steady_clock())
         self.create_timer(ACK_PERIOD_S, self._acknowledge_all, clock=steady_clock())
+
+    def _tap(self, publisher: Any) -> None:
+        """Record what ``publisher`` (a node's of this process) publishes, as it publishes it.
+
+        In-process, as rclcpp's intra-process delivery is: each message is serialized once
+        more (the CDR bytes DDS sends) and written in ``publish()``, so none waits in a reader
+        queue or can be lost, and the loop pays no DDS delivery and take for it. The topic gets
+        no DDS subscription: another process's messages on it are not recorded (the recorder
+        process records a topic several processes share).
+        """
+        topic = publisher.topic_name
+        if topic not in self.pending:
+            return
+        self.pending.remove(topic)
+        cls = publisher.msg_type
+        msgtype = f'{cls.__module__.split(".")[0]}/msg/{cls.__name__}'
+        ensure_type(self.typestore, msgtype)
+        rec = self._record(topic, msgtype)
+        rec.offered = [bag_qos(publisher.qos_profile)]
+        write = self._on_state if rec.states is not None else self._on_message
+        send = publisher.publish
+
+        def publish(msg: Any) -> None:
+            send(msg)
+            write(rec, serialize_message(msg))
+        publisher.publish = publish
+
+    def _record(self, topic: str, msgtype: str) -> Recorded:
+        rec = self.records[topic] = Recorded(topic, msgtype)
+        if msgtype == STATE_TYPE:
+            rec.states = StateStream()
+            rec.ack = Header(frame_id=topic)
+        return rec
 
     def _receive_clock(self) -> Callable[[], int]:
         """Return the node clock's now() in ns: time.time_ns while it is on system time."""
@@ -292,12 +330,8 @@ class RecorderNode(Node):
         except (ImportError, AttributeError, ValueError, TypesysError) as err:
             self.get_logger().error(f'{topic}: cannot record {msgtype}: {err}')
             return
-        rec = Recorded(topic, msgtype)
-        on_message = self._on_message
-        if msgtype == STATE_TYPE:
-            rec.states = StateStream()
-            rec.ack = Header(frame_id=topic)
-            on_message = self._on_state
+        rec = self._record(topic, msgtype)
+        on_message = self._on_state if rec.states is not None else self._on_message
         # raw: the CDR bytes as DDS delivered them, which is what rosbag2 stores.
         rec.subscription = self.create_subscription(
             cls, topic, lambda data, rec=rec: on_message(rec, data), qos, raw=True)
@@ -332,21 +366,34 @@ class RecorderNode(Node):
     def _connect(self, rec: Recorded) -> None:
         # At the first message the publishers are known: their QoS is what the bag must offer
         # again on `ros2 bag play`.
-        offered = [bag_qos(i.qos_profile) for i in self.get_publishers_info_by_topic(rec.topic)]
+        offered = rec.offered if rec.offered is not None else [
+            bag_qos(i.qos_profile) for i in self.get_publishers_info_by_topic(rec.topic)]
         rec.connection = self.writer.add_connection(
             rec.topic, rec.msgtype, typestore=self.typestore, offered_qos_profiles=offered)
+
+    def _write(self, rec: Recorded, data: bytes) -> None:
+        """Write one message, received now, to its connection.
+
+        rosbags' ``Writer.write`` checks the connection against every one it has by value (a
+        dataclass comparison per connection, per message: half the cost of a write); the
+        connection is the writer's own here, so the storage is written directly and the
+        writer's count kept as ``Writer.write`` keeps it (test_recorder checks the bag's
+        counts against what was published).
+        """
+        self.writer.storage.write(rec.connection, self._now(), data)
+        self.writer.counts[rec.connection.id] += 1
 
     def _on_message(self, rec: Recorded, data: bytes) -> None:
         if rec.connection is None:
             self._connect(rec)
-        self.writer.write(rec.connection, self._now(), data)
+        self._write(rec, data)
         rec.count += 1
         self.total += 1
 
     def _on_state(self, rec: Recorded, data: bytes) -> None:
         if rec.connection is None:
             self._connect(rec)
-        self.writer.write(rec.connection, self._now(), data)
+        self._write(rec, data)
         rec.count += 1
         self.total += 1
         gap = rec.states.add(header_stamp_ns(data))
@@ -387,6 +434,8 @@ class RecorderNode(Node):
         if any(self.count_publishers(topic) for topic in self.pending):
             return False
         for rec in self.records.values():
+            if rec.subscription is None:
+                continue  # a tapped writer of this process: written as it is published
             publishers = self.count_publishers(rec.topic)
             if publishers != rec.publishers or recount:
                 rec.publishers = publishers
@@ -505,15 +554,16 @@ class ComposedRecorder:
     """The recorder node beside other nodes of the same process (``arm --record``).
 
     ``node`` is spun by the process's executor with the others (a thread of its own would
-    queue every message behind Python's GIL hand-over, ~5 ms each). ``stop(executor)``, with
-    the other nodes already out of it, drains what DDS still holds, closes the bag and prints
-    the per-topic counts, as the recorder process does on SIGINT.
+    queue every message behind Python's GIL hand-over, ~5 ms each); ``taps``, the writers of
+    the other nodes, are recorded in-process as they publish (``RecorderNode._tap``).
+    ``stop(executor)``, with the other nodes already out of it, drains what DDS still holds,
+    closes the bag and prints the per-topic counts, as the recorder process does on SIGINT.
     """
 
     def __init__(self, writer: Writer, path: Path, storage: str,
-                 topics: Sequence[str] = DEFAULT_TOPICS) -> None:
+                 topics: Sequence[str] = DEFAULT_TOPICS, taps: Sequence[Any] = ()) -> None:
         self.writer, self.path, self.storage = writer, path, storage
-        self.node = RecorderNode(writer, list(topics))
+        self.node = RecorderNode(writer, list(topics), taps=taps)
         self._wall0 = time.monotonic()
         recording = ' '.join([*self.node.records, *self.node.pending])
         print(f'recorder: recording {recording} to {path} ({storage}); stops with the '
@@ -557,10 +607,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         node = RecorderNode(writer, topics, args.namespace)
         if args.use_sim_time:
             node.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, True)])
-        # Never the EventsExecutor here: with it (rclpy 7.1.6) the recorder lost messages, all
-        # of a topic's in some runs (seen: /clock 72 of 2811, states 0 of 500 while every
-        # command came); the SingleThreadedExecutor took every one.
-        executor = SingleThreadedExecutor(context=node.context)
+        # The nodes' executor (EventsExecutor unless PLANAR_ARM_EXECUTOR=single): per message
+        # it costs a fraction of the SingleThreadedExecutor's, whose wait-set rebuild made the
+        # recorder the loop's bottleneck (docs/wire.md). A message it did not get would be a
+        # gap, and warned about as one.
+        executor = make_executor(node.context)
         executor.add_node(node)
         clock = 'sim time (/clock)' if node.get_parameter('use_sim_time').value else 'system time'
         recording = ' '.join([*node.records, *node.pending])

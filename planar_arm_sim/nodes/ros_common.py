@@ -287,7 +287,7 @@ def run(node_factory: Callable[[], Node], args: Sequence[str] | None = None) -> 
 
 
 def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | None = None,
-              extra: Callable[[], Any] | None = None) -> int:
+              extra: Callable[[list[Node]], Any] | None = None) -> int:
     """Run nodes in one process and one executor; exit 0 on SIGINT/SIGTERM, 1 if one can't start.
 
     rclpy's own signal handlers are off: they shut the context down while a callback may be
@@ -295,9 +295,10 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | Non
     loop first; each node logs its one-line summary and waits (bounded) until the readers of
     its ``flushed_on_exit()`` writers took every sample (``flush_writers``); then the nodes are
     destroyed and rclpy shuts down. A params file or argument rcl cannot parse is one line and
-    exit 1. ``extra()``, if given, makes one more node once these exist (the composed recorder),
-    spun by the same executor; at the end the others leave the executor first and ``extra``'s
-    ``stop(executor)`` spins it alone (the recorder drains) before everything is destroyed.
+    exit 1. ``extra(nodes)``, if given, makes one more node once these exist (the composed
+    recorder), spun by the same executor; at the end the others leave the executor first and
+    ``extra``'s ``stop(executor)`` spins it alone (the recorder drains) before everything is
+    destroyed.
     """
     stop = StopSignals()
     nodes: list[Node] = []
@@ -307,7 +308,7 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | Non
         _init(args)
         for factory in factories:
             nodes.append(factory())
-        side = extra() if extra is not None else None
+        side = extra(nodes) if extra is not None else None
         # Everything allocated so far (rclpy, numpy, scipy: ~10^5 objects) is permanent: keep
         # the cyclic GC from re-scanning it, which stalled the 1 kHz loop for up to ~20 ms.
         gc.freeze()

@@ -30,6 +30,7 @@ import datetime
 import json
 import os
 from pathlib import Path
+import tempfile
 import time
 from typing import Any
 
@@ -46,7 +47,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         'BENCHMARKS.md, none with --quick)')
     parser.add_argument('--only', help='comma-separated sections: laws,offline,dds,loop,batch,'
                         'equilibria')
-    parser.add_argument('--logs', help='directory for the output of the node processes')
+    parser.add_argument('--logs', help='directory for the output of the node processes (each '
+                        'run in a new folder in it)')
 
 
 def run(quick: bool, sections: list[str], logs: Path) -> dict[str, Any]:
@@ -105,8 +107,11 @@ def main(args: argparse.Namespace) -> int:
     from planar_arm_sim.tools.bench import report
     from planar_arm_sim.tools.bench.common import log
     quick = bool(args.quick)
-    logs = Path(args.logs or ('out/bench' if not quick else '/tmp/planar_arm_bench'))
-    logs.mkdir(parents=True, exist_ok=True)
+    base = Path(args.logs or ('out/bench' if not quick else '/tmp/planar_arm_bench'))
+    base.mkdir(parents=True, exist_ok=True)
+    # a folder of its own per run: the process logs are appended to, and the loss count reads
+    # one plant summary per log
+    logs = Path(tempfile.mkdtemp(prefix=time.strftime('run-%Y%m%d-%H%M%S-'), dir=base))
     sections = args.only.split(',') if args.only else list(SECTIONS)
     r = run(quick, sections, logs)
     write = args.write if args.write is not None else (None if quick else 'BENCHMARKS.md')

@@ -304,12 +304,10 @@ def two_process_cmds(arms: int = 1, mode: str = 'lockstep', record: Path | None 
 
 def composed_cmds(arms: int = 1, mode: str = 'lockstep', record: Path | None = None
                   ) -> dict[str, list[str]]:
-    """``arm`` (``--arms``); with ``record``, ``--record`` and the plant in the recorder's loop."""
+    """``arm`` (``--arms``); with ``record``, ``--record`` (its recorder writes in-process)."""
     extra = ['--arms', str(arms)] + (['--record', str(record)] if record is not None else [])
-    recording = RECORDING_PARAMS if record is not None else []
     return {'arm': node_command('arm') + extra + [
-        '--ros-args', '--params-file', str(preset_path(PRESET)), '-p', f'mode:={mode}',
-        *recording]}
+        '--ros-args', '--params-file', str(preset_path(PRESET)), '-p', f'mode:={mode}']}
 
 
 PAIRS = (('composed', composed_cmds), ('two_process', two_process_cmds))
