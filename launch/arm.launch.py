@@ -42,7 +42,10 @@ def _pair(context):
     params = pair_parameters(arg['preset'], arg['params_file'], arg['mode'], ns)
     actions = []
     if arg['record']:
-        # First, so its readers exist when the plant's first state goes out.
+        # The recorder is part of the loop: the plant starts on its first acknowledgement and
+        # never runs more than a window ahead of what it has written (a relative name: the
+        # recorder runs in the pair's namespace).
+        params[PLANT_NODE]['recorders'] = RECORDER_NODE
         actions.append(Node(
             package=PACKAGE, executable='recorder', name=RECORDER_NODE, namespace=node_ns,
             arguments=['-o', arg['record']], output='screen',

@@ -30,7 +30,8 @@ from planar_arm_sim.nodes.launch_support import (
     LaunchArgumentError, namespace as launch_namespace, node_parameters, pair_parameters,
     params_file_text, rviz_config, RVIZ_FIXED_FRAME, RVIZ_TF_PREFIX, RVIZ_TOPICS, SHARED_ARGUMENTS)
 from planar_arm_sim.arm.presets import PRESETS
-from planar_arm_sim.nodes.names import CONTROLLER_NODE, namespace_arg, PLANT_NODE, resolve
+from planar_arm_sim.nodes.names import (
+    CONTROLLER_NODE, namespace_arg, PLANT_NODE, RECORDER_NODE, resolve)
 from test.samples import DistinctCount, distinct_states
 
 REPO = Path(__file__).resolve().parent.parent
@@ -268,12 +269,13 @@ def test_namespace_mode_record_and_params_file(monkeypatch, tmp_path):
     _, actions, _ = run_launch(LAUNCH_FILE, monkeypatch, REPO, namespace='arm1',
                                mode='realtime', record=str(tmp_path / 'bag'),
                                params_file=str(custom), preset='fig8', rviz='true')
-    assert actions[0].executable == 'recorder'  # first: its readers before the first state
     nodes = by_executable(actions)
     assert nodes['recorder'].arguments == ['-o', str(tmp_path / 'bag')]
     assert all(n.namespace == 'arm1' for n in actions)  # relative: PushRosNamespace composes
+    # the plant waits for the recorder (the relative name resolves in the pair's namespace)
     assert nodes['plant'].parameters == [{'use_sim_time': True, 'initial_positions': [0.1, 0.2],
-                                          'mode': 'realtime', 'frame_id': 'arm1/base_link'}]
+                                          'mode': 'realtime', 'frame_id': 'arm1/base_link',
+                                          'recorders': RECORDER_NODE}]
     assert nodes['controller'].parameters == [{
         'use_sim_time': True, 'control_law': 'computed_torque', 'kp': [-4.0, 0.0, 0.0, -4.0],
         'kv': [-4.0, 0.0, 0.0, -4.0]}]

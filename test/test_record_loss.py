@@ -20,7 +20,7 @@ import sys
 from diagnostic_msgs.msg import DiagnosticArray
 
 from planar_arm_sim.nodes.names import (
-    ACK_EVERY, NS_PER_S, RECORD_WINDOW, RECORDER_NODE, stamp_from_label)
+    NS_PER_S, RECORD_WINDOW, RECORDER_NODE, stamp_from_label)
 from planar_arm_sim.nodes.ros_common import STATE_QOS
 
 VENV_BIN = Path(sys.executable).parent
@@ -78,6 +78,9 @@ def run_with_stopped_recorder(ros, procs, bag: Path, plant_args: list[str], step
     ctrl = procs.start('controller')
     assert ros.spin_until(lambda: procs.running() and status.sim_time() > 0.4, GUARD_S)
     rec.send_signal(signal.SIGSTOP)
+    # the plant's sim time in its first status after the stop: the recorder was stopped by then
+    seen = len(status.seen)
+    assert ros.spin_until(lambda: procs.running() and len(status.seen) > seen, GUARD_S)
     stopped_at = status.sim_time()
     waiting = f'waiting for /{RECORDER_NODE}'
     assert ros.spin_until(lambda: procs.running() and (
@@ -95,12 +98,15 @@ def run_with_stopped_recorder(ros, procs, bag: Path, plant_args: list[str], step
 
 def test_a_recorder_the_plant_waits_for_loses_nothing_when_stopped(ros, procs, tmp_path):
     bag = tmp_path / 'told'
-    (plant, _, rec), stopped_at, held_at, status = run_with_stopped_recorder(
+    (plant, _, rec), _, _, status = run_with_stopped_recorder(
         ros, procs, bag, ['-p', f'recorders:=/{RECORDER_NODE}'], steps_stopped=10**9)
-    # the plant waited: at most the window (and the acknowledgement interval) past the last
-    # state the recorder had written when it stopped
-    assert any(f'waiting for /{RECORDER_NODE}' in m for _, m in status.seen)
-    assert held_at <= stopped_at + (RECORD_WINDOW + ACK_EVERY + 1) * DT + 1e-9
+    # the plant waited, at most the window past the newest state the recorder acknowledged
+    waiting = [m for _, m in status.seen if f'waiting for /{RECORDER_NODE}' in m]
+    assert waiting
+    for message in waiting:
+        written, at = (float(x) for x in re.search(
+            r'written up to t = ([\d.]+) s, the plant at t = ([\d.]+) s', message).groups())
+        assert 0 < at - written <= (RECORD_WINDOW + 1) * DT + 1e-3, message  # printed to 1 ms
     n = plant_steps(plant)
     states, answered = bag_counts(bag)
     assert states == [k * DT_NS for k in range(n + 1)], 'every state 0 ... N, no gap'
