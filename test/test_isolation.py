@@ -275,12 +275,11 @@ def test_recorder_started_first_holds_every_state_from_t0_and_analyze_equals_sim
         ros, ros_env, tmp_path, procs):
     """Recorder process, then plant and controller processes started together, in /arm2.
 
-    The bag holds states 0...N with no gap, and `analyze` equals `simulate` for the whole run.
-    The plant is stopped once the recorder is matched to it (the plant says so on /diagnostics):
-    discovering a new participant can take seconds here, longer than the lockstep pair needs
-    for 2 s of sim time, and a writer stopped before a reader matched it has nothing to give
-    that reader. Matched, the recorder gets every state even if the plant is stopped at once:
-    the plant leaves only when its readers have acknowledged its whole history.
+    The bag holds states 0...N with no gap, and `analyze` equals `simulate` for the whole run:
+    the plant is told about the recorder (``recorders``), so it starts on the recorder's first
+    acknowledgement, whenever discovery gets there. The plant leaves only when its readers
+    have acknowledged everything it sent, so the recorder gets every state even if the plant
+    is stopped at once.
     """
     bag = tmp_path / 'arm2_run'
     probe = ros.node('rec_probe')
@@ -289,7 +288,8 @@ def test_recorder_started_first_holds_every_state_from_t0_and_analyze_equals_sim
     # the recorder is up (its /parameter_events reader is on the graph) before the nodes
     assert ros.spin_until(lambda: procs.running() and probe.count_subscribers(
         '/parameter_events') >= 1, timeout=60)
-    plant = procs.start('plant', ros_args=case_args('fig4', '/arm2', '-p', f'dt:={DT}'))
+    plant = procs.start('plant', ros_args=case_args('fig4', '/arm2', '-p', f'dt:={DT}', '-p',
+                                                    'recorders:=/planar_arm_recorder'))
     ctrl = procs.start('controller', ros_args=case_args('fig4', '/arm2'))
     sub_states: list[JointState] = []
     probe.create_subscription(JointState, '/arm2/joint_states', sub_states.append, RECORD_QOS)

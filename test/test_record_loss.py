@@ -18,10 +18,11 @@ import subprocess
 import sys
 
 from diagnostic_msgs.msg import DiagnosticArray
+from std_msgs.msg import Header
 
 from planar_arm_sim.nodes.names import (
     NS_PER_S, RECORD_WINDOW, RECORDER_NODE, stamp_from_label)
-from planar_arm_sim.nodes.ros_common import STATE_QOS
+from planar_arm_sim.nodes.ros_common import ACK_QOS, STATE_QOS
 
 VENV_BIN = Path(sys.executable).parent
 DT = 0.004
@@ -34,7 +35,15 @@ class PlantStatus:
 
     def __init__(self, ros) -> None:
         self.seen: list[tuple[float, str]] = []
-        ros.node('loss_probe').create_subscription(DiagnosticArray, '/diagnostics', self._on, 100)
+        self.written = -1.0  # the newest state the recorder says it has written, s
+        node = ros.node('loss_probe')
+        node.create_subscription(DiagnosticArray, '/diagnostics', self._on, 100)
+        node.create_subscription(Header, f'/{RECORDER_NODE}/acknowledged', self._on_ack,
+                                 ACK_QOS)
+
+    def _on_ack(self, msg: Header) -> None:
+        if msg.frame_id == '/joint_states':
+            self.written = max(self.written, msg.stamp.sec + msg.stamp.nanosec * 1e-9)
 
     def _on(self, msg: DiagnosticArray) -> None:
         for s in msg.status:
@@ -90,6 +99,10 @@ def run_with_stopped_recorder(ros, procs, bag: Path, plant_args: list[str], step
     rec.send_signal(signal.SIGCONT)
     assert ros.spin_until(lambda: procs.running() and status.sim_time() > held_at + 250 * DT,
                           GUARD_S)
+    # the recorder has caught up with the run (its acknowledgements), so what the plant still
+    # sends when it stops is little: its exit waits for readers to take it (3 s at most)
+    caught_up = status.sim_time()
+    assert ros.spin_until(lambda: procs.running() and status.written >= caught_up, GUARD_S)
     results = [plant.stop(), ctrl.stop(), rec.stop()]
     for result in results:
         result.assert_clean()
@@ -125,6 +138,7 @@ def test_a_recorder_the_plant_was_not_told_about_reports_what_it_lost(ros, procs
     (plant, _, rec), stopped_at, held_at, _ = run_with_stopped_recorder(
         ros, procs, bag, ['-p', f'wait_for_readers:=/{RECORDER_NODE}'], steps_stopped=beyond)
     assert held_at > stopped_at + beyond * DT  # the plant never waited
+    assert 'had not taken every sample' not in plant.text, plant.text[-2000:]
     n = plant_steps(plant)
     states, _ = bag_counts(bag)
     missing = n + 1 - len(states)
