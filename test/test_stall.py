@@ -10,14 +10,19 @@ Everything waited for is counted in states; the wall-clock guards only end a hun
 
 from __future__ import annotations
 
+from typing import Iterator
+
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
+import pytest
 from sensor_msgs.msg import JointState
 
 from planar_arm_sim.arm.model import joint_to_link
 from planar_arm_sim.arm.presets import preset_path
 from planar_arm_sim.nodes.names import stamp_ns
 from planar_arm_sim.nodes.ros_common import RECORD_QOS
+from planar_arm_sim.tools.localhost import claim_domain_id
+from test.conftest import RosHarness
 from test.samples import assert_equals_offline, DistinctCount, offline
 
 DT = 0.004
@@ -66,7 +71,26 @@ def unanswered(result) -> str:
     return line.split('(')[1].split(' without')[0]
 
 
-def test_a_controller_killed_and_replaced_mid_run_resumes_the_loop_exactly(ros, procs):
+@pytest.fixture
+def own_domain(procs, monkeypatch) -> Iterator[RosHarness]:
+    """A ROS domain of this test's own, for the probe and the processes.
+
+    A killed node stays on the graph until its lease runs out (20 s): in the session's domain
+    it would still be a reader and a publisher for the tests that come next.
+    """
+    domain, lock = claim_domain_id()
+    monkeypatch.setenv('ROS_DOMAIN_ID', str(domain))
+    procs.env['ROS_DOMAIN_ID'] = str(domain)
+    harness = RosHarness()
+    try:
+        yield harness
+    finally:
+        harness.close()
+        lock.close()
+
+
+def test_a_controller_killed_and_replaced_mid_run_resumes_the_loop_exactly(own_domain, procs):
+    ros = own_domain
     probe = Probe(ros)
     plant = procs.start('plant', ros_args=plant_args())
     first = procs.start('controller', ros_args=controller_args())
@@ -89,19 +113,21 @@ def test_garbage_on_the_states_topic_costs_periods_never_the_loop(ros, procs):
     sent = []
 
     def chase(msg: JointState) -> None:
-        # right behind every 10th state of t in [0.2, 1.2) s: it may take the state's place in
-        # the controller's keep-last-1 queue before the controller takes it
+        # right behind every 10th state from t = 0.2 s, 25 times, once the controller reads
+        # the garbage too (this probe's reader and the controller's): it may take the state's
+        # place in the controller's keep-last-1 queue before the controller takes it
         k = round(stamp_ns(msg) / (DT * 1e9))
-        if 50 <= k < 300 and k % 10 == 0 and k not in sent:
+        if (k >= 50 and k % 10 == 0 and len(sent) < 25 and (not sent or k > sent[-1])
+                and garbage.get_subscription_count() >= 2):
             sent.append(k)
             garbage.publish(bogus)
     probe.on_state = chase
     procs.start('plant', ros_args=plant_args())
     procs.start('controller', ros_args=controller_args())
-    steps = 500
+    assert ros.spin_until(lambda: procs.running() and len(sent) == 25, timeout=GUARD_S)
+    steps = max(500, sent[-1] + 50)
     assert ros.spin_until(lambda: procs.running() and probe.count() > steps, timeout=GUARD_S)
     results = procs.stop_all()
-    assert len(sent) == 25 and probe.garbage >= 25
     assert_equals_offline(probe.states, offline('fig4', steps, DT), steps, DT, 'garbage')
     plant_result = next(r for r in results if 'plant: stopped at' in r.text)
     assert unanswered(plant_result) == '0', plant_result.text[-2000:]
