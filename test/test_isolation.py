@@ -189,9 +189,12 @@ def test_a_second_plant_is_reported_and_never_driven_by_the_other_plants_state(r
     assert ros.spin_until(done, timeout=300), [
         (n, diags.last(n) and (diags.last(n).message, values(diags.last(n)).get('sim_time')))
         for n in names]
-    # the probe has the states up to the last one compared (the controller stays: with it
-    # gone a waiting plant would take zero-effort steps)
-    assert ros.spin_until(lambda: any(stamp_ns(m) == steps * int(DT * 1e9) for m in states),
+    # the probe has the states up to the last one compared, and the first state of each plant
+    # (one plant may start later and be far behind: they share one controller); the controller
+    # stays: with it gone a waiting plant would take zero-effort steps
+    first = {(0.0, 0.0), tuple(q0_b)}
+    assert ros.spin_until(lambda: any(stamp_ns(m) == steps * int(DT * 1e9) for m in states)
+                          and first <= {tuple(m.position) for m in states if stamp_ns(m) == 0},
                           timeout=120)
     diag_b = diags.last('planar_arm_plant_b')
     ros.spin_until(lambda: diags.last('planar_arm_plant_b') is not diag_b, timeout=5)

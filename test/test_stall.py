@@ -73,7 +73,7 @@ def unanswered(result) -> str:
 
 @pytest.fixture
 def own_domain(procs, monkeypatch) -> Iterator[RosHarness]:
-    """A ROS domain of this test's own, for the probe and the processes.
+    """Give the test a ROS domain of its own, for the probe and the processes.
 
     A killed node stays on the graph until its lease runs out (20 s): in the session's domain
     it would still be a reader and a publisher for the tests that come next.

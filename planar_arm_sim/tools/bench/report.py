@@ -328,8 +328,9 @@ def _loop(loop: dict[str, Any], cores: int) -> Lines:
         '### What each recording lost', '',
         "Counted in the bag against the plant's exit summary (loop.loss_figures): states "
         'expected = plant steps + 1, commands expected = plant steps; a copy of a state (same '
-        'stamp) or of an answer counts once. Every recording plant is told about its recorder '
-        '(`recorders`), which holds it back.', '',
+        'stamp) or of an answer counts once. The composed arm (`arm --record`) writes its '
+        'own messages in-process as it publishes them; every two-process plant is told about '
+        'its recorder process (`recorders`), which holds it back.', '',
         '| recording | runs | steps/s | plant steps | distinct states | state copies '
         '| distinct answers | answer copies | lost states | lost commands |',
         '|---|---|---|---|---|---|---|---|---|---|']
