@@ -433,9 +433,10 @@ def _note_recording(loop: dict[str, Any]) -> str:
         '(rounds: ' + ', '.join(
             f'{fmt(x["composed"]["steps_per_s"])} -> '
             f'{fmt(x["composed_recording"]["steps_per_s"])}' for x in loop['rounds'])
-        + f"); the recorder node shares the loop's executor and core and adds {fmt(extra)} ms "
-        'of CPU per step (its takes and bag writes), and the plant waits for its '
-        'acknowledgements.')
+        + f"); the recorder node writes the pair's messages as they are published, on the "
+        f"loop's own core: {fmt(extra)} ms of CPU per step for serializing each message once "
+        'more (rclpy) and writing it to the bag (rosbags), two messages a step; a recorder '
+        'process would use the other core, and wait on the loop instead (its acknowledgements).')
 
 
 def _note_loss(loop: dict[str, Any]) -> str:
