@@ -10,6 +10,7 @@ Everything waited for is counted in states; the wall-clock guards only end a hun
 
 from __future__ import annotations
 
+import re
 from typing import Iterator
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -159,7 +160,10 @@ def test_the_pair_left_after_a_second_pair_goes_runs_on_exactly(ros, procs):
     gone = procs.stop_all(other)
     for result in gone:
         result.assert_clean()
-    steps = probe.count() + 300  # stamps of both plants so far, then 300 more of the first's
+    # 300 steps past the second plant's last state (its exit summary: states of it may still
+    # be on their way to the probe), so only the first plant's states can count up to there
+    last_b = int(re.search(r'plant: stopped at .* after (\d+) steps', gone[0].text)[1])
+    steps = max(last_b, probe.count()) + 300
     assert ros.spin_until(lambda: procs.running() and probe.count() > steps, timeout=GUARD_S)
     results = procs.stop_all()
     for result in results:
