@@ -301,11 +301,16 @@ class AckProbe:
             self.states.publish(msg)
 
 
-def test_recorder_acknowledges_the_newest_state_written(ros, tmp_path, capfd):
-    writer = Writer(tmp_path / 'acks', version=9, storage_plugin=StoragePlugin.MCAP)
+def acking_recorder(ros, bag):
+    """Open a bag; start a RecorderNode of the states and an AckProbe: (writer, probe, node)."""
+    writer = Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP)
     writer.open()
     probe = AckProbe(ros)
-    rec = ros.add(RecorderNode, writer=writer, topics=['joint_states'])
+    return writer, probe, ros.add(RecorderNode, writer=writer, topics=['joint_states'])
+
+
+def test_recorder_acknowledges_the_newest_state_written(ros, tmp_path, capfd):
+    writer, probe, rec = acking_recorder(ros, tmp_path / 'acks')
     try:
         # The first acknowledgement (the steady timer's, stamp 0) says the recorder is matched
         # with the probe's writer; the writer must see the reader too before it publishes.
@@ -341,10 +346,7 @@ def test_recorder_acknowledges_the_newest_state_written(ros, tmp_path, capfd):
 
 
 def test_a_publisher_the_recorder_cannot_take_does_not_stop_its_acks(ros, tmp_path):
-    writer = Writer(tmp_path / 'other', version=9, storage_plugin=StoragePlugin.MCAP)
-    writer.open()
-    probe = AckProbe(ros)
-    rec = ros.add(RecorderNode, writer=writer, topics=['joint_states'])
+    writer, probe, rec = acking_recorder(ros, tmp_path / 'other')
     try:
         assert ros.spin_until(lambda: ('/joint_states', 0) in probe.acks, timeout=30)
         # A best-effort writer joins: the recorder's reliable reader never matches it.

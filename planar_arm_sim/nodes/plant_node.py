@@ -208,9 +208,7 @@ class PlantNode(TableParameters, Node):
 
     def _blocked(self) -> bool:
         """Tell whether the next step must wait: paused, or a recorder is a window behind."""
-        if self.paused:
-            return True
-        return bool(self.recorders) and bool(self._behind())
+        return self.paused or bool(self._behind())
 
     def _behind(self) -> list[str]:
         """Return the recorders the next step would run more than RECORD_WINDOW steps past."""
