@@ -1,8 +1,35 @@
 from glob import glob
 
+import os
+import shlex
+
 from setuptools import find_packages, setup
+# setuptools' own distutils (it provides the module on Python 3.12, which has none)
+from distutils.command.build_scripts import build_scripts  # noqa: I100
 
 PACKAGE = 'planar_arm_sim'
+EXECUTABLES = ('planar_arm', 'plant', 'controller', 'recorder', 'arm')  # planar_arm_sim/entry.py
+INTERPRETER_LINE = 'python="${0%/*}/python3"\n'
+
+
+class BuildScripts(build_scripts):
+    """Write the building interpreter into the sh starters, as setuptools does into shebangs.
+
+    A wheel's build names no absolute interpreter ('python'): the starter then keeps the
+    python3 beside it (the environment's bin/ the wheel installs into).
+    """
+
+    def copy_scripts(self):
+        outfiles, updated = super().copy_scripts()
+        if os.path.isabs(self.executable):
+            for path in outfiles:
+                with open(path, encoding='utf-8') as f:
+                    text = f.read()
+                with open(path, 'w', encoding='utf-8') as f:
+                    f.write(text.replace(INTERPRETER_LINE,
+                                         f'python={shlex.quote(self.executable)}\n', 1))
+        return outfiles, updated
+
 
 setup(
     name=PACKAGE,
@@ -40,13 +67,9 @@ setup(
     description='Planar two-link arm and four nonlinear set-point controllers as ROS 2 nodes',
     license='Apache-2.0',
     tests_require=['pytest'],
-    entry_points={
-        'console_scripts': [
-            'planar_arm = planar_arm_sim.tools.cli:main',
-            'plant = planar_arm_sim.nodes.plant_node:main',
-            'controller = planar_arm_sim.nodes.controller_node:main',
-            'recorder = planar_arm_sim.nodes.recorder:main',
-            'arm = planar_arm_sim.nodes.composed:main',
-        ],
-    },
+    # The executables (lib/planar_arm_sim/ for ros2 run; bin/ in a venv): one sh starter under
+    # five names, not console_scripts, whose python shebang lets a signal during start-up end in
+    # a traceback (planar_arm_sim/entry.py).
+    scripts=[f'scripts/{name}' for name in EXECUTABLES],
+    cmdclass={'build_scripts': BuildScripts},
 )

@@ -12,6 +12,9 @@ EXIT_MISMATCH = EXIT_REFUSED  # planar_arm reproduce: a case disagrees with the 
 EXIT_FAILED = EXIT_REFUSED  # the recorder could not write or close its bag
 EXIT_BAD_INPUT = 2  # malformed input: a usage error, an unreadable file, an unknown name
 EXIT_DIVERGED = 3  # the simulation stopped: the state or the command stopped being finite
+# planar_arm stopped by signal N (SIGINT, SIGTERM): 128 + N, the shell's convention; the nodes
+# (plant, controller, recorder, arm) end on those signals with EXIT_OK.
+EXIT_SIGNAL_BASE = 128
 
 
 class ModelError(ValueError):
@@ -48,6 +51,17 @@ class StartupError(Exception):
 
 class BagError(ValueError):
     """The bag cannot be analysed; the message says why in one line (exit code 2)."""
+
+
+class Interrupted(BaseException):
+    """SIGINT or SIGTERM during a planar_arm command (exit code EXIT_SIGNAL_BASE + N).
+
+    A BaseException, as KeyboardInterrupt is: no ``except Exception`` on the way swallows it.
+    """
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
 
 
 class UsageError(Exception):

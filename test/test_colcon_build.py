@@ -57,8 +57,11 @@ def test_installed_package_is_the_one_used(install_prefix, colcon_install):
 
 def test_installed_planar_arm_validates_fig4(install_prefix, colcon_install):
     script = install_prefix / 'lib' / PACKAGE / 'planar_arm'
-    # ros2 run executes the file itself: its interpreter must be the venv's python.
-    assert script.read_text(encoding='utf-8').splitlines()[0] == f'#!{VENV_BIN / "python"}'
+    # ros2 run executes the file itself (the sh starter): the interpreter it starts must be the
+    # one colcon built with, the venv's python.
+    lines = script.read_text(encoding='utf-8').splitlines()
+    assert lines[0] == '#!/bin/sh'
+    assert f'python={VENV_BIN / "python"}' in lines
     proc = subprocess.run([str(script), 'validate', '--preset', 'fig4', '--json'],
                           cwd=install_prefix, env=colcon_install.env(),
                           capture_output=True, text=True, timeout=120)

@@ -9,10 +9,11 @@ state).
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 from typing import Sequence
 
-from planar_arm_sim.errors import EXIT_BAD_INPUT, UsageError
+from planar_arm_sim.errors import EXIT_BAD_INPUT, EXIT_SIGNAL_BASE, Interrupted, UsageError
 from planar_arm_sim.tools import analyze, bench, demo, reproduce, simulate, sweep, validate
 
 # Each command's module holds HELP (its line in `planar_arm --help`), add_arguments(parser) and
@@ -33,7 +34,27 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _interrupt(signum: int, _frame) -> None:
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_IGN)  # the first one stops it; main restores the handlers
+    raise Interrupted(signum)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    # SIGINT/SIGTERM: one line and 128 + N (demo and bench stop their children first, with
+    # handlers of their own)
+    previous = {sig: signal.signal(sig, _interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        return _run(argv)
+    except Interrupted as stop:
+        print(f'planar_arm: stopped by {signal.Signals(stop.signum).name}', file=sys.stderr)
+        return EXIT_SIGNAL_BASE + stop.signum
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def _run(argv: Sequence[str] | None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

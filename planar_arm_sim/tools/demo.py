@@ -26,6 +26,7 @@ from typing import Iterator
 
 import numpy as np
 
+from planar_arm_sim.errors import EXIT_SIGNAL_BASE
 from planar_arm_sim.nodes.launch_support import (
     LaunchArgumentError, namespace, pair_parameters, params_file_text)
 from planar_arm_sim.nodes.names import (
@@ -64,7 +65,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def executable(name: str) -> list[str]:
-    """Return the installed console script next to this interpreter, else ``python -m``."""
+    """Return the installed executable next to this interpreter, else ``python -m``."""
     script = Path(sys.executable).parent / name
     if script.is_file() and os.access(script, os.X_OK):
         return [str(script)]
@@ -277,6 +278,14 @@ def main(args: argparse.Namespace) -> int:
     except LaunchArgumentError as err:
         print(f'demo: error: {err}', file=sys.stderr)
         return 2
+    stopped: list[int] = []
+    # Ctrl-C / SIGTERM end the watching; the children are then stopped as at the end of a run
+    with stop_signals(stopped):
+        code = _demo(args, pair, stopped)
+    return EXIT_SIGNAL_BASE + stopped[0] if stopped else code
+
+
+def _demo(args: argparse.Namespace, pair: Pair, stopped: list[int]) -> int:
     lock = None
     if args.domain_id is None:
         domain, lock = claim_domain_id()
@@ -292,16 +301,15 @@ def main(args: argparse.Namespace) -> int:
                              bool(args.record) and not getattr(args, 'composed', False))
     procs: dict[str, subprocess.Popen] = {}
     wall0 = time.monotonic()
-    stopped: list[int] = []
+    code = 0
     try:
-        # Ctrl-C / SIGTERM end the watching; the children are then stopped as at the end of a run
-        with stop_signals(stopped):
-            try:
+        try:
+            if not stopped:
                 start_pair(args, pair, ros_args, env, procs)
                 code, first_wall = watch(args.duration, monitor, procs, stopped)
                 wall = time.monotonic() - (first_wall or wall0)
-            finally:
-                codes = stop(procs)
+        finally:
+            codes = stop(procs)
     finally:
         if stopped:
             print(f'demo: stopped by {signal.Signals(stopped[0]).name} at t = '
