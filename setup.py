@@ -8,7 +8,8 @@ from setuptools import find_packages, setup
 from distutils.command.build_scripts import build_scripts  # noqa: I100
 
 PACKAGE = 'planar_arm_sim'
-EXECUTABLES = ('planar_arm', 'plant', 'controller', 'recorder', 'arm')  # planar_arm_sim/entry.py
+# the executables (scripts/; planar_arm_sim/tools/entry.py runs each)
+EXECUTABLES = ('planar_arm', 'plant', 'controller', 'recorder', 'arm')
 INTERPRETER_LINE = 'python="${0%/*}/python3"\n'
 
 
@@ -69,7 +70,7 @@ setup(
     tests_require=['pytest'],
     # The executables (lib/planar_arm_sim/ for ros2 run; bin/ in a venv): one sh starter under
     # five names, not console_scripts, whose python shebang lets a signal during start-up end in
-    # a traceback (planar_arm_sim/entry.py).
+    # a traceback (planar_arm_sim/tools/entry.py).
     scripts=[f'scripts/{name}' for name in EXECUTABLES],
     cmdclass={'build_scripts': BuildScripts},
 )

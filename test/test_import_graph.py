@@ -17,7 +17,7 @@ import pytest
 REPO = Path(__file__).resolve().parent.parent
 PACKAGE = 'planar_arm_sim'
 # Layer of each sub-package, bottom first. controllers/ installs as planar_arm_sim.controllers.
-LAYERS = ('errors', 'arm', 'controllers', 'closed_loop', 'nodes', 'tools', 'entry')
+LAYERS = ('errors', 'arm', 'controllers', 'closed_loop', 'nodes', 'tools')
 RANK = {name: rank for rank, name in enumerate(LAYERS)}
 # What must import without rclpy (and without any ROS message package): layers, or modules.
 ROS_FREE = ('planar_arm_sim.errors', 'planar_arm_sim.arm', 'planar_arm_sim.controllers',

@@ -1,6 +1,6 @@
 """The executables' first Python: quiet SIGINT/SIGTERM from the first instruction.
 
-``scripts/planar_arm_sim`` (installed as plant, controller, recorder, arm and planar_arm) starts
+``scripts/planar_arm`` (installed as plant, controller, recorder, arm and planar_arm) starts
 the interpreter with both signals blocked, so one that comes while Python and its site-packages
 load stays pending (Python's own handler would end in a ``KeyboardInterrupt`` traceback or
 ``Fatal Python error: init_import_site``). ``main`` puts a handler in place, unblocks them, and
