@@ -84,8 +84,11 @@ def test_runtime_venv_runs_nodes_recorder_and_analyze(runtime_venv, tmp_path):
     # the states of the run are in the bag (the recorder may miss the very first ones: volatile)
     assert result['t_final'] >= 0.4 - 1e-9 and result['samples'] >= 300
     assert plot.is_file() and plot.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
-    # the scripts are the venv's own, not the dev venv's
-    assert (bin_ / 'plant').read_text().splitlines()[0] == f'#!{bin_ / "python"}'
+    # the executables are the venv's own, not the dev venv's: a wheel's sh starter runs the
+    # python3 beside it
+    lines = (bin_ / 'plant').read_text().splitlines()
+    assert lines[0] == '#!/bin/sh' and 'python="${0%/*}/python3"' in lines
+    assert os.access(bin_ / 'python3', os.X_OK)
 
 
 # --- the same, statically: every import has its entry where each installer looks ------------
