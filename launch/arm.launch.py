@@ -4,10 +4,12 @@
     ros2 launch planar_arm_sim arm.launch.py preset:=fig7 rviz:=true
     ros2 launch planar_arm_sim arm.launch.py params_file:=my.yaml mode:=realtime
     ros2 launch planar_arm_sim arm.launch.py namespace:=arm1 record:=bags/arm1
+    ros2 launch planar_arm_sim arm.launch.py namespace:=arm2 publish_clock:=false  # a second arm
     ros2 launch planar_arm_sim arm.launch.py --show-args            # every argument, documented
 
 ``planar_arm demo`` is the PyPI-only equivalent (no launch, no RViz): the same arguments as
-options (--preset, --params-file, --mode, --namespace, --record), plus --duration.
+options (--preset, --params-file, --mode, --namespace, --record; publish_clock:=false is
+--no-clock), plus --duration.
 """
 
 from pathlib import Path
@@ -21,7 +23,7 @@ from launch_ros.actions import Node
 from launch_ros.substitutions import FindPackageShare
 
 from planar_arm_sim.nodes.launch_support import (
-    frame_prefix, namespace, pair_parameters, rviz_config)
+    frame_prefix, namespace, pair_parameters, recorder_topics, rviz_config)
 from planar_arm_sim.nodes.names import CONTROLLER_NODE, PLANT_NODE, RECORDER_NODE
 from planar_arm_sim.nodes.plant import MODES
 from planar_arm_sim.arm.presets import PRESETS
@@ -35,11 +37,12 @@ RECORDER_SIGTERM_TIMEOUT_S = '15'
 def _pair(context):
     """Return the nodes, once the arguments are known (the params file is read here)."""
     arg = {name: LaunchConfiguration(name).perform(context) for name in
-           ('preset', 'params_file', 'mode', 'namespace', 'record')}
+           ('preset', 'params_file', 'mode', 'namespace', 'record', 'publish_clock')}
     ns = namespace(arg['namespace'])
     # a relative namespace stays relative, so an including file's PushRosNamespace composes
     node_ns = ns if arg['namespace'].strip().startswith('/') else ns.lstrip('/')
-    params = pair_parameters(arg['preset'], arg['params_file'], arg['mode'], ns)
+    params = pair_parameters(arg['preset'], arg['params_file'], arg['mode'], ns,
+                             arg['publish_clock'])
     actions = []
     if arg['record']:
         # The recorder is part of the loop: the plant starts on its first acknowledgement and
@@ -48,7 +51,8 @@ def _pair(context):
         params[PLANT_NODE]['recorders'] = RECORDER_NODE
         actions.append(Node(
             package=PACKAGE, executable='recorder', name=RECORDER_NODE, namespace=node_ns,
-            arguments=['-o', arg['record']], output='screen',
+            arguments=['-o', arg['record'], *recorder_topics(params[PLANT_NODE])],
+            output='screen',
             sigterm_timeout=RECORDER_SIGTERM_TIMEOUT_S))
     # name + namespace given: launch_ros keys the parameter dictionaries by the node's fully
     # qualified name, so the pair gets its parameters in whatever namespace it runs.
@@ -100,9 +104,15 @@ def generate_launch_description():
             description='namespace of the pair (e.g. arm1); empty: the root. With rviz, the '
                         'TF frames get the prefix <namespace>/'),
         DeclareLaunchArgument(
+            'publish_clock', default_value='',
+            description='true or false: the plant publishes /clock; empty: as in the params '
+                        'file (true in every preset). With several arms in one graph, false on '
+                        'all but one (a second /clock publisher is reported as an ERROR)'),
+        DeclareLaunchArgument(
             'record', default_value='',
             description='record the run to this new rosbag2 directory with the recorder of '
-                        'this package (MCAP); empty: no recording'),
+                        "this package (MCAP): the pair's topics, /parameter_events and /clock "
+                        'if this plant publishes it; empty: no recording'),
         DeclareLaunchArgument(
             'rviz', default_value='false', choices=['true', 'false'],
             description='also start robot_state_publisher (the URDF as robot_description) and '

@@ -27,8 +27,9 @@ import pytest
 import yaml
 
 from planar_arm_sim.nodes.launch_support import (
-    LaunchArgumentError, namespace as launch_namespace, node_parameters, pair_parameters,
-    params_file_text, rviz_config, RVIZ_FIXED_FRAME, RVIZ_TF_PREFIX, RVIZ_TOPICS, SHARED_ARGUMENTS)
+    DEMO_SPELLING, LaunchArgumentError, namespace as launch_namespace, node_parameters,
+    pair_parameters, params_file_text, rviz_config, RVIZ_FIXED_FRAME, RVIZ_TF_PREFIX, RVIZ_TOPICS,
+    SHARED_ARGUMENTS)
 from planar_arm_sim.arm.presets import PRESETS
 from planar_arm_sim.nodes.names import (
     CONTROLLER_NODE, namespace_arg, PLANT_NODE, RECORDER_NODE, resolve)
@@ -198,7 +199,7 @@ def test_launch_file_compiles_and_uses_only_the_documented_api():
 
 def test_every_argument_is_declared_documented_and_used(monkeypatch):
     declared, _, context = run_launch(LAUNCH_FILE, monkeypatch, REPO)
-    assert set(declared) == set(SHARED_ARGUMENTS) | {'rviz'}
+    assert set(declared) == set(SHARED_ARGUMENTS) | set(DEMO_SPELLING) | {'rviz'}
     for d in declared.values():
         assert d.description and len(d.description) > 30, d.name
         assert d.default_value is not None, d.name
@@ -208,7 +209,7 @@ def test_every_argument_is_declared_documented_and_used(monkeypatch):
     assert declared['rviz'].default_value == 'false'
     # every configuration the file reads is declared, and every declared one is read
     assert context.performed <= set(declared)
-    assert set(SHARED_ARGUMENTS) <= context.performed
+    assert set(SHARED_ARGUMENTS) | set(DEMO_SPELLING) <= context.performed
 
 
 def test_arguments_match_the_demo():
@@ -220,12 +221,13 @@ def test_arguments_match_the_demo():
         assert name in options, f'planar_arm demo has no --{name.replace("_", "-")}'
     assert options['preset'].default == 'fig4' and list(options['preset'].choices) == list(PRESETS)
     assert tuple(options['mode'].choices) == ('lockstep', 'realtime')
-    # only the demo-specific ones beyond the shared set
-    # demo-only: the run's length, its domain, --no-clock (a launch sets publish_clock and
-    # use_sim_time through params_file) and --composed (launch users run `ros2 run
-    # planar_arm_sim arm`, or load the nodes into a container of their own)
-    assert set(options) - set(SHARED_ARGUMENTS) == {'help', 'duration', 'domain_id', 'no_clock',
-                                                    'composed'}
+    for spelt in DEMO_SPELLING.values():  # publish_clock:=false is --no-clock
+        assert spelt in options, spelt
+    # only the demo-specific ones beyond the shared set: the run's length, its domain and
+    # --composed (launch users run `ros2 run planar_arm_sim arm`, or load the nodes into a
+    # container of their own)
+    assert set(options) - set(SHARED_ARGUMENTS) - set(DEMO_SPELLING.values()) == {
+        'help', 'duration', 'domain_id', 'composed'}
 
 
 def test_default_launch_is_the_fig4_pair(monkeypatch):
@@ -294,10 +296,73 @@ def test_namespace_mode_record_and_params_file(monkeypatch, tmp_path):
     ({'mode': 'fast'}, 'mode must be one of lockstep, realtime; got'),
     ({'namespace': 'arm 1'}, "namespace 'arm 1': each part must be"),
     ({'namespace': '1arm'}, 'not starting with a digit'),
+    ({'publish_clock': 'no'}, "publish_clock must be true or false; got 'no'"),
+    ({'publish_clock': 'True'}, "publish_clock must be true or false; got 'True'"),
 ])
 def test_bad_arguments_are_one_clear_error(monkeypatch, arguments, message):
     with pytest.raises(LaunchArgumentError, match=message.replace('(', r'\(')):
         run_launch(LAUNCH_FILE, monkeypatch, REPO, **arguments)
+
+
+def plant_publishes_clock(node: Node) -> bool:
+    """Tell whether a launched plant publishes /clock (its parameter, else the table's default)."""
+    from planar_arm_sim.nodes.plant import PLANT_TABLE
+    return node.parameters[0].get('publish_clock', PLANT_TABLE['publish_clock'].default)
+
+
+def recorded_topics(node: Node) -> set[str]:
+    """Return the topics a launched recorder records (resolved in its namespace)."""
+    from planar_arm_sim.nodes.recorder import build_parser, DEFAULT_TOPICS
+    args = build_parser().parse_args(node.arguments)
+    return {resolve(node.final_namespace(), t) for t in args.topics or DEFAULT_TOPICS}
+
+
+def test_publish_clock_false_leaves_the_clock_and_its_bag_to_another_arm(monkeypatch, tmp_path):
+    for value, clock in (('true', True), ('false', False), ('', True)):
+        _, actions, _ = run_launch(LAUNCH_FILE, monkeypatch, REPO, namespace='arm2',
+                                   record=str(tmp_path / 'bag'), publish_clock=value)
+        nodes = by_executable(actions)
+        assert plant_publishes_clock(nodes['plant']) is clock, value
+        # the pair's own topics always; /clock only from the arm that publishes it
+        pair = {'/arm2/joint_states', '/arm2/effort_controller/commands', '/parameter_events'}
+        assert recorded_topics(nodes['recorder']) == pair | ({'/clock'} if clock else set())
+    custom = tmp_path / 'quiet.yaml'
+    custom.write_text(params_file_text(PLANT_NODE, '/**', {'publish_clock': False}))
+    _, actions, _ = run_launch(LAUNCH_FILE, monkeypatch, REPO, params_file=str(custom),
+                               record=str(tmp_path / 'bag'))
+    nodes = by_executable(actions)  # empty: as the params file says
+    assert plant_publishes_clock(nodes['plant']) is False
+    assert '/clock' not in recorded_topics(nodes['recorder'])
+
+
+def readme_launches() -> list[dict[str, str]]:
+    """Return the arguments of each `ros2 launch planar_arm_sim arm.launch.py` line of README."""
+    launches = []
+    for line in (REPO / 'README.md').read_text(encoding='utf-8').splitlines():
+        words = line.partition('#')[0].split()
+        if words[:3] == ['ros2', 'launch', PACKAGE] and words[3:4] == ['arm.launch.py']:
+            launches.append(dict(w.split(':=', 1) for w in words[4:] if ':=' in w))
+    return launches
+
+
+def test_the_readme_two_arm_launch_has_one_clock_and_each_bag_its_own_arm(monkeypatch):
+    """Two launches in one graph (README): one /clock publisher, no duplicate to report."""
+    arms = [a for a in readme_launches() if a.get('namespace')]
+    namespaces = {launch_namespace(a['namespace']) for a in arms}
+    assert len(arms) >= 2 and len(namespaces) == len(arms), arms
+    plants, recorders = [], []
+    for arguments in arms:
+        _, actions, _ = run_launch(LAUNCH_FILE, monkeypatch, REPO, **arguments)
+        nodes = by_executable(actions)
+        plants.append(nodes['plant'])
+        recorders.append(nodes.get('recorder'))
+    clocks = [plant_publishes_clock(p) for p in plants]
+    assert clocks.count(True) == 1, clocks
+    for plant, recorder, clock in zip(plants, recorders, clocks):
+        if recorder is not None:  # a bag holds its arm's topics, and /clock only if its own
+            ns = plant.final_namespace()
+            assert resolve(ns, 'joint_states') in recorded_topics(recorder)
+            assert ('/clock' in recorded_topics(recorder)) is clock
 
 
 # --- the pieces the launch file and the demo share ------------------------------------------

@@ -15,15 +15,18 @@ import yaml
 from planar_arm_sim.arm.presets import preset_path, PRESETS
 from planar_arm_sim.errors import LaunchArgumentError
 from planar_arm_sim.nodes.names import (
-    BASE_FRAME, CONTROLLER_NODE, END_EFFECTOR_TOPIC, namespace_parts, PLANT_NODE, resolve)
-from planar_arm_sim.nodes.plant import MODES
+    BASE_FRAME, CLOCK_TOPIC, CONTROLLER_NODE, END_EFFECTOR_TOPIC, namespace_parts, PLANT_NODE,
+    resolve, TOPIC_TYPES)
+from planar_arm_sim.nodes.plant import MODES, PLANT_TABLE
 
 # The launch arguments (launch/arm.launch.py) and the demo options with the same meaning.
 # rviz is launch-only (rviz2 and robot_state_publisher are not PyPI packages); the demo's
 # --duration and --domain-id have no launch counterpart (a launch runs until Ctrl-C, on the
-# ROS_DOMAIN_ID of its environment), nor --no-clock (with a launch, publish_clock and
-# use_sim_time come from params_file).
+# ROS_DOMAIN_ID of its environment).
 SHARED_ARGUMENTS = ('preset', 'params_file', 'mode', 'namespace', 'record')
+# Launch arguments whose demo option is spelt differently: publish_clock:=false is --no-clock.
+DEMO_SPELLING = {'publish_clock': 'no_clock'}
+BOOLEANS = {'true': True, 'false': False}
 
 
 def namespace(text: str) -> str:
@@ -76,14 +79,18 @@ def node_parameters(doc: Any, node_name: str, ns: str = '') -> dict[str, Any]:
 
 
 def pair_parameters(preset: str = 'fig4', params_file: str = '', mode: str = '',
-                    ns: str = '') -> dict[str, dict[str, Any]]:
+                    ns: str = '', publish_clock: str = '') -> dict[str, dict[str, Any]]:
     """``{plant node name: params, controller node name: params}`` for one pair.
 
-    ``mode`` (if not empty) overrides the file's; the plant's end-effector frame follows the
-    namespace's TF prefix (as robot_state_publisher's ``frame_prefix``).
+    ``mode`` and ``publish_clock`` (``true`` or ``false``), if not empty, override the file's;
+    the plant's end-effector frame follows the namespace's TF prefix (as
+    robot_state_publisher's ``frame_prefix``).
     """
     if mode and mode not in MODES:
         raise LaunchArgumentError(f'mode must be one of {", ".join(MODES)}; got {mode!r}')
+    if publish_clock and publish_clock not in BOOLEANS:
+        raise LaunchArgumentError(f'publish_clock must be {" or ".join(BOOLEANS)}; got '
+                                  f'{publish_clock!r}')
     path = params_path(preset, params_file)
     try:
         doc = yaml.safe_load(path.read_text(encoding='utf-8'))
@@ -93,9 +100,24 @@ def pair_parameters(preset: str = 'fig4', params_file: str = '', mode: str = '',
     controller = node_parameters(doc, CONTROLLER_NODE, ns)
     if mode:
         plant['mode'] = mode
+    if publish_clock:
+        plant['publish_clock'] = BOOLEANS[publish_clock]
     if ns:
         plant['frame_id'] = frame_prefix(ns) + BASE_FRAME
     return {PLANT_NODE: plant, CONTROLLER_NODE: controller}
+
+
+def recorder_topics(plant: dict[str, Any]) -> list[str]:
+    """Return the topics to name to the recorder of a pair whose plant has these parameters.
+
+    None named: the recorder's default set, the pair's topics and ``/clock``. A plant with
+    ``publish_clock`` false leaves ``/clock`` to another arm, whose sim time is not this pair's:
+    its bag holds the pair's topics (relative: they resolve in the recorder's namespace) and
+    ``/parameter_events``, not the other plant's clock.
+    """
+    if plant.get('publish_clock', PLANT_TABLE['publish_clock'].default):
+        return []
+    return [t for t in TOPIC_TYPES if t != CLOCK_TOPIC]
 
 
 def params_file_text(node_name: str, ns: str, params: dict[str, Any]) -> str:
