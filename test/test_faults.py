@@ -515,3 +515,69 @@ def test_lockstep_drops_a_late_answer_instead_of_running_a_step_behind(ros):
     assert len(distinct_states(states)) == 4 and plant.lockstep.counts['unanswered_steps'] == 0
     assert plant.lockstep.counts['resent_states'] >= 5
     assert plant.lockstep.waiting_s(time.monotonic()) >= 5 * 0.05  # five periods at least
+
+
+def test_lockstep_applies_no_backlog_of_unlabelled_commands(ros):
+    """Unlabelled commands (`ros2 topic pub`) queued before the state out went out are dropped.
+
+    A flood arrives while the plant's executor is busy (here: not spun), so the commands wait in
+    its reader's queue, all before state 1 exists. The first answers state 0, the state that
+    was out when it arrived; the others must not drive states 1, 2, ... with efforts computed
+    for nothing the plant published: dropped and counted, on /diagnostics and in the exit
+    summary. The same flood while paused: one step on the unpause. Counted in steps and
+    states, never in seconds.
+    """
+    from rclpy.duration import Duration
+
+    n = 200
+    states: list[JointState] = []
+    node = ros.node('flooder')  # a commands publisher that reads the states: a controller
+    node.create_subscription(JointState, JOINT_STATES_TOPIC, states.append, RECORD_QOS)
+    pub = node.create_publisher(Float64MultiArray, COMMANDS_TOPIC, RECORD_QOS)
+    plant = ros.add(PlantNode, parameter_overrides=[
+        Parameter('dt', value=0.005), Parameter('lockstep_timeout', value=60.0)])  # no copies
+    client = ros.node('flood_client')
+
+    def distinct() -> list[JointState]:
+        return distinct_states(states)
+
+    def flood(first: float) -> None:
+        for i in range(n):
+            pub.publish(Float64MultiArray(data=[first + i, 0.0]))
+        assert pub.wait_for_all_acked(Duration(seconds=60))  # all n in the plant's reader
+
+    def taken() -> int:  # commands the plant has handled: a step or a drop each
+        counts = plant.lockstep.counts
+        return (plant.stats['steps'] + counts['late_commands']
+                + counts.get('queued_commands', 0))
+
+    assert ros.spin_until(lambda: len(distinct()) == 1, timeout=60)  # state 0 out, awaited
+    flood(1.0)
+    assert ros.spin_until(lambda: taken() >= n and len(distinct()) >= 2, timeout=120)
+    assert plant.stats['steps'] == 1, f'{plant.stats["steps"]} steps driven by a backlog'
+    assert [list(m.effort) for m in distinct()] == [[0.0, 0.0], [1.0, 0.0]]
+    assert plant.lockstep.counts['queued_commands'] == n - 1
+    assert plant.lockstep.counts['late_commands'] == 0
+
+    # one sent after state 1 went out answers it
+    pub.publish(Float64MultiArray(data=[-1.0, 0.0]))
+    assert ros.spin_until(lambda: len(distinct()) == 3, timeout=60)
+    assert list(distinct()[2].effort) == [-1.0, 0.0] and plant.stats['steps'] == 2
+
+    # paused: the first answer to the state out is held, the others are second answers (late)
+    assert ros.call(client.create_client(Trigger, '/planar_arm_plant/pause'),
+                    Trigger.Request()).success
+    flood(1000.0)
+    before = taken()
+    assert ros.spin_until(lambda: taken() + (plant.lockstep.held is not None) >= before + n,
+                          timeout=120)
+    assert plant.lockstep.held == (1000.0, 0.0) and plant.stats['steps'] == 2
+    assert ros.call(client.create_client(Trigger, '/planar_arm_plant/unpause'),
+                    Trigger.Request()).success
+    assert ros.spin_until(lambda: len(distinct()) == 4, timeout=60)
+    assert list(distinct()[3].effort) == [1000.0, 0.0] and plant.stats['steps'] == 3
+    assert plant.lockstep.counts['late_commands'] == n - 1
+    assert plant.lockstep.counts['queued_commands'] == n - 1
+    assert f'{n - 1} late answers dropped, {n - 1} queued unlabelled commands dropped' \
+        in plant.summary()
+    assert len(distinct()) == 4 and plant.lockstep.counts['unanswered_steps'] == 0

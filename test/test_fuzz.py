@@ -138,30 +138,42 @@ def warnings_throttled(capfd, text: str, seconds: float) -> int:
 
 
 def test_fuzz_effort_commands_lockstep(ros, capfd):
-    """Each valid command steps the plant once with its saturated value; nothing else does."""
+    """Each batch steps the plant once: with its first valid command, saturated.
+
+    The batch is in the plant's reader before the plant takes its first message, so the rest
+    of it arrived before that step's state went out: the valid ones are dropped as queued
+    (unlabelled, they answer only the state out when they arrived), the others refused.
+    """
+    from rclpy.duration import Duration
+
     f = Fuzzer(ros, 'lockstep')
     counts = Counter()
-    sentinel = (0.5, -0.25)  # a valid command closing every batch: its state marks the end
+    sentinel = (0.5, -0.25)  # a valid command closing every batch: the batch steps at least once
 
     @FUZZ
     @given(batch=batches)
     def run(batch):
         n0, refused0 = len(f.states), f.plant.stats['invalid_commands']
+        queued0 = f.plant.lockstep.counts['queued_commands']
         valid, refused, none = f.send(batch, counts)
         f.pub.publish(Float64MultiArray(data=list(sentinel)))
-        want = valid + [clip(sentinel)]
-        assert ros.spin_until(lambda: len(f.states) >= n0 + len(want), timeout=10), \
-            f'{len(f.states) - n0} states for {len(want)} valid commands'
+        assert f.pub.wait_for_all_acked(Duration(seconds=10))  # all of it in the reader
+        valid.append(clip(sentinel))
+        assert ros.spin_until(lambda: len(f.states) > n0 and f.plant.stats['invalid_commands']
+                              + f.plant.lockstep.counts['queued_commands']
+                              >= refused0 + refused + queued0 + len(valid) - 1, timeout=10), \
+            f'{len(f.states) - n0} states for a batch'
         got = f.states[n0:]
         check_states(got)
-        assert [tuple(m.effort) for m in got] == want
+        assert [tuple(m.effort) for m in got] == valid[:1]
         assert f.plant.stats['invalid_commands'] - refused0 == refused
+        assert f.plant.lockstep.counts['queued_commands'] - queued0 == len(valid) - 1
 
     t0 = time.monotonic()
     run()
     n = len(f.states)
-    ros.spin_for(0.3)  # nothing arrives late: one state per valid command, no more
-    assert len(f.states) == n
+    ros.spin_for(0.3)  # nothing arrives late: one state per batch, no more
+    assert len(f.states) == n == 1 + counts['examples']
     assert f.plant.lockstep.counts['unanswered_steps'] == 0 and not f.plant.core.diverged
     assert f.plant.stats['invalid_commands'] == counts['refused']
     assert counts['examples'] >= EXAMPLES and counts['refused'] > 0 and counts['saturated'] > 0

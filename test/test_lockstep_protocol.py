@@ -45,9 +45,10 @@ class Loop:
                                    ready=ready))
 
     def answer(self, now: float, u=(1.0, 2.0), stamp: int | None | str = 'current',
-               blocked: bool = False) -> str:
+               blocked: bool = False, queued: bool = False) -> str:
         answers = self.state_ns if stamp == 'current' else stamp
-        return self.do(self.p.command(u, answers, self.state_ns, now, blocked=blocked))
+        extra = {'queued': True} if queued else {}
+        return self.do(self.p.command(u, answers, self.state_ns, now, blocked=blocked, **extra))
 
     def start(self) -> float:
         assert self.tick(0.0) == WAIT
@@ -84,7 +85,8 @@ def test_a_matched_controller_is_waited_for_however_long_it_takes():
     assert loop.answer(t3 + 3601) == ADVANCE and loop.applied[-1] == (1.0, 2.0)
     assert loop.p.waiting_s(t3 + 3601) == 0.0
     assert loop.p.counts == {'answered_steps': 4, 'unanswered_steps': 0, 'held_steps': 0,
-                             'late_commands': 0, 'resent_states': kinds.count(RESEND)}
+                             'late_commands': 0, 'queued_commands': 0,
+                             'resent_states': kinds.count(RESEND)}
 
 
 def test_a_lost_state_or_answer_costs_one_period_and_the_copies_answers_are_dropped():
@@ -194,6 +196,33 @@ def test_a_late_labelled_answer_is_dropped_and_an_unlabelled_one_applied():
     assert loop.answer(now, u=(3.0, 3.0), stamp=None) == ADVANCE  # `ros2 topic pub`
     assert loop.applied == [(1.0, 0.5), (3.0, 3.0)]
     assert loop.p.counts['late_commands'] == 2
+
+
+def test_an_unlabelled_command_queued_before_the_state_out_went_out_is_dropped():
+    """An unlabelled command answers only the state that was out when it arrived.
+
+    ``queued``: the node took it from its reader before the state out was published (a
+    backlog that waited while the plant was busy): it cannot answer that state.
+    """
+    loop = Loop()
+    now = loop.start()
+    assert loop.answer(now, u=(1.0, 0.0), stamp=None) == ADVANCE  # arrived with state 0 out
+    for _ in range(5):  # arrived before state 1 went out
+        assert loop.answer(now, u=(2.0, 0.0), stamp=None, queued=True) == WAIT
+    assert loop.answer(now, stamp=0, queued=True) == WAIT  # labelled: the answer to state 0
+    assert loop.p.counts['queued_commands'] == 5 and loop.p.counts['late_commands'] == 1
+    assert loop.answer(now, u=(3.0, 0.0), stamp=None) == ADVANCE  # arrived with state 1 out
+    assert loop.applied == [(1.0, 0.0), (3.0, 0.0)]
+    # blocked: the first answer is held; a second one to the same state out is late
+    assert loop.answer(now, u=(4.0, 0.0), stamp=None, blocked=True) == WAIT
+    assert loop.answer(now, u=(5.0, 0.0), stamp=None, blocked=True) == WAIT
+    assert loop.p.counts['late_commands'] == 2 and loop.p.held == (4.0, 0.0)
+    assert loop.do(loop.p.unblocked(now)) == ADVANCE and loop.applied[-1] == (4.0, 0.0)
+    assert loop.p.counts['queued_commands'] == 5 and loop.p.counts['answered_steps'] == 3
+    # never a step from the queue, whatever else holds
+    assert loop.answer(now, stamp=None, queued=True, blocked=True) == WAIT
+    assert loop.answer(now, queued=True) == WAIT  # a label naming the state out: impossible
+    assert loop.p.awaiting and loop.published == [0, DT_NS, 2 * DT_NS, 3 * DT_NS]
 
 
 def test_commands_before_the_start_are_ignored():

@@ -278,8 +278,11 @@ class LockstepProtocol:
     reader's queue overrun by another publisher) costs one period, never the loop; a copy sent
     before the controller's ``/joint_states`` reader was matched goes out again as soon as it is
     (``resend_s`` after the last one). Answers name the state they answer, so the answer to a
-    copy of a state the plant has left is dropped (``late``). Only while no commands publisher is
-    matched does the plant step on, with zero effort, one step per ``timeout``.
+    copy of a state the plant has left is dropped (``late``). An unlabelled command answers the
+    state that was out when it arrived: one that arrived before it went out (``queued``: the
+    node takes its reader's backlog just before it publishes) is dropped and counted. Only while
+    no commands publisher is matched does the plant step on, with zero effort, one step per
+    ``timeout``.
 
     ``blocked`` (paused, or a recorder the plant waits for is ``RECORD_WINDOW`` steps behind)
     holds the step an answer asks for until it is lifted; ``ready(since)`` (the readers and
@@ -301,7 +304,7 @@ class LockstepProtocol:
         self._peers_since: float | None = None
         self._matched_since: float | None = None
         self.counts = {'answered_steps': 0, 'unanswered_steps': 0, 'held_steps': 0,
-                       'late_commands': 0, 'resent_states': 0}
+                       'late_commands': 0, 'queued_commands': 0, 'resent_states': 0}
 
     # --- inputs ------------------------------------------------------------------------------
 
@@ -350,20 +353,26 @@ class LockstepProtocol:
         return LockstepAction(WAIT)
 
     def command(self, efforts: tuple[float, float], answers_ns: int | None,
-                state_ns: int, now: float, blocked: bool = False) -> LockstepAction:
+                state_ns: int, now: float, blocked: bool = False,
+                queued: bool = False) -> LockstepAction:
         """Handle a valid command that arrived.
 
         ``answers_ns``: the stamp its label names (None: no label); ``state_ns``: the stamp of
-        the state out.
+        the state out; ``queued``: the command arrived before that state went out.
         """
+        if queued:
+            # older than the state out, so it cannot answer it: labelled, it names an older
+            # state (late); unlabelled, it was computed for whatever was out before
+            self.counts['late_commands' if answers_ns is not None else 'queued_commands'] += 1
+            return LockstepAction(WAIT)
         if answers_ns is not None and answers_ns != state_ns:
             # the answer to a state the plant has already left: acting on it now would apply
             # it to the wrong state
             self.counts['late_commands'] += 1
             return LockstepAction(WAIT)
         if not self.awaiting:
-            if answers_ns is not None and self.held is not None:
-                self.counts['late_commands'] += 1  # the answer to a copy of the held state
+            if self.held is not None:
+                self.counts['late_commands'] += 1  # a second answer to the held state
             return LockstepAction(WAIT)  # nothing out to answer (not started, or stopped)
         if blocked:
             self.awaiting = False

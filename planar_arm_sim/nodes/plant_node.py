@@ -164,7 +164,8 @@ class PlantNode(TableParameters, Node):
         """
         self._halted = True
 
-    def _on_command(self, msg: Float64MultiArray) -> None:
+    def _on_command(self, msg: Float64MultiArray, queued: bool = False) -> None:
+        """Handle a command; ``queued``: taken before the state about to go out (lockstep)."""
         if self._halted:
             return
         layout = msg.layout
@@ -190,7 +191,20 @@ class PlantNode(TableParameters, Node):
             self._last_cmd = (cmd.efforts, time.monotonic(), answers)
             return
         self._do(self.lockstep.command(cmd.efforts, answers, self.core.sim_time_ns,
-                                       time.monotonic(), blocked=self._blocked()))
+                                       time.monotonic(), blocked=self._blocked(), queued=queued))
+
+    def _take_queued_commands(self) -> None:
+        """Take every command waiting in the reader, just before a new state goes out.
+
+        Each was received before that state exists, so none can answer it: handled as queued
+        (dropped, counted) instead of being taken after the publish, where an unlabelled one
+        would look like the answer. Reception order decides, not a clock: what is in the
+        reader now arrived before the state, what is taken by the executor afterwards after it.
+        """
+        sub = self._cmd_sub
+        with sub.handle:
+            while (taken := sub.handle.take_message(sub.msg_type, sub.raw)) is not None:
+                self._on_command(taken[0], queued=True)
 
     def _foreign(self, label: str) -> None:
         self.stats['foreign_commands'] += 1
@@ -275,6 +289,7 @@ class PlantNode(TableParameters, Node):
         if self._halted:
             return
         if action.kind == PUBLISH:
+            self._take_queued_commands()
             self._publish_state()
             return
         if action.kind == RESEND:
@@ -289,6 +304,7 @@ class PlantNode(TableParameters, Node):
                 return
         else:
             return
+        self._take_queued_commands()
         self._publish_state()
 
     def _advance(self, u: tuple[float, float]) -> bool:
@@ -505,7 +521,8 @@ class PlantNode(TableParameters, Node):
     def summary(self) -> str:
         """Return the one line logged at exit."""
         extra = (f'{self.lockstep.counts["unanswered_steps"]} without an answer, '
-                 f'{self.lockstep.counts["late_commands"]} late answers dropped'
+                 f'{self.lockstep.counts["late_commands"]} late answers dropped, '
+                 f'{self.lockstep.counts["queued_commands"]} queued unlabelled commands dropped'
                  if self.mode == 'lockstep' else
                  f'{self.stats["stale_commands"]} stale-command ticks, '
                  f'{self.stats["overruns"]} overruns')
