@@ -76,6 +76,7 @@ from planar_arm_sim.nodes.names import (
     NS_PER_S, PARAMETER_EVENTS_TOPIC, RECORDER_NODE as NODE_NAME, resolve, TOPIC_TYPES)
 from planar_arm_sim.nodes.ros_common import (
     ACK_QOS, make_executor, non_ros_args, RECORD_QOS, steady_clock)
+from planar_arm_sim.nodes.ros_params import warn_unused_overrides
 
 # Relative names resolve in --namespace (default /): one arm's pair, the global clock.
 DEFAULT_TOPICS = (JOINT_STATES_TOPIC, COMMANDS_TOPIC, CLOCK_TOPIC, PARAMETER_EVENTS_TOPIC)
@@ -605,6 +606,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
         node = RecorderNode(writer, topics, args.namespace)
+        warn_unused_overrides([node], argv)
         if args.use_sim_time:
             node.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, True)])
         # The nodes' executor (EventsExecutor unless PLANAR_ARM_EXECUTOR=single): per message

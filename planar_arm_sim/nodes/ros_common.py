@@ -31,6 +31,7 @@ from rclpy.utilities import remove_ros_args
 from planar_arm_sim.arm.model import ModelError
 from planar_arm_sim.errors import EXIT_OK, EXIT_REFUSED, StartupError
 from planar_arm_sim.nodes.names import resolve
+from planar_arm_sim.nodes.ros_params import warn_unused_overrides
 
 
 def _reliable(depth: int, durability: DurabilityPolicy) -> QoSProfile:
@@ -309,6 +310,7 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | Non
         for factory in factories:
             nodes.append(factory())
         side = extra(nodes) if extra is not None else None
+        warn_unused_overrides(nodes + ([side.node] if side is not None else []), args)
         # Everything allocated so far (rclpy, numpy, scipy: ~10^5 objects) is permanent: keep
         # the cyclic GC from re-scanning it, which stalled the 1 kHz loop for up to ~20 ms.
         gc.freeze()

@@ -2,11 +2,13 @@
 
 ``nodes/params.py`` holds the tables and the pure check; this module only converts them to
 rclpy's ParameterDescriptor and routes every change (``set_parameters``, the /set_parameters
-services, a dry run) through that check first.
+services, a dry run) through that check first. At start, the overrides no node took are
+logged (``warn_unused_overrides``; the rule is ``nodes/overrides.py``'s).
 """
 
 from __future__ import annotations
 
+import sys
 from typing import Any, Iterable, Sequence
 
 from rcl_interfaces.msg import (FloatingPointRange, ParameterDescriptor, ParameterType,
@@ -14,6 +16,9 @@ from rcl_interfaces.msg import (FloatingPointRange, ParameterDescriptor, Paramet
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from planar_arm_sim.nodes.names import CONTROLLER_NODE, PLANT_NODE, RECORDER_NODE
+from planar_arm_sim.nodes.overrides import (
+    NodeOverrides, process_sections, section_warning, unmatched_sections, unused_overrides)
 from planar_arm_sim.nodes.params import ParameterSpec, plain, value_refusal
 
 TYPES = {'bool': ParameterType.PARAMETER_BOOL, 'integer': ParameterType.PARAMETER_INTEGER,
@@ -38,6 +43,39 @@ def declare_table(node: Node, table: Iterable[ParameterSpec]) -> None:
     """Declare every parameter of ``table`` on ``node``: default, descriptor (rclpy order)."""
     for spec in table:
         node.declare_parameter(spec.name, spec.default, descriptor(spec))
+
+
+def received_overrides(node: Node) -> list[str]:
+    """Return the names of the start-up overrides ``node`` got, declared or not.
+
+    rcl's (``-p``, the params-file sections that match the node) and the constructor's
+    ``parameter_overrides``. rclpy 7.1 keeps them only in the private
+    ``Node._parameter_overrides`` (no public getter, and rcl's matching of sections to a node
+    is not exposed either): read here, nowhere else; test_startup_overrides checks it against
+    rcl.
+    """
+    return list(getattr(node, '_parameter_overrides', {}))
+
+
+def warn_unused_overrides(nodes: Sequence[Node], argv: Sequence[str] | None = None) -> list[str]:
+    """Log a WARN for each start-up override and section no node of the process took.
+
+    ``nodes``: every node of the process, once made; ``argv``: what rclpy.init was given
+    (None: ``sys.argv``). Returns the warnings.
+    """
+    argv = sys.argv if argv is None else argv
+    names = [n.get_fully_qualified_name() for n in nodes]
+    found = unused_overrides([NodeOverrides(name, received_overrides(n),
+                                            n.list_parameters([], 0).names)
+                              for name, n in zip(names, nodes)])
+    sections = process_sections(argv)
+    unmatched = dict(unmatched_sections([k for k, _ in sections], names,
+                                        (PLANT_NODE, CONTROLLER_NODE, RECORDER_NODE)))
+    found += [(0, section_warning(key, where, names, unmatched[key]))
+              for key, where in sections if key in unmatched]
+    for index, text in found:
+        nodes[index].get_logger().warning(text)
+    return [text for _, text in found]
 
 
 class TableParameters:
