@@ -20,7 +20,7 @@ from planar_arm_sim.controllers.equilibria import Equilibrium, EquilibriumSearch
 from planar_arm_sim.controllers.laws import (
     augmented_omega, check_law_name, ControlLaw, LawError, LAW_NAMES)
 from planar_arm_sim.controllers.numbers import N_DOF, parse_matrix, parse_vector
-from planar_arm_sim.errors import GainError
+from planar_arm_sim.errors import exact, GainError
 
 SYMMETRY_TOL = 1e-9
 
@@ -57,7 +57,7 @@ def coriolis_bound(model: ArmModel, velocity_bound: float) -> Constant:
         raise GainError(f'velocity_bound must be a positive finite number of rad/s; '
                         f'got {velocity_bound}')
     value = N_DOF ** 2 * model.c * velocity_bound
-    return Constant(value, f"eq. (94): n^2 m2 l1 a2 |q'|max with |q'| <= {velocity_bound:g} "
+    return Constant(value, f"eq. (94): n^2 m2 l1 a2 |q'|max with |q'| <= {exact(velocity_bound)} "
                            'rad/s (the paper leaves the velocity bound implicit)')
 
 
@@ -113,7 +113,7 @@ def _symmetry_check(k: np.ndarray, label: str, eq: str, law: str, tol: float) ->
     holds = asym <= tol
     reason = '' if holds else (
         f'{law} needs {label} = {label}^T (eq. {eq}); got |{label} - {label}^T|max = '
-        f'{asym:.4g} > tolerance {tol:g}')
+        f'{exact(asym)} > tolerance {exact(tol)}')
     return Check(eq, f'{label} = {label}^T', holds, asym, tol, tol - asym, reason)
 
 

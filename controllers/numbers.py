@@ -5,13 +5,20 @@ Every way a gain matrix or a pair of angles reaches the package goes through
 lists, numpy arrays, YAML values, and the nodes' typed parameter arrays (``doubles=True``: no text,
 ints and floats only, as rclpy's DOUBLE_ARRAY holds). Each refusal names the input, the value and
 what is allowed, in one line.
+
+Every number read from text goes through :func:`parse_float` or :func:`parse_int` (and the
+argparse types :func:`real` and :func:`integer` that wrap them): ASCII only. Python's own
+``float()`` and ``int()`` also read other scripts' digits ('\u0663' is 3), full-width ones and
+underscores ('1_0' is 10): text that is no number a user meant.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
 import numbers
+import re
 from typing import Any
 
 import numpy as np
@@ -20,6 +27,46 @@ from planar_arm_sim.errors import GainError
 
 N_DOF = 2
 MATRIX = '4 numbers (a 2x2 matrix, row-major)'
+# What float() reads, in ASCII: digits, a point, an exponent, a sign; inf, infinity, nan.
+_FLOAT = re.compile(r'[+-]?(?:(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?|inf(?:inity)?|nan)',
+                    re.IGNORECASE)
+_INTEGER = re.compile(r'[+-]?[0-9]+')
+_SPACE = ' \t\n\r\f\v'
+ASCII_ONLY = "written in ASCII: digits 0-9, '.', 'e', a sign"
+
+
+def parse_float(text: str, label: str, error: type[Exception] = GainError) -> float:
+    """Return the number ``text`` writes in ASCII, or raise ``error`` naming ``label`` and it."""
+    stripped = text.strip(_SPACE)
+    if not _FLOAT.fullmatch(stripped):
+        raise error(f'{label} is not a number: {stripped!r} (numbers are {ASCII_ONLY})')
+    return float(stripped)
+
+
+def parse_int(text: str, label: str, error: type[Exception] = GainError) -> int:
+    """Return the integer ``text`` writes in ASCII digits, or raise ``error`` saying why not."""
+    stripped = text.strip(_SPACE)
+    if not _INTEGER.fullmatch(stripped):
+        raise error(f'{label} is not an integer: {stripped!r} (ASCII digits 0-9, a sign)')
+    return int(stripped)
+
+
+def real(text: str) -> float:
+    """Return a float option's value (argparse's ``type=``): ASCII only, else argparse's error."""
+    try:
+        return parse_float(text, 'value', ValueError)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'invalid float value: {text!r} (numbers are '
+                                         f'{ASCII_ONLY})') from None
+
+
+def integer(text: str) -> int:
+    """Return an integer option's value (argparse's ``type=``): ASCII digits only."""
+    try:
+        return parse_int(text, 'value', ValueError)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'invalid int value: {text!r} (ASCII digits 0-9, a '
+                                         'sign)') from None
 
 
 def parse_numbers(value: Any, name: str, length: int, *, what: str | None = None,
@@ -74,10 +121,7 @@ def _number(x: Any, label: str, text: bool, doubles: bool, error: type[Exception
         if isinstance(x, bool) or not isinstance(x, (int, float)):
             raise error(f'{label} must be a double; got {x!r}')
     elif isinstance(x, str) and text:
-        try:
-            x = float(x.strip())
-        except ValueError:
-            raise error(f'{label} is not a number: {x.strip()!r}') from None
+        x = parse_float(x, label, error)
     elif isinstance(x, bool) or not isinstance(x, numbers.Real):
         raise error(f'{label} is not a number: {x!r}')
     if not math.isfinite(float(x)):

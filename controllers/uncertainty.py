@@ -33,7 +33,8 @@ from planar_arm_sim.arm.model import ArmModel, MAX_MODEL_VALUE, ModelError, PARA
 from planar_arm_sim.arm.paper import QD_LINK
 from planar_arm_sim.controllers.equilibria import _static_form, search_equilibria
 from planar_arm_sim.controllers.laws import ControlLaw
-from planar_arm_sim.errors import RangeError
+from planar_arm_sim.controllers.numbers import ASCII_ONLY, parse_float
+from planar_arm_sim.errors import exact, RangeError
 
 _ITEM = re.compile(r'^\s*([A-Za-z0-9_]+)\s*=\s*([^:]+?)\s*:\s*(.+?)\s*$')
 
@@ -56,27 +57,32 @@ def parse_model_ranges(items: str | Sequence[str], label: str = 'model_ranges'
                              f'{", ".join(PARAMETER_DOC)}')
         if name in out:
             raise RangeError(f'{label}: {name} is given twice')
-        try:
-            low, high = float(low_text), float(high_text)
-        except ValueError:
-            raise RangeError(f'{label}: {item!r}: the bounds must be numbers') from None
+        bounds = []
+        for text in (low_text, high_text):
+            try:
+                bounds.append(parse_float(text, 'a bound', ValueError))
+            except ValueError:
+                raise RangeError(f'{label}: {item!r}: the bounds must be numbers; got {text!r} '
+                                 f'(numbers are {ASCII_ONLY})') from None
+        low, high = bounds
         may_be_zero = PARAMETER_DOC[name][1]
         if not (math.isfinite(low) and math.isfinite(high)):
             raise RangeError(f'{label}: {item!r}: the bounds must be finite')
         if low > high:
-            raise RangeError(f'{label}: {item!r}: LOW must be <= HIGH; got {low:g} > {high:g}')
+            raise RangeError(f'{label}: {item!r}: LOW must be <= HIGH; got {exact(low)} > '
+                             f'{exact(high)}')
         if low < 0 or (low == 0 and not may_be_zero):
             raise RangeError(f'{label}: {item!r}: {name} must be {">=" if may_be_zero else ">"} '
-                             f'0; got {low:g}')
+                             f'0; got {exact(low)}')
         if high > MAX_MODEL_VALUE:
-            raise RangeError(f'{label}: {item!r}: {name} must be <= {MAX_MODEL_VALUE:g}; got '
-                             f'{high:g}')
+            raise RangeError(f'{label}: {item!r}: {name} must be <= {exact(MAX_MODEL_VALUE)}; '
+                             f'got {exact(high)}')
         out[name] = (low, high)
     return out
 
 
 def ranges_text(ranges: dict[str, tuple[float, float]]) -> str:
-    return ' '.join(f'{k}={lo:g}:{hi:g}' for k, (lo, hi) in ranges.items())
+    return ' '.join(f'{k}={exact(lo)}:{exact(hi)}' for k, (lo, hi) in ranges.items())
 
 
 def _arm(nominal: ArmModel, values: dict[str, float]) -> ArmModel:
@@ -113,7 +119,7 @@ def samples(nominal: ArmModel, ranges: dict[str, tuple[float, float]], count: in
 
 
 def arm_text(arm: ArmModel, ranges: dict[str, tuple[float, float]]) -> str:
-    return ', '.join(f'{k} = {getattr(arm, k):g}' for k in ranges)
+    return ', '.join(f'{k} = {exact(getattr(arm, k))}' for k in ranges)
 
 
 # --- the steady state when the plant differs from the controller's model ----------------------

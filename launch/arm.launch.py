@@ -21,8 +21,9 @@ from launch_ros.actions import Node
 from launch_ros.substitutions import FindPackageShare
 
 from planar_arm_sim.nodes.launch_support import (
-    frame_prefix, namespace, pair_parameters, rviz_config)
+    frame_prefix, LaunchArgumentError, namespace, pair_parameters, rviz_config)
 from planar_arm_sim.nodes.names import CONTROLLER_NODE, PLANT_NODE, RECORDER_NODE
+from planar_arm_sim.nodes.paths import output_path
 from planar_arm_sim.nodes.plant import MODES
 from planar_arm_sim.arm.presets import PRESETS
 
@@ -42,6 +43,8 @@ def _pair(context):
     params = pair_parameters(arg['preset'], arg['params_file'], arg['mode'], ns)
     actions = []
     if arg['record']:
+        # a name the recorder would refuse stops the launch here: the plant would wait for it
+        output_path(arg['record'], 'record', directory=True, new=True, error=LaunchArgumentError)
         # The recorder is part of the loop: the plant starts on its first acknowledgement and
         # never runs more than a window ahead of what it has written (a relative name: the
         # recorder runs in the pair's namespace).

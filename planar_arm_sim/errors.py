@@ -3,7 +3,10 @@
 One module, as python-control's ``exception.py``: each class says what went wrong in one line
 that names the value and the limit; the commands print that line (never a traceback) and exit
 with the code below. All are ``ValueError``s except where noted, so a caller may catch broadly.
+:func:`exact` writes the numbers of those lines: a value never reads as its own bound.
 """
+
+import math
 
 # Exit codes of every executable (planar_arm, plant, controller, recorder, arm).
 EXIT_OK = 0
@@ -52,3 +55,27 @@ class BagError(ValueError):
 
 class UsageError(Exception):
     """Bad input from the command line: printed as one line, exit code 2."""
+
+
+class OutputPathError(ValueError):
+    """An output cannot be made at the path given: the message names the path and the limit."""
+
+
+class StepLimitError(ValueError):
+    """An offline run would take more steps (duration / dt) than the cap."""
+
+
+def exact(x: float) -> str:
+    """Return ``x`` as ``%g`` writes it, with as many more digits as it takes to read back as x.
+
+    For every value and bound in a refusal: ``%g`` alone writes 1000001 as 1e+06, which is its
+    own bound, so the message would not show what breaks it.
+    """
+    x = float(x)
+    if math.isnan(x):
+        return 'nan'
+    for digits in range(6, 17):
+        text = f'{x:.{digits}g}'
+        if float(text) == x:
+            return text
+    return f'{x:.17g}'  # 17 significant digits read back as any double

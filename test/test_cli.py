@@ -377,7 +377,8 @@ def test_csv_path_unwritable_exit_2(capsys, tmp_path):
     code, _, err = run(['simulate', '--preset', 'fig4', '--duration', '0.01', '--csv',
                         str(tmp_path / 'missing' / 'x.csv')], capsys)
     assert code == 2
-    assert 'cannot write it: No such file or directory' in one_line_error(err, 'simulate')
+    assert f'--csv: {tmp_path / "missing"} does not exist (the directory of ' \
+        in one_line_error(err, 'simulate')
 
 
 @pytest.mark.parametrize('argv, message', [

@@ -23,7 +23,8 @@ RANK = {name: rank for rank, name in enumerate(LAYERS)}
 ROS_FREE = ('planar_arm_sim.errors', 'planar_arm_sim.arm', 'planar_arm_sim.controllers',
             'planar_arm_sim.closed_loop', 'planar_arm_sim.nodes.controller',
             'planar_arm_sim.nodes.plant', 'planar_arm_sim.nodes.names',
-            'planar_arm_sim.nodes.params', 'planar_arm_sim.nodes.launch_support')
+            'planar_arm_sim.nodes.params', 'planar_arm_sim.nodes.launch_support',
+            'planar_arm_sim.nodes.paths')
 
 
 def _ros_free(module: str) -> bool:

@@ -196,7 +196,8 @@ def test_model_ranges_parameter_covers_a_payload(ros, loop):
     assert 'nearest accepted' in res.reason
     [res] = set_params(ros, cn, {'model_ranges': 'm2=1:x'})
     assert not res.successful
-    assert res.reason == "model_ranges: 'm2=1:x': the bounds must be numbers"
+    assert res.reason == ("model_ranges: 'm2=1:x': the bounds must be numbers; got 'x' (numbers "
+                          "are written in ASCII: digits 0-9, '.', 'e', a sign)")
     assert ctrl.get_parameter('model_ranges').value == 'm2=1:1.5'
 
 

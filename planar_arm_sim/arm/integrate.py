@@ -13,7 +13,7 @@ from typing import Callable
 import numpy as np
 
 from planar_arm_sim.arm.model import ArmModel
-from planar_arm_sim.errors import SimulationError
+from planar_arm_sim.errors import exact, SimulationError, StepLimitError
 
 State = tuple[float, float, float, float]  # q1, q2, q1', q2' (link coordinates)
 Law = Callable[[np.ndarray, np.ndarray], np.ndarray]
@@ -27,6 +27,27 @@ DEFAULT_DT = 1e-3
 # here), so no inf or NaN ever reaches a metric, a message or a sum; and one rule for all,
 # so a lockstep run stops at the very step its offline twin does.
 DIVERGENCE_RATE = 1e6
+# The most steps (duration / dt) one offline run may take: simulate, the batch, reproduce,
+# validate's run and the demo's monitor check it before anything is allocated. simulate keeps
+# every sample (about 100 bytes a step: 1 GB here, an hour of sim time at dt = 0.36 ms); beyond
+# it a run is a slip of dt (1e-12 s) that would die allocating or never end.
+MAX_STEPS = 10_000_000
+
+
+def step_count(duration: float, dt: float, duration_label: str = 'duration',
+               dt_label: str = 'dt') -> int:
+    """Return the steps of a run, round(duration / dt); StepLimitError beyond MAX_STEPS.
+
+    The labels name the inputs in the message (the options: ``--duration``, ``--dt``).
+    """
+    ratio = duration / dt
+    steps = round(ratio) if math.isfinite(ratio) else None
+    if steps is None or steps > MAX_STEPS:
+        raise StepLimitError(
+            f'{duration_label} {exact(duration)} s / {dt_label} {exact(dt)} s = '
+            f'{"inf" if steps is None else steps} steps, more than the cap of {MAX_STEPS} steps '
+            f'(a longer step or a shorter run)')
+    return steps
 
 
 def diverged(x: State) -> bool:
@@ -81,7 +102,7 @@ def simulate(plant: ArmModel, law: Law, q0: np.ndarray, dq0: np.ndarray,
         raise SimulationError(f'dt must be a positive finite number of seconds; got {dt}')
     if not (math.isfinite(duration) and duration >= 0):
         raise SimulationError(f'duration must be a finite number >= 0 s; got {duration}')
-    steps = int(round(duration / dt))
+    steps = step_count(duration, dt)
     t = np.arange(steps + 1) * dt
     xs = np.empty((steps + 1, 4))
     us = np.empty((steps + 1, 2))
@@ -110,7 +131,7 @@ def simulate(plant: ArmModel, law: Law, q0: np.ndarray, dq0: np.ndarray,
             nxt = (math.nan,) * 4
         if diverged(nxt):
             raise SimulationError(
-                f'the state stopped being finite (or |dq| > {DIVERGENCE_RATE:g} rad/s) after '
+                f'the state stopped being finite (or |dq| > {exact(DIVERGENCE_RATE)} rad/s) after '
                 f't = {t[k]:.6g} s '
                 f'(step {k}); last finite state q = {list(x[:2])} rad, dq = {list(x[2:])} rad/s')
         x = nxt

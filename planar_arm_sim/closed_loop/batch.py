@@ -20,7 +20,7 @@ from typing import Any, Callable
 import numpy as np
 
 from planar_arm_sim.controllers.laws import check_law_name, law_kernel, LawError
-from planar_arm_sim.arm.integrate import DEFAULT_DT, DIVERGENCE_RATE
+from planar_arm_sim.arm.integrate import DEFAULT_DT, DIVERGENCE_RATE, step_count
 from planar_arm_sim.arm.metrics import SETTLE_BAND_DEG
 from planar_arm_sim.arm.model import ArmModel
 
@@ -273,7 +273,7 @@ def simulate_batch(plant: ArmModel, gains: GainBatch, q0: Any, dq0: Any, duratio
     if not (math.isfinite(duration) and duration >= 0):
         raise ValueError(f'duration must be a finite number >= 0 s; got {duration}')
     n = len(gains)
-    steps = int(round(duration / dt))
+    steps = step_count(duration, dt)
     x0 = np.concatenate([np.broadcast_to(np.asarray(q0, dtype=float), (n, 2)),
                          np.broadcast_to(np.asarray(dq0, dtype=float), (n, 2))], axis=1)
     res = _Outputs(n, steps, dt, record, checkpoints)

@@ -12,30 +12,35 @@ everyone's), ``-r __ns:=/arm2`` moves them all, ``-r planar_arm_plant:__node:=pl
 one. (rcl's node-scoped ``-p planar_arm_plant:dt:=...`` only matches in the root namespace:
 with a namespace, use a params file.)
 
-``--arms N`` composes N pairs in /arm1 ... /armN (the scaling benchmark; no ``__ns`` remap
-then: it would move every pair into one namespace).
+``--arms N`` composes N pairs in /arm1 ... /armN (the scaling benchmark). Remap rules that
+give two of the process's nodes one name are refused before any node starts: with N > 1 an
+``__ns`` remap (it moves every pair into one namespace), and for any N a node-name remap for
+every node (``-r __node:=x``: the plant and the controller would both be ``/x``).
 
 Exit codes as the single nodes: 0 after SIGINT/SIGTERM, 1 if a node cannot start (the same
-one-line reason), 2 for bad ``arm`` arguments (``--record`` to a directory that exists).
+one-line reason), 2 for bad ``arm`` arguments (``--record`` to a name no new bag can have, a
+remap that collapses two node names).
 """
 
 from __future__ import annotations
 
 import argparse
 import functools
-from pathlib import Path
 import sys
 from typing import Callable, Sequence
 
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from planar_arm_sim.controllers.numbers import parse_int
 from planar_arm_sim.nodes.controller_node import ControllerNode
 from planar_arm_sim.nodes.plant_node import PlantNode
-from planar_arm_sim.errors import EXIT_BAD_INPUT, EXIT_REFUSED
+from planar_arm_sim.errors import EXIT_BAD_INPUT, EXIT_REFUSED, OutputPathError
 from planar_arm_sim.nodes.recorder import ComposedRecorder, DEFAULT_TOPICS, open_writer, STORAGES
 from planar_arm_sim.nodes.names import (
-    CLOCK_TOPIC, COMMANDS_TOPIC, JOINT_STATES_TOPIC, PARAMETER_EVENTS_TOPIC, resolve)
+    CLOCK_TOPIC, COMMANDS_TOPIC, CONTROLLER_NODE, JOINT_STATES_TOPIC, NAMESPACE_KEY,
+    PARAMETER_EVENTS_TOPIC, PLANT_NODE, RECORDER_NODE, remap_rules, remapped_name, resolve)
+from planar_arm_sim.nodes.paths import output_path
 from planar_arm_sim.nodes.ros_common import non_ros_args, run_nodes, StartupError
 
 MAX_ARMS = 16
@@ -45,7 +50,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog='arm', description='The plant and the controller as two nodes in one process and '
         'one executor (composed); ROS arguments after --ros-args, as for `plant`/`controller`.')
-    p.add_argument('--record', metavar='DIR', type=Path,
+    p.add_argument('--record', metavar='DIR',
                    help="also record the arm's topics to this new rosbag2 directory (the "
                    'recorder node, in this process)')
     p.add_argument('--storage', choices=sorted(STORAGES), default='mcap',
@@ -58,12 +63,17 @@ def build_parser() -> argparse.ArgumentParser:
 
 def arm_count(text: str) -> int:
     try:
-        n = int(text)
+        n = parse_int(text, '--arms', ValueError)
     except ValueError:
         n = 0
     if not 1 <= n <= MAX_ARMS:
         raise argparse.ArgumentTypeError(f'must be an integer in [1, {MAX_ARMS}]; got {text!r}')
     return n
+
+
+def pair_namespaces(arms: int) -> list[str]:
+    """Return the namespace of each pair: one pair as given (''), or /arm1 ... /armN."""
+    return [''] if arms == 1 else [f'/arm{k}' for k in range(1, arms + 1)]
 
 
 def pair_factories(arms: int, record: bool = False) -> list[Callable[[], Node]]:
@@ -76,18 +86,42 @@ def pair_factories(arms: int, record: bool = False) -> list[Callable[[], Node]]:
     if arms == 1:
         return [functools.partial(PlantNode, parameter_overrides=in_process), ControllerNode]
     factories: list[Callable[[], Node]] = []
-    for k in range(1, arms + 1):
-        ns = f'/arm{k}'
+    for k, ns in enumerate(pair_namespaces(arms), start=1):
         factories.append(functools.partial(PlantNode, namespace=ns, parameter_overrides=(
             [] if k == 1 else [Parameter('publish_clock', value=False)]) + in_process))
         factories.append(functools.partial(ControllerNode, namespace=ns))
     return factories
 
 
+def name_collision(argv: Sequence[str], arms: int, record: bool = False) -> str:
+    """Return why the remap rules of ``argv`` give two of the process's nodes one name, or ''.
+
+    The nodes are ``arms`` pairs (as ``pair_factories`` makes them) and, with ``record``, the
+    recorder; their names are the ones rcl gives them (``names.remapped_name``).
+    """
+    rules = remap_rules(argv)
+    nodes = [(ns, name) for ns in pair_namespaces(arms) for name in (PLANT_NODE, CONTROLLER_NODE)]
+    nodes += [('', RECORDER_NODE)] if record else []
+    named: dict[str, list] = {}
+    for ns, name in nodes:
+        full, used = remapped_name(ns, name, rules)
+        named.setdefault(full, []).append((resolve(ns, name), used))
+    for full, owners in named.items():
+        if len(owners) > 1:
+            used = list(dict.fromkeys(rule for _, rules_used in owners for rule in rules_used))
+            hint = ('; with --arms > 1 each pair has its own namespace, /arm1 ... /armN: leave '
+                    'out the __ns remap') if arms > 1 and any(
+                        r.key == NAMESPACE_KEY for r in used) else ''
+            return (f'{" and ".join(map(str, used))} gives {len(owners)} nodes the name {full} '
+                    f'(--arms {arms}: {", ".join(o for o, _ in owners)}); node names must be '
+                    f'unique in a process{hint}')
+    return ''
+
+
 def recorded_topics(arms: int) -> list[str]:
     if arms == 1:
         return list(DEFAULT_TOPICS)
-    pairs = [resolve(f'/arm{k}', t) for k in range(1, arms + 1)
+    pairs = [resolve(ns, t) for ns in pair_namespaces(arms)
              for t in (JOINT_STATES_TOPIC, COMMANDS_TOPIC)]
     return pairs + [CLOCK_TOPIC, PARAMETER_EVENTS_TOPIC]
 
@@ -98,20 +132,26 @@ def main(argv: Sequence[str] | None = None) -> int:
     if own is None:
         return EXIT_REFUSED
     args = build_parser().parse_args(own)
+    # before any node starts: nothing to undo
+    collision = name_collision(argv, args.arms, args.record is not None)
+    if collision:
+        print(f'arm: error: {collision}', file=sys.stderr)
+        return EXIT_BAD_INPUT
     extra = None
     if args.record is not None:
-        if args.record.exists():  # before any node starts: nothing to undo
-            print(f'arm: error: --record: output directory {args.record} already exists; bags '
-                  'are never overwritten', file=sys.stderr)
+        try:
+            record = output_path(args.record, '--record', directory=True, new=True)
+        except OutputPathError as err:
+            print(f'arm: error: {err}', file=sys.stderr)
             return EXIT_BAD_INPUT
 
         def start_recorder(nodes: list[Node]) -> ComposedRecorder:  # once the nodes are up
-            writer = open_writer(args.record, args.storage)
+            writer = open_writer(record, args.storage, '--record')
             if isinstance(writer, str):
-                raise StartupError(f'--record: {writer}')
+                raise StartupError(writer)
             # the pairs' own writers are recorded as they publish, in this process
             taps = [pub for node in nodes for pub in node.flushed_on_exit()]
-            return ComposedRecorder(writer, args.record, args.storage,
+            return ComposedRecorder(writer, record, args.storage,
                                     recorded_topics(args.arms), taps)
         extra = start_recorder
     return run_nodes(pair_factories(args.arms, args.record is not None), argv, extra)

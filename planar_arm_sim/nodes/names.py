@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 import re
 import struct
-from typing import Any, Sequence
+from typing import Any, NamedTuple, Sequence
 
 # --- nodes -------------------------------------------------------------------------------------
 
@@ -85,6 +85,70 @@ def resolve(namespace: str, name: str) -> str:
     return f'{ns}/{name}'
 
 
+# --- the names rcl gives a process's nodes under its remap rules -------------------------------
+
+NODE_NAME_KEYS = ('__node', '__name')  # rcl's two spellings of the node-name rule
+NAMESPACE_KEY = '__ns'
+_REMAP_FLAGS = ('-r', '--remap')
+# the other ROS arguments that take a value (skipped, so a value is never read as a flag)
+_VALUE_FLAGS = ('-p', '--param', '--params-file', '-e', '--enclave', '--log-level',
+                '--log-config-file', '--log-file-name')
+
+
+class RemapRule(NamedTuple):
+    """``-r [node:]key:=value`` of a command line: ``node`` '' when the rule is for every node."""
+
+    node: str
+    key: str
+    value: str
+
+    def __str__(self) -> str:
+        return f'-r {self.node + ":" if self.node else ""}{self.key}:={self.value}'
+
+
+def remap_rules(argv: Sequence[str]) -> list[RemapRule]:
+    """Return the remap rules in the ``--ros-args`` sections of ``argv``, in their order."""
+    rules: list[RemapRule] = []
+    ros, i = False, 0
+    while i < len(argv):
+        arg = argv[i]
+        if arg == '--ros-args':
+            ros = True
+        elif arg == '--':
+            ros = False
+        elif ros and arg in _REMAP_FLAGS + _VALUE_FLAGS and i + 1 < len(argv):
+            i += 1
+            lhs, sep, value = argv[i].partition(':=')
+            if arg in _REMAP_FLAGS and sep:
+                node, _, key = lhs.rpartition(':')
+                rules.append(RemapRule(node, key, value))
+        i += 1
+    return rules
+
+
+def _first(rules: Sequence[RemapRule], keys: Sequence[str], name: str) -> RemapRule | None:
+    return next((r for r in rules if r.key in keys and r.node in ('', name)), None)
+
+
+def remapped_name(namespace: str, name: str, rules: Sequence[RemapRule]
+                  ) -> tuple[str, list[RemapRule]]:
+    """Return the fully qualified name of node ``name`` in ``namespace``, and the rules used.
+
+    As rcl does: the first node-name rule for every node or for ``name`` renames it, then the
+    first namespace rule for every node or for the new name moves it.
+    """
+    used = []
+    rename = _first(rules, NODE_NAME_KEYS, name)
+    if rename is not None:
+        name = rename.value
+        used.append(rename)
+    move = _first(rules, (NAMESPACE_KEY,), name)
+    if move is not None:
+        namespace = move.value
+        used.append(move)
+    return resolve(namespace, name), used
+
+
 # --- stamps ------------------------------------------------------------------------------------
 
 NS_PER_S = 1_000_000_000
@@ -133,6 +197,7 @@ STAMP_PREFIX = 'stamp='
 STATE_PREFIX = 'state='
 LABEL_SEPARATOR = ';'
 _HEX = frozenset('0123456789abcdef')
+_DIGITS = re.compile(r'[0-9]+')
 
 
 def state_id(position: Sequence[float], velocity: Sequence[float]) -> str:
@@ -174,6 +239,8 @@ def stamp_from_label(label: str) -> int | None:
         return None
     label = label.partition(LABEL_SEPARATOR)[0]
     sec, _, nanosec = label[len(STAMP_PREFIX):].partition('.')
-    if not (sec.isdigit() and nanosec.isdigit() and len(nanosec) == 9):
+    # ASCII digits only: str.isdigit() is also true of '\u0663' (int() reads 3) and of '\u00b2'
+    # (int() raises), text no controller writes
+    if not (_DIGITS.fullmatch(sec) and _DIGITS.fullmatch(nanosec) and len(nanosec) == 9):
         return None
     return int(sec) * NS_PER_S + int(nanosec)

@@ -19,7 +19,7 @@ from typing import Any, Iterable, Mapping
 
 from planar_arm_sim.arm.model import ArmModel, MAX_MODEL_VALUE, PARAMETER_DOC
 from planar_arm_sim.controllers.numbers import parse_numbers
-from planar_arm_sim.errors import ConfigError
+from planar_arm_sim.errors import ConfigError, exact
 
 # The parameter types, named as rcl_interfaces/ParameterType (lower case, no PARAMETER_).
 BOOL, INTEGER, DOUBLE, STRING, DOUBLE_ARRAY = 'bool', 'integer', 'double', 'string', 'double_array'
@@ -59,7 +59,7 @@ class ParameterSpec:
             if self.bounds:
                 low, high = self.bounds
                 unit = f' {self.unit}' if self.unit else ''
-                text += f', each within [{low:g}, {high:g}]{unit}'
+                text += f', each within [{exact(low)}, {exact(high)}]{unit}'
         else:
             text = ''  # scalar bounds are the descriptor's floating_point_range
         return '; '.join(x for x in (text, self.constraints) if x)
@@ -108,7 +108,7 @@ def value_refusal(spec: ParameterSpec, value: Any, type_name: str | None = None)
     low, high = spec.bounds or (-math.inf, math.inf)
     if spec.type == DOUBLE and spec.bounds and isinstance(value, float):
         if not low <= value <= high:  # nan too
-            return f'{spec.name} must lie in [{low:g}, {high:g}]{allowed}; got {value!r}'
+            return f'{spec.name} must lie in [{exact(low)}, {exact(high)}]{allowed}; got {value!r}'
     if type_name != spec.type:
         hint = ''
         if type_name.startswith('integer') and spec.type.startswith('double'):
@@ -132,7 +132,8 @@ def _array_refusal(spec: ParameterSpec, items: list) -> str:
         low, high = spec.bounds
         if not all(low <= x <= high for x in items):
             subject = f'{name} entries' if spec.per == 'entry' else name
-            where = f'within +-{high:g}' if low == -high else f'in [{low:g}, {high:g}]'
+            where = (f'within +-{exact(high)}' if low == -high
+                     else f'in [{exact(low)}, {exact(high)}]')
             unit = f' {spec.unit}' if spec.unit else ''
             per = f' per {spec.per}' if spec.per and spec.per != 'entry' else ''
             return f'{subject} must lie {where}{unit}{per}; got {[float(x) for x in items]}'

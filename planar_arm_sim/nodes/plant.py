@@ -11,6 +11,7 @@ from typing import Any, Callable, Mapping, NamedTuple, Sequence
 
 from planar_arm_sim.arm.integrate import DIVERGENCE_RATE, diverged, rk4_step, State
 from planar_arm_sim.arm.model import ArmModel, joint_to_link, link_to_joint2, ModelError
+from planar_arm_sim.errors import exact
 from planar_arm_sim.nodes.names import (
     BASE_FRAME, namespace_parts, RECORD_WINDOW, resolve, stamp_from_label, state_from_label)
 from planar_arm_sim.nodes.params import (
@@ -30,7 +31,7 @@ PLANT_PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec('initial_velocities', DOUBLE_ARRAY, [0.0, 0.0],
                   'initial joint velocities, rad/s', size=2,
                   constraints=f'link rates |dq1| = |dtheta1|, |dq2| = |dtheta1 + dtheta2| <= '
-                              f'{DIVERGENCE_RATE:g} rad/s'),
+                              f'{exact(DIVERGENCE_RATE)} rad/s'),
     ParameterSpec('dt', DOUBLE, 0.001, 'integration step, s (RK4, command held over the step)',
                   read_only=True, bounds=(1e-5, 0.1)),
     ParameterSpec('mode', STRING, 'lockstep',
@@ -86,7 +87,7 @@ def plant_refusal(values: Mapping[str, Any]) -> str:
         return reason
     dq0 = list(values['initial_velocities'])
     if not max(abs(dq0[0]), abs(dq0[0] + dq0[1])) <= DIVERGENCE_RATE:
-        return (f'initial_velocities must keep |dq| <= {DIVERGENCE_RATE:g} rad/s (link '
+        return (f'initial_velocities must keep |dq| <= {exact(DIVERGENCE_RATE)} rad/s (link '
                 f'coordinates); got {dq0}')
     for name in ('wait_for_readers', 'recorders'):
         try:
@@ -238,9 +239,9 @@ class PlantCore:
             nxt = (math.nan,) * 4
         self.k += 1
         if diverged(nxt):  # the divergence rule of the offline run: lockstep stops with it
-            self.diverged = (f'state stopped being finite or |dq| > {DIVERGENCE_RATE:g} rad/s at '
-                             f't = {self.sim_time_ns * 1e-9:.6f} s; holding the last finite '
-                             f'state q = {list(self.x[:2])} (link, rad); call ~/reset')
+            self.diverged = (f'state stopped being finite or |dq| > {exact(DIVERGENCE_RATE)} '
+                             f'rad/s at t = {self.sim_time_ns * 1e-9:.6f} s; holding the last '
+                             f'finite state q = {list(self.x[:2])} (link, rad); call ~/reset')
             return (0.0, 0.0)
         self.x = nxt
         self.applied = applied

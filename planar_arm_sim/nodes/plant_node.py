@@ -33,6 +33,7 @@ from std_msgs.msg import Float64MultiArray, Header
 from std_srvs.srv import Trigger
 
 from planar_arm_sim.arm.model import JOINT_NAMES
+from planar_arm_sim.errors import exact
 from planar_arm_sim.nodes.names import (
     ACK_TOPIC, CLOCK_TOPIC, COMMANDS_TOPIC, DIAGNOSTICS_TOPIC, END_EFFECTOR_TOPIC,
     JOINT_STATES_TOPIC, NS_PER_S, PLANT_NODE as NODE_NAME, RECORD_WINDOW, resolve,
@@ -416,13 +417,13 @@ class PlantNode(TableParameters, Node):
             return efforts
         self.stats['stale_commands'] += 1
         if lag is None:
-            why = f'received {now - received:.3f} s ago (unlabelled: wall clock)'
+            why = f'received {exact(now - received)} s ago (unlabelled: wall clock)'
         else:
-            why = (f'answers the state at t = {answers * 1e-9:.3f} s, {lag * 1e-9:.3f} s '
+            why = (f'answers the state at t = {answers * 1e-9:.3f} s, {exact(lag * 1e-9)} s '
                    f'({round(lag / self.core.dt_ns)} steps) of sim time ago')
         self.get_logger().warning(
             f'stale command at t = {self.core.sim_time_ns * 1e-9:.3f} s: it {why}, more than '
-            f'command_timeout {timeout:g} s: zero effort, never applied '
+            f'command_timeout {exact(timeout)} s: zero effort, never applied '
             f'({self.stats["stale_commands"]} so far)', throttle_duration_sec=WARN_PERIOD_S)
         return ZERO
 

@@ -39,7 +39,8 @@ before the first one recorded were not.
 ``/arm2/effort_controller/commands``; ``/clock`` and ``/parameter_events`` are global).
 SIGINT/SIGTERM: drain what DDS still holds, close the bag
 (index, summary and metadata.yaml written), print the messages written per topic, exit 0.
-Exit 2: bad arguments or an output directory that already exists (a bag is never overwritten).
+Exit 2: bad arguments, or an output name no new bag can have (``nodes/paths.py``: empty, too
+long, or an existing directory: a bag is never overwritten), refused before anything is made.
 """
 
 from __future__ import annotations
@@ -70,10 +71,11 @@ from rclpy.serialization import serialize_message
 from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import Header
 
-from planar_arm_sim.errors import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
+from planar_arm_sim.errors import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, OutputPathError
 from planar_arm_sim.nodes.names import (
     ACK_EVERY, ACK_TOPIC, CLOCK_TOPIC, COMMANDS_TOPIC, JOINT_STATES_TOPIC, namespace_arg,
     NS_PER_S, PARAMETER_EVENTS_TOPIC, RECORDER_NODE as NODE_NAME, resolve, TOPIC_TYPES)
+from planar_arm_sim.nodes.paths import output_path
 from planar_arm_sim.nodes.ros_common import (
     ACK_QOS, make_executor, non_ros_args, RECORD_QOS, steady_clock)
 
@@ -537,16 +539,20 @@ def report(node: RecorderNode, path: Path, storage: str, wall_s: float) -> None:
         print(f'  {topic:<{width}}  {0:>8}  (never appeared: not in the bag)', flush=True)
 
 
-def open_writer(path: Path, storage: str) -> Writer | str:
-    """Return an open bag writer at a new ``path``, or the one-line reason it cannot be."""
-    if path.exists():
-        return (f'output directory {path} already exists; bags are never overwritten: choose '
-                'a new -o')
+def open_writer(path: str | Path, storage: str, label: str = '-o') -> Writer | str:
+    """Return an open bag writer at a new ``path``, or the one-line reason it cannot be.
+
+    The reason starts with ``label``, the option that named the path.
+    """
+    try:
+        path = output_path(str(path), label, directory=True, new=True)
+    except OutputPathError as err:
+        return str(err)
     writer = Writer(path, version=BAG_VERSION, storage_plugin=STORAGES[storage])
     try:
         writer.open()
     except (WriterError, OSError) as err:
-        return f'cannot create {path}: {err}'
+        return f'{label}: cannot create {path}: {err}'
     return writer
 
 
@@ -590,12 +596,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_FAILED
     args = build_parser().parse_args(own)
     topics = list(dict.fromkeys(args.topics or DEFAULT_TOPICS))
-    path = Path(args.output or default_output())
+    output = default_output() if args.output is None else args.output
+    path = Path(output)
     # Handlers first: a Ctrl-C from here on ends in a closed bag, never in a traceback.
     stop = _Stop()
     signal.signal(signal.SIGINT, stop)
     signal.signal(signal.SIGTERM, stop)
-    writer = open_writer(path, args.storage)
+    writer = open_writer(output, args.storage)
     if isinstance(writer, str):
         print(f'recorder: error: {writer}', file=sys.stderr)
         return EXIT_BAD_INPUT

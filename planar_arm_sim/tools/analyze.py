@@ -567,8 +567,11 @@ def main(args: argparse.Namespace) -> int:
     from planar_arm_sim.errors import EXIT_OK
     from planar_arm_sim.tools.output import dump_json
     from planar_arm_sim.controllers.conditions import parse_vector
+    from planar_arm_sim.nodes.paths import output_path
 
     qd = parse_vector(args.qd_deg, '--qd-deg') if args.qd_deg is not None else None
+    if args.plot is not None:  # before the bag is read: a long read, then no figure
+        output_path(args.plot, '--plot')
     run = read_bag(args.bag, progress=_progress, namespace=getattr(args, 'namespace', '/'))
     if run.runs_in_bag > 1:
         print(f'analyze: warning: sim time restarts {run.runs_in_bag - 1} time(s) in this bag; '
@@ -577,7 +580,7 @@ def main(args: argparse.Namespace) -> int:
     offline = offline_run(run, out) if args.compare_offline else None
     if offline is not None:
         out['offline'] = offline['summary']
-    if args.plot:
+    if args.plot is not None:
         plot_run(run, out, args.plot, offline)
     if args.json:
         print(dump_json(out))
@@ -589,6 +592,6 @@ def main(args: argparse.Namespace) -> int:
             print('  offline run (simulate, the start parameters in the bag): max |q - q_offline| '
                   f'= {"n/a" if worst is None else f"{worst:.3g}"} deg over '
                   f'{o["compared_samples"]} states up to t = {o["compared_until_s"]:.3f} s')
-        if args.plot:
+        if args.plot is not None:
             print(f'  figure: {args.plot}')
     return EXIT_OK

@@ -17,8 +17,8 @@ from planar_arm_sim.arm.model import ArmModel, MAX_MODEL_VALUE, ModelError
 from planar_arm_sim.arm.paper import QD_JOINT_DEG as PAPER_QD_JOINT_DEG
 from planar_arm_sim.arm.presets import load_case, PRESETS
 from planar_arm_sim.controllers.laws import LAW_NAMES
-from planar_arm_sim.controllers.numbers import parse_matrix, parse_vector
-from planar_arm_sim.errors import UsageError
+from planar_arm_sim.controllers.numbers import parse_matrix, parse_vector, real
+from planar_arm_sim.errors import exact, UsageError
 from planar_arm_sim.nodes.controller import gain_limit_error, VELOCITY_BOUND_RANGE
 
 MAX_ANGLE_DEG = 1.0e6
@@ -31,7 +31,7 @@ def add_gain_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('--kv', help='Kv, 4 numbers row-major (negative definite, paper sign)')
     p.add_argument('--qd-deg', help='desired joint position, deg (default '
                    f'{PAPER_QD_JOINT_DEG[0]:g},{PAPER_QD_JOINT_DEG[1]:g})')
-    p.add_argument('--velocity-bound', type=float, default=1.0,
+    p.add_argument('--velocity-bound', type=real, default=1.0,
                    help="|q'| bound for k_c of eq. (94), rad/s (default 1.0)")
     p.add_argument('--model', help='params file with the model (default: Table 1)')
 
@@ -55,7 +55,7 @@ def load_model(path: str | None, label: str = '--model') -> ArmModel:
     for name, value in model.to_dict().items():
         if value > MAX_MODEL_VALUE:  # the nodes' parameter range
             raise UsageError(f'{label} {path}: model parameter {name} must be <= '
-                             f"{MAX_MODEL_VALUE:g} (the nodes' range); got {value}")
+                             f"{exact(MAX_MODEL_VALUE)} (the nodes' range); got {value}")
     return model
 
 
@@ -71,7 +71,7 @@ def check_velocity_bound(value: float) -> float:
         raise UsageError(f'--velocity-bound must be a positive finite number of rad/s; '
                          f'got {value}')
     if not low <= value <= high:
-        raise UsageError(f'--velocity-bound must lie in [{low:g}, {high:g}] rad/s (the '
+        raise UsageError(f'--velocity-bound must lie in [{exact(low)}, {exact(high)}] rad/s (the '
                          f"controller node's range); got {value}")
     return value
 
@@ -100,6 +100,6 @@ def law_and_gains(args: argparse.Namespace) -> tuple[str, np.ndarray, np.ndarray
 def angles_deg(values: np.ndarray, label: str) -> np.ndarray:
     # Beyond this an angle has no meaning left and its conversions overflow.
     if np.abs(values).max() > MAX_ANGLE_DEG:
-        raise UsageError(f'{label} entries must lie within +-{MAX_ANGLE_DEG:g} deg; got '
+        raise UsageError(f'{label} entries must lie within +-{exact(MAX_ANGLE_DEG)} deg; got '
                          f'{values.tolist()}')
     return values

@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 from dataclasses import dataclass
+import math
 import os
 from pathlib import Path
 import shutil
@@ -26,11 +27,15 @@ from typing import Iterator
 
 import numpy as np
 
+from planar_arm_sim.arm.integrate import step_count
+from planar_arm_sim.controllers.numbers import integer, real
+from planar_arm_sim.errors import EXIT_BAD_INPUT
 from planar_arm_sim.nodes.launch_support import (
     LaunchArgumentError, namespace, pair_parameters, params_file_text)
 from planar_arm_sim.nodes.names import (
     COMMANDS_TOPIC, CONTROLLER_NODE, JOINT_STATES_TOPIC, PLANT_NODE, RECORDER_NODE, resolve,
     stamp_seconds)
+from planar_arm_sim.nodes.paths import output_path
 from planar_arm_sim.tools.localhost import claim_domain_id, local_ros_env
 from planar_arm_sim.arm.metrics import metrics_from_joint_states
 from planar_arm_sim.arm.model import JOINT_NAMES
@@ -53,8 +58,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="plant mode (default: the params file's; lockstep in every preset)")
     p.add_argument('--namespace', default='', help='namespace of the pair (default: the root)')
     p.add_argument('--record', help='also record the run to this rosbag2 directory')
-    p.add_argument('--duration', type=float, default=10.0, help='sim seconds (default 10)')
-    p.add_argument('--domain-id', type=int, help='ROS_DOMAIN_ID (default: a free one)')
+    p.add_argument('--duration', type=real, default=10.0, help='sim seconds (default 10)')
+    p.add_argument('--domain-id', type=integer, help='ROS_DOMAIN_ID (default: a free one)')
     p.add_argument('--composed', action='store_true',
                    help='run both nodes (and the recorder) in one process, one executor: the '
                    '`arm` executable')
@@ -215,10 +220,10 @@ def start_pair(args: argparse.Namespace, pair: Pair, ros_args: dict[str, list[st
         # one process: both nodes (and the recorder) in one executor; the ROS arguments are
         # both nodes' (params files keyed by node name)
         merged = ros_args[PLANT_NODE] + ros_args[CONTROLLER_NODE][1:]
-        procs['arm'] = start('arm', (['--record', args.record] if args.record else []) + merged,
-                             env)
+        procs['arm'] = start('arm', ([] if args.record is None else ['--record', args.record])
+                             + merged, env)
         return
-    if args.record:
+    if args.record is not None:
         procs['recorder'] = start('recorder', ['-o', args.record, '--namespace', pair.ns or '/'],
                                   env)
     for name in ('plant', 'controller'):
@@ -271,12 +276,24 @@ def report(pair: Pair, monitor: Monitor, wall: float, codes: dict[str, int | Non
     print(f'  exit codes: {codes}')
 
 
+def check_run(args: argparse.Namespace, pair: Pair) -> None:
+    """Refuse (ValueError, one line) a --duration or --record the run cannot have, up front."""
+    if not (math.isfinite(args.duration) and args.duration > 0):
+        raise LaunchArgumentError(f'--duration must be a finite number of seconds > 0; got '
+                                  f'{args.duration}')
+    # the monitor keeps every state: the offline runs' cap on steps holds here too
+    step_count(args.duration, pair.dt, '--duration', "the plant's dt")
+    if args.record is not None:
+        output_path(args.record, '--record', directory=True, new=True)
+
+
 def main(args: argparse.Namespace) -> int:
     try:
         pair = Pair.from_args(args)
-    except LaunchArgumentError as err:
+        check_run(args, pair)
+    except ValueError as err:  # LaunchArgumentError, StepLimitError, OutputPathError
         print(f'demo: error: {err}', file=sys.stderr)
-        return 2
+        return EXIT_BAD_INPUT
     lock = None
     if args.domain_id is None:
         domain, lock = claim_domain_id()
@@ -289,7 +306,7 @@ def main(args: argparse.Namespace) -> int:
     monitor = Monitor(domain, pair.ns)
     files = tempfile.TemporaryDirectory(prefix='planar_arm_demo_')
     ros_args = ros_arguments(pair, files.name, args.no_clock,
-                             bool(args.record) and not getattr(args, 'composed', False))
+                             args.record is not None and not getattr(args, 'composed', False))
     procs: dict[str, subprocess.Popen] = {}
     wall0 = time.monotonic()
     stopped: list[int] = []

@@ -12,8 +12,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from planar_arm_sim.errors import OutputPathError
 from planar_arm_sim.nodes.names import (
     CLOCK_TOPIC, COMMANDS_TOPIC, END_EFFECTOR_TOPIC, JOINT_STATES_TOPIC, PARAMETER_EVENTS_TOPIC)
+from planar_arm_sim.nodes.paths import output_path
 
 DEFAULT_OUT = 'docs/node_graph.png'
 # rclpy's own, on every node: shown once in a note, not per node
@@ -173,8 +175,12 @@ def main(argv: list[str] | None = None) -> int:
                                 description=__doc__)
     p.add_argument('--out', default=DEFAULT_OUT, help=f'PNG to write (default {DEFAULT_OUT})')
     args = p.parse_args(argv)
+    try:
+        out = output_path(args.out, '--out', parents=True)
+    except OutputPathError as err:
+        p.error(str(err))
     plant, controller = collect()
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    out.parent.mkdir(parents=True, exist_ok=True)
     draw(plant, controller, args.out)
     print(f'wrote {args.out}')
     return 0

@@ -21,14 +21,17 @@ from typing import Any, Callable, Iterable
 
 import numpy as np
 
-from planar_arm_sim.arm.integrate import DEFAULT_DT
+from planar_arm_sim.arm.integrate import DEFAULT_DT, step_count
 from planar_arm_sim.closed_loop.batch import GainBatch, simulate_batch
 from planar_arm_sim.controllers.conditions import validate
 from planar_arm_sim.controllers.laws import LAW_NAMES
-from planar_arm_sim.controllers.numbers import parse_matrix, parse_vector
+from planar_arm_sim.controllers.numbers import (
+    integer, parse_float, parse_int, parse_matrix, parse_vector, real)
 from planar_arm_sim.arm.model import ArmModel, joint_to_link
 from planar_arm_sim.arm.paper import LAW_PRESETS
 from planar_arm_sim.arm.presets import load_case
+from planar_arm_sim.errors import exact
+from planar_arm_sim.nodes.paths import output_path
 
 # The paper's case for each law (contract §4): the base gains when none are given.
 BASE_CASE = LAW_PRESETS
@@ -57,13 +60,13 @@ def parse_grid(text: str, label: str) -> tuple[np.ndarray, np.ndarray]:
     axes = []
     for part in parts:
         fields = part.split(':')
-        try:
-            if len(fields) != 3:
-                raise ValueError
-            start, stop, num = float(fields[0]), float(fields[1]), int(fields[2])
-        except ValueError:
+        if len(fields) != 3:
             raise ValueError(f'{label}: {part!r} is not START:STOP:NUM (two numbers and a '
-                             'count)') from None
+                             'count)')
+        where = f'{label}: {part!r} is not START:STOP:NUM:'
+        start, stop = (parse_float(x, f'{where} {name}', ValueError)
+                       for x, name in zip(fields, ('START', 'STOP')))
+        num = parse_int(fields[2], f'{where} NUM', ValueError)
         if not (math.isfinite(start) and math.isfinite(stop)) or not 1 <= num <= 1000:
             raise ValueError(f'{label}: {part!r} needs finite bounds and 1 <= NUM <= 1000')
         axes.append(np.linspace(start, stop, num))
@@ -357,13 +360,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('--kv', help='base Kv, 4 numbers row-major')
     p.add_argument('--q0-deg', help='initial joint position, deg (default 0,0)')
     p.add_argument('--qd-deg', help='desired joint position, deg (default 90,-135)')
-    p.add_argument('--duration', type=float, default=20.0, help='sim s per gain set (20)')
-    p.add_argument('--dt', type=float, default=DEFAULT_DT, help='integration step, s (0.001)')
-    p.add_argument('--tol-deg', type=float, default=0.1, help='converged: |q - q_d| (deg) and '
+    p.add_argument('--duration', type=real, default=20.0, help='sim s per gain set (20)')
+    p.add_argument('--dt', type=real, default=DEFAULT_DT, help='integration step, s (0.001)')
+    p.add_argument('--tol-deg', type=real, default=0.1, help='converged: |q - q_d| (deg) and '
                    "|q'| (deg/s) within this at the end (0.1)")
-    p.add_argument('--velocity-bound', type=float, default=1.0,
+    p.add_argument('--velocity-bound', type=real, default=1.0,
                    help="|q'| bound for k_c of eq. (94), rad/s (1.0)")
-    p.add_argument('--workers', type=int, default=1, help='local processes (1)')
+    p.add_argument('--workers', type=integer, default=1, help='local processes (1)')
     p.add_argument('--scheduler', metavar='ADDRESS', help='a dask.distributed scheduler, e.g. '
                    'tcp://127.0.0.1:8786 (optional extra)')
     p.add_argument('--out', default='out/sweep', help='output directory (out/sweep)')
@@ -391,7 +394,8 @@ def spec_from_args(args: argparse.Namespace) -> SweepSpec:
     for label, v, lo, hi in (('--duration', args.duration, 0.0, 3600.0),
                              ('--dt', args.dt, 1e-6, 0.1), ('--tol-deg', args.tol_deg, 0.0, 90.0)):
         if not (math.isfinite(v) and lo < v <= hi):
-            raise ValueError(f'{label} must be in ({lo:g}, {hi:g}]; got {v}')
+            raise ValueError(f'{label} must be in ({exact(lo)}, {exact(hi)}]; got {v}')
+    step_count(args.duration, args.dt, '--duration', '--dt')
     return SweepSpec(law, kp, kv, axis, xs, ys, q0, qd, args.duration, args.dt,
                      velocity_bound=args.velocity_bound, tol_deg=args.tol_deg)
 
@@ -412,12 +416,12 @@ def main(args: argparse.Namespace) -> int:
     spec = spec_from_args(args)
     if args.workers < 1:
         raise ValueError(f'--workers must be >= 1; got {args.workers}')
+    out = output_path(args.out, '--out', directory=True)
     steps = int(round(spec.duration / spec.dt))
     # a bar when the sweep is long (> ~2 s at ~250 ns per loop-step), unless told otherwise
     bar = ProgressBar(f'sweep {spec.law} ({spec.points} gain sets)',
                       enabled=not args.no_progress and spec.points * steps * 2.5e-7 > 2.0)
     r = run_sweep(spec, workers=args.workers, scheduler=args.scheduler, progress=bar)
-    out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     name = f'sweep_{spec.law}_{spec.axis}'
     csv_path, png_path = out / f'{name}.csv', out / f'{name}.png'

@@ -12,13 +12,14 @@ from typing import Any
 
 import numpy as np
 
-from planar_arm_sim.arm.integrate import DEFAULT_DT, SimulationError
+from planar_arm_sim.arm.integrate import DEFAULT_DT, SimulationError, step_count
 from planar_arm_sim.arm.model import ArmModel, joint_to_link
 from planar_arm_sim.arm.paper import Q0_JOINT_DEG
 from planar_arm_sim.closed_loop.run import run_case
 from planar_arm_sim.controllers.conditions import validate
 from planar_arm_sim.controllers.laws import ControlLaw, LawError
-from planar_arm_sim.errors import EXIT_OK, EXIT_REFUSED, UsageError
+from planar_arm_sim.controllers.numbers import real
+from planar_arm_sim.errors import exact, EXIT_OK, EXIT_REFUSED, UsageError
 from planar_arm_sim.tools.arguments import (
     add_gain_arguments, check_dt, check_velocity_bound, law_and_gains, load_model)
 from planar_arm_sim.tools.output import dump_json, validation_dict
@@ -28,18 +29,18 @@ HELP = 'check gains against the conditions of contract §3'
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     add_gain_arguments(p)
-    p.add_argument('--dt', type=float, default=None,
+    p.add_argument('--dt', type=real, default=None,
                    help='step of the sampled loop for the zero-order-hold check, s (0.001)')
     p.add_argument('--suggest', action='store_true',
                    help='print the nearest gains that pass (always in --json)')
-    p.add_argument('--margin', type=float, default=0.05,
+    p.add_argument('--margin', type=real, default=0.05,
                    help='margin of the suggestion, fraction of each bound (0.05)')
     p.add_argument('--model-range', action='append', metavar='NAME=LOW:HIGH',
                    help='a range of a plant parameter, e.g. m2=1:1.5 (repeatable): the verdict '
                    'is for every arm in the box')
     p.add_argument('--controller-model', help="params file for the controller's model "
                    "(model mismatch); default: the plant's (--model)")
-    p.add_argument('--sim-duration', type=float, default=20.0,
+    p.add_argument('--sim-duration', type=real, default=20.0,
                    help='s of the simulated run next to the steady-state error (20)')
     p.add_argument('--json', action='store_true')
 
@@ -98,6 +99,8 @@ def main(args: argparse.Namespace) -> int:
     ctrl_model = load_model(args.controller_model, '--controller-model') \
         if args.controller_model else plant
     ranges = parse_model_ranges(args.model_range, '--model-range') if args.model_range else {}
+    if ranges or ctrl_model != plant:  # the steady-state report's simulated run
+        step_count(args.sim_duration, dt, '--sim-duration', '--dt')
     result = validate(law, kp, kv, ctrl_model, vb, q_desired=q_d, equilibria=True, dt=dt,
                       plant=plant)
     robust = None
@@ -175,8 +178,8 @@ def steady_state_report(law: str, kp: np.ndarray, kv: np.ndarray, q_d: np.ndarra
 
 
 def print_robust(r) -> None:
-    ranges = ' '.join(f'{k}={lo:g}:{hi:g}' for k, (lo, hi) in r.ranges.items())
-    worst = ', '.join(f'{k} = {v:g}' for k, v in r.worst_case_arm.items())
+    ranges = ' '.join(f'{k}={exact(lo)}:{exact(hi)}' for k, (lo, hi) in r.ranges.items())
+    worst = ', '.join(f'{k} = {exact(v)}' for k, v in r.worst_case_arm.items())
     print(f'  model ranges {ranges}: verdict for every arm in the box; worst case (largest k_g, '
           f'k_c) {worst}: k_g = {r.k_g_worst:.4f}, k_c = {r.k_c_worst:.4f}')
     print(f'    ({r.proof})')

@@ -105,17 +105,22 @@ def _measure(r: dict[str, Any], quick: bool, sections: list[str], logs: Path) ->
 def main(args: argparse.Namespace) -> int:
     from planar_arm_sim.errors import EXIT_OK
     from planar_arm_sim.tools.bench import report
+    from planar_arm_sim.nodes.paths import output_path
     from planar_arm_sim.tools.bench.common import log
     quick = bool(args.quick)
-    base = Path(args.logs or ('out/bench' if not quick else '/tmp/planar_arm_bench'))
+    write = args.write if args.write is not None else (None if quick else 'BENCHMARKS.md')
+    # both outputs checked before minutes of measuring
+    base = output_path(args.logs, '--logs', directory=True) if args.logs is not None else Path(
+        'out/bench' if not quick else '/tmp/planar_arm_bench')
+    if write is not None:
+        output_path(write, '--write')
     base.mkdir(parents=True, exist_ok=True)
     # a folder of its own per run: the process logs are appended to, and the loss count reads
     # one plant summary per log
     logs = Path(tempfile.mkdtemp(prefix=time.strftime('run-%Y%m%d-%H%M%S-'), dir=base))
     sections = args.only.split(',') if args.only else list(SECTIONS)
     r = run(quick, sections, logs)
-    write = args.write if args.write is not None else (None if quick else 'BENCHMARKS.md')
-    if write:
+    if write is not None:
         Path(write).write_text(report.markdown(r), encoding='utf-8')
         log(f'wrote {write}')
     if args.json:

@@ -38,6 +38,7 @@ from typing import Any, Callable, Iterable, Sequence
 import numpy as np
 
 from planar_arm_sim.arm.presets import load_case, preset_path
+from planar_arm_sim.controllers.numbers import integer
 from planar_arm_sim.tools.bench.common import log, STARTUP_TIMEOUT_S
 from planar_arm_sim.nodes.names import (
     COMMANDS_TOPIC, JOINT_STATES_TOPIC, PLANT_NODE, RECORDER_NODE, resolve, stamp_from_label)
@@ -439,7 +440,7 @@ def process_main(argv: Sequence[str] | None = None) -> int:
     """``python -m planar_arm_sim.tools.bench.loop profile [--steps N]``: JSON on stdout."""
     p = argparse.ArgumentParser(prog=PROGRAM)
     p.add_argument('role', choices=('profile',))
-    p.add_argument('--steps', type=int, default=4000)
+    p.add_argument('--steps', type=integer, default=4000)
     a = p.parse_args(argv)
     print(json.dumps(profile_composed(a.steps)), flush=True)
     return 0

@@ -27,6 +27,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from planar_arm_sim.controllers.numbers import real
 from planar_arm_sim.tools.bench.common import STARTUP_TIMEOUT_S
 from planar_arm_sim.tools.bench.processes import start, stop
 
@@ -245,8 +246,8 @@ def process_main(argv: Sequence[str] | None = None) -> int:
     """``python -m planar_arm_sim.tools.bench.pingpong ping|pong|floor1``."""
     p = argparse.ArgumentParser(prog=PROGRAM)
     p.add_argument('role', choices=('ping', 'pong', 'floor1'))
-    p.add_argument('--seconds', type=float, default=3.0)
-    p.add_argument('--warmup', type=float, default=1.0)
+    p.add_argument('--seconds', type=real, default=3.0)
+    p.add_argument('--warmup', type=real, default=1.0)
     a = p.parse_args(argv)
     if a.role == 'floor1':
         return one_process_floor(a.seconds, a.warmup)

@@ -23,13 +23,17 @@ from __future__ import annotations
 import argparse
 import math
 from pathlib import Path
+import sys
 import time
 from typing import Any, Sequence
 
-from planar_arm_sim.arm.integrate import DEFAULT_DT, SimulationError
+from planar_arm_sim.arm.integrate import DEFAULT_DT, SimulationError, step_count
 from planar_arm_sim.arm.model import ArmModel
 from planar_arm_sim.arm.paper import DURATION, PRESETS
-from planar_arm_sim.errors import EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_MISMATCH, EXIT_OK
+from planar_arm_sim.controllers.numbers import real
+from planar_arm_sim.nodes.paths import output_path
+from planar_arm_sim.errors import (
+    EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_MISMATCH, EXIT_OK, OutputPathError)
 
 __all__ = ['HELP', 'add_arguments', 'main', 'reproduce', 'run_one', 'continuous_run']
 _FROM_RUNS = ('run_one', 'continuous_run', 'CaseRun')
@@ -39,7 +43,7 @@ HELP = 'the seven paper cases: table and figures'
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--out', default='out/reproduce', help='output directory')
-    parser.add_argument('--dt', type=float, default=DEFAULT_DT)
+    parser.add_argument('--dt', type=real, default=DEFAULT_DT)
     parser.add_argument('--no-figures', action='store_true', help='skip the PNG figures')
 
 
@@ -47,12 +51,13 @@ def main(args: argparse.Namespace) -> int:
     return reproduce(args.out, dt=args.dt, figures=not args.no_figures)
 
 
-def _check(dt: float, cases: Sequence[str]) -> None:
+def _check(dt: float, cases: Sequence[str], duration: float) -> None:
     if not (isinstance(dt, (int, float)) and math.isfinite(dt) and 0 < dt <= 0.1):
         raise ValueError(f'--dt must be in (0, 0.1] s; got {dt}')
     unknown = [c for c in cases if c not in PRESETS]
     if unknown or not cases:
         raise ValueError(f'cases must be among {", ".join(PRESETS)}; got {list(cases)}')
+    step_count(duration, dt, "the cases' duration", '--dt')
 
 
 def reproduce(out_dir: str | Path, dt: float = DEFAULT_DT, figures: bool = True,
@@ -67,12 +72,12 @@ def reproduce(out_dir: str | Path, dt: float = DEFAULT_DT, figures: bool = True,
     from planar_arm_sim.tools.reproduce.rows import build_rows, worst_deviations
     from planar_arm_sim.tools.reproduce.runs import run_one
 
-    _check(dt, cases)
-    out = Path(out_dir)
-    try:
+    _check(dt, cases, duration)
+    try:  # before any run: a directory that cannot be made is known at once
+        out = output_path(str(out_dir), '--out', directory=True)
         out.mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        print(f'planar_arm reproduce: cannot create {out}: {err}')
+    except (OutputPathError, OSError) as err:
+        print(f'planar_arm reproduce: error: {err}', file=sys.stderr)
         return EXIT_BAD_INPUT
     start, cpu_start = time.perf_counter(), time.process_time()
     plant = ArmModel()
