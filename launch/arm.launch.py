@@ -23,8 +23,10 @@ from launch_ros.actions import Node
 from launch_ros.substitutions import FindPackageShare
 
 from planar_arm_sim.nodes.launch_support import (
-    frame_prefix, namespace, pair_parameters, recorder_topics, rviz_config)
+    frame_prefix, LaunchArgumentError, namespace, pair_parameters, recorder_topics,
+    rviz_config)
 from planar_arm_sim.nodes.names import CONTROLLER_NODE, PLANT_NODE, RECORDER_NODE
+from planar_arm_sim.nodes.paths import output_path
 from planar_arm_sim.nodes.plant import MODES
 from planar_arm_sim.arm.presets import PRESETS
 
@@ -45,6 +47,8 @@ def _pair(context):
                              arg['publish_clock'])
     actions = []
     if arg['record']:
+        # a name the recorder would refuse stops the launch here: the plant would wait for it
+        output_path(arg['record'], 'record', directory=True, new=True, error=LaunchArgumentError)
         # The recorder is part of the loop: the plant starts on its first acknowledgement and
         # never runs more than a window ahead of what it has written (a relative name: the
         # recorder runs in the pair's namespace).
