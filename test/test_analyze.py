@@ -202,11 +202,12 @@ def _param_event(node: str, stamp_s: float, name: str, value: list[float], new: 
 
 
 def write_run_bag(path: Path, storage: str, traj, extra=(), joint_states: bool = True,
-                  copies=(), lost=()) -> None:
+                  copies=(), lost=(), qos=()) -> None:
     """Write an offline trajectory as /joint_states, commands, /clock in another writer's bag.
 
     Sample k in ``copies`` goes out twice, as the lockstep plant re-sends a state; the states
-    in ``lost`` are not in the bag (their /clock and command are).
+    in ``lost`` are not in the bag (their /clock and command are). ``qos``: the offered QoS
+    profiles every topic lists (rosbags Qos).
     """
     JointState = TS.types['sensor_msgs/msg/JointState']
     Header = TS.types['std_msgs/msg/Header']
@@ -218,13 +219,13 @@ def write_run_bag(path: Path, storage: str, traj, extra=(), joint_states: bool =
     wall0 = 1_700_000_000_000_000_000
     with Writer(path, version=9, storage_plugin=STORAGE[storage]) as w:
         conns = {}
+        qos = {'typestore': TS, 'offered_qos_profiles': list(qos)}
         if joint_states:
-            conns['js'] = w.add_connection('/joint_states', JointState.__msgtype__, typestore=TS)
-        conns['cmd'] = w.add_connection('/effort_controller/commands', Cmd.__msgtype__,
-                                        typestore=TS)
-        conns['clock'] = w.add_connection('/clock', Clock.__msgtype__, typestore=TS)
+            conns['js'] = w.add_connection('/joint_states', JointState.__msgtype__, **qos)
+        conns['cmd'] = w.add_connection('/effort_controller/commands', Cmd.__msgtype__, **qos)
+        conns['clock'] = w.add_connection('/clock', Clock.__msgtype__, **qos)
         conns['pe'] = w.add_connection('/parameter_events',
-                                       'rcl_interfaces/msg/ParameterEvent', typestore=TS)
+                                       'rcl_interfaces/msg/ParameterEvent', **qos)
         for k, (bag_offset, msg) in enumerate(extra):
             w.write(conns['pe'], wall0 + bag_offset,
                     TS.serialize_cdr(msg, 'rcl_interfaces/msg/ParameterEvent'))
