@@ -33,6 +33,8 @@
   <!-- The recorder (rosbag2 writer) and planar_arm analyze (reader). rosbags has no
        distribution package: rosdep's key for it installs it with pip. -->
   <exec_depend>python3-rosbags-pip</exec_depend>
+  <!-- planar_arm analyze's check of MCAP bags and planar_arm reindex also need the mcap pip
+       package (requirements.txt, setup.py). rosdep has no key for it: pip install mcap -->
   <!-- launch/arm.launch.py; rviz:=true starts robot_state_publisher and rviz2 -->
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
@@ -47,8 +49,8 @@
   <test_depend>python3-flake8-docstrings</test_depend>
   <!-- an independent rigid-body library, to check the URDF against the model -->
   <test_depend>pinocchio</test_depend>
-  <!-- test/test_recorder.py also reads the bags with the mcap and mcap-ros2-support pip
-       packages (requirements-dev.txt; no rosdep key) -->
+  <!-- test/test_recorder.py also reads the bags with the mcap-ros2-support pip package
+       (requirements-dev.txt; no rosdep key) -->
 
   <export>
     <build_type>ament_python</build_type>

@@ -27,10 +27,12 @@ setup(
         (f'share/{PACKAGE}/launch', glob('launch/*.launch.py')),
         (f'share/{PACKAGE}/rviz', glob('rviz/*.rviz')),
     ],
-    # What runs: the math, the recorder and analyze (rosbags), the figures (matplotlib). rclpy
-    # and the message packages come from ROS (package.xml) or the ros-jazzy-* wheels
-    # (requirements.txt); dask.distributed only for `planar_arm sweep --scheduler`.
-    install_requires=['setuptools', 'numpy', 'scipy', 'pyyaml', 'matplotlib', 'rosbags'],
+    # What runs: the math, the recorder and analyze (rosbags), the check of MCAP bags and
+    # reindex (mcap), the figures (matplotlib). rclpy and the message packages come from ROS
+    # (package.xml) or the ros-jazzy-* wheels (requirements.txt); dask.distributed only for
+    # `planar_arm sweep --scheduler`.
+    install_requires=['setuptools', 'numpy', 'scipy', 'pyyaml', 'matplotlib', 'rosbags',
+                      'mcap'],
     extras_require={'distributed': ['dask[distributed]']},
     zip_safe=True,
     # No real maintainer address can be given here (see package.xml): a reserved .invalid

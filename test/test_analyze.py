@@ -378,7 +378,8 @@ def test_truncated_file(fig4_traj, capsys, tmp_path, storage):
     write_run_bag(bag, storage, fig4_traj[0])
     data = next(p for p in bag.iterdir() if p.name != 'metadata.yaml')
     os.truncate(data, data.stat().st_size // 2)
-    assert 'cannot read bag' in _error(capsys, bag)
+    # an MCAP file is checked before it is read (test_damaged_bags.py)
+    assert ('cannot read bag' if storage == 'sqlite3' else 'cut off at byte') in _error(capsys, bag)
 
 
 def test_corrupt_metadata(fig4_traj, capsys, tmp_path):

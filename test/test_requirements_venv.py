@@ -54,7 +54,7 @@ def venv_env(venv: Path) -> dict[str, str]:
 
 def test_runtime_venv_has_no_test_tools(runtime_venv):
     # otherwise the runs below could lean on a dev-only package
-    for module in ('pytest', 'hypothesis', 'pinocchio', 'mcap'):
+    for module in ('pytest', 'hypothesis', 'pinocchio', 'mcap_ros2'):
         proc = subprocess.run([str(runtime_venv / 'bin' / 'python'), '-c', f'import {module}'],
                               capture_output=True, text=True, timeout=60)
         assert proc.returncode != 0, f'{module} is in the runtime venv'

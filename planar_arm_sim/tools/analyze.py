@@ -16,6 +16,12 @@ stamp IS the sim time of the last state it had answered when it applied the chan
 time; its change is then placed at the newest sim time (``/joint_states`` or ``/clock``) the
 recorder had received before it (``time_source: receive_order``). In lockstep the new value
 first acts on the command for the next state after ``time_s``.
+
+A bag is analysed whole only when every message its metadata.yaml and (MCAP) summaries count is
+readable: an MCAP file is checked chunk by chunk first (:mod:`planar_arm_sim.tools.mcap_check`:
+checksums, indexes, a file cut off), any bag's messages are counted as they are read. A
+shortfall is a BagError naming it; with ``allow_partial`` the intact messages are analysed and
+the result says which part of the bag that is (``partial``).
 """
 
 from __future__ import annotations
@@ -23,9 +29,9 @@ from __future__ import annotations
 import argparse
 from dataclasses import dataclass, field
 import math
-from pathlib import Path
+from pathlib import Path, PurePath
 import sys
-from typing import Any, Callable
+from typing import Any, Callable, Iterable
 
 import numpy as np
 
@@ -84,6 +90,60 @@ class BagRun:
     resent: int = 0  # re-sent copies of a state (same stamp, same values), counted once
     runs_in_bag: int = 1
     namespace: str = '/'  # the pair analysed: <ns>/joint_states, <ns>/planar_arm_controller
+    partial: dict[str, Any] | None = None  # what part of the bag was readable, if not all
+    readable: dict[str, int] = field(default_factory=dict)  # messages read per topic
+    problems: list[str] = field(default_factory=list)  # messages that did not deserialize
+
+
+@dataclass
+class Coverage:
+    """The messages per topic a bag counts, how many are readable, the damage found.
+
+    ``expected``: the most its metadata.yaml or its MCAP summaries count; ``problems``: one
+    line each.
+    """
+
+    expected: dict[str, int]
+    readable: dict[str, int]
+    problems: list[str] = field(default_factory=list)
+    reindex: bool = False  # a file is cut off or has lost its summary: reindex rebuilds it
+
+    def short(self) -> dict[str, tuple[int, int]]:
+        """Return (readable, expected) of each topic with fewer messages than counted."""
+        return {t: (self.readable.get(t, 0), n) for t, n in self.expected.items()
+                if self.readable.get(t, 0) < n}
+
+    @property
+    def whole(self) -> bool:
+        return not self.problems and not self.short()
+
+    def error(self, path: Path, states_topic: str) -> BagError:
+        """Return the one-line error for a bag that is not whole."""
+        short = self.short()
+        parts = []
+        if short:
+            first = states_topic if states_topic in short else next(iter(short))
+            others = ', '.join(f'{t} {r} of {n}' for t, (r, n) in short.items() if t != first)
+            r, n = short[first]
+            parts.append(f'{first}: {r} of {n} messages readable'
+                         + (f' ({others})' if others else ''))
+        if self.problems:
+            more = len(self.problems) - 1
+            parts.append(self.problems[0] + (f' (and {more} more)' if more else ''))
+        hint = '--allow-partial analyses the readable part'
+        if self.reindex:
+            hint += f', or planar_arm reindex {path} recovers it'
+        return BagError(f'damaged bag {path}: {"; ".join(parts)}; {hint}')
+
+    def partial(self, states_topic: str) -> dict[str, Any]:
+        """Return ``partial`` of the analysis: the states read of those counted, per topic."""
+        n = self.expected.get(states_topic, 0)
+        r = self.readable.get(states_topic, 0)
+        return {'topic': states_topic, 'readable': r, 'expected': n,
+                'fraction': r / n if n else 1.0,
+                'topics': {t: {'readable': self.readable.get(t, 0), 'expected': e}
+                           for t, e in self.expected.items()},
+                'problems': list(self.problems)}
 
 
 def _typestore() -> Any:
@@ -122,31 +182,140 @@ def _open_error(path: Path, err: Exception) -> BagError:
 
 
 def read_bag(path: str | Path, progress: Callable[[int, int], None] | None = None,
-             namespace: str = '/') -> BagRun:
-    """Read the run from a bag; BagError with a one-line reason if that is not possible."""
+             namespace: str = '/', allow_partial: bool = False) -> BagRun:
+    """Read the run from a bag; BagError with a one-line reason if that is not possible.
+
+    A bag that is not whole (see the module docstring) is a BagError too, unless
+    ``allow_partial``: then its readable messages are read and ``partial`` says how many.
+    """
     from rosbags.highlevel import AnyReader
 
     path = Path(path)
     if not path.exists():
         raise BagError(f'no such bag: {path}')
     if path.is_dir() and not (path / 'metadata.yaml').is_file():
-        raise BagError(f'not a rosbag2 bag: {path} is a directory without metadata.yaml')
+        hint = ''
+        if any(path.glob('*.mcap')):
+            hint = f'; a recording that was not closed is recovered by: planar_arm reindex {path}'
+        raise BagError(f'not a rosbag2 bag: {path} is a directory without metadata.yaml{hint}')
     if path.is_file() and path.suffix not in ('.mcap', '.db3', '.bag'):
         raise BagError(f'not a rosbag2 bag: {path} is neither a bag directory nor a .mcap or '
                        '.db3 file')
+    states_topic = _resolve(namespace, JOINT_STATES_TOPIC)
+    checked = _check_mcap(path)
+    if checked is not None and not checked[0].whole:
+        coverage, files = checked
+        if not allow_partial:
+            raise coverage.error(path, states_topic)
+        source = _intact_source(files, coverage)
+        run = _read(path, _storage(path), source, progress, namespace)
+        # a message the check passed may still not deserialize (no checksum to tell)
+        coverage.readable.update(run.readable)
+        coverage.problems += run.problems
+        run.partial = coverage.partial(states_topic)
+        return run
     try:
         reader = AnyReader([path], default_typestore=_typestore())
         reader.open()
     except Exception as err:  # rosbags raises several types (and OSError, yaml, sqlite3)
         raise _open_error(path, err) from None
     try:
-        return _read(path, reader, progress, namespace)
+        pairs: dict[tuple[str, str], int] = {}
+        for c in reader.connections:
+            pairs[c.topic, c.msgtype] = pairs.get((c.topic, c.msgtype), 0) + c.msgcount
+        messages = ((c.topic, c.msgtype, bag_ns, raw) for c, bag_ns, raw in reader.messages())
+        source = _Source(_topic_counts(reader), pairs, messages, reader.deserialize)
+        run = _read(path, _storage(path), source, progress, namespace)
     except BagError:
         raise
     except Exception as err:  # a corrupt chunk or message deep inside the file
         raise _open_error(path, err) from None
     finally:
         reader.close()
+    # What was read against what the bag counts (for sqlite3 the only check)
+    coverage = Coverage({t: v['messages'] for t, v in source.topics.items()}, run.readable,
+                        run.problems)
+    if not coverage.whole:
+        if not allow_partial:
+            raise coverage.error(path, states_topic)
+        run.partial = coverage.partial(states_topic)
+    return run
+
+
+def _bag_files(path: Path) -> tuple[list[Path], dict[str, int] | None] | None:
+    """Return an MCAP bag's files and the messages per topic its metadata.yaml counts.
+
+    None for any other bag, and for a metadata.yaml rosbags would refuse (it says why).
+    """
+    if path.is_file():
+        return ([path], None) if path.suffix == '.mcap' else None
+    import yaml
+    try:
+        info = yaml.safe_load((path / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+        if info['storage_identifier'] != 'mcap' or info.get('compression_mode') == 'file':
+            return None
+        files = [path / PurePath(p).name for p in info['relative_file_paths']]
+        counts: dict[str, int] = {}
+        for t in info['topics_with_message_count']:
+            name = t['topic_metadata']['name']
+            counts[name] = counts.get(name, 0) + int(t['message_count'])
+    except Exception:  # a malformed metadata.yaml: rosbags' reader names what is wrong
+        return None
+    return (files, counts) if all(f.is_file() for f in files) else None
+
+
+def mcap_tools() -> Any:
+    """Return :mod:`planar_arm_sim.tools.mcap_check`; BagError if the mcap package is missing.
+
+    rosdep has no key for mcap (PyPI only): an install by rosdep alone lacks it.
+    """
+    try:
+        from planar_arm_sim.tools import mcap_check
+    except ImportError as err:
+        raise BagError(f'reading MCAP bags needs the mcap package ({err}): pip install '
+                       'mcap') from None
+    return mcap_check
+
+
+def _check_mcap(path: Path) -> tuple[Coverage, list[Any]] | None:
+    """Check each MCAP file of the bag; None if the bag is not MCAP."""
+    found = _bag_files(path)
+    if found is None:
+        return None
+    paths, counts = found
+    files = [mcap_tools().check(f) for f in paths]
+    readable: dict[str, int] = {}
+    summarised: dict[str, int] = {}
+    for f in files:
+        for cid, channel in f.channels.items():
+            readable[channel.topic] = readable.get(channel.topic, 0) + f.kept[cid]
+            if f.summary_counts is not None:
+                summarised[channel.topic] = (summarised.get(channel.topic, 0)
+                                             + f.summary_counts.get(cid, 0))
+    expected = dict(counts or {})
+    for topic, n in summarised.items():
+        expected[topic] = max(n, expected.get(topic, 0))
+    coverage = Coverage(expected, readable, [p for f in files for p in f.problems],
+                        reindex=any(not f.footer or (f.summary_counts is None and f.chunks)
+                                    for f in files))
+    return coverage, files
+
+
+def _intact_source(files: list[Any], coverage: Coverage) -> _Source:
+    """Return the intact messages of the files, in log-time order (rosbags' order)."""
+    topics: dict[str, dict[str, Any]] = {}
+    pairs: dict[tuple[str, str], int] = {}
+    for f in files:
+        for _, channel in sorted(f.channels.items()):
+            msgtype = f.msgtype(channel)
+            topics.setdefault(channel.topic, {'type': msgtype,
+                                              'messages': coverage.expected.get(channel.topic, 0)})
+            pairs[channel.topic, msgtype] = coverage.readable.get(channel.topic, 0)
+    wanted = set(TYPES.values())
+    messages = [(channel.topic, f.msgtype(channel), msg.log_time, msg.data)
+                for f in files for channel, msg in f.messages() if f.msgtype(channel) in wanted]
+    messages.sort(key=lambda m: m[2])
+    return _Source(topics, pairs, messages, _typestore().deserialize_cdr)
 
 
 def _topic_counts(reader: Any) -> dict[str, dict[str, Any]]:
@@ -158,22 +327,36 @@ def _topic_counts(reader: Any) -> dict[str, dict[str, Any]]:
     return topics
 
 
-def _wanted_connections(path: Path, reader: Any, topics: dict[str, dict[str, Any]],
-                        states_topic: str, commands_topic: str, namespace: str) -> list[Any]:
-    """Return the connections analyze reads; a BagError if the pair's states are not there."""
+@dataclass
+class _Source:
+    """What :func:`_read` reads.
+
+    The topics, their (topic, type) pairs with their counts, the messages (topic, type, bag
+    time in ns, CDR bytes) in bag order, and their decoder.
+    """
+
+    topics: dict[str, dict[str, Any]]
+    pairs: dict[tuple[str, str], int]
+    messages: Iterable[tuple[str, str, int, bytes]]
+    deserialize: Callable[[bytes, str], Any]
+
+
+def _wanted(path: Path, source: _Source, states_topic: str, commands_topic: str,
+            namespace: str) -> dict[str, str]:
+    """Return the topics analyze reads, with their types; BagError without the states."""
     types = {states_topic: TYPES[JOINT_STATES_TOPIC], commands_topic: TYPES[COMMANDS_TOPIC],
              CLOCK_TOPIC: TYPES[CLOCK_TOPIC],
              PARAMETER_EVENTS_TOPIC: TYPES[PARAMETER_EVENTS_TOPIC]}
+    topics = source.topics
     if states_topic not in topics:
         listed = ', '.join(sorted(topics)) or 'none'
         hint = '; pass --namespace for a namespaced pair' if namespace == '/' else ''
         raise BagError(f'{path}: no {states_topic} in this bag (topics: {listed}{hint})')
-    wanted = [c for c in reader.connections if types.get(c.topic) == c.msgtype]
-    if not any(c.topic == states_topic for c in wanted):
+    if (states_topic, types[states_topic]) not in source.pairs:
         raise BagError(f'{path}: {states_topic} has type '
                        f'{topics[states_topic]["type"]}, expected '
                        f'{TYPES[JOINT_STATES_TOPIC]}')
-    return wanted
+    return types
 
 
 def _parameter_records(msg: Any, index: int, bag_ns: int) -> list[ParameterRecord]:
@@ -187,17 +370,21 @@ def _parameter_records(msg: Any, index: int, bag_ns: int) -> list[ParameterRecor
             for p in plist]
 
 
-def _read(path: Path, reader: Any, progress: Callable[[int, int], None] | None,
-          namespace: str = '/') -> BagRun:
+def _read(path: Path, storage: str, source: _Source,
+          progress: Callable[[int, int], None] | None, namespace: str = '/') -> BagRun:
+    """Read the pair's states, commands, sim time and parameter events from ``source``.
+
+    Every message is counted (``readable``); one that does not deserialize is not, and a line
+    in ``problems`` says how many of a topic did not.
+    """
     states_topic = _resolve(namespace, JOINT_STATES_TOPIC)
     commands_topic = _resolve(namespace, COMMANDS_TOPIC)
     # In a namespace, /clock may be another pair's (only one plant publishes it): that pair's
     # own states are its sim time.
     clock_topic = CLOCK_TOPIC if not namespace.strip('/') else None
-    topics = _topic_counts(reader)
-    wanted = _wanted_connections(path, reader, topics, states_topic, commands_topic, namespace)
-    storage = _storage(path)
-    total = sum(c.msgcount for c in wanted)
+    types = _wanted(path, source, states_topic, commands_topic, namespace)
+    total = sum(n for (topic, msgtype), n in source.pairs.items()
+                if types.get(topic) == msgtype)
     every = max(1, math.ceil(total / PROGRESS_STEPS)) if total >= PROGRESS_MIN_MESSAGES else 0
 
     t, order, pos, vel, eff = [], [], [], [], []
@@ -205,11 +392,23 @@ def _read(path: Path, reader: Any, progress: Callable[[int, int], None] | None,
     commands: list[tuple[int, np.ndarray]] = []
     params: list[ParameterRecord] = []
     skipped = resent = 0
-    for i, (conn, bag_ns, raw) in enumerate(reader.messages(connections=wanted)):
+    readable: dict[str, int] = {}
+    broken: dict[tuple[str, str], int] = {}
+    i = -1
+    for topic, msgtype, bag_ns, raw in source.messages:
+        if types.get(topic) != msgtype:
+            readable[topic] = readable.get(topic, 0) + 1
+            continue
+        i += 1
         if every and progress and i and i % every == 0:
             progress(i, total)
-        msg = reader.deserialize(raw, conn.msgtype)
-        if conn.topic == states_topic:
+        try:
+            msg = source.deserialize(raw, msgtype)
+        except Exception:  # rosbags raises several types on bytes that are not the type
+            broken[topic, msgtype] = broken.get((topic, msgtype), 0) + 1
+            continue
+        readable[topic] = readable.get(topic, 0) + 1
+        if topic == states_topic:
             sample = _joint_sample(msg)
             if sample is None:
                 skipped += 1
@@ -225,12 +424,12 @@ def _read(path: Path, reader: Any, progress: Callable[[int, int], None] | None,
             eff.append(sample[2])
             time_order.append(i)
             time_sim.append(stamp)
-        elif conn.topic == commands_topic:
+        elif topic == commands_topic:
             data = np.asarray(msg.data, dtype=float)
             if data.shape == (2,):
                 commands.append((i, data))
-        elif conn.topic == CLOCK_TOPIC:
-            if conn.topic == clock_topic:
+        elif topic == CLOCK_TOPIC:
+            if topic == clock_topic:
                 time_order.append(i)
                 time_sim.append(_stamp(msg.clock))
         else:
@@ -249,12 +448,16 @@ def _read(path: Path, reader: Any, progress: Callable[[int, int], None] | None,
     last_command = None
     if commands and commands[-1][0] > order_arr[-1]:
         last_command = commands[-1][1]  # received after the last state: its answer
-    return BagRun(path=path, storage=storage, topics=topics, t=t_arr[start:], order=order_arr,
+    return BagRun(path=path, storage=storage, topics=source.topics, t=t_arr[start:],
+                  order=order_arr,
                   position=np.asarray(pos)[start:], velocity=np.asarray(vel)[start:],
                   effort=np.asarray(eff)[start:], last_command=last_command,
                   time_order=np.asarray(time_order), time_sim=np.asarray(time_sim),
                   parameters=params, skipped=skipped, resent=resent,
-                  runs_in_bag=int(restarts.size) + 1, namespace=namespace)
+                  runs_in_bag=int(restarts.size) + 1, namespace=namespace,
+                  readable=readable,
+                  problems=[f'{n} {topic} message{"s" if n > 1 else ""} not a valid {msgtype}'
+                            for (topic, msgtype), n in broken.items()])
 
 
 def _storage(path: Path) -> str:
@@ -366,6 +569,7 @@ def analyze_run(run: BagRun, qd_joint_deg: np.ndarray | None = None,
         'parameter_changes': changes,
         'parameters': parameters,
         'topics': run.topics,
+        'partial': run.partial,
     }
 
 
@@ -521,8 +725,22 @@ def _seconds(t: float) -> str:
     return f'{t:.9f}'.rstrip('0').rstrip('.')
 
 
+def partial_lines(partial: dict[str, Any]) -> list[str]:
+    """Say which part of a damaged bag the analysis covers: the first line, then the rest."""
+    lines = [f'partial bag: {partial["readable"]} of {partial["expected"]} {partial["topic"]} '
+             f'messages ({100 * partial["fraction"]:.1f} %) readable']
+    others = [f'{t} {c["readable"]} of {c["expected"]}' for t, c in partial['topics'].items()
+              if t != partial['topic'] and c['readable'] < c['expected']]
+    if others:
+        lines.append(f'  also short: {", ".join(others)}')
+    lines += [f'  damage: {p}' for p in partial['problems']]
+    return lines
+
+
 def print_summary(out: dict[str, Any]) -> None:
     r = lambda v: np.round(v, 4).tolist()  # noqa: E731
+    if out['partial'] is not None:
+        print('\n'.join(partial_lines(out['partial'])))
     print(f'{out["bag"]} ({out["storage"]}): {out["samples"]} states, t = {out["t_start"]:.3f} '
           f'.. {out["t_final"]:.3f} s, dt = {out["dt"]} s, law {out["law"] or "unknown"}')
     if out['kp'] is not None:
@@ -560,6 +778,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--namespace', type=namespace_arg, default='/',
                         help='the pair to analyse: <ns>/joint_states, <ns>/effort_controller/'
                         'commands and the parameters of <ns>/planar_arm_controller (default /)')
+    parser.add_argument('--allow-partial', action='store_true',
+                        help='analyse a damaged bag (fewer messages readable than it counts): '
+                        'its intact messages, the first line saying how many (default: an '
+                        'error naming what is missing)')
 
 
 def main(args: argparse.Namespace) -> int:
@@ -569,7 +791,8 @@ def main(args: argparse.Namespace) -> int:
     from planar_arm_sim.controllers.conditions import parse_vector
 
     qd = parse_vector(args.qd_deg, '--qd-deg') if args.qd_deg is not None else None
-    run = read_bag(args.bag, progress=_progress, namespace=getattr(args, 'namespace', '/'))
+    run = read_bag(args.bag, progress=_progress, namespace=getattr(args, 'namespace', '/'),
+                   allow_partial=getattr(args, 'allow_partial', False))
     if run.runs_in_bag > 1:
         print(f'analyze: warning: sim time restarts {run.runs_in_bag - 1} time(s) in this bag; '
               'analysing the last run', file=sys.stderr)

@@ -1,9 +1,9 @@
 """``planar_arm``: one loop over the commands; each command's module owns its options and main.
 
-The offline tools (validate, simulate, reproduce, sweep), the ROS demo, analyze and bench. An
-input error prints one line, ``planar_arm COMMAND: error: ...``. Exit codes: 0 success /
-accepted, 1 refused by the gain conditions, 2 bad input, 3 the simulation stopped (non-finite
-state).
+The offline tools (validate, simulate, reproduce, sweep), the ROS demo, analyze, reindex and
+bench. An input error prints one line, ``planar_arm COMMAND: error: ...``. Exit codes: 0
+success / accepted, 1 refused by the gain conditions, 2 bad input, 3 the simulation stopped
+(non-finite state).
 """
 
 from __future__ import annotations
@@ -13,12 +13,13 @@ import sys
 from typing import Sequence
 
 from planar_arm_sim.errors import EXIT_BAD_INPUT, UsageError
-from planar_arm_sim.tools import analyze, bench, demo, reproduce, simulate, sweep, validate
+from planar_arm_sim.tools import (
+    analyze, bench, demo, reindex, reproduce, simulate, sweep, validate)
 
 # Each command's module holds HELP (its line in `planar_arm --help`), add_arguments(parser) and
 # main(args) -> exit code, as a ros2cli verb does.
 COMMANDS = {'validate': validate, 'simulate': simulate, 'reproduce': reproduce, 'demo': demo,
-            'analyze': analyze, 'bench': bench, 'sweep': sweep}
+            'analyze': analyze, 'reindex': reindex, 'bench': bench, 'sweep': sweep}
 
 
 def build_parser() -> argparse.ArgumentParser:
