@@ -182,8 +182,11 @@ def procs(tmp_path, ros_env) -> Iterator[Procs]:
         launcher.close()
 
 
-# CPU burners: each spins for at most this long (a guard: teardown ends them by PID first).
-BURN_MAX_S = 900
+# A CPU burner spins until its parent (this test process) is gone: teardown ends it by PID, and
+# one left behind by a killed test run ends by itself. No wall-clock limit: the load lasts as
+# long as the tests that use it, however slowly they run.
+BURNER = ('import os\nparent = os.getppid()\nwhile os.getppid() == parent:\n'
+          '    for _ in range(100000):\n        pass\n')
 
 
 @pytest.fixture(scope='module')
@@ -194,9 +197,7 @@ def cpu_load() -> Iterator[list]:
     """
     import signal
     import subprocess
-    code = ('import time\nend = time.monotonic() + %d\nwhile time.monotonic() < end:\n'
-            '    pass\n' % BURN_MAX_S)
-    procs = [subprocess.Popen([sys.executable, '-c', code], start_new_session=True)
+    procs = [subprocess.Popen([sys.executable, '-c', BURNER], start_new_session=True)
              for _ in range(4 * (os.cpu_count() or 1))]
     try:
         yield procs

@@ -49,6 +49,7 @@ SETTLED_RAD_S = 0.05
 ZERO = (0.0, 0.0)
 Q_D = load_case('fig4').q_desired_link
 RECOVERIES: dict[str, float] = {}
+GUARD_S = 600.0  # a deadlock guard, never a figure: what is waited for is counted
 
 
 class Probe:
@@ -92,15 +93,13 @@ class Probe:
             f'the probe never got the state at t = {t_last} s (last: ' \
             f'{stamp(self.states[-1][1]) if self.states else None})'
 
-    def matched(self, proc) -> None:
-        """Wait until this probe is matched to the plant's /joint_states publisher.
+    def waited_for(self) -> list[str]:
+        """Return the plant arguments that make it wait for this probe's reader.
 
-        So that it sees a lockstep run from its first step (the plant waits only for a
-        controller).
+        So that the probe sees a run from its first step: the plant starts only once its
+        writer is matched with this probe's reader (``wait_for_readers``).
         """
-        assert self.ros.spin_until(
-            lambda: proc.running() and self.node.count_publishers(JOINT_STATES_TOPIC) > 0, 60)
-        self.ros.spin_for(0.3)
+        return ['-p', f'wait_for_readers:={self.node.get_fully_qualified_name()}']
 
 
 def error_deg(msg: JointState) -> float:
@@ -127,12 +126,12 @@ def fig4(install) -> str:
     return str(install.prefix / 'share' / 'planar_arm_sim' / 'config' / 'paper' / 'fig4.yaml')
 
 
-def start_plant(procs, install, mode: str):
+def start_plant(procs, install, mode: str, *extra: str):
     """Start the installed plant on Fig. 4 with this file's timeouts and effort limit."""
     return procs.start('plant', install=install, ros_args=[
         '--params-file', fig4(install), '-p', f'mode:={mode}', '-p', 'dt:=0.005',
         '-p', f'lockstep_timeout:={LOCKSTEP_TIMEOUT}', '-p', f'command_timeout:={COMMAND_TIMEOUT}',
-        '-p', f'effort_limit:=[{EFFORT_LIMIT}, {EFFORT_LIMIT}]'])
+        '-p', f'effort_limit:=[{EFFORT_LIMIT}, {EFFORT_LIMIT}]', *extra])
 
 
 def start_controller(procs, install):
@@ -296,19 +295,18 @@ def test_assert_fresh_passes_saturated_fresh_efforts_and_fails_a_stale_one():
 
 def test_lockstep_controller_killed_restarted_then_plant_restarted(ros, colcon_install, procs):
     probe = Probe(ros)
-    plant = start_plant(procs, colcon_install, 'lockstep')
-    probe.matched(plant)
+    plant = start_plant(procs, colcon_install, 'lockstep', *probe.waited_for())
     ctrl = start_controller(procs, colcon_install)
-    probe.wait_for('first convergence', near_q_d, 90, [plant, ctrl])
+    probe.wait_for('first convergence', near_q_d, GUARD_S, [plant, ctrl])
 
     # --- SIGKILL the controller: the plant waits while the graph still shows it (a
     # silent controller: warned), then steps on with zero effort once it is gone
     n_kill, t_kill = probe.mark(), time.monotonic()
     ctrl.kill()
     probe.wait_for('zero effort after the kill',
-                   lambda s: first_zero_after(s, t_kill) is not None, 120, [plant])
+                   lambda s: first_zero_after(s, t_kill) is not None, GUARD_S, [plant])
     probe.wait_for('zero-effort steps', lambda s: sum(
-        tuple(m.effort) == ZERO for _, m in s) >= 20, 60, [plant])
+        tuple(m.effort) == ZERO for _, m in s) >= 20, GUARD_S, [plant])
     seq, i_zero, to_zero = after_kill(probe, n_kill, t_kill)
     out = plant.output()
     assert 'a controller is connected but has not answered' in out
@@ -322,9 +320,9 @@ def test_lockstep_controller_killed_restarted_then_plant_restarted(ros, colcon_i
     # --- restart the controller: control resumes, the arm returns to q_d
     ctrl = start_controller(procs, colcon_install)
     n_restart = probe.mark()
-    resume = probe.wait_for('commands after the controller restart', commanded, 60,
+    resume = probe.wait_for('commands after the controller restart', commanded, GUARD_S,
                             [plant, ctrl])
-    back = resume + probe.wait_for('back at q_d', near_q_d, 90, [plant, ctrl])
+    back = resume + probe.wait_for('back at q_d', near_q_d, GUARD_S, [plant, ctrl])
     in_step = assert_in_step(probe.states[n_restart:])
 
     # --- restart the plant: the controller goes on with the new plant's states
@@ -334,7 +332,7 @@ def test_lockstep_controller_killed_restarted_then_plant_restarted(ros, colcon_i
     n_new = probe.mark()
     n_diag = len(probe.diags)
     plant = start_plant(procs, colcon_install, 'lockstep')
-    resume_plant = probe.wait_for('commands on the new plant', commanded, 60,
+    resume_plant = probe.wait_for('commands on the new plant', commanded, GUARD_S,
                                   [plant, ctrl])
     # a new run: sim time starts again from 0. The probe may join the new plant's
     # /joint_states late (the plant waits for the controller only, and lockstep runs at
@@ -345,16 +343,16 @@ def test_lockstep_controller_killed_restarted_then_plant_restarted(ros, colcon_i
         return [{kv.key: kv.value for kv in s.values}
                 for d in probe.diags[n_diag:] for s in d.status
                 if s.name == 'planar_arm_plant: simulation']
-    assert ros.spin_until(lambda: bool(new_plant_reports()), timeout=30)
+    assert ros.spin_until(lambda: bool(new_plant_reports()), timeout=GUARD_S)
     first = new_plant_reports()[0]
     assert float(first['dt']) == 0.005
     assert abs(float(first['sim_time']) - int(first['steps']) * 0.005) < 1e-9, first
     assert int(first['resets']) == 0
-    back_plant = resume_plant + probe.wait_for('new plant at q_d', near_q_d, 90,
+    back_plant = resume_plant + probe.wait_for('new plant at q_d', near_q_d, GUARD_S,
                                                [plant, ctrl])
     settled_sim = stamp(probe.states[-1][1])
     # the probe may have joined late (the new plant waits for the controller only)
-    probe.wait_for('samples of the new plant', lambda s: len(s) >= 200, 30, [plant, ctrl])
+    probe.wait_for('samples of the new plant', lambda s: len(s) >= 200, GUARD_S, [plant, ctrl])
     in_step_new = assert_in_step(probe.states[n_new:])
     ctrl.stop(signal.SIGTERM).assert_clean()
     plant.stop(signal.SIGINT).assert_clean()
@@ -373,17 +371,17 @@ def test_realtime_controller_killed_holds_then_zero_then_restarted(ros, colcon_i
     probe = Probe(ros)
     plant = start_plant(procs, colcon_install, 'realtime')
     ctrl = start_controller(procs, colcon_install)
-    probe.wait_for('first convergence', near_q_d, 90, [plant, ctrl])
+    probe.wait_for('first convergence', near_q_d, GUARD_S, [plant, ctrl])
     n_kill, t_kill = probe.mark(), time.monotonic()
     last = tuple(probe.states[-1][1].effort)
     assert last != ZERO
     ctrl.kill()
     probe.wait_for('zero effort after the kill',
-                   lambda s: first_zero_after(s, t_kill) is not None, 60, [plant])
+                   lambda s: first_zero_after(s, t_kill) is not None, GUARD_S, [plant])
     # answers still queued when it died may come after a zero-effort tick, each applied
     # only if fresh itself; then zero effort for good
     probe.wait_for('zero effort for good', lambda s: len(s) >= 50 and all(
-        tuple(m.effort) == ZERO for _, m in s[-50:]), 60, [plant])
+        tuple(m.effort) == ZERO for _, m in s[-50:]), GUARD_S, [plant])
     seq = probe.states[n_kill:]
     i_zero = 1 + max((i for i, (_, m) in enumerate(seq) if tuple(m.effort) != ZERO),
                      default=-1)
@@ -401,9 +399,19 @@ def test_realtime_controller_killed_holds_then_zero_then_restarted(ros, colcon_i
     # writers may still be sending to its dead reader, and the live readers get their
     # states late (answers to them stale: zero effort); the probe works through that
     # backlog after the plant (48 s from restart to commands seen once under load)
-    resume = probe.wait_for('commands after the restart', commanded, 180, [plant, ctrl])
-    back = resume + probe.wait_for('back at q_d', near_q_d, 180, [plant, ctrl])
+    resume = probe.wait_for('commands after the restart', commanded, GUARD_S, [plant, ctrl])
+    back = resume + probe.wait_for('back at q_d', near_q_d, GUARD_S, [plant, ctrl])
     assert 'stale command at t = ' in plant.output()
+    # counted, not timed: the run goes on until more than 200 efforts were checked fresh (a
+    # loaded machine makes more stale ticks on the way); checked again every 200 samples
+    counted = {'checked': 0, 'samples': -200}
+
+    def checked_enough(_) -> bool:
+        if len(probe.states) >= counted['samples'] + 200:
+            counted.update(checked=assert_fresh(probe.states, COMMAND_TIMEOUT)[0],
+                           samples=len(probe.states))
+        return counted['checked'] > 200
+    probe.wait_for('efforts checked fresh', checked_enough, GUARD_S, [plant, ctrl])
     checked, saturated = assert_fresh(probe.states, COMMAND_TIMEOUT)
     assert checked > 200
     ctrl.stop(signal.SIGTERM).assert_clean()
@@ -437,39 +445,50 @@ def test_diverging_plant_stops_reports_and_resets(ros, colcon_install, procs):
         '-p', f'command_timeout:={COMMAND_TIMEOUT}'])
     client = probe.node.create_client(Trigger, '/planar_arm_plant/reset')
 
-    def plant_status(level: int):
-        for d in probe.diags:
-            for s in d.status:
-                if s.name.startswith('planar_arm_plant') and s.level == level:
-                    return s
-        return None
+    def plant_statuses(level: int) -> list[dict[str, str]]:
+        return [{kv.key: kv.value for kv in s.values} | {'message': s.message}
+                for d in probe.diags for s in d.status
+                if s.name.startswith('planar_arm_plant') and s.level == level]
+
+    def step_of(msg: JointState) -> int:
+        return round(stamp(msg) / 0.001)  # the plant's default dt
 
     times = {}
-    probe.wait_for('first state', lambda s: bool(s), 60, [plant])
+    probe.wait_for('first state', lambda s: bool(s), GUARD_S, [plant])
     for huge in (1e9, 1e308):
         probe.diags.clear()
         answer[0] = [huge, -huge]
         t0 = time.monotonic()
-        assert ros.spin_until(lambda: plant_status(DiagnosticStatus.ERROR) is not None or
-                              not plant.alive(), 10), f'no ERROR diagnostic for {huge:g}'
+        assert ros.spin_until(lambda: bool(plant_statuses(DiagnosticStatus.ERROR)) or
+                              not plant.alive(), GUARD_S), f'no ERROR diagnostic for {huge:g}'
         assert plant.alive(), f'the plant died on {huge:g} N m:\n{plant.tail()}'
         times[f'divergence ({huge:g} N m) -> ERROR diagnostic (s)'] = time.monotonic() - t0
-        status = plant_status(DiagnosticStatus.ERROR)
-        assert '~/reset' in status.message and 'finite' in status.message
+        # stopped: from its first ERROR report to its next one the plant takes no step and
+        # sends nothing (no timeout step, no copy): counted in its own reports, not timed
+        assert ros.spin_until(lambda: plant.running() and len(
+            plant_statuses(DiagnosticStatus.ERROR)) >= 2, GUARD_S)
+        status, later = plant_statuses(DiagnosticStatus.ERROR)[:2]
+        assert '~/reset' in status['message'] and 'finite' in status['message']
+        for key in ('steps', 'sim_time', 'resent_states', 'unanswered_steps'):
+            assert later[key] == status[key], (key, status, later)
+        k_div = round(float(status['sim_time']) / 0.001)  # the step that diverged: not sent
         n = probe.mark()
-        ros.spin_for(0.5)  # stopped: no step, no timeout step either
-        assert probe.mark() == n, 'a diverged plant must stop publishing'
 
         answer[0] = [0.0, 0.0]  # the controller behaves again; reset
         probe.diags.clear()
         t0 = time.monotonic()
         res = ros.call(client, Trigger.Request())
         assert res.success, res.message
-        probe.wait_for('states after the reset', lambda s: len(s) >= 5, 10, [plant])
+        probe.wait_for('states after the reset', lambda s: sum(
+            step_of(m) >= k_div for _, m in s) >= 5, GUARD_S, [plant])
         times[f'reset after {huge:g} N m -> states again (s)'] = time.monotonic() - t0
-        first = probe.states[n][1]
+        # the states still on their way from before the divergence are older; the first one
+        # from the diverged step on is the reset state, at that step: nothing went out between
+        assert all(step_of(m) < k_div for _, m in probe.states[:n])
+        first = next(m for _, m in probe.states[n:] if step_of(m) >= k_div)
+        assert step_of(first) == k_div
         assert list(first.position) == [0.0, 0.0] and list(first.velocity) == [0.0, 0.0]
-        assert ros.spin_until(lambda: plant_status(DiagnosticStatus.OK) is not None, 10)
+        assert ros.spin_until(lambda: bool(plant_statuses(DiagnosticStatus.OK)), GUARD_S)
     assert plant.output().count('integration stopped') == 2
     plant.stop(signal.SIGINT).assert_clean()
     report(times)

@@ -34,6 +34,8 @@ from planar_arm_sim.nodes.names import COMMANDS_TOPIC, JOINT_STATES_TOPIC
 from planar_arm_sim.nodes.ros_common import RECORD_QOS
 
 EXAMPLES = 500
+# Deadlock guards, never figures: what is waited for is counted (states, commands, callbacks).
+GUARD_S = 120.0
 NAN, INF = math.nan, math.inf
 ODD = [NAN, INF, -INF, 1e308, -1e308, 1e300, -1e300, 5e-324, -5e-324, 0.0, -0.0, 1e-300]
 LIMIT = (20.0, 8.0)  # effort_limit of the fuzzed plant: random commands saturate often
@@ -104,7 +106,8 @@ class Fuzzer:
             Parameter('mode', value=mode), Parameter('dt', value=0.002),
             Parameter('effort_limit', value=list(LIMIT)),
             Parameter('lockstep_timeout', value=60.0), Parameter('command_timeout', value=60.0)])
-        assert ros.spin_until(lambda: len(self.states) >= 1, timeout=20), 'plant never started'
+        assert ros.spin_until(lambda: len(self.states) >= 1, timeout=GUARD_S), \
+            'plant never started'
 
     def send(self, batch, counts: Counter) -> tuple[list[tuple[float, float]], int, bool]:
         """Publish; (saturated valid efforts in order, number refused, any all-NaN)."""
@@ -150,7 +153,7 @@ def test_fuzz_effort_commands_lockstep(ros, capfd):
         valid, refused, none = f.send(batch, counts)
         f.pub.publish(Float64MultiArray(data=list(sentinel)))
         want = valid + [clip(sentinel)]
-        assert ros.spin_until(lambda: len(f.states) >= n0 + len(want), timeout=10), \
+        assert ros.spin_until(lambda: len(f.states) >= n0 + len(want), timeout=GUARD_S), \
             f'{len(f.states) - n0} states for {len(want)} valid commands'
         got = f.states[n0:]
         check_states(got)
@@ -186,7 +189,7 @@ def test_fuzz_effort_commands_realtime(ros):
         valid, refused, none = f.send(batch, counts)
         f.pub.publish(Float64MultiArray(data=list(sentinel)))
         assert ros.spin_until(lambda: any(tuple(m.effort) == sentinel for m in f.states[n0:]),
-                              timeout=10), 'the plant never applied the closing command'
+                              timeout=GUARD_S), 'the plant never applied the closing command'
         got = f.states[n0:]
         check_states(got)
         allowed = {last[0], *valid, sentinel} | ({(0.0, 0.0)} if none else set())
@@ -254,11 +257,13 @@ def test_fuzz_joint_states_into_the_controller(ros, capfd):
         Parameter('q_desired', value=list(case.q_desired_joint))])
     node = ros.node('fuzz_states')
     cmds: list[Float64MultiArray] = []
-    node.create_subscription(Float64MultiArray, COMMANDS_TOPIC, cmds.append, RECORD_QOS)
+    answers = node.create_subscription(Float64MultiArray, COMMANDS_TOPIC, cmds.append, RECORD_QOS)
     pub = node.create_publisher(JointState, JOINT_STATES_TOPIC, RECORD_QOS)
+    # matched on both sides, writer and reader, before the first sample (not a settling time)
     assert ros.spin_until(lambda: pub.get_subscription_count() > 0
-                          and ctrl._cmd_pub.get_subscription_count() > 0, timeout=20)
-    ros.spin_for(0.3)  # discovery settles on both sides before the first sample
+                          and ctrl._state_sub.get_publisher_count() > 0
+                          and ctrl._cmd_pub.get_subscription_count() > 0
+                          and answers.get_publisher_count() > 0, timeout=GUARD_S)
     counts = Counter()
     sent = [0]
 
@@ -290,10 +295,10 @@ def test_fuzz_joint_states_into_the_controller(ros, capfd):
             pub.publish(JointState(name=names, position=pos, velocity=vel))
             sent[0] += 1
             with np.errstate(all='ignore'):  # the law overflows on the huge states
-                assert ros.spin_until(lambda: ctrl.stats['states'] == sent[0], timeout=10)
+                assert ros.spin_until(lambda: ctrl.stats['states'] == sent[0], timeout=GUARD_S)
         with np.errstate(all='ignore'):  # the law overflows on the huge states: not published
             assert ros.spin_until(lambda: ctrl.stats['states'] == sent[0]
-                                  and len(cmds) >= c0 + len(want), timeout=10)
+                                  and len(cmds) >= c0 + len(want), timeout=GUARD_S)
         got = [list(m.data) for m in cmds[c0:]]
         assert len(got) == len(want)
         for g, w in zip(got, want):
@@ -507,12 +512,16 @@ def test_fuzz_controller_parameters(ros):
 
     # the node still runs the loop: a valid state in, a finite command out
     cmds: list[Float64MultiArray] = []
-    client_node.create_subscription(Float64MultiArray, COMMANDS_TOPIC, cmds.append, RECORD_QOS)
+    answers = client_node.create_subscription(Float64MultiArray, COMMANDS_TOPIC, cmds.append,
+                                              RECORD_QOS)
     pub = client_node.create_publisher(JointState, JOINT_STATES_TOPIC, RECORD_QOS)
-    assert ros.spin_until(lambda: pub.get_subscription_count() > 0, timeout=10)
-    ros.spin_for(0.3)
+    # matched on both sides, writer and reader, before the sample (not a settling time)
+    assert ros.spin_until(lambda: pub.get_subscription_count() > 0
+                          and ctrl._state_sub.get_publisher_count() > 0
+                          and ctrl._cmd_pub.get_subscription_count() > 0
+                          and answers.get_publisher_count() > 0, timeout=GUARD_S)
     pub.publish(JointState(name=JOINTS, position=[0.1, 0.2], velocity=[0.0, 0.0]))
-    assert ros.spin_until(lambda: bool(cmds), timeout=10)
+    assert ros.spin_until(lambda: bool(cmds), timeout=GUARD_S)
     assert all(math.isfinite(x) for x in cmds[0].data) and len(cmds[0].data) == 2
     counts['dds_examples'], counts['dds_refused'] = dds['examples'], dds['refused']
     counts['seconds'] = round(time.monotonic() - t0, 1)

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+import re
 import struct
 import subprocess
 import sys
@@ -27,14 +28,16 @@ from rcl_interfaces.srv import (
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
 
-from planar_arm_sim.nodes.controller_node import ControllerNode
+from planar_arm_sim.nodes.controller_node import (
+    ControllerNode, GRAPH_CHECK_S as CONTROLLER_GRAPH_CHECK_S)
 from planar_arm_sim.arm.integrate import DIVERGENCE_RATE
 from planar_arm_sim.arm.model import joint_to_link
 from planar_arm_sim.nodes.names import (
     stamp_from_label, stamp_label, stamp_ns, state_from_label, state_id)
 from planar_arm_sim.nodes.plant import StateLedger
-from planar_arm_sim.nodes.plant_node import PlantNode
+from planar_arm_sim.nodes.plant_node import GRAPH_CHECK_S, PlantNode
 from planar_arm_sim.arm.presets import load_case, preset_path
 from planar_arm_sim.nodes.ros_common import RECORD_QOS, UNNAMED_PUBLISHER
 from test import samples
@@ -137,7 +140,7 @@ def test_two_namespaced_pairs_run_two_paper_cases_side_by_side(ros, procs):
         len(states[ns]) > steps[ns] for ns in cases), timeout=300), {
         ns: len(s) for ns, s in states.items()}
     assert ros.spin_until(lambda: all(diags.last(f'{ns[1:]}/planar_arm_plant')
-                                      for ns in cases), timeout=10)
+                                      for ns in cases), timeout=120)
     for result in procs.stop_all():
         result.assert_clean()
         assert 'duplicate' not in result.text, result.text[-2000:]
@@ -181,10 +184,11 @@ def test_a_second_plant_is_reported_and_never_driven_by_the_other_plants_state(r
     procs.start('controller', ros_args=['--params-file', str(preset_path('fig4'))])
     names = ('planar_arm_plant:', 'planar_arm_plant_b', 'planar_arm_controller')
 
-    def done() -> bool:  # a plant past the last step compared, all three reported
+    def done() -> bool:  # a plant past the last step compared, all three reported by name
         plants = [diags.last(n) for n in names[:2]]
-        return procs.running() and all(diags.errors(n) for n in names) and all(
-            d is not None for d in plants) and any(
+        return procs.running() and all(
+            diags.errors(n) and UNNAMED_PUBLISHER not in diags.errors(n)[-1][1].message
+            for n in names) and all(d is not None for d in plants) and any(
             float(values(d)['sim_time']) >= steps * DT for d in plants)
     assert ros.spin_until(done, timeout=300), [
         (n, diags.last(n) and (diags.last(n).message, values(diags.last(n)).get('sim_time')))
@@ -196,8 +200,13 @@ def test_a_second_plant_is_reported_and_never_driven_by_the_other_plants_state(r
     assert ros.spin_until(lambda: any(stamp_ns(m) == steps * int(DT * 1e9) for m in states)
                           and first <= {tuple(m.position) for m in states if stamp_ns(m) == 0},
                           timeout=120)
-    diag_b = diags.last('planar_arm_plant_b')
-    ros.spin_until(lambda: diags.last('planar_arm_plant_b') is not diag_b, timeout=5)
+    # each plant counts the answers to the other's states it drops (/diagnostics, 1 Hz)
+    plant_names = ('planar_arm_plant:', 'planar_arm_plant_b')
+
+    def foreign() -> list[int]:
+        return [int(values(diags.last(n))['foreign_commands']) for n in plant_names]
+    assert ros.spin_until(lambda: procs.running() and sum(foreign()) > 0, timeout=120)
+    dropped = foreign()
     results = procs.stop_all()
     for result in results:
         result.assert_clean()
@@ -226,10 +235,7 @@ def test_a_second_plant_is_reported_and_never_driven_by_the_other_plants_state(r
     for name, ks in by_plant.items():  # each from t = 0, without a gap, as far as it got
         assert ks and set(range(max(ks) + 1)) <= set(ks), f'plant {name} is missing steps'
     assert any(set(range(steps + 1)) <= set(ks) for ks in by_plant.values())
-    foreign = [int(values(diags.last(n))['foreign_commands'])
-               for n in ('planar_arm_plant:', 'planar_arm_plant_b')]
-    print('foreign_commands dropped:', foreign)
-    assert sum(foreign) > 0
+    print('foreign_commands dropped:', dropped)
 
 
 def test_a_second_controller_is_reported_by_the_plant_and_both_controllers(ros, procs):
@@ -253,12 +259,13 @@ def test_a_second_controller_is_reported_by_the_plant_and_both_controllers(ros, 
     def reported() -> bool:  # by name: the graph may list an endpoint before its name
         return all(diags.errors(n) and UNNAMED_PUBLISHER not in
                    diags.errors(n)[-1][1].message for n in names)
-    assert ros.spin_until(reported, timeout=30)
+    assert ros.spin_until(reported, timeout=120)
     latency = max(diags.errors(n)[0][0] for n in (
         'planar_arm_plant', 'planar_arm_controller:', 'planar_arm_controller_b')) - seen
+    # measured, not asserted (a loaded machine stretches it): the report comes at the first
+    # graph check that lists both (test_a_duplicate_is_reported_at_the_first_graph_check)
     print(f'second controller reported by all three nodes {latency:.2f} s after the probe '
           'saw it on the graph')
-    assert latency < 5.0  # "about a second" (0.5 s graph checks), loose on a loaded box
     results = procs.stop_all()
     for result in results:
         result.assert_clean()
@@ -270,6 +277,31 @@ def test_a_second_controller_is_reported_by_the_plant_and_both_controllers(ros, 
             '/planar_arm_controller') in results[2].text
     for name in ('planar_arm_plant', 'planar_arm_controller:', 'planar_arm_controller_b'):
         print(name, '->', diags.errors(name)[0][1].message)
+
+
+def test_a_duplicate_is_reported_at_the_first_graph_check(ros):
+    """The README's "within about a second": the check that first lists both reports them.
+
+    The nodes are not spun (their timer would run the check itself): one graph check of the
+    plant's and of the controller's (each runs every GRAPH_CHECK_S), called once the graph
+    lists both publishers, reports them, in /diagnostics' problems and in the log.
+    """
+    plant, ctrl = PlantNode(context=ros.context), ControllerNode(context=ros.context)
+    ros.nodes += [plant, ctrl]  # destroyed at teardown
+    for node in (plant, ctrl):
+        assert not node._duplicates.poll() and not node._duplicates.problems
+    second = ros.node('planar_arm_plant_b')
+    second.create_publisher(JointState, '/joint_states', 10)
+    topic = '/joint_states'
+    assert ros.spin_until(lambda: {i.node_name for i in plant.get_publishers_info_by_topic(
+        topic)} == {'planar_arm_plant', 'planar_arm_plant_b'}, timeout=60)
+    for node in (plant, ctrl):
+        assert node._duplicates.poll()  # the one check: the set of problems changed
+    assert plant._duplicates.problems == [
+        'another plant publishes states on /joint_states: /planar_arm_plant_b']
+    assert ctrl._duplicates.problems == [
+        'several plants publish states on /joint_states: /planar_arm_plant, /planar_arm_plant_b']
+    assert GRAPH_CHECK_S == CONTROLLER_GRAPH_CHECK_S == 0.5  # the README's "every 0.5 s"
 
 
 # --- recordings from t = 0 -----------------------------------------------------------------
@@ -296,6 +328,10 @@ def test_recorder_started_first_holds_every_state_from_t0_and_analyze_equals_sim
     ctrl = procs.start('controller', ros_args=case_args('fig4', '/arm2'))
     sub_states: list[JointState] = []
     probe.create_subscription(JointState, '/arm2/joint_states', sub_states.append, RECORD_QOS)
+    answered: set[int] = set()  # the stamps the controller's commands answer
+    answers = probe.create_subscription(
+        Float64MultiArray, '/arm2/effort_controller/commands',
+        lambda m: answered.add(stamp_from_label(m.layout.dim[0].label)), RECORD_QOS)
 
     def recorder_matched() -> bool:
         # the recorder subscribes a topic when it sees its publisher; the plant reports
@@ -312,12 +348,17 @@ def test_recorder_started_first_holds_every_state_from_t0_and_analyze_equals_sim
                 return False
         return True
     assert ros.spin_until(lambda: procs.running() and bool(sub_states) and stamp_ns(
-        sub_states[-1]) >= int(2.0e9) and recorder_matched(), timeout=120), (
+        sub_states[-1]) >= int(2.0e9) and recorder_matched()
+        and answers.get_publisher_count() >= 1, timeout=600), (
         diags.last('arm2/planar_arm_plant'), plant.tail())
     stopped = plant.stop()
     stopped.assert_clean()
     assert 'had not taken every sample' not in stopped.text, stopped.text[-2000:]
-    ros.spin_for(1.0)  # the controller answers the last state; the recorder writes it
+    # the controller answers the plant's last state (its exit summary's), then leaves: its
+    # readers, the recorder's among them, take the answer before it does
+    t_last = int(round(float(re.search(r'plant: stopped at t = ([0-9.]+) s',
+                                       stopped.text)[1]) * 1e9))
+    assert ros.spin_until(lambda: t_last in answered, timeout=600), sorted(answered)[-3:]
     ctrl.stop().assert_clean()
     recorded = rec.stop()
     recorded.assert_clean()

@@ -129,7 +129,8 @@ def test_fig5_settles_at_the_wrong_equilibrium_with_enforcement_off(ros):
     ros.add(PlantNode, parameter_overrides=plant_params(dt=0.005))
     ctrl = ros.add(ControllerNode, parameter_overrides=controller_params('fig5'))
     assert not ctrl.decision.result.accepted
-    assert ros.spin_until(lambda: len(probe.states) > 2400, timeout=loop_guard(2400))  # 12 s
+    distinct = DistinctCount(probe.states)  # a re-sent state is one sample
+    assert ros.spin_until(lambda: distinct() > 2400, timeout=loop_guard(2400))  # 12 s
     q_final = np.degrees(joint_to_link(probe.states[-1].position))
     case = load_case('fig5')
     eqs = validate(case.law, case.kp, case.kv, q_desired=case.q_desired_link,
@@ -144,11 +145,12 @@ def test_changing_q_desired_moves_the_arm(ros):
     probe = Probe(ros)
     ros.add(PlantNode, parameter_overrides=plant_params(dt=0.005))
     ctrl = ros.add(ControllerNode, parameter_overrides=controller_params('fig4'))
-    assert ros.spin_until(lambda: len(probe.states) > 200, timeout=600)
+    distinct = DistinctCount(probe.states)  # a re-sent state is one sample
+    assert ros.spin_until(lambda: distinct() > 200, timeout=600)
     target = [math.radians(45.0), math.radians(-30.0)]
     assert ctrl.set_parameters([Parameter('q_desired', value=target)])[0].successful
-    n = len(probe.states)
-    assert ros.spin_until(lambda: len(probe.states) > n + 1600, timeout=600)  # 8 s more
+    n = distinct()
+    assert ros.spin_until(lambda: distinct() > n + 1600, timeout=600)  # 8 s more
     assert np.degrees(np.abs(np.array(probe.states[-1].position) - target)).max() < 0.05
 
 
@@ -259,7 +261,7 @@ def test_enforcement_off_applies_broken_gains_with_a_warning_diagnostic(ros, loo
     assert not ctrl.decision.result.accepted
     assert ros.spin_until(lambda: any(
         s.name.startswith('planar_arm_controller') and s.level == DiagnosticStatus.WARN
-        for d in diags for s in d.status), timeout=10)
+        for d in diags for s in d.status), timeout=120)
 
 
 def test_validate_gains_is_a_dry_run(ros, loop):
@@ -296,7 +298,7 @@ def test_diagnostics_report_law_verdict_and_margins(ros, loop):
                     return s
         return None
 
-    assert ros.spin_until(lambda: controller_status() is not None, timeout=10)
+    assert ros.spin_until(lambda: controller_status() is not None, timeout=120)
     s = controller_status()
     assert s.level == DiagnosticStatus.OK
     values = {kv.key: kv.value for kv in s.values}
@@ -316,16 +318,21 @@ def test_reset_returns_to_the_initial_state_and_time_keeps_going(ros):
     plant = ros.add(PlantNode, parameter_overrides=plant_params(dt=0.005))
     ros.add(ControllerNode, parameter_overrides=controller_params('fig4'))
     cn = ros.node('reset_client')
-    assert ros.spin_until(lambda: len(probe.states) > 300, timeout=loop_guard(300))
+    distinct = DistinctCount(probe.states)  # a re-sent state is one sample
+    assert ros.spin_until(lambda: distinct() > 300, timeout=loop_guard(300))
     assert abs(probe.states[-1].position[0]) > 0.5
     res = ros.call(cn.create_client(Trigger, '/planar_arm_plant/reset'), Trigger.Request())
     assert res.success, res.message
+    # the probe may still have states from before the reset on their way: wait for the first
+    # state back at 0 (the arm is past 0.5 rad before it)
     n_at_reset = len(probe.states)
-    assert ros.spin_until(lambda: len(probe.states) > n_at_reset + 3, timeout=10)
-    after = probe.states[n_at_reset:]
-    first = next(m for m in after if abs(m.position[0]) < 1e-12)
+
+    def back_at_zero():
+        return next((m for m in probe.states[n_at_reset:] if abs(m.position[0]) < 1e-12), None)
+    assert ros.spin_until(lambda: back_at_zero() is not None, timeout=loop_guard(3))
+    first = back_at_zero()
     assert list(first.position) == [0.0, 0.0] and list(first.velocity) == [0.0, 0.0]
-    stamps = [stamp_s(m) for m in probe.states]
+    stamps = [stamp_s(m) for m in distinct_states(probe.states)]  # a re-sent state is one
     assert all(b > a for a, b in zip(stamps, stamps[1:])), 'sim time never goes back'
     assert plant.stats['resets'] == 1
 
@@ -343,28 +350,28 @@ def test_realtime_applies_a_command_only_while_the_state_it_answers_is_recent(ro
     plant = ros.add(PlantNode, parameter_overrides=plant_params(
         mode='realtime', dt=dt, command_timeout=timeout))
     pub = ros.node('commander').create_publisher(Float64MultiArray, COMMANDS_TOPIC, 10)
-    assert ros.spin_until(lambda: len(probe.states) > 5, timeout=30)
+    assert ros.spin_until(lambda: len(probe.states) > 5, timeout=120)
 
     # unlabelled (`ros2 topic pub`): applied, then zero once it was received > timeout ago
     u = [2.0, 0.5]
     pub.publish(Float64MultiArray(data=u))
-    assert ros.spin_until(lambda: list(probe.states[-1].effort) == u, timeout=30)
-    assert ros.spin_until(lambda: list(probe.states[-1].effort) == [0.0, 0.0], timeout=30)
+    assert ros.spin_until(lambda: list(probe.states[-1].effort) == u, timeout=120)
+    assert ros.spin_until(lambda: list(probe.states[-1].effort) == [0.0, 0.0], timeout=120)
     assert plant.stats['stale_commands'] > 0
 
     # labelled with a state 60 steps (0.3 s of sim time) back: stale on arrival, never applied
-    assert ros.spin_until(lambda: plant.core.k > 100, timeout=30)
+    assert ros.spin_until(lambda: plant.core.k > 100, timeout=120)
     stale0, n = plant.stats['stale_commands'], len(probe.states)
     pub.publish(labelled(plant.core.sim_time_ns - 60 * plant.core.dt_ns, [5.0, 5.0]))
     assert ros.spin_until(lambda: plant.stats['stale_commands'] >= stale0 + 20
-                          and len(probe.states) > n + 20, timeout=30)
+                          and len(probe.states) > n + 20, timeout=120)
     assert all(list(m.effort) != [5.0, 5.0] for m in probe.states)
 
     # labelled with the current state: applied while it lags <= 40 steps, then zero effort
     answered = plant.core.sim_time_ns
     pub.publish(labelled(answered, [1.0, -1.0]))
     assert ros.spin_until(lambda: any(list(m.effort) == [1.0, -1.0] for m in probe.states),
-                          timeout=30)
+                          timeout=120)
     assert ros.spin_until(lambda: stamp_s(probe.states[-1]) > answered * 1e-9 + 2 * timeout,
                           timeout=60)
     applied = [stamp_s(m) for m in probe.states if list(m.effort) == [1.0, -1.0]]
@@ -429,6 +436,10 @@ def test_lockstep_waits_for_a_silent_controller_and_steps_on_only_once_it_is_gon
     unanswered = plant.lockstep.counts['unanswered_steps']
     assert ros.spin_until(lambda: plant.lockstep.counts['answered_steps'] >= 200, timeout=60)
     assert plant.lockstep.counts['unanswered_steps'] == unanswered
+    ros.executor.remove_node(plant)  # no step more: the probe takes every state published
+    now = round(stamp_s(plant._state_msg) / 0.01)
+    assert ros.spin_until(lambda: round(stamp_s(probe.states[-1]) / 0.01) == now, timeout=60)
+    ros.executor.add_node(plant)  # so the harness tears it down with the rest
     law = fig4_law()
     by_stamp = {round(stamp_s(m) / 0.01): m for m in probe.states}
     answered = [k for k, m in by_stamp.items() if k - 1 in by_stamp and list(m.effort) != [0, 0]]
@@ -509,13 +520,59 @@ def test_the_energy_bound_needs_short_zero_effort_stretches():
                                         [3.0, 1.0], [0.0, 0.0]]) == 2
 
 
+class FreshEfforts:
+    """Check each effort a realtime run applied, as its sample comes, against the law.
+
+    The effort in the sample stamped k was applied over [t_(k-1), t_k]: it must be the law at
+    a state j with k - 1 - j <= ``lag_max``. One writer's samples arrive in order, so every
+    state an effort can answer has come before it. ``applied``: efforts checked fresh;
+    ``unchecked``: efforts whose window lacks a state the probe never got (cannot tell).
+    """
+
+    def __init__(self, states: list[JointState], dt: float, lag_max: int) -> None:
+        self.states, self.dt, self.lag_max = states, dt, lag_max
+        self.law = fig4_law()
+        self.by_stamp: dict[int, JointState] = {}
+        self.seen = self.applied = self.unchecked = 0
+
+    def __call__(self) -> int:
+        """Check the samples that came since the last call; return ``applied``."""
+        for m in self.states[self.seen:]:
+            k = round(stamp_s(m) / self.dt)
+            self.by_stamp[k] = m
+            if list(m.effort) != [0.0, 0.0]:
+                self._check(k, m)
+        self.seen = len(self.states)
+        return self.applied
+
+    def _check(self, k: int, m: JointState) -> None:
+        window = range(k - 1, k - 2 - self.lag_max - 20, -1)
+        lags = [k - 1 - j for j in window if j in self.by_stamp and np.allclose(
+            m.effort, law_at(self.law, self.by_stamp[j]), rtol=0, atol=1e-9)]
+        if not lags and any(j not in self.by_stamp for j in window):
+            self.unchecked += 1  # the probe missed the state it answers: cannot tell
+            return
+        assert lags, f'the effort at step {k} answers no state within {len(window)} steps'
+        assert min(lags) <= self.lag_max, \
+            f'step {k}: a stale answer applied (lag {min(lags)} steps)'
+        self.applied += 1
+
+
+# Counted, never timed: the run lasts until this many efforts were applied and checked fresh,
+# however many stale-command ticks a loaded machine makes on the way.
+CONTROLLED_STEPS = 300
+
+
 def test_realtime_under_cpu_load_never_applies_a_stale_answer(ros, cpu_load, procs):
     """Fig. 4 in realtime, plant and controller separate processes (as `ros2 run` starts them).
 
     Every effort applied is the law at a state at most command_timeout of sim time before the
     step it is applied over, and the arm stays bounded. command_timeout is 5 steps (10 ms):
     inside Fig. 4's delay margin (offline, a constant lag of 12 ms still converges, 15 ms
-    does not), so what the lag rule lets through cannot destabilise the loop.
+    does not), so what the lag rule lets through cannot destabilise the loop. The run lasts
+    until CONTROLLED_STEPS efforts were applied (and at least 3000 samples): on a machine
+    loaded beyond these burners the controller answers in time less often, and the run is
+    longer, not weaker. The probe is waited for (wait_for_readers): it has every state.
 
     Bounded by energy, not speed: with zero effort (stale commands) the arm swings freely and
     keeps its energy (from q_d that reaches 40 rad/s at the elbow), a converging loop takes
@@ -533,11 +590,17 @@ def test_realtime_under_cpu_load_never_applies_a_stale_answer(ros, cpu_load, pro
     diags: list[DiagnosticArray] = []
     probe.node.create_subscription(DiagnosticArray, '/diagnostics', diags.append, 10)
     params = str(REPO / 'config' / 'paper' / 'fig4.yaml')
+    fresh = FreshEfforts(probe.states, dt, round(timeout / dt))
     for name, extra in (('plant', ['-p', 'mode:=realtime', '-p', f'dt:={dt}',
-                                   '-p', f'command_timeout:={timeout}']), ('controller', [])):
+                                   '-p', f'command_timeout:={timeout}',
+                                   '-p', f'wait_for_readers:={probe.node.get_name()}']),
+                        ('controller', [])):
         procs.spawn(executable(name) + ['--ros-args', '--params-file', params, *extra],
                     name=name)
-    assert ros.spin_until(lambda: procs.running() and len(probe.states) >= 3000, timeout=600)
+    # a deadlock guard only: the run is counted in efforts applied and samples
+    assert ros.spin_until(lambda: procs.running() and fresh() >= CONTROLLED_STEPS
+                          and len(probe.states) >= 3000, timeout=3600), \
+        f'{fresh.applied} efforts applied in {len(probe.states)} samples'
     n_diag = len(diags)
     assert ros.spin_until(lambda: procs.running() and len(diags) > n_diag + 2, timeout=300)
     for p in procs.started:
@@ -545,9 +608,8 @@ def test_realtime_under_cpu_load_never_applies_a_stale_answer(ros, cpu_load, pro
     assert {p.name: p.wait().code for p in procs.started} == {'plant': 0, 'controller': 0}
     assert all(p.poll() is None for p in cpu_load), 'the load must last the whole run'
 
-    law = fig4_law()
-    lag_max = round(timeout / dt)
-    by_stamp = {round(stamp_s(m) / dt): m for m in probe.states}
+    applied = fresh()  # the samples that came after the wait too
+    by_stamp = fresh.by_stamp
     model = ArmModel()
     # upright at rest (the most potential energy there is) plus 5 J
     e_bound = model.energy(np.array([math.pi / 2, math.pi / 2]), np.zeros(2)) + 5.0
@@ -555,25 +617,12 @@ def test_realtime_under_cpu_load_never_applies_a_stale_answer(ros, cpu_load, pro
               for k, m in by_stamp.items()}
     stretch = longest_zero_effort_stretch([list(by_stamp[k].effort) for k in sorted(by_stamp)])
     bounded = stretch <= ENERGY_BOUND_STRETCH
-    applied = unchecked = 0
     for k, m in by_stamp.items():
         assert all(math.isfinite(x) for x in [*m.position, *m.velocity, *m.effort])
         assert energy[k] < e_bound or not bounded, \
             f'the arm ran away at step {k}: {energy[k]:.1f} J'
-        if list(m.effort) == [0.0, 0.0]:
-            continue
-        # applied over [t_(k-1), t_k]: it must answer a state j with k - 1 - j <= lag_max
-        window = range(k - 1, k - 2 - lag_max - 20, -1)
-        lags = [k - 1 - j for j in window if j in by_stamp and np.allclose(
-            m.effort, law_at(law, by_stamp[j]), rtol=0, atol=1e-9)]
-        if not lags and any(j not in by_stamp for j in window):
-            unchecked += 1  # the probe missed the state it answers: cannot tell
-            continue
-        assert lags, f'the effort at step {k} answers no state within {len(window)} steps'
-        assert min(lags) <= lag_max, f'step {k}: a stale answer applied (lag {min(lags)} steps)'
-        applied += 1
-    assert applied >= 300, f'only {applied} steps under control'
-    assert unchecked <= applied // 10, f'{unchecked} samples could not be checked'
+    assert sorted(by_stamp) == list(range(len(by_stamp))), 'the probe has every state from 0'
+    assert fresh.unchecked == 0, f'{fresh.unchecked} samples could not be checked'
     report = [{kv.key: kv.value for kv in s.values} for d in diags for s in d.status
               if s.name == 'planar_arm_plant: simulation'][-1]
     lag = '/'.join(report.get(f'command_lag_{q}_steps', '?') for q in ('p50', 'p99', 'max'))

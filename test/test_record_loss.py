@@ -19,6 +19,7 @@ import sys
 
 from diagnostic_msgs.msg import DiagnosticArray
 from std_msgs.msg import Header
+from std_srvs.srv import Trigger
 
 from planar_arm_sim.nodes.names import (
     NS_PER_S, RECORD_WINDOW, RECORDER_NODE, stamp_from_label)
@@ -38,6 +39,8 @@ class PlantStatus:
         self.written = -1.0  # the newest state the recorder says it has written, s
         node = ros.node('loss_probe')
         node.create_subscription(DiagnosticArray, '/diagnostics', self._on, 100)
+        self.pause = node.create_client(Trigger, '/planar_arm_plant/pause')
+        self.unpause = node.create_client(Trigger, '/planar_arm_plant/unpause')
         node.create_subscription(Header, f'/{RECORDER_NODE}/acknowledged', self._on_ack,
                                  ACK_QOS)
 
@@ -74,11 +77,20 @@ def plant_steps(result) -> int:
     return int(re.search(r'plant: stopped at .* after (\d+) steps', result.text)[1])
 
 
+def paused_at(ros, status: PlantStatus) -> float:
+    """Pause the plant (``~/pause``); return its sim time: no state past it goes out."""
+    rsp = ros.call(status.pause, Trigger.Request(), timeout=GUARD_S)
+    assert rsp.success and rsp.message.startswith('paused at t = '), rsp.message
+    return float(rsp.message.split('t = ')[1].split()[0])
+
+
 def run_with_stopped_recorder(ros, procs, bag: Path, plant_args: list[str], steps_stopped: int):
     """Run the loop with the recorder stopped (SIGSTOP) for a while; stop all three.
 
     Stopped at 0.4 s of sim time for ``steps_stopped`` steps (or until the plant waits for
-    it), then continued (SIGCONT) for 250 steps more.
+    it), then continued (SIGCONT) for 250 steps more. The plant is paused around the SIGSTOP
+    and before the end, so where the recorder stopped and what it has to take are known
+    exactly: counted in the plant's steps and the recorder's acknowledgements, not timed.
     """
     status = PlantStatus(ros)
     rec = procs.start('recorder', '-o', str(bag))
@@ -86,23 +98,22 @@ def run_with_stopped_recorder(ros, procs, bag: Path, plant_args: list[str], step
     plant = procs.start('plant', ros_args=['-p', f'dt:={DT}', *plant_args])
     ctrl = procs.start('controller')
     assert ros.spin_until(lambda: procs.running() and status.sim_time() > 0.4, GUARD_S)
+    # the recorder has no state past the paused one when it stops
+    stopped_at = paused_at(ros, status)
     rec.send_signal(signal.SIGSTOP)
-    # the plant's sim time in its first status after the stop: the recorder was stopped by then
-    seen = len(status.seen)
-    assert ros.spin_until(lambda: procs.running() and len(status.seen) > seen, GUARD_S)
-    stopped_at = status.sim_time()
+    assert ros.call(status.unpause, Trigger.Request(), timeout=GUARD_S).success
     waiting = f'waiting for /{RECORDER_NODE}'
-    assert ros.spin_until(lambda: procs.running() and (
+    assert ros.spin_until(lambda: procs.running() and bool(status.seen) and (
         waiting in status.seen[-1][1]
         or status.sim_time() > stopped_at + steps_stopped * DT), GUARD_S), status.seen[-3:]
     held_at = status.sim_time()
     rec.send_signal(signal.SIGCONT)
     assert ros.spin_until(lambda: procs.running() and status.sim_time() > held_at + 250 * DT,
                           GUARD_S)
-    # the recorder has caught up with the run (its acknowledgements), so what the plant still
-    # sends when it stops is little: its exit waits for readers to take it (3 s at most)
-    caught_up = status.sim_time()
-    assert ros.spin_until(lambda: procs.running() and status.written >= caught_up, GUARD_S)
+    # paused, and stopped once the recorder has written the last state (its
+    # acknowledgements): the plant's exit has nothing left to wait for
+    last = paused_at(ros, status)
+    assert ros.spin_until(lambda: procs.running() and status.written >= last - 1e-7, GUARD_S)
     results = [plant.stop(), ctrl.stop(), rec.stop()]
     for result in results:
         result.assert_clean()

@@ -33,7 +33,7 @@ from planar_arm_sim.nodes.names import ACK_EVERY, NS_PER_S, RECORDER_NODE
 from planar_arm_sim.nodes.plant_node import PlantNode
 from planar_arm_sim.nodes.recorder import (
     Gap, header_stamp_ns, RecorderNode, seconds_text, StateStream)
-from planar_arm_sim.nodes.ros_common import ACK_QOS, RECORD_QOS
+from planar_arm_sim.nodes.ros_common import ACK_QOS, flush_writers, RECORD_QOS
 
 VENV_BIN = Path(sys.executable).parent
 TYPES = {
@@ -45,6 +45,7 @@ TYPES = {
 DATA_TOPICS = ('/joint_states', '/effort_controller/commands', '/clock')
 STEPS = 300  # 0.3 s of sim time at dt = 1 ms: a few seconds on a loaded machine
 DT = 0.001
+GUARD_S = 600.0  # a deadlock guard, never a figure: what is waited for is counted
 
 
 class RawProbe:
@@ -71,7 +72,7 @@ def record_closed_loop(ros, procs, bag: Path, steps: int, sig: int):
     rec.wait_printed('recorder: recording')
     probe = RawProbe(ros)
     # The probe's and the recorder's subscriptions: both seen on the graph.
-    assert ros.spin_until(probe.matched, timeout=30), 'recorder not on the graph'
+    assert ros.spin_until(probe.matched, timeout=GUARD_S), 'recorder not on the graph'
     plant = ros.add(PlantNode, parameter_overrides=[  # the recorder is part of the loop
         Parameter('recorders', value=f'/{RECORDER_NODE}')])
     ctrl = ros.add(ControllerNode)
@@ -82,8 +83,19 @@ def record_closed_loop(ros, procs, bag: Path, steps: int, sig: int):
     hashes = {t: {str(i.topic_type_hash) for i in probe.node.get_publishers_info_by_topic(t)}
               for t in TYPES}
     ros.executor.remove_node(plant)  # the loop stops: no state after the last answered
-    ros.spin_until(lambda: ctrl.stats['states'] == plant.core.k + 1, timeout=10)
-    ros.spin_for(1.0)  # the recorder writes what it has queued
+    # Counted, not timed: the controller answers the last state; every reader (the
+    # recorder's too) acknowledges every message (DDS acks, as the nodes flush at exit); the
+    # probe has taken them all: the states with their copies, the answers, a clock tick every
+    # clock_every steps (a copy sends none).
+    want = {'/joint_states': plant.core.k + 1 + plant.lockstep.counts['resent_states'],
+            '/clock': plant.core.k // plant._clock_every + 1}
+    last = divmod(plant.core.sim_time_ns, NS_PER_S)
+    assert ros.spin_until(lambda: ctrl._answered == last, timeout=GUARD_S)
+    want['/effort_controller/commands'] = ctrl.stats['commands']
+    for node in (plant, ctrl):
+        assert not flush_writers(node, node.flushed_on_exit(), guard_s=GUARD_S)
+    assert ros.spin_until(lambda: all(len(probe.raw[t]) == n for t, n in want.items()),
+                          timeout=GUARD_S), ({t: len(probe.raw[t]) for t in want}, want)
     code, out, err = rec.stop(sig)
     ros.executor.add_node(plant)  # so the harness tears it down with the rest
     return code, out, err, probe, plant, hashes
@@ -314,8 +326,8 @@ def test_recorder_acknowledges_the_newest_state_written(ros, tmp_path, capfd):
     try:
         # The first acknowledgement (the steady timer's, stamp 0) says the recorder is matched
         # with the probe's writer; the writer must see the reader too before it publishes.
-        assert ros.spin_until(lambda: ('/joint_states', 0) in probe.acks, timeout=30)
-        assert ros.spin_until(lambda: probe.states.get_subscription_count() >= 1, timeout=30)
+        assert ros.spin_until(lambda: ('/joint_states', 0) in probe.acks, timeout=GUARD_S)
+        assert ros.spin_until(lambda: probe.states.get_subscription_count() >= 1, timeout=GUARD_S)
         assert rec.matched()
         before = len(probe.acks)
         # a copy (state 50 again) and a gap (states 150..159 missing)
@@ -324,7 +336,7 @@ def test_recorder_acknowledges_the_newest_state_written(ros, tmp_path, capfd):
         assert ros.spin_until(lambda: rec.records['/joint_states'].count == len(stamps),
                               timeout=60)
         newest = stamps[-1] * MS
-        assert ros.spin_until(lambda: ('/joint_states', newest) in probe.acks, timeout=30)
+        assert ros.spin_until(lambda: ('/joint_states', newest) in probe.acks, timeout=GUARD_S)
     finally:
         writer.close()
     got = probe.acks[before:]
@@ -348,14 +360,14 @@ def test_recorder_acknowledges_the_newest_state_written(ros, tmp_path, capfd):
 def test_a_publisher_the_recorder_cannot_take_does_not_stop_its_acks(ros, tmp_path):
     writer, probe, rec = acking_recorder(ros, tmp_path / 'other')
     try:
-        assert ros.spin_until(lambda: ('/joint_states', 0) in probe.acks, timeout=30)
+        assert ros.spin_until(lambda: ('/joint_states', 0) in probe.acks, timeout=GUARD_S)
         # A best-effort writer joins: the recorder's reliable reader never matches it.
         other = ros.node('best_effort_states')
         other.create_publisher(JointState, '/joint_states', QoSProfile(
             depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
-        assert ros.spin_until(lambda: rec.count_publishers('/joint_states') == 2, timeout=30)
+        assert ros.spin_until(lambda: rec.count_publishers('/joint_states') == 2, timeout=GUARD_S)
         before = len(probe.acks)
-        assert ros.spin_until(lambda: len(probe.acks) >= before + 3, timeout=30)
+        assert ros.spin_until(lambda: len(probe.acks) >= before + 3, timeout=GUARD_S)
         assert rec.records['/joint_states'].subscription.get_publisher_count() == 1
         assert rec.matched()
     finally:

@@ -31,7 +31,7 @@ def test_random_stops_of_a_busy_loop_are_quiet(ros, procs, tmp_path):
     rng = random.Random(SEED)
     probe = ros.node('shutdown_probe')
     states: list[JointState] = []
-    probe.create_subscription(JointState, '/joint_states', states.append, RECORD_QOS)
+    reader = None
     params = str(REPO / 'config' / 'paper' / 'fig4.yaml')
     noisy = []
     for cycle in range(CYCLES):
@@ -49,9 +49,13 @@ def test_random_stops_of_a_busy_loop_are_quiet(ros, procs, tmp_path):
         ready = ('recorder: recording', 'plant: mode', 'controller: law')
         assert ros.spin_until(lambda: procs.running() and all(
             p.printed(text) for p, text in zip(started, ready)), timeout=180), cycle
-        # ... and n_stop states of this cycle's loop counted
-        ros.spin_for(0.2)  # whatever the last cycle's plant left queued
+        # ... and n_stop states of this cycle's loop counted, by a reader made for this cycle:
+        # the last cycle's plant has exited, none of its states can reach it
+        if reader is not None:
+            probe.destroy_subscription(reader)
         del states[:]
+        reader = probe.create_subscription(JointState, '/joint_states', states.append,
+                                           RECORD_QOS)
         assert ros.spin_until(lambda: procs.running() and len(states) >= n_stop, timeout=180), \
             f'cycle {cycle}: {len(states)} states'
         order = list(started)
