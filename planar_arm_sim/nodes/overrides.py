@@ -7,9 +7,11 @@ module says which, in one line each, naming the nearest declared name or node
 (``difflib.get_close_matches``); the nodes only log them (``ros_params.warn_unused_overrides``)
 as WARN, not as a refusal (docs/contract.md §5: shared params files are a ROS convention).
 
-No ROS here: the section keys are read from the files as rcl reads them, and matched to nodes by
-rclpy's rule (``_populate_node_parameters_from_rcl_params``: a key gets a leading ``/``, ``/*``
-is one namespace token, ``/**`` any number of them).
+No ROS here: the section keys are read from the files as rcl reads them (with PyYAML: rclpy's
+``parameter_dict_from_yaml_file`` returns a section's parameters, not the keys, and takes no
+nested node namespaces), and matched to nodes by rclpy's rule
+(``_populate_node_parameters_from_rcl_params``: a key gets a leading ``/``, ``/*`` is one
+namespace token, ``/**`` any number of them).
 """
 
 from __future__ import annotations
