@@ -379,7 +379,8 @@ def test_truncated_file(fig4_traj, capsys, tmp_path, storage):
     data = next(p for p in bag.iterdir() if p.name != 'metadata.yaml')
     os.truncate(data, data.stat().st_size // 2)
     # an MCAP file is checked before it is read (test_damaged_bags.py)
-    assert ('cannot read bag' if storage == 'sqlite3' else 'cut off at byte') in _error(capsys, bag)
+    said = 'cannot read bag' if storage == 'sqlite3' else 'cut off at byte'
+    assert said in _error(capsys, bag)
 
 
 def test_corrupt_metadata(fig4_traj, capsys, tmp_path):

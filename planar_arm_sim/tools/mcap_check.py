@@ -393,7 +393,7 @@ class _Scan:
 
     def resumes(self, data: bytes, pos: int, n: int, expected: Any, indexed: Any) -> bool:
         """Whether the message at ``pos`` and the record after it check out."""
-        if data[pos] != Opcode.MESSAGE:
+        if pos >= n or data[pos] != Opcode.MESSAGE:
             return False
         end = self.message_fits(data, pos, n, expected, indexed)
         return end is not None and (end == n or self.message_fits(data, end, n, expected,
