@@ -172,6 +172,29 @@ def test_64_kib_of_zeros_is_one_line_naming_what_is_missing(bags, tmp_path, caps
     assert out['missing_samples'] == STATES - out['samples'] and len(out['gaps']) == 1
 
 
+@pytest.mark.parametrize('seed', range(3))
+def test_damaged_message_indexes_are_one_line(bags, tmp_path, capsys, seed):
+    """Overwrite 64 KiB from the middle of the chunk's indexes on, into the summary.
+
+    Index offsets that point anywhere, past the chunk's end too, and no summary to go by.
+    """
+    from mcap.reader import make_reader
+    bag = copy(bags['good'], tmp_path)
+    f = data_file(bag)
+    with f.open('rb') as stream:
+        chunk = make_reader(stream).get_summary().chunk_indexes[0]
+    indexes_at = chunk.chunk_start_offset + chunk.chunk_length
+    overwrite(f, indexes_at + chunk.message_index_length // 2,
+              np.random.default_rng(seed).bytes(65536))
+    line = error_line(capsys, 'analyze', str(bag))
+    assert line.startswith(f'planar_arm analyze: error: damaged bag {bag}: good.mcap: ')
+    assert f'planar_arm reindex {bag}' in line  # the summary is lost
+    # the chunk's records are whole: every state is read
+    out = analysis(capsys, bag, '--allow-partial')
+    assert (out['partial']['readable'], out['samples']) == (STATES, STATES)
+    assert_states_are_the_originals(bag, bags['good'], STATES + 1)
+
+
 def test_metadata_counting_more_messages_than_the_file_holds(bags, tmp_path, capsys):
     bag = copy(bags['good'], tmp_path)
     meta = yaml.safe_load((bag / 'metadata.yaml').read_text())

@@ -144,6 +144,7 @@ class _Scan:
     def __init__(self, f: BinaryIO, out: McapCheck) -> None:
         self.f = f
         self.out = out
+        self.unreadable_from: int | None = None  # where the records stopped making sense
 
     def read_at(self, offset: int, length: int) -> bytes:
         self.f.seek(offset)
@@ -169,9 +170,12 @@ class _Scan:
             self.by_chunk_index(summary.chunk_indexes, data_end)
         else:
             self.record_by_record(data_start, data_end)
-        if not out.footer:
+        if not out.footer and self.unreadable_from is None:
             out.problems.insert(0, f'{out.path.name}: cut off at byte {out.size}, without '
                                 'its summary and footer (a recording that was not closed)')
+        elif not out.footer:
+            out.problems.append(f'{out.path.name}: no footer at its end (byte {out.size}): no '
+                                'summary to check it against')
         for c in out.chunks:
             out.kept.update(c.kept)
             if c.problem:
@@ -253,6 +257,7 @@ class _Scan:
                             else 'a record longer than the data section')
                     out.problems.append(f'{out.path.name}: at byte {pos} {what}: the '
                                         f'{data_end - pos} bytes from there are unreadable')
+                    self.unreadable_from = pos
                 break
             body = self.read_at(pos + HEAD.size, min(length, data_end - pos - HEAD.size))
             if op == Opcode.CHUNK:
@@ -318,11 +323,19 @@ class _Scan:
         elif not cut and chunk.uncompressed_crc and zlib.crc32(data) != chunk.uncompressed_crc:
             found.problem = 'checksum mismatch (its records differ from what was written)'
             return
-        expected = None
-        if index:
+        # Records that fit one after the other to the chunk's end are intact whatever its
+        # indexes (after it, damaged on their own) say; where they stop fitting, the indexes
+        # check each record and say where to resume.
+        damaged = self.intact_records(found, data, None, {}, cut)
+        if not damaged and index and not cut and Counter(
+                {c: len(v) for c, v in index.items() if v}) != found.kept:
+            found.problem = 'its indexes do not list its records (which are read whole)'
+        elif damaged and index:
+            found.kept.clear()
+            found.spans.clear()
             expected = {offset: (channel, t) for channel, entries in index.items()
                         for t, offset in entries}
-        damaged = self.intact_records(found, data, expected, index or {}, cut)
+            damaged = self.intact_records(found, data, expected, index, cut)
         if damaged and not found.problem:
             lost = '' if found.indexed is None else (
                 f'{found.indexed - sum(found.kept.values())} of its {found.indexed} messages ')
