@@ -12,11 +12,12 @@ parses the records; which of them are intact is decided here (rationale: docs/ba
   anywhere in it. rosbag2's MCAP writer computes the checksum; rosbags' (the recorder's)
   writes 0, "none".
 * Without a checksum a chunk's records are read in turn: each must be a schema, channel or
-  message record that fits in the chunk, a message must name a known channel and, where the
-  chunk's indexes list that channel, be listed at that place with that log time. At a record
-  that does not, the damage may have begun in the message before it, which is dropped too;
-  reading resumes at the first indexed message after that place which checks out together
-  with the record after it.
+  message record that fits in the chunk, and a message must name a known channel. When they
+  fit so to the chunk's end, all are intact (indexes that disagree are damaged themselves).
+  Where one does not, the damage may have begun in the message before it, which is dropped
+  too; the chunk is then read again with its indexes as a further check (each message where
+  they list one of its channel, with that log time), and reading resumes at the first indexed
+  message after the damage that checks out together with the record after it.
 * A file without its footer (a writer killed before closing) keeps every record written
   whole; of a chunk cut off, the whole records, if it is not compressed.
 """
