@@ -269,6 +269,22 @@ def test_a_file_cut_off_names_the_reindex_command(bags, tmp_path, capsys):
     assert_partial(capsys, bag, bags['long'], expected=LONG_STATES)
 
 
+def test_a_lone_mcap_file_cut_off(bags, tmp_path, capsys):
+    """Without metadata.yaml and summary nothing counts the messages: the line says so."""
+    f = tmp_path / 'lone' / 'run.mcap'
+    f.parent.mkdir()
+    f.write_bytes(data_file(bags['good']).read_bytes()[:150_000])
+    line = error_line(capsys, 'analyze', str(f))
+    assert 'run.mcap: cut off at byte 150000' in line
+    assert line.endswith(f'planar_arm reindex {f.parent} recovers it')
+    assert main(['analyze', str(f), '--allow-partial']) == 0
+    first = capsys.readouterr().out.splitlines()[0]
+    n = assert_states_are_the_originals(f, bags['good'], STATES).t.size
+    assert first == (f'partial bag: {n} /joint_states messages readable, of a number nothing '
+                     'in the bag counts')
+    assert analysis(capsys, f, '--allow-partial')['partial']['fraction'] is None
+
+
 def killed_recording(whole: Path, out: Path) -> tuple[list[tuple[bytes, dict]], list]:
     """Return what a recorder killed right after writing a chunk leaves, for each chunk.
 

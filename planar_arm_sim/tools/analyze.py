@@ -131,16 +131,20 @@ class Coverage:
             more = len(self.problems) - 1
             parts.append(self.problems[0] + (f' (and {more} more)' if more else ''))
         hint = '--allow-partial analyses the readable part'
-        if self.reindex:
-            hint += f', or planar_arm reindex {path} recovers it'
+        if self.reindex:  # it takes the bag's directory
+            hint += f', or planar_arm reindex {path if path.is_dir() else path.parent} recovers it'
         return BagError(f'damaged bag {path}: {"; ".join(parts)}; {hint}')
 
     def partial(self, states_topic: str) -> dict[str, Any]:
-        """Return ``partial`` of the analysis: the states read of those counted, per topic."""
-        n = self.expected.get(states_topic, 0)
+        """Return ``partial`` of the analysis: the states read of those counted, per topic.
+
+        ``expected`` and ``fraction`` are None when nothing counts the states (a lone .mcap
+        file without its summary).
+        """
+        n = self.expected.get(states_topic)
         r = self.readable.get(states_topic, 0)
         return {'topic': states_topic, 'readable': r, 'expected': n,
-                'fraction': r / n if n else 1.0,
+                'fraction': r / n if n else None,
                 'topics': {t: {'readable': self.readable.get(t, 0), 'expected': e}
                            for t, e in self.expected.items()},
                 'problems': list(self.problems)}
@@ -727,8 +731,12 @@ def _seconds(t: float) -> str:
 
 def partial_lines(partial: dict[str, Any]) -> list[str]:
     """Say which part of a damaged bag the analysis covers: the first line, then the rest."""
-    lines = [f'partial bag: {partial["readable"]} of {partial["expected"]} {partial["topic"]} '
-             f'messages ({100 * partial["fraction"]:.1f} %) readable']
+    if partial['fraction'] is None:
+        lines = [f'partial bag: {partial["readable"]} {partial["topic"]} messages readable, of '
+                 'a number nothing in the bag counts']
+    else:
+        lines = [f'partial bag: {partial["readable"]} of {partial["expected"]} '
+                 f'{partial["topic"]} messages ({100 * partial["fraction"]:.1f} %) readable']
     others = [f'{t} {c["readable"]} of {c["expected"]}' for t, c in partial['topics'].items()
               if t != partial['topic'] and c['readable'] < c['expected']]
     if others:
