@@ -172,6 +172,29 @@ def test_64_kib_of_zeros_is_one_line_naming_what_is_missing(bags, tmp_path, caps
     assert out['missing_samples'] == STATES - out['samples'] and len(out['gaps']) == 1
 
 
+@pytest.mark.parametrize('seed', range(3))
+def test_damaged_message_indexes_are_one_line(bags, tmp_path, capsys, seed):
+    """Overwrite 64 KiB from the middle of the chunk's indexes on, into the summary.
+
+    Index offsets that point anywhere, past the chunk's end too, and no summary to go by.
+    """
+    from mcap.reader import make_reader
+    bag = copy(bags['good'], tmp_path)
+    f = data_file(bag)
+    with f.open('rb') as stream:
+        chunk = make_reader(stream).get_summary().chunk_indexes[0]
+    indexes_at = chunk.chunk_start_offset + chunk.chunk_length
+    overwrite(f, indexes_at + chunk.message_index_length // 2,
+              np.random.default_rng(seed).bytes(65536))
+    line = error_line(capsys, 'analyze', str(bag))
+    assert line.startswith(f'planar_arm analyze: error: damaged bag {bag}: good.mcap: ')
+    assert f'planar_arm reindex {bag}' in line  # the summary is lost
+    # the chunk's records are whole: every state is read
+    out = analysis(capsys, bag, '--allow-partial')
+    assert (out['partial']['readable'], out['samples']) == (STATES, STATES)
+    assert_states_are_the_originals(bag, bags['good'], STATES + 1)
+
+
 def test_metadata_counting_more_messages_than_the_file_holds(bags, tmp_path, capsys):
     bag = copy(bags['good'], tmp_path)
     meta = yaml.safe_load((bag / 'metadata.yaml').read_text())
@@ -244,6 +267,22 @@ def test_a_file_cut_off_names_the_reindex_command(bags, tmp_path, capsys):
     line = error_line(capsys, 'analyze', str(bag))
     assert 'cut off at byte' in line and f'planar_arm reindex {bag}' in line
     assert_partial(capsys, bag, bags['long'], expected=LONG_STATES)
+
+
+def test_a_lone_mcap_file_cut_off(bags, tmp_path, capsys):
+    """Without metadata.yaml and summary nothing counts the messages: the line says so."""
+    f = tmp_path / 'lone' / 'run.mcap'
+    f.parent.mkdir()
+    f.write_bytes(data_file(bags['good']).read_bytes()[:150_000])
+    line = error_line(capsys, 'analyze', str(f))
+    assert 'run.mcap: cut off at byte 150000' in line
+    assert line.endswith(f'planar_arm reindex {f.parent} recovers it')
+    assert main(['analyze', str(f), '--allow-partial']) == 0
+    first = capsys.readouterr().out.splitlines()[0]
+    n = assert_states_are_the_originals(f, bags['good'], STATES).t.size
+    assert first == (f'partial bag: {n} /joint_states messages readable, of a number nothing '
+                     'in the bag counts')
+    assert analysis(capsys, f, '--allow-partial')['partial']['fraction'] is None
 
 
 def killed_recording(whole: Path, out: Path) -> tuple[list[tuple[bytes, dict]], list]:
