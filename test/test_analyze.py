@@ -66,30 +66,14 @@ class InProcessRecording:
         self.node.finish()
         self.writer.close()
 
-    def has_all(self, plant, ctrl) -> bool:
-        """Tell whether every state the plant and every command the controller published is in.
-
-        Counted: the plant's states are its steps, the first state and its copies.
-        """
-        records = self.node.records
-        states, cmds = records.get('/joint_states'), records.get('/effort_controller/commands')
-        return (states is not None and cmds is not None and cmds.count == ctrl.stats['commands']
-                and states.count == plant.core.k + 1 + plant.lockstep.counts['resent_states'])
-
-
-def answered_last_state(plant, ctrl) -> bool:
-    """Tell whether the controller has answered the state the plant has out."""
-    return ctrl._answered == divmod(plant.core.sim_time_ns, 1_000_000_000)
-
 
 def stop_loop(ros, plant, ctrl, rec: InProcessRecording) -> None:
-    """Take the plant off the executor; let the controller answer the last state, drain.
+    """Take the plant off the executor; the controller answers, the recorder takes everything.
 
-    Counted, not timed: the recorder has taken every state and every answer.
+    Counted, not timed (``ros.quiesce``): nothing is on its way or waiting to be taken.
     """
     ros.executor.remove_node(plant)
-    assert ros.spin_until(lambda: answered_last_state(plant, ctrl) and rec.has_all(plant, ctrl),
-                          timeout=120)
+    ros.quiesce([plant, ctrl, rec.node])
 
 
 def test_analyze_equals_simulate_for_the_recorded_fig4_run(ros, ros_env, tmp_path):
@@ -141,19 +125,16 @@ def test_gain_change_mid_run_is_placed_at_its_sim_time(ros, tmp_path):
 
     # Pause the loop where the controller has answered state k, so the change falls between
     # state k (old gains) and state k + 1 (new gains) exactly.
-    # Counted, not timed: the recorder has state k and its answer before the changes, and
-    # both changes before state k + 1.
+    # Counted, not timed (``ros.quiesce``): the recorder has state k and its answer before the
+    # changes, and both changes before state k + 1.
     ros.executor.remove_node(plant)
     k, t_k_ns = plant.core.k, plant.core.sim_time_ns
-    assert ros.spin_until(lambda: answered_last_state(plant, ctrl) and rec.has_all(plant, ctrl),
-                          timeout=120)
-    events = rec.node.records['/parameter_events']
-    n_events = events.count
+    ros.quiesce([plant, ctrl, helper, rec.node])
     request = SetParameters.Request(parameters=[Parameter('kp', value=NEW_KP).to_parameter_msg()])
     assert ros.call(client, request).results[0].successful  # through the parameter service
     # A node on wall-clock time (the plant): placed by the order the recorder received it in.
     assert plant.set_parameters([Parameter('command_timeout', value=0.25)])[0].successful
-    assert ros.spin_until(lambda: events.count >= n_events + 2, timeout=120)
+    ros.quiesce([plant, ctrl, helper, rec.node])
     ros.executor.add_node(plant)
     assert ros.spin_until(lambda: plant.core.k >= k + 150, timeout=120)
     stop_loop(ros, plant, ctrl, rec)

@@ -33,7 +33,7 @@ from planar_arm_sim.nodes.names import ACK_EVERY, NS_PER_S, RECORDER_NODE
 from planar_arm_sim.nodes.plant_node import PlantNode
 from planar_arm_sim.nodes.recorder import (
     Gap, header_stamp_ns, RecorderNode, seconds_text, StateStream)
-from planar_arm_sim.nodes.ros_common import ACK_QOS, flush_writers, RECORD_QOS
+from planar_arm_sim.nodes.ros_common import ACK_QOS, RECORD_QOS
 
 VENV_BIN = Path(sys.executable).parent
 TYPES = {
@@ -83,19 +83,9 @@ def record_closed_loop(ros, procs, bag: Path, steps: int, sig: int):
     hashes = {t: {str(i.topic_type_hash) for i in probe.node.get_publishers_info_by_topic(t)}
               for t in TYPES}
     ros.executor.remove_node(plant)  # the loop stops: no state after the last answered
-    # Counted, not timed: the controller answers the last state; every reader (the
-    # recorder's too) acknowledges every message (DDS acks, as the nodes flush at exit); the
-    # probe has taken them all: the states with their copies, the answers, a clock tick every
-    # clock_every steps (a copy sends none).
-    want = {'/joint_states': plant.core.k + 1 + plant.lockstep.counts['resent_states'],
-            '/clock': plant.core.k // plant._clock_every + 1}
-    last = divmod(plant.core.sim_time_ns, NS_PER_S)
-    assert ros.spin_until(lambda: ctrl._answered == last, timeout=GUARD_S)
-    want['/effort_controller/commands'] = ctrl.stats['commands']
-    for node in (plant, ctrl):
-        assert not flush_writers(node, node.flushed_on_exit(), guard_s=GUARD_S)
-    assert ros.spin_until(lambda: all(len(probe.raw[t]) == n for t, n in want.items()),
-                          timeout=GUARD_S), ({t: len(probe.raw[t]) for t in want}, want)
+    # Counted, not timed: the controller answers what it has, every reader (the recorder
+    # process's too) acknowledges every message and the probe has taken them all
+    ros.quiesce([plant, ctrl, probe.node], guard=GUARD_S)
     code, out, err = rec.stop(sig)
     ros.executor.add_node(plant)  # so the harness tears it down with the rest
     return code, out, err, probe, plant, hashes
