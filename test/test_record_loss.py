@@ -108,7 +108,12 @@ def run_with_stopped_recorder(ros, procs, bag: Path, plant_args: list[str], step
         or status.sim_time() > stopped_at + steps_stopped * DT), GUARD_S), status.seen[-3:]
     held_at = status.sim_time()
     rec.send_signal(signal.SIGCONT)
-    assert ros.spin_until(lambda: procs.running() and status.sim_time() > held_at + 250 * DT,
+    # a stop longer than the DDS lease unmatches the recorder: states sent before the plant
+    # matched it again never reach it (volatile). Its acknowledgement of a state past the stop
+    # says the plant sends to it again; 250 steps more from there.
+    assert ros.spin_until(lambda: procs.running() and status.written > held_at, GUARD_S)
+    resumed_at = status.sim_time()
+    assert ros.spin_until(lambda: procs.running() and status.sim_time() > resumed_at + 250 * DT,
                           GUARD_S)
     # paused, and stopped once the recorder has written the last state (its
     # acknowledgements): the plant's exit has nothing left to wait for
