@@ -124,9 +124,9 @@ def test_gain_change_mid_run_is_placed_at_its_sim_time(ros, tmp_path):
     assert ros.spin_until(lambda: plant.core.k >= 150, timeout=120)
 
     # Pause the loop where the controller has answered state k, so the change falls between
-    # state k (old gains) and state k + 1 (new gains) exactly.
-    # Counted, not timed (``ros.quiesce``): the recorder has state k and its answer before the
-    # changes, and both changes before state k + 1.
+    # state k (old gains) and state k + 1 (new gains) exactly: counted, not timed
+    # (``ros.quiesce``), the recorder has state k and its answer before the changes, and both
+    # changes before state k + 1.
     ros.executor.remove_node(plant)
     k, t_k_ns = plant.core.k, plant.core.sim_time_ns
     ros.quiesce([plant, ctrl, helper, rec.node])
