@@ -94,27 +94,35 @@ class RosHarness:
         """Spin until nothing of ``nodes`` is on its way or waiting to be taken.
 
         Counted, not timed: every writer of ``nodes`` is acknowledged by all its readers
-        (``flush_writers``: the samples are in the readers' queues, another process's too), and
-        then the executor has no callback ready (no sample waiting, nothing due); repeated
-        until both hold at once, as a callback may publish again. A node taken off the
-        executor publishes nothing more.
+        (``flush_writers``: the samples are in the readers' queues, another process's too), then
+        one pass over the executor's work runs what is ready; done once a pass finds no
+        message, request or response waiting. Timers may fall due in any pass: they run, and
+        what they publish is not waited for (a periodic report is never done). A node taken off
+        the executor publishes nothing more.
         """
         from rclpy.executors import TimeoutException
+        from rclpy.timer import Timer
         from planar_arm_sim.nodes.ros_common import flush_writers
         deadline = time.monotonic() + guard
         while True:
             for node in nodes:
                 late = flush_writers(node, node.publishers, max(deadline - time.monotonic(), 0))
                 assert not late, f'{node.get_name()}: readers of {late} never took everything'
-            try:
-                # A new condition each call: a whole new pass over the executor's work (the
-                # tasks it has begun first), never the rest of an earlier pass's snapshot.
-                handler, _, _ = self.executor.wait_for_ready_callbacks(
-                    timeout_sec=0, condition=lambda: False)
-            except TimeoutException:
+
+            def this_pass() -> bool:  # a new object each time: a new pass (one wait's snapshot)
+                return False
+            messages = False
+            while True:
+                try:
+                    handler, entity, _ = self.executor.wait_for_ready_callbacks(
+                        timeout_sec=0, condition=this_pass)
+                except TimeoutException:
+                    break
+                handler()
+                handler.result()  # raises what the callback raised
+                messages |= not isinstance(entity, Timer)
+            if not messages:
                 return
-            handler()
-            handler.result()  # raises what the callback raised
 
     def spin_for(self, seconds: float) -> None:
         deadline = time.monotonic() + seconds
