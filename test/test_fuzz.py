@@ -96,7 +96,7 @@ class Fuzzer:
     def __init__(self, ros, mode: str) -> None:
         self.ros = ros
         self.states: list[JointState] = []
-        node = ros.node('fuzz_commander')
+        node = self.node = ros.node('fuzz_commander')
         node.create_subscription(JointState, JOINT_STATES_TOPIC, self.states.append, RECORD_QOS)
         self.pub = node.create_publisher(Float64MultiArray, COMMANDS_TOPIC, RECORD_QOS)
         # lockstep waits for each answer while this commander is matched: every state then
@@ -163,7 +163,7 @@ def test_fuzz_effort_commands_lockstep(ros, capfd):
     t0 = time.monotonic()
     run()
     n = len(f.states)
-    ros.spin_for(0.3)  # nothing arrives late: one state per valid command, no more
+    ros.quiesce([f.plant, f.node])  # nothing arrives late: one state per valid command, no more
     assert len(f.states) == n
     assert f.plant.lockstep.counts['unanswered_steps'] == 0 and not f.plant.core.diverged
     assert f.plant.stats['invalid_commands'] == counts['refused']
@@ -313,7 +313,7 @@ def test_fuzz_joint_states_into_the_controller(ros, capfd):
 
     t0 = time.monotonic()
     run()
-    ros.spin_for(0.3)
+    ros.quiesce([ctrl, node])
     assert len(cmds) == counts['commanded']  # none arrives late
     assert ctrl.stats['states'] == counts['messages']
     assert counts['examples'] >= EXAMPLES and counts['skipped'] > 0
