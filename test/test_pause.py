@@ -38,7 +38,9 @@ def test_a_reader_started_before_the_unpause_gets_every_state_from_t0(ros):
     client = ros.node('pause_client')
     states: list[JointState] = []
     client.create_subscription(JointState, '/joint_states', states.append, RECORD_QOS)
-    rsp = trigger(ros, client, '/planar_arm_plant/unpause')  # the reader is there: go
+    # the reader is there, matched by the plant's writer (the controller's and this one): go
+    assert ros.spin_until(lambda: plant._state_pub.get_subscription_count() >= 2, timeout=60)
+    rsp = trigger(ros, client, '/planar_arm_plant/unpause')
     assert rsp.success and rsp.message == 'running from t = 0.000000 s', rsp.message
     count = DistinctCount(states)
     assert ros.spin_until(lambda: count() > 300, timeout=120)
