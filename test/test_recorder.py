@@ -128,6 +128,11 @@ def test_recorded_run_reads_back_with_rosbags_and_mcap(ros, procs, tmp_path):
     for qos in topics['/joint_states']['topic_metadata']['offered_qos_profiles']:
         assert (qos['reliability'], qos['durability']) == ('reliable', 'volatile')
     assert meta['message_count'] == sum(t['message_count'] for t in topics.values())
+    # its start and duration (what `ros2 bag info` prints): those of the messages' times
+    with AnyReader([bag]) as reader:
+        times = [timestamp for _, timestamp, _ in reader.messages()]
+    assert meta['starting_time']['nanoseconds_since_epoch'] == min(times)
+    assert meta['duration']['nanoseconds'] == max(times) - min(times)
 
     # rosbags: counts, order, the very bytes the live run published.
     got: dict[str, list[bytes]] = {t: [] for t in TYPES}

@@ -380,11 +380,17 @@ class RecorderNode(Node):
         rosbags' ``Writer.write`` checks the connection against every one it has by value (a
         dataclass comparison per connection, per message: half the cost of a write); the
         connection is the writer's own here, so the storage is written directly and the
-        writer's count kept as ``Writer.write`` keeps it (test_recorder checks the bag's
-        counts against what was published).
+        writer's count and time span kept as ``Writer.write`` keeps them (metadata.yaml's
+        message counts, starting_time and duration; test_recorder checks them).
         """
-        self.writer.storage.write(rec.connection, self._now(), data)
-        self.writer.counts[rec.connection.id] += 1
+        now = self._now()
+        writer = self.writer
+        writer.storage.write(rec.connection, now, data)
+        writer.counts[rec.connection.id] += 1
+        if now < writer.min_timestamp:
+            writer.min_timestamp = now
+        if now > writer.max_timestamp:
+            writer.max_timestamp = now
 
     def _on_message(self, rec: Recorded, data: bytes) -> None:
         if rec.connection is None:
