@@ -13,7 +13,7 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export AMENT_PREFIX_PATH := $(abspath $(VENV))$(if $(AMENT_PREFIX_PATH),:$(AMENT_PREFIX_PATH))
 export PYTHONDONTWRITEBYTECODE := 1
 
-.PHONY: venv demo test lint reproduce node-graph docs bench colcon clean
+.PHONY: venv demo test test-fast lint reproduce node-graph interfaces docs bench colcon clean
 
 venv: $(STAMP)
 
@@ -31,9 +31,14 @@ demo: $(STAMP)
 	    $(if $(PARAMS_FILE),--params-file $(PARAMS_FILE)) $(if $(COMPOSED),--composed)
 
 # Two workers (pytest-xdist), each on a ROS domain of its own; a file runs whole on one worker.
+# `test` runs every tier; `test-fast` the offline and in-process ROS ones (tiers: test/tiers.py).
 TEST_WORKERS ?= 2
+PYTEST := $(BIN)/python -m pytest -p no:cacheprovider -n $(TEST_WORKERS) --dist loadgroup
 test: $(STAMP)
-	$(BIN)/python -m pytest -p no:cacheprovider -n $(TEST_WORKERS) --dist loadgroup $(PYTEST_ARGS)
+	$(PYTEST) $(PYTEST_ARGS)
+
+test-fast: $(STAMP)
+	$(PYTEST) -m 'not process and not linter and not slow' $(PYTEST_ARGS)
 
 lint: $(STAMP)
 	$(BIN)/flake8 planar_arm_sim controllers launch test setup.py
@@ -49,7 +54,11 @@ reproduce: $(STAMP)
 node-graph: $(STAMP)
 	$(BIN)/python -m planar_arm_sim.tools.node_graph --out docs/node_graph.png
 
-docs: reproduce node-graph
+# README.md's interface tables (parameters, topics, services, exit codes, CLI), from the code.
+interfaces: $(STAMP)
+	$(BIN)/python -m planar_arm_sim.tools.interface_tables
+
+docs: reproduce node-graph interfaces
 
 # Every hot path against its floor (law cost, offline, DDS lockstep and realtime, batch);
 # writes BENCHMARKS.md. Runs on ROS_DOMAIN_ID if set, else claims a free one; about 5 minutes.

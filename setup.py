@@ -35,7 +35,7 @@ class BuildScripts(build_scripts):
 setup(
     name=PACKAGE,
     version='0.1.0',
-    # One sub-package per layer (tools -> nodes -> closed_loop -> controllers -> arm).
+    # One sub-package per layer (tools -> ros -> core -> closed_loop -> controllers -> arm).
     # controllers/ sits at the top of the repo (ROS-free control math) and installs as
     # planar_arm_sim.controllers. find_packages: the layers and their sub-packages.
     packages=[PACKAGE] + [f'{PACKAGE}.{sub}' for sub in find_packages(PACKAGE)]
@@ -43,10 +43,10 @@ setup(
     package_dir={PACKAGE: PACKAGE, f'{PACKAGE}.controllers': 'controllers'},
     data_files=[
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
-        # the contract ships with the code: README (model, conventions, topics, parameters,
-        # launch arguments) and its pictures, beside package.xml
+        # the docs ship with the code: the README (interfaces), docs/ (the contract and the
+        # other pages) and their pictures, beside package.xml
         (f'share/{PACKAGE}', ['package.xml', 'README.md']),
-        (f'share/{PACKAGE}/docs', ['docs/node_graph.png']),
+        (f'share/{PACKAGE}/docs', sorted(glob('docs/*.md')) + ['docs/node_graph.png']),
         (f'share/{PACKAGE}/docs/reproduce',
          sorted(glob('docs/reproduce/*.png')) + ['docs/reproduce/reproduce.md']),
         (f'share/{PACKAGE}/config', glob('config/*.yaml')),

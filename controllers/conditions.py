@@ -21,6 +21,7 @@ from planar_arm_sim.controllers.laws import (
     augmented_omega, check_law_name, ControlLaw, LawError, LAW_NAMES)
 from planar_arm_sim.controllers.numbers import N_DOF, parse_matrix, parse_vector
 from planar_arm_sim.errors import exact, GainError
+from planar_arm_sim.limits import DEFAULT_VELOCITY_BOUND
 
 SYMMETRY_TOL = 1e-9
 
@@ -138,7 +139,7 @@ def _upper_check(value: float, bound: float, what: str, bound_text: str, eq: str
 
 
 def validate(law: str, kp: Any, kv: Any, model: ArmModel | None = None,
-             velocity_bound: float = 1.0, symmetry_tol: float = SYMMETRY_TOL,
+             velocity_bound: float = DEFAULT_VELOCITY_BOUND, symmetry_tol: float = SYMMETRY_TOL,
              q_desired: Sequence[float] | None = None, equilibria: bool = False,
              plant: ArmModel | None = None, dt: float | None = None) -> ValidationResult:
     """Check the conditions of contract §3 for ``law`` with gains ``kp``, ``kv`` (paper sign).

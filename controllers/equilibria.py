@@ -161,8 +161,13 @@ class _Static:
         return L, float(max(h1, h2))
 
 
-def _static_form(law: ControlLaw, plant: ArmModel) -> tuple[np.ndarray, np.ndarray, tuple]:
-    """alpha, beta and (m11, m22, C) of the rest-point equation (module docstring)."""
+def rest_point_form(law: ControlLaw, plant: ArmModel
+                    ) -> tuple[np.ndarray, np.ndarray, tuple[float, float, float]]:
+    """Return alpha, beta and A's (m11, m22, C) of the rest-point equation A(q) Kp phi = b(q).
+
+    b_i(q) = alpha_i cos q_i + beta_i; A = [[m11, C cos(q1 - q2)], [C cos(q1 - q2), m22]] (the
+    controller's inertia for eq. (55), else the identity: (1, 1, 0)). See the module docstring.
+    """
     ctrl = law.model
     gp = np.array([plant.g1, plant.g2])
     gc = np.array([ctrl.g1, ctrl.g2])
@@ -227,8 +232,12 @@ def _hurwitz(k: np.ndarray, v: np.ndarray) -> bool:
                 and a3 * a2 * a1 > a1 * a1 + a3 * a3 * a0)
 
 
-def _equilibrium(law: ControlLaw, plant: ArmModel, q: np.ndarray, desired_tol: float
-                 ) -> Equilibrium:
+def equilibrium_at(law: ControlLaw, plant: ArmModel, q: np.ndarray, desired_tol: float
+                   ) -> Equilibrium:
+    """Return the rest point ``q`` (link, rad) as an Equilibrium: its coordinates and class.
+
+    ``is_desired``: within ``desired_tol`` rad of the law's q_d.
+    """
     stable, top = classify(law, plant, q)
     deg = np.degrees(q)
     wrapped = (deg + 180.0) % 360.0 - 180.0
@@ -244,7 +253,7 @@ def search_equilibria(law: ControlLaw, plant: ArmModel | None = None
                       ) -> tuple[list[Equilibrium], EquilibriumSearch]:
     """Every rest point of the closed loop (q' = 0), and how that is known (module docstring)."""
     plant = plant or law.model
-    alpha, beta, a_form = _static_form(law, plant)
+    alpha, beta, a_form = rest_point_form(law, plant)
     kp = law.kp
     sv = np.linalg.svd(kp, compute_uv=False)
     singular = sv[-1] <= RANK_TOL * sv[0] or sv[0] == 0.0
@@ -296,7 +305,7 @@ def search_equilibria(law: ControlLaw, plant: ArmModel | None = None
 
 def _kernel_of_kp(law: ControlLaw, plant: ArmModel, sv: np.ndarray, singular: bool
                   ) -> tuple[list[Equilibrium], EquilibriumSearch]:
-    eq = [_equilibrium(law, plant, law.q_desired.copy(), 0.0)]
+    eq = [equilibrium_at(law, plant, law.q_desired.copy(), 0.0)]
     why = ('at rest this law with the exact model gives A(q) Kp (q - q_d) = 0 with A '
            f'{"= M(q) > 0" if law.name == "computed_torque" else "= I"}')
     if not singular:
@@ -443,47 +452,4 @@ def _finish(law: ControlLaw, plant: ArmModel, form: _Static, roots: np.ndarray,
             if np.abs(qs[k] - law.q_desired).max() <= tol:
                 qs[k] = law.q_desired.copy()
     qs.sort(key=lambda v: float(np.abs(v - law.q_desired).max()))
-    return [_equilibrium(law, plant, q, tol) for q in qs], search
-
-
-# --- the previous method, kept as the reference the benchmark compares against -----------------
-
-def find_equilibria_multistart(law: ControlLaw, plant: ArmModel | None = None
-                               ) -> list[Equilibrium]:
-    """Find the rest points with the method used before issue 14.
-
-    scipy's hybr from a grid of starts over |phi| <= 6 pi (capped), deduplicated to 1e-6, fixed
-    tolerances. Misses rest points beyond the cap and reports spurious ones for tiny gains;
-    kept only as the benchmark's reference.
-    """
-    from scipy import optimize
-
-    plant = plant or law.model
-
-    def residual(q: np.ndarray) -> np.ndarray:
-        from planar_arm_sim.arm.model import D
-        return D @ law(q, np.zeros(2)) - plant.gravity(q)
-
-    gmax = sum(math.hypot(m.g1, m.g2) for m in (law.model, plant))
-    smin_kp = float(np.linalg.svd(law.kp, compute_uv=False)[-1])
-    smin_a = 1.0
-    if law.name == 'computed_torque':
-        m = law.model
-        smin_a = min(1.0, 0.5 * (m.m11 + m.m22 - math.hypot(m.m11 - m.m22, 2 * m.c)))
-    radius = 6 * math.pi
-    if smin_kp > 1e-12:
-        radius = min(radius, max(math.pi, gmax / (smin_a * smin_kp)))
-    n = int(min(41, max(13, math.ceil(2 * radius / 0.4))))
-    axis = np.linspace(-radius, radius, n)
-    found: list[np.ndarray] = []
-    for a in axis:
-        for b in axis:
-            sol = optimize.root(residual, law.q_desired + np.array([a, b]), method='hybr',
-                                tol=1e-13)
-            if not sol.success or np.abs(residual(sol.x)).max() > 1e-9:
-                continue
-            if any(np.abs(sol.x - f).max() < 1e-6 for f in found):
-                continue
-            found.append(sol.x)
-    found.sort(key=lambda v: float(np.abs(v - law.q_desired).max()))
-    return [_equilibrium(law, plant, q, 1e-6) for q in found]
+    return [equilibrium_at(law, plant, q, tol) for q in qs], search

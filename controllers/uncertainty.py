@@ -29,12 +29,13 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from planar_arm_sim.arm.model import ArmModel, MAX_MODEL_VALUE, ModelError, PARAMETER_DOC
+from planar_arm_sim.arm.model import ArmModel, ModelError, PARAMETER_DOC
 from planar_arm_sim.arm.paper import QD_LINK
-from planar_arm_sim.controllers.equilibria import _static_form, search_equilibria
+from planar_arm_sim.controllers.equilibria import rest_point_form, search_equilibria
 from planar_arm_sim.controllers.laws import ControlLaw
 from planar_arm_sim.controllers.numbers import ASCII_ONLY, parse_float
 from planar_arm_sim.errors import exact, RangeError
+from planar_arm_sim.limits import DEFAULT_VELOCITY_BOUND, MAX_MODEL_VALUE
 
 _ITEM = re.compile(r'^\s*([A-Za-z0-9_]+)\s*=\s*([^:]+?)\s*:\s*(.+?)\s*$')
 
@@ -129,7 +130,7 @@ def first_order_offset(law: ControlLaw, plant: ArmModel) -> np.ndarray:
 
     phi ~ (A(q_d) Kp - db/dq(q_d))^-1 b(q_d) (module docstring); link coordinates, rad.
     """
-    alpha, beta, (m11, m22, c) = _static_form(law, plant)
+    alpha, beta, (m11, m22, c) = rest_point_form(law, plant)
     qd = law.q_desired
     b = alpha * np.cos(qd) + beta
     a = np.array([[m11, c * math.cos(qd[0] - qd[1])], [c * math.cos(qd[0] - qd[1]), m22]])
@@ -198,8 +199,9 @@ def check_arm(law: ControlLaw, plant: ArmModel, ranges: dict[str, tuple[float, f
 
 def robust_validation(law_name: str, kp: Any, kv: Any, controller_model: ArmModel,
                       plant: ArmModel, ranges: dict[str, tuple[float, float]],
-                      velocity_bound: float = 1.0, q_desired: Sequence[float] | None = None,
-                      equilibria: bool = True, n_samples: int = 8) -> tuple[Any, RobustReport]:
+                      velocity_bound: float = DEFAULT_VELOCITY_BOUND,
+                      q_desired: Sequence[float] | None = None, equilibria: bool = True,
+                      n_samples: int = 8) -> tuple[Any, RobustReport]:
     """Give the verdict for every arm in the box around ``plant``, and the report.
 
     See the module docstring. Returns (the ValidationResult with the worst-case arm's

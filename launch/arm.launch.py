@@ -22,13 +22,13 @@ from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
 from launch_ros.actions import Node
 from launch_ros.substitutions import FindPackageShare
 
-from planar_arm_sim.nodes.launch_support import (
-    frame_prefix, LaunchArgumentError, namespace, pair_parameters, recorder_topics,
+from planar_arm_sim.core.launch_support import (
+    DEFAULT_PRESET, frame_prefix, LaunchArgumentError, namespace, pair_parameters, recorder_topics,
     rviz_config)
-from planar_arm_sim.nodes.names import CONTROLLER_NODE, PLANT_NODE, RECORDER_NODE
-from planar_arm_sim.nodes.paths import output_path
-from planar_arm_sim.nodes.plant import MODES
-from planar_arm_sim.arm.presets import PRESETS
+from planar_arm_sim.core.names import CONTROLLER_NODE, PLANT_NODE, RECORDER_NODE
+from planar_arm_sim.core.paths import output_path
+from planar_arm_sim.core.plant import MODES
+from planar_arm_sim.core.presets import PRESETS
 
 PACKAGE = 'planar_arm_sim'
 # The recorder closes its bag on SIGINT (MCAP summary, metadata.yaml): give it time before
@@ -92,7 +92,7 @@ def _pair(context):
 def generate_launch_description():
     return LaunchDescription([
         DeclareLaunchArgument(
-            'preset', default_value='fig4', choices=list(PRESETS),
+            'preset', default_value=DEFAULT_PRESET, choices=list(PRESETS),
             description='paper case: config/paper/<preset>.yaml, the parameters of both '
                         'nodes (fig2 ... fig8; fig5 breaks the uniqueness condition on purpose)'),
         DeclareLaunchArgument(

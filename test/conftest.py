@@ -15,6 +15,7 @@ from typing import Callable, Iterator
 import pytest
 
 from planar_arm_sim.tools.localhost import claim_domain_id, local_ros_env
+from test import tiers
 from test.procs import Procs
 
 REPO = Path(__file__).resolve().parent.parent
@@ -35,6 +36,7 @@ def pytest_configure(config: pytest.Config) -> None:
     prefixes = os.environ.get('AMENT_PREFIX_PATH', '')
     if venv not in prefixes.split(os.pathsep):
         os.environ['AMENT_PREFIX_PATH'] = venv + (os.pathsep + prefixes if prefixes else '')
+    tiers.install()
 
 
 # These share the session's `colcon build` (colcon_install): on one pytest-xdist worker, so it is
@@ -42,15 +44,28 @@ def pytest_configure(config: pytest.Config) -> None:
 COLCON_FILES = {'test_colcon_build.py', 'test_faults.py', 'test_nodes_process.py'}
 
 
+@pytest.hookimpl(tryfirst=True)  # before `-m` selects by the markers
 def pytest_collection_modifyitems(config: pytest.Config, items: list) -> None:
-    """Group the tests for `pytest -n N --dist loadgroup` (make test).
+    """Mark each test's tier by the fixtures it uses; group the tests for `--dist loadgroup`.
 
-    Each file runs whole on one worker (its module fixtures are built once, its tests run in
-    file order), the colcon files together.
+    Tiers: test/tiers.py. Each file runs whole on one pytest-xdist worker (its module fixtures
+    are built once, its tests run in file order), the colcon files together.
     """
     for item in items:
+        for marker in sorted(tiers.markers_for(item.fixturenames)):
+            item.add_marker(marker)
         name = item.path.name
         item.add_marker(pytest.mark.xdist_group('colcon' if name in COLCON_FILES else name))
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_protocol(item: pytest.Item, nextitem):
+    """Hold the test to its tier markers over its setup, call and teardown (tiers.install)."""
+    tiers.enter(item.nodeid, {m.name for m in item.iter_markers() if m.name in tiers.MARKERS})
+    try:
+        yield
+    finally:
+        tiers.leave()
 
 
 class RosHarness:
@@ -102,7 +117,7 @@ class RosHarness:
         """
         from rclpy.executors import TimeoutException
         from rclpy.timer import Timer
-        from planar_arm_sim.nodes.ros_common import flush_writers
+        from planar_arm_sim.ros.run import flush_writers
         deadline = time.monotonic() + guard
         while True:
             for node in nodes:
@@ -123,11 +138,6 @@ class RosHarness:
                 messages |= not isinstance(entity, Timer)
             if not messages:
                 return
-
-    def spin_for(self, seconds: float) -> None:
-        deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=0.02)
 
     def call(self, client, request, timeout: float = 10.0):
         """Call a service and spin until the answer comes; fails the test on timeout."""
@@ -176,9 +186,20 @@ class ColconInstall:
         return env
 
 
+# pytest-xdist may tear a module or session fixture down within its file and set it up again:
+# the costly result is made once per test process and kept here.
+BUILT: dict[str, ColconInstall] = {}
+
+
 @pytest.fixture(scope='session')
 def colcon_install(tmp_path_factory) -> ColconInstall:
-    """Build the package with the venv's colcon into a temp dir, once per session."""
+    """Build the package with the venv's colcon into a temp dir, once per test process."""
+    if 'colcon' not in BUILT:
+        BUILT['colcon'] = _colcon_build(tmp_path_factory)
+    return BUILT['colcon']
+
+
+def _colcon_build(tmp_path_factory) -> ColconInstall:
     import subprocess
     colcon = VENV_BIN / 'colcon'
     if not colcon.is_file():

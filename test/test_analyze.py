@@ -20,15 +20,15 @@ from rosbags.typesys import get_typestore, Stores
 
 from planar_arm_sim.tools import analyze
 from planar_arm_sim.tools.cli import main
-from planar_arm_sim.nodes.controller_node import ControllerNode
+from planar_arm_sim.ros.controller_node import ControllerNode
 from planar_arm_sim.controllers.laws import ControlLaw
 from planar_arm_sim.arm.integrate import simulate
 from planar_arm_sim.arm.metrics import run_metrics
 from planar_arm_sim.arm.model import ArmModel, JOINT_TO_LINK, joint_to_link, LINK_TO_JOINT
-from planar_arm_sim.nodes.names import RECORDER_NODE, seconds_to_stamp
-from planar_arm_sim.nodes.plant_node import PlantNode
-from planar_arm_sim.arm.presets import load_case
-from planar_arm_sim.nodes.recorder import DEFAULT_TOPICS, RecorderNode
+from planar_arm_sim.core.names import RECORDER_NODE, seconds_to_stamp
+from planar_arm_sim.ros.plant_node import PlantNode
+from planar_arm_sim.core.presets import load_case
+from planar_arm_sim.ros.recorder import DEFAULT_TOPICS, RecorderNode
 
 VENV_BIN = Path(sys.executable).parent
 METRIC_KEYS = ('t_final', 'samples', 'q_final_link_deg', 'q_final_joint_deg',
@@ -76,6 +76,7 @@ def stop_loop(ros, plant, ctrl, rec: InProcessRecording) -> None:
     ros.quiesce([plant, ctrl, rec.node])
 
 
+@pytest.mark.process
 def test_analyze_equals_simulate_for_the_recorded_fig4_run(ros, ros_env, tmp_path):
     bag = tmp_path / 'fig4'
     rec = InProcessRecording(ros, bag, 'mcap')

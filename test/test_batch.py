@@ -18,15 +18,15 @@ from planar_arm_sim.controllers.laws import (
 from planar_arm_sim.arm.integrate import simulate, SimulationError
 from planar_arm_sim.arm.metrics import settle_time
 from planar_arm_sim.arm.model import ArmModel
+from planar_arm_sim.arm.paper import QD_LINK
+from planar_arm_sim.core.presets import load_case
 
 PLANT = ArmModel()
-Q_D = np.array([math.pi / 2, -math.pi / 4])
-GAINS = {  # a paper case per law (contract §4)
-    'pd_gravity': ([[-20.0, 5.0], [5.0, -10.0]], [[-10.0, 5.0], [5.0, -20.0]]),
-    'pd_desired_gravity': ([[-15.0, -1.0], [-1.0, -20.0]], [[-2.0, -1.0], [-1.0, -6.0]]),
-    'computed_torque': ([[-4.0, 0.0], [0.0, -4.0]], [[-4.0, 0.0], [0.0, -4.0]]),
-    'augmented_pd': ([[-3.0, 1.0], [1.0, -2.0]], [[-2.0, 1.0], [1.0, -3.0]]),
-}
+Q_D = np.array(QD_LINK)
+GAINS = {  # a paper case per law (contract §4): 2x2 Kp, Kv
+    law: tuple(np.reshape(getattr(load_case(name), k), (2, 2)).tolist() for k in ('kp', 'kv'))
+    for law, name in (('pd_gravity', 'fig2'), ('pd_desired_gravity', 'fig4'),
+                      ('computed_torque', 'fig6'), ('augmented_pd', 'fig8'))}
 TOL = 1e-12
 
 

@@ -6,8 +6,10 @@ written. The loss count of a recording and the bench's ROS domain are checked ex
 """
 
 import copy
+import fcntl
 import json
 import math
+import os
 import re
 import subprocess
 import sys
@@ -34,13 +36,34 @@ def finite(x) -> bool:
 
 @pytest.fixture(scope='module')
 def bench(tmp_path_factory, ros_env):
-    tmp = tmp_path_factory.mktemp('bench')
-    report = tmp / 'BENCH.md'
+    """Return (JSON, report, stderr, domain) of one `bench --quick` per test session.
+
+    pytest-xdist may run this file's tests on both workers: they share one run through a
+    directory of the session's and a lock, so the bench runs once.
+    """
+    base = tmp_path_factory.getbasetemp()
+    shared = (base.parent if os.environ.get('PYTEST_XDIST_WORKER') else base) / 'bench-quick'
+    shared.mkdir(exist_ok=True)
+    with open(shared / 'lock', 'w') as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file closes
+        if not (shared / 'result.json').is_file():
+            _bench(shared, ros_env)
+    return (json.loads((shared / 'result.json').read_text(encoding='utf-8')),
+            (shared / 'BENCH.md').read_text(encoding='utf-8'),
+            (shared / 'stderr.txt').read_text(encoding='utf-8'),
+            int((shared / 'domain').read_text(encoding='utf-8')))
+
+
+def _bench(folder: Path, ros_env: dict[str, str]) -> None:
+    report = folder / 'BENCH.md'
     proc = subprocess.run([str(BIN / 'planar_arm'), 'bench', '--quick', '--json', '--write',
-                           str(report), '--logs', str(tmp / 'logs')], env=ros_env,
+                           str(report), '--logs', str(folder / 'logs')], env=ros_env,
                           capture_output=True, text=True, timeout=1200)
     assert proc.returncode == 0, proc.stderr[-3000:]
-    return json.loads(proc.stdout), report.read_text(encoding='utf-8'), proc.stderr
+    json.loads(proc.stdout)  # whole, before another worker reads it
+    (folder / 'stderr.txt').write_text(proc.stderr, encoding='utf-8')
+    (folder / 'domain').write_text(ros_env['ROS_DOMAIN_ID'], encoding='utf-8')
+    (folder / 'result.json').write_text(proc.stdout, encoding='utf-8')  # last: marks it done
 
 
 def test_law_cost_figures(bench):
@@ -72,8 +95,8 @@ def test_offline_figures(bench):
                                                   for m in ('DOP853', 'RK45'))
 
 
-def test_the_bench_runs_on_the_callers_ros_domain(bench, ros_env):
-    domain = int(ros_env['ROS_DOMAIN_ID'])
+def test_the_bench_runs_on_the_callers_ros_domain(bench):
+    domain = bench[3]  # ROS_DOMAIN_ID of the environment the bench was started with
     r = bench[0]
     assert r['domain_id'] == r['dds']['domain_id'] == r['loop']['domain_id'] == domain
     assert f'ROS domain {domain}.' in bench[1]
@@ -282,7 +305,7 @@ def test_equilibria_figures(bench):
 
 
 def test_goals_and_report(bench):
-    r, text, _ = bench
+    r, text = bench[:2]
     goals = r['goals']
     # law, offline x2, the loop's 11 (composed rate and ratio, two-process ratio, recording
     # slow-down, 4 recordings' loss, realtime rate and jitter, rounds' spread), batch,

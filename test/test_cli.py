@@ -15,14 +15,23 @@ import pytest
 from planar_arm_sim.tools.cli import main
 from planar_arm_sim.controllers.conditions import validate
 from planar_arm_sim.arm.model import ArmModel
-from planar_arm_sim.arm.presets import load_case
+from planar_arm_sim.arm.paper import K_C, K_G, Q_INF_FIG5, QD_LINK_DEG
+from planar_arm_sim.core.presets import load_case
 
-Q_D_LINK_DEG = [90.0, -45.0]
+Q_D_LINK_DEG = list(QD_LINK_DEG)
 U_HOLD = 9.81 * 0.25 * math.cos(math.pi / 4)  # D^-1 G(q_d), both entries
 CONVERGING = ['fig2', 'fig3', 'fig4', 'fig6', 'fig7', 'fig8']
-FIG4_GAINS = ['--law', 'pd_desired_gravity', '--kp=-15,-1,-1,-20', '--kv=-2,-1,-1,-6']
-FIG5_GAINS = ['--law', 'pd_desired_gravity', '--kp=-10,-1,-1,-20', '--kv=-2,-1,-1,-6']
-Q_INF_DEG = np.array([27.2468, -42.1061])  # the paper's Fig. 5 end point
+
+
+def gain_options(name):
+    """Return the options that spell a paper case's law and gains: --law, --kp, --kv."""
+    case = load_case(name)
+    return ['--law', case.law, '--kp=' + ','.join(f'{x:g}' for x in case.kp),
+            '--kv=' + ','.join(f'{x:g}' for x in case.kv)]
+
+
+FIG4_GAINS, FIG5_GAINS = gain_options('fig4'), gain_options('fig5')
+Q_INF_DEG = np.array(Q_INF_FIG5)  # the paper's Fig. 5 end point
 # No numpy warning may reach stderr: every warning in these tests is an error.
 pytestmark = pytest.mark.filterwarnings('error')
 
@@ -65,7 +74,7 @@ def test_validate_accepts_fig4_json(capsys):
                 'kv_bound', 'checks', 'equilibria'):
         assert key in doc, key
     assert doc['accepted'] is True and doc['law'] == 'pd_desired_gravity'
-    assert doc['k_g'] == pytest.approx(12.2625, abs=1e-12)
+    assert doc['k_g'] == pytest.approx(K_G, abs=1e-12)
     assert doc['k_c'] == pytest.approx(0.5, abs=1e-12)
     np.testing.assert_allclose(doc['kp_eigenvalues'], [-20.1926, -14.8074], atol=1e-4)
     assert doc['kv_bound'] is None  # only augmented_pd has one
@@ -75,7 +84,7 @@ def test_validate_accepts_fig4_json(capsys):
         assert c['holds'] is True
     kp_check = [c for c in doc['checks'] if c['equation'] == '54a' and 'λmax' in c['condition']]
     assert kp_check[0]['value'] == pytest.approx(-14.8074, abs=1e-4)
-    assert kp_check[0]['bound'] == pytest.approx(-12.2625, abs=1e-12)
+    assert kp_check[0]['bound'] == pytest.approx(-K_G, abs=1e-12)
     assert len(doc['equilibria']) == 1
     assert doc['equilibria'][0]['stable'] is True
     np.testing.assert_allclose(doc['equilibria'][0]['q_link_deg'], Q_D_LINK_DEG, atol=1e-9)
@@ -84,7 +93,7 @@ def test_validate_accepts_fig4_json(capsys):
 def test_validate_refuses_fig5(capsys):
     doc, _ = run_json(['validate'] + FIG5_GAINS, capsys, expect=1)
     assert doc['accepted'] is False
-    assert '54a' in doc['reason'] and '9.9010' in doc['reason'] and '12.2625' in doc['reason']
+    assert '54a' in doc['reason'] and '9.9010' in doc['reason'] and str(K_G) in doc['reason']
     failed = [c for c in doc['checks'] if not c['holds']]
     assert [c['equation'] for c in failed] == ['54a']
     # The equilibria: q_d (not stable) and the paper's q_inf (stable), among others.
@@ -125,7 +134,7 @@ def test_validate_preset_and_text_output(capsys, preset, code):
     assert first.startswith('ACCEPTED: ' if code == 0 else 'REFUSED: ')
     c = load_case(preset)
     assert first[first.index(' ') + 1:] == validate(c.law, c.kp, c.kv).reason
-    assert 'k_g = 12.2625' in out and 'k_c = 0.5000' in out
+    assert f'k_g = {K_G:.4f}' in out and f'k_c = {K_C:.4f}' in out
     assert 'equilibria of the closed loop' in out
 
 
@@ -138,6 +147,10 @@ def converged(tmp_path_factory):
     The 20 s sample is the default run's end, and the 30 s end shows u_inf (fig2/fig7 have a
     slow mode, 0.48 1/s).
     """
+    return _converged(tmp_path_factory)
+
+
+def _converged(tmp_path_factory) -> dict:
     out = {}
     tmp = tmp_path_factory.mktemp('runs')
     for name in CONVERGING:
@@ -267,6 +280,7 @@ def test_simulate_text_summary(capsys):
 
 # --- bad input: exit 2, one specific line, no traceback -------------------------------------
 
+DT_REFUSED = "--dt must lie in [1e-05, 0.1] s (the plant node's range); "
 BAD_OWN = [
     (['validate', '--law', 'pd_gravity', '--kp=-20,5,5,abc', '--kv=-1,0,0,-1'],
      "kp[3] is not a number: 'abc'"),
@@ -287,9 +301,11 @@ BAD_OWN = [
      '--velocity-bound must be a positive finite number of rad/s; got nan'),
     (['validate', '--preset', 'fig4', '--qd-deg=90'],
      "--qd-deg must have exactly 2 numbers; got 1: ['90']"),
-    (['simulate', '--preset', 'fig4', '--dt=-0.001'], '--dt must be in (0, 0.1] s; got -0.001'),
-    (['simulate', '--preset', 'fig4', '--dt=0'], '--dt must be in (0, 0.1] s; got 0.0'),
-    (['simulate', '--preset', 'fig4', '--dt=inf'], '--dt must be in (0, 0.1] s; got inf'),
+    (['simulate', '--preset', 'fig4', '--dt=-0.001'], DT_REFUSED + 'got -0.001'),
+    (['simulate', '--preset', 'fig4', '--dt=0'], DT_REFUSED + 'got 0.0'),
+    (['simulate', '--preset', 'fig4', '--dt=inf'], DT_REFUSED + 'got inf'),
+    (['simulate', '--preset', 'fig4', '--dt=1e-6'], DT_REFUSED + 'got 1e-06'),
+    (['validate', '--preset', 'fig4', '--dt=0.2'], DT_REFUSED + 'got 0.2'),
     (['simulate', '--preset', 'fig4', '--duration=-1'],
      '--duration must be in [0, 3600] s; got -1.0'),
     (['simulate', '--preset', 'fig4', '--duration=nan'],
@@ -302,7 +318,7 @@ BAD_OWN = [
      '--model: no such file: /nonexistent/arm.yaml'),
     (['simulate', '--preset', 'fig4', '--controller-model', '/nonexistent/arm.yaml'],
      '--controller-model: no such file: /nonexistent/arm.yaml'),
-    # the nodes' limits (issue 14): beyond them the numbers overflow
+    # the nodes' limits: beyond them the numbers overflow
     (['validate', '--law', 'augmented_pd', '--kp=-1e200,1e199,1e199,-2e200',
       '--kv=-1e200,0,0,-1e200'],
      'kp entries must lie within +-1e+06; got [-1e+200, 1e+199, 1e+199, -2e+200]'),
@@ -316,9 +332,12 @@ BAD_OWN = [
      "--velocity-bound must lie in [1e-06, 1000] rad/s (the controller node's range); "
      'got 10000.0'),
     (['validate', '--preset', 'fig4', '--qd-deg=1e308,1e308'],
-     '--qd-deg entries must lie within +-1e+06 deg; got [1e+308, 1e+308]'),
+     "--qd-deg entries must lie within +-100 rad (+-5729.58 deg, the nodes' limit); got "
+     '[1e+308, 1e+308] deg'),
     (['simulate', '--preset', 'fig4', '--q0-deg=0,-1e300'],
-     '--q0-deg entries must lie within +-1e+06 deg'),
+     '--q0-deg entries must lie within +-100 rad'),
+    (['simulate', '--preset', 'fig4', '--q0-deg=0,-5730'],
+     '--q0-deg entries must lie within +-100 rad'),
     (['validate', '--preset', 'fig4', '--model-range', 'm2=2:1'],
      "--model-range: 'm2=2:1': LOW must be <= HIGH; got 2 > 1"),
     (['validate', '--preset', 'fig4', '--model-range', 'mass=1:2'],
@@ -335,6 +354,17 @@ def test_bad_input_exit_2(capsys, argv, message):
     assert out == ''
     line = one_line_error(err, argv[0])
     assert message in line
+
+
+@pytest.mark.parametrize('argv', [
+    ['simulate', '--preset', 'fig4', '--dt=1e-5', '--duration=0.01'],
+    ['simulate', '--preset', 'fig4', '--dt=0.1', '--duration=1'],
+    ['simulate', '--preset', 'fig4', '--q0-deg=5729,-5729', '--duration=0.01'],
+], ids=['dt low', 'dt high', 'angles'])
+def test_the_nodes_limits_themselves_pass(capsys, argv):
+    # The bounds are closed, as the nodes': a value at a limit is not a usage error.
+    code, _, err = run(argv, capsys)
+    assert code != 2, err
 
 
 def test_singular_kv_for_augmented_pd_exit_2(capsys):
@@ -409,6 +439,7 @@ def test_argparse_errors_exit_2(capsys, argv, message):
     (['simulate', '--preset', 'fig4', '--dt=-1'], 2),
     (['simulate', '--preset', 'fig4', '--model', '/nonexistent.yaml'], 2),
 ])
+@pytest.mark.process
 def test_console_script_exit_codes(argv, code):
     proc = subprocess.run([planar_arm_exe()] + argv, capture_output=True, text=True, timeout=120)
     assert proc.returncode == code, proc.stderr
@@ -419,8 +450,9 @@ def test_console_script_exit_codes(argv, code):
         assert len(proc.stderr.strip().splitlines()) == 1
 
 
+@pytest.mark.process
 def test_limits_as_a_subprocess_with_warnings_as_errors():
-    """The issue's cases through a fresh interpreter with -W error: one line, exit 2."""
+    """Inputs beyond the limits through a fresh interpreter with -W error: one line, exit 2."""
     for gains, code in ((['--kp=-1e200,1e199,1e199,-2e200', '--kv=-1e200,0,0,-1e200'], 2),
                         (['--kp=-1e308,1e308,1e308,-1e308', '--kv=-1,0,0,-1'], 2),
                         (['--kp=-1e6,1e6,1e6,-1e6', '--kv=-1e6,1e6,1e6,-1e6'], 1),
@@ -435,7 +467,7 @@ def test_limits_as_a_subprocess_with_warnings_as_errors():
             assert proc.stderr == '' and 'nearest accepted' in proc.stdout
 
 
-# --- equilibria (issue 14) -------------------------------------------------------------------
+# --- equilibria ------------------------------------------------------------------------------
 
 def test_validate_far_reaching_equilibria_all_79(capsys):
     doc, _ = run_json(['validate', '--law', 'pd_desired_gravity', '--kp=-0.1,0,0,-20',
@@ -472,7 +504,7 @@ def test_validate_unbounded_search_says_so(capsys):
     assert code == 1 and 'NOT proven complete' in out and 'Kp is singular' in out
 
 
-# --- suggestions (issue 14) ------------------------------------------------------------------
+# --- suggestions -----------------------------------------------------------------------------
 
 REFUSED = {
     'pd_gravity': ['--kp=-20,5,5,4', '--kv=-10,5,5,-20'],
@@ -500,10 +532,10 @@ def test_suggest_prints_gains_that_pass(capsys, law):
 def test_suggest_for_passing_gains_is_the_input(capsys):
     doc, _ = run_json(['validate', '--preset', 'fig4'], capsys, expect=0)
     assert doc['suggestion']['unchanged'] is True
-    assert doc['suggestion']['kp'] == [-15.0, -1.0, -1.0, -20.0]
+    assert doc['suggestion']['kp'] == list(load_case('fig4').kp)
 
 
-# --- an uncertain arm (issue 14) -------------------------------------------------------------
+# --- an uncertain arm ------------------------------------------------------------------------
 
 def test_model_range_payload_fig4(capsys):
     doc, _ = run_json(['validate', '--preset', 'fig4', '--model-range', 'm2=1:1.5',
@@ -534,7 +566,7 @@ def test_controller_model_mismatch_steady_state(capsys, tmp_path):
     ss = doc['steady_state']
     assert ss['arm'] == {'m2': 1.1}
     # the exact rest point solves G_c(q_d) + Kp phi = G_p(q_d + phi)
-    kp = np.array([[-15.0, -1.0], [-1.0, -20.0]])
+    kp = np.reshape(load_case('fig4').kp, (2, 2))
     qd = np.radians(Q_D_LINK_DEG)
     q = np.radians(ss['rest_point_deg'])
     res = ArmModel().gravity(qd) + kp @ (q - qd) - ArmModel(m2=1.1).gravity(q)

@@ -9,14 +9,17 @@ import xml.etree.ElementTree as ET
 
 import pytest
 
+pytestmark = pytest.mark.slow  # colcon build
+
 REPO = Path(__file__).resolve().parent.parent
 VENV_BIN = REPO / '.venv' / 'bin'
 PACKAGE = 'planar_arm_sim'
 PY = f'python{sys.version_info.major}.{sys.version_info.minor}'
 EXECUTABLES = ('planar_arm', 'plant', 'controller', 'recorder', 'arm')
 SHARE_FILES = ['package.xml', 'config/arm.yaml', 'urdf/planar_arm.urdf',
-               'launch/arm.launch.py', 'rviz/planar_arm.rviz', 'README.md',
-               'docs/node_graph.png', 'docs/reproduce/fig4.png', 'docs/reproduce/reproduce.md'] + [
+               'launch/arm.launch.py', 'rviz/planar_arm.rviz', 'README.md', 'docs/contract.md',
+               'docs/nodes.md', 'docs/node_graph.png', 'docs/reproduce/fig4.png',
+               'docs/reproduce/reproduce.md'] + [
     f'config/paper/fig{n}.yaml' for n in range(2, 9)]
 
 
@@ -44,7 +47,7 @@ def test_ament_index_marker(install_prefix):
 
 def test_installed_package_is_the_one_used(install_prefix, colcon_install):
     # Otherwise the run below would silently exercise the editable source install in .venv.
-    code = ('import planar_arm_sim, planar_arm_sim.arm.presets as p; '
+    code = ('import planar_arm_sim, planar_arm_sim.core.presets as p; '
             'print(planar_arm_sim.__file__); print(p.share_dir())')
     proc = subprocess.run([str(VENV_BIN / 'python'), '-c', code], cwd=install_prefix,
                           env=colcon_install.env(), capture_output=True, text=True,

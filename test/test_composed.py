@@ -16,12 +16,11 @@ from rcl_interfaces.srv import SetParameters, SetParametersAtomically
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-from planar_arm_sim.arm.presets import preset_path
-from planar_arm_sim.nodes.plant import clock_every, PLANT_TABLE
-from planar_arm_sim.nodes.ros_common import RECORD_QOS
-from test.samples import distinct_states
-from test.test_isolation import (
-    assert_equals_offline, DT, offline, set_request, stamp_ns, VENV_BIN)
+from planar_arm_sim.core.presets import preset_path
+from planar_arm_sim.core.plant import clock_every, PLANT_TABLE
+from planar_arm_sim.ros.qos import RECORD_QOS
+from test.samples import assert_equals_offline, distinct_states, EQUIVALENCE_STEPS, offline
+from test.test_isolation import DT, set_request, stamp_ns, VENV_BIN
 
 pytestmark = pytest.mark.xdist_group('composed')
 
@@ -51,7 +50,7 @@ def test_composed_lockstep_equals_offline_and_ends_cleanly(ros, procs, tmp_path,
     A probe in another process only tells how far the run is: on a loaded machine it can match
     the plant seconds after it started stepping (its controller is in the process already).
     """
-    steps = 600
+    steps = EQUIVALENCE_STEPS
     bag = tmp_path / f'{case}_bag'
     probe = ros.node('composed_probe')
     seen: list[JointState] = []
@@ -63,7 +62,7 @@ def test_composed_lockstep_equals_offline_and_ends_cleanly(ros, procs, tmp_path,
     result.assert_clean()
     text = result.text
     states = bag_states(bag, f'{ns}/joint_states')
-    assert_equals_offline(states, offline(case, steps), steps, f'{case} composed')
+    assert_equals_offline(states, offline(case, steps, DT), steps, DT, f'{case} composed')
     # both nodes, by their own names, in the namespace; each logs its start-up line
     assert f'[{ns[1:]}.planar_arm_plant]: plant: mode lockstep, dt {DT:g} s' in text
     assert f'[{ns[1:]}.planar_arm_controller]: controller: law' in text
@@ -155,6 +154,7 @@ def test_composed_record_holds_every_state_and_analyze_equals_simulate(ros, ros_
                                    err_msg=key)
 
 
+@pytest.mark.process
 def test_composed_refusals_are_one_line(ros_env, tmp_path):
     exists = tmp_path / 'bag'
     exists.mkdir()

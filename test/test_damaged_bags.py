@@ -26,7 +26,7 @@ import yaml
 
 from planar_arm_sim.arm.integrate import simulate
 from planar_arm_sim.arm.model import ArmModel, joint_to_link
-from planar_arm_sim.arm.presets import load_case
+from planar_arm_sim.core.presets import load_case
 from planar_arm_sim.controllers.laws import ControlLaw
 from planar_arm_sim.tools import analyze
 from planar_arm_sim.tools.cli import main
@@ -36,7 +36,7 @@ NEVER = QosTime(9223372036, 854775807)
 # what the recorder lists for the plant's topics: reliable, volatile
 OFFERED = (Qos(QosHistory.UNKNOWN, 0, QosReliability.RELIABLE, QosDurability.VOLATILE, NEVER,
                NEVER, QosLiveliness.AUTOMATIC, NEVER, False),)
-STATES = 734  # the bag: 734 /joint_states messages
+STATES = 734  # the damaged bag's /joint_states messages
 LONG_STATES = 9001  # three chunks (rosbags closes a chunk past 1 MiB)
 MESSAGE_RECORD_BYTES = 9 + 22  # opcode, length; channel, sequence, log and publish time
 CHUNK_DATA_AT = 9 + 8 + 8 + 8 + 4 + 4 + 0 + 8  # an uncompressed chunk's records start here

@@ -27,10 +27,10 @@ from planar_arm_sim.closed_loop.batch import GainBatch, simulate_batch
 from planar_arm_sim.controllers.laws import ControlLaw
 from planar_arm_sim.controllers.uncertainty import parse_model_ranges
 from planar_arm_sim.errors import RangeError
-from planar_arm_sim.nodes import composed
-from planar_arm_sim.nodes.names import COMMANDS_TOPIC, JOINT_STATES_TOPIC, stamp_from_label
-from planar_arm_sim.nodes.plant_node import PlantNode
-from planar_arm_sim.nodes.ros_common import RECORD_QOS
+from planar_arm_sim.ros import composed
+from planar_arm_sim.core.names import COMMANDS_TOPIC, JOINT_STATES_TOPIC, stamp_from_label
+from planar_arm_sim.ros.plant_node import PlantNode
+from planar_arm_sim.ros.qos import RECORD_QOS
 from planar_arm_sim.tools import cli
 
 VENV_BIN = Path(sys.executable).parent
@@ -108,6 +108,7 @@ def nothing_made(tmp_path: Path) -> None:
     assert (tmp_path / 'a_file').read_text() == 'mine'
 
 
+@pytest.mark.process
 @pytest.mark.parametrize('kind', KINDS)
 def test_recorder_refuses_a_bad_output_name(ros_env, tmp_path, kind):
     name, says = bad_names(tmp_path)[kind]
@@ -116,6 +117,7 @@ def test_recorder_refuses_a_bad_output_name(ros_env, tmp_path, kind):
     nothing_made(tmp_path)
 
 
+@pytest.mark.process
 @pytest.mark.parametrize('kind', KINDS)
 def test_arm_refuses_a_bad_record_name(ros_env, tmp_path, kind):
     name, says = bad_names(tmp_path)[kind]
@@ -124,6 +126,7 @@ def test_arm_refuses_a_bad_record_name(ros_env, tmp_path, kind):
     nothing_made(tmp_path)
 
 
+@pytest.mark.process
 @pytest.mark.parametrize('kind', ['empty', 'long name'])
 def test_demo_refuses_a_bad_record_name(ros_env, tmp_path, kind):
     name, says = bad_names(tmp_path)[kind]
@@ -213,6 +216,7 @@ def test_a_file_output_that_is_a_directory_is_refused(capsys, tmp_path, command)
     (['--ros-args', '-r', '__node:=one'],
      '-r __node:=one gives 2 nodes the name /one (--arms 1'),
 ])
+@pytest.mark.process
 def test_arm_refuses_remaps_that_collapse_node_names(ros_env, tmp_path, args, says):
     line = refused([VENV_BIN / 'arm', *args], tmp_path, ros_env)
     assert line.startswith('arm: error: ') and says in line, line
@@ -228,10 +232,10 @@ def test_node_scoped_renames_that_keep_names_apart_are_allowed():
 # --- the cap on the steps of an offline run ----------------------------------------------------
 
 def test_simulate_refuses_more_steps_than_the_cap_before_it_allocates(capsys):
-    # issue 19's case with a smaller dt: 1e12 steps (the unchecked run dies allocating them)
-    line = cli_refused(['simulate', '--preset', 'fig6', '--json', '--dt=1e-15',
-                        '--duration=0.001'], capsys)
-    assert ('--duration 0.001 s / --dt 1e-15 s = 1000000000000 steps, more than the cap of '
+    # 3.6e8 steps (36 GB of samples): an unchecked run would die allocating them
+    line = cli_refused(['simulate', '--preset', 'fig6', '--json', '--dt=1e-5',
+                        '--duration=3600'], capsys)
+    assert ('--duration 3600 s / --dt 1e-05 s = 360000000 steps, more than the cap of '
             f'{integrate.MAX_STEPS} steps') in line, line
 
 
@@ -247,24 +251,39 @@ def test_the_cap_is_exact_at_its_boundary(capsys, monkeypatch):
 
 
 @pytest.mark.parametrize('argv', [
-    ['reproduce', '--no-figures', '--dt=1e-15'],
-    ['validate', '--preset', 'fig4', '--dt=1e-15', '--model-range=m2=1:1.5'],
+    ['reproduce', '--no-figures', '--dt=0.001'],
+    ['validate', '--preset', 'fig4', '--dt=0.001', '--model-range=m2=1:1.5'],
 ])
 def test_reproduce_and_validate_refuse_more_steps_than_the_cap(capsys, tmp_path, monkeypatch,
                                                                argv):
+    # every step within the plant's range keeps the paper's 20 s under the cap: a lower cap
+    monkeypatch.setattr(integrate, 'MAX_STEPS', 1000)
     monkeypatch.chdir(tmp_path)
     line = cli_refused(argv + (['--out', 'r'] if argv[0] == 'reproduce' else []), capsys)
-    assert 'steps, more than the cap of' in line and '1e-15' in line, line
+    assert 'steps, more than the cap of 1000 steps' in line and '0.001' in line, line
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.parametrize('argv', [
+    ['reproduce', '--no-figures', '--dt=1e-6', '--out', 'r'],
+    ['sweep', '--law', 'pd_gravity', '--kp-grid=-30:-2:1', '--dt', '0.2', '--no-plot',
+     '--out', 'r'],
+])
+def test_reproduce_and_sweep_apply_the_plants_dt_range(capsys, tmp_path, monkeypatch, argv):
+    monkeypatch.chdir(tmp_path)
+    line = cli_refused(argv, capsys)
+    assert "--dt must lie in [1e-05, 0.1] s (the plant node's range); got " in line, line
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.process
 def test_sweep_refuses_more_steps_than_the_cap(tmp_path):
     out = tmp_path / 'sweep'
     line = refused([VENV_BIN / 'planar_arm', 'sweep', '--law', 'pd_gravity',
-                    '--kp-grid=-30:-2:1', '--duration', '3600', '--dt', '2e-6', '--no-plot',
+                    '--kp-grid=-30:-2:1', '--duration', '3600', '--dt', '1e-5', '--no-plot',
                     '--no-progress', '--out', out], tmp_path)
-    assert line.startswith('planar_arm sweep: error: --duration 3600 s / --dt 2e-06 s = '
-                           '1800000000 steps, more than the cap of'), line
+    assert line.startswith('planar_arm sweep: error: --duration 3600 s / --dt 1e-05 s = '
+                           '360000000 steps, more than the cap of'), line
     assert not out.exists()
 
 

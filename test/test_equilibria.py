@@ -11,17 +11,19 @@ import pytest
 from scipy import optimize
 
 from planar_arm_sim.controllers.conditions import closed_loop_rhs, validate
-from planar_arm_sim.controllers.equilibria import (
-    classify, find_equilibria_multistart, linearization, search_equilibria)
+from planar_arm_sim.controllers.equilibria import classify, linearization, search_equilibria
 from planar_arm_sim.controllers.laws import ControlLaw, LAW_NAMES
 from planar_arm_sim.arm.model import ArmModel, D
+from planar_arm_sim.arm.paper import QD_LINK
+from planar_arm_sim.core.presets import load_case
+from planar_arm_sim.tools.bench.equilibria import find_equilibria_multistart
 
 pytestmark = pytest.mark.filterwarnings('error')
 
-Q_D = np.array([math.pi / 2, -math.pi / 4])
+Q_D = np.array(QD_LINK)
 TABLE_1 = ArmModel()
 G1, G2 = 9.81 * 1.25, 9.81 * 0.25
-KV_107B = [[-2.0, -1.0], [-1.0, -6.0]]
+KV_107B = np.reshape(load_case('fig4').kv, (2, 2)).tolist()
 
 
 def static_residual(law, plant, q):
@@ -43,8 +45,8 @@ def test_diagonal_kp_far_reaching_case_has_all_79():
     """Kp = diag(-0.1, -20): the two rows decouple, and there are 79 rest points.
 
     kp_i phi_i = g_i (cos q_i - cos qd_i), so the rest points are the product of two 1-D root
-    sets (found by bracketing): 79 of them, |phi1| up to ~120 rad. The old search (capped at
-    6 pi) found 61.
+    sets (found by bracketing): 79 of them, |phi1| up to ~120 rad. The multi-start (capped at
+    6 pi) finds 61.
     """
     kp = np.diag([-0.1, -20.0])
     law = ControlLaw('pd_desired_gravity', kp, KV_107B, Q_D)
@@ -71,8 +73,8 @@ def test_diagonal_kp_far_reaching_case_has_all_79():
         a = np.block([[np.zeros((2, 2)), np.eye(2)], [m_inv(q) @ (kp - dg), m_inv(q) @ KV_107B]])
         assert bool(np.linalg.eigvals(a).real.max() < 0) is e.stable
     assert sum(e.stable for e in eqs) == 40
-    old = find_equilibria_multistart(law)
-    assert len(old) == 61  # what it missed is beyond its cap
+    multistart = find_equilibria_multistart(law)
+    assert len(multistart) == 61  # what it misses is beyond its cap
 
 
 @pytest.mark.parametrize('kp', [
@@ -81,17 +83,17 @@ def test_diagonal_kp_far_reaching_case_has_all_79():
     [[-6.0, 2.0], [2.0, -1.5]],
     [[-2.0, 0.0], [0.0, -0.5]],
 ])
-def test_agrees_with_the_old_multistart_where_it_was_complete(kp):
-    """Agree with the old method where its region covered every rest point.
+def test_agrees_with_the_multistart_where_it_is_complete(kp):
+    """Agree with the multi-start where its region covers every rest point.
 
     Same count, locations to 1e-10 rad, same stability class.
     """
     law = ControlLaw('pd_desired_gravity', kp, KV_107B, Q_D)
     eqs, search = search_equilibria(law)
-    old = find_equilibria_multistart(law)
+    multistart = find_equilibria_multistart(law)
     assert search.complete
-    assert len(eqs) == len(old)
-    for o in old:
+    assert len(eqs) == len(multistart)
+    for o in multistart:
         d = [np.abs(np.array(o.q_link) - e.q_link).max() for e in eqs]
         k = int(np.argmin(d))
         assert d[k] < 1e-10 and eqs[k].stable is o.stable and eqs[k].is_desired is o.is_desired
@@ -104,7 +106,7 @@ def test_agrees_with_the_old_multistart_where_it_was_complete(kp):
 def test_unique_rest_point_from_theory_at_any_scale(law_name, scale):
     """Exact model, nonsingular Kp: q_d and nothing else, at any scale.
 
-    (The old search listed 322 for 1e-12.) q_d is stable from the analytic linearization even
+    (The multi-start lists 322 for 1e-12.) q_d is stable from the analytic linearization even
     for tiny gains.
     """
     kp = scale * np.array([[-2.0, 0.5], [0.5, -1.0]])
@@ -157,10 +159,8 @@ def test_model_mismatch_rest_points_are_rest_points(law_name):
     The list holds every root a dense multi-start finds in its region, and the classes agree
     with finite differences of the full closed loop.
     """
-    kp = np.array([[-15.0, -1.0], [-1.0, -20.0]]) if law_name != 'augmented_pd' else \
-        np.array([[-3.0, 1.0], [1.0, -2.0]])
-    kv = np.array(KV_107B) if law_name != 'augmented_pd' else np.array([[-2.0, 1.0],
-                                                                        [1.0, -3.0]])
+    case = load_case('fig4' if law_name != 'augmented_pd' else 'fig8')
+    kp, kv = np.reshape(case.kp, (2, 2)), np.reshape(case.kv, (2, 2))
     law = ControlLaw(law_name, kp, kv, Q_D)
     eqs, search = search_equilibria(law, PLANT)
     assert search.complete and eqs

@@ -28,13 +28,13 @@ from std_srvs.srv import Trigger
 
 from planar_arm_sim.controllers.laws import ControlLaw
 from planar_arm_sim.arm.model import ArmModel, joint_to_link
-from planar_arm_sim.nodes.names import (
+from planar_arm_sim.core.names import (
     COMMANDS_TOPIC, DIAGNOSTICS_TOPIC, JOINT_STATES_TOPIC, stamp_label, stamp_ns,
     stamp_seconds as stamp)
-from planar_arm_sim.nodes.plant import PlantCore
-from planar_arm_sim.nodes.plant_node import PlantNode
-from planar_arm_sim.arm.presets import load_case
-from planar_arm_sim.nodes.ros_common import RECORD_QOS
+from planar_arm_sim.core.plant import PlantCore
+from planar_arm_sim.ros.plant_node import PlantNode
+from planar_arm_sim.core.presets import load_case
+from planar_arm_sim.ros.qos import RECORD_QOS
 from test.samples import distinct_states
 
 LOCKSTEP_TIMEOUT = 0.05
@@ -260,8 +260,8 @@ def test_assert_fresh_passes_saturated_fresh_efforts_and_fails_a_stale_one():
 
     From the state a restarted controller met once (joint angles [-2.222, -216.078] rad, rates
     [-0.377, -22.279] rad/s: the free arm wound up 34 turns), the law asks for up to 4800 N m:
-    the efforts applied are saturated, fresh answers (the check used to compare them with the
-    unsaturated law and failed on them: "answers no state within 20 steps: []"). At the limit
+    the efforts applied are saturated, fresh answers (the check compares what the plant
+    applies, not the unsaturated law, which no applied effort equals). At the limit
     on both joints they cannot be told apart and are counted so. One answer 21 steps old
     (lag_max + 1) fails the check, with one joint saturated or none; so does an effort that is
     the law at no state.

@@ -7,6 +7,10 @@ from pathlib import Path
 import subprocess
 import sys
 
+import pytest
+
+pytestmark = pytest.mark.linter
+
 REPO = Path(__file__).resolve().parent.parent
 
 

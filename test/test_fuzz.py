@@ -5,7 +5,7 @@ values into both.
 
 Commands and joint states travel over DDS (loopback, the session's domain) to nodes spun by this
 process's executor, one hypothesis example = a batch of 1-6 messages; the oracle is an
-independent statement of what the node must do with each message (contract §5, issue 6).
+independent statement of what the node must do with each message (contract §5).
 Parameters: the bulk through ``node.set_parameters`` / ``set_parameters_atomically`` in
 process, a smaller sample through the real ``/planar_arm_controller/set_parameters`` services.
 """
@@ -23,15 +23,15 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
 
-from planar_arm_sim.nodes.controller_node import ControllerNode
+from planar_arm_sim.ros.controller_node import ControllerNode
 from planar_arm_sim.controllers.laws import ControlLaw, LAW_NAMES
 from planar_arm_sim.arm.integrate import DIVERGENCE_RATE
 from planar_arm_sim.arm.model import ArmModel, joint_to_link, PARAMETER_DOC
-from planar_arm_sim.nodes.plant import PlantCore
-from planar_arm_sim.nodes.plant_node import PlantNode, WARN_PERIOD_S
-from planar_arm_sim.arm.presets import load_case
-from planar_arm_sim.nodes.names import COMMANDS_TOPIC, JOINT_STATES_TOPIC
-from planar_arm_sim.nodes.ros_common import RECORD_QOS
+from planar_arm_sim.core.plant import PlantCore
+from planar_arm_sim.ros.plant_node import PlantNode, WARN_PERIOD_S
+from planar_arm_sim.core.presets import load_case
+from planar_arm_sim.core.names import COMMANDS_TOPIC, JOINT_STATES_TOPIC
+from planar_arm_sim.ros.qos import RECORD_QOS
 
 EXAMPLES = 500
 # Deadlock guards, never figures: what is waited for is counted (states, commands, callbacks).
@@ -78,7 +78,7 @@ def command_msg(data, dims, offset) -> Float64MultiArray:
 
 
 def classify(data, dims, offset) -> str:
-    """Return what issue 6 says the plant does with a command: refused, none or valid."""
+    """Return what contract §5 says the plant does with a command: refused, none or valid."""
     if offset != 0 or tuple(dims) not in ((), (2,)) or len(data) != 2:
         return 'refused'
     if all(math.isnan(x) for x in data):
@@ -416,7 +416,7 @@ def same_value(a, b) -> bool:
 
 
 class ParamFuzz:
-    """Applies a change and checks issue 6's rules on the answer, in or out of process."""
+    """Applies a change and checks contract §5's rules on the answer, in or out of process."""
 
     def __init__(self, node, state, counts: Counter) -> None:
         self.node, self.state, self.counts = node, state, counts

@@ -1,8 +1,10 @@
 """The layers of the package, kept: imports only point down, and no module imports itself back.
 
-errors (bottom) <- arm <- controllers <- closed_loop <- nodes <- tools (top). A module may import
-its own layer or any lower one, never a higher one; the module graph has no cycle (a cycle
-through deferred imports inside functions counts too); the ROS-free layers import no rclpy.
+errors and limits (bottom) <- arm <- controllers <- closed_loop <- core <- ros <- tools (top).
+A module may import its own layer or any lower one, never a higher one; the bottom layer imports
+nothing of the package; the module graph has no cycle (a cycle through deferred imports inside
+functions counts too); the ROS-free layers (all below ros, and tools/processes.py, which starts
+the executables) import no rclpy.
 """
 
 import ast
@@ -17,18 +19,19 @@ import pytest
 REPO = Path(__file__).resolve().parent.parent
 PACKAGE = 'planar_arm_sim'
 # Layer of each sub-package, bottom first. controllers/ installs as planar_arm_sim.controllers.
-LAYERS = ('errors', 'arm', 'controllers', 'closed_loop', 'nodes', 'tools')
+LAYERS = ('errors', 'arm', 'controllers', 'closed_loop', 'core', 'ros', 'tools')
 RANK = {name: rank for rank, name in enumerate(LAYERS)}
+# The bottom layer's modules, beside errors: they import nothing of the package.
+BOTTOM = ('errors', 'limits')
+RANK['limits'] = RANK['errors']
 # What must import without rclpy (and without any ROS message package): layers, or modules.
-ROS_FREE = ('planar_arm_sim.errors', 'planar_arm_sim.arm', 'planar_arm_sim.controllers',
-            'planar_arm_sim.closed_loop', 'planar_arm_sim.nodes.controller',
-            'planar_arm_sim.nodes.plant', 'planar_arm_sim.nodes.names',
-            'planar_arm_sim.nodes.params', 'planar_arm_sim.nodes.overrides',
-            'planar_arm_sim.nodes.launch_support', 'planar_arm_sim.nodes.paths')
+ROS_FREE = ('planar_arm_sim.errors', 'planar_arm_sim.limits', 'planar_arm_sim.arm',
+            'planar_arm_sim.controllers', 'planar_arm_sim.closed_loop', 'planar_arm_sim.core',
+            'planar_arm_sim.tools.processes')
 
 
 def _ros_free(module: str) -> bool:
-    # 'planar_arm_sim.nodes.plant' is ROS-free; 'planar_arm_sim.nodes.plant_node' is not
+    # 'planar_arm_sim.core.plant' is ROS-free; 'planar_arm_sim.ros.plant_node' is not
     return any(module == r or module.startswith(r + '.') for r in ROS_FREE)
 
 
@@ -71,9 +74,9 @@ GRAPH = {module: _imports(path) - {module} for module, path in MODULES.items()}
 
 
 def test_every_module_is_in_a_layer():
-    assert {_layer(m) for m in MODULES if m != PACKAGE} <= set(LAYERS), \
-        sorted({_layer(m) for m in MODULES if m != PACKAGE} - set(LAYERS))
-    flat = [m for m in MODULES if m.count('.') == 1 and _layer(m) != 'errors'
+    assert {_layer(m) for m in MODULES if m != PACKAGE} <= set(RANK), \
+        sorted({_layer(m) for m in MODULES if m != PACKAGE} - set(RANK))
+    flat = [m for m in MODULES if m.count('.') == 1 and _layer(m) not in BOTTOM
             and not (REPO / PACKAGE / _layer(m)).is_dir() and _layer(m) != 'controllers']
     assert not flat, f'modules outside a layer folder: {flat}'
 
@@ -82,6 +85,13 @@ def test_imports_only_point_down():
     upward = sorted(f'{src} -> {dst}' for src, dsts in GRAPH.items() if src != PACKAGE
                     for dst in dsts if RANK[_layer(dst)] > RANK[_layer(src)])
     assert not upward, 'imports pointing up a layer:\n' + '\n'.join(upward)
+
+
+def test_the_bottom_layer_imports_nothing_of_the_package():
+    bottom = {f'{PACKAGE}.{name}' for name in BOTTOM}
+    assert bottom <= set(MODULES)
+    leaning = {m: sorted(GRAPH[m]) for m in bottom if GRAPH[m]}
+    assert not leaning, f'the bottom layer imports the package: {leaning}'
 
 
 def test_no_import_cycle():
@@ -116,11 +126,13 @@ def test_controllers_use_the_models_public_api_only():
     assert not bad, 'private attributes read across modules:\n' + '\n'.join(bad)
 
 
+@pytest.mark.process
 def test_ros_free_layers_import_without_rclpy():
     # rclpy and the message packages made unimportable: the math must still load.
     modules = [m for m in MODULES if _ros_free(m)]
-    assert 'planar_arm_sim.nodes.plant' in modules
-    assert 'planar_arm_sim.nodes.plant_node' not in modules
+    assert 'planar_arm_sim.core.plant' in modules
+    assert 'planar_arm_sim.ros.plant_node' not in modules
+    assert 'planar_arm_sim.tools.processes' in modules  # the demo's, bench's, tests' starter
     code = ('import sys\n'
             'for name in ("rclpy", "std_msgs", "sensor_msgs", "rcl_interfaces",\n'
             '             "rosgraph_msgs"):\n'

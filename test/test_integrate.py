@@ -11,7 +11,7 @@ from planar_arm_sim.controllers.laws import ControlLaw
 from planar_arm_sim.arm import integrate
 from planar_arm_sim.arm.integrate import reference_solution, rk4_step, simulate, SimulationError
 from planar_arm_sim.arm.model import ArmModel
-from planar_arm_sim.arm.presets import load_case
+from planar_arm_sim.core.presets import load_case
 
 DT = 1e-3
 DURATION = 20.0

@@ -1,4 +1,4 @@
-"""Many arms in one graph (issue 10).
+"""Many arms in one graph.
 
 Namespaced pairs that are independent, duplicates that are detected (and a plant that never
 applies an answer to another plant's state), recordings that start at t = 0, and parameter
@@ -30,16 +30,16 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from planar_arm_sim.nodes.controller_node import (
+from planar_arm_sim.ros.controller_node import (
     ControllerNode, GRAPH_CHECK_S as CONTROLLER_GRAPH_CHECK_S)
 from planar_arm_sim.arm.integrate import DIVERGENCE_RATE
-from planar_arm_sim.arm.model import joint_to_link
-from planar_arm_sim.nodes.names import (
+from planar_arm_sim.core.names import (
     stamp_from_label, stamp_label, stamp_ns, state_from_label, state_id)
-from planar_arm_sim.nodes.plant import StateLedger
-from planar_arm_sim.nodes.plant_node import GRAPH_CHECK_S, PlantNode
-from planar_arm_sim.arm.presets import load_case, preset_path
-from planar_arm_sim.nodes.ros_common import RECORD_QOS, UNNAMED_PUBLISHER
+from planar_arm_sim.core.plant import StateLedger
+from planar_arm_sim.ros.plant_node import GRAPH_CHECK_S, PlantNode
+from planar_arm_sim.core.presets import preset_path
+from planar_arm_sim.ros.duplicates import UNNAMED_PUBLISHER
+from planar_arm_sim.ros.qos import RECORD_QOS
 from test import samples
 from test.samples import distinct_states
 
@@ -53,10 +53,6 @@ def case_args(case_name: str, ns: str, *extra: str) -> list[str]:
 
 def offline(case_name: str, steps: int, q0=None):
     return samples.offline(case_name, steps, DT, q0)
-
-
-def assert_equals_offline(states: list[JointState], traj, steps: int, what: str) -> None:
-    samples.assert_equals_offline(states, traj, steps, DT, what)
 
 
 class Diagnostics:
@@ -118,10 +114,10 @@ def test_ledger_tells_own_answers_from_foreign_ones():
 def test_two_namespaced_pairs_run_two_paper_cases_side_by_side(ros, procs):
     """Run fig4 under /arm1, fig6 under /arm2, four processes in one domain.
 
-    Each pair equals its own offline run sample by sample and reaches its q_d; neither sees the
-    other.
+    Each pair equals its own offline run sample by sample (where that run ends:
+    samples.py); neither sees the other.
     """
-    steps = {'/arm1': int(round(5.0 / DT)), '/arm2': int(round(6.0 / DT))}
+    steps = {'/arm1': samples.EQUIVALENCE_STEPS, '/arm2': samples.EQUIVALENCE_STEPS}
     cases = {'/arm1': 'fig4', '/arm2': 'fig6'}
     probe = ros.node('ns_probe')
     states: dict[str, list[JointState]] = {ns: [] for ns in cases}
@@ -145,13 +141,7 @@ def test_two_namespaced_pairs_run_two_paper_cases_side_by_side(ros, procs):
         result.assert_clean()
         assert 'duplicate' not in result.text, result.text[-2000:]
     for ns, name in cases.items():
-        assert_equals_offline(states[ns], offline(name, steps[ns]), steps[ns], ns)
-        q_end = np.degrees(joint_to_link(distinct_states(states[ns])[steps[ns]].position))
-        err = np.abs(q_end - np.degrees(load_case(name).q_desired_link)).max()
-        print(f'{ns} ({name}): t = {steps[ns] * DT:.3f} s, q = {np.round(q_end, 4).tolist()} '
-              f'deg (link), q_d = {np.degrees(load_case(name).q_desired_link).tolist()}, '
-              f'|error| {err:.2e} deg')
-        assert err < 0.01
+        samples.assert_equals_offline(states[ns], offline(name, steps[ns]), steps[ns], DT, ns)
         status = diags.last(f'{ns[1:]}/planar_arm_plant')
         assert status.level != DiagnosticStatus.ERROR, status.message
         assert values(status)['foreign_commands'] == '0'
@@ -227,10 +217,8 @@ def test_a_second_plant_is_reported_and_never_driven_by_the_other_plants_state(r
         k = int(round(stamp_ns(m) / (DT * 1e9)))
         if k > steps:
             continue
-        q, dq = joint_to_link(m.position), joint_to_link(m.velocity)
-        owner = [name for name, traj in runs.items()
-                 if np.abs(q - traj.q[k]).max() <= 1e-9 and np.abs(dq - traj.dq[k]).max() <= 1e-9]
-        assert owner, f'state at step {k} is the closed loop of neither plant: {q}, {dq}'
+        owner = [name for name, traj in runs.items() if samples.is_state_of(traj, k, m)]
+        assert owner, f'state at step {k} is the closed loop of neither plant: {m}'
         by_plant[owner[0]].append(k)
     for name, ks in by_plant.items():  # each from t = 0, without a gap, as far as it got
         assert ks and set(range(max(ks) + 1)) <= set(ks), f'plant {name} is missing steps'
@@ -436,7 +424,7 @@ def set_request(params: list[tuple[str, object]], atomic: bool = False):
 def test_undeclared_parameters_are_refused_by_every_path(ros, node_cls, fqn):
     node = ros.add(node_cls)
     client = ros.node('param_client')
-    before = sorted(node._parameters)
+    before = sorted(node.list_parameters([], 0).names)
     for name in ('', 'bogus', 'model.m3'):
         res = call(ros, client, SetParameters, f'{fqn}/set_parameters',
                    set_request([(name, 2.0)])).results[0]
@@ -445,7 +433,7 @@ def test_undeclared_parameters_are_refused_by_every_path(ros, node_cls, fqn):
                    set_request([(name, 2.0)], atomic=True)).result
         assert not res.successful and f'parameter {name!r} is not declared' in res.reason
         assert not node.set_parameters([Parameter(name, value=2.0)])[0].successful
-    assert sorted(node._parameters) == before
+    assert sorted(node.list_parameters([], 0).names) == before
     if node_cls is ControllerNode:
         for name in ('', 'bogus'):  # the dry run gives the same answer
             res = call(ros, client, SetParametersAtomically, f'{fqn}/validate_gains',
@@ -527,6 +515,7 @@ def test_degenerate_finite_values_are_refused_without_a_numpy_warning(
     (['--params-file', '{broken}'], "Couldn't parse params file"),
     (['-p', 'dt:='], "Couldn't parse parameter override rule: '-p dt:='"),
 ])
+@pytest.mark.process
 def test_start_errors_give_one_line_and_exit_1(ros_env, tmp_path, executable, args, says):
     if args[1] == '{broken}':
         bad = tmp_path / 'broken.yaml'
@@ -562,7 +551,7 @@ def test_rosbag2_override_file_requests_what_the_writers_offer():
     transient-local request would not match them), at least as deep as their repair buffer.
     """
     import yaml
-    from planar_arm_sim.nodes.ros_common import STATE_QOS
+    from planar_arm_sim.ros.qos import STATE_QOS
     doc = yaml.safe_load((Path(__file__).resolve().parent.parent / 'config' /
                           'rosbag2_qos.yaml').read_text(encoding='utf-8'))
     assert set(doc) == {'/joint_states', '/effort_controller/commands', '/clock'}
@@ -573,6 +562,7 @@ def test_rosbag2_override_file_requests_what_the_writers_offer():
     assert STATE_QOS.durability == DurabilityPolicy.VOLATILE
 
 
+@pytest.mark.process
 def test_demo_runs_a_pair_in_a_namespace(ros_env, tmp_path):
     bag = tmp_path / 'demo_ns'
     proc = subprocess.run([str(VENV_BIN / 'planar_arm'), 'demo', '--preset', 'fig4',

@@ -26,14 +26,14 @@ import numpy as np
 import pytest
 import yaml
 
-from planar_arm_sim.nodes.launch_support import (
+from planar_arm_sim.core.launch_support import (
     DEMO_SPELLING, LaunchArgumentError, namespace as launch_namespace, node_parameters,
     pair_parameters, params_file_text, rviz_config, RVIZ_FIXED_FRAME, RVIZ_TF_PREFIX, RVIZ_TOPICS,
     SHARED_ARGUMENTS)
-from planar_arm_sim.arm.presets import PRESETS
-from planar_arm_sim.nodes.names import (
+from planar_arm_sim.core.presets import PRESETS
+from planar_arm_sim.core.names import (
     CONTROLLER_NODE, namespace_arg, PLANT_NODE, RECORDER_NODE, resolve)
-from test.samples import DistinctCount, distinct_states
+from test.samples import assert_equals_offline, DistinctCount, distinct_states, offline
 
 REPO = Path(__file__).resolve().parent.parent
 LAUNCH_FILE = REPO / 'launch' / 'arm.launch.py'
@@ -306,13 +306,13 @@ def test_bad_arguments_are_one_clear_error(monkeypatch, arguments, message):
 
 def plant_publishes_clock(node: Node) -> bool:
     """Tell whether a launched plant publishes /clock (its parameter, else the table's default)."""
-    from planar_arm_sim.nodes.plant import PLANT_TABLE
+    from planar_arm_sim.core.plant import PLANT_TABLE
     return node.parameters[0].get('publish_clock', PLANT_TABLE['publish_clock'].default)
 
 
 def recorded_topics(node: Node) -> set[str]:
     """Return the topics a launched recorder records (resolved in its namespace)."""
-    from planar_arm_sim.nodes.recorder import build_parser, DEFAULT_TOPICS
+    from planar_arm_sim.ros.recorder import build_parser, DEFAULT_TOPICS
     args = build_parser().parse_args(node.arguments)
     return {resolve(node.final_namespace(), t) for t in args.topics or DEFAULT_TOPICS}
 
@@ -418,7 +418,7 @@ def test_rviz_config_shows_what_the_package_publishes():
     # robot_state_publisher publishes robot_description transient-local
     assert model['Description Topic']['Durability Policy'] == 'Transient Local'
     assert 'rviz_default_plugins/TF' in displays
-    from planar_arm_sim.nodes.names import END_EFFECTOR_TOPIC
+    from planar_arm_sim.core.names import END_EFFECTOR_TOPIC
     point = displays['rviz_default_plugins/PointStamped']
     assert point['Topic']['Value'] == resolve('', END_EFFECTOR_TOPIC)
     urdf_links = {link.get('name') for link in
@@ -474,11 +474,10 @@ def test_launched_pair_runs_the_paper_case(monkeypatch, colcon_install, ros, pro
     """fig6 as the launch file starts it: the states equal simulate's; the tip is FK of q."""
     from geometry_msgs.msg import PointStamped
     from sensor_msgs.msg import JointState
-    from planar_arm_sim.closed_loop.run import run_case
     from planar_arm_sim.arm.model import ArmModel, joint_to_link
-    from planar_arm_sim.arm.presets import load_case
-    from planar_arm_sim.nodes.names import END_EFFECTOR_TOPIC, JOINT_STATES_TOPIC, stamp_ns
-    from planar_arm_sim.nodes.ros_common import RECORD_QOS
+    from planar_arm_sim.core.presets import load_case
+    from planar_arm_sim.core.names import END_EFFECTOR_TOPIC, JOINT_STATES_TOPIC, stamp_ns
+    from planar_arm_sim.ros.qos import RECORD_QOS
 
     _, actions, _ = run_launch(LAUNCH_FILE, monkeypatch, REPO, preset='fig6',
                                namespace=namespace)
@@ -505,17 +504,12 @@ def test_launched_pair_runs_the_paper_case(monkeypatch, colcon_install, ros, pro
     for p in procs.started:
         p.wait().assert_clean()
     case = load_case('fig6')
-    traj, _ = run_case(case.law, np.array(case.kp), np.array(case.kv),
-                       np.array(case.initial_positions), np.array(case.q_desired_joint),
-                       duration=(n - 1) * case.dt, dt=case.dt)
+    assert_equals_offline(states, offline('fig6', n - 1, case.dt), n - 1, case.dt, 'launched')
     by_stamp = {stamp_ns(m): m for m in distinct_states(states)}
     tip_at = {}
     for t in tips:
         tip_at.setdefault(stamp_ns(t.header.stamp), t)
     stamps = sorted(by_stamp)[:n]
-    assert stamps == [round(k * case.dt * 1e9) for k in range(n)], 'a gap in the states'
-    got = np.array([joint_to_link(np.array(by_stamp[k].position)) for k in stamps])
-    np.testing.assert_allclose(got, traj.q[:n], atol=1e-9)
     arm = ArmModel()
     frame = f'{ns.strip("/")}/base_link' if ns else 'base_link'
     assert all(k in tip_at for k in stamps), 'a state without its end_effector point'
@@ -525,6 +519,7 @@ def test_launched_pair_runs_the_paper_case(monkeypatch, colcon_install, ros, pro
         assert (t.point.x, t.point.y, t.point.z) == pytest.approx((x, 0.0, z), abs=1e-12)
 
 
+@pytest.mark.process
 def test_demo_runs_a_namespaced_params_file_pair(tmp_path, ros_env):
     """planar_arm demo --params-file --namespace --mode: the PyPI-only launch equivalent."""
     custom = tmp_path / 'pair.yaml'
@@ -543,6 +538,7 @@ def test_demo_runs_a_namespaced_params_file_pair(tmp_path, ros_env):
     assert "exit codes: {'plant': 0, 'controller': 0}" in proc.stdout
 
 
+@pytest.mark.process
 def test_demo_refuses_bad_arguments_in_one_line(ros_env):
     proc = subprocess.run(
         [str(Path(sys.executable).parent / 'planar_arm'), 'demo', '--namespace', 'a b'],

@@ -11,14 +11,16 @@ from scipy.integrate import solve_ivp
 from planar_arm_sim.controllers.laws import ControlLaw, LAW_NAMES, LawError
 from planar_arm_sim.arm.integrate import simulate
 from planar_arm_sim.arm.model import ArmModel
+from planar_arm_sim.core.presets import load_case
 
 Q_D = np.array([math.pi / 2, -math.pi / 4])  # eq. (102), link angles
 PLANT = ArmModel()
-KP_104 = [[-20.0, 5.0], [5.0, -10.0]]
-KV_104 = [[-10.0, 5.0], [5.0, -20.0]]
+KP_104 = np.reshape(load_case('fig2').kp, (2, 2)).tolist()
+KV_104 = np.reshape(load_case('fig2').kv, (2, 2)).tolist()
 PAPER_GAINS = {  # a case of contract §4 for each law
     'pd_gravity': (KP_104, KV_104),
-    'pd_desired_gravity': ([[-15.0, -1.0], [-1.0, -20.0]], [[-2.0, -1.0], [-1.0, -6.0]]),
+    'pd_desired_gravity': (np.reshape(load_case('fig4').kp, (2, 2)).tolist(),
+                           np.reshape(load_case('fig4').kv, (2, 2)).tolist()),
     'computed_torque': (-4 * np.eye(2), -4 * np.eye(2)),
     'augmented_pd': (KP_104, KV_104),
 }

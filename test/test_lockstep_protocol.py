@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import pytest
 
-from planar_arm_sim.nodes.plant import (
+from planar_arm_sim.core.plant import (
     ADVANCE, command_lag_ns, HOLD, LockstepProtocol, PUBLISH, realtime_stale, RESEND, UNANSWERED,
     WAIT, ZERO)
 

@@ -9,15 +9,16 @@ from scipy.integrate import solve_ivp
 
 from planar_arm_sim.arm.model import (
     ArmModel, D, D_INV, joint_to_link, link_to_joint, ModelError)
+from planar_arm_sim.arm.paper import K_G
 
 REPO = Path(__file__).resolve().parent.parent
 TABLE_1 = {'m1': 2.0, 'a1': 0.375, 'm2': 1.0, 'a2': 0.25, 'l1': 0.5, 'I1': 0.02,
            'l2': 0.4, 'I2': 0.01, 'g': 9.81}
 # Table 1 by hand: m1 a1^2 + m2 l1^2 + I1 = 2 * 0.140625 + 0.25 + 0.02,
 # m2 a2^2 + I2 = 0.0625 + 0.01, c = m2 l1 a2, and the gravity coefficients
-# g (m1 a1 + m2 l1) = 9.81 * 1.25, g m2 a2 = 9.81 * 0.25.
+# g (m1 a1 + m2 l1) = 9.81 * 1.25 (the paper's k_g, eq. 106), g m2 a2 = 9.81 * 0.25.
 M11, M22, C = 0.55125, 0.0725, 0.125
-G1, G2 = 12.2625, 2.4525
+G1, G2 = K_G, 2.4525
 
 
 @pytest.fixture(scope='module')

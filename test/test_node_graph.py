@@ -2,10 +2,10 @@
 
 from pathlib import Path
 
-from planar_arm_sim.nodes.controller_node import ControllerNode
+from planar_arm_sim.ros.controller_node import ControllerNode
 from planar_arm_sim.tools.node_graph import draw, facts_of
-from planar_arm_sim.nodes.plant_node import PlantNode
-from planar_arm_sim.nodes.names import END_EFFECTOR_TOPIC
+from planar_arm_sim.ros.plant_node import PlantNode
+from planar_arm_sim.core.names import END_EFFECTOR_TOPIC
 
 REPO = Path(__file__).resolve().parent.parent
 

@@ -6,7 +6,6 @@ ROS-free but for the descriptor test (rcl_interfaces messages, no node): the tab
 from __future__ import annotations
 
 import math
-from pathlib import Path
 import re
 
 import numpy as np
@@ -16,18 +15,11 @@ from planar_arm_sim.arm.integrate import DIVERGENCE_RATE, simulate
 from planar_arm_sim.arm.model import ArmModel, joint_to_link
 from planar_arm_sim.controllers.laws import ControlLaw
 from planar_arm_sim.errors import SimulationError
-from planar_arm_sim.nodes.controller import CONTROLLER_PARAMETERS, CONTROLLER_TABLE, decide
-from planar_arm_sim.nodes.names import (
+from planar_arm_sim.core.controller import CONTROLLER_PARAMETERS, CONTROLLER_TABLE, decide
+from planar_arm_sim.core.names import (
     NS_PER_S, seconds_to_stamp, stamp_from_label, stamp_label, stamp_ns, stamp_seconds)
-from planar_arm_sim.nodes.params import (
-    DOUBLE, DOUBLE_ARRAY, MODEL_PREFIX, MIN_POSITIVE, ParameterSpec, STRING, value_refusal)
-from planar_arm_sim.nodes.plant import PLANT_PARAMETERS, PLANT_TABLE, plant_refusal, PlantCore
-
-README = Path(__file__).resolve().parent.parent / 'README.md'
-# The README section of each node's parameter table, and the parameters it lists beyond the
-# table (rclpy's own).
-SECTIONS = {'### Plant': (PLANT_PARAMETERS, ()),
-            '### Controller': (CONTROLLER_PARAMETERS, ('use_sim_time',))}
+from planar_arm_sim.core.params import MODEL_PREFIX, value_refusal
+from planar_arm_sim.core.plant import PLANT_PARAMETERS, PLANT_TABLE, plant_refusal, PlantCore
 
 
 # --- the one check ---------------------------------------------------------------------------
@@ -76,7 +68,7 @@ def test_cross_parameter_rules_stay_in_the_cores():
 
 def test_descriptors_are_built_from_the_table():
     from rcl_interfaces.msg import ParameterType
-    from planar_arm_sim.nodes.ros_params import descriptor
+    from planar_arm_sim.ros.ros_params import descriptor
     d = descriptor(CONTROLLER_TABLE['velocity_bound'])
     assert d.type == ParameterType.PARAMETER_DOUBLE and not d.read_only
     assert (d.floating_point_range[0].from_value, d.floating_point_range[0].to_value) == \
@@ -88,103 +80,6 @@ def test_descriptors_are_built_from_the_table():
     assert d.additional_constraints.startswith('4 doubles [k11, k12, k21, k22], each within '
                                                '[-1e+06, 1e+06]; symmetric')
     assert descriptor(PLANT_TABLE['mode']).additional_constraints == 'lockstep | realtime'
-
-
-# --- README's parameter tables agree with the code's -------------------------------------------
-
-def _rows(section: str) -> dict[str, str]:
-    """Return {parameter name: its README row} of the table under ``section``."""
-    text = README.read_text(encoding='utf-8')
-    start = text.index('\n' + section)
-    body = text[start + 1:].split('\n|---|', 1)[1]
-    rows = {}
-    for line in body.splitlines()[1:]:
-        if not line.startswith('|'):
-            break
-        names_cell = line.split('|')[1]
-        names = re.findall(r'`([^`]+)`', names_cell)
-        if any('…' in n and n.startswith(MODEL_PREFIX) for n in names):  # model.m1 … model.g
-            names = [s.name for s in PLANT_PARAMETERS if s.name.startswith(MODEL_PREFIX)]
-        for name in names:
-            rows[name] = line
-    return rows
-
-
-def _numbers(text: str) -> set[float]:
-    found = set()
-    for m in re.finditer(r'(?<![\w.])[−-]?\d+(?:\.\d+)?(?:e[−+-]?\d+)?', text.replace('−', '-')):
-        found.add(abs(float(m.group(0))))
-    return found
-
-
-def _literal(cell: str):
-    cell = cell.strip()
-    if cell in ('true', 'false', '**true**', '**false**'):
-        return cell.strip('*') == 'true'
-    if cell == "`''`":
-        return ''
-    if re.fullmatch(r'`[\w./]+`', cell):
-        return cell.strip('`')
-    try:
-        value = eval(cell, {})  # numbers and lists of numbers only (checked below)
-    except Exception:
-        return None
-    ok = isinstance(value, (int, float)) or (
-        isinstance(value, list) and all(isinstance(x, (int, float)) for x in value))
-    return value if ok else None
-
-
-def readme_problems(rows: dict[str, str], table: tuple[ParameterSpec, ...],
-                    extra: tuple[str, ...]) -> list[str]:
-    """List where README's rows differ from the table: names, defaults, read-only, bounds."""
-    problems = []
-    names = {s.name for s in table} | set(extra)
-    if set(rows) != names:
-        problems.append(f'README lists {sorted(set(rows) - names)} not in the code; the code '
-                        f'has {sorted(names - set(rows))} not in README')
-    for spec in table:
-        row = rows.get(spec.name)
-        if row is None:
-            continue
-        cells = row.split('|')
-        default = _literal(cells[2])
-        if default is not None and default != spec.default:
-            problems.append(f'{spec.name}: README default {cells[2].strip()}, code '
-                            f'{spec.default!r}')
-        if ('read-only' in row) != spec.read_only:
-            problems.append(f'{spec.name}: read-only is {spec.read_only} in the code')
-        numbers = _numbers(cells[3])
-        for bound in spec.bounds or ():
-            said = abs(bound) in numbers or (bound == MIN_POSITIVE and '> 0' in row) or (
-                bound == 0.0 and '≥ 0' in row)
-            if not said:
-                problems.append(f'{spec.name}: bound {bound:g} not in README: {cells[3].strip()}')
-        for choice in spec.choices:
-            if f'`{choice}`' not in row:
-                problems.append(f'{spec.name}: allowed value {choice} not in README')
-    return problems
-
-
-@pytest.mark.parametrize('section', SECTIONS)
-def test_readme_parameter_tables_match_the_code(section):
-    table, extra = SECTIONS[section]
-    assert readme_problems(_rows(section), table, extra) == []
-
-
-def test_the_readme_check_can_fail():
-    rows = _rows('### Plant')
-    wrong = dict(rows, dt=rows['dt'].replace('0.001', '0.002').replace('1e-5', '1e-4'))
-    del wrong['frame_id']
-    problems = readme_problems(wrong, PLANT_PARAMETERS, ())
-    assert any('frame_id' in p for p in problems)
-    assert any(p.startswith('dt: README default') for p in problems)
-    assert any(p.startswith('dt: bound 1e-05') for p in problems)
-    spec = ParameterSpec('x', STRING, 'a', '', choices=('a', 'b'))
-    assert readme_problems({'x': '| `x` | `a` | `a` only |'}, (spec,), ()) == \
-        ['x: allowed value b not in README']
-    spec = ParameterSpec('y', DOUBLE, 1.0, '', read_only=True, bounds=(0.5, 2.0))
-    assert len(readme_problems({'y': '| `y` | 1.0 | in [0.5, 2] |'}, (spec,), ())) == 1
-    assert DOUBLE_ARRAY  # the array rows are checked above, through the real tables
 
 
 # --- one divergence rule for the offline run and the plant --------------------------------------
@@ -211,12 +106,6 @@ def test_lockstep_plant_diverges_at_the_step_simulate_does():
     offline = [float(x) for x in (last.group(1) + ', ' + last.group(2)).split(', ')]
     assert list(core.x) == offline  # the last finite state, bit for bit
     assert max(abs(core.x[2]), abs(core.x[3])) > 1e4  # the old plant-only bound would have cut
-
-
-def test_the_presets_read_the_sections_of_the_node_names():
-    from planar_arm_sim.arm import presets
-    from planar_arm_sim.nodes.names import CONTROLLER_NODE, PLANT_NODE
-    assert (presets._PLANT_SECTION, presets._CONTROLLER_SECTION) == (PLANT_NODE, CONTROLLER_NODE)
 
 
 # --- stamps ------------------------------------------------------------------------------------

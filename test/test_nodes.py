@@ -18,17 +18,18 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
 from std_srvs.srv import Trigger
 
-from planar_arm_sim.closed_loop.run import run_case
-from planar_arm_sim.nodes.controller_node import ControllerNode
+from planar_arm_sim.ros.controller_node import ControllerNode
 from planar_arm_sim.controllers.laws import ControlLaw
-from planar_arm_sim.tools.demo import executable
+from planar_arm_sim.tools.processes import executable
 from planar_arm_sim.arm.integrate import rk4_step
 from planar_arm_sim.arm.model import ArmModel, joint_to_link
-from planar_arm_sim.nodes.names import COMMANDS_TOPIC, stamp_label, stamp_seconds as stamp_s
-from planar_arm_sim.nodes.plant_node import PlantNode
-from planar_arm_sim.arm.presets import load_case
-from planar_arm_sim.nodes.ros_common import RECORD_QOS
-from test.samples import DistinctCount, distinct_states
+from planar_arm_sim.arm.paper import K_G
+from planar_arm_sim.core.names import COMMANDS_TOPIC, stamp_label, stamp_seconds as stamp_s
+from planar_arm_sim.ros.plant_node import PlantNode
+from planar_arm_sim.core.presets import load_case
+from planar_arm_sim.ros.qos import RECORD_QOS
+from test.samples import (
+    assert_equals_offline, DistinctCount, distinct_states, EQUIVALENCE_STEPS, offline)
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -71,9 +72,9 @@ def param_msg(name: str, value) -> ParameterMsg:
 
 # --- closed loop -------------------------------------------------------------------------------
 
-def run_lockstep_against_offline(ros, case_name: str, steps: int, dt: float = 0.004,
-                                 deadlock_guard_s: float | None = None):
-    """Run plant + controller over DDS for ``steps`` steps; return the link angles.
+def run_lockstep_against_offline(ros, case_name: str, steps: int = EQUIVALENCE_STEPS,
+                                 dt: float = 0.004, deadlock_guard_s: float | None = None):
+    """Run plant + controller over DDS for ``steps`` steps; return the controller node.
 
     Check every sample against `planar_arm simulate` and that each step was taken on its
     answer.
@@ -90,48 +91,40 @@ def run_lockstep_against_offline(ros, case_name: str, steps: int, dt: float = 0.
     assert counts['unanswered_steps'] == 0 and counts['held_steps'] == 0, counts
     assert counts['answered_steps'] == plant.stats['steps'] >= steps, counts
     assert plant.stats['invalid_commands'] == 0
-
-    case = load_case(case_name)
-    traj, _ = run_case(case.law, np.reshape(case.kp, (2, 2)), np.reshape(case.kv, (2, 2)),
-                       np.array(case.initial_positions), np.array(case.q_desired_joint),
-                       steps * dt, dt)
-    got = distinct_states(probe.states)[:steps + 1]
-    t = np.array([stamp_s(m) for m in got])
-    assert np.allclose(t, traj.t, atol=1e-12, rtol=0), 'stamps are k * dt in sim time'
-    q = np.array([joint_to_link(m.position) for m in got])
-    dq = np.array([joint_to_link(m.velocity) for m in got])
-    assert np.abs(q - traj.q).max() <= 1e-9
-    assert np.abs(dq - traj.dq).max() <= 1e-9
-    # effort at sample k is what was applied over step k-1 (the command at state k-1)
-    eff = np.array([m.effort for m in got])
-    assert np.abs(eff[1:] - traj.u[:-1]).max() <= 1e-9
-    assert np.allclose(eff[0], 0.0)
-    assert list(got[-1].name) == ['joint1', 'joint2']
-    return q
+    assert_equals_offline(probe.states, offline(case_name, steps, dt), steps, dt, case_name)
+    assert list(probe.states[-1].name) == ['joint1', 'joint2']
+    return ros.nodes[-1]  # the controller
 
 
-# One preset per law, run long enough to come within 0.01 deg of q_d (offline: fig3 8.9 s,
-# fig4 4.7 s, fig6 5.7 s, fig8 13.3 s at dt = 2 ms).
+# One preset per law: the DDS loop equals the offline run step by step.
+@pytest.mark.parametrize('case_name', ['fig3', 'fig4', 'fig6', 'fig8'])
+def test_lockstep_equals_offline_simulation_for_each_law(ros, case_name):
+    """The ROS loop equals `planar_arm simulate` sample by sample."""
+    run_lockstep_against_offline(ros, case_name)
+
+
+# Where the loop ends, offline at the lockstep tests' dt (the DDS run is the offline run, step
+# by step): within 0.01 deg of q_d (fig3 8.9 s, fig4 4.7 s, fig6 5.7 s, fig8 13.3 s at dt = 2
+# ms), and Fig. 5's refused gains at a stable equilibrium other than q_d.
 @pytest.mark.parametrize('case_name, duration', [
     ('fig3', 9.5), ('fig4', 5.0), ('fig6', 6.0), ('fig8', 14.0)])
-def test_lockstep_reaches_q_d_and_equals_offline_simulation(ros, case_name, duration):
-    """The ROS loop reaches q_d and equals `planar_arm simulate` sample by sample."""
+def test_each_paper_case_settles_offline_at_the_lockstep_dt(case_name, duration):
     dt = 0.004
-    q = run_lockstep_against_offline(ros, case_name, int(round(duration / dt)), dt)
-    case = load_case(case_name)
-    err_deg = np.degrees(np.abs(q[-1] - case.q_desired_link))
+    traj = offline(case_name, int(round(duration / dt)), dt)
+    err_deg = np.degrees(np.abs(traj.q[-1] - load_case(case_name).q_desired_link))
     assert err_deg.max() < 0.01, f'{case_name}: final error {err_deg} deg'
 
 
-def test_fig5_settles_at_the_wrong_equilibrium_with_enforcement_off(ros):
-    from planar_arm_sim.controllers.conditions import validate
-    probe = Probe(ros)
-    ros.add(PlantNode, parameter_overrides=plant_params(dt=0.005))
-    ctrl = ros.add(ControllerNode, parameter_overrides=controller_params('fig5'))
+def test_fig5_runs_its_refused_gains_with_enforcement_off(ros):
+    # the loop is the offline run step by step; where that run ends: the test below
+    ctrl = run_lockstep_against_offline(ros, 'fig5', dt=0.005)
     assert not ctrl.decision.result.accepted
-    distinct = DistinctCount(probe.states)  # a re-sent state is one sample
-    assert ros.spin_until(lambda: distinct() > 2400, timeout=loop_guard(2400))  # 12 s
-    q_final = np.degrees(joint_to_link(probe.states[-1].position))
+
+
+def test_fig5_settles_offline_at_a_stable_equilibrium_other_than_q_d():
+    from planar_arm_sim.controllers.conditions import validate
+    traj = offline('fig5', 2400, 0.005)  # 12 s
+    q_final = np.degrees(traj.q[-1])
     case = load_case('fig5')
     eqs = validate(case.law, case.kp, case.kv, q_desired=case.q_desired_link,
                    equilibria=True).equilibria
@@ -142,16 +135,27 @@ def test_fig5_settles_at_the_wrong_equilibrium_with_enforcement_off(ros):
 
 
 def test_changing_q_desired_moves_the_arm(ros):
+    """Each command after the change is the law toward the new q_desired at its state."""
     probe = Probe(ros)
-    ros.add(PlantNode, parameter_overrides=plant_params(dt=0.005))
+    plant = ros.add(PlantNode, parameter_overrides=plant_params(dt=0.005))
     ctrl = ros.add(ControllerNode, parameter_overrides=controller_params('fig4'))
     distinct = DistinctCount(probe.states)  # a re-sent state is one sample
     assert ros.spin_until(lambda: distinct() > 200, timeout=600)
     target = [math.radians(45.0), math.radians(-30.0)]
     assert ctrl.set_parameters([Parameter('q_desired', value=target)])[0].successful
-    n = distinct()
-    assert ros.spin_until(lambda: distinct() > n + 1600, timeout=600)  # 8 s more
-    assert np.degrees(np.abs(np.array(probe.states[-1].position) - target)).max() < 0.05
+    # the plant's newest state may be answered on the old q_d already; the next one is not
+    n = plant.core.k + 1
+    assert ros.spin_until(lambda: distinct() > n + 300, timeout=600)
+    states = distinct_states(probe.states)
+    case = load_case('fig4')
+    new = ControlLaw(case.law, np.reshape(case.kp, (2, 2)), np.reshape(case.kv, (2, 2)),
+                     joint_to_link(target), ArmModel())
+    # the effort a state carries was applied over the step before it, computed at that state
+    after = [k for k in range(n, len(states) - 1)
+             if np.allclose(states[k + 1].effort, law_at(new, states[k]), rtol=0, atol=1e-9)]
+    assert after == list(range(n, len(states) - 1)), 'a command after the change on the old q_d'
+    moved = np.abs(joint_to_link(states[-1].position) - joint_to_link(states[n].position))
+    assert np.degrees(moved).max() > 1.0
 
 
 # --- parameters through the real services (what `ros2 param set` does) ------------------------
@@ -178,7 +182,7 @@ def test_refused_gain_change_names_the_condition_and_changes_nothing(ros, loop):
     before = list(ctrl.get_parameter('kp').value)
     [res] = set_params(ros, cn, {'kp': [-10.0, -1.0, -1.0, -20.0]})
     assert not res.successful
-    assert 'eq. 54a' in res.reason and '12.2625' in res.reason and '9.9010' in res.reason
+    assert 'eq. 54a' in res.reason and str(K_G) in res.reason and '9.9010' in res.reason
     assert list(ctrl.get_parameter('kp').value) == before
     assert np.allclose(ctrl.decision.law.kp.ravel(), before)
     # the reason ends with the nearest gains that pass, as doubles to paste
@@ -305,11 +309,11 @@ def test_diagnostics_report_law_verdict_and_margins(ros, loop):
     values = {kv.key: kv.value for kv in s.values}
     assert values['control_law'] == 'pd_desired_gravity'
     assert values['conditions_met'] == 'True'
-    assert abs(float(values['k_g']) - 12.2625) < 1e-9
+    assert abs(float(values['k_g']) - K_G) < 1e-9
     key = [k for k in values if k.startswith('eq. 54a: λmax(Kp)')]
     assert key and 'holds' in values[key[0]]
     margin = float(values[key[0]].split('margin ')[1])
-    assert abs(margin - (-12.2625 + 14.8074)) < 1e-3
+    assert abs(margin - (-K_G + 14.8074)) < 1e-3
 
 
 # --- plant services and modes ------------------------------------------------------------------

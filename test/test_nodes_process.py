@@ -12,8 +12,8 @@ import pytest
 from sensor_msgs.msg import JointState
 
 from planar_arm_sim.arm.model import joint_to_link
-from planar_arm_sim.arm.presets import load_case
-from planar_arm_sim.nodes.ros_common import RECORD_QOS
+from planar_arm_sim.core.presets import load_case
+from planar_arm_sim.ros.qos import RECORD_QOS
 
 
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])

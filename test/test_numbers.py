@@ -10,7 +10,7 @@ import pytest
 from planar_arm_sim.controllers import conditions, laws
 from planar_arm_sim.controllers.numbers import parse_matrix, parse_numbers, parse_vector
 from planar_arm_sim.errors import ConfigError, GainError
-from planar_arm_sim.nodes import controller, params
+from planar_arm_sim.core import controller, params
 from planar_arm_sim.tools import arguments, simulate, sweep
 
 

@@ -13,7 +13,7 @@ import yaml
 
 from planar_arm_sim.arm import paper
 from planar_arm_sim.arm.model import joint_to_link, link_to_joint
-from planar_arm_sim.arm.presets import load_case, preset_path, PRESETS
+from planar_arm_sim.core.presets import load_case, preset_path, PRESETS
 from planar_arm_sim.controllers.laws import LAW_NAMES
 
 
@@ -66,10 +66,11 @@ def test_each_law_has_a_title_and_its_first_case():
 
 def test_the_controller_nodes_default_set_point_is_the_papers():
     # The node's defaults are Fig. 4's params file; its q_desired default is paper.QD_JOINT.
-    from planar_arm_sim.nodes.controller import DEFAULT_Q_DESIRED
-    assert DEFAULT_Q_DESIRED == list(paper.QD_JOINT)
+    from planar_arm_sim.core.controller import CONTROLLER_TABLE
+    default = CONTROLLER_TABLE['q_desired'].default
+    assert default == list(paper.QD_JOINT)
     doc = yaml.safe_load(preset_path('fig4').read_text())
-    assert doc['/**/planar_arm_controller']['ros__parameters']['q_desired'] == DEFAULT_Q_DESIRED
+    assert doc['/**/planar_arm_controller']['ros__parameters']['q_desired'] == default
 
 
 def test_the_expected_numbers_refer_to_cases_that_exist():

@@ -11,10 +11,10 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-from planar_arm_sim.nodes.controller_node import ControllerNode
-from planar_arm_sim.nodes.names import stamp_ns
-from planar_arm_sim.nodes.plant_node import PlantNode
-from planar_arm_sim.nodes.ros_common import RECORD_QOS
+from planar_arm_sim.ros.controller_node import ControllerNode
+from planar_arm_sim.core.names import stamp_ns
+from planar_arm_sim.ros.plant_node import PlantNode
+from planar_arm_sim.ros.qos import RECORD_QOS
 from test.samples import assert_equals_offline, DistinctCount, offline
 
 DT = 0.004

@@ -9,6 +9,10 @@ from pathlib import Path
 import subprocess
 import sys
 
+import pytest
+
+pytestmark = pytest.mark.linter
+
 REPO = Path(__file__).resolve().parent.parent
 AMENT_IGNORE = 'D100,D101,D102,D103,D104,D105,D106,D107,D203,D212,D404'
 PATHS = ['planar_arm_sim', 'controllers', 'launch', 'test', 'setup.py']

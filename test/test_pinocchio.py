@@ -13,7 +13,7 @@ import pinocchio as pin
 import pytest
 
 from planar_arm_sim.arm.model import ArmModel, JOINT_NAMES, JOINT_TO_LINK, LINK_TO_JOINT
-from planar_arm_sim.arm.presets import share_dir
+from planar_arm_sim.core.presets import share_dir
 
 T = JOINT_TO_LINK
 T_INV = LINK_TO_JOINT

@@ -77,6 +77,7 @@ def test_an_early_exit_fails_the_running_predicate_with_the_output(procs):
         procs.started[0].wait().assert_clean()
 
 
+@pytest.mark.process
 def test_close_ends_what_a_test_left_running(tmp_path, ros_env):
     launcher = Procs(tmp_path, ros_env)
     child = launcher.spawn(python(DEAF), name='left')

@@ -21,9 +21,9 @@ from diagnostic_msgs.msg import DiagnosticArray
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 
-from planar_arm_sim.nodes.names import (
+from planar_arm_sim.core.names import (
     NS_PER_S, RECORD_WINDOW, RECORDER_NODE, stamp_from_label)
-from planar_arm_sim.nodes.ros_common import ACK_QOS, STATE_QOS
+from planar_arm_sim.ros.qos import ACK_QOS, STATE_QOS
 
 VENV_BIN = Path(sys.executable).parent
 DT = 0.004

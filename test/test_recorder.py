@@ -28,12 +28,12 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, Header
 
-from planar_arm_sim.nodes.controller_node import ControllerNode
-from planar_arm_sim.nodes.names import ACK_EVERY, NS_PER_S, RECORDER_NODE
-from planar_arm_sim.nodes.plant_node import PlantNode
-from planar_arm_sim.nodes.recorder import (
+from planar_arm_sim.ros.controller_node import ControllerNode
+from planar_arm_sim.core.names import ACK_EVERY, NS_PER_S, RECORDER_NODE
+from planar_arm_sim.ros.plant_node import PlantNode
+from planar_arm_sim.ros.recorder import (
     Gap, header_stamp_ns, RecorderNode, seconds_text, StateStream)
-from planar_arm_sim.nodes.ros_common import ACK_QOS, RECORD_QOS
+from planar_arm_sim.ros.qos import ACK_QOS, RECORD_QOS
 
 VENV_BIN = Path(sys.executable).parent
 TYPES = {
@@ -199,6 +199,7 @@ def test_recorded_run_reads_back_with_rosbags_and_mcap(ros, procs, tmp_path):
         (c.sec, c.nanosec) for c in live_clock]
 
 
+@pytest.mark.process
 def test_refuses_an_existing_output_directory(ros_env, tmp_path):
     bag = tmp_path / 'exists'
     bag.mkdir()

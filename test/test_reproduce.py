@@ -17,30 +17,27 @@ from PIL import Image
 
 from planar_arm_sim.controllers.laws import ControlLaw
 from planar_arm_sim.arm.integrate import simulate
+from planar_arm_sim.arm import paper
 from planar_arm_sim.arm.model import ArmModel, D_INV
-from planar_arm_sim.arm.presets import load_case, PRESETS
+from planar_arm_sim.core.presets import load_case, PRESETS
 from planar_arm_sim.tools.reproduce import continuous_run, reproduce
 from planar_arm_sim.tools.reproduce.runs import REFERENCE_ACCURACY
 
 CONVERGING = ('fig2', 'fig3', 'fig4', 'fig6', 'fig7', 'fig8')
-Q_D_DEG = np.array([90.0, -45.0])
+Q_D_DEG = np.array(paper.QD_LINK_DEG)
 
 # Printed in the paper: (106), (110), the eigenvalues after (105), (107), (108), (111a/b),
 # (113), (114), and the bounds (112), (115). The paper rounds to 4 decimals.
 PAPER_VALIDATOR = {
-    'k_g': 12.2625, 'k_c': 0.5,
-    'fig3.kp_eig0': -3.0, 'fig3.kp_eig1': -1.0, 'fig3.kv_eig0': -3.0, 'fig3.kv_eig1': -1.0,
-    'fig4.kp_eig0': -20.1926, 'fig4.kp_eig1': -14.8074,
-    'fig5.kp_eig0': -20.0990, 'fig5.kp_eig1': -9.9010,
-    'fig7.kp_eig0': -22.0711, 'fig7.kp_eig1': -7.9289,
-    'fig7.kv_eig0': -22.0711, 'fig7.kv_eig1': -7.9289, 'fig7.kv_bound': -1.3918,
-    'fig8.kp_eig0': -3.6180, 'fig8.kp_eig1': -1.3820,
-    'fig8.kv_eig0': -3.6180, 'fig8.kv_eig1': -1.3820, 'fig8.kv_bound': -1.3090,
+    'k_g': paper.K_G, 'k_c': paper.K_C,
+    **{f'{case}.{matrix}_eig{i}': value for case, matrix, values, _ in paper.EIGENVALUES
+       for i, value in enumerate(values)},
+    **{f'{case}.kv_bound': bound for case, bound, _ in paper.KV_BOUNDS},
 }
 PAPER_VERDICTS = {f'{c}.verdict': 'accepted' for c in CONVERGING}
 PAPER_VERDICTS.update({'fig5.verdict': 'refused', 'fig8.verdict_105': 'refused'})
-PAPER_U_INF = 1.7342
-PAPER_Q_INF = (27.2468, -42.1061)
+PAPER_U_INF = paper.U_INF
+PAPER_Q_INF = paper.Q_INF_FIG5
 # Values the paper reads off its own plots ("about", "around", "≈"): the test allows 10 %.
 PAPER_PEAKS = {
     'fig2.dq1_max': 150.0, 'fig2.dq2_min': -50.0, 'fig2.u1_max': 45.0,
@@ -64,6 +61,10 @@ def _env() -> dict[str, str]:
 
 @pytest.fixture(scope='module')
 def cli_run(tmp_path_factory):
+    return _cli_run(tmp_path_factory)
+
+
+def _cli_run(tmp_path_factory):
     out = tmp_path_factory.mktemp('reproduce')
     proc = subprocess.run(_cli() + ['reproduce', '--out', str(out)], env=_env(),
                           capture_output=True, text=True, timeout=300)
@@ -78,6 +79,7 @@ def rows(cli_run):
     return {r['id']: r for r in doc['rows']}
 
 
+@pytest.mark.process
 def test_cli_writes_the_table_json_and_figures(cli_run):
     out, proc, doc = cli_run
     assert proc.returncode == 0, proc.stdout + proc.stderr
@@ -140,6 +142,7 @@ def test_same_report_holds_text_and_digits():
     assert same_report(line, line + '\n| x |') == '1 lines, now 2'
 
 
+@pytest.mark.process
 def test_committed_docs_are_what_make_reproduce_writes(cli_run):
     # README shows docs/reproduce/: a change to the numbers needs `make reproduce` (committed)
     out, proc, _ = cli_run
@@ -176,7 +179,7 @@ def test_validator_numbers_match_the_paper(rows):
     for rid, value in PAPER_VALIDATOR.items():
         assert rows[rid]['sampled'] == pytest.approx(value, abs=1e-4), rid
     # Eq. (6) as printed, n * max |dG_i/dq_j|, is twice the value (106) the paper uses.
-    assert rows['k_g_eq6']['sampled'] == pytest.approx(2 * 12.2625, abs=1e-9)
+    assert rows['k_g_eq6']['sampled'] == pytest.approx(2 * paper.K_G, abs=1e-9)
 
 
 def test_every_verdict_matches_the_paper(rows):
@@ -297,6 +300,7 @@ def test_in_process_call_matches_the_cli(cli_run, tmp_path, capsys):
     assert any(rid.startswith('fig5.') for rid in mine)
 
 
+@pytest.mark.process
 def test_no_figures_does_not_import_matplotlib(tmp_path):
     code = ('import sys; from planar_arm_sim.tools.reproduce import reproduce; '
             f'rc = reproduce({str(tmp_path)!r}, figures=False, cases=("fig6",), quiet=True); '
@@ -307,6 +311,7 @@ def test_no_figures_does_not_import_matplotlib(tmp_path):
     assert proc.stdout.strip() == '[]'
 
 
+@pytest.mark.process
 def test_bad_dt_and_unwritable_out_are_exit_2(tmp_path):
     proc = subprocess.run(_cli() + ['reproduce', '--out', str(tmp_path), '--dt', '0'],
                           env=_env(), capture_output=True, text=True, timeout=60)

@@ -21,8 +21,19 @@ REPO = Path(__file__).resolve().parent.parent
 PIP_TIMEOUT_S = 1200
 
 
+# pytest-xdist may tear a module or session fixture down within its file and set it up again:
+# the costly result is made once per test process and kept here.
+BUILT: dict[str, Path] = {}
+
+
 @pytest.fixture(scope='module')
 def runtime_venv(tmp_path_factory) -> Path:
+    if 'venv' not in BUILT:
+        BUILT['venv'] = _runtime_venv(tmp_path_factory)
+    return BUILT['venv']
+
+
+def _runtime_venv(tmp_path_factory) -> Path:
     venv = tmp_path_factory.mktemp('runtime') / 'venv'
     subprocess.run([sys.executable, '-m', 'venv', str(venv)], check=True, timeout=300)
     py = venv / 'bin' / 'python'

@@ -43,7 +43,7 @@ def test_computed_torque_cancels_the_inertia():
 
 
 def test_paper_cases_pass_the_check_at_1_ms():
-    from planar_arm_sim.arm.presets import load_case, PRESETS
+    from planar_arm_sim.core.presets import load_case, PRESETS
     for name in PRESETS:
         case = load_case(name)
         s = validate(case.law, case.kp, case.kv, q_desired=case.q_desired_link, dt=1e-3).sampling

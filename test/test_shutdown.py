@@ -16,8 +16,8 @@ import signal
 
 from sensor_msgs.msg import JointState
 
-from planar_arm_sim.tools.demo import executable
-from planar_arm_sim.nodes.ros_common import RECORD_QOS
+from planar_arm_sim.tools.processes import executable
+from planar_arm_sim.ros.qos import RECORD_QOS
 
 REPO = Path(__file__).resolve().parent.parent
 CYCLES = 20

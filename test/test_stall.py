@@ -19,9 +19,9 @@ import pytest
 from sensor_msgs.msg import JointState
 
 from planar_arm_sim.arm.model import joint_to_link
-from planar_arm_sim.arm.presets import preset_path
-from planar_arm_sim.nodes.names import stamp_ns
-from planar_arm_sim.nodes.ros_common import RECORD_QOS
+from planar_arm_sim.core.presets import preset_path
+from planar_arm_sim.core.names import stamp_ns
+from planar_arm_sim.ros.qos import RECORD_QOS
 from planar_arm_sim.tools.localhost import claim_domain_id
 from test.conftest import RosHarness
 from test.samples import assert_equals_offline, DistinctCount, offline
@@ -90,6 +90,7 @@ def own_domain(procs, monkeypatch) -> Iterator[RosHarness]:
         lock.close()
 
 
+@pytest.mark.ros
 def test_a_controller_killed_and_replaced_mid_run_resumes_the_loop_exactly(own_domain, procs):
     ros = own_domain
     probe = Probe(ros)

@@ -24,7 +24,7 @@ import signal
 import time
 
 from planar_arm_sim.errors import EXIT_OK, EXIT_SIGNAL_BASE
-from planar_arm_sim.tools.demo import executable
+from planar_arm_sim.tools.processes import executable
 
 STARTS = 20
 WINDOW_S = 3.0

@@ -1,6 +1,6 @@
 """Start-up overrides that reach no parameter and params-file sections that reach no node: WARN.
 
-The pure part (``planar_arm_sim.nodes.overrides``) without ROS, its section matching against
+The pure part (``planar_arm_sim.core.overrides``) without ROS, its section matching against
 rcl's own; the nodes' side in-process (a Context started with the arguments a process gets) for
 every shipped params file and the launch file's command lines, which must warn of nothing; and
 each executable (plant, controller, recorder, arm) as a process, whose WARN lines are counted.
@@ -14,12 +14,12 @@ from pathlib import Path
 import pytest
 import yaml
 
-from planar_arm_sim.nodes.names import CONTROLLER_NODE, PLANT_NODE, RECORDER_NODE
-from planar_arm_sim.nodes.overrides import (
+from planar_arm_sim.core.names import CONTROLLER_NODE, PLANT_NODE, RECORDER_NODE
+from planar_arm_sim.core.overrides import (
     NodeOverrides, params_file_sections, process_sections, ros_arguments, section_matches,
     section_warning, unmatched_sections, unused_overrides)
-from planar_arm_sim.nodes.params import MODEL_PARAMETERS
-from planar_arm_sim.nodes.plant import PLANT_PARAMETERS
+from planar_arm_sim.core.params import MODEL_PARAMETERS
+from planar_arm_sim.core.plant import PLANT_PARAMETERS
 
 REPO = Path(__file__).resolve().parent.parent
 PACKAGE_NODES = (PLANT_NODE, CONTROLLER_NODE, RECORDER_NODE)
@@ -75,11 +75,12 @@ def test_a_section_matches_a_node_as_rclpy_matches_it(key, node, matches):
     assert section_matches(key, node) is matches
 
 
+@pytest.mark.ros
 def test_the_matching_rule_is_rcl_s(tmp_path):
     """Each case of MATCHES handed to rcl: a node gets the section's parameter iff it matches."""
     import rclpy
     from rclpy.node import Node
-    from planar_arm_sim.nodes.ros_params import received_overrides
+    from planar_arm_sim.ros.ros_params import received_overrides
     for k, (key, node, matches) in enumerate(MATCHES):
         path = tmp_path / f'{k}.yaml'
         path.write_text(yaml.safe_dump({key: {'ros__parameters': {'probe': k}}}))
@@ -175,7 +176,7 @@ def test_a_node_prefix_of_a_param_rule_is_a_section_too():
 def startup_warnings(argv: list[str], *factories) -> list[str]:
     """Return the warnings of a process started with ``argv`` making these nodes."""
     import rclpy
-    from planar_arm_sim.nodes.ros_params import warn_unused_overrides
+    from planar_arm_sim.ros.ros_params import warn_unused_overrides
     context = rclpy.Context()
     rclpy.init(args=argv, context=context, domain_id=int(os.environ['ROS_DOMAIN_ID']))
     nodes = []
@@ -190,12 +191,12 @@ def startup_warnings(argv: list[str], *factories) -> list[str]:
 
 
 def plant(**kwargs):
-    from planar_arm_sim.nodes.plant_node import PlantNode
+    from planar_arm_sim.ros.plant_node import PlantNode
     return PlantNode(**kwargs)
 
 
 def controller(**kwargs):
-    from planar_arm_sim.nodes.controller_node import ControllerNode
+    from planar_arm_sim.ros.controller_node import ControllerNode
     return ControllerNode(**kwargs)
 
 
@@ -211,6 +212,7 @@ def test_every_shipped_params_file_is_listed():
     assert len(PARAMS_FILES) == 8
 
 
+@pytest.mark.ros
 @pytest.mark.parametrize('path', PARAMS_FILES, ids=lambda p: p.name)
 def test_a_shipped_params_file_warns_of_nothing(path):
     for name, factories in PROCESSES.items():
@@ -227,6 +229,7 @@ def test_a_shipped_params_file_warns_of_nothing(path):
                                        {'namespace': '/arm2', 'mode': 'realtime',
                                         'record': 'bag'}, {'preset': 'fig7'}],
                          ids=['default', 'arm1', 'arm2-record', 'fig7'])
+@pytest.mark.ros
 def test_the_launch_file_s_nodes_warn_of_nothing(monkeypatch, tmp_path, arguments):
     from test.test_launch import by_executable, command_line, LAUNCH_FILE, run_launch
 
@@ -242,6 +245,7 @@ def test_the_launch_file_s_nodes_warn_of_nothing(monkeypatch, tmp_path, argument
         assert startup_warnings(argv, factory) == [], (exe, argv)
 
 
+@pytest.mark.ros
 def test_a_namespaced_composed_pair_warns_of_a_root_node_prefix():
     """The composed process's documented trap: rcl's node-scoped -p only reaches the root."""
     argv = ['arm', '--ros-args', '-r', '__ns:=/arm2', '-p', 'planar_arm_plant:dt:=0.002']

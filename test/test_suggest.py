@@ -13,6 +13,8 @@ import pytest
 from planar_arm_sim.controllers.conditions import validate
 from planar_arm_sim.controllers.suggest import nearest_passing, paste_list
 from planar_arm_sim.controllers.laws import LAW_NAMES
+from planar_arm_sim.arm.paper import K_G
+from planar_arm_sim.core.presets import load_case
 
 pytestmark = pytest.mark.filterwarnings('error')
 
@@ -98,15 +100,14 @@ def test_fig5_suggestion_by_hand():
 
     The eigenvectors and Kv stay.
     """
-    kp = np.array([[-10.0, -1.0], [-1.0, -20.0]])
-    kv = np.array([[-2.0, -1.0], [-1.0, -6.0]])
+    kp, kv = np.reshape(load_case('fig5').kp, (2, 2)), np.reshape(load_case('fig5').kv, (2, 2))
     r = validate('pd_desired_gravity', kp, kv)
     s = nearest_passing('pd_desired_gravity', kp, kv, r.k_g, r.k_c)
     lam, vec = np.linalg.eigh(kp)
-    expected = (vec * [lam[0], -1.05 * 12.2625]) @ vec.T
+    expected = (vec * [lam[0], -1.05 * K_G]) @ vec.T
     np.testing.assert_allclose(np.reshape(s.kp, (2, 2)), expected, atol=1e-12)
     assert s.kv == kv.ravel().tolist()
-    assert s.distance == pytest.approx(lam[1] + 1.05 * 12.2625, abs=1e-12)
+    assert s.distance == pytest.approx(lam[1] + 1.05 * K_G, abs=1e-12)
 
 
 def test_augmented_joint_problem_beats_any_kappa_on_a_fine_grid():

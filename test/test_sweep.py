@@ -3,7 +3,6 @@
 import csv
 import io
 import json
-import math
 
 import numpy as np
 import pytest
@@ -12,13 +11,14 @@ from planar_arm_sim.tools.cli import main
 from planar_arm_sim.controllers.laws import ControlLaw
 from planar_arm_sim.arm.integrate import simulate
 from planar_arm_sim.arm.model import ArmModel
+from planar_arm_sim.arm.paper import K_G, QD_LINK
+from planar_arm_sim.core.presets import load_case
 from planar_arm_sim.tools.sweep import (APPROACHING, CONVERGED, NOT_CONVERGING, parse_grid,
                                         ProgressBar, run_sweep, SweepSpec)
 
-Q_D = np.array([math.pi / 2, -math.pi / 4])
-KP4 = np.array([[-15.0, -1.0], [-1.0, -20.0]])  # (107a)
-KV4 = np.array([[-2.0, -1.0], [-1.0, -6.0]])  # (107b)
-K_G = 12.2625  # the paper's k_g for Table 1
+Q_D = np.array(QD_LINK)
+KP4 = np.array(load_case('fig4').kp).reshape(2, 2)  # (107a)
+KV4 = np.array(load_case('fig4').kv).reshape(2, 2)  # (107b)
 XS = np.array([-20.0, -15.0, -10.0])  # Kp[1,1]; -10 is Fig. 5's (108)
 YS = np.array([-20.0, -8.0])  # Kp[2,2]
 DURATION = 6.0
@@ -132,6 +132,17 @@ def test_cli_writes_the_csv_and_the_heat_map(tmp_path, capsys):
     (['--law', 'nope', '--kp-grid=-1:-2:3'], 'unknown law'),
     (['--law', 'pd_gravity', '--kp-grid=-1:-2:3', '--workers', '0'], '--workers'),
     (['--law', 'pd_gravity', '--kp-grid=-1:-2:3', '--duration', 'nan'], '--duration'),
+    # the nodes' limits: gains, angles, the velocity bound, the step
+    (['--law', 'pd_gravity', '--kp-grid=-2e6:-1:2'],
+     '--kp-grid entries must lie within +-1e+06; got [-2000000.0, -1.0, -2000000.0, -1.0]'),
+    (['--law', 'pd_gravity', '--kp-grid=-2:-1:2', '--kv=-2e6,0,0,-1'],
+     'kv entries must lie within +-1e+06'),
+    (['--law', 'pd_gravity', '--kp-grid=-2:-1:2', '--qd-deg=6000,0'],
+     '--qd-deg entries must lie within +-100 rad'),
+    (['--law', 'pd_gravity', '--kp-grid=-2:-1:2', '--velocity-bound', '1e4'],
+     "--velocity-bound must lie in [1e-06, 1000] rad/s (the controller node's range)"),
+    (['--law', 'pd_gravity', '--kp-grid=-2:-1:2', '--dt', '1e-6'],
+     "--dt must lie in [1e-05, 0.1] s (the plant node's range); got 1e-06"),
 ])
 def test_bad_input_exits_2_with_a_reason(argv, message, tmp_path, capsys):
     assert main(['sweep', *argv, '--out', str(tmp_path)]) == 2

@@ -11,19 +11,21 @@ import numpy as np
 import pytest
 from scipy import optimize
 
-from planar_arm_sim.nodes.controller import decide
+from planar_arm_sim.core.controller import decide
 from planar_arm_sim.controllers.conditions import coriolis_bound, gravity_lipschitz, validate
 from planar_arm_sim.controllers.laws import ControlLaw
 from planar_arm_sim.controllers.uncertainty import (
     corners, first_order_offset, parse_model_ranges, RangeError, robust_validation, samples,
     worst_case_arm)
 from planar_arm_sim.arm.model import ArmModel
+from planar_arm_sim.arm.paper import QD_LINK
+from planar_arm_sim.core.presets import load_case
 
 pytestmark = pytest.mark.filterwarnings('error')
 
-Q_D = np.array([math.pi / 2, -math.pi / 4])
-KP_107A = np.array([[-15.0, -1.0], [-1.0, -20.0]])
-KV_107B = np.array([[-2.0, -1.0], [-1.0, -6.0]])
+Q_D = np.array(QD_LINK)
+KP_107A = np.reshape(load_case('fig4').kp, (2, 2))
+KV_107B = np.reshape(load_case('fig4').kv, (2, 2))
 NOMINAL = ArmModel()
 
 

@@ -9,22 +9,22 @@ from scipy import optimize
 from planar_arm_sim.controllers.conditions import (
     coriolis_bound, find_equilibria, GainError, gravity_lipschitz, parse_matrix, validate)
 from planar_arm_sim.controllers.laws import ControlLaw
+from planar_arm_sim.arm import paper
 from planar_arm_sim.arm.model import ArmModel
-from planar_arm_sim.arm.presets import load_case, PRESETS
+from planar_arm_sim.core.presets import load_case, PRESETS
 
-Q_D = np.array([math.pi / 2, -math.pi / 4])
+Q_D = np.array(paper.QD_LINK)
 TABLE_1 = ArmModel()
-KP_104A = [-20.0, 5.0, 5.0, -10.0]
-KV_104B = [-10.0, 5.0, 5.0, -20.0]
-KP_105A = KV_105B = [-2.0, 1.0, 1.0, -2.0]
-KP_107A, KV_107B = [-15.0, -1.0, -1.0, -20.0], [-2.0, -1.0, -1.0, -6.0]
-KP_108 = [-10.0, -1.0, -1.0, -20.0]
-KP_114A, KV_114B = [-3.0, 1.0, 1.0, -2.0], [-2.0, 1.0, 1.0, -3.0]
+# The paper's gains, from its cases' params files (arm/paper.py names their equations).
+KP_104A, KV_104B = list(load_case('fig2').kp), list(load_case('fig2').kv)
+KP_105A, KV_105B = list(load_case('fig3').kp), list(load_case('fig3').kv)
+KP_107A, KV_107B = list(load_case('fig4').kp), list(load_case('fig4').kv)
+KP_108 = list(load_case('fig5').kp)
+KP_114A, KV_114B = list(load_case('fig8').kp), list(load_case('fig8').kv)
 # contract §4 / the paper: which cases the validator accepts.
-VERDICTS = {'fig2': True, 'fig3': True, 'fig4': True, 'fig5': False, 'fig6': True,
-            'fig7': True, 'fig8': True}
+VERDICTS = {name: case.accepted for name, case in paper.CASES.items()}
 # The paper's q_inf of Fig. 5, deg (link angles).
-Q_INF_DEG = np.array([27.2468, -42.1061])
+Q_INF_DEG = np.array(paper.Q_INF_FIG5)
 
 
 def sym_eigs(a, b, d):
@@ -48,7 +48,7 @@ def check(result, equation):
 
 def test_k_g_exact_and_eq_6():
     kg = gravity_lipschitz(TABLE_1)
-    assert kg.value == pytest.approx(12.2625, abs=1e-12)   # g (m1 a1 + m2 l1) = 9.81 * 1.25
+    assert kg.value == pytest.approx(paper.K_G, abs=1e-12)   # g (m1 a1 + m2 l1) = 9.81 * 1.25
     assert kg.alternative == pytest.approx(24.525, abs=1e-12)  # n times that, eq. (6)
     assert 'eq. (7)' in kg.method
     r = validate('pd_desired_gravity', KP_107A, KV_107B)
@@ -134,7 +134,7 @@ def test_eigenvalues_of_107a_and_108():
     r = validate('pd_desired_gravity', KP_107A, KV_107B)
     np.testing.assert_allclose(r.kp_eigenvalues, [-20.1926, -14.8074], atol=1e-4)
     c = check(r, '54a')
-    assert c.holds and c.bound == pytest.approx(-12.2625, abs=1e-12)
+    assert c.holds and c.bound == pytest.approx(-paper.K_G, abs=1e-12)
     r = validate('pd_desired_gravity', KP_108, KV_107B)
     assert r.kp_eigenvalues[1] == pytest.approx(-9.9010, abs=1e-4)
     assert r.kp_eigenvalues[1] == pytest.approx(sym_eigs(-10, -1, -20)[1], abs=1e-12)
@@ -158,9 +158,9 @@ def test_fig5_refused_on_54a_with_value_and_bound():
     assert [c.equation for c in r.failed()] == ['54a']
     c = r.failed()[0]
     assert c.value == pytest.approx(-9.9010, abs=1e-4)
-    assert c.bound == pytest.approx(-12.2625, abs=1e-12)
-    assert c.margin == pytest.approx(-12.2625 + 9.9010, abs=1e-4)
-    assert '54a' in r.reason and '9.9010' in r.reason and '12.2625' in r.reason
+    assert c.bound == pytest.approx(-paper.K_G, abs=1e-12)
+    assert c.margin == pytest.approx(-paper.K_G + 9.9010, abs=1e-4)
+    assert '54a' in r.reason and '9.9010' in r.reason and str(paper.K_G) in r.reason
     assert 'k_g' in r.reason
 
 

@@ -14,11 +14,11 @@ import numpy as np
 
 from planar_arm_sim.arm.model import ArmModel
 from planar_arm_sim.errors import exact, SimulationError, StepLimitError
+from planar_arm_sim.limits import DEFAULT_DT, MAX_STEPS
 
 State = tuple[float, float, float, float]  # q1, q2, q1', q2' (link coordinates)
 Law = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
-DEFAULT_DT = 1e-3
 # The divergence rule, one for every integrator of eq. (1): the offline run (simulate), the
 # batch and the ROS plant. A link rate |q_i'| above this (rad/s; a whole turn in 6 us) is a run
 # that blew up, not an arm: it stops there, with the last finite state (simulate raises
@@ -27,11 +27,6 @@ DEFAULT_DT = 1e-3
 # here), so no inf or NaN ever reaches a metric, a message or a sum; and one rule for all,
 # so a lockstep run stops at the very step its offline twin does.
 DIVERGENCE_RATE = 1e6
-# The most steps (duration / dt) one offline run may take: simulate, the batch, reproduce,
-# validate's run and the demo's monitor check it before anything is allocated. simulate keeps
-# every sample (about 100 bytes a step: 1 GB here, an hour of sim time at dt = 0.36 ms); beyond
-# it a run is a slip of dt (1e-12 s) that would die allocating or never end.
-MAX_STEPS = 10_000_000
 
 
 def step_count(duration: float, dt: float, duration_label: str = 'duration',

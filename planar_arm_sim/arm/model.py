@@ -25,9 +25,6 @@ JOINT_TO_LINK = np.array([[1.0, 0.0], [1.0, 1.0]])
 LINK_TO_JOINT = np.array([[1.0, 0.0], [-1.0, 1.0]])
 
 JOINT_NAMES = ('joint1', 'joint2')
-# The largest model parameter the nodes (and model_ranges) accept: beyond it the dynamics'
-# products overflow long before any real arm; a value that large is a typo.
-MAX_MODEL_VALUE = 1.0e6
 
 # name: (description, may be zero)
 PARAMETER_DOC = {

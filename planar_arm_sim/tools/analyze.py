@@ -39,11 +39,12 @@ from planar_arm_sim.arm.metrics import metrics_from_joint_states, summary_lines
 from planar_arm_sim.arm.model import JOINT_NAMES, JOINT_TO_LINK
 from planar_arm_sim.arm.paper import QD_JOINT_DEG
 from planar_arm_sim.errors import BagError
-from planar_arm_sim.nodes.names import (
+from planar_arm_sim.limits import DEFAULT_DT
+from planar_arm_sim.core.names import (
     CLOCK_TOPIC, COMMANDS_TOPIC, CONTROLLER_NODE, JOINT_STATES_TOPIC, namespace_arg,
     PARAMETER_EVENTS_TOPIC, PLANT_NODE, resolve as _resolve, stamp_seconds as _stamp,
     TOPIC_TYPES as TYPES)
-from planar_arm_sim.nodes.params import MODEL_PREFIX
+from planar_arm_sim.core.params import MODEL_PREFIX
 from planar_arm_sim.tools import figures
 
 # Parameters that change the closed loop: an offline run with the bag's start values is
@@ -612,7 +613,7 @@ def offline_run(run: BagRun, result: dict[str, Any]) -> dict[str, Any]:
         raise BagError(f'--compare-offline needs the controller\'s {", ".join(missing)} in the '
                        'bag (/parameter_events): start the recorder before the controller')
     qd_joint = np.asarray(ctrl.get('q_desired', np.radians(QD_JOINT_DEG)), dtype=float)
-    dt = result['dt'] or float(plant.get('dt', 1e-3))
+    dt = result['dt'] or float(plant.get('dt', DEFAULT_DT))
     duration = float(run.t[-1] - run.t[0])
     from planar_arm_sim.arm.integrate import SimulationError
     try:
@@ -797,7 +798,7 @@ def main(args: argparse.Namespace) -> int:
     from planar_arm_sim.errors import EXIT_OK
     from planar_arm_sim.tools.output import dump_json
     from planar_arm_sim.controllers.conditions import parse_vector
-    from planar_arm_sim.nodes.paths import output_path
+    from planar_arm_sim.core.paths import output_path
 
     qd = parse_vector(args.qd_deg, '--qd-deg') if args.qd_deg is not None else None
     if args.plot is not None:  # before the bag is read: a long read, then no figure

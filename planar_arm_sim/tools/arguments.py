@@ -2,7 +2,8 @@
 
 The gain options (``--preset``, ``--law``, ``--kp``, ``--kv``, ``--qd-deg``, ``--velocity-bound``,
 ``--model``) and the checks of the model file, the step and the velocity bound: each raises
-UsageError naming the option, the value and what is allowed, with the nodes' ranges.
+UsageError naming the option, the value and what is allowed: the nodes' ranges, from
+``planar_arm_sim/limits.py``.
 """
 
 from __future__ import annotations
@@ -13,15 +14,15 @@ import math
 import numpy as np
 import yaml
 
-from planar_arm_sim.arm.model import ArmModel, MAX_MODEL_VALUE, ModelError
+from planar_arm_sim.arm.model import ArmModel, ModelError
 from planar_arm_sim.arm.paper import QD_JOINT_DEG as PAPER_QD_JOINT_DEG
-from planar_arm_sim.arm.presets import load_case, PRESETS
+from planar_arm_sim.core.presets import load_case, PRESETS
 from planar_arm_sim.controllers.laws import LAW_NAMES
 from planar_arm_sim.controllers.numbers import parse_matrix, parse_vector, real
 from planar_arm_sim.errors import exact, UsageError
-from planar_arm_sim.nodes.controller import gain_limit_error, VELOCITY_BOUND_RANGE
-
-MAX_ANGLE_DEG = 1.0e6
+from planar_arm_sim.limits import (
+    DEFAULT_VELOCITY_BOUND, DT_RANGE, MAX_ANGLE, MAX_DURATION, MAX_GAIN, MAX_MODEL_VALUE,
+    VELOCITY_BOUND_RANGE)
 
 
 def add_gain_arguments(p: argparse.ArgumentParser) -> None:
@@ -31,8 +32,8 @@ def add_gain_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('--kv', help='Kv, 4 numbers row-major (negative definite, paper sign)')
     p.add_argument('--qd-deg', help='desired joint position, deg (default '
                    f'{PAPER_QD_JOINT_DEG[0]:g},{PAPER_QD_JOINT_DEG[1]:g})')
-    p.add_argument('--velocity-bound', type=real, default=1.0,
-                   help="|q'| bound for k_c of eq. (94), rad/s (default 1.0)")
+    p.add_argument('--velocity-bound', type=real, default=DEFAULT_VELOCITY_BOUND,
+                   help="|q'| bound for k_c of eq. (94), rad/s (default %(default)s)")
     p.add_argument('--model', help='params file with the model (default: Table 1)')
 
 
@@ -59,9 +60,25 @@ def load_model(path: str | None, label: str = '--model') -> ArmModel:
     return model
 
 
+def dt_refusal(value: float, label: str = '--dt') -> str:
+    """Why ``value`` is not a step the plant node accepts (DT_RANGE, s), or ''."""
+    low, high = DT_RANGE
+    if isinstance(value, (int, float)) and not isinstance(value, bool) and low <= value <= high:
+        return ''
+    return (f"{label} must lie in [{exact(low)}, {exact(high)}] s (the plant node's range); "
+            f'got {value}')
+
+
 def check_dt(value: float) -> float:
-    if not (math.isfinite(value) and 0 < value <= 0.1):
-        raise UsageError(f'--dt must be in (0, 0.1] s; got {value}')
+    reason = dt_refusal(value)
+    if reason:
+        raise UsageError(reason)
+    return value
+
+
+def check_duration(value: float, label: str = '--duration') -> float:
+    if not (math.isfinite(value) and 0 <= value <= MAX_DURATION):
+        raise UsageError(f'{label} must be in [0, {exact(MAX_DURATION)}] s; got {value}')
     return value
 
 
@@ -91,15 +108,16 @@ def law_and_gains(args: argparse.Namespace) -> tuple[str, np.ndarray, np.ndarray
         np.degrees(case.q_desired_joint) if case else PAPER_QD_JOINT_DEG)
     kp, kv = parse_matrix(kp, 'kp'), parse_matrix(kv, 'kv')
     for name, k in (('kp', kp), ('kv', kv)):
-        reason = gain_limit_error(name, k)  # the nodes' limit: beyond it the numbers overflow
-        if reason:
-            raise UsageError(reason)
+        if not np.abs(k).max() <= MAX_GAIN:  # the nodes' limit: beyond it the numbers overflow
+            raise UsageError(f'{name} entries must lie within +-{exact(MAX_GAIN)}; got '
+                             f'{k.ravel().tolist()}')
     return law, kp, kv, angles_deg(parse_vector(qd, '--qd-deg'), '--qd-deg')
 
 
 def angles_deg(values: np.ndarray, label: str) -> np.ndarray:
-    # Beyond this an angle has no meaning left and its conversions overflow.
-    if np.abs(values).max() > MAX_ANGLE_DEG:
-        raise UsageError(f'{label} entries must lie within +-{exact(MAX_ANGLE_DEG)} deg; got '
-                         f'{values.tolist()}')
+    """Return joint angles in deg if each is within the nodes' +-MAX_ANGLE rad; else UsageError."""
+    if not np.abs(np.radians(values)).max() <= MAX_ANGLE:
+        raise UsageError(f'{label} entries must lie within +-{exact(MAX_ANGLE)} rad '
+                         f"(+-{math.degrees(MAX_ANGLE):.2f} deg, the nodes' limit); got "
+                         f'{values.tolist()} deg')
     return values

@@ -15,9 +15,7 @@ import argparse
 import contextlib
 from dataclasses import dataclass
 import math
-import os
 from pathlib import Path
-import shutil
 import signal
 import subprocess
 import sys
@@ -30,19 +28,19 @@ import numpy as np
 from planar_arm_sim.arm.integrate import step_count
 from planar_arm_sim.controllers.numbers import integer, real
 from planar_arm_sim.errors import EXIT_BAD_INPUT, EXIT_SIGNAL_BASE
-from planar_arm_sim.nodes.launch_support import (
-    LaunchArgumentError, namespace, pair_parameters, params_file_text)
-from planar_arm_sim.nodes.names import (
+from planar_arm_sim.core.launch_support import (
+    DEFAULT_PRESET, LaunchArgumentError, namespace, pair_parameters, params_file_text)
+from planar_arm_sim.core.names import (
     COMMANDS_TOPIC, CONTROLLER_NODE, JOINT_STATES_TOPIC, PLANT_NODE, RECORDER_NODE, resolve,
     stamp_seconds)
-from planar_arm_sim.nodes.paths import output_path
+from planar_arm_sim.core.paths import output_path
 from planar_arm_sim.tools.localhost import claim_domain_id, local_ros_env
+from planar_arm_sim.tools.processes import start, stop
 from planar_arm_sim.arm.metrics import metrics_from_joint_states
 from planar_arm_sim.arm.model import JOINT_NAMES
-from planar_arm_sim.arm.presets import load_case, PRESETS
+from planar_arm_sim.core.presets import load_case, PRESETS
 
 STARTUP_TIMEOUT_S = 60.0
-STOP_TIMEOUT_S = 15.0
 MONITOR_NODE = 'planar_arm_demo_monitor'
 _NODE_OF = {'plant': PLANT_NODE, 'controller': CONTROLLER_NODE}  # executable -> node name
 
@@ -51,8 +49,8 @@ HELP = 'plant + controller nodes in closed loop over DDS'
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     # The arguments of launch/arm.launch.py (preset, params_file, mode, namespace, record).
-    p.add_argument('--preset', choices=PRESETS, default='fig4',
-                   help='paper case, config/paper/PRESET.yaml (default fig4)')
+    p.add_argument('--preset', choices=PRESETS, default=DEFAULT_PRESET,
+                   help='paper case, config/paper/PRESET.yaml (default %(default)s)')
     p.add_argument('--params-file', help='a params file for both nodes; replaces --preset')
     p.add_argument('--mode', choices=('lockstep', 'realtime'),
                    help="plant mode (default: the params file's; lockstep in every preset)")
@@ -68,53 +66,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    'controller runs on wall time: for a second pair in a shared domain')
 
 
-def executable(name: str) -> list[str]:
-    """Return the installed executable next to this interpreter, else ``python -m``."""
-    script = Path(sys.executable).parent / name
-    if script.is_file() and os.access(script, os.X_OK):
-        return [str(script)]
-    found = shutil.which(name)
-    if found:
-        return [found]
-    module = {'plant': 'plant_node', 'controller': 'controller_node',
-              'recorder': 'recorder', 'arm': 'composed'}[name]
-    return [sys.executable, '-m', f'planar_arm_sim.nodes.{module}']
-
-
-def start(name: str, args: list[str], env: dict[str, str]) -> subprocess.Popen:
-    # Own process group: a backgrounded child ignores SIGINT otherwise.
-    return subprocess.Popen(executable(name) + args, env=env, start_new_session=True)
-
-
-def stop(procs: dict[str, subprocess.Popen]) -> dict[str, int | None]:
-    """SIGINT each child we started (by PID), wait, escalate to SIGKILL only on a hang.
-
-    The recorder last: the plant and the controller wait at exit until their readers have
-    taken every sample, and the recorder is one of those readers.
-    """
-    codes: dict[str, int | None] = {}
-    last = {name: p for name, p in procs.items() if name == 'recorder'}
-    for wave in ({name: p for name, p in procs.items() if name not in last}, last):
-        for p in wave.values():
-            if p.poll() is None:
-                p.send_signal(signal.SIGINT)
-        for name, p in wave.items():
-            try:
-                codes[name] = p.wait(timeout=STOP_TIMEOUT_S)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
-                codes[name] = None
-    return {name: codes[name] for name in procs}
-
-
 class Monitor:
     """Collects /joint_states and the last command in the demo's own process."""
 
     def __init__(self, domain: int, ns: str = '') -> None:
         from sensor_msgs.msg import JointState
         from std_msgs.msg import Float64MultiArray
-        from planar_arm_sim.nodes.ros_common import LocalNode, RECORD_QOS
+        from planar_arm_sim.ros.local_node import LocalNode
+        from planar_arm_sim.ros.qos import RECORD_QOS
         self.local = LocalNode(MONITOR_NODE, domain, ns)
         self.node = self.local.node
         self.samples: list[tuple[float, list, list, list]] = []
@@ -156,7 +115,7 @@ class Pair:
 
     ns: str
     params: dict[str, dict]  # node name -> its parameters
-    source: str  # 'preset fig4' or the params file
+    source: str  # 'preset NAME' or the params file
     law: str
     q_desired: np.ndarray  # joint angles, rad
     dt: float
@@ -169,7 +128,8 @@ class Pair:
         ns = namespace(args.namespace or '')
         params = pair_parameters(args.preset, args.params_file or '', args.mode or '', ns)
         plant_p, ctrl_p = params[PLANT_NODE], params[CONTROLLER_NODE]
-        paper = load_case('fig4')  # the controller's defaults, for what a params file leaves out
+        # the controller's defaults, for what a params file leaves out
+        paper = load_case(DEFAULT_PRESET)
         return cls(ns, params, args.params_file or f'preset {args.preset}',
                    ctrl_p.get('control_law', paper.law),
                    np.array(ctrl_p.get('q_desired', paper.q_desired_joint), dtype=float),

@@ -22,10 +22,10 @@ from planar_arm_sim.errors import EXIT_BAD_INPUT, EXIT_OK, EXIT_SIGNAL_BASE
 # executable -> (module, function); each returns its exit code.
 EXECUTABLES = {
     'planar_arm': ('planar_arm_sim.tools.cli', 'main'),
-    'plant': ('planar_arm_sim.nodes.plant_node', 'main'),
-    'controller': ('planar_arm_sim.nodes.controller_node', 'main'),
-    'recorder': ('planar_arm_sim.nodes.recorder', 'main'),
-    'arm': ('planar_arm_sim.nodes.composed', 'main'),
+    'plant': ('planar_arm_sim.ros.plant_node', 'main'),
+    'controller': ('planar_arm_sim.ros.controller_node', 'main'),
+    'recorder': ('planar_arm_sim.ros.recorder', 'main'),
+    'arm': ('planar_arm_sim.ros.composed', 'main'),
 }
 SIGNALS = frozenset({signal.SIGINT, signal.SIGTERM})
 

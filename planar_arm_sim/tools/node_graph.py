@@ -13,15 +13,12 @@ from pathlib import Path
 from typing import Any
 
 from planar_arm_sim.errors import OutputPathError
-from planar_arm_sim.nodes.names import (
+from planar_arm_sim.core.names import (
     CLOCK_TOPIC, COMMANDS_TOPIC, END_EFFECTOR_TOPIC, JOINT_STATES_TOPIC, PARAMETER_EVENTS_TOPIC)
-from planar_arm_sim.nodes.paths import output_path
+from planar_arm_sim.core.paths import output_path
+from planar_arm_sim.tools.interface_tables import private_pair, STANDARD_SERVICES, type_name
 
 DEFAULT_OUT = 'docs/node_graph.png'
-# rclpy's own, on every node: shown once in a note, not per node
-STANDARD_SERVICES = ('describe_parameters', 'get_parameter_types', 'get_parameters',
-                     'get_type_description', 'list_parameters', 'set_parameters',
-                     'set_parameters_atomically')
 INHERITED_PARAMETERS = ('use_sim_time', 'start_type_description_service')
 
 
@@ -36,49 +33,27 @@ class NodeFacts:
     parameters: list[str] = field(default_factory=list)
 
 
-def _type_name(cls: Any) -> str:
-    """``sensor_msgs.msg._joint_state.JointState`` -> ``sensor_msgs/msg/JointState``."""
-    package, kind = cls.__module__.split('.')[:2]
-    return f'{package}/{kind}/{cls.__name__}'
-
-
 def facts_of(node: Any) -> NodeFacts:
     facts = NodeFacts(node.get_name())
     for pub in node.publishers:
         if pub.topic_name not in ('/rosout', PARAMETER_EVENTS_TOPIC):
-            facts.publishes[pub.topic_name] = _type_name(pub.msg_type)
+            facts.publishes[pub.topic_name] = type_name(pub.msg_type)
     for sub in node.subscriptions:
         if sub.topic_name != PARAMETER_EVENTS_TOPIC:
-            facts.subscribes[sub.topic_name] = _type_name(sub.msg_type)
+            facts.subscribes[sub.topic_name] = type_name(sub.msg_type)
     for srv in node.services:
         short = srv.srv_name.rsplit('/', 1)[-1]
         if short not in STANDARD_SERVICES:
-            facts.services[srv.srv_name] = _type_name(srv.srv_type)
-    facts.parameters = sorted(n for n in node._parameters if n not in INHERITED_PARAMETERS)
+            facts.services[srv.srv_name] = type_name(srv.srv_type)
+    facts.parameters = sorted(n for n in node.list_parameters([], 0).names
+                              if n not in INHERITED_PARAMETERS)
     return facts
 
 
 def collect() -> tuple[NodeFacts, NodeFacts]:
     """Build a plant and a controller on a private context and read their interfaces."""
-    import rclpy
-
-    from planar_arm_sim.nodes.controller_node import ControllerNode
-    from planar_arm_sim.tools.localhost import claim_domain_id, local_ros_env
-    from planar_arm_sim.nodes.plant_node import PlantNode
-    import os
-    domain, lock = claim_domain_id()
-    os.environ.update(local_ros_env(domain))
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=domain)
-    try:
-        plant, controller = PlantNode(context=context), ControllerNode(context=context)
-        facts = facts_of(plant), facts_of(controller)
-        controller.destroy_node()
-        plant.destroy_node()
-        return facts
-    finally:
-        rclpy.try_shutdown(context=context)
-        lock.close()
+    with private_pair() as (plant, controller):
+        return facts_of(plant), facts_of(controller)
 
 
 def _parameter_lines(names: list[str]) -> list[str]:

@@ -7,25 +7,26 @@ the same as a dict) and writes the trajectory with ``--csv``.
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from typing import Any
 
 import numpy as np
 
-from planar_arm_sim.arm.integrate import DEFAULT_DT, SimulationError, step_count
+from planar_arm_sim.arm.integrate import SimulationError, step_count
 from planar_arm_sim.arm.metrics import summary_lines
 from planar_arm_sim.arm.model import joint_to_link, LINK_TO_JOINT
-from planar_arm_sim.arm.presets import load_case
-from planar_arm_sim.arm.paper import Q0_JOINT_DEG
+from planar_arm_sim.core.presets import load_case
+from planar_arm_sim.arm.paper import DURATION, Q0_JOINT_DEG
 from planar_arm_sim.closed_loop.run import run_case
 from planar_arm_sim.controllers.conditions import validate
 from planar_arm_sim.controllers.laws import LawError
 from planar_arm_sim.controllers.numbers import parse_vector, real
-from planar_arm_sim.errors import EXIT_DIVERGED, EXIT_OK, EXIT_REFUSED, UsageError
-from planar_arm_sim.nodes.paths import output_path
+from planar_arm_sim.errors import exact, EXIT_DIVERGED, EXIT_OK, EXIT_REFUSED, UsageError
+from planar_arm_sim.limits import DEFAULT_DT
+from planar_arm_sim.core.paths import output_path
 from planar_arm_sim.tools.arguments import (
-    add_gain_arguments, angles_deg, check_dt, check_velocity_bound, law_and_gains, load_model)
+    add_gain_arguments, angles_deg, check_dt, check_duration, check_velocity_bound, law_and_gains,
+    load_model)
 from planar_arm_sim.tools.output import dump_json
 
 HELP = 'closed loop offline (RK4, zero-order hold)'
@@ -36,8 +37,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('--controller-model', help="params file for the controller's model "
                    "(model mismatch); default: the plant's")
     p.add_argument('--q0-deg', help='initial joint position, deg (default 0,0)')
-    p.add_argument('--duration', type=real, default=20.0, help='s (default 20)')
-    p.add_argument('--dt', type=real, default=None, help='integration step, s (default 0.001)')
+    p.add_argument('--duration', type=real, default=DURATION, help='s (default %(default)g)')
+    p.add_argument('--dt', type=real, default=None,
+                   help=f"integration step, s (default: the preset's, else {exact(DEFAULT_DT)})")
     p.add_argument('--no-enforce', action='store_true', help='run gains the validator refuses')
     p.add_argument('--json', action='store_true')
     p.add_argument('--csv', help='write the trajectory to this CSV file')
@@ -58,8 +60,7 @@ def main(args: argparse.Namespace) -> int:
         if args.q0_deg is not None else (
         np.degrees(case.initial_positions) if case else np.array(Q0_JOINT_DEG))
     dt = check_dt(args.dt if args.dt is not None else (case.dt if case else DEFAULT_DT))
-    if not (math.isfinite(args.duration) and 0 <= args.duration <= 3600):
-        raise UsageError(f'--duration must be in [0, 3600] s; got {args.duration}')
+    check_duration(args.duration)
     step_count(args.duration, dt, '--duration', '--dt')
     if args.csv is not None:
         output_path(args.csv, '--csv')

@@ -21,20 +21,20 @@ from typing import Any, Callable, Iterable
 
 import numpy as np
 
-from planar_arm_sim.arm.integrate import DEFAULT_DT, step_count
+from planar_arm_sim.arm.integrate import step_count
 from planar_arm_sim.closed_loop.batch import GainBatch, simulate_batch
 from planar_arm_sim.controllers.conditions import validate
 from planar_arm_sim.controllers.laws import LAW_NAMES
 from planar_arm_sim.controllers.numbers import (
     integer, parse_float, parse_int, parse_matrix, parse_vector, real)
 from planar_arm_sim.arm.model import ArmModel, joint_to_link
-from planar_arm_sim.arm.paper import LAW_PRESETS
-from planar_arm_sim.arm.presets import load_case
+from planar_arm_sim.arm.paper import DURATION, LAW_PRESETS
+from planar_arm_sim.core.presets import load_case
 from planar_arm_sim.errors import exact
-from planar_arm_sim.nodes.paths import output_path
+from planar_arm_sim.core.paths import output_path
+from planar_arm_sim.limits import DEFAULT_DT, DEFAULT_VELOCITY_BOUND, MAX_DURATION, MAX_GAIN
+from planar_arm_sim.tools.arguments import angles_deg, check_velocity_bound, dt_refusal
 
-# The paper's case for each law (contract §4): the base gains when none are given.
-BASE_CASE = LAW_PRESETS
 CHUNK = 4096  # gain sets per task: one batch block
 # Outcome of a simulation: at q_d (within tolerance) by the end; still closing in on it (the
 # error at the end below half the error at mid-run: slow, not stuck); neither (another
@@ -92,7 +92,7 @@ class SweepSpec:
     duration: float
     dt: float = DEFAULT_DT
     model: ArmModel = field(default_factory=ArmModel)
-    velocity_bound: float = 1.0  # for k_c of eq. (94)
+    velocity_bound: float = DEFAULT_VELOCITY_BOUND  # for k_c of eq. (94)
     tol_deg: float = 0.1  # converged: |q - q_d| (deg) and |q'| (deg/s) within this at the end
 
     def __post_init__(self) -> None:
@@ -360,12 +360,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('--kv', help='base Kv, 4 numbers row-major')
     p.add_argument('--q0-deg', help='initial joint position, deg (default 0,0)')
     p.add_argument('--qd-deg', help='desired joint position, deg (default 90,-135)')
-    p.add_argument('--duration', type=real, default=20.0, help='sim s per gain set (20)')
-    p.add_argument('--dt', type=real, default=DEFAULT_DT, help='integration step, s (0.001)')
+    p.add_argument('--duration', type=real, default=DURATION,
+                   help='sim s per gain set (%(default)g)')
+    p.add_argument('--dt', type=real, default=DEFAULT_DT, help='integration step, s (%(default)s)')
     p.add_argument('--tol-deg', type=real, default=0.1, help='converged: |q - q_d| (deg) and '
                    "|q'| (deg/s) within this at the end (0.1)")
-    p.add_argument('--velocity-bound', type=real, default=1.0,
-                   help="|q'| bound for k_c of eq. (94), rad/s (1.0)")
+    p.add_argument('--velocity-bound', type=real, default=DEFAULT_VELOCITY_BOUND,
+                   help="|q'| bound for k_c of eq. (94), rad/s (%(default)s)")
     p.add_argument('--workers', type=integer, default=1, help='local processes (1)')
     p.add_argument('--scheduler', metavar='ADDRESS', help='a dask.distributed scheduler, e.g. '
                    'tcp://127.0.0.1:8786 (optional extra)')
@@ -384,17 +385,25 @@ def spec_from_args(args: argparse.Namespace) -> SweepSpec:
         raise ValueError('give exactly one of --kp-grid or --kv-grid (the map has two axes)')
     axis = 'kp' if args.kp_grid is not None else 'kv'
     xs, ys = parse_grid(args.kp_grid if axis == 'kp' else args.kv_grid, f'--{axis}-grid')
-    case = load_case(BASE_CASE[law])
+    case = load_case(LAW_PRESETS[law])
     kp = parse_matrix(args.kp if args.kp is not None else list(case.kp), 'kp')
     kv = parse_matrix(args.kv if args.kv is not None else list(case.kv), 'kv')
-    q0 = joint_to_link(np.radians(parse_vector(args.q0_deg, '--q0-deg'))) \
-        if args.q0_deg is not None else case.q0_link
-    qd = joint_to_link(np.radians(parse_vector(args.qd_deg, '--qd-deg'))) \
-        if args.qd_deg is not None else case.q_desired_link
-    for label, v, lo, hi in (('--duration', args.duration, 0.0, 3600.0),
-                             ('--dt', args.dt, 1e-6, 0.1), ('--tol-deg', args.tol_deg, 0.0, 90.0)):
+    for label, values in (('kp', kp), ('kv', kv), (f'--{axis}-grid', np.concatenate([xs, ys]))):
+        if not np.abs(values).max() <= MAX_GAIN:  # the nodes' limit
+            raise ValueError(f'{label} entries must lie within +-{exact(MAX_GAIN)}; got '
+                             f'{np.ravel(values).tolist()}')
+    q0 = case.q0_link if args.q0_deg is None else joint_to_link(np.radians(
+        angles_deg(parse_vector(args.q0_deg, '--q0-deg'), '--q0-deg')))
+    qd = case.q_desired_link if args.qd_deg is None else joint_to_link(np.radians(
+        angles_deg(parse_vector(args.qd_deg, '--qd-deg'), '--qd-deg')))
+    for label, v, lo, hi in (('--duration', args.duration, 0.0, MAX_DURATION),
+                             ('--tol-deg', args.tol_deg, 0.0, 90.0)):
         if not (math.isfinite(v) and lo < v <= hi):
             raise ValueError(f'{label} must be in ({exact(lo)}, {exact(hi)}]; got {v}')
+    reason = dt_refusal(args.dt)
+    if reason:
+        raise ValueError(reason)
+    check_velocity_bound(args.velocity_bound)
     step_count(args.duration, args.dt, '--duration', '--dt')
     return SweepSpec(law, kp, kv, axis, xs, ys, q0, qd, args.duration, args.dt,
                      velocity_bound=args.velocity_bound, tol_deg=args.tol_deg)

@@ -12,16 +12,17 @@ from typing import Any
 
 import numpy as np
 
-from planar_arm_sim.arm.integrate import DEFAULT_DT, SimulationError, step_count
+from planar_arm_sim.arm.integrate import SimulationError, step_count
 from planar_arm_sim.arm.model import ArmModel, joint_to_link
-from planar_arm_sim.arm.paper import Q0_JOINT_DEG
+from planar_arm_sim.arm.paper import DURATION, Q0_JOINT_DEG
 from planar_arm_sim.closed_loop.run import run_case
 from planar_arm_sim.controllers.conditions import validate
 from planar_arm_sim.controllers.laws import ControlLaw, LawError
 from planar_arm_sim.controllers.numbers import real
 from planar_arm_sim.errors import exact, EXIT_OK, EXIT_REFUSED, UsageError
+from planar_arm_sim.limits import DEFAULT_DT
 from planar_arm_sim.tools.arguments import (
-    add_gain_arguments, check_dt, check_velocity_bound, law_and_gains, load_model)
+    add_gain_arguments, check_dt, check_duration, check_velocity_bound, law_and_gains, load_model)
 from planar_arm_sim.tools.output import dump_json, validation_dict
 
 HELP = 'check gains against the conditions of contract §3'
@@ -30,7 +31,8 @@ HELP = 'check gains against the conditions of contract §3'
 def add_arguments(p: argparse.ArgumentParser) -> None:
     add_gain_arguments(p)
     p.add_argument('--dt', type=real, default=None,
-                   help='step of the sampled loop for the zero-order-hold check, s (0.001)')
+                   help='step of the sampled loop for the zero-order-hold check, s '
+                   f'({exact(DEFAULT_DT)})')
     p.add_argument('--suggest', action='store_true',
                    help='print the nearest gains that pass (always in --json)')
     p.add_argument('--margin', type=real, default=0.05,
@@ -40,8 +42,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    'is for every arm in the box')
     p.add_argument('--controller-model', help="params file for the controller's model "
                    "(model mismatch); default: the plant's (--model)")
-    p.add_argument('--sim-duration', type=real, default=20.0,
-                   help='s of the simulated run next to the steady-state error (20)')
+    p.add_argument('--sim-duration', type=real, default=DURATION,
+                   help='s of the simulated run next to the steady-state error (%(default)g)')
     p.add_argument('--json', action='store_true')
 
 
@@ -93,8 +95,7 @@ def main(args: argparse.Namespace) -> int:
     if not (math.isfinite(args.margin) and 0 < args.margin < 1):
         raise UsageError(f'--margin must lie in (0, 1) (a fraction of each bound); got '
                          f'{args.margin}')
-    if not (math.isfinite(args.sim_duration) and 0 <= args.sim_duration <= 3600):
-        raise UsageError(f'--sim-duration must be in [0, 3600] s; got {args.sim_duration}')
+    check_duration(args.sim_duration, '--sim-duration')
     plant = load_model(args.model)
     ctrl_model = load_model(args.controller_model, '--controller-model') \
         if args.controller_model else plant

@@ -105,7 +105,7 @@ def _measure(r: dict[str, Any], quick: bool, sections: list[str], logs: Path) ->
 def main(args: argparse.Namespace) -> int:
     from planar_arm_sim.errors import EXIT_OK
     from planar_arm_sim.tools.bench import report
-    from planar_arm_sim.nodes.paths import output_path
+    from planar_arm_sim.core.paths import output_path
     from planar_arm_sim.tools.bench.common import log
     quick = bool(args.quick)
     write = args.write if args.write is not None else (None if quick else 'BENCHMARKS.md')

@@ -9,7 +9,8 @@ from typing import Any
 import numpy as np
 
 from planar_arm_sim.arm.model import ArmModel
-from planar_arm_sim.arm.presets import load_case
+from planar_arm_sim.core.presets import load_case
+from planar_arm_sim.limits import DEFAULT_DT
 from planar_arm_sim.tools.bench.common import best_time, case_law
 
 BLOCK = 10000  # the largest N: where the profile is taken and a numpy pass is timed
@@ -31,7 +32,7 @@ def bench_batch(quick: bool) -> dict[str, Any]:
     m = ArmModel()
     kp0, kv0 = np.array(case.kp).reshape(2, 2), np.array(case.kv).reshape(2, 2)
     durations = {1: 1.0, 100: 1.0, BLOCK: 0.5} if quick else {1: 2.0, 100: 2.0, BLOCK: 2.0}
-    out: dict[str, Any] = {'law': case.law, 'dt': 1e-3, 'runs': {}}
+    out: dict[str, Any] = {'law': case.law, 'dt': DEFAULT_DT, 'runs': {}}
     for n, duration in durations.items():
         scale = np.linspace(0.5, 2.0, n)[:, None, None]  # n gain sets around the paper's
         gains = GainBatch.build(case.law, kp0 * scale, kv0 * scale, case.q_desired_link, m)
@@ -39,7 +40,7 @@ def bench_batch(quick: bool) -> dict[str, Any]:
                          1, 1 if n == BLOCK else 2)
         out['runs'][str(n)] = {'duration_s': duration, 'wall_s': wall,
                                'trajectory_s_per_wall_s': n * duration / wall,
-                               'ns_per_loop_step': 1e9 * wall / (n * round(duration / 1e-3))}
+                               'ns_per_loop_step': 1e9 * wall / (n * round(duration / DEFAULT_DT))}
     duration = durations[1]
     wall = best_time(lambda: simulate(m, law, case.q0_link, case.dq0_link, duration), 1, 3)
     out['scalar_simulate_trajectory_s_per_wall_s'] = duration / wall

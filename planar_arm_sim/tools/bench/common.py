@@ -12,14 +12,11 @@ from typing import Any, Callable, IO
 import numpy as np
 
 from planar_arm_sim.arm.model import ArmModel
-from planar_arm_sim.arm.paper import LAW_PRESETS
-from planar_arm_sim.arm.presets import load_case
+from planar_arm_sim.core.presets import load_case
 from planar_arm_sim.controllers.laws import ControlLaw
 from planar_arm_sim.errors import UsageError
 
 STARTUP_TIMEOUT_S = 60.0  # a deadlock guard for a process to start, never a measurement
-# One case per law (contract §4): the gains the paper runs it with.
-LAW_CASES = LAW_PRESETS
 
 
 # The ids rmw_fastrtps accepts: its ports (7400 + 250 id + offsets) stay below 65536.

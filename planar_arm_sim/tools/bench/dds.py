@@ -2,8 +2,8 @@
 
 Rounds interleave the two-process two-message ping-pong on the nodes' executor and on the
 SingleThreadedExecutor (what the executor choice is worth at the floor); then the installed
-``plant`` + ``controller`` in realtime mode at 1 kHz on the Fig. 4 preset, timed by the plant
-itself (its /diagnostics). The lockstep loop against its floors is section 7 (``loop``).
+``plant`` + ``controller`` in realtime mode at 1 kHz on the default preset (Fig. 4), timed by
+the plant itself (its /diagnostics). The lockstep loop against its floors is section 7 (``loop``).
 """
 
 from __future__ import annotations
@@ -16,11 +16,12 @@ from typing import Any
 
 import numpy as np
 
-from planar_arm_sim.arm.presets import preset_path
+from planar_arm_sim.core.presets import preset_path
+from planar_arm_sim.limits import DEFAULT_PRESET
 from planar_arm_sim.tools.bench.common import log, STARTUP_TIMEOUT_S
 from planar_arm_sim.tools.bench.pingpong import two_process_round
-from planar_arm_sim.tools.bench.processes import (
-    alive, cpu_seconds, node_command, PlantsMonitor, start, stop)
+from planar_arm_sim.tools.bench.processes import alive, cpu_seconds, PlantsMonitor, start
+from planar_arm_sim.tools.processes import executable as node_command, stop
 from planar_arm_sim.tools.localhost import local_ros_env
 
 # what the plant's diagnostics report, copied into the figures when present
@@ -33,8 +34,8 @@ FLOOR_KEYS = ('round_trips_per_s', 'p50_ms', 'p99_ms', 'ping_cpu_ms_per_round_tr
 
 def nodes_round(env: dict[str, str], monitor: PlantsMonitor, mode: str, seconds: float,
                 warmup: float, logs: Path) -> dict[str, Any]:
-    """Plant + controller (the installed executables) on the Fig. 4 preset in ``mode``."""
-    params = ['--ros-args', '--params-file', str(preset_path('fig4'))]
+    """Plant + controller (the installed executables) on the default preset in ``mode``."""
+    params = ['--ros-args', '--params-file', str(preset_path(DEFAULT_PRESET))]
     plant_args = params + ['-p', f'mode:={mode}']
     monitor.reset()
     procs: dict[str, subprocess.Popen] = {}

@@ -1,7 +1,9 @@
-"""Section 6: the equilibria search of one gain set against the multi-start it replaced.
+"""Section 6: the equilibria search of one gain set against a multi-start root search.
 
-Also what the CLI's start costs: importing it in a fresh interpreter (wall and process CPU),
-against numpy alone and against the CLI with scipy.optimize as it was imported before.
+The multi-start (:func:`find_equilibria_multistart`: scipy's hybr from a grid of starts) is the
+reference the bench and ``test/test_equilibria.py`` compare ``search_equilibria`` with. Also
+what the CLI's start costs: importing it in a fresh interpreter (wall and process CPU), against
+numpy alone and against the CLI with scipy.optimize imported too.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ import numpy as np
 
 from planar_arm_sim.arm.model import ArmModel
 from planar_arm_sim.arm.paper import QD_LINK
+from planar_arm_sim.controllers.equilibria import Equilibrium, equilibrium_at
 from planar_arm_sim.controllers.laws import ControlLaw
 
 EQUILIBRIA_CASES = {
@@ -33,6 +36,47 @@ EQUILIBRIA_CASES = {
 }
 
 
+def find_equilibria_multistart(law: ControlLaw, plant: ArmModel | None = None
+                               ) -> list[Equilibrium]:
+    """Find rest points by scipy's hybr from a grid of starts (the reference of the comparison).
+
+    The grid spans |phi| <= 6 pi (capped) around q_d; roots are deduplicated to 1e-6 rad, with
+    fixed tolerances. It misses rest points beyond the cap and reports spurious ones for tiny
+    gains, which ``search_equilibria`` does not: it is the baseline, not a result.
+    """
+    from scipy import optimize
+
+    from planar_arm_sim.arm.model import D
+    plant = plant or law.model
+
+    def residual(q: np.ndarray) -> np.ndarray:
+        return D @ law(q, np.zeros(2)) - plant.gravity(q)
+
+    gmax = sum(math.hypot(m.g1, m.g2) for m in (law.model, plant))
+    smin_kp = float(np.linalg.svd(law.kp, compute_uv=False)[-1])
+    smin_a = 1.0
+    if law.name == 'computed_torque':
+        m = law.model
+        smin_a = min(1.0, 0.5 * (m.m11 + m.m22 - math.hypot(m.m11 - m.m22, 2 * m.c)))
+    radius = 6 * math.pi
+    if smin_kp > 1e-12:
+        radius = min(radius, max(math.pi, gmax / (smin_a * smin_kp)))
+    n = int(min(41, max(13, math.ceil(2 * radius / 0.4))))
+    axis = np.linspace(-radius, radius, n)
+    found: list[np.ndarray] = []
+    for a in axis:
+        for b in axis:
+            sol = optimize.root(residual, law.q_desired + np.array([a, b]), method='hybr',
+                                tol=1e-13)
+            if not sol.success or np.abs(residual(sol.x)).max() > 1e-9:
+                continue
+            if any(np.abs(sol.x - f).max() < 1e-6 for f in found):
+                continue
+            found.append(sol.x)
+    found.sort(key=lambda v: float(np.abs(v - law.q_desired).max()))
+    return [equilibrium_at(law, plant, q, 1e-6) for q in found]
+
+
 def _cpu_best(fn: Callable[[], Any], repeat: int) -> float:
     best = math.inf
     for _ in range(repeat):
@@ -43,7 +87,7 @@ def _cpu_best(fn: Callable[[], Any], repeat: int) -> float:
 
 
 def _same(new: list, old: list) -> bool:
-    # every rest point the old method found is in the new list, same class, to 1e-10 rad
+    # every rest point the multi-start found is in the search's list, same class, to 1e-10 rad
     for o in old:
         d = [float(np.abs(np.array(o.q_link) - e.q_link).max()) for e in new]
         if not d or min(d) > 1e-10 or new[int(np.argmin(d))].stable is not o.stable:
@@ -66,13 +110,12 @@ def import_seconds(code: str, repeat: int) -> dict[str, float]:
 
 
 def bench_equilibria(quick: bool) -> dict[str, Any]:
-    """Benchmark controllers.equilibria against the method it replaced.
+    """Benchmark controllers.equilibria against the multi-start.
 
-    controllers.equilibria (cell exclusion + vectorized Newton) against the method it replaced
-    (scipy hybr from a grid of starts, kept as find_equilibria_multistart).
+    search_equilibria (cell exclusion + vectorized Newton) against find_equilibria_multistart
+    (scipy hybr from a grid of starts).
     """
-    from planar_arm_sim.controllers.equilibria import (
-        find_equilibria_multistart, search_equilibria)
+    from planar_arm_sim.controllers.equilibria import search_equilibria
     q_d = np.array(QD_LINK)
     out: dict[str, Any] = {'cases': {}}
     for name, (law_name, kp, kv, plant_values) in EQUILIBRIA_CASES.items():
@@ -91,7 +134,7 @@ def bench_equilibria(quick: bool) -> dict[str, Any]:
     out['max_cpu_s'] = max(v['cpu_s'] for v in out['cases'].values())
     repeat = 2 if quick else 3
     out['import_cli'] = import_seconds('import planar_arm_sim.tools.cli', repeat)
-    # what the CLI imported before (scipy.optimize at the top of the validator)
+    # the CLI with scipy.optimize loaded too (what a validator importing it at the top costs)
     out['import_cli_with_scipy_optimize'] = import_seconds(
         'import planar_arm_sim.tools.cli, scipy.optimize', repeat)
     out['import_numpy'] = import_seconds('import numpy', repeat)  # the floor of any import

@@ -8,7 +8,8 @@ import numpy as np
 
 from planar_arm_sim.arm.model import ArmModel
 from planar_arm_sim.controllers.laws import LAW_NAMES
-from planar_arm_sim.tools.bench.common import case_law, LAW_CASES, repeat_times
+from planar_arm_sim.arm.paper import LAW_PRESETS
+from planar_arm_sim.tools.bench.common import case_law, repeat_times
 
 FORMS = ('call_us', 'evaluate_us', 'matrix_form_us')
 
@@ -30,7 +31,7 @@ def bench_laws(quick: bool) -> dict[str, Any]:
         'accel_closed_form_us': us(lambda: m.accel(0.3, -0.4, 0.5, -0.7, 1.0, 2.0)),
         'laws': {}}
     for name in LAW_NAMES:
-        _, law = case_law(LAW_CASES[name], m)
+        _, law = case_law(LAW_PRESETS[name], m)
         out['laws'][name] = {
             'call_us': us(lambda: law(q, dq)),  # arrays in and out: what the controller calls
             'evaluate_us': us(lambda: law.evaluate(0.3, -0.4, 0.5, -0.7)),  # floats: simulate

@@ -37,18 +37,20 @@ from typing import Any, Callable, Iterable, Sequence
 
 import numpy as np
 
-from planar_arm_sim.arm.presets import load_case, preset_path
+from planar_arm_sim.core.presets import load_case, preset_path
+from planar_arm_sim.limits import DEFAULT_PRESET
 from planar_arm_sim.controllers.numbers import integer
 from planar_arm_sim.tools.bench.common import log, STARTUP_TIMEOUT_S
-from planar_arm_sim.nodes.names import (
+from planar_arm_sim.core.names import (
     COMMANDS_TOPIC, JOINT_STATES_TOPIC, PLANT_NODE, RECORDER_NODE, resolve, stamp_from_label)
 from planar_arm_sim.tools.bench.pingpong import one_process_round, two_process_round
 from planar_arm_sim.tools.bench.processes import (
-    alive, cpu_burners, cpu_seconds, node_command, PlantsMonitor, start, stop)
+    alive, cpu_burners, cpu_seconds, PlantsMonitor, start)
+from planar_arm_sim.tools.processes import executable as node_command, stop
 from planar_arm_sim.tools.localhost import local_ros_env
 
 PROGRAM = 'planar_arm_sim.tools.bench.loop'
-PRESET = 'fig4'
+PRESET = DEFAULT_PRESET
 RUNS = itertools.count(1)
 BURNERS = 4  # busy-looping processes of the loaded recording
 RECORDER_STOP_S = 5  # how long the recorder process is stopped (SIGSTOP) in its recording
@@ -255,10 +257,10 @@ def profile_composed(steps: int) -> dict[str, float]:
     import cProfile
     import pstats
     import rclpy
-    from planar_arm_sim.nodes.controller_node import ControllerNode
-    from planar_arm_sim.nodes.plant_node import PlantNode
-    from planar_arm_sim.nodes.ros_common import make_executor
-    rclpy.init(args=['bench', '--ros-args', '--params-file', str(preset_path('fig4'))])
+    from planar_arm_sim.ros.controller_node import ControllerNode
+    from planar_arm_sim.ros.plant_node import PlantNode
+    from planar_arm_sim.ros.executors import make_executor
+    rclpy.init(args=['bench', '--ros-args', '--params-file', str(preset_path(PRESET))])
     plant, controller = PlantNode(), ControllerNode()
     executor = make_executor(plant.context)
     executor.add_node(plant)

@@ -14,6 +14,7 @@ import numpy as np
 from planar_arm_sim.arm.integrate import held_rhs, reference_solution, simulate
 from planar_arm_sim.arm.model import ArmModel
 from planar_arm_sim.controllers.laws import ControlLaw
+from planar_arm_sim.limits import DEFAULT_PRESET
 from planar_arm_sim.tools.bench.common import best_time, case_law
 
 TOLERANCE_RAD = 1e-6
@@ -49,17 +50,17 @@ def continuous_rhs(model: ArmModel, law: ControlLaw):
 def bench_offline(quick: bool) -> dict[str, Any]:
     from scipy.integrate import solve_ivp
     from planar_arm_sim.closed_loop.run import run_case
-    case, law = case_law('fig4')
-    m, dt = ArmModel(), 1e-3
+    case, law = case_law(DEFAULT_PRESET)
+    m, dt = ArmModel(), case.dt
     x0 = np.concatenate([case.q0_link, case.dq0_link])
     duration = 5.0 if quick else 20.0
     kp, kv = np.array(case.kp).reshape(2, 2), np.array(case.kv).reshape(2, 2)
 
-    def run() -> None:  # the work of `planar_arm simulate --preset fig4`: the loop + metrics
+    def run() -> None:  # the work of `planar_arm simulate --preset NAME`: the loop + metrics
         run_case(case.law, kp, kv, np.array(case.initial_positions),
                  np.array(case.q_desired_joint), duration, dt)
     wall = best_time(run, 1, 2 if quick else 3)
-    out: dict[str, Any] = {'case': 'fig4', 'dt': dt, 'duration_s': duration,
+    out: dict[str, Any] = {'case': DEFAULT_PRESET, 'dt': dt, 'duration_s': duration,
                            'simulate_wall_s': wall, 'sim_s_per_wall_s': duration / wall}
 
     # Accuracy on the sampled loop (contract §6): every tool against one tight reference.

@@ -29,7 +29,8 @@ import numpy as np
 
 from planar_arm_sim.controllers.numbers import real
 from planar_arm_sim.tools.bench.common import STARTUP_TIMEOUT_S
-from planar_arm_sim.tools.bench.processes import start, stop
+from planar_arm_sim.tools.bench.processes import start
+from planar_arm_sim.tools.processes import stop
 
 PING_TOPIC = '/planar_arm_bench/state'
 PONG_TOPIC = '/planar_arm_bench/command'
@@ -54,7 +55,7 @@ def state_sender(node) -> tuple[Callable[[], float], Any, list[int]]:
     publisher, [states sent so far]).
     """
     from sensor_msgs.msg import JointState
-    from planar_arm_sim.nodes.ros_common import STATE_QOS
+    from planar_arm_sim.ros.qos import STATE_QOS
     pub = node.create_publisher(JointState, PING_TOPIC, STATE_QOS)
     sent_count = [0]
 
@@ -74,7 +75,7 @@ def answer_states(node) -> list[int]:
     """Make the pong's half, the controller's part: one answer per state; [answers so far]."""
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
-    from planar_arm_sim.nodes.ros_common import COMMAND_QOS, NEWEST_STATE_QOS
+    from planar_arm_sim.ros.qos import COMMAND_QOS, NEWEST_STATE_QOS
     pub = node.create_publisher(Float64MultiArray, PONG_TOPIC, COMMAND_QOS)
     answered = [0]
 
@@ -88,7 +89,7 @@ def answer_states(node) -> list[int]:
 def on_answers(node, callback: Callable[[Any], None]):
     """Subscribe the ping to the answers, with the reader QoS of the plant."""
     from std_msgs.msg import Float64MultiArray
-    from planar_arm_sim.nodes.ros_common import LOOP_READER_QOS
+    from planar_arm_sim.ros.qos import LOOP_READER_QOS
     return node.create_subscription(Float64MultiArray, PONG_TOPIC, callback, LOOP_READER_QOS)
 
 
@@ -106,16 +107,16 @@ def _ros_pingpong(role: str, seconds: float, warmup: float) -> int:
     """One side of the two-process floor: ``ping`` (the plant's part) or ``pong``."""
     import rclpy
     from rclpy.executors import ExternalShutdownException
-    from planar_arm_sim.nodes.ros_common import make_executor
+    from planar_arm_sim.ros.executors import make_executor
     rclpy.init()
     node = rclpy.create_node(f'planar_arm_bench_{role}')
     executor = make_executor(node.context)  # the executor the nodes spin with
     executor.add_node(node)
-    gc.freeze()  # as ros_common.run does for the nodes
+    gc.freeze()  # as run.run_nodes does for the nodes
     try:
         if role == 'pong':
             answer_states(node)
-            while node.context.ok():  # as ros_common.run: never EventsExecutor.spin()
+            while node.context.ok():  # as run.run_nodes: never EventsExecutor.spin()
                 executor.spin_once(timeout_sec=0.1)
             return 0
         # ping, the plant's part: publish a state, wait for the answer, repeat
@@ -174,7 +175,7 @@ def _ros_pingpong(role: str, seconds: float, warmup: float) -> int:
 def one_process_floor(seconds: float, warmup: float) -> int:
     """Two nodes, one executor, one process: a state out, its answer back, as fast as it goes."""
     import rclpy
-    from planar_arm_sim.nodes.ros_common import make_executor
+    from planar_arm_sim.ros.executors import make_executor
     rclpy.init()
     ping = rclpy.create_node('planar_arm_bench_ping')
     pong = rclpy.create_node('planar_arm_bench_pong')

@@ -16,7 +16,7 @@ import sys
 import time
 from typing import Callable, Iterator
 
-from planar_arm_sim.nodes.names import DIAGNOSTICS_TOPIC, PLANT_NODE, stamp_seconds
+from planar_arm_sim.core.names import DIAGNOSTICS_TOPIC, PLANT_NODE, stamp_seconds
 
 # '<ns>planar_arm_plant: ...': the status of a plant, namespaced or not
 PLANT_DIAG = re.compile(rf'^(?P<ns>.*?){PLANT_NODE}: ')
@@ -40,12 +40,6 @@ def alive(procs: dict[str, subprocess.Popen]) -> Callable[[], None]:
         if dead:
             raise RuntimeError(f'process exited early: {dead}')
     return check
-
-
-def stop(procs: dict[str, subprocess.Popen]) -> dict[str, int | None]:
-    """Stop ``procs`` as the demo does; each one's exit code (None: killed after a hang)."""
-    from planar_arm_sim.tools.demo import stop as stop_children
-    return stop_children(procs)
 
 
 # A burner ends by itself after this long, whatever happens to the bench (a guard: the bench
@@ -73,12 +67,6 @@ def cpu_burners(count: int) -> Iterator[list[subprocess.Popen]]:
             p.wait(timeout=30)
 
 
-def node_command(name: str) -> list[str]:
-    """Return the command of the installed executable ``name`` (plant, controller, ...)."""
-    from planar_arm_sim.tools.demo import executable
-    return executable(name)
-
-
 def cpu_seconds(pid: int) -> float:
     """User + system CPU time of a process so far (Linux /proc), s; NaN elsewhere."""
     try:
@@ -93,7 +81,7 @@ class PlantsMonitor:
 
     def __init__(self, domain: int) -> None:
         from diagnostic_msgs.msg import DiagnosticArray
-        from planar_arm_sim.nodes.ros_common import LocalNode
+        from planar_arm_sim.ros.local_node import LocalNode
         self.local = LocalNode('planar_arm_bench_monitor', domain)
         self.series: dict[str, list[tuple[float, dict[str, str]]]] = {}
         self.since = -math.inf

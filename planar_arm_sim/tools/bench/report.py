@@ -280,11 +280,12 @@ def _batch(b: dict[str, Any]) -> Lines:
 def _equilibria(eq: dict[str, Any]) -> Lines:
     lines = ['', '## 6. Equilibria of one gain set (CPU s, best of repeated runs)', '',
              'The search of controllers/equilibria.py (region proof, cell exclusion, '
-             'vectorized Newton, Kantorovich) against the multi-start it replaced '
-             '(scipy hybr from a grid of starts, `find_equilibria_multistart`; kept as the '
-             'reference).',
+             'vectorized Newton, Kantorovich) against a multi-start root search '
+             '(scipy hybr from a grid of starts, `find_equilibria_multistart` of '
+             'tools/bench/equilibria.py: the reference).',
              '', '| case | law | rest points (stable) | proven complete | CPU, s | '
-             'old: rest points | old CPU, s | × faster | old list agrees |',
+             'multi-start: rest points | multi-start CPU, s | × faster | '
+             'multi-start list agrees |',
              '|---|---|---|---|---|---|---|---|---|']
     for name, v in eq['cases'].items():
         lines.append(f'| {name} | {v["law"]} | {v["count"]} ({v["stable"]}) | '
@@ -294,7 +295,7 @@ def _equilibria(eq: dict[str, Any]) -> Lines:
     ic, io, inp = eq['import_cli'], eq['import_cli_with_scipy_optimize'], eq['import_numpy']
     lines += ['', f'Importing the CLI (`import planar_arm_sim.tools.cli`, fresh interpreter): '
                   f'{fmt(ic["wall_s"])} s wall, {fmt(ic["process_cpu_s"])} s CPU for the '
-                  f'process; with scipy.optimize as it was imported before: '
+                  f'process; with scipy.optimize loaded too: '
                   f'{fmt(io["wall_s"])} s wall, {fmt(io["process_cpu_s"])} s CPU; numpy '
                   f'alone: {fmt(inp["wall_s"])} s wall, {fmt(inp["process_cpu_s"])} s CPU.']
     return lines

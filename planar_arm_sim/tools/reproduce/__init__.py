@@ -21,19 +21,20 @@ parser; the work's modules load when :func:`reproduce` runs.
 from __future__ import annotations
 
 import argparse
-import math
 from pathlib import Path
 import sys
 import time
 from typing import Any, Sequence
 
-from planar_arm_sim.arm.integrate import DEFAULT_DT, SimulationError, step_count
+from planar_arm_sim.arm.integrate import SimulationError, step_count
 from planar_arm_sim.arm.model import ArmModel
 from planar_arm_sim.arm.paper import DURATION, PRESETS
 from planar_arm_sim.controllers.numbers import real
-from planar_arm_sim.nodes.paths import output_path
+from planar_arm_sim.core.paths import output_path
 from planar_arm_sim.errors import (
     EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_MISMATCH, EXIT_OK, OutputPathError)
+from planar_arm_sim.limits import DEFAULT_DT
+from planar_arm_sim.tools.arguments import dt_refusal
 
 __all__ = ['HELP', 'add_arguments', 'main', 'reproduce', 'run_one', 'continuous_run']
 _FROM_RUNS = ('run_one', 'continuous_run', 'CaseRun')
@@ -52,8 +53,9 @@ def main(args: argparse.Namespace) -> int:
 
 
 def _check(dt: float, cases: Sequence[str], duration: float) -> None:
-    if not (isinstance(dt, (int, float)) and math.isfinite(dt) and 0 < dt <= 0.1):
-        raise ValueError(f'--dt must be in (0, 0.1] s; got {dt}')
+    reason = dt_refusal(dt)
+    if reason:
+        raise ValueError(reason)
     unknown = [c for c in cases if c not in PRESETS]
     if unknown or not cases:
         raise ValueError(f'cases must be among {", ".join(PRESETS)}; got {list(cases)}')

@@ -17,7 +17,7 @@ from planar_arm_sim.arm.metrics import SETTLE_BAND_DEG
 from planar_arm_sim.arm.model import ArmModel
 from planar_arm_sim.arm.paper import (EIGENVALUES, FIG5_PAPER_T, K_C, K_G, KV_BOUNDS, PEAKS,
                                       Q_INF_FIG5, QD_LINK_DEG, SETTLE, U_INF)
-from planar_arm_sim.arm.presets import load_case
+from planar_arm_sim.core.presets import load_case
 from planar_arm_sim.controllers.conditions import validate, ValidationResult
 from planar_arm_sim.tools.reproduce.runs import CaseRun, gains
 

@@ -18,7 +18,7 @@ from planar_arm_sim.arm.integrate import simulate, SimulationError, Trajectory
 from planar_arm_sim.arm.metrics import run_metrics, settle_time
 from planar_arm_sim.arm.model import ArmModel
 from planar_arm_sim.arm.paper import CASES, DURATION, PaperCase
-from planar_arm_sim.arm.presets import Case, load_case
+from planar_arm_sim.core.presets import Case, load_case
 from planar_arm_sim.controllers.conditions import validate, ValidationResult
 from planar_arm_sim.controllers.laws import ControlLaw
 

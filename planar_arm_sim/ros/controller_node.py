@@ -16,21 +16,23 @@ from typing import Sequence
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import SetParametersResult
 from rcl_interfaces.srv import SetParametersAtomically
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
 
-from planar_arm_sim.nodes.controller import (
+from planar_arm_sim.core.controller import (
     CONTROLLER_PARAMETERS, decide, Decision, read_joint_state)
-from planar_arm_sim.nodes.names import (
+from planar_arm_sim.core.names import (
     COMMANDS_TOPIC, CONTROLLER_NODE as NODE_NAME, DIAGNOSTICS_TOPIC, JOINT_STATES_TOPIC,
     stamp_label, state_id)
-from planar_arm_sim.nodes.ros_common import (
-    COMMAND_QOS, diagnostics, DuplicateWatch, follow_stamps, NEWEST_STATE_QOS,
-    quiet_on_shutdown, run, StartupError, steady_clock)
-from planar_arm_sim.nodes.params import plain
-from planar_arm_sim.nodes.ros_params import TableParameters
+from planar_arm_sim.core.params import plain
+from planar_arm_sim.errors import StartupError
+from planar_arm_sim.ros.clocks import follow_stamps, steady_clock
+from planar_arm_sim.ros.diagnostics import diagnostics
+from planar_arm_sim.ros.duplicates import DuplicateWatch
+from planar_arm_sim.ros.qos import COMMAND_QOS, NEWEST_STATE_QOS
+from planar_arm_sim.ros.ros_params import TableParameters
+from planar_arm_sim.ros.run import ProcessNode, quiet_on_shutdown, run
 
 WARN_PERIOD_S = 2.0
 GRAPH_CHECK_S = 0.5  # a second controller or plant is reported within this
@@ -46,7 +48,7 @@ def refusal_reason(params: Sequence[Parameter], decision: Decision) -> str:
     return f'{changed} refused: {decision.reason}'
 
 
-class ControllerNode(TableParameters, Node):
+class ControllerNode(TableParameters, ProcessNode):
 
     def __init__(self, **kwargs) -> None:
         super().__init__(NODE_NAME, **kwargs)

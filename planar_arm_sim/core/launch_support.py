@@ -12,12 +12,13 @@ from typing import Any
 
 import yaml
 
-from planar_arm_sim.arm.presets import preset_path, PRESETS
+from planar_arm_sim.core.presets import preset_path, PRESETS
 from planar_arm_sim.errors import LaunchArgumentError
-from planar_arm_sim.nodes.names import (
+from planar_arm_sim.core.names import (
     BASE_FRAME, CLOCK_TOPIC, CONTROLLER_NODE, END_EFFECTOR_TOPIC, namespace_parts, PLANT_NODE,
     resolve, TOPIC_TYPES)
-from planar_arm_sim.nodes.plant import MODES, PLANT_TABLE
+from planar_arm_sim.core.plant import MODES, PLANT_TABLE
+from planar_arm_sim.limits import DEFAULT_PRESET
 
 # The launch arguments (launch/arm.launch.py) and the demo options with the same meaning.
 # rviz is launch-only (rviz2 and robot_state_publisher are not PyPI packages); the demo's
@@ -78,7 +79,7 @@ def node_parameters(doc: Any, node_name: str, ns: str = '') -> dict[str, Any]:
     return merged
 
 
-def pair_parameters(preset: str = 'fig4', params_file: str = '', mode: str = '',
+def pair_parameters(preset: str = DEFAULT_PRESET, params_file: str = '', mode: str = '',
                     ns: str = '', publish_clock: str = '') -> dict[str, dict[str, Any]]:
     """``{plant node name: params, controller node name: params}`` for one pair.
 

@@ -9,7 +9,7 @@ over the step that just ended) and ``/clock``; takes ``effort_controller/command
 publisher on the commands topic: the ROS graph says so) the plant waits however long the answer
 takes, and reports a silent controller; only with no commands publisher matched does it step on
 with zero effort, one step per ``lockstep_timeout``. The decisions are
-``planar_arm_sim.nodes.plant.LockstepProtocol``'s; this node only wires it.
+``planar_arm_sim.core.plant.LockstepProtocol``'s; this node only wires it.
 ``realtime``: a wall-clock timer at 1/dt integrates with the latest command (zero-order hold); a
 command answering a state more than ``command_timeout`` of sim time old (an unlabelled one:
 received more than ``command_timeout`` ago) is stale: zero effort instead, counted, warned.
@@ -25,7 +25,6 @@ from typing import Sequence
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PointStamped
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
@@ -33,21 +32,24 @@ from std_msgs.msg import Float64MultiArray, Header
 from std_srvs.srv import Trigger
 
 from planar_arm_sim.arm.model import JOINT_NAMES
-from planar_arm_sim.errors import exact
-from planar_arm_sim.nodes.names import (
+from planar_arm_sim.errors import exact, StartupError
+from planar_arm_sim.core.names import (
     ACK_TOPIC, CLOCK_TOPIC, COMMANDS_TOPIC, DIAGNOSTICS_TOPIC, END_EFFECTOR_TOPIC,
     JOINT_STATES_TOPIC, NS_PER_S, PLANT_NODE as NODE_NAME, RECORD_WINDOW, resolve,
     stamp_from_label, stamp_label, stamp_ns, state_id)
-from planar_arm_sim.nodes.params import MODEL_PREFIX, model_from, plain
-from planar_arm_sim.nodes.plant import (
+from planar_arm_sim.core.params import MODEL_PREFIX, model_from, plain
+from planar_arm_sim.core.plant import (
     ADVANCE, clock_every, command_lag_ns, HOLD, LockstepProtocol, node_names, parse_command,
     PLANT_PARAMETERS, plant_refusal, PlantCore, PUBLISH, realtime_stale, RESEND, StateLedger,
     UNANSWERED, ZERO)
-from planar_arm_sim.nodes.ros_common import (
-    ACK_QOS, CLOCK_QOS, diagnostics, DuplicateWatch, LOOP_READER_QOS, run, STATE_QOS,
-    StartupError, steady_clock)
-from planar_arm_sim.nodes.ros_params import TableParameters
-from planar_arm_sim.nodes.timing import LoopTiming
+from planar_arm_sim.ros.clocks import steady_clock
+from planar_arm_sim.ros.diagnostics import diagnostics
+from planar_arm_sim.ros.duplicates import DuplicateWatch
+from planar_arm_sim.ros.qos import ACK_QOS, CLOCK_QOS, LOOP_READER_QOS, STATE_QOS
+from planar_arm_sim.ros.rclpy_internals import take_waiting
+from planar_arm_sim.ros.ros_params import TableParameters
+from planar_arm_sim.ros.run import ProcessNode, run
+from planar_arm_sim.core.timing import LoopTiming
 
 # After both peers are matched, give discovery a moment to finish on their side too, so the
 # very first state is not sent before the controller's reader can take it.
@@ -57,7 +59,7 @@ WARN_PERIOD_S = 2.0
 GRAPH_CHECK_S = 0.5  # duplicates (a second plant or controller) are reported within this
 
 
-class PlantNode(TableParameters, Node):
+class PlantNode(TableParameters, ProcessNode):
 
     def __init__(self, **kwargs) -> None:
         super().__init__(NODE_NAME, **kwargs)
@@ -202,10 +204,8 @@ class PlantNode(TableParameters, Node):
         would look like the answer. Reception order decides, not a clock: what is in the
         reader now arrived before the state, what is taken by the executor afterwards after it.
         """
-        sub = self._cmd_sub
-        with sub.handle:
-            while (taken := sub.handle.take_message(sub.msg_type, sub.raw)) is not None:
-                self._on_command(taken[0], queued=True)
+        for msg in take_waiting(self._cmd_sub):
+            self._on_command(msg, queued=True)
 
     def _foreign(self, label: str) -> None:
         self.stats['foreign_commands'] += 1
@@ -469,7 +469,7 @@ class PlantNode(TableParameters, Node):
             self._publish_diagnostics()
 
     def flushed_on_exit(self) -> list:
-        """Return the writers whose readers take every sample before the plant leaves (``run``)."""
+        """Return the writers whose readers take every sample before the plant leaves."""
         return [p for p in (self._state_pub, self._clock_pub, self._tip_pub) if p is not None]
 
     def _publish_diagnostics(self) -> None:

@@ -1,10 +1,10 @@
 """The nodes' parameters declared as data, and the one check of a value against its declaration.
 
-Each node lists its parameters in one table (``PLANT_PARAMETERS`` in ``nodes/plant.py``,
-``CONTROLLER_PARAMETERS`` in ``nodes/controller.py``, both with ``MODEL_PARAMETERS``): name, type,
+Each node lists its parameters in one table (``PLANT_PARAMETERS`` in ``core/plant.py``,
+``CONTROLLER_PARAMETERS`` in ``core/controller.py``, both with ``MODEL_PARAMETERS``): name, type,
 default, description, read-only, size, bounds and allowed values, in the shape of
 generate_parameter_library's YAML (``ros2_controllers``' forward_command_controller parameters).
-``nodes/ros_params.py`` builds the rclpy descriptors from a table; :func:`value_refusal` is the
+``ros/ros_params.py`` builds the rclpy descriptors from a table; :func:`value_refusal` is the
 only place a value is checked against it. What involves several parameters (the paper's gain
 conditions, link-coordinate rates, the model as a whole) stays in the node cores.
 
@@ -17,20 +17,16 @@ from dataclasses import dataclass
 import math
 from typing import Any, Iterable, Mapping
 
-from planar_arm_sim.arm.model import ArmModel, MAX_MODEL_VALUE, PARAMETER_DOC
+from planar_arm_sim.arm.model import ArmModel, PARAMETER_DOC
 from planar_arm_sim.controllers.numbers import parse_numbers
 from planar_arm_sim.errors import ConfigError, exact
+from planar_arm_sim.limits import MAX_ANGLE, MAX_MODEL_VALUE, MIN_POSITIVE
 
 # The parameter types, named as rcl_interfaces/ParameterType (lower case, no PARAMETER_).
 BOOL, INTEGER, DOUBLE, STRING, DOUBLE_ARRAY = 'bool', 'integer', 'double', 'string', 'double_array'
 NOT_SET = 'not_set'
 
 MODEL_PREFIX = 'model.'
-# A model parameter that must be > 0 is at least this (rcl ranges are closed intervals).
-MIN_POSITIVE = 1e-9
-# Joint angles (set-points, initial positions): |theta_i| <= 100 rad (16 turns) keeps every
-# torque and link sum finite; a set-point further out is a typo, not a pose.
-MAX_ANGLE = 100.0
 
 
 @dataclass(frozen=True)

@@ -12,15 +12,14 @@ from typing import Any, Callable, Mapping, NamedTuple, Sequence
 from planar_arm_sim.arm.integrate import DIVERGENCE_RATE, diverged, rk4_step, State
 from planar_arm_sim.arm.model import ArmModel, joint_to_link, link_to_joint2, ModelError
 from planar_arm_sim.errors import exact
-from planar_arm_sim.nodes.names import (
+from planar_arm_sim.limits import DEFAULT_DT, DEFAULT_EFFORT_LIMIT, DT_RANGE, EFFORT_LIMIT_RANGE
+from planar_arm_sim.core.names import (
     BASE_FRAME, namespace_parts, RECORD_WINDOW, resolve, stamp_from_label, state_from_label)
-from planar_arm_sim.nodes.params import (
+from planar_arm_sim.core.params import (
     angles_parameter, BOOL, by_name, DOUBLE, DOUBLE_ARRAY, MODEL_PARAMETERS, model_from,
     ParameterSpec, STRING, table_refusal)
 
 MODES = ('lockstep', 'realtime')
-# effort_limit per joint, N m: below, the arm is effectively unactuated; above, no motor.
-EFFORT_LIMIT_RANGE = (1e-3, 1e6)
 
 # The plant's parameters, in declaration order (README "Plant parameters").
 PLANT_PARAMETERS: tuple[ParameterSpec, ...] = (
@@ -32,8 +31,9 @@ PLANT_PARAMETERS: tuple[ParameterSpec, ...] = (
                   'initial joint velocities, rad/s', size=2,
                   constraints=f'link rates |dq1| = |dtheta1|, |dq2| = |dtheta1 + dtheta2| <= '
                               f'{exact(DIVERGENCE_RATE)} rad/s'),
-    ParameterSpec('dt', DOUBLE, 0.001, 'integration step, s (RK4, command held over the step)',
-                  read_only=True, bounds=(1e-5, 0.1)),
+    ParameterSpec('dt', DOUBLE, DEFAULT_DT,
+                  'integration step, s (RK4, command held over the step)', read_only=True,
+                  bounds=DT_RANGE),
     ParameterSpec('mode', STRING, 'lockstep',
                   'lockstep: one step per command (deterministic); realtime: wall-clock timer at '
                   '1/dt', read_only=True, choices=MODES),
@@ -45,7 +45,7 @@ PLANT_PARAMETERS: tuple[ParameterSpec, ...] = (
                   'lockstep: with no commands publisher matched, one zero-effort step per this '
                   'wall-clock time (s); with a controller matched but silent for longer, a '
                   'warning (the plant keeps waiting for its answer)', bounds=(1e-3, 60.0)),
-    ParameterSpec('effort_limit', DOUBLE_ARRAY, [1000.0, 1000.0],
+    ParameterSpec('effort_limit', DOUBLE_ARRAY, [DEFAULT_EFFORT_LIMIT] * 2,
                   'per-joint effort saturation |u_i| <= limit_i, N m', size=2,
                   bounds=EFFORT_LIMIT_RANGE, unit='N m', per='joint'),
     ParameterSpec('publish_clock', BOOL, True,
@@ -197,7 +197,8 @@ class PlantCore:
     """Integrates eq. (1) step by step with RK4, the command held over each step."""
 
     def __init__(self, model: ArmModel, dt: float, q0_joint: Sequence[float],
-                 dq0_joint: Sequence[float], effort_limit: Sequence[float] = (1e3, 1e3)):
+                 dq0_joint: Sequence[float],
+                 effort_limit: Sequence[float] = (DEFAULT_EFFORT_LIMIT, DEFAULT_EFFORT_LIMIT)):
         self.model = model
         self.dt = float(dt)
         self.dt_ns = int(round(self.dt * 1e9))

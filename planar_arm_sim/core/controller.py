@@ -6,7 +6,7 @@ absolute-angle error (contract §5), so the law runs in link coordinates.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 import math
 from typing import Any, Mapping, Sequence
 
@@ -19,22 +19,17 @@ from planar_arm_sim.controllers.uncertainty import parse_model_ranges, RangeErro
 from planar_arm_sim.controllers.laws import ControlLaw, LAW_NAMES, LawError
 from planar_arm_sim.arm.model import ArmModel, JOINT_NAMES, joint_to_link, joint_to_link2, \
     ModelError
-from planar_arm_sim.arm.paper import QD_JOINT
 from planar_arm_sim.errors import ConfigError
-from planar_arm_sim.nodes.params import (
+from planar_arm_sim.core.params import (
     angles_parameter, BOOL, by_name, DOUBLE, DOUBLE_ARRAY, MODEL_PARAMETERS, model_from,
-    ParameterSpec, STRING, table_refusal, value_refusal)
+    ParameterSpec, STRING, table_refusal)
+from planar_arm_sim.core.presets import load_case
+from planar_arm_sim.limits import (
+    DEFAULT_PRESET, DEFAULT_VELOCITY_BOUND, MAX_GAIN, VELOCITY_BOUND_RANGE)
 
-# Beyond this the validator's eigenvalues overflow to nan and the law's torques to inf; no real
-# gain for this arm comes near it (Table 1 torques are tens of N m).
-MAX_GAIN = 1.0e6
-# velocity_bound's range (the CLI applies the same).
-VELOCITY_BOUND_RANGE = (1.0e-6, 1.0e3)
-# The paper's Fig. 4 case (eq. 107) and set-point (eq. 102) in joint coordinates.
-DEFAULT_LAW = 'pd_desired_gravity'
-DEFAULT_KP = [-15.0, -1.0, -1.0, -20.0]
-DEFAULT_KV = [-2.0, -1.0, -1.0, -6.0]
-DEFAULT_Q_DESIRED = list(QD_JOINT)
+# The defaults are the default preset's case (the paper's Fig. 4, eq. 107, with the set-point
+# of eq. 102 in joint coordinates), read from its params file.
+DEFAULT_CASE = load_case(DEFAULT_PRESET)
 
 
 def _gain(name: str, default: list[float], description: str) -> ParameterSpec:
@@ -45,19 +40,21 @@ def _gain(name: str, default: list[float], description: str) -> ParameterSpec:
 
 # The controller's parameters, in declaration order (README "Controller parameters").
 CONTROLLER_PARAMETERS: tuple[ParameterSpec, ...] = (
-    ParameterSpec('control_law', STRING, DEFAULT_LAW,
+    ParameterSpec('control_law', STRING, DEFAULT_CASE.law,
                   'the law: pd_gravity (eq. 11), pd_desired_gravity (eq. 22), computed_torque '
                   '(eq. 55-56), augmented_pd (eq. 71)', choices=LAW_NAMES),
-    _gain('kp', DEFAULT_KP, 'Kp, 2x2 row-major, NEGATIVE definite (paper sign), acting on the '
-                            'absolute link angle error phi = q - q_d'),
-    _gain('kv', DEFAULT_KV, "Kv, 2x2 row-major, NEGATIVE definite (paper sign), acting on q'"),
-    angles_parameter('q_desired', DEFAULT_Q_DESIRED, 'set-point in joint coordinates [theta1, '
-                                                     'theta2], rad (paper: [pi/2, -3pi/4])'),
+    _gain('kp', list(DEFAULT_CASE.kp), 'Kp, 2x2 row-major, NEGATIVE definite (paper sign), '
+                                       'acting on the absolute link angle error phi = q - q_d'),
+    _gain('kv', list(DEFAULT_CASE.kv), 'Kv, 2x2 row-major, NEGATIVE definite (paper sign), '
+                                       "acting on q'"),
+    angles_parameter('q_desired', list(DEFAULT_CASE.q_desired_joint),
+                     'set-point in joint coordinates [theta1, theta2], rad (paper: [pi/2, '
+                     '-3pi/4])'),
     ParameterSpec('enforce_conditions', BOOL, True,
                   "refuse law/gain/model changes that break the paper's conditions (eq. 21, 54, "
                   '64, 100); false: apply them with a warning'),
-    ParameterSpec('velocity_bound', DOUBLE, 1.0, "|q'| bound used for k_c of eq. (94), rad/s",
-                  bounds=VELOCITY_BOUND_RANGE),
+    ParameterSpec('velocity_bound', DOUBLE, DEFAULT_VELOCITY_BOUND,
+                  "|q'| bound used for k_c of eq. (94), rad/s", bounds=VELOCITY_BOUND_RANGE),
     ParameterSpec('model_ranges', STRING, '',
                   "ranges of the arm's parameters the gains must pass for (a payload), "
                   "NAME=LOW:HIGH separated by spaces or commas, e.g. 'm2=1:1.5 a2=0.25:0.3'; '' "
@@ -67,11 +64,6 @@ CONTROLLER_PARAMETERS: tuple[ParameterSpec, ...] = (
     *MODEL_PARAMETERS,
 )
 CONTROLLER_TABLE = by_name(CONTROLLER_PARAMETERS)
-
-
-def gain_limit_error(name: str, k: np.ndarray) -> str:
-    """Why the gain matrix ``k`` is outside the nodes' limits (|entry| <= MAX_GAIN), or ''."""
-    return value_refusal(replace(CONTROLLER_TABLE['kp'], name=name), k.ravel().tolist())
 
 
 @dataclass(frozen=True)

@@ -12,17 +12,15 @@ import yaml
 
 from planar_arm_sim.arm.model import joint_to_link
 from planar_arm_sim.arm.paper import PRESETS
+from planar_arm_sim.core.names import CONTROLLER_NODE, PLANT_NODE
+from planar_arm_sim.limits import DEFAULT_DT
 
 PACKAGE = 'planar_arm_sim'
-# The params files' sections: the node names of nodes/names.py (PLANT_NODE, CONTROLLER_NODE),
-# which this layer cannot import (test_node_params checks that they agree).
-_PLANT_SECTION = 'planar_arm_plant'
-_CONTROLLER_SECTION = 'planar_arm_controller'
 
 
 def share_dir() -> Path:
     """Where config/ and urdf/ live: the source tree, the ament index, or <prefix>/share."""
-    source = Path(__file__).resolve().parents[2]  # planar_arm_sim/arm/presets.py -> repo
+    source = Path(__file__).resolve().parents[2]  # planar_arm_sim/core/presets.py -> repo
     if (source / 'config' / 'arm.yaml').is_file():
         return source
     candidates = []
@@ -85,12 +83,12 @@ def _node_params(doc: dict, node: str) -> dict:
 def load_case(name: str) -> Case:
     with open(preset_path(name), encoding='utf-8') as stream:
         doc = yaml.safe_load(stream)
-    plant = _node_params(doc, _PLANT_SECTION)
-    ctrl = _node_params(doc, _CONTROLLER_SECTION)
+    plant = _node_params(doc, PLANT_NODE)
+    ctrl = _node_params(doc, CONTROLLER_NODE)
     return Case(
         name=name, law=ctrl['control_law'], kp=tuple(ctrl['kp']), kv=tuple(ctrl['kv']),
         q_desired_joint=tuple(ctrl['q_desired']),
         initial_positions=tuple(plant.get('initial_positions', (0.0, 0.0))),
         initial_velocities=tuple(plant.get('initial_velocities', (0.0, 0.0))),
-        dt=float(plant.get('dt', 1e-3)),
+        dt=float(plant.get('dt', DEFAULT_DT)),
         enforce_conditions=bool(ctrl.get('enforce_conditions', True)))

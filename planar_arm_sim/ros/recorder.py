@@ -37,9 +37,12 @@ before the first one recorded were not.
 
 ``--namespace /arm2`` records that arm's pair (``/arm2/joint_states``,
 ``/arm2/effort_controller/commands``; ``/clock`` and ``/parameter_events`` are global).
-SIGINT/SIGTERM: drain what DDS still holds, close the bag
+The node runs in ``run.run_nodes``, the loop of every executable, on the executor of the other
+nodes (``executors.make_executor``: EventsExecutor unless ``PLANAR_ARM_EXECUTOR=single``);
+measured with 4 CPU burners on 2 cores, neither executor lost a state (docs/wire.md).
+SIGINT/SIGTERM: drain what DDS still holds (a second signal ends the drain), close the bag
 (index, summary and metadata.yaml written), print the messages written per topic, exit 0.
-Exit 2: bad arguments, or an output name no new bag can have (``nodes/paths.py``: empty, too
+Exit 2: bad arguments, or an output name no new bag can have (``core/paths.py``: empty, too
 long, or an existing directory: a bag is never overwritten), refused before anything is made.
 """
 
@@ -51,7 +54,6 @@ import datetime
 import importlib
 import os
 from pathlib import Path
-import signal
 import struct
 import sys
 import time
@@ -62,23 +64,19 @@ from rosbags.interfaces import (
 from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
 from rosbags.typesys import get_types_from_msg, get_typestore, Stores, TypesysError
 
-import rclpy
-from rclpy.executors import Executor, ExternalShutdownException
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
-from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import Header
 
-from planar_arm_sim.errors import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, OutputPathError
-from planar_arm_sim.nodes.names import (
+from planar_arm_sim.errors import EXIT_BAD_INPUT, EXIT_FAILED, OutputPathError
+from planar_arm_sim.core.names import (
     ACK_EVERY, ACK_TOPIC, CLOCK_TOPIC, COMMANDS_TOPIC, JOINT_STATES_TOPIC, namespace_arg,
     NS_PER_S, PARAMETER_EVENTS_TOPIC, RECORDER_NODE as NODE_NAME, resolve, TOPIC_TYPES)
-from planar_arm_sim.nodes.paths import output_path
-from planar_arm_sim.nodes.ros_common import (
-    ACK_QOS, make_executor, non_ros_args, RECORD_QOS, steady_clock)
-from planar_arm_sim.nodes.ros_params import warn_unused_overrides
+from planar_arm_sim.core.paths import output_path
+from planar_arm_sim.ros.clocks import steady_clock
+from planar_arm_sim.ros.qos import ACK_QOS, RECORD_QOS
+from planar_arm_sim.ros.run import non_ros_args, ProcessNode, run_nodes, StopSignals
 
 # Relative names resolve in --namespace (default /): one arm's pair, the global clock.
 DEFAULT_TOPICS = (JOINT_STATES_TOPIC, COMMANDS_TOPIC, CLOCK_TOPIC, PARAMETER_EVENTS_TOPIC)
@@ -89,8 +87,6 @@ BAG_VERSION = 9  # what rosbag2 on Jazzy writes
 DISCOVERY_PERIOD_S = 0.1
 ACK_PERIOD_S = 0.1  # steady time between two acknowledgements of every state topic
 STATE_TYPE = TOPIC_TYPES[JOINT_STATES_TOPIC]  # the topics acknowledged and checked for gaps
-DRAIN_IDLE_S = 0.25  # after a stop signal: keep writing until the topics are quiet this long
-DRAIN_MAX_S = 3.0
 
 
 # A stamped message's CDR: the 4-byte encapsulation header (its second byte odd for little
@@ -261,11 +257,22 @@ def _referenced(fields: Any) -> list[str]:
     return out
 
 
-class RecorderNode(Node):
+class RecorderNode(ProcessNode):
+    """Topics to the open bag ``writer``; at the stop it drains, and ``close()`` closes the bag.
+
+    ``taps``: writers of other nodes of this process, recorded as they publish (``_tap``).
+    ``path`` and ``storage`` name the bag in the lines printed at start and at the close
+    (the per-topic counts); ``in_process``: it stops with the process it is in (``arm``).
+    """
+
+    drains_on_stop = True  # DDS may still hold messages published before the stop
 
     def __init__(self, writer: Writer, topics: Sequence[str], namespace: str | None = None,
-                 taps: Sequence[Any] = (), **kwargs: Any) -> None:
+                 taps: Sequence[Any] = (), path: Path | None = None, storage: str = 'mcap',
+                 in_process: bool = False, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
+        self.path, self.storage, self.in_process = path, storage, in_process
+        self._wall0 = time.monotonic()
         # First, so a plant that waits for acknowledgements can match it before it has any.
         self.acks = self.create_publisher(Header, ACK_TOPIC, ACK_QOS)
         # no --namespace: the node's own (-r __ns:=/arm2, a launch file's namespace=)
@@ -400,11 +407,7 @@ class RecorderNode(Node):
         self.total += 1
 
     def _on_state(self, rec: Recorded, data: bytes) -> None:
-        if rec.connection is None:
-            self._connect(rec)
-        self._write(rec, data)
-        rec.count += 1
-        self.total += 1
+        self._on_message(rec, data)
         gap = rec.states.add(header_stamp_ns(data))
         if gap is not None:
             self._warn(rec, gap)
@@ -464,6 +467,31 @@ class RecorderNode(Node):
             or (reliable and i.qos_profile.reliability != ReliabilityPolicy.RELIABLE)
             or (latched and i.qos_profile.durability != DurabilityPolicy.TRANSIENT_LOCAL))
 
+    def started(self) -> None:
+        """Print what is recorded where (tests and the demo wait for this line)."""
+        recording = ' '.join([*self.records, *self.pending])
+        if self.in_process:
+            tail = '; stops with the process'
+        else:
+            sim = self.get_parameter('use_sim_time').value
+            clock = 'sim time (/clock)' if sim else 'system time'
+            tail = f', receive time on {clock}; Ctrl-C to stop'
+        print(f'recorder: recording {recording} to {self.path} ({self.storage}){tail}',
+              flush=True)
+
+    def drained(self) -> int:
+        """Return the messages written so far."""
+        return self.total
+
+    def close(self) -> None:
+        """Close the bag (every topic in it, index, summary, metadata.yaml) and report."""
+        try:
+            self.finish()
+        finally:
+            self.writer.close()
+            if self.path is not None:
+                report(self, self.path, self.storage, time.monotonic() - self._wall0)
+
     def finish(self) -> None:
         """Topics that got no message still appear in the bag, with a count of 0."""
         for rec in self.records.values():
@@ -507,32 +535,6 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-class _Stop:
-    """SIGINT/SIGTERM set a flag; the loop then drains and closes the bag itself."""
-
-    def __init__(self) -> None:
-        self.signal: int | None = None
-        self.count = 0
-
-    def __call__(self, signum: int, _frame: Any) -> None:
-        self.signal = signum
-        self.count += 1
-
-
-def _spin(executor: Executor, node: RecorderNode, stop: _Stop) -> None:
-    while stop.signal is None:
-        executor.spin_once(timeout_sec=0.1)
-    # DDS may still hold messages published before the signal: write them too.
-    deadline = time.monotonic() + DRAIN_MAX_S
-    last_total, quiet_since = node.total, time.monotonic()
-    while stop.count < 2 and time.monotonic() < deadline:
-        executor.spin_once(timeout_sec=0.05)
-        if node.total != last_total:
-            last_total, quiet_since = node.total, time.monotonic()
-        elif time.monotonic() - quiet_since >= DRAIN_IDLE_S:
-            break
-
-
 def report(node: RecorderNode, path: Path, storage: str, wall_s: float) -> None:
     total = sum(r.count for r in node.records.values())
     print(f'recorder: closed {path} ({storage}, rosbag2 metadata version {BAG_VERSION}): '
@@ -563,39 +565,6 @@ def open_writer(path: str | Path, storage: str, label: str = '-o') -> Writer | s
     return writer
 
 
-class ComposedRecorder:
-    """The recorder node beside other nodes of the same process (``arm --record``).
-
-    ``node`` is spun by the process's executor with the others (a thread of its own would
-    queue every message behind Python's GIL hand-over, ~5 ms each); ``taps``, the writers of
-    the other nodes, are recorded in-process as they publish (``RecorderNode._tap``).
-    ``stop(executor)``, with the other nodes already out of it, drains what DDS still holds,
-    closes the bag and prints the per-topic counts, as the recorder process does on SIGINT.
-    """
-
-    def __init__(self, writer: Writer, path: Path, storage: str,
-                 topics: Sequence[str] = DEFAULT_TOPICS, taps: Sequence[Any] = ()) -> None:
-        self.writer, self.path, self.storage = writer, path, storage
-        self.node = RecorderNode(writer, list(topics), taps=taps)
-        self._wall0 = time.monotonic()
-        recording = ' '.join([*self.node.records, *self.node.pending])
-        print(f'recorder: recording {recording} to {path} ({storage}); stops with the '
-              'process', flush=True)
-
-    def stop(self, executor: Executor | None) -> None:
-        """Drain (if an executor is given), close the bag, report; the node is destroyed."""
-        try:
-            if executor is not None:
-                stop = _Stop()
-                stop(signal.SIGINT, None)
-                _spin(executor, self.node, stop)
-            self.node.finish()
-        finally:
-            self.writer.close()
-            report(self.node, self.path, self.storage, time.monotonic() - self._wall0)
-            self.node.destroy_node()
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv if argv is None else ['recorder', *argv])
     own = non_ros_args(argv)
@@ -604,51 +573,27 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(own)
     topics = list(dict.fromkeys(args.topics or DEFAULT_TOPICS))
     output = default_output() if args.output is None else args.output
-    path = Path(output)
     # Handlers first: a Ctrl-C from here on ends in a closed bag, never in a traceback.
-    stop = _Stop()
-    signal.signal(signal.SIGINT, stop)
-    signal.signal(signal.SIGTERM, stop)
+    stop = StopSignals()
     writer = open_writer(output, args.storage)
     if isinstance(writer, str):
         print(f'recorder: error: {writer}', file=sys.stderr)
         return EXIT_BAD_INPUT
-    node = None
-    code = EXIT_OK
-    wall0 = time.monotonic()
-    try:
-        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-        node = RecorderNode(writer, topics, args.namespace)
-        warn_unused_overrides([node], argv)
+
+    def recorder() -> RecorderNode:
+        node = RecorderNode(writer, topics, args.namespace, path=Path(output),
+                            storage=args.storage)
         if args.use_sim_time:
             node.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, True)])
-        # The nodes' executor (EventsExecutor unless PLANAR_ARM_EXECUTOR=single): per message
-        # it costs a fraction of the SingleThreadedExecutor's, whose wait-set rebuild made the
-        # recorder the loop's bottleneck (docs/wire.md). A message it did not get would be a
-        # gap, and warned about as one.
-        executor = make_executor(node.context)
-        executor.add_node(node)
-        clock = 'sim time (/clock)' if node.get_parameter('use_sim_time').value else 'system time'
-        recording = ' '.join([*node.records, *node.pending])
-        print(f'recorder: recording {recording} to {path} ({args.storage}), receive '
-              f'time on {clock}; Ctrl-C to stop', flush=True)
-        _spin(executor, node, stop)
-    except ExternalShutdownException:
-        pass
-    except Exception as err:  # the bag must still be closed and readable
+        return node
+    try:
+        return run_nodes([recorder], argv, stop=stop)
+    except Exception as err:  # the bag is closed (run_nodes closes every node it made)
         print(f'recorder: error: {type(err).__name__}: {err}', file=sys.stderr, flush=True)
-        code = EXIT_FAILED
+        return EXIT_FAILED
     finally:
-        try:
-            if node is not None:
-                node.finish()
-        finally:
+        if writer.storage is not None:  # no node was made to close it
             writer.close()
-            if node is not None:
-                report(node, path, args.storage, time.monotonic() - wall0)
-                node.destroy_node()
-            rclpy.try_shutdown()
-    return code
 
 
 if __name__ == '__main__':

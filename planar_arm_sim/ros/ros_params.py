@@ -1,9 +1,9 @@
 """A node's parameter table in rclpy: its descriptors, and the one set_parameters path.
 
-``nodes/params.py`` holds the tables and the pure check; this module only converts them to
+``core/params.py`` holds the tables and the pure check; this module only converts them to
 rclpy's ParameterDescriptor and routes every change (``set_parameters``, the /set_parameters
 services, a dry run) through that check first. At start, the overrides no node took are
-logged (``warn_unused_overrides``; the rule is ``nodes/overrides.py``'s).
+logged (``warn_unused_overrides``; the rule is ``core/overrides.py``'s).
 """
 
 from __future__ import annotations
@@ -11,15 +11,15 @@ from __future__ import annotations
 import sys
 from typing import Any, Iterable, Sequence
 
-from rcl_interfaces.msg import (FloatingPointRange, ParameterDescriptor, ParameterType,
-                                SetParametersResult)
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from planar_arm_sim.nodes.names import CONTROLLER_NODE, PLANT_NODE, RECORDER_NODE
-from planar_arm_sim.nodes.overrides import (
+from planar_arm_sim.core.names import CONTROLLER_NODE, PLANT_NODE, RECORDER_NODE
+from planar_arm_sim.core.overrides import (
     NodeOverrides, process_sections, section_warning, unmatched_sections, unused_overrides)
-from planar_arm_sim.nodes.params import ParameterSpec, plain, value_refusal
+from planar_arm_sim.core.params import ParameterSpec, plain, value_refusal
+from planar_arm_sim.ros.rclpy_internals import CheckedParameterChanges, received_overrides
 
 TYPES = {'bool': ParameterType.PARAMETER_BOOL, 'integer': ParameterType.PARAMETER_INTEGER,
          'double': ParameterType.PARAMETER_DOUBLE, 'string': ParameterType.PARAMETER_STRING,
@@ -45,18 +45,6 @@ def declare_table(node: Node, table: Iterable[ParameterSpec]) -> None:
         node.declare_parameter(spec.name, spec.default, descriptor(spec))
 
 
-def received_overrides(node: Node) -> list[str]:
-    """Return the names of the start-up overrides ``node`` got, declared or not.
-
-    rcl's (``-p``, the params-file sections that match the node) and the constructor's
-    ``parameter_overrides``. rclpy 7.1 keeps them only in the private
-    ``Node._parameter_overrides`` (no public getter, and rcl's matching of sections to a node
-    is not exposed either): read here, nowhere else; test_startup_overrides checks it against
-    rcl.
-    """
-    return list(getattr(node, '_parameter_overrides', {}))
-
-
 def warn_unused_overrides(nodes: Sequence[Node], argv: Sequence[str] | None = None) -> list[str]:
     """Log a WARN for each start-up override and section no node of the process took.
 
@@ -78,24 +66,25 @@ def warn_unused_overrides(nodes: Sequence[Node], argv: Sequence[str] | None = No
     return [text for _, text in found]
 
 
-class TableParameters:
+class TableParameters(CheckedParameterChanges):
     """Mixin for a Node whose parameters are declared from a table.
 
     Every change (``set_parameters``, ``set_parameters_atomically``, which the /set_parameters
-    services call) is checked against the table first, with a reason naming the parameter, the
-    value and the bound: rclpy's own reasons name neither ("Wrong parameter type, expected
-    'Type.DOUBLE_ARRAY' got 'Type.INTEGER_ARRAY'"), and it lets the empty name '' through. A
+    services call: ``CheckedParameterChanges``, the one override of rclpy's parameter path, in
+    ``rclpy_internals``) is checked against the table first, with a reason naming the
+    parameter, the value and the bound: rclpy's own reasons name neither ("Wrong parameter
+    type, expected 'Type.DOUBLE_ARRAY' got 'Type.INTEGER_ARRAY'"), and it lets the empty name
+    '' through. A
     read-only parameter set to the value it has (``ros2 param load`` of a dump) is no change:
     it succeeds. What passes goes to rclpy, then to the node's on-set callback (the rules that
     involve several parameters), then to its post-set callback (apply).
     """
 
     def declare_parameter_table(self: Any, table: Sequence[ParameterSpec]) -> None:
-        """Declare ``table``; remember it (and rclpy's own parameters, by their descriptors)."""
-        inherited = set(self._parameters)  # use_sim_time and rclpy's own
+        """Declare ``table``; remember it (rclpy's own parameters: by their descriptors)."""
         declare_table(self, table)
         self.parameter_table = {s.name: s for s in table}
-        self.parameter_names = [n for n in self._parameters if n not in inherited]
+        self.parameter_names = [s.name for s in table]
 
     def parameter_values(self: Any, changes: Sequence[Parameter] = ()) -> dict[str, Any]:
         """Return the table's parameter values with ``changes`` applied (to check them)."""
@@ -135,24 +124,6 @@ class TableParameters:
                     return [], reason
             changes.append(p)
         return changes, ''
-
-    def set_parameters(self: Any, parameter_list: Sequence[Parameter]
-                       ) -> list[SetParametersResult]:
-        # One at a time, as rclpy does, but through the table first.
-        return [self.set_parameters_atomically([p]) for p in parameter_list]
-
-    def set_parameters_atomically(self: Any, parameter_list: Sequence[Parameter]
-                                  ) -> SetParametersResult:
-        changes, reason = self.changes_and_refusal(parameter_list)
-        if reason:
-            result = SetParametersResult(successful=False, reason=reason)
-        elif not changes:
-            result = SetParametersResult(successful=True)
-        else:
-            result = super().set_parameters_atomically(changes)
-        if not result.successful:
-            self.parameters_refused()
-        return result
 
     def parameters_refused(self) -> None:
         """Count a refused change (the controller reports them on /diagnostics)."""

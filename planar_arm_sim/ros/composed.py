@@ -29,19 +29,18 @@ import functools
 import sys
 from typing import Callable, Sequence
 
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from planar_arm_sim.controllers.numbers import parse_int
-from planar_arm_sim.nodes.controller_node import ControllerNode
-from planar_arm_sim.nodes.plant_node import PlantNode
-from planar_arm_sim.errors import EXIT_BAD_INPUT, EXIT_REFUSED, OutputPathError
-from planar_arm_sim.nodes.recorder import ComposedRecorder, DEFAULT_TOPICS, open_writer, STORAGES
-from planar_arm_sim.nodes.names import (
+from planar_arm_sim.ros.controller_node import ControllerNode
+from planar_arm_sim.ros.plant_node import PlantNode
+from planar_arm_sim.errors import EXIT_BAD_INPUT, EXIT_REFUSED, OutputPathError, StartupError
+from planar_arm_sim.ros.recorder import DEFAULT_TOPICS, open_writer, RecorderNode, STORAGES
+from planar_arm_sim.core.names import (
     CLOCK_TOPIC, COMMANDS_TOPIC, CONTROLLER_NODE, JOINT_STATES_TOPIC, NAMESPACE_KEY,
     PARAMETER_EVENTS_TOPIC, PLANT_NODE, RECORDER_NODE, remap_rules, remapped_name, resolve)
-from planar_arm_sim.nodes.paths import output_path
-from planar_arm_sim.nodes.ros_common import non_ros_args, run_nodes, StartupError
+from planar_arm_sim.core.paths import output_path
+from planar_arm_sim.ros.run import non_ros_args, ProcessNode, run_nodes
 
 MAX_ARMS = 16
 
@@ -76,7 +75,7 @@ def pair_namespaces(arms: int) -> list[str]:
     return [''] if arms == 1 else [f'/arm{k}' for k in range(1, arms + 1)]
 
 
-def pair_factories(arms: int, record: bool = False) -> list[Callable[[], Node]]:
+def pair_factories(arms: int, record: bool = False) -> list[Callable[[], ProcessNode]]:
     """Return the nodes of ``arms`` pairs: one pair as given, or /arm1 ... /armN (one /clock).
 
     ``record``: the process's recorder writes the pairs' messages as they are published, so no
@@ -85,7 +84,7 @@ def pair_factories(arms: int, record: bool = False) -> list[Callable[[], Node]]:
     in_process = [Parameter('recorders', value='')] if record else []
     if arms == 1:
         return [functools.partial(PlantNode, parameter_overrides=in_process), ControllerNode]
-    factories: list[Callable[[], Node]] = []
+    factories: list[Callable[[], ProcessNode]] = []
     for k, ns in enumerate(pair_namespaces(arms), start=1):
         factories.append(functools.partial(PlantNode, namespace=ns, parameter_overrides=(
             [] if k == 1 else [Parameter('publish_clock', value=False)]) + in_process))
@@ -145,14 +144,18 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f'arm: error: {err}', file=sys.stderr)
             return EXIT_BAD_INPUT
 
-        def start_recorder(nodes: list[Node]) -> ComposedRecorder:  # once the nodes are up
+        def start_recorder(nodes: list[ProcessNode]) -> list[RecorderNode]:  # once they are up
             writer = open_writer(record, args.storage, '--record')
             if isinstance(writer, str):
                 raise StartupError(writer)
             # the pairs' own writers are recorded as they publish, in this process
             taps = [pub for node in nodes for pub in node.flushed_on_exit()]
-            return ComposedRecorder(writer, record, args.storage,
-                                    recorded_topics(args.arms), taps)
+            try:
+                return [RecorderNode(writer, recorded_topics(args.arms), taps=taps,
+                                     path=record, storage=args.storage, in_process=True)]
+            except BaseException:
+                writer.close()
+                raise
         extra = start_recorder
     return run_nodes(pair_factories(args.arms, args.record is not None), argv, extra)
 
