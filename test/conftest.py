@@ -36,6 +36,9 @@ def pytest_configure(config: pytest.Config) -> None:
     prefixes = os.environ.get('AMENT_PREFIX_PATH', '')
     if venv not in prefixes.split(os.pathsep):
         os.environ['AMENT_PREFIX_PATH'] = venv + (os.pathsep + prefixes if prefixes else '')
+    # matplotlib builds its font cache with fc-list the first time it is imported on a machine:
+    # a child process of the library, not of the test that happens to import it first
+    import matplotlib.font_manager  # noqa: F401
     tiers.install()
 
 
@@ -246,14 +249,15 @@ BURNER = ('import os\nparent = os.getppid()\nwhile os.getppid() == parent:\n'
 
 @pytest.fixture(scope='module')
 def cpu_load() -> Iterator[list]:
-    """Run 4 x the core count of busy-looping processes of our own, for the tests of this module.
+    """Run 2 x the core count of busy-looping processes of our own, for the tests of this module.
 
-    A machine as loaded as the one where wall-clock timeouts changed the physics.
+    Four on two cores: with the other worker's tests beside them, a load of 8-10, as loaded as
+    the machines where wall-clock timeouts changed the physics.
     """
     import signal
     import subprocess
     procs = [subprocess.Popen([sys.executable, '-c', BURNER], start_new_session=True)
-             for _ in range(4 * (os.cpu_count() or 1))]
+             for _ in range(2 * (os.cpu_count() or 1))]
     try:
         yield procs
     finally:

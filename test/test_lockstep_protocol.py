@@ -276,3 +276,19 @@ def test_realtime_unlabelled_commands_keep_the_receipt_time_rule():
     assert command_lag_ns(10 * DT_NS, None) is None
     assert not realtime_stale(None, 0.1, 0.1)
     assert realtime_stale(None, 0.1001, 0.1)
+
+
+def test_a_held_first_state_goes_out_again_for_a_recorder_with_no_answer():
+    """``copy_held``: the held state out again, same stamp; its answers are late; no step."""
+    loop = Loop()
+    now = loop.start()
+    assert loop.do(loop.p.copy_held(now)) == WAIT  # nothing held: nothing to send
+    assert loop.answer(now, u=(1.0, 0.0), blocked=True) == WAIT  # held: no answer written yet
+    for k in range(3):
+        assert loop.do(loop.p.copy_held(now + k)) == RESEND
+        assert loop.answer(now + k, u=(1.0, 0.0), blocked=True) == WAIT  # the copy's answer
+    assert loop.published == [0] * 4 and loop.applied == [] and loop.p.held == (1.0, 0.0)
+    assert loop.p.counts['resent_states'] == 3 and loop.p.counts['late_commands'] == 3
+    assert loop.do(loop.p.unblocked(now + 3)) == ADVANCE  # an answer written: the held step
+    assert loop.applied == [(1.0, 0.0)] and loop.published == [0] * 4 + [DT_NS]
+    assert loop.do(loop.p.copy_held(now + 4)) == WAIT

@@ -453,7 +453,7 @@ def test_lockstep_waits_for_a_silent_controller_and_steps_on_only_once_it_is_gon
         assert np.allclose(by_stamp[k].effort, law_at(law, by_stamp[k - 1]), rtol=0, atol=1e-9)
 
 
-# --- under load: CPU burners of our own (4 x the cores) ------------------------------------------
+# --- under load: CPU burners of our own (2 x the cores) ------------------------------------------
 
 @pytest.mark.parametrize('case_name', ['fig3', 'fig4', 'fig6', 'fig8'])
 def test_lockstep_under_cpu_load_equals_offline_simulation(ros, cpu_load, case_name):

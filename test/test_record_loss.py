@@ -6,6 +6,11 @@ waits: the bag holds every state and every answer, counted as distinct stamps ag
 plant's last step. Not told about it, the plant runs on; what the recorder cannot get any more
 is reported by the recorder and by ``planar_arm analyze``, never passed over. Everything is
 waited for in steps and events; wall-clock guards only end a hung test.
+
+The three processes talk over UDP (``FASTDDS_BUILTIN_TRANSPORTS=UDPv4``): with Fast DDS's
+shared-memory transport a reader process frozen for a while may never receive again once
+continued (the writer's samples go on into its port; the reader's graph and acknowledgements go
+on): an upstream limit (docs/recording.md), not what is tested here.
 """
 
 from __future__ import annotations
@@ -16,6 +21,8 @@ import re
 import signal
 import subprocess
 import sys
+
+import pytest
 
 from diagnostic_msgs.msg import DiagnosticArray
 from std_msgs.msg import Header
@@ -29,6 +36,12 @@ VENV_BIN = Path(sys.executable).parent
 DT = 0.004
 DT_NS = int(DT * NS_PER_S)
 GUARD_S = 600.0
+
+
+@pytest.fixture
+def ros_env(ros_env):
+    """Give the processes UDP only, which recovers a reader frozen and continued."""
+    return {**ros_env, 'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4'}
 
 
 class PlantStatus:
@@ -130,7 +143,7 @@ def test_a_recorder_the_plant_waits_for_loses_nothing_when_stopped(ros, procs, t
     (plant, _, rec), _, _, status = run_with_stopped_recorder(
         ros, procs, bag, ['-p', f'recorders:=/{RECORDER_NODE}'], steps_stopped=10**9)
     # the plant waited, at most the window past the newest state the recorder acknowledged
-    waiting = [m for _, m in status.seen if f'waiting for /{RECORDER_NODE}' in m]
+    waiting = [m for _, m in status.seen if f'waiting for /{RECORDER_NODE}: written' in m]
     assert waiting
     for message in waiting:
         written, at = (float(x) for x in re.search(

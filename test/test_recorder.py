@@ -26,13 +26,15 @@ from geometry_msgs.msg import PointStamped
 from rcl_interfaces.msg import ParameterEvent
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, Header
+from std_msgs.msg import Float64MultiArray, Header, MultiArrayDimension
 
 from planar_arm_sim.ros.controller_node import ControllerNode
-from planar_arm_sim.core.names import ACK_EVERY, NS_PER_S, RECORDER_NODE
+from planar_arm_sim.core.names import (
+    ACK_EVERY, answer_label, NS_PER_S, RECORD_WINDOW, RECORDER_NODE, stamp_label, stamp_ns)
 from planar_arm_sim.ros.plant_node import PlantNode
 from planar_arm_sim.ros.recorder import (
-    Gap, header_stamp_ns, RecorderNode, seconds_text, StateStream)
+    answered_stamp_ns, Gap, header_stamp_ns, is_commands_topic, RecorderNode, seconds_text,
+    StateStream)
 from planar_arm_sim.ros.qos import ACK_QOS, RECORD_QOS
 
 VENV_BIN = Path(sys.executable).parent
@@ -255,6 +257,34 @@ def test_header_stamp_is_read_from_the_cdr_bytes(sec, nanosec):
     assert header_stamp_ns(big) == want
 
 
+def command_bytes(label: str | None, little_endian: bool = True) -> bytes:
+    msg = Float64MultiArray(data=[1.0, -2.0])
+    if label is not None:
+        msg.layout.dim = [MultiArrayDimension(label=label, size=2, stride=2)]
+    data = serialize_message(msg)
+    if little_endian:
+        return data
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    name = 'std_msgs/msg/Float64MultiArray'
+    return bytes(ts.serialize_cdr(ts.deserialize_cdr(data, name), name, little_endian=False))
+
+
+@pytest.mark.parametrize('little_endian', [True, False])
+def test_the_state_a_command_answers_is_read_from_its_cdr_bytes(little_endian):
+    def read(label):
+        return answered_stamp_ns(command_bytes(label, little_endian))
+    assert read(stamp_label(12, 345_678_901)) == 12 * NS_PER_S + 345_678_901
+    assert read(answer_label(0, 4_000_000, [0.1, -0.2], [1.0, 2.0])) == 4_000_000
+    assert read(None) is None  # unlabelled
+    assert read('') is None and read('joint1') is None and read('stamp=1.5') is None
+    assert answered_stamp_ns(b'\x00\x01\x00\x00') is None  # cut short
+    assert answered_stamp_ns(command_bytes(stamp_label(1, 0))[:14]) is None
+    assert is_commands_topic('/effort_controller/commands')
+    assert is_commands_topic('/arm2/effort_controller/commands')
+    assert not is_commands_topic('/my_effort_controller/commands')
+    assert not is_commands_topic('/joint_states')
+
+
 MS = 1_000_000
 
 
@@ -368,3 +398,93 @@ def test_a_publisher_the_recorder_cannot_take_does_not_stop_its_acks(ros, tmp_pa
         assert rec.matched()
     finally:
         writer.close()
+
+
+def test_recorder_acknowledges_the_newest_state_answered_before_any_state(ros, tmp_path):
+    writer = Writer(tmp_path / 'answers', version=9, storage_plugin=StoragePlugin.MCAP)
+    writer.open()
+    probe = AckProbe(ros)
+    commands = probe.node.create_publisher(
+        Float64MultiArray, '/effort_controller/commands', RECORD_QOS)
+    rec = ros.add(RecorderNode, writer=writer,
+                  topics=['joint_states', 'effort_controller/commands'])
+    answers = ('/effort_controller/commands', -1)
+    try:
+        # before the commands have a writer: -1 ns (no answer), ahead of the state's
+        assert ros.spin_until(lambda: ('/joint_states', 0) in probe.acks, timeout=GUARD_S)
+        first = probe.acks.index(('/joint_states', 0))
+        assert first > 0 and probe.acks[first - 1] == answers
+        assert ros.spin_until(lambda: rec.records.get('/effort_controller/commands')
+                              and rec.matched() and commands.get_subscription_count() >= 1,
+                              timeout=GUARD_S)
+        labels = [stamp_label(0, 7 * MS), None, 'not a label', stamp_label(0, 3 * MS)]
+        for label in labels:
+            msg = Float64MultiArray(data=[1.0, 2.0])
+            if label is not None:
+                msg.layout.dim = [MultiArrayDimension(label=label, size=2, stride=2)]
+            commands.publish(msg)
+        assert ros.spin_until(
+            lambda: rec.records['/effort_controller/commands'].count == len(labels), GUARD_S)
+        assert rec.answered == {'/effort_controller/commands': 7 * MS}  # the newest answered
+        assert ros.spin_until(lambda: ('/effort_controller/commands', 7 * MS) in probe.acks,
+                              timeout=GUARD_S)
+    finally:
+        writer.close()
+    got = [s for topic, s in probe.acks if topic == '/effort_controller/commands']
+    assert set(got) == {-1, 7 * MS} and got == sorted(got)
+    # each answers acknowledgement is followed by the state's, in the same batch
+    pairs = zip(probe.acks, probe.acks[1:])
+    assert all(b[0] == '/joint_states' for a, b in pairs if a[0] != '/joint_states')
+
+
+class LateRecorder:
+    """A recorder of states and commands that has not matched the controller's writer yet.
+
+    It reads the states and acknowledges, on its steady timer as the recorder does, the newest
+    state it has and ``answered`` (-1 ns: it has written no answer).
+    """
+
+    NAME = 'late_recorder'
+
+    def __init__(self, ros) -> None:
+        self.node = ros.node(self.NAME)
+        self.states: list[int] = []
+        self.answered = -1
+        self.node.create_subscription(
+            JointState, '/joint_states', lambda m: self.states.append(stamp_ns(m.header.stamp)),
+            RECORD_QOS)
+        self.acks = self.node.create_publisher(Header, f'/{self.NAME}/acknowledged', ACK_QOS)
+        self.node.create_timer(0.05, self.acknowledge)
+
+    def acknowledge(self) -> None:
+        for topic, stamp in (('/effort_controller/commands', self.answered),
+                             ('/joint_states', max(self.states, default=0))):
+            msg = Header(frame_id=topic)
+            msg.stamp.sec, msg.stamp.nanosec = divmod(stamp, NS_PER_S)
+            self.acks.publish(msg)
+
+
+def test_a_lockstep_plant_steps_on_no_answer_its_recorder_has_not_written(ros):
+    """A recorder that has no answer yet holds the first step; later the window holds.
+
+    The recorder can discover the controller after the plant: answers sent before its reader
+    matched never reach it. The plant holds its first step, sending the state again on each
+    acknowledgement with no answer, until the recorder has one; later, its window applies to
+    the answers as to the states.
+    """
+    rec = LateRecorder(ros)
+    plant = ros.add(PlantNode, parameter_overrides=[
+        Parameter('recorders', value=f'/{LateRecorder.NAME}')])
+    ros.add(ControllerNode)
+    assert ros.spin_until(lambda: (plant.lockstep.counts['resent_states'] >= 5
+                                   and len(rec.states) >= 6) or plant.core.k > 0,
+                          timeout=GUARD_S)
+    assert plant.core.k == 0 and plant.lockstep.held is not None, 'stepped, answer unrecorded'
+    assert plant.lockstep.counts['late_commands'] >= 4  # the copies' answers
+    assert set(rec.states) == {0} and len(rec.states) >= 6
+    rec.answered = 0  # its first answer (to state 0) is written
+    assert ros.spin_until(lambda: plant.core.k > RECORD_WINDOW or (
+        plant.lockstep.held is not None and plant.core.k == RECORD_WINDOW), timeout=GUARD_S)
+    assert plant.core.k == RECORD_WINDOW, 'ran more than the window past the newest answer'
+    rec.answered = RECORD_WINDOW * plant.core.dt_ns
+    assert ros.spin_until(lambda: plant.core.k >= RECORD_WINDOW + 10, timeout=GUARD_S)

@@ -31,8 +31,10 @@ END_EFFECTOR_TOPIC = 'end_effector'
 PARAMETER_EVENTS_TOPIC = '/parameter_events'
 # std_msgs/Header on the recorder node (private): ``frame_id`` names a joint-states topic
 # (resolved), ``stamp`` the newest state on it the recorder has written to the bag (0 before the
-# first). A plant told about the recorder (parameter ``recorders``) starts on its first one and
-# in lockstep never runs more than RECORD_WINDOW steps past the newest.
+# first); or a commands topic, ``stamp`` the newest state answered by a command written (-1 ns
+# before the first). A plant told about the recorder (parameter ``recorders``) starts on its
+# first one and in lockstep never runs more than RECORD_WINDOW steps past the newest, nor steps
+# on an answer before the recorder has written one.
 ACK_TOPIC = '~/acknowledged'
 ACK_EVERY = 100  # states written on a topic between two acknowledgements
 RECORD_WINDOW = 500  # steps a lockstep plant may run past a recorder's acknowledgement

@@ -66,7 +66,8 @@ PLANT_PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec('recorders', STRING, '',
                   'recorder nodes (planar_arm_sim recorder) that are part of the loop: the plant '
                   'starts on their first acknowledgement and, in lockstep, never runs more than '
-                  f'{RECORD_WINDOW} steps past the newest state each has written',
+                  f'{RECORD_WINDOW} steps past the newest state (and answer) each has written, '
+                  'nor steps on an answer before each has written one',
                   read_only=True, constraints='node names'),
     ParameterSpec('frame_id', STRING, BASE_FRAME,
                   f'frame of the end-effector point (the URDF base; with a TF frame_prefix, '
@@ -286,9 +287,11 @@ class LockstepProtocol:
     no commands publisher is matched does the plant step on, with zero effort, one step per
     ``timeout``.
 
-    ``blocked`` (paused, or a recorder the plant waits for is ``RECORD_WINDOW`` steps behind)
-    holds the step an answer asks for until it is lifted; ``ready(since)`` (the readers and
-    recorders the plant waits for are there, and it is not paused) gates the start.
+    ``blocked`` (paused, or a recorder the plant waits for is ``RECORD_WINDOW`` steps behind,
+    or has written no answer yet) holds the step an answer asks for until it is lifted;
+    ``copy_held`` sends the held state again for a recorder that has no answer yet;
+    ``ready(since)`` (the readers and recorders the plant waits for are there, and it is not
+    paused) gates the start.
     """
 
     def __init__(self, settle_s: float = 0.3, resend_s: float = 0.1) -> None:
@@ -385,6 +388,18 @@ class LockstepProtocol:
     def unblocked(self, now: float) -> LockstepAction:
         """Take the held step, if any: the block is lifted (unpaused, a recorder caught up)."""
         return self._release(now) if self.held is not None else LockstepAction(WAIT)
+
+    def copy_held(self, now: float) -> LockstepAction:
+        """Send the held state again: a recorder waited for has no answer written yet.
+
+        Its answer reaches only the readers matched by then; the recorder acknowledges the
+        first answer it writes, and that lifts the block.
+        """
+        if self.held is None:
+            return LockstepAction(WAIT)
+        self.counts['resent_states'] += 1
+        self.sent_at = now
+        return LockstepAction(RESEND)
 
     def reset(self, now: float) -> LockstepAction:
         """~/reset: the state changed under the loop; sim time did not."""

@@ -99,6 +99,9 @@ class PlantNode(TableParameters, ProcessNode):
         self.wait_for = list(dict.fromkeys(
             node_names(p['wait_for_readers'], namespace) + self.recorders))
         self._acks: dict[str, tuple[int, float]] = {}  # recorder -> (stamp ns, steady receipt)
+        # recorder -> the newest state whose answer it wrote (ns; < 0: none yet), if it
+        # records the commands
+        self._answers: dict[str, int] = {}
         self._window_ns = RECORD_WINDOW * self.core.dt_ns
         for name in self.recorders:
             self.create_subscription(Header, resolve(name, ACK_TOPIC.lstrip('~/')),
@@ -226,9 +229,19 @@ class PlantNode(TableParameters, ProcessNode):
         return self.paused or bool(self._behind())
 
     def _behind(self) -> list[str]:
-        """Return the recorders the next step would run more than RECORD_WINDOW steps past."""
+        """Return the recorders the next step would run more than RECORD_WINDOW steps past.
+
+        A recorder of the commands is behind until it has written an answer: the first answer
+        it has proves its reader matched with the controller's writer, so none after it is lost.
+        """
         limit = self.core.sim_time_ns + self.core.dt_ns - self._window_ns
-        return [r for r in self.recorders if self._acks.get(r, (-1, 0.0))[0] < limit]
+        return [r for r in self.recorders if self._acks.get(r, (-1, 0.0))[0] < limit
+                or self._unanswered(r)
+                or self._answers.get(r, limit) < limit]
+
+    def _unanswered(self, recorder: str) -> bool:
+        """Whether a recorder of the commands has written no answer yet."""
+        return self._answers.get(recorder, 0) < 0
 
     def _ready(self, since: float) -> bool:
         """Tell whether the run may start: not paused, every reader waited for is there.
@@ -259,11 +272,18 @@ class PlantNode(TableParameters, ProcessNode):
                 for i in self.get_publishers_info_by_topic(self._cmd_sub.topic_name)}
 
     def _on_ack(self, recorder: str, msg: Header) -> None:
-        if msg.frame_id != self._state_pub.topic_name:
-            return  # the recorder's acknowledgement for another arm's states
-        self._acks[recorder] = (stamp_ns(msg.stamp), time.monotonic())
-        if self.mode == 'lockstep' and not self._blocked():
+        if msg.frame_id == self._cmd_sub.topic_name:
+            self._answers[recorder] = stamp_ns(msg.stamp)
+        elif msg.frame_id == self._state_pub.topic_name:
+            self._acks[recorder] = (stamp_ns(msg.stamp), time.monotonic())
+        else:
+            return  # the recorder's acknowledgement for another arm's topics
+        if self.mode != 'lockstep':
+            return
+        if not self._blocked():
             self._do(self.lockstep.unblocked(time.monotonic()))
+        elif self._unanswered(recorder) and msg.frame_id == self._cmd_sub.topic_name:
+            self._do(self.lockstep.copy_held(time.monotonic()))
 
     def _on_pause(self, request: Trigger.Request, response: Trigger.Response
                   ) -> Trigger.Response:
@@ -488,11 +508,16 @@ class PlantNode(TableParameters, ProcessNode):
         elif self.mode == 'lockstep' and self.lockstep.held is not None:
             status.level = DiagnosticStatus.OK
             behind = self._behind()
-            written = min(self._acks.get(r, (0, 0.0))[0] for r in behind) if behind else 0
-            status.message = (f'lockstep: waiting for {", ".join(behind) or "the block"}: '
-                              f'written up to t = {written * 1e-9:.3f} s, the plant at t = '
-                              f'{self.core.sim_time_ns * 1e-9:.3f} s (at most {RECORD_WINDOW} '
-                              'steps ahead of a recorder)')
+            unanswered = [r for r in behind if self._unanswered(r)]
+            written = min(min(self._acks.get(r, (0, 0.0))[0], self._answers.get(r, 0))
+                          for r in behind) if behind else 0
+            status.message = (
+                f'lockstep: waiting for {", ".join(unanswered)}: no answer written yet, the '
+                f'plant at t = {self.core.sim_time_ns * 1e-9:.3f} s' if unanswered else
+                f'lockstep: waiting for {", ".join(behind) or "the block"}: '
+                f'written up to t = {written * 1e-9:.3f} s, the plant at t = '
+                f'{self.core.sim_time_ns * 1e-9:.3f} s (at most {RECORD_WINDOW} '
+                'steps ahead of a recorder)')
         elif self.mode == 'lockstep' and not self.lockstep.started:
             status.level = DiagnosticStatus.WARN
             status.message = f'waiting for {self._waiting_for()}'
@@ -514,6 +539,10 @@ class PlantNode(TableParameters, ProcessNode):
             acked = self._acks.get(name)
             values[f'acknowledged by {name}'] = 'nothing yet' if acked is None else \
                 f't = {acked[0] * 1e-9:.3f} s'
+            if name in self._answers:
+                answered = self._answers[name]
+                values[f'answers acknowledged by {name}'] = 'nothing yet' if answered < 0 \
+                    else f't = {answered * 1e-9:.3f} s'
         if self.mode == 'lockstep':
             values.update(self.lockstep.counts, waiting_for_answer_s=round(waited, 3))
         values.update(self.timing.summary())

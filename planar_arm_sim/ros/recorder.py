@@ -21,7 +21,10 @@ and loses nothing.
 
 Acknowledgements (``~/acknowledged``, std_msgs/Header, transient-local): for each recorded
 JointState topic, ``frame_id`` the topic and ``stamp`` the header stamp of the newest state
-written to the bag (0 before the first), read from the CDR bytes. One every ACK_EVERY states
+written to the bag (0 before the first), read from the CDR bytes; for each requested commands
+topic (sent first), ``stamp`` the newest state a command written answers (its label; -1 ns
+before the first). A lockstep plant steps on no answer before the recorder has written one: the
+first proves its reader matched with the controller's writer. One every ACK_EVERY states
 written on the topic and one per topic every ACK_PERIOD_S of steady time, but only while the node
 is matched: every requested topic that has publishers is subscribed, and the subscription is
 matched with every publisher on the graph it can take (its type and a compatible QoS). Until
@@ -72,7 +75,8 @@ from std_msgs.msg import Header
 from planar_arm_sim.errors import EXIT_BAD_INPUT, EXIT_FAILED, OutputPathError
 from planar_arm_sim.core.names import (
     ACK_EVERY, ACK_TOPIC, CLOCK_TOPIC, COMMANDS_TOPIC, JOINT_STATES_TOPIC, namespace_arg,
-    NS_PER_S, PARAMETER_EVENTS_TOPIC, RECORDER_NODE as NODE_NAME, resolve, TOPIC_TYPES)
+    NS_PER_S, PARAMETER_EVENTS_TOPIC, RECORDER_NODE as NODE_NAME, resolve, stamp_from_label,
+    TOPIC_TYPES)
 from planar_arm_sim.core.paths import output_path
 from planar_arm_sim.ros.clocks import steady_clock
 from planar_arm_sim.ros.qos import ACK_QOS, RECORD_QOS
@@ -93,6 +97,10 @@ STATE_TYPE = TOPIC_TYPES[JOINT_STATES_TOPIC]  # the topics acknowledged and chec
 # endian), then std_msgs/Header's stamp: int32 sec, uint32 nanosec.
 _STAMP_LE = struct.Struct('<iI').unpack_from
 _STAMP_BE = struct.Struct('>iI').unpack_from
+# A Float64MultiArray's CDR: the header, then layout.dim's length (uint32) and the first
+# dimension's label (uint32 length, counting its NUL, then the bytes).
+_COUNTS_LE = struct.Struct('<II').unpack_from
+_COUNTS_BE = struct.Struct('>II').unpack_from
 CDR_HEADER_BYTES = 4
 
 
@@ -100,6 +108,23 @@ def header_stamp_ns(data: bytes) -> int:
     """Return the header stamp (ns) of a serialized stamped message, read from its CDR bytes."""
     sec, nanosec = (_STAMP_LE if data[1] & 1 else _STAMP_BE)(data, CDR_HEADER_BYTES)
     return sec * NS_PER_S + nanosec
+
+
+def answered_stamp_ns(data: bytes) -> int | None:
+    """Return the stamp of the state a serialized command answers (its label), else None."""
+    try:
+        dims, size = (_COUNTS_LE if data[1] & 1 else _COUNTS_BE)(data, CDR_HEADER_BYTES)
+    except (IndexError, struct.error):
+        return None
+    start = CDR_HEADER_BYTES + 8
+    if not dims or not 0 < size <= len(data) - start:
+        return None
+    return stamp_from_label(data[start:start + size - 1].decode('utf-8', 'replace'))
+
+
+def is_commands_topic(topic: str) -> bool:
+    """Whether a resolved topic is an arm's commands topic (any namespace)."""
+    return topic == f'/{COMMANDS_TOPIC}' or topic.endswith(f'/{COMMANDS_TOPIC}')
 
 
 def seconds_text(ns: int) -> str:
@@ -282,6 +307,10 @@ class RecorderNode(ProcessNode):
         self.records: dict[str, Recorded] = {}
         self.pending = list(dict.fromkeys(resolve(namespace, t) for t in topics))
         self.known = {resolve(namespace, t): v for t, v in KNOWN_TYPES.items()}
+        # commands topics: the newest state answered in the bag is acknowledged too (-1 ns:
+        # none yet), so a lockstep plant steps on no answer this node has not written
+        self.answered = {t: -1 for t in self.pending if is_commands_topic(t)}
+        self._answer_acks = {t: Header(frame_id=t) for t in self.answered}
         self.total = 0
         # the receive time: the node's clock; system time read directly unless on sim time
         self._now = self._receive_clock()
@@ -311,7 +340,7 @@ class RecorderNode(ProcessNode):
         ensure_type(self.typestore, msgtype)
         rec = self._record(topic, msgtype)
         rec.offered = [bag_qos(publisher.qos_profile)]
-        write = self._on_state if rec.states is not None else self._on_message
+        write = self._write_function(rec)
         send = publisher.publish
 
         def publish(msg: Any) -> None:
@@ -325,6 +354,12 @@ class RecorderNode(ProcessNode):
             rec.states = StateStream()
             rec.ack = Header(frame_id=topic)
         return rec
+
+    def _write_function(self, rec: Recorded) -> Callable[[Recorded, bytes], None]:
+        """Return what writes a message of ``rec``'s topic: states and answers are tracked."""
+        if rec.states is not None:
+            return self._on_state
+        return self._on_answer if rec.topic in self.answered else self._on_message
 
     def _receive_clock(self) -> Callable[[], int]:
         """Return the node clock's now() in ns: time.time_ns while it is on system time."""
@@ -341,7 +376,7 @@ class RecorderNode(ProcessNode):
             self.get_logger().error(f'{topic}: cannot record {msgtype}: {err}')
             return
         rec = self._record(topic, msgtype)
-        on_message = self._on_state if rec.states is not None else self._on_message
+        on_message = self._write_function(rec)
         # raw: the CDR bytes as DDS delivered them, which is what rosbag2 stores.
         rec.subscription = self.create_subscription(
             cls, topic, lambda data, rec=rec: on_message(rec, data), qos, raw=True)
@@ -415,7 +450,14 @@ class RecorderNode(ProcessNode):
         if rec.unacknowledged >= ACK_EVERY:
             rec.unacknowledged = 0
             if self.matched():
+                self._acknowledge_answers()
                 self._acknowledge(rec)
+
+    def _on_answer(self, rec: Recorded, data: bytes) -> None:
+        self._on_message(rec, data)
+        stamp = answered_stamp_ns(data)
+        if stamp is not None and stamp > self.answered[rec.topic]:
+            self.answered[rec.topic] = stamp
 
     def _warn(self, rec: Recorded, gap: Gap) -> None:
         states = 'states' if gap.missing > 1 else 'state'
@@ -428,9 +470,16 @@ class RecorderNode(ProcessNode):
         rec.ack.stamp.sec, rec.ack.stamp.nanosec = divmod(rec.states.newest, NS_PER_S)
         self.acks.publish(rec.ack)
 
+    def _acknowledge_answers(self) -> None:
+        """Publish the newest state answered on each commands topic (before any state's)."""
+        for topic, ack in self._answer_acks.items():
+            ack.stamp.sec, ack.stamp.nanosec = divmod(self.answered[topic], NS_PER_S)
+            self.acks.publish(ack)
+
     def _acknowledge_all(self) -> None:
         if not self.matched(recount=True):
             return
+        self._acknowledge_answers()
         for rec in self.records.values():
             if rec.states is not None:
                 self._acknowledge(rec)

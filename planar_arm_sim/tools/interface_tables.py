@@ -43,7 +43,8 @@ TOPIC_NOTES = {
     END_EFFECTOR_TOPIC: 'the tip by forward kinematics in `frame_id`, same stamp as the state',
     DIAGNOSTICS_TOPIC: 'counters, mode, timing, duplicates on the graph (global)',
     PARAMETER_EVENTS_TOPIC: "rclpy's parameter events (the controller stamps them in sim time)",
-    ACK_TOPIC: '`frame_id` a states topic, `stamp` the newest state on it in the bag; read by a '
+    ACK_TOPIC: '`frame_id` a states topic, `stamp` the newest state on it in the bag (for a '
+               'commands topic: the newest state answered, -1 ns before the first); read by a '
                'plant with `recorders`',
 }
 # What each service does.

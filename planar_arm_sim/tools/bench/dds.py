@@ -80,8 +80,8 @@ def bench_dds(quick: bool, logs: Path, domain: int) -> dict[str, Any]:
     """Measure the executor's share of the floor (rounds interleaved), then realtime at 1 kHz."""
     env = local_ros_env(domain)
     single = dict(env, PLANAR_ARM_EXECUTOR='single')  # the executor make_executor replaces
-    rounds, seconds, warmup = (1, 3.0, 1.0) if quick else (3, 6.0, 2.0)
-    rt_seconds = 3.0 if quick else 10.0
+    rounds, seconds, warmup = (1, 1.5, 0.5) if quick else (3, 6.0, 2.0)
+    rt_seconds = 1.5 if quick else 10.0
     monitor = PlantsMonitor(domain)
     out: dict[str, Any] = {'domain_id': domain, 'rounds': [],
                            'executor': os.environ.get('PLANAR_ARM_EXECUTOR', 'events')}

@@ -365,7 +365,7 @@ def _profile(env: dict[str, str], steps: int) -> dict[str, float]:
 def bench_loop(quick: bool, logs: Path, domain: int) -> dict[str, Any]:
     env = local_ros_env(domain)
     dt = load_case(PRESET).dt
-    rounds, seconds, warmup = (2, 2.0, 1.0) if quick else (3, 6.0, 2.0)
+    rounds, seconds, warmup = (2, 1.0, 0.5) if quick else (3, 6.0, 2.0)
     logs = logs / 'loop'
     logs.mkdir(parents=True, exist_ok=True)
     monitor = PlantsMonitor(domain)
@@ -421,9 +421,9 @@ def bench_loop(quick: bool, logs: Path, domain: int) -> dict[str, Any]:
             'two_process', RECORDER_STOP_S + seconds, stop_recorder)])
         log('loop: realtime at 1 kHz, composed')
         out['realtime_composed'] = measure(composed_cmds(mode='realtime'),
-                                           secs=3.0 if quick else 10.0)
+                                           secs=1.5 if quick else 10.0)
         log('loop: profile of the composed lockstep (cProfile)')
-        out['profile_composed'] = _profile(env, 1000 if quick else 4000)
+        out['profile_composed'] = _profile(env, 500 if quick else 4000)
         out['scaling'] = {'composed': {}, 'two_process': {}}
         for arms in (1, 2) if quick else (1, 2, 4):
             for key, cmds in PAIRS:
