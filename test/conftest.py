@@ -45,6 +45,10 @@ def pytest_configure(config: pytest.Config) -> None:
 # These share the session's `colcon build` (colcon_install): on one pytest-xdist worker, so it is
 # built once.
 COLCON_FILES = {'test_colcon_build.py', 'test_faults.py', 'test_nodes_process.py'}
+# The groups that take longest, handed out first (longest processing time first) so the two
+# workers end together instead of one running a long file alone at the end. An order only.
+LONGEST_FIRST = ('test_bench.py', 'colcon', 'test_shutdown.py', 'test_nodes.py',
+                 'test_start_signals.py', 'test_isolation.py', 'test_requirements_venv.py')
 
 
 @pytest.hookimpl(tryfirst=True)  # before `-m` selects by the markers
@@ -52,13 +56,18 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list) -> None:
     """Mark each test's tier by the fixtures it uses; group the tests for `--dist loadgroup`.
 
     Tiers: test/tiers.py. Each file runs whole on one pytest-xdist worker (its module fixtures
-    are built once, its tests run in file order), the colcon files together.
+    are built once, its tests run in file order), the colcon files together; the longest
+    groups first.
     """
+    groups = {}
     for item in items:
         for marker in sorted(tiers.markers_for(item.fixturenames)):
             item.add_marker(marker)
         name = item.path.name
-        item.add_marker(pytest.mark.xdist_group('colcon' if name in COLCON_FILES else name))
+        groups[item] = 'colcon' if name in COLCON_FILES else name
+        item.add_marker(pytest.mark.xdist_group(groups[item]))
+    rank = {group: k for k, group in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(groups[item], len(rank)))  # stable: file order kept
 
 
 @pytest.hookimpl(hookwrapper=True)

@@ -13,9 +13,14 @@ from pathlib import Path
 import random
 import re
 import signal
+import subprocess
+import sys
+
+import pytest
 
 from sensor_msgs.msg import JointState
 
+from planar_arm_sim.ros.run import TEARDOWN_LINE
 from planar_arm_sim.tools.processes import executable
 from planar_arm_sim.ros.qos import RECORD_QOS
 
@@ -66,6 +71,9 @@ def test_random_stops_of_a_busy_loop_are_quiet(ros, procs, tmp_path):
         for name, (code, out, err) in results.items():
             bad = [w for w in FORBIDDEN if w in err or w in out]
             foreign = [line for line in err.splitlines() if not LOG_LINE.match(line)]
+            # the one line a teardown call that never returned leaves (run.TeardownGuard)
+            if len(foreign) == 1 and TEARDOWN_LINE.match(foreign[0]):
+                foreign = []
             if code != 0 or bad or foreign:
                 noisy.append(f'cycle {cycle} ({mode}, {signal.Signals(sig).name} after '
                              f'{n_stop} states) {name}: exit {code}, {bad}, stderr:\n'
@@ -73,3 +81,27 @@ def test_random_stops_of_a_busy_loop_are_quiet(ros, procs, tmp_path):
         assert 'recorder: closed' in results['recorder'].out
         assert 'plant: stopped at t = ' in results['plant'].err
     assert not noisy, '\n'.join(noisy)
+
+
+HUNG_TEARDOWN = """
+import sys
+import threading
+from planar_arm_sim.ros.run import TeardownGuard
+guard = TeardownGuard('plant', int(sys.argv[1]), guard_s=0.5)
+with guard.during('a call that returns'):
+    pass
+print('summary line', flush=True)
+with guard.during('destroy_node(planar_arm_plant)'):
+    threading.Event().wait()  # never returns
+"""
+
+
+@pytest.mark.process
+@pytest.mark.parametrize('code', [0, 1])
+def test_a_teardown_call_that_never_returns_ends_the_process_with_its_code(code):
+    proc = subprocess.run([sys.executable, '-c', HUNG_TEARDOWN, str(code)],
+                          capture_output=True, text=True, timeout=300)
+    assert (proc.returncode, proc.stdout) == (code, 'summary line\n')
+    assert proc.stderr == ('plant: exit: destroy_node(planar_arm_plant) did not return within '
+                           f'0.5 s; leaving with exit code {code}\n')
+    assert TEARDOWN_LINE.match(proc.stderr.rstrip('\n'))

@@ -24,6 +24,7 @@ import signal
 import time
 
 from planar_arm_sim.errors import EXIT_OK, EXIT_SIGNAL_BASE
+from planar_arm_sim.ros.run import TEARDOWN_LINE
 from planar_arm_sim.tools.processes import executable
 
 STARTS = 20
@@ -74,7 +75,9 @@ def judge(name: str, sig: int, state: str, code: int, err: str) -> str | None:
     if code != expected_code(name, sig):
         return f'exit {code}, expected {expected_code(name, sig)}'
     foreign = [line for line in lines if not LOG_LINE.match(line)]
-    if len(foreign) > 1 or any(not OWN_LINE.match(line) for line in foreign):
+    # one line of its own: planar_arm's, or a teardown call's that never returned
+    if len(foreign) > 1 or any(not (OWN_LINE.match(line) or TEARDOWN_LINE.match(line))
+                               for line in foreign):
         return 'stderr holds more than log lines and one line of its own'
     return None
 

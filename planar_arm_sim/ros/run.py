@@ -5,18 +5,23 @@ executor until SIGINT/SIGTERM and then stops them in this order: every node halt
 logs its one-line summary and waits (bounded) until the readers of its ``flushed_on_exit()``
 writers took every sample; a node that ``drains_on_stop`` (the recorder) then spins the
 executor alone until what DDS still holds is written; finally each node is closed and
-destroyed and rclpy shuts down. What it asks of a node is ``ProcessNode``.
+destroyed and rclpy shuts down, each teardown call bounded (``TeardownGuard``). What it asks of
+a node is ``ProcessNode``.
 """
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import gc
+import os
+from pathlib import Path
 import re
 import signal
 import sys
+import threading
 import time
-from typing import Callable, Sequence
+from typing import Callable, Iterator, Sequence
 
 import rclpy
 from rclpy.duration import Duration
@@ -43,6 +48,12 @@ DRAIN_IDLE_S = 0.25
 DRAIN_MAX_S = 3.0
 # A guard: the executor has no callback running when it is shut down.
 EXECUTOR_SHUTDOWN_S = 1.0
+# A guard on each of rclpy's teardown calls (remove/shutdown the executor, destroy a node, shut
+# rclpy down), which take milliseconds: one that never returns (a deadlock below rclpy, seen
+# rarely) ends the process with its exit code after one line, instead of hanging it.
+TEARDOWN_GUARD_S = 10.0
+TEARDOWN_LINE = re.compile(r'^\w+: exit: .+ did not return within [\d.]+ s; leaving with exit '
+                           r'code \d+$')  # the one line it prints then
 
 
 class ProcessNode(Node):
@@ -117,6 +128,34 @@ def flush_writers(node: Node, publishers: Sequence, guard_s: float = FLUSH_GUARD
         if left <= 0 or not pub.wait_for_all_acked(Duration(seconds=left)):
             late.append(topic)
     return late
+
+
+class TeardownGuard:
+    """Bound the teardown calls below rclpy: ``with guard.during('what'):`` each one.
+
+    Everything the process owes has been done before (summaries logged, writers flushed, a bag
+    closed): a call that does not return within ``guard_s`` prints one line naming it and ends
+    the process with ``code`` (``os._exit``: the hung thread cannot be unwound).
+    """
+
+    def __init__(self, program: str, code: int, guard_s: float = TEARDOWN_GUARD_S) -> None:
+        self.program, self.code, self.guard_s = program, code, guard_s
+
+    @contextlib.contextmanager
+    def during(self, what: str) -> Iterator[None]:
+        timer = threading.Timer(self.guard_s, self._expire, (what,))
+        timer.daemon = True
+        timer.start()
+        try:
+            yield
+        finally:
+            timer.cancel()
+
+    def _expire(self, what: str) -> None:
+        sys.stdout.flush()
+        print(f'{self.program}: exit: {what} did not return within {self.guard_s:g} s; '
+              f'leaving with exit code {self.code}', file=sys.stderr, flush=True)
+        os._exit(self.code)
 
 
 class StopSignals:
@@ -257,16 +296,20 @@ def run_nodes(factories: Sequence[Callable[[], ProcessNode]],
         print(f'[FATAL] cannot start: {_rcl_reason(err)}', file=sys.stderr, flush=True)
         code = EXIT_REFUSED
     finally:
+        guard = TeardownGuard(Path(sys.argv[0]).name, code)
         if executor is not None:
             # rclpy's teardown order: the executor lets go of the nodes and is shut down
             # before any node is destroyed.
-            for node in spun:
-                executor.remove_node(node)
-            executor.shutdown(timeout_sec=EXECUTOR_SHUTDOWN_S)
+            with guard.during('the executor shutdown'):
+                for node in spun:
+                    executor.remove_node(node)
+                executor.shutdown(timeout_sec=EXECUTOR_SHUTDOWN_S)
         for node in reversed(nodes):
             try:
-                node.close()
+                node.close()  # unguarded: a bag's index and summary take what they take
             finally:
-                node.destroy_node()
-        rclpy.try_shutdown()
+                with guard.during(f'destroy_node({node.get_name()})'):
+                    node.destroy_node()
+        with guard.during('rclpy shutdown'):
+            rclpy.try_shutdown()
     return code
