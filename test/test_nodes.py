@@ -244,7 +244,7 @@ def test_wrong_types_and_shapes_are_refused_with_a_reason(ros, loop):
     assert not res.successful and 'Kv = Kv^T' in res.reason
     [res] = set_params(ros, cn, {'model.m1': -1.0})
     assert not res.successful
-    assert list(ctrl.get_parameter('kp').value) == [-15.0, -1.0, -1.0, -20.0]
+    assert tuple(ctrl.get_parameter('kp').value) == load_case('fig4').kp
 
 
 def test_model_change_that_breaks_the_condition_is_refused(ros, loop):
@@ -285,7 +285,7 @@ def test_validate_gains_is_a_dry_run(ros, loop):
     assert '100b' in res.result.reason
     # nothing was applied
     assert ctrl.decision.law.name == 'pd_desired_gravity'
-    assert list(ctrl.get_parameter('kp').value) == [-15.0, -1.0, -1.0, -20.0]
+    assert tuple(ctrl.get_parameter('kp').value) == load_case('fig4').kp
     res = ros.call(client, SetParametersAtomically.Request(parameters=[
         param_msg('no_such_parameter', 1.0)]))
     assert not res.result.successful and 'no_such_parameter' in res.result.reason

@@ -13,6 +13,7 @@ from std_srvs.srv import Trigger
 
 from planar_arm_sim.ros.controller_node import ControllerNode
 from planar_arm_sim.core.names import stamp_ns
+from planar_arm_sim.core.presets import load_case
 from planar_arm_sim.ros.plant_node import PlantNode
 from planar_arm_sim.ros.qos import RECORD_QOS
 from test.samples import assert_equals_offline, DistinctCount, offline
@@ -29,7 +30,7 @@ def test_a_reader_started_before_the_unpause_gets_every_state_from_t0(ros):
     plant = ros.add(PlantNode, parameter_overrides=[
         Parameter('dt', value=DT), Parameter('start_paused', value=True)])
     ctrl = ros.add(ControllerNode, parameter_overrides=[
-        Parameter('kp', value=[-15.0, -1.0, -1.0, -20.0])])
+        Parameter('kp', value=list(load_case('fig4').kp))])
     # the pair is matched and would run; paused, no state goes out and no sim time passes
     assert ros.spin_until(lambda: plant.count_subscribers('/joint_states') > 0
                           and plant.count_publishers('/effort_controller/commands') > 0,

@@ -129,6 +129,10 @@ def test_each_function_refuses_loudly_when_its_attribute_is_gone():
         enable_ros_time_override(Bare())
 
 
+# documented standard-library names that start with an underscore
+STDLIB_UNDERSCORED = {('os', '_exit')}
+
+
 def test_no_other_module_of_the_ros_layer_reads_a_private_rclpy_attribute():
     # `obj._name` on anything but self/cls, and rclpy's private modules, only in rclpy_internals
     bad = []
@@ -143,6 +147,7 @@ def test_no_other_module_of_the_ros_layer_reads_a_private_rclpy_attribute():
             if path.parent.name == 'ros' and isinstance(node, ast.Attribute) \
                     and node.attr.startswith('_') and not node.attr.startswith('__') \
                     and not (isinstance(node.value, ast.Name)
-                             and node.value.id in ('self', 'cls')):
+                             and (node.value.id in ('self', 'cls')
+                                  or (node.value.id, node.attr) in STDLIB_UNDERSCORED)):
                 bad.append(f'{path.relative_to(REPO)}:{node.lineno}: .{node.attr}')
     assert not bad, 'private rclpy uses outside ros/rclpy_internals.py:\n' + '\n'.join(bad)

@@ -18,13 +18,13 @@ import numpy as np
 import pytest
 from sensor_msgs.msg import JointState
 
-from planar_arm_sim.arm.model import joint_to_link
+from planar_arm_sim.arm.model import joint_to_link, link_to_joint
 from planar_arm_sim.core.presets import preset_path
 from planar_arm_sim.core.names import stamp_ns
 from planar_arm_sim.ros.qos import RECORD_QOS
 from planar_arm_sim.tools.localhost import claim_domain_id
 from test.conftest import RosHarness
-from test.samples import assert_equals_offline, DistinctCount, offline
+from test.samples import assert_equals_offline, DistinctCount, is_state_of, offline
 
 DT = 0.004
 PROBE = 'stall_probe'
@@ -137,6 +137,42 @@ def test_garbage_on_the_states_topic_costs_periods_never_the_loop(ros, procs):
     assert "missing joint(s) ['joint1', 'joint2']; unknown names ['bogus']" in controller.text
 
 
+def split_by_plant(states, mine, theirs, steps: int) -> tuple[list, list]:
+    """Split the samples into the first plant's (``mine``) and the second's (``theirs``).
+
+    At each stamp the first plant's state is the one nearest ``mine`` (it equals it: the same
+    arithmetic), with its copies; every other state there must be ``theirs``. Once both arms
+    have settled at q_d the two runs agree to 1e-9, so nearness, not a tolerance, tells them
+    apart.
+    """
+    by_step: dict[int, list] = {}
+    for m in states:
+        by_step.setdefault(round(stamp_ns(m) / (DT * 1e9)), []).append(m)
+    first, second = [], []
+    for k in sorted(by_step):
+        assert k <= steps, f'a state at t = {k * DT:.3f} s, past the run'
+        msgs = by_step[k]
+        nearest = min(msgs, key=lambda m: error_to(mine, k, m))
+        for m in msgs:
+            if values(m) == values(nearest) and is_state_of(mine, k, m):
+                first.append(m)
+            else:
+                assert is_state_of(theirs, k, m), \
+                    f'a state at t = {k * DT:.3f} s from neither offline run'
+                second.append(m)
+    return first, second
+
+
+def error_to(traj, k: int, msg) -> float:
+    """Return the largest difference of a sample's positions and velocities from ``traj``'s."""
+    return max(np.abs(joint_to_link(msg.position) - traj.q[k]).max(),
+               np.abs(joint_to_link(msg.velocity) - traj.dq[k]).max())
+
+
+def values(msg) -> tuple:
+    return (*msg.position, *msg.velocity, *msg.effort)
+
+
 def test_the_pair_left_after_a_second_pair_goes_runs_on_exactly(ros, procs):
     """Two pairs on the same topics (a second started by mistake), then the second one goes.
 
@@ -171,17 +207,35 @@ def test_the_pair_left_after_a_second_pair_goes_runs_on_exactly(ros, procs):
         result.assert_clean()
     assert any('duplicate' in r.text for r in results)  # reported while the second was there
     mine, theirs = offline('fig4', steps, DT), offline('fig4', steps, DT, q0_b)
-    first, second = [], []
-    for m in probe.states:
-        k = round(stamp_ns(m) / (DT * 1e9))
-        q = joint_to_link(m.position)
-        if k <= steps and np.abs(q - mine.q[k]).max() <= 1e-9:
-            first.append(m)
-        else:
-            assert k <= steps and np.abs(q - theirs.q[k]).max() <= 1e-9, \
-                f'a state at t = {k * DT:.3f} s from neither offline run'
-            second.append(m)
+    first, second = split_by_plant(probe.states, mine, theirs, steps)
     assert second, 'the second plant never ran'
     assert_equals_offline(first, mine, steps, DT, 'the first pair')
     plant_result = next(r for r in results if 'plant: stopped at' in r.text)
     assert unanswered(plant_result) == '0', plant_result.text[-2000:]
+
+
+def joint_state(traj, k: int) -> JointState:
+    msg = JointState(name=['joint1', 'joint2'], position=list(link_to_joint(traj.q[k])),
+                     velocity=list(link_to_joint(traj.dq[k])),
+                     effort=[0.0, 0.0] if k == 0 else list(traj.u[k - 1]))
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(k * round(DT * 1e9), 10**9)
+    return msg
+
+
+def test_two_settled_plants_states_are_told_apart_by_nearness():
+    """Past ~10 s both Fig. 4 runs sit at q_d to 1e-9: a tolerance cannot tell them apart."""
+    steps = round(12.0 / DT)
+    mine, theirs = offline('fig4', steps, DT), offline('fig4', steps, DT, [0.5, -0.25])
+    late = [k for k in range(steps + 1) if is_state_of(mine, k, joint_state(theirs, k))]
+    assert late and min(late) * DT > 5.0  # the coincidence the split must not rely on
+    states = []
+    for k in range(steps + 1):  # both plants, the second first at every other stamp
+        pair = [joint_state(mine, k), joint_state(theirs, k)]
+        states += pair[::-1] if k % 2 else pair
+    states.append(joint_state(mine, steps))  # a copy (a resent state)
+    first, second = split_by_plant(states, mine, theirs, steps)
+    assert [values(m) for m in first] == [values(joint_state(mine, k)) for k in range(steps + 1)] \
+        + [values(joint_state(mine, steps))]
+    assert [values(m) for m in second] == [values(joint_state(theirs, k))
+                                           for k in range(steps + 1)]
+    assert_equals_offline(first, mine, steps, DT, 'the first plant')

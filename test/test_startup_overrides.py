@@ -20,6 +20,7 @@ from planar_arm_sim.core.overrides import (
     section_warning, unmatched_sections, unused_overrides)
 from planar_arm_sim.core.params import MODEL_PARAMETERS
 from planar_arm_sim.core.plant import PLANT_PARAMETERS
+from planar_arm_sim.core.presets import load_case
 
 REPO = Path(__file__).resolve().parent.parent
 PACKAGE_NODES = (PLANT_NODE, CONTROLLER_NODE, RECORDER_NODE)
@@ -259,8 +260,8 @@ def test_a_namespaced_composed_pair_warns_of_a_root_node_prefix():
 
 TYPOS = {
     'planar_arm_plant': {'ros__parameters': {'dt': 0.002}},
-    'planar_arm_controller': {'ros__parameters': {'kpp': [-15.0, -1.0, -1.0, -20.0]}},
-    'planar_arm_contoller': {'ros__parameters': {'kp': [-15.0, -1.0, -1.0, -20.0]}},
+    'planar_arm_controller': {'ros__parameters': {'kpp': list(load_case('fig4').kp)}},
+    'planar_arm_contoller': {'ros__parameters': {'kp': list(load_case('fig4').kp)}},
     '/x/planar_arm_plant': {'ros__parameters': {'dt': 0.004}},
     '/**/planar_arm_recorder': {'ros__parameters': {}},
 }
