@@ -25,7 +25,7 @@ EQUIVALENCE_STEPS = 500
 TOLERANCE = 1e-9
 
 
-def _values(msg: Any) -> tuple[list[float], list[float], list[float]]:
+def state_values(msg: Any) -> tuple[list[float], list[float], list[float]]:
     return list(msg.position), list(msg.velocity), list(msg.effort)
 
 
@@ -38,7 +38,8 @@ def distinct_states(msgs: Sequence[Any]) -> list[Any]:
         if seen is m:
             out.append(m)
         else:
-            assert _values(seen) == _values(m), f'two different states at {stamp_ns(m)} ns'
+            assert state_values(seen) == state_values(m), \
+                f'two different states at {stamp_ns(m)} ns'
     return out
 
 
@@ -96,6 +97,11 @@ def assert_equals_offline(states: Sequence[Any], traj: Any, steps: int, dt: floa
 
 def is_state_of(traj: Any, k: int, msg: Any) -> bool:
     """Return whether ``msg`` is sample ``k`` of ``traj`` (position and velocity, to 1e-9)."""
+    return state_error(traj, k, msg) <= TOLERANCE
+
+
+def state_error(traj: Any, k: int, msg: Any) -> float:
+    """Return the largest difference of ``msg``'s positions and velocities from sample ``k``."""
     from planar_arm_sim.arm.model import joint_to_link
-    return (np.abs(joint_to_link(msg.position) - traj.q[k]).max() <= TOLERANCE
-            and np.abs(joint_to_link(msg.velocity) - traj.dq[k]).max() <= TOLERANCE)
+    return max(np.abs(joint_to_link(msg.position) - traj.q[k]).max(),
+               np.abs(joint_to_link(msg.velocity) - traj.dq[k]).max())

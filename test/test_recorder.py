@@ -257,11 +257,16 @@ def test_header_stamp_is_read_from_the_cdr_bytes(sec, nanosec):
     assert header_stamp_ns(big) == want
 
 
-def command_bytes(label: str | None, little_endian: bool = True) -> bytes:
+def command(label: str | None) -> Float64MultiArray:
+    """Return a command of two efforts, labelled ``label`` (None: unlabelled)."""
     msg = Float64MultiArray(data=[1.0, -2.0])
     if label is not None:
         msg.layout.dim = [MultiArrayDimension(label=label, size=2, stride=2)]
-    data = serialize_message(msg)
+    return msg
+
+
+def command_bytes(label: str | None, little_endian: bool = True) -> bytes:
+    data = serialize_message(command(label))
     if little_endian:
         return data
     ts = get_typestore(Stores.ROS2_JAZZY)
@@ -419,10 +424,7 @@ def test_recorder_acknowledges_the_newest_state_answered_before_any_state(ros, t
                               timeout=GUARD_S)
         labels = [stamp_label(0, 7 * MS), None, 'not a label', stamp_label(0, 3 * MS)]
         for label in labels:
-            msg = Float64MultiArray(data=[1.0, 2.0])
-            if label is not None:
-                msg.layout.dim = [MultiArrayDimension(label=label, size=2, stride=2)]
-            commands.publish(msg)
+            commands.publish(command(label))
         assert ros.spin_until(
             lambda: rec.records['/effort_controller/commands'].count == len(labels), GUARD_S)
         assert rec.answered == {'/effort_controller/commands': 7 * MS}  # the newest answered

@@ -14,17 +14,17 @@ import re
 from typing import Iterator
 
 from diagnostic_msgs.msg import DiagnosticArray
-import numpy as np
 import pytest
 from sensor_msgs.msg import JointState
 
-from planar_arm_sim.arm.model import joint_to_link, link_to_joint
+from planar_arm_sim.arm.model import link_to_joint
 from planar_arm_sim.core.presets import preset_path
 from planar_arm_sim.core.names import stamp_ns
 from planar_arm_sim.ros.qos import RECORD_QOS
 from planar_arm_sim.tools.localhost import claim_domain_id
 from test.conftest import RosHarness
-from test.samples import assert_equals_offline, DistinctCount, is_state_of, offline
+from test.samples import (
+    assert_equals_offline, DistinctCount, is_state_of, offline, state_error, state_values)
 
 DT = 0.004
 PROBE = 'stall_probe'
@@ -152,25 +152,15 @@ def split_by_plant(states, mine, theirs, steps: int) -> tuple[list, list]:
     for k in sorted(by_step):
         assert k <= steps, f'a state at t = {k * DT:.3f} s, past the run'
         msgs = by_step[k]
-        nearest = min(msgs, key=lambda m: error_to(mine, k, m))
+        nearest = min(msgs, key=lambda m: state_error(mine, k, m))
         for m in msgs:
-            if values(m) == values(nearest) and is_state_of(mine, k, m):
+            if state_values(m) == state_values(nearest) and is_state_of(mine, k, m):
                 first.append(m)
             else:
                 assert is_state_of(theirs, k, m), \
                     f'a state at t = {k * DT:.3f} s from neither offline run'
                 second.append(m)
     return first, second
-
-
-def error_to(traj, k: int, msg) -> float:
-    """Return the largest difference of a sample's positions and velocities from ``traj``'s."""
-    return max(np.abs(joint_to_link(msg.position) - traj.q[k]).max(),
-               np.abs(joint_to_link(msg.velocity) - traj.dq[k]).max())
-
-
-def values(msg) -> tuple:
-    return (*msg.position, *msg.velocity, *msg.effort)
 
 
 def test_the_pair_left_after_a_second_pair_goes_runs_on_exactly(ros, procs):
@@ -234,8 +224,8 @@ def test_two_settled_plants_states_are_told_apart_by_nearness():
         states += pair[::-1] if k % 2 else pair
     states.append(joint_state(mine, steps))  # a copy (a resent state)
     first, second = split_by_plant(states, mine, theirs, steps)
-    assert [values(m) for m in first] == [values(joint_state(mine, k)) for k in range(steps + 1)] \
-        + [values(joint_state(mine, steps))]
-    assert [values(m) for m in second] == [values(joint_state(theirs, k))
-                                           for k in range(steps + 1)]
+    assert [state_values(m) for m in first] == [
+        state_values(joint_state(mine, k)) for k in [*range(steps + 1), steps]]
+    assert [state_values(m) for m in second] == [state_values(joint_state(theirs, k))
+                                                 for k in range(steps + 1)]
     assert_equals_offline(first, mine, steps, DT, 'the first plant')
