@@ -33,24 +33,32 @@
   <!-- The recorder (rosbag2 writer) and planar_arm analyze (reader). rosbags has no
        distribution package: rosdep's key for it installs it with pip. -->
   <exec_depend>python3-rosbags-pip</exec_depend>
-  <!-- planar_arm analyze's check of MCAP bags and planar_arm reindex also need the mcap pip
-       package (requirements.txt, setup.py). rosdep has no key for it: pip install mcap -->
+  <!-- planar_arm analyze's check of MCAP bags and planar_arm reindex read MCAP files with the
+       mcap package. It has no rosdep key; the key of its ROS 2 decoder installs it (with pip) -->
+  <exec_depend>mcap-ros2-support</exec_depend>
   <!-- launch/arm.launch.py; rviz:=true starts robot_state_publisher and rviz2 -->
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
   <exec_depend>robot_state_publisher</exec_depend>
   <exec_depend>rviz2</exec_depend>
 
-  <!-- `colcon test` runs test/ with pytest (the same suite as `make test`) -->
+  <!-- `colcon test` runs test/ with pytest (the same suite as `make test`): on pytest-xdist
+       workers with pytest-timeout's deadlock guard (pytest.ini), the linters, colcon -->
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-pytest-xdist</test_depend>
+  <test_depend>python3-pytest-timeout</test_depend>
   <test_depend>python3-hypothesis</test_depend>
   <test_depend>python3-flake8</test_depend>
   <test_depend>python3-flake8-quotes</test_depend>
   <test_depend>python3-flake8-docstrings</test_depend>
+  <test_depend>pydocstyle</test_depend>
+  <test_depend>python3-colcon-common-extensions</test_depend>
+  <test_depend>python3-pil</test_depend>
   <!-- an independent rigid-body library, to check the URDF against the model -->
   <test_depend>pinocchio</test_depend>
-  <!-- test/test_recorder.py also reads the bags with the mcap-ros2-support pip package
-       (requirements-dev.txt; no rosdep key) -->
+  <!-- The tests also read the bags with mcap-ros2-support (an exec_depend above).
+       dask.distributed (the scheduler option of planar_arm sweep) has no rosdep key:
+       test/test_sweep.py skips its test, with the reason, when it is absent. -->
 
   <export>
     <build_type>ament_python</build_type>

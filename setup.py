@@ -2,8 +2,10 @@ from glob import glob
 
 import os
 import shlex
+import sys
 
 from setuptools import find_packages, setup
+from setuptools.command.develop import develop
 # setuptools' own distutils (it provides the module on Python 3.12, which has none)
 from distutils.command.build_scripts import build_scripts  # noqa: I100
 
@@ -32,15 +34,27 @@ class BuildScripts(build_scripts):
         return outfiles, updated
 
 
+class Develop(develop):
+    """`colcon build --symlink-install` (setup.py develop): the sh starters as they are.
+
+    The starter also parses as Python, so develop would write a pkg_resources wrapper that runs
+    it as Python, without the blocked signals, and stops where pkg_resources cannot resolve
+    every installed requirement. Here each is written with the building interpreter instead.
+    """
+
+    def install_script(self, dist, script_name, script_text, dev_path=None):
+        text = script_text.replace(INTERPRETER_LINE, f'python={shlex.quote(sys.executable)}\n', 1)
+        self.write_script(script_name, text.encode('utf-8'), 'b')
+
+
 setup(
     name=PACKAGE,
     version='0.1.0',
     # One sub-package per layer (tools -> ros -> core -> closed_loop -> controllers -> arm).
     # controllers/ sits at the top of the repo (ROS-free control math) and installs as
-    # planar_arm_sim.controllers. find_packages: the layers and their sub-packages.
-    packages=[PACKAGE] + [f'{PACKAGE}.{sub}' for sub in find_packages(PACKAGE)]
-    + [f'{PACKAGE}.controllers'],
-    package_dir={PACKAGE: PACKAGE, f'{PACKAGE}.controllers': 'controllers'},
+    # planar_arm_sim.controllers through the symlink planar_arm_sim/controllers: one tree,
+    # which `colcon build --symlink-install` links as it is (find_packages follows the link).
+    packages=[PACKAGE] + [f'{PACKAGE}.{sub}' for sub in find_packages(PACKAGE)],
     data_files=[
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
         # the docs ship with the code: the README (interfaces), docs/ (the contract and the
@@ -74,5 +88,5 @@ setup(
     # five names, not console_scripts, whose python shebang lets a signal during start-up end in
     # a traceback (planar_arm_sim/tools/entry.py).
     scripts=[f'scripts/{name}' for name in EXECUTABLES],
-    cmdclass={'build_scripts': BuildScripts},
+    cmdclass={'build_scripts': BuildScripts, 'develop': Develop},
 )

@@ -65,7 +65,8 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list) -> None:
             item.add_marker(marker)
         name = item.path.name
         groups[item] = 'colcon' if name in COLCON_FILES else name
-        item.add_marker(pytest.mark.xdist_group(groups[item]))
+        if config.pluginmanager.hasplugin('xdist'):  # `colcon test` may run without it
+            item.add_marker(pytest.mark.xdist_group(groups[item]))
     rank = {group: k for k, group in enumerate(LONGEST_FIRST)}
     items.sort(key=lambda item: rank.get(groups[item], len(rank)))  # stable: file order kept
 
@@ -179,10 +180,12 @@ def ros() -> Iterator[RosHarness]:
 
 
 class ColconInstall:
-    """A `colcon build` of this repo: ``prefix`` is install/planar_arm_sim."""
+    """A `colcon build` of this repo: ``prefix`` is install/planar_arm_sim; ``output`` what
+    the README's stock-Jazzy block printed (test/stock_jazzy.py)."""
 
-    def __init__(self, prefix: Path) -> None:
+    def __init__(self, prefix: Path, output: str = '') -> None:
         self.prefix = prefix
+        self.output = output
 
     def executable(self, name: str) -> Path:
         return self.prefix / 'lib' / 'planar_arm_sim' / name
@@ -212,23 +215,17 @@ def colcon_install(tmp_path_factory) -> ColconInstall:
 
 
 def _colcon_build(tmp_path_factory) -> ColconInstall:
-    import subprocess
-    colcon = VENV_BIN / 'colcon'
-    if not colcon.is_file():
-        pytest.fail(f'{colcon} missing: run `make venv` first')
-    tmp = tmp_path_factory.mktemp('colcon')
+    """Build as the README's stock-Jazzy block says, line by line (test/stock_jazzy.py)."""
+    from test.stock_jazzy import run_block
+    if not (VENV_BIN / 'colcon').is_file():
+        pytest.fail(f'{VENV_BIN / "colcon"} missing: run `make venv` first')
     before = {d: (REPO / d).exists() for d in ('build', 'install', 'log')}
-    # --log-base is a global option (before the verb); cwd=tmp catches anything colcon drops there.
-    cmd = [str(colcon), '--log-base', str(tmp / 'log'), 'build', '--base-paths', str(REPO),
-           '--build-base', str(tmp / 'build'), '--install-base', str(tmp / 'install')]
-    env = dict(os.environ)
-    env.pop('PYTHONPATH', None)
-    proc = subprocess.run(cmd, cwd=tmp, env=env, capture_output=True, text=True, timeout=300)
-    assert proc.returncode == 0, f'colcon build failed:\n{proc.stdout}\n{proc.stderr}'
+    proc, home = run_block(tmp_path_factory.mktemp('stock-jazzy'))
+    assert proc.returncode == 0, f'the stock-Jazzy block failed:\n{proc.stdout}\n{proc.stderr}'
     assert 'Finished <<< planar_arm_sim' in proc.stdout, proc.stdout
     for d, existed in before.items():  # the build must not litter the source tree
         assert existed or not (REPO / d).exists(), f'colcon created {REPO / d}'
-    return ColconInstall(tmp / 'install' / 'planar_arm_sim')
+    return ColconInstall(home / 'ros2_ws' / 'install' / 'planar_arm_sim', proc.stdout)
 
 
 @pytest.fixture(scope='session')

@@ -9,13 +9,17 @@ import xml.etree.ElementTree as ET
 
 import pytest
 
-pytestmark = pytest.mark.slow  # colcon build
+from test.stock_jazzy import DONE, readme_block, run_block, UNDERLAY
+
+pytestmark = [pytest.mark.slow, pytest.mark.process]  # colcon builds
 
 REPO = Path(__file__).resolve().parent.parent
 VENV_BIN = REPO / '.venv' / 'bin'
 PACKAGE = 'planar_arm_sim'
 PY = f'python{sys.version_info.major}.{sys.version_info.minor}'
 EXECUTABLES = ('planar_arm', 'plant', 'controller', 'recorder', 'arm')
+# where `ros2 run planar_arm_sim planar_arm` finds it, in the workspace the README builds
+PACKAGE_EXECUTABLE = '~/ros2_ws/install/planar_arm_sim/lib/planar_arm_sim/planar_arm'
 SHARE_FILES = ['package.xml', 'config/arm.yaml', 'urdf/planar_arm.urdf',
                'launch/arm.launch.py', 'rviz/planar_arm.rviz', 'README.md', 'docs/contract.md',
                'docs/nodes.md', 'docs/node_graph.png', 'docs/reproduce/fig4.png',
@@ -26,6 +30,28 @@ SHARE_FILES = ['package.xml', 'config/arm.yaml', 'urdf/planar_arm.urdf',
 @pytest.fixture(scope='module')
 def install_prefix(colcon_install) -> Path:
     return colcon_install.prefix
+
+
+def test_the_readme_stock_jazzy_block_ran_as_written(colcon_install):
+    """The install under test is the block's (conftest.py): it ran to its last line."""
+    lines = readme_block()
+    assert lines[0] == f'source {UNDERLAY}' and lines[-1].startswith('ros2 launch ')
+    order = [next(k for k, line in enumerate(lines) if line.startswith(start)) for start in (
+        'mkdir -p ~/ros2_ws/src', 'rosdep install', 'colcon build', 'source install/setup.bash',
+        'ros2 launch')]
+    assert order == sorted(order), lines
+    launch = colcon_install.prefix / 'share' / PACKAGE / 'launch' / 'arm.launch.py'
+    assert f'{DONE}{launch}' in colcon_install.output.splitlines(), colcon_install.output[-2000:]
+
+
+@pytest.mark.parametrize('line, says', [
+    ('rosdep install --from-paths src -y', 'needs --from-paths src --ignore-src -y'),
+    ('rosdep install --from-paths src --ignore-src -y --rosdistro', 'unexpected argument'),
+    ('ros2 launch no_such_package arm.launch.py', 'no_such_package'),
+])
+def test_the_stand_ins_refuse_what_a_stock_jazzy_would_not_run(tmp_path, line, says):
+    proc, _ = run_block(tmp_path, [f'source {UNDERLAY}', 'mkdir -p ~/ws/src && cd ~/ws', line])
+    assert proc.returncode != 0 and says in proc.stderr, proc.stderr
 
 
 @pytest.mark.parametrize('name', EXECUTABLES)
@@ -79,7 +105,7 @@ def test_colcon_test_runs_the_suite(colcon_install, tmp_path):
     # one small selection here, the whole suite is `make test`.
     base = colcon_install.prefix.parent.parent
     cmd = [str(VENV_BIN / 'colcon'), '--log-base', str(tmp_path / 'log'), 'test',
-           '--base-paths', str(REPO), '--build-base', str(base / 'build'),
+           '--base-paths', str(base / 'src'), '--build-base', str(base / 'build'),
            '--install-base', str(base / 'install'), '--event-handlers', 'console_direct-',
            '--pytest-args', '-k', 'test_model and closed_form']
     env = dict(os.environ)
@@ -93,3 +119,16 @@ def test_colcon_test_runs_the_suite(colcon_install, tmp_path):
     tests, failures = int(suite.get('tests')), int(suite.get('failures'))
     assert tests > 0 and failures == 0 and int(suite.get('errors')) == 0, report[:2000]
     assert all('test_model' in c.get('classname', '') for c in suite.iter('testcase'))
+
+
+def test_a_symlink_install_runs_from_the_source_tree(tmp_path):
+    """`colcon build --symlink-install`: the executables run, the package imports the sources."""
+    lines = [line.replace('colcon build', 'colcon build --symlink-install')
+             for line in readme_block() if not line.startswith('ros2 launch')]
+    lines.append(f'{PACKAGE_EXECUTABLE} validate --preset fig4 && python3 -c "import '
+                 'planar_arm_sim.controllers.laws as m; print(m.__file__)"')
+    proc, home = run_block(tmp_path, lines)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    assert 'ACCEPTED: pd_desired_gravity' in proc.stdout
+    laws = Path(proc.stdout.splitlines()[-1])
+    assert laws.resolve() == (home / 'ros2_ws' / 'src' / PACKAGE / 'controllers' / 'laws.py')

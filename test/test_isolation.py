@@ -135,8 +135,9 @@ def test_two_namespaced_pairs_run_two_paper_cases_side_by_side(ros, procs):
     assert ros.spin_until(lambda: procs.running() and all(
         len(states[ns]) > steps[ns] for ns in cases), timeout=300), {
         ns: len(s) for ns, s in states.items()}
-    assert ros.spin_until(lambda: all(diags.last(f'{ns[1:]}/planar_arm_plant')
-                                      for ns in cases), timeout=120)
+    assert ros.spin_until(lambda: all(diags.last(f'{ns[1:]}/planar_arm_{node}')
+                                      for ns in cases for node in ('plant', 'controller')),
+                          timeout=120)
     for result in procs.stop_all():
         result.assert_clean()
         assert 'duplicate' not in result.text, result.text[-2000:]
@@ -145,6 +146,8 @@ def test_two_namespaced_pairs_run_two_paper_cases_side_by_side(ros, procs):
         status = diags.last(f'{ns[1:]}/planar_arm_plant')
         assert status.level != DiagnosticStatus.ERROR, status.message
         assert values(status)['foreign_commands'] == '0'
+        for node in ('plant', 'controller'):  # the hardware is the arm its namespace names
+            assert diags.last(f'{ns[1:]}/planar_arm_{node}').hardware_id == f'planar_arm{ns}'
     assert not diags.errors('arm')
 
 

@@ -25,6 +25,7 @@ from planar_arm_sim.arm.integrate import rk4_step
 from planar_arm_sim.arm.model import ArmModel, joint_to_link
 from planar_arm_sim.arm.paper import K_G
 from planar_arm_sim.core.names import COMMANDS_TOPIC, stamp_label, stamp_seconds as stamp_s
+from planar_arm_sim.core.params import plain
 from planar_arm_sim.ros.plant_node import PlantNode
 from planar_arm_sim.core.presets import load_case
 from planar_arm_sim.ros.qos import RECORD_QOS
@@ -214,6 +215,43 @@ def test_accepted_gain_change_is_applied(ros, loop):
     assert np.allclose(ctrl.decision.law.kp.ravel(), [-16.0, -1.0, -1.0, -20.0])
 
 
+class Log:
+    """A node's logger, standing in: the lines it was given, level by level."""
+
+    def __init__(self) -> None:
+        self.lines: dict[str, list[str]] = {}
+
+    def __getattr__(self, level: str):
+        return lambda text, **_: self.lines.setdefault(level, []).append(text) if not (
+            text.startswith('waiting for ')) else None  # the plant's status until it steps
+
+
+def test_a_loaded_unchanged_dump_logs_nothing_and_a_change_logs_only_itself(
+        ros, loop, monkeypatch):
+    plant, ctrl, cn = loop
+    logs = {'/planar_arm_plant': Log(), CTRL: Log()}
+    nodes = {'/planar_arm_plant': plant, CTRL: ctrl}
+    for name, node in nodes.items():
+        monkeypatch.setattr(node, 'get_logger', lambda log=logs[name]: log)
+
+    def load(name: str, params: dict) -> None:  # what `ros2 param load` sends: one request
+        client = cn.create_client(SetParameters, f'{name}/set_parameters')
+        res = ros.call(client, SetParameters.Request(
+            parameters=[param_msg(k, v) for k, v in params.items()]))
+        assert all(r.successful for r in res.results), [r.reason for r in res.results]
+
+    for name, node in nodes.items():  # `ros2 param dump`, loaded back unchanged
+        names = node.list_parameters([], 0).names
+        load(name, {n: plain(node.get_parameter(n).value) for n in names})
+    assert {name: log.lines for name, log in logs.items()} == {'/planar_arm_plant': {}, CTRL: {}}
+    same = {n: plant.get_parameter(n).value for n in ('model.m1', 'model.a1')}
+    load('/planar_arm_plant', {**same, 'model.m2': 1.25})
+    assert logs['/planar_arm_plant'].lines == {'info': ['plant model changed: m2 = 1.25']}
+    load(CTRL, {'kp': list(load_case('fig4').kp), 'velocity_bound': 1.5})
+    [line] = logs[CTRL].lines['info']
+    assert line.startswith('applied velocity_bound=1.5; '), line
+
+
 def test_law_switch_needs_the_gains_to_come_along_atomically(ros):
     ros.add(PlantNode, parameter_overrides=plant_params(dt=0.005))
     ctrl = ros.add(ControllerNode, parameter_overrides=controller_params('fig2'))
@@ -305,7 +343,7 @@ def test_diagnostics_report_law_verdict_and_margins(ros, loop):
 
     assert ros.spin_until(lambda: controller_status() is not None, timeout=120)
     s = controller_status()
-    assert s.level == DiagnosticStatus.OK
+    assert (s.level, s.hardware_id) == (DiagnosticStatus.OK, 'planar_arm')  # the root's arm
     values = {kv.key: kv.value for kv in s.values}
     assert values['control_law'] == 'pd_desired_gravity'
     assert values['conditions_met'] == 'True'

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from pathlib import Path
 import signal
+import sqlite3
 import subprocess
 import sys
 
@@ -117,7 +118,7 @@ def test_recorded_run_reads_back_with_rosbags_and_mcap(ros, procs, tmp_path):
     # The directory rosbag2 expects: metadata version 9, MCAP, QoS profiles, type hashes.
     meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     assert meta['version'] == 9
-    assert meta['storage_identifier'] == 'mcap'
+    assert (meta['storage_identifier'], meta['ros_distro']) == ('mcap', 'jazzy')
     assert meta['relative_file_paths'] == ['run.mcap']
     topics = {t['topic_metadata']['name']: t for t in meta['topics_with_message_count']}
     assert set(topics) == set(TYPES)
@@ -178,6 +179,13 @@ def test_recorded_run_reads_back_with_rosbags_and_mcap(ros, procs, tmp_path):
             assert (schema.name, schema.encoding, ch.message_encoding) == (
                 TYPES[topic][0], 'ros2msg', 'cdr')
             assert summary.statistics.channel_message_counts[ch.id] == len(got[topic])
+            # the keys rosbag2's MCAP storage gives a channel, the hash as rmw announces it
+            assert set(ch.metadata) == {'offered_qos_profiles', 'topic_type_hash'}
+            assert {ch.metadata['topic_type_hash']} == hashes[topic]
+        records = list(reader.iter_metadata())
+        assert [r.name for r in records] == ['rosbag2']
+        inner = yaml.safe_load(records[0].metadata['serialized_metadata'])
+        assert (inner['ros_distro'], inner['version']) == ('jazzy', 9)
         decoded: dict[str, list] = {t: [] for t in TYPES}
         last_log = 0
         for _, ch, msg, value in reader.iter_decoded_messages(log_time_order=False):
@@ -226,7 +234,13 @@ def test_sigterm_closes_the_bag_with_no_publisher(procs, tmp_path):
     assert code == 0, err
     assert 'closed' in out and '0 messages' in out
     meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
-    assert (meta['storage_identifier'], meta['message_count']) == ('sqlite3', 0)
+    assert (meta['storage_identifier'], meta['message_count'], meta['ros_distro']) == (
+        'sqlite3', 0, 'jazzy')
+    with sqlite3.connect(bag / 'quiet.db3') as db:  # where rosbag2's sqlite3 storage says it
+        assert db.execute('SELECT schema_version, ros_distro FROM schema').fetchall() == [
+            (4, 'jazzy')]
+        (stored,), = db.execute('SELECT metadata FROM metadata').fetchall()
+    assert yaml.safe_load(stored)['ros_distro'] == 'jazzy'
     with AnyReader([bag]) as reader:
         assert sorted(c.topic for c in reader.connections) == ['/clock', '/joint_states']
         assert all(c.msgcount == 0 for c in reader.connections)

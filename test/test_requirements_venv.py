@@ -107,15 +107,17 @@ def test_runtime_venv_runs_nodes_recorder_and_analyze(runtime_venv, tmp_path):
 ROS_PACKAGES = ('rclpy', 'rcl_interfaces', 'rosgraph_msgs', 'sensor_msgs', 'std_msgs', 'std_srvs',
                 'diagnostic_msgs', 'geometry_msgs', 'ament_index_python')
 PYPI_TO_ROSDEP = {'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'yaml': 'python3-yaml',
-                  'matplotlib': 'python3-matplotlib', 'rosbags': 'python3-rosbags-pip'}
+                  'matplotlib': 'python3-matplotlib', 'rosbags': 'python3-rosbags-pip',
+                  # no key of its own: the key of its ROS 2 decoder installs it with pip
+                  'mcap': 'mcap-ros2-support'}
 OPTIONAL = {'distributed', 'dask'}  # planar_arm sweep --scheduler: the `distributed` extra
 
 
 def imported_top_level() -> set[str]:
     import ast
     names = set()
-    for path in list((REPO / 'planar_arm_sim').glob('*.py')) + list(
-            (REPO / 'controllers').glob('*.py')):
+    for path in list((REPO / 'planar_arm_sim').rglob('*.py')) + list(
+            (REPO / 'controllers').rglob('*.py')):
         for node in ast.walk(ast.parse(path.read_text(encoding='utf-8'))):
             if isinstance(node, ast.Import):
                 names |= {a.name.split('.')[0] for a in node.names}
@@ -141,3 +143,57 @@ def test_every_runtime_import_is_declared_for_pip_and_rosdep():
             assert key in deps, f'package.xml lacks <exec_depend>{key}</exec_depend>'
             pypi = {'yaml': 'pyyaml'}.get(module, module)
             assert f'\n{pypi}==' in '\n' + requirements, f'requirements.txt lacks {pypi}'
+
+
+# What the tests need, where `colcon test` after `rosdep install` and `make test` look for it:
+# each import of test/ (pip name, rosdep key), and the tools and plugins the suite runs.
+TEST_IMPORTS = {'pytest': ('pytest', 'python3-pytest'),
+                'hypothesis': ('hypothesis', 'python3-hypothesis'),
+                'pinocchio': ('pin', 'pinocchio'),
+                'mcap_ros2': ('mcap-ros2-support', 'mcap-ros2-support'),
+                'PIL': ('pillow', 'python3-pil')}
+TEST_TOOLS = {'pytest-xdist': 'python3-pytest-xdist', 'pytest-timeout': 'python3-pytest-timeout',
+              'flake8': 'python3-flake8', 'flake8-quotes': 'python3-flake8-quotes',
+              'flake8-docstrings': 'python3-flake8-docstrings', 'pydocstyle': 'pydocstyle',
+              'colcon-common-extensions': 'python3-colcon-common-extensions'}
+OPTIONAL_IN_TESTS = {'distributed'}  # test_sweep.py: skipped with its reason when absent
+
+
+def imports_of_tests() -> set[str]:
+    import ast
+    names = set()
+    for path in (REPO / 'test').glob('*.py'):
+        for node in ast.walk(ast.parse(path.read_text(encoding='utf-8'))):
+            if isinstance(node, ast.Import):
+                names |= {a.name.split('.')[0] for a in node.names}
+            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                names.add(node.module.split('.')[0])
+    return names - set(sys.stdlib_module_names) - {'planar_arm_sim', 'test', '__future__'}
+
+
+def test_every_test_dependency_is_declared_for_pip_and_rosdep():
+    import ast
+    import xml.etree.ElementTree as ET
+    root = ET.parse(REPO / 'package.xml').getroot()
+    deps = {e.text for e in root.iter('test_depend')}
+    runtime = {e.text for e in root.iter('exec_depend')}
+    dev = ''.join((REPO / name).read_text(encoding='utf-8').lower()  # -r requirements.txt
+                  for name in ('requirements-dev.txt', 'requirements.txt'))
+    used = imports_of_tests()
+    unknown = used - set(TEST_IMPORTS) - set(ROS_PACKAGES) - set(PYPI_TO_ROSDEP)
+    assert not unknown, f'test imports with no known declaration: {unknown}'
+    for name in used & set(ROS_PACKAGES) | used & set(PYPI_TO_ROSDEP):
+        key = PYPI_TO_ROSDEP.get(name, name)
+        assert key in runtime | deps, f'package.xml lacks <test_depend>{key}</test_depend>'
+    needed = [TEST_IMPORTS[name] for name in used & set(TEST_IMPORTS)] + list(TEST_TOOLS.items())
+    for pypi, key in needed:
+        assert key in deps, f'package.xml lacks <test_depend>{key}</test_depend>'
+        assert f'\n{pypi.lower()}==' in '\n' + dev, f'requirements-dev.txt lacks {pypi}'
+    for path in (REPO / 'test').glob('*.py'):  # an optional module: importorskip alone
+        for node in ast.walk(ast.parse(path.read_text(encoding='utf-8'))):
+            if isinstance(node, (ast.Import, ast.ImportFrom)):
+                names = [a.name for a in node.names] if isinstance(node, ast.Import) else [
+                    node.module or '']
+                assert not {n.split('.')[0] for n in names} & OPTIONAL_IN_TESTS, (
+                    f'{path.name}:{node.lineno} imports an optional module: use '
+                    'pytest.importorskip(name, reason=...)')

@@ -84,3 +84,13 @@ def test_each_file_runs_whole_on_one_worker(tmp_path):
         workers.setdefault(name, set()).add(worker)
     assert sorted(workers) == ['a', 'b']
     assert all(len(w) == 1 for w in workers.values()), workers
+
+
+@pytest.mark.process
+def test_the_suite_runs_without_xdist_and_pytest_timeout():
+    """`colcon test` may run pytest without either plugin: the suite still collects and runs."""
+    proc = subprocess.run([sys.executable, '-m', 'pytest', '-p', 'no:cacheprovider', '-q',
+                           '-p', 'no:xdist', '-p', 'no:timeout', 'test/test_limits.py'],
+                          cwd=REPO, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    assert ' passed' in proc.stdout and 'error' not in proc.stdout.lower(), proc.stdout[-2000:]

@@ -51,6 +51,13 @@ TOPIC_TYPES = {
 # The URDF's root link: the end-effector point's frame (with a TF prefix, <prefix>base_link).
 BASE_FRAME = 'base_link'
 
+HARDWARE = 'planar_arm'  # /diagnostics hardware_id of the arm in the root namespace
+
+
+def hardware_id(namespace: str) -> str:
+    """Return the /diagnostics hardware_id of the arm whose nodes run in ``namespace``."""
+    return HARDWARE + ('' if namespace in ('', '/') else namespace)
+
 
 # A part of a namespace, as ROS 2 names allow (rmw_validate_namespace): ASCII letters, digits
 # and underscores, not starting with a digit.

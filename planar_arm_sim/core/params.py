@@ -89,6 +89,16 @@ def plain(value: Any) -> Any:
     return value.tolist() if hasattr(value, 'tolist') else value
 
 
+def changed_values(before: Mapping[str, Any], after: Mapping[str, Any]) -> dict[str, Any]:
+    """Return the entries of ``after`` whose value differs from ``before``'s, as plain values.
+
+    A set of parameters to the values they have (``ros2 param load`` of an unchanged dump)
+    changes nothing: a node logs and applies only what this returns.
+    """
+    return {name: plain(value) for name, value in after.items()
+            if name not in before or plain(before[name]) != plain(value)}
+
+
 def value_refusal(spec: ParameterSpec, value: Any, type_name: str | None = None) -> str:
     """Why ``value`` is not a value of ``spec`` (type, size, finite, bounds, choices), or ''.
 

@@ -25,7 +25,6 @@ from planar_arm_sim.core.controller import (
 from planar_arm_sim.core.names import (
     COMMANDS_TOPIC, CONTROLLER_NODE as NODE_NAME, DIAGNOSTICS_TOPIC, JOINT_STATES_TOPIC,
     stamp_label, state_id)
-from planar_arm_sim.core.params import plain
 from planar_arm_sim.errors import StartupError
 from planar_arm_sim.ros.clocks import follow_stamps, steady_clock
 from planar_arm_sim.ros.diagnostics import diagnostics
@@ -108,10 +107,13 @@ class ControllerNode(TableParameters, ProcessNode):
                                    reason=refusal_reason(params, decision))
 
     def _on_parameters_set(self, params: Sequence[Parameter]) -> None:
+        changed = self.applied_changes()
+        if not changed:
+            return  # set to the values it has: nothing to apply or to log
         decision = decide(self._values())
         self._apply(decision)
-        changed = ', '.join(f'{p.name}={plain(p.value)}' for p in params)
-        self.get_logger().info(f'applied {changed}; {decision.result.reason}')
+        applied = ', '.join(f'{name}={value}' for name, value in changed.items())
+        self.get_logger().info(f'applied {applied}; {decision.result.reason}')
 
     def _on_validate(self, request: SetParametersAtomically.Request,
                      response: SetParametersAtomically.Response
@@ -183,7 +185,7 @@ class ControllerNode(TableParameters, ProcessNode):
         result = self.decision.result
         cfg = self.decision.config
         status = DiagnosticStatus(name=f'{self.get_fully_qualified_name().lstrip("/")}: gain '
-                                       'conditions', hardware_id='planar_arm')
+                                       'conditions')
         status.level = DiagnosticStatus.OK if result.accepted else DiagnosticStatus.WARN
         status.message = result.reason
         if self._duplicates.problems:

@@ -151,11 +151,13 @@ class PlantNode(TableParameters, ProcessNode):
         return SetParametersResult(successful=not reason, reason=reason)
 
     def _on_parameters_set(self, params: Sequence[Parameter]) -> None:
-        names = {p.name for p in params}
+        names = self.applied_changes()
         values = self._values()
-        if any(n.startswith(MODEL_PREFIX) for n in names):
+        model = {n: v for n, v in names.items() if n.startswith(MODEL_PREFIX)}
+        if model:
             self.core.model = model_from(values)
-            self.get_logger().info(f'plant model changed: {self.core.model.to_dict()}')
+            self.get_logger().info('plant model changed: ' + ', '.join(
+                f'{n[len(MODEL_PREFIX):]} = {v}' for n, v in model.items()))
         if 'effort_limit' in names:
             self.core.effort_limit = tuple(values['effort_limit'])
         if 'clock_publish_rate' in names:
@@ -494,7 +496,7 @@ class PlantNode(TableParameters, ProcessNode):
 
     def _publish_diagnostics(self) -> None:
         status = DiagnosticStatus(name=f'{self.get_fully_qualified_name().lstrip("/")}: '
-                                       'simulation', hardware_id='planar_arm')
+                                       'simulation')
         now = time.monotonic()
         waited = self.lockstep.waiting_s(now) if self.mode == 'lockstep' else 0.0
         timeout = self.get_parameter('lockstep_timeout').value

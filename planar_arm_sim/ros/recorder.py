@@ -64,7 +64,7 @@ from typing import Any, Callable, Sequence
 
 from rosbags.interfaces import (
     Nodetype, Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime)
-from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
+from rosbags.rosbag2 import StoragePlugin, WriterError
 from rosbags.typesys import get_types_from_msg, get_typestore, Stores, TypesysError
 
 from rclpy.parameter import Parameter
@@ -73,6 +73,7 @@ from rclpy.serialization import serialize_message
 from std_msgs.msg import Header
 
 from planar_arm_sim.errors import EXIT_BAD_INPUT, EXIT_FAILED, OutputPathError
+from planar_arm_sim.core.bag_writer import BAG_VERSION, BagWriter
 from planar_arm_sim.core.names import (
     ACK_EVERY, ACK_TOPIC, CLOCK_TOPIC, COMMANDS_TOPIC, JOINT_STATES_TOPIC, namespace_arg,
     NS_PER_S, PARAMETER_EVENTS_TOPIC, RECORDER_NODE as NODE_NAME, resolve, stamp_from_label,
@@ -87,7 +88,6 @@ DEFAULT_TOPICS = (JOINT_STATES_TOPIC, COMMANDS_TOPIC, CLOCK_TOPIC, PARAMETER_EVE
 # The types of this package's topics: listed in the bag (0 messages) even if never published.
 KNOWN_TYPES = TOPIC_TYPES
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
-BAG_VERSION = 9  # what rosbag2 on Jazzy writes
 DISCOVERY_PERIOD_S = 0.1
 ACK_PERIOD_S = 0.1  # steady time between two acknowledgements of every state topic
 STATE_TYPE = TOPIC_TYPES[JOINT_STATES_TOPIC]  # the topics acknowledged and checked for gaps
@@ -292,7 +292,7 @@ class RecorderNode(ProcessNode):
 
     drains_on_stop = True  # DDS may still hold messages published before the stop
 
-    def __init__(self, writer: Writer, topics: Sequence[str], namespace: str | None = None,
+    def __init__(self, writer: BagWriter, topics: Sequence[str], namespace: str | None = None,
                  taps: Sequence[Any] = (), path: Path | None = None, storage: str = 'mcap',
                  in_process: bool = False, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
@@ -597,7 +597,7 @@ def report(node: RecorderNode, path: Path, storage: str, wall_s: float) -> None:
         print(f'  {topic:<{width}}  {0:>8}  (never appeared: not in the bag)', flush=True)
 
 
-def open_writer(path: str | Path, storage: str, label: str = '-o') -> Writer | str:
+def open_writer(path: str | Path, storage: str, label: str = '-o') -> BagWriter | str:
     """Return an open bag writer at a new ``path``, or the one-line reason it cannot be.
 
     The reason starts with ``label``, the option that named the path.
@@ -606,7 +606,7 @@ def open_writer(path: str | Path, storage: str, label: str = '-o') -> Writer | s
         path = output_path(str(path), label, directory=True, new=True)
     except OutputPathError as err:
         return str(err)
-    writer = Writer(path, version=BAG_VERSION, storage_plugin=STORAGES[storage])
+    writer = BagWriter(path, STORAGES[storage])
     try:
         writer.open()
     except (WriterError, OSError) as err:

@@ -18,7 +18,7 @@ from rclpy.parameter import Parameter
 from planar_arm_sim.core.names import CONTROLLER_NODE, PLANT_NODE, RECORDER_NODE
 from planar_arm_sim.core.overrides import (
     NodeOverrides, process_sections, section_warning, unmatched_sections, unused_overrides)
-from planar_arm_sim.core.params import ParameterSpec, plain, value_refusal
+from planar_arm_sim.core.params import changed_values, ParameterSpec, plain, value_refusal
 from planar_arm_sim.ros.rclpy_internals import CheckedParameterChanges, received_overrides
 
 TYPES = {'bool': ParameterType.PARAMETER_BOOL, 'integer': ParameterType.PARAMETER_INTEGER,
@@ -85,6 +85,17 @@ class TableParameters(CheckedParameterChanges):
         declare_table(self, table)
         self.parameter_table = {s.name: s for s in table}
         self.parameter_names = [s.name for s in table]
+        self._applied = self.parameter_values()
+
+    def applied_changes(self: Any) -> dict[str, Any]:
+        """Return the table's values that changed since the last call (or the declaration).
+
+        For a post-set callback: it applies and logs these alone, so a set to the values the
+        node has (``ros2 param load`` of an unchanged dump, one call per parameter) is silent.
+        """
+        now = self.parameter_values()
+        changed, self._applied = changed_values(self._applied, now), now
+        return changed
 
     def parameter_values(self: Any, changes: Sequence[Parameter] = ()) -> dict[str, Any]:
         """Return the table's parameter values with ``changes`` applied (to check them)."""

@@ -19,12 +19,11 @@ from pathlib import Path
 import re
 from typing import Any
 
+from planar_arm_sim.core.bag_writer import BAG_VERSION, ROS_DISTRO
 from planar_arm_sim.errors import BagError
 from planar_arm_sim.tools.analyze import mcap_tools
 
 HELP = "rebuild an MCAP bag's metadata.yaml from its files (one cut off: from its whole records)"
-BAG_VERSION = 9  # what rosbag2 writes on Jazzy
-ROS_DISTRO = 'jazzy'
 KEPT = '.orig'  # the suffix of an original kept beside what replaces it
 
 
