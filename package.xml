@@ -49,6 +49,8 @@
   <test_depend>python3-flake8-docstrings</test_depend>
   <!-- an independent rigid-body library, to check the URDF against the model -->
   <test_depend>pinocchio</test_depend>
+  <!-- ROS's Python URDF parser: a second reader of the URDF (test/test_urdf.py) -->
+  <test_depend>urdfdom_py</test_depend>
   <!-- test/test_recorder.py also reads the bags with the mcap-ros2-support pip package
        (requirements-dev.txt; no rosdep key) -->
 

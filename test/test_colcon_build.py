@@ -16,9 +16,10 @@ VENV_BIN = REPO / '.venv' / 'bin'
 PACKAGE = 'planar_arm_sim'
 PY = f'python{sys.version_info.major}.{sys.version_info.minor}'
 EXECUTABLES = ('planar_arm', 'plant', 'controller', 'recorder', 'arm')
-SHARE_FILES = ['package.xml', 'config/arm.yaml', 'urdf/planar_arm.urdf',
-               'launch/arm.launch.py', 'rviz/planar_arm.rviz', 'README.md', 'docs/contract.md',
-               'docs/nodes.md', 'docs/node_graph.png', 'docs/reproduce/fig4.png',
+SHARE_FILES = ['package.xml', 'config/arm.yaml', 'config/controllers.yaml',
+               'urdf/planar_arm.urdf', 'launch/arm.launch.py', 'rviz/planar_arm.rviz',
+               'README.md', 'docs/contract.md', 'docs/nodes.md', 'docs/urdf.md',
+               'docs/node_graph.png', 'docs/reproduce/fig4.png',
                'docs/reproduce/reproduce.md'] + [
     f'config/paper/fig{n}.yaml' for n in range(2, 9)]
 

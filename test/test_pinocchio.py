@@ -129,8 +129,9 @@ def test_every_moving_link_declares_its_inertia(pin_model):
     # omit it. The tip's inertial is negligible: Pinocchio's total mass is Table 1's m1 + m2.
     import xml.etree.ElementTree as ET
     root = ET.parse(share_dir() / 'urdf' / 'planar_arm.urdf').getroot()
-    children = {j.find('child').get('link') for j in root.iter('joint')}
-    links = {link.get('name'): link for link in root.iter('link')}
+    # the robot's own joints and links (the <ros2_control> block has <joint>s of its own)
+    children = {j.find('child').get('link') for j in root.findall('joint')}
+    links = {link.get('name'): link for link in root.findall('link')}
     assert set(links) - children == {'base_link'}
     for name in children:
         inertial = links[name].find('inertial')

@@ -19,7 +19,16 @@
   - Visuals: link cylinders from joint to joint (length l_i), spheres at the elbow and the tip;
     collisions are the link cylinders. Frames for robot_state_publisher/RViz: base_link, link1,
     link2, tip.
-  test/test_pinocchio.py checks this file against planar_arm_sim/arm/model.py.
+  - Joints are continuous: the plant integrates the angles unwrapped, with no stop.
+    <limit> effort = the plant's effort_limit default (1000 N m a joint, planar_arm_sim/limits.py).
+    <limit> velocity: the plant bounds no rate; a run stops only past its divergence rule,
+    |q_i'| > 1e6 rad/s in link rates (arm/integrate.py), so theta1' = q1' reaches 1e6 and
+    theta2' = q2' - q1' reaches 2e6 rad/s. ros2_control zeroes an effort that pushes a joint
+    past its URDF velocity, so a tighter number would change the runs (docs/urdf.md).
+    <dynamics> damping and friction 0: the model of eq. (101) is frictionless.
+  - <ros2_control>: the interfaces config/controllers.yaml's controllers claim (docs/urdf.md).
+  test/test_pinocchio.py checks this file against planar_arm_sim/arm/model.py, test/test_urdf.py
+  its limits and its ros2_control block against the code and config/controllers.yaml.
 -->
 <robot name="planar_arm">
   <material name="grey">
@@ -48,6 +57,8 @@
     <child link="link1"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
+    <limit effort="1000" velocity="1e6"/>
+    <dynamics damping="0" friction="0"/>
   </joint>
 
   <link name="link1">
@@ -77,6 +88,8 @@
     <child link="link2"/>
     <origin xyz="0.5 0 0" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
+    <limit effort="1000" velocity="2e6"/>
+    <dynamics damping="0" friction="0"/>
   </joint>
 
   <link name="link2">
@@ -128,4 +141,36 @@
       <material name="grey"/>
     </visual>
   </link>
+
+  <!--
+    ros2_control (hardware_interface's component parser): one system, both joints, an effort
+    command interface and position, velocity and effort state interfaces each, as
+    config/controllers.yaml's effort_controller and joint_state_broadcaster claim. The position
+    starts at the paper's q0 (arm/paper.py Q0_JOINT).
+    mock_components/GenericSystem mirrors each command to the state of the same name: it moves
+    nothing (no dynamics), it checks the plumbing. For Gazebo, change this one plugin name to
+    gz_ros2_control/GazeboSimSystem (no other hardware parameter depends on it); the <gazebo>
+    plugin block and the world joint Gazebo also needs are in docs/urdf.md.
+  -->
+  <ros2_control name="planar_arm" type="system">
+    <hardware>
+      <plugin>mock_components/GenericSystem</plugin>
+    </hardware>
+    <joint name="joint1">
+      <command_interface name="effort"/>
+      <state_interface name="position">
+        <param name="initial_value">0.0</param>
+      </state_interface>
+      <state_interface name="velocity"/>
+      <state_interface name="effort"/>
+    </joint>
+    <joint name="joint2">
+      <command_interface name="effort"/>
+      <state_interface name="position">
+        <param name="initial_value">0.0</param>
+      </state_interface>
+      <state_interface name="velocity"/>
+      <state_interface name="effort"/>
+    </joint>
+  </ros2_control>
 </robot>
