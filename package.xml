@@ -59,6 +59,8 @@
   <!-- The tests also read the bags with mcap-ros2-support (an exec_depend above).
        dask.distributed (the scheduler option of planar_arm sweep) has no rosdep key:
        test/test_sweep.py skips its test, with the reason, when it is absent. -->
+  <!-- ROS's Python URDF parser: a second reader of the URDF (test/test_urdf.py) -->
+  <test_depend>urdfdom_py</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

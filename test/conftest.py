@@ -180,8 +180,10 @@ def ros() -> Iterator[RosHarness]:
 
 
 class ColconInstall:
-    """A `colcon build` of this repo: ``prefix`` is install/planar_arm_sim; ``output`` what
-    the README's stock-Jazzy block printed (test/stock_jazzy.py)."""
+    """A `colcon build` of this repo: ``prefix`` is install/planar_arm_sim.
+
+    ``output``: what the README's stock-Jazzy block printed (test/stock_jazzy.py).
+    """
 
     def __init__(self, prefix: Path, output: str = '') -> None:
         self.prefix = prefix

@@ -22,8 +22,10 @@ from __future__ import annotations
 import os
 from pathlib import Path
 import re
+import shutil
 import subprocess
 import sys
+import xml.etree.ElementTree as ET
 
 REPO = Path(__file__).resolve().parent.parent
 VENV = Path(sys.executable).parent.parent
@@ -41,53 +43,36 @@ def readme_block(text: str | None = None) -> list[str]:
     return [line.split('  #', 1)[0].rstrip() for line in block.splitlines() if line.strip()]
 
 
-STAND_INS = r'''
-set -e
-git() {
-    [ "$1" = clone ] && [ $# -eq 3 ] || { echo "git stand-in: only 'git clone REPO DIR'" >&2; return 2; }
-    "$PYTHON" "$COPY_TREE" "$2" "$3"
-}
-rosdep() {
-    [ "$1" = install ] || { echo "rosdep stand-in: only 'rosdep install'" >&2; return 2; }
-    shift
-    local from='' ignore='' yes=''
-    while [ $# -gt 0 ]; do
-        case "$1" in
-            --from-paths) from="$2"; shift 2 ;;
-            --ignore-src) ignore=1; shift ;;
-            -y) yes=1; shift ;;
-            *) echo "rosdep stand-in: unexpected argument $1" >&2; return 2 ;;
-        esac
-    done
-    [ "$from" = src ] && [ -n "$ignore" ] && [ -n "$yes" ] || {
-        echo "rosdep stand-in: needs --from-paths src --ignore-src -y" >&2; return 2; }
-    "$PYTHON" -c 'import sys, pathlib, xml.etree.ElementTree as ET
-found = [ET.parse(p).getroot().findtext("name") for p in pathlib.Path("src").rglob("package.xml")]
-sys.exit(0 if found else "rosdep stand-in: no package.xml under src")'
-}
-ros2() {
-    [ "$1" = launch ] && [ $# -ge 3 ] || { echo "ros2 stand-in: only 'ros2 launch PKG FILE'" >&2; return 2; }
-    "$PYTHON" -c 'import sys, pathlib
-from ament_index_python.packages import get_package_share_directory
-path = pathlib.Path(get_package_share_directory(sys.argv[1])) / "launch" / sys.argv[2]
-sys.exit(f"ros2 launch: no {path}") if not path.is_file() else print(sys.argv[3] + str(path))' \
-        "$2" "$3" "$DONE"
-}
-'''
+STAND_INS = Path(__file__).with_name('stock_jazzy_stand_ins.sh')
 
-COPY_TREE = r'''
-import os, shutil, subprocess, sys
-from pathlib import Path
-src, dst = Path(sys.argv[1]), Path(sys.argv[2]).resolve()
-names = subprocess.run(['git', '-C', str(src), 'ls-files', '-z', '--cached', '--others',
-                        '--exclude-standard'], check=True, capture_output=True).stdout
-for name in filter(None, names.decode().split('\0')):
-    (dst / name).parent.mkdir(parents=True, exist_ok=True)
-    if (src / name).is_symlink():  # as git checks one out
-        os.symlink(os.readlink(src / name), dst / name)
-    elif (src / name).is_file():
-        shutil.copy2(src / name, dst / name)
-'''
+
+def clone(source: str, target: str) -> None:
+    """``git clone``'s stand-in: this working tree's files, symlinks as links."""
+    src, dst = Path(source), Path(target).resolve()
+    names = subprocess.run(['git', '-C', str(src), 'ls-files', '-z', '--cached', '--others',
+                            '--exclude-standard'], check=True, capture_output=True).stdout
+    for name in filter(None, names.decode().split('\0')):
+        (dst / name).parent.mkdir(parents=True, exist_ok=True)
+        if (src / name).is_symlink():  # as git checks one out
+            os.symlink(os.readlink(src / name), dst / name)
+        elif (src / name).is_file():
+            shutil.copy2(src / name, dst / name)
+
+
+def rosdep(paths: str) -> None:
+    """``rosdep install``'s stand-in, past its arguments: every package.xml must parse."""
+    found = [ET.parse(p).getroot().findtext('name') for p in Path(paths).rglob('package.xml')]
+    if not found:
+        sys.exit(f'rosdep stand-in: no package.xml under {paths}')
+
+
+def launch(package: str, name: str) -> None:
+    """``ros2 launch``'s stand-in: find the file where ros2 launch looks, through the index."""
+    from ament_index_python.packages import get_package_share_directory
+    path = Path(get_package_share_directory(package)) / 'launch' / name
+    if not path.is_file():
+        sys.exit(f'ros2 launch: no {path}')
+    print(f'{DONE}{path}')
 
 
 def run_block(tmp: Path, lines: list[str] | None = None) -> tuple[subprocess.CompletedProcess,
@@ -100,15 +85,18 @@ def run_block(tmp: Path, lines: list[str] | None = None) -> tuple[subprocess.Com
     underlay.parent.mkdir()
     underlay.write_text(f'export PATH={VENV / "bin"}:$PATH\n'
                         f'export AMENT_PREFIX_PATH={VENV}\nexport ROS_DISTRO=jazzy\n')
-    (tmp / 'copy_tree.py').write_text(COPY_TREE)
-    script = STAND_INS + '\n'.join(
+    script = STAND_INS.read_text(encoding='utf-8') + '\n'.join(
         line.replace(UNDERLAY, str(underlay)).replace(CLONE, f'git clone {REPO}')
         for line in lines) + '\n'
     env = {k: v for k, v in os.environ.items()
            if k not in ('PYTHONPATH', 'AMENT_PREFIX_PATH', 'COLCON_PREFIX_PATH')}
-    env.update(HOME=str(home), PYTHON=sys.executable, COPY_TREE=str(tmp / 'copy_tree.py'),
-               DONE=DONE, PATH=os.pathsep.join(p for p in env.get('PATH', '').split(os.pathsep)
-                                               if not p.startswith(str(VENV))))
+    path = [p for p in env.get('PATH', '').split(os.pathsep) if not p.startswith(str(VENV))]
+    env.update(HOME=str(home), PYTHON=sys.executable, STOCK_JAZZY=__file__,
+               PATH=os.pathsep.join(path))  # the venv comes in with the underlay
     proc = subprocess.run(['bash', '-c', script], cwd=home, env=env, capture_output=True,
                           text=True, timeout=600)
     return proc, home
+
+
+if __name__ == '__main__':
+    {'clone': clone, 'rosdep': rosdep, 'launch': launch}[sys.argv[1]](*sys.argv[2:])

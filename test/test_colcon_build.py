@@ -20,9 +20,10 @@ PY = f'python{sys.version_info.major}.{sys.version_info.minor}'
 EXECUTABLES = ('planar_arm', 'plant', 'controller', 'recorder', 'arm')
 # where `ros2 run planar_arm_sim planar_arm` finds it, in the workspace the README builds
 PACKAGE_EXECUTABLE = '~/ros2_ws/install/planar_arm_sim/lib/planar_arm_sim/planar_arm'
-SHARE_FILES = ['package.xml', 'config/arm.yaml', 'urdf/planar_arm.urdf',
-               'launch/arm.launch.py', 'rviz/planar_arm.rviz', 'README.md', 'docs/contract.md',
-               'docs/nodes.md', 'docs/node_graph.png', 'docs/reproduce/fig4.png',
+SHARE_FILES = ['package.xml', 'config/arm.yaml', 'config/controllers.yaml',
+               'urdf/planar_arm.urdf', 'launch/arm.launch.py', 'rviz/planar_arm.rviz',
+               'README.md', 'docs/contract.md', 'docs/nodes.md', 'docs/urdf.md',
+               'docs/node_graph.png', 'docs/reproduce/fig4.png',
                'docs/reproduce/reproduce.md'] + [
     f'config/paper/fig{n}.yaml' for n in range(2, 9)]
 

@@ -11,11 +11,12 @@ import json
 import os
 from pathlib import Path
 import re
-import shutil
 import subprocess
 import sys
 
 import pytest
+
+from test.stock_jazzy import clone
 
 REPO = Path(__file__).resolve().parent.parent
 PIP_TIMEOUT_S = 1200
@@ -39,15 +40,10 @@ def _runtime_venv(tmp_path_factory) -> Path:
     py = venv / 'bin' / 'python'
     pip = [str(py), '-m', 'pip', 'install', '--quiet', '--disable-pip-version-check',
            '--no-compile']
-    # pip builds the wheel inside the source tree (build/bdist...): from a copy of the tracked
+    # pip builds the wheel inside the source tree (build/bdist...): from a copy of the tree's
     # files, so a build running beside this one (another worker, colcon) shares no directory.
     source = venv.parent / 'source'
-    tracked = subprocess.run(['git', 'ls-files', '-z'], cwd=REPO, capture_output=True,
-                             check=True, timeout=60).stdout.decode().split('\0')
-    for name in filter(None, tracked):
-        if (REPO / name).is_file():
-            (source / name).parent.mkdir(parents=True, exist_ok=True)
-            shutil.copy2(REPO / name, source / name)
+    clone(str(REPO), str(source))
     for args in (['-r', str(REPO / 'requirements.txt')], ['--no-deps', str(source)]):
         proc = subprocess.run(pip + args, capture_output=True, text=True, timeout=PIP_TIMEOUT_S,
                               env={k: v for k, v in os.environ.items() if k != 'PYTHONPATH'})
@@ -151,7 +147,8 @@ TEST_IMPORTS = {'pytest': ('pytest', 'python3-pytest'),
                 'hypothesis': ('hypothesis', 'python3-hypothesis'),
                 'pinocchio': ('pin', 'pinocchio'),
                 'mcap_ros2': ('mcap-ros2-support', 'mcap-ros2-support'),
-                'PIL': ('pillow', 'python3-pil')}
+                'PIL': ('pillow', 'python3-pil'),
+                'urdf_parser_py': ('urdfdom-py', 'urdfdom_py')}
 TEST_TOOLS = {'pytest-xdist': 'python3-pytest-xdist', 'pytest-timeout': 'python3-pytest-timeout',
               'flake8': 'python3-flake8', 'flake8-quotes': 'python3-flake8-quotes',
               'flake8-docstrings': 'python3-flake8-docstrings', 'pydocstyle': 'pydocstyle',
