@@ -35,6 +35,8 @@
   <exec_depend>python3-rosbags-pip</exec_depend>
   <!-- planar_arm analyze's check of MCAP bags and planar_arm reindex also need the mcap pip
        package (requirements.txt, setup.py). rosdep has no key for it: pip install mcap -->
+  <!-- the progress line of planar_arm reproduce, sweep and bench -->
+  <exec_depend>python3-tqdm</exec_depend>
   <!-- launch/arm.launch.py; rviz:=true starts robot_state_publisher and rviz2 -->
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>

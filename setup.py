@@ -60,7 +60,7 @@ setup(
     # (package.xml) or the ros-jazzy-* wheels (requirements.txt); dask.distributed only for
     # `planar_arm sweep --scheduler`.
     install_requires=['setuptools', 'numpy', 'scipy', 'pyyaml', 'matplotlib', 'rosbags',
-                      'mcap'],
+                      'mcap', 'tqdm'],
     extras_require={'distributed': ['dask[distributed]']},
     zip_safe=True,
     # No real maintainer address can be given here (see package.xml): a reserved .invalid

@@ -416,3 +416,29 @@ def test_the_prose_is_generated_from_the_run(bench):
         frozen = set(NUMBER.findall(blank)) - allowed
         assert not frozen, f'frozen figures {sorted(frozen)} in: {blank}'
     assert 'py-spy' not in bench[1] and 'when this bench was written' not in bench[1]
+
+
+def test_piped_stderr_has_no_progress(bench):
+    err = bench[2]  # the bench's stderr was a pipe: no progress line, no measurement names
+    assert '\r' not in err and 'sections' not in err and 'DDS round' not in err, err[-2000:]
+
+
+def test_progress_counts_sections_and_names_the_measurement(tmp_path):
+    import io
+    from planar_arm_sim.tools.bench import _measure
+    from planar_arm_sim.tools.output import Progress
+
+    class Terminal(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+    for quiet in (False, True):
+        stderr, r = Terminal(), {}
+        with Progress('bench', 1, 'sections', quiet=quiet, stream=stderr) as bar:
+            _measure(r, True, ['laws'], tmp_path, bar)
+            assert bar.done == 1
+        assert set(r['laws']['laws']) == set(LAW_NAMES)
+        shown = stderr.getvalue()
+        if quiet:
+            assert shown == ''
+        else:
+            assert ', law cost' in shown and '1/1 sections' in shown, shown

@@ -573,3 +573,40 @@ def test_controller_model_mismatch_steady_state(capsys, tmp_path):
     assert np.abs(res).max() < 1e-9
     # the simulated run (20 s) ends at it
     assert ss['simulated']['gap_to_rest_point_deg'] < 0.05
+
+
+# --- the demo's verdict and the summary's settle line, on the metrics of offline runs ----------
+
+def fig4_metrics(duration):
+    from planar_arm_sim.arm.integrate import simulate
+    from planar_arm_sim.arm.metrics import run_metrics
+    from planar_arm_sim.controllers.laws import ControlLaw
+    case = load_case('fig4')
+    law = ControlLaw(case.law, np.reshape(case.kp, (2, 2)), np.reshape(case.kv, (2, 2)),
+                     case.q_desired_link, ArmModel())
+    traj = simulate(ArmModel(), law, case.q0_link, case.dq0_link, duration)
+    return run_metrics(traj.t, traj.q, traj.dq, traj.u, case.q_desired_link)
+
+
+def test_the_demo_says_a_run_settled_in_the_band_until_its_end():
+    from planar_arm_sim.arm.metrics import summary_lines
+    from planar_arm_sim.tools.demo import verdict
+    m = fig4_metrics(3.0)  # inside 2 deg from 2.342 s on, not yet within 0.01 deg of q_d
+    assert m['settle_time_s'] == pytest.approx(2.342)
+    assert verdict(m) == ('settled: inside the 2 deg band around q_d from t = 2.342 s to the end '
+                          'of the run (t = 3.000 s)')
+    assert summary_lines(m)[-1] == '  settle time (2 deg band): 2.342 s'
+
+
+def test_the_demo_says_a_run_too_short_to_settle_ended_outside_the_band():
+    from planar_arm_sim.arm.metrics import summary_lines
+    from planar_arm_sim.tools.demo import verdict
+    m = fig4_metrics(1.0)
+    error = max(abs(e) for e in m['final_error_link_deg'])
+    speed = max(abs(v) for v in m['dq_final_link_deg_s'])
+    assert m['settle_time_s'] is None and error > 2.0 and speed > 1.0  # still on its way
+    assert verdict(m) == (f'not settled when the run ended (t = 1.000 s): {error:.4g} deg from '
+                          f'q_d (band 2 deg), moving at {speed:.4g} deg/s')
+    assert 'enforce_conditions is false' in verdict(m, enforce=False)
+    assert summary_lines(m)[-1] == ('  settle time (2 deg band): not settled when the run ended '
+                                    '(t = 1.000 s)')

@@ -141,7 +141,7 @@ def offline_commands(name: str) -> dict[str, list[str]]:
         'simulate --csv': ['simulate', '--preset', 'fig4', '--duration', '0.01', '--csv', name],
         'analyze --plot': ['analyze', '/nonexistent/bag', '--plot', name],
         'sweep --out': ['sweep', '--law', 'pd_gravity', '--kp-grid=-30:-2:2', '--duration',
-                        '0.01', '--no-plot', '--no-progress', '--out', name],
+                        '0.01', '--no-plot', '--quiet', '--out', name],
         'reproduce --out': ['reproduce', '--no-figures', '--out', name],
     }
 
@@ -185,7 +185,7 @@ def test_bench_refuses_a_bad_output_name_before_it_measures(capsys, tmp_path, mo
 
 @pytest.mark.parametrize('command, option', [
     (['sweep', '--law', 'pd_gravity', '--kp-grid=-30:-2:2', '--duration', '0.01', '--no-plot',
-      '--no-progress'], '--out'),
+      '--quiet'], '--out'),
     (['reproduce', '--no-figures'], '--out'),
 ])
 def test_a_directory_output_that_is_a_file_is_refused(capsys, tmp_path, command, option):
@@ -281,7 +281,7 @@ def test_sweep_refuses_more_steps_than_the_cap(tmp_path):
     out = tmp_path / 'sweep'
     line = refused([VENV_BIN / 'planar_arm', 'sweep', '--law', 'pd_gravity',
                     '--kp-grid=-30:-2:1', '--duration', '3600', '--dt', '1e-5', '--no-plot',
-                    '--no-progress', '--out', out], tmp_path)
+                    '--quiet', '--out', out], tmp_path)
     assert line.startswith('planar_arm sweep: error: --duration 3600 s / --dt 1e-05 s = '
                            '360000000 steps, more than the cap of'), line
     assert not out.exists()

@@ -4,6 +4,7 @@ One full run through the CLI (default dt = 1 ms, figures on) feeds most tests; t
 values below are typed in from the paper, not taken from the module under test.
 """
 
+import io
 import json
 import os
 from pathlib import Path
@@ -87,6 +88,7 @@ def test_cli_writes_the_table_json_and_figures(cli_run):
         assert (out / name).is_file() and (out / name).stat().st_size > 0, name
     assert f'wrote {out}' in proc.stdout
     assert 'verdicts agreeing with the paper: 15/15' in proc.stdout
+    assert proc.stderr == ''  # stderr is a pipe here: no progress line
     assert doc['dt'] == 1e-3 and doc['duration'] == 20.0 and doc['figures'] is True
 
 
@@ -303,7 +305,7 @@ def test_in_process_call_matches_the_cli(cli_run, tmp_path, capsys):
 @pytest.mark.process
 def test_no_figures_does_not_import_matplotlib(tmp_path):
     code = ('import sys; from planar_arm_sim.tools.reproduce import reproduce; '
-            f'rc = reproduce({str(tmp_path)!r}, figures=False, cases=("fig6",), quiet=True); '
+            f'rc = reproduce({str(tmp_path)!r}, figures=False, cases=("fig6",), headlines=False); '
             'assert rc == 0; print(sorted(m for m in sys.modules if m.startswith("matplotlib")))')
     proc = subprocess.run([sys.executable, '-c', code], env=_env(), capture_output=True,
                           text=True, timeout=120)
@@ -352,3 +354,27 @@ def test_fig5_paper_value_is_the_continuous_state_at_5_s():
            'note': '', 'case': 'fig5'}
     text = _explain(row, {'fig5': run})
     assert 't = 5 s' in text and 'the printed value to all four decimals' in text
+
+
+class Terminal(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+def test_progress_counts_the_cases_on_a_terminal_only(tmp_path, capsys, monkeypatch):
+    outs = {}
+    for name, quiet in (('terminal', False), ('quiet', True)):
+        stderr = Terminal()
+        monkeypatch.setattr('sys.stderr', stderr)
+        reproduce(tmp_path / name, figures=False, cases=('fig6', 'fig7'), duration=0.5,
+                  quiet=quiet)
+        outs[name] = capsys.readouterr().out.replace(str(tmp_path / name), 'OUT')
+        shown = stderr.getvalue()
+        if quiet:
+            assert shown == ''
+        else:
+            assert '1/2 cases' in shown and '2/2 cases' in shown and ', fig7' in shown, shown
+            assert '\n' not in shown and shown.endswith(' \r')  # redrawn, then cleared
+    # the same headlines either way (but the run's wall time)
+    wall = re.compile(r'\(\d+\.\d s\)')
+    assert wall.sub('', outs['terminal']) == wall.sub('', outs['quiet']) != ''

@@ -107,7 +107,8 @@ def test_runtime_venv_runs_nodes_recorder_and_analyze(runtime_venv, tmp_path):
 ROS_PACKAGES = ('rclpy', 'rcl_interfaces', 'rosgraph_msgs', 'sensor_msgs', 'std_msgs', 'std_srvs',
                 'diagnostic_msgs', 'geometry_msgs', 'ament_index_python')
 PYPI_TO_ROSDEP = {'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'yaml': 'python3-yaml',
-                  'matplotlib': 'python3-matplotlib', 'rosbags': 'python3-rosbags-pip'}
+                  'matplotlib': 'python3-matplotlib', 'rosbags': 'python3-rosbags-pip',
+                  'tqdm': 'python3-tqdm'}
 OPTIONAL = {'distributed', 'dask'}  # planar_arm sweep --scheduler: the `distributed` extra
 
 

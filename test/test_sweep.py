@@ -14,7 +14,7 @@ from planar_arm_sim.arm.model import ArmModel
 from planar_arm_sim.arm.paper import K_G, QD_LINK
 from planar_arm_sim.core.presets import load_case
 from planar_arm_sim.tools.sweep import (APPROACHING, CONVERGED, NOT_CONVERGING, parse_grid,
-                                        ProgressBar, run_sweep, SweepSpec)
+                                        print_summary, run_sweep, SweepSpec)
 
 Q_D = np.array(QD_LINK)
 KP4 = np.array(load_case('fig4').kp).reshape(2, 2)  # (107a)
@@ -63,7 +63,23 @@ def test_the_paper_cases_land_where_the_paper_says(grid):
     assert not np.any(grid.accepted & ~grid.converged)
     counts = grid.counts()
     assert sum(counts.values()) == len(grid.accepted)
-    assert counts['accepted, converges'] == int(np.sum(grid.accepted & grid.converged))
+    assert counts['accepted_converges'] == int(np.sum(grid.accepted & grid.converged))
+
+
+def test_the_labels_say_the_run_length_and_keep_the_validator_apart(grid, capsys):
+    labels = grid.labels()
+    assert labels['accepted_not_settled'] == 'accepted, not settled within the run (6 s)'
+    assert labels['refused_not_settled'] == ('refused by the validator, not settled within the '
+                                             'run (6 s)')
+    # only a refusal names the validator; no label says "does not converge"
+    for key, text in labels.items():
+        assert ('refused by the validator' in text) == key.startswith('refused'), text
+        assert 'converge' not in text.lower(), text
+    print_summary(grid, {**grid.summary(), 'csv': 'x.csv', 'png': None})
+    out = capsys.readouterr().out
+    # Fig. 5's (108) and Kp[2,2] = -8: refused by (54a), and at the end of 6 s not at q_d
+    assert '  refused by the validator, not settled within the run (6 s): 2\n' in out
+    assert '  accepted, not settled within the run (6 s): 0\n' in out
 
 
 def test_slow_convergence_is_told_apart_from_none():
@@ -82,9 +98,12 @@ def test_slow_convergence_is_told_apart_from_none():
     assert r.summary()['approaching'] == 1
 
 
+@pytest.mark.process  # --workers 2 and the dask worker start processes
 def test_workers_and_dask_give_the_same_map():
     """--workers N (local processes) and --scheduler (dask.distributed on loopback)."""
-    from distributed import LocalCluster
+    LocalCluster = pytest.importorskip(
+        'distributed', reason='dask.distributed is the optional extra of sweep --scheduler (in '
+        'requirements-dev.txt, not in a stock ROS install)').LocalCluster
     spec = SweepSpec('pd_gravity', np.array([[-20.0, 5.0], [5.0, -10.0]]),
                      np.array([[-10.0, 5.0], [5.0, -20.0]]), 'kv', np.linspace(-20, -2, 3),
                      np.array([-20.0, -4.0]), np.zeros(2), Q_D, 1.0)
@@ -118,7 +137,9 @@ def test_cli_writes_the_csv_and_the_heat_map(tmp_path, capsys):
     assert sum(int(r['accepted']) for r in rows) == summary['accepted']
     assert sum(int(r['converged']) for r in rows) == summary['converged']
     refused_conv = sum(1 for r in rows if r['accepted'] == '0' and r['converged'] == '1')
-    assert summary['counts']['refused, converges (conservative)'] == refused_conv
+    assert summary['counts']['refused_converges'] == refused_conv
+    assert summary['labels']['refused_converges'] == (
+        'refused by the validator, at q_d by the end of the run (6 s): conservative')
     with open(summary['png'], 'rb') as f:
         assert f.read(8) == b'\x89PNG\r\n\x1a\n'
 
@@ -149,21 +170,38 @@ def test_bad_input_exits_2_with_a_reason(argv, message, tmp_path, capsys):
     assert message in capsys.readouterr().err
 
 
-def test_grid_and_progress_bar():
+def test_grid():
     xs, ys = parse_grid('-30:-10:5', 'g')
     np.testing.assert_array_equal(xs, np.linspace(-30, -10, 5))
     np.testing.assert_array_equal(ys, xs)
     xs, ys = parse_grid('1:2:2, 3:5:3', 'g')
     assert xs.tolist() == [1.0, 2.0] and ys.tolist() == [3.0, 4.0, 5.0]
-    out = io.StringIO()  # not a terminal: one line per 10 %
-    bar = ProgressBar('sweep', stream=out)
-    for k in range(101):
-        bar(k, 100)
-    lines = out.getvalue().splitlines()
-    assert len(lines) == 11 and lines[-1].startswith('sweep 100.0%')
-    quiet = io.StringIO()
-    ProgressBar('sweep', stream=quiet, enabled=False)(5, 10)
-    assert quiet.getvalue() == ''
+
+
+class Terminal(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+def test_the_progress_line_is_on_a_terminal_only_and_stdout_stays_the_same(
+        tmp_path, capsys, monkeypatch):
+    argv = ['sweep', '--law', 'pd_gravity', '--kp-grid=-20:-10:2,-10:-10:1', '--duration', '0.5',
+            '--no-plot', '--out', str(tmp_path), '--json']
+    outputs = {}
+    for name, extra, stderr in (('piped', [], None), ('terminal', [], Terminal()),
+                                ('quiet', ['--quiet'], Terminal())):
+        if stderr is not None:
+            monkeypatch.setattr('sys.stderr', stderr)
+        assert main(argv + extra) == 0
+        captured = capsys.readouterr()
+        outputs[name] = json.loads(captured.out)
+        outputs[name].pop('wall_s')  # the one field that differs from run to run
+        shown = captured.err if stderr is None else stderr.getvalue()
+        if name == 'terminal':
+            assert 'sweep pd_gravity:' in shown and '2/2 grid points' in shown, shown
+        else:
+            assert shown == '', name
+    assert outputs['terminal'] == outputs['piped'] == outputs['quiet']
 
 
 def test_the_spec_names_a_bad_axis():

@@ -55,19 +55,42 @@ def run_metrics(t: np.ndarray, q: np.ndarray, dq: np.ndarray, u: np.ndarray,
     }
 
 
+def settle_verdict(m: dict[str, Any]) -> str:
+    """Say which happened in a run of ``run_metrics``: settled in the band, or not by the end.
+
+    Settled: every link angle inside the band around q_d from the settle time to the last
+    sample. Otherwise the run ended outside it, which says nothing of a longer run: the line
+    gives the run's end, the error and the speed there.
+    """
+    band, t_end, settle = m['settle_band_deg'], m['t_final'], m['settle_time_s']
+    if settle is not None:
+        return (f'settled: inside the {band:g} deg band around q_d from t = {settle:.3f} s to '
+                f'the end of the run (t = {t_end:.3f} s)')
+    error = max(abs(e) for e in m['final_error_link_deg'])
+    speed = max(abs(v) for v in m['dq_final_link_deg_s'])
+    return (f'not settled when the run ended (t = {t_end:.3f} s): {error:.4g} deg from q_d '
+            f'(band {band:g} deg), moving at {speed:.4g} deg/s')
+
+
+def settle_text(m: dict[str, Any]) -> str:
+    """Return the settle time, or that the run ended outside the band (the short form)."""
+    settle = m['settle_time_s']
+    if settle is None:
+        return f'not settled when the run ended (t = {m["t_final"]:.3f} s)'
+    return f'{settle:.3f} s'
+
+
 def summary_lines(m: dict[str, Any]) -> list[str]:
     """Format a run's metrics as lines (simulate and analyze print the same)."""
     def r(v: Any) -> list[float]:
         return np.round(v, 4).tolist()
-    settle = m['settle_time_s']
-    settle_text = 'never settles' if settle is None else f'{settle:.3f} s'
     return [
         f'  t = {m["t_final"]:.3f} s: q = {r(m["q_final_link_deg"])} deg (link), '
         f'q_d = {r(m["q_desired_link_deg"])} deg, error = {r(m["final_error_link_deg"])} deg',
         f'  joint angles {r(m["q_final_joint_deg"])} deg; u_final = {r(m["u_final"])} N m',
         f'  peaks: dq max {r(m["dq_max_link_deg_s"])} / min {r(m["dq_min_link_deg_s"])} '
         f'deg/s; u max {r(m["u_max"])} / min {r(m["u_min"])} N m',
-        f'  settle time ({m["settle_band_deg"]:g} deg band): {settle_text}',
+        f'  settle time ({m["settle_band_deg"]:g} deg band): {settle_text(m)}',
     ]
 
 

@@ -21,7 +21,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from typing import Iterator
+from typing import Any, Iterator
 
 import numpy as np
 
@@ -36,7 +36,7 @@ from planar_arm_sim.core.names import (
 from planar_arm_sim.core.paths import output_path
 from planar_arm_sim.tools.localhost import claim_domain_id, local_ros_env
 from planar_arm_sim.tools.processes import start, stop
-from planar_arm_sim.arm.metrics import metrics_from_joint_states
+from planar_arm_sim.arm.metrics import metrics_from_joint_states, settle_verdict
 from planar_arm_sim.arm.model import JOINT_NAMES
 from planar_arm_sim.core.presets import load_case, PRESETS
 
@@ -226,14 +226,17 @@ def report(pair: Pair, monitor: Monitor, wall: float, codes: dict[str, int | Non
     print(f'  final t = {t[-1]:.3f} s: q = {r(m["q_final_link_deg"])} deg (link), '
           f'q_d = {r(m["q_desired_link_deg"])} deg, error = {r(m["final_error_link_deg"])} deg')
     print(f'  joint angles {r(m["q_final_joint_deg"])} deg; u = {r(m["u_final"])} N m')
-    settle = m['settle_time_s']
-    settle_text = 'never settles' if settle is None else f'{settle:.3f} s'
-    print(f'  settle time (2 deg band): {settle_text}')
-    converged = max(abs(e) for e in m['final_error_link_deg']) < 0.01
-    print(f'  {"converged to q_d" if converged else "did NOT reach q_d"}'
-          + ('' if converged or pair.enforce else
-             ' (expected: this preset breaks the uniqueness condition on purpose)'))
+    print(f'  {verdict(m, pair.enforce)}')
     print(f'  exit codes: {codes}')
+
+
+def verdict(m: dict[str, Any], enforce: bool = True) -> str:
+    """Return the demo's verdict on a run's metrics: settled in the band, or not when it ended."""
+    line = settle_verdict(m)
+    if m['settle_time_s'] is None and not enforce:
+        line += ' (enforce_conditions is false: the gains may break the conditions, as fig5 does'
+        line += ' on purpose)'
+    return line
 
 
 def check_run(args: argparse.Namespace, pair: Pair) -> None:

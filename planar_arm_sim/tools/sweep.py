@@ -15,7 +15,6 @@ from dataclasses import dataclass, field
 import json
 import math
 from pathlib import Path
-import sys
 import time
 from typing import Any, Callable, Iterable
 
@@ -34,20 +33,36 @@ from planar_arm_sim.errors import exact
 from planar_arm_sim.core.paths import output_path
 from planar_arm_sim.limits import DEFAULT_DT, DEFAULT_VELOCITY_BOUND, MAX_DURATION, MAX_GAIN
 from planar_arm_sim.tools.arguments import angles_deg, check_velocity_bound, dt_refusal
+from planar_arm_sim.tools.output import Progress
 
 CHUNK = 4096  # gain sets per task: one batch block
 # Outcome of a simulation: at q_d (within tolerance) by the end; still closing in on it (the
 # error at the end below half the error at mid-run: slow, not stuck); neither (another
-# equilibrium, a cycle, divergence).
+# equilibrium, a cycle, divergence, or too slow for the run).
 CONVERGED, APPROACHING, NOT_CONVERGING = 2, 1, 0
-CATEGORIES = (  # (accepted, outcome) -> label, colour
-    ((True, CONVERGED), 'accepted, converges', '#2ca02c'),
-    ((True, APPROACHING), 'accepted, still approaching q_d', '#98df8a'),
-    ((False, CONVERGED), 'refused, converges (conservative)', '#f2c14e'),
-    ((False, APPROACHING), 'refused, still approaching q_d', '#fbe3a6'),
-    ((False, NOT_CONVERGING), 'refused, does not converge', '#9e9e9e'),
-    ((True, NOT_CONVERGING), 'accepted, does NOT converge', '#d62728'),
+# (accepted, outcome) -> the key of the JSON counts, the label ({run}: the run length), colour.
+# The validator's verdict and the simulation's are said apart: "refused by the validator" is
+# the conditions; "not settled within the run" is what a simulation of that length showed.
+CATEGORIES = (
+    ((True, CONVERGED), 'accepted_converges',
+     'accepted, at q_d by the end of the run ({run})', '#2ca02c'),
+    ((True, APPROACHING), 'accepted_approaching',
+     'accepted, still approaching q_d at the end of the run ({run})', '#98df8a'),
+    ((False, CONVERGED), 'refused_converges',
+     'refused by the validator, at q_d by the end of the run ({run}): conservative', '#f2c14e'),
+    ((False, APPROACHING), 'refused_approaching',
+     'refused by the validator, still approaching q_d at the end of the run ({run})',
+     '#fbe3a6'),
+    ((False, NOT_CONVERGING), 'refused_not_settled',
+     'refused by the validator, not settled within the run ({run})', '#9e9e9e'),
+    ((True, NOT_CONVERGING), 'accepted_not_settled',
+     'accepted, not settled within the run ({run})', '#d62728'),
 )
+
+
+def category_label(label: str, duration: float) -> str:
+    """Return a CATEGORIES label with the run length, e.g. 'not settled within the run (3 s)'."""
+    return label.format(run=f'{duration:g} s')
 
 
 def parse_grid(text: str, label: str) -> tuple[np.ndarray, np.ndarray]:
@@ -142,8 +157,13 @@ class SweepResult:
         return self.outcome == CONVERGED
 
     def counts(self) -> dict[str, int]:
-        return {label: int(np.sum((self.accepted == a) & (self.outcome == o)))
-                for (a, o), label, _ in CATEGORIES}
+        """Gain sets per category, by the categories' keys."""
+        return {key: int(np.sum((self.accepted == a) & (self.outcome == o)))
+                for (a, o), key, _, _ in CATEGORIES}
+
+    def labels(self) -> dict[str, str]:
+        """Each category's words, with this sweep's run length."""
+        return {key: category_label(label, self.duration) for _, key, label, _ in CATEGORIES}
 
     def summary(self) -> dict[str, Any]:
         conv = int(self.converged.sum())
@@ -152,39 +172,10 @@ class SweepResult:
                 'accepted': int(self.accepted.sum()), 'converged': conv,
                 'approaching': int(np.sum(self.outcome == APPROACHING)),
                 'diverged': int(self.diverged.sum()), 'counts': self.counts(),
+                'labels': self.labels(),
                 'refused_share_of_converging': refused_conv / conv if conv else None,
                 'duration_s': self.duration, 'dt': self.dt, 'tol_deg': self.tol_deg,
                 'wall_s': self.wall_s}
-
-
-class ProgressBar:
-    """A progress bar on stderr: redrawn in place on a terminal, a line per 10 % otherwise."""
-
-    def __init__(self, label: str, stream=None, enabled: bool = True) -> None:
-        self.label, self.stream, self.enabled = label, stream or sys.stderr, enabled
-        self.start = time.monotonic()
-        self.tty = hasattr(self.stream, 'isatty') and self.stream.isatty()
-        self._last_decile = -1
-
-    def __call__(self, done: float, total: float) -> None:
-        if not self.enabled or total <= 0:
-            return
-        frac = min(1.0, done / total)
-        elapsed = time.monotonic() - self.start
-        eta = elapsed / frac - elapsed if frac > 0 else float('nan')
-        text = f'{self.label} {100 * frac:5.1f}% {elapsed:6.1f} s, eta {eta:5.1f} s'
-        if self.tty:
-            bar = '#' * int(30 * frac)
-            self.stream.write(f'\r[{bar:<30}] {text}')
-            if frac >= 1.0:
-                self.stream.write('\n')
-        else:
-            decile = int(10 * frac)
-            if decile == self._last_decile:
-                return
-            self._last_decile = decile
-            self.stream.write(text + '\n')
-        self.stream.flush()
 
 
 def run_chunk(task: dict[str, Any]) -> dict[str, Any]:
@@ -322,7 +313,7 @@ def draw_map(path: Path, r: SweepResult) -> None:
     from matplotlib.figure import Figure  # no pyplot: no global backend state
     from matplotlib.patches import Patch
     code = np.zeros(len(r.accepted), dtype=int)
-    for k, ((a, o), _, _) in enumerate(CATEGORIES):
+    for k, ((a, o), _, _, _) in enumerate(CATEGORIES):
         code[(r.accepted == a) & (r.outcome == o)] = k
     img = code.reshape(len(r.ys), len(r.xs))
     fig = Figure(figsize=(7.5, 6.0), layout='constrained')
@@ -331,7 +322,7 @@ def draw_map(path: Path, r: SweepResult) -> None:
     dy = (r.ys[1] - r.ys[0]) / 2 if len(r.ys) > 1 else 0.5
     extent = [r.xs[0] - dx, r.xs[-1] + dx, r.ys[0] - dy, r.ys[-1] + dy]
     ax.imshow(img, origin='lower', extent=extent, aspect='auto', interpolation='nearest',
-              cmap=ListedColormap([c for _, _, c in CATEGORIES]), vmin=-0.5,
+              cmap=ListedColormap([c for _, _, _, c in CATEGORIES]), vmin=-0.5,
               vmax=len(CATEGORIES) - 0.5)
     name = 'Kp' if r.axis == 'kp' else 'Kv'
     ax.set_xlabel(f'{name}[1,1]')
@@ -341,9 +332,9 @@ def draw_map(path: Path, r: SweepResult) -> None:
              f'{"Kv" if r.axis == "kp" else "Kp"} = {np.round(other, 4).tolist()}')
     ax.set_title(f'{r.law}: validator vs simulation ({r.duration:g} s, dt {r.dt:g} s, '
                  f'|q - q_d| <= {r.tol_deg:g} deg)\n{fixed}', fontsize=9)
-    counts = r.counts()
-    fig.legend(handles=[Patch(color=c, label=f'{label}: {counts[label]}')
-                        for _, label, c in CATEGORIES], loc='outside lower center', ncols=3,
+    counts, labels = r.counts(), r.labels()
+    fig.legend(handles=[Patch(color=c, label=f'{labels[key]}: {counts[key]}')
+                        for _, key, _, c in CATEGORIES], loc='outside lower center', ncols=2,
                fontsize=7)
     fig.savefig(path, dpi=110)
 
@@ -372,7 +363,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    'tcp://127.0.0.1:8786 (optional extra)')
     p.add_argument('--out', default='out/sweep', help='output directory (out/sweep)')
     p.add_argument('--no-plot', action='store_true', help='CSV only')
-    p.add_argument('--no-progress', action='store_true', help='no progress bar on stderr')
+    p.add_argument('--quiet', action='store_true',
+                   help='no progress line on stderr (there is one only on a terminal)')
     p.add_argument('--json', action='store_true', help='print the summary as JSON')
 
 
@@ -412,8 +404,9 @@ def spec_from_args(args: argparse.Namespace) -> SweepSpec:
 def print_summary(r: SweepResult, summary: dict[str, Any]) -> None:
     print(f'{r.law}: {r.spec.points} gain sets ({r.axis} diagonal), {r.duration:g} s each, '
           f'{r.wall_s:.1f} s wall')
-    for label, count in r.counts().items():
-        print(f'  {label}: {count}')
+    labels = r.labels()
+    for key, count in r.counts().items():
+        print(f'  {labels[key]}: {count}')
     share = summary['refused_share_of_converging']
     if share is not None:
         print(f'  the validator refuses {100 * share:.1f} % of the gain sets that converge')
@@ -426,11 +419,9 @@ def main(args: argparse.Namespace) -> int:
     if args.workers < 1:
         raise ValueError(f'--workers must be >= 1; got {args.workers}')
     out = output_path(args.out, '--out', directory=True)
-    steps = int(round(spec.duration / spec.dt))
-    # a bar when the sweep is long (> ~2 s at ~250 ns per loop-step), unless told otherwise
-    bar = ProgressBar(f'sweep {spec.law} ({spec.points} gain sets)',
-                      enabled=not args.no_progress and spec.points * steps * 2.5e-7 > 2.0)
-    r = run_sweep(spec, workers=args.workers, scheduler=args.scheduler, progress=bar)
+    with Progress(f'sweep {spec.law}', spec.points, 'grid points', quiet=args.quiet) as bar:
+        r = run_sweep(spec, workers=args.workers, scheduler=args.scheduler,
+                      progress=lambda done, _total: bar.set(done))
     out.mkdir(parents=True, exist_ok=True)
     name = f'sweep_{spec.law}_{spec.axis}'
     csv_path, png_path = out / f'{name}.csv', out / f'{name}.png'

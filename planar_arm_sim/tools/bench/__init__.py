@@ -49,13 +49,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         'equilibria')
     parser.add_argument('--logs', help='directory for the output of the node processes (each '
                         'run in a new folder in it)')
+    parser.add_argument('--quiet', action='store_true', help='no progress line on stderr (there '
+                        'is one only on a terminal: sections done, the measurement running)')
 
 
-def run(quick: bool, sections: list[str], logs: Path) -> dict[str, Any]:
-    """Measure ``sections`` (in the report's order of measuring); the figures, goals, notes."""
+def run(quick: bool, sections: list[str], logs: Path, quiet: bool = False) -> dict[str, Any]:
+    """Measure ``sections`` (in the report's order of measuring); the figures, goals, notes.
+
+    ``quiet``: no progress line (stderr, only on a terminal).
+    """
     # deferred: `planar_arm --help` and the other commands do not import the sections
     from planar_arm_sim.tools.bench import report
     from planar_arm_sim.tools.bench.common import machine, ros_domain
+    from planar_arm_sim.tools.output import Progress
     r: dict[str, Any] = {'quick': quick, 'machine': machine(),
                          'date': datetime.datetime.now().astimezone().isoformat(
                              timespec='seconds')}
@@ -64,7 +70,8 @@ def run(quick: bool, sections: list[str], logs: Path) -> dict[str, Any]:
     try:
         if any(s in sections for s in ROS_SECTIONS):
             r['domain_id'], lock = ros_domain()
-        _measure(r, quick, sections, logs)
+        with Progress('bench', len(sections), 'sections', quiet=quiet) as bar:
+            _measure(r, quick, sections, logs, bar)
     finally:
         if lock is not None:
             lock.close()
@@ -75,31 +82,39 @@ def run(quick: bool, sections: list[str], logs: Path) -> dict[str, Any]:
     return r
 
 
-def _measure(r: dict[str, Any], quick: bool, sections: list[str], logs: Path) -> None:
-    """Run ``sections`` in the report's order of measuring; their figures go into ``r``."""
-    from planar_arm_sim.tools.bench.common import log
+def _measure(r: dict[str, Any], quick: bool, sections: list[str], logs: Path, bar) -> None:
+    """Run ``sections`` in the report's order of measuring; their figures go into ``r``.
+
+    ``bar`` (an output.Progress) counts the sections; its note names the measurement running.
+    """
     if 'laws' in sections:
         from planar_arm_sim.tools.bench.laws import bench_laws
-        log('law cost')
+        bar.note('law cost')
         r['laws'] = bench_laws(quick)
+        bar.advance()
     if 'offline' in sections:
         from planar_arm_sim.tools.bench.offline import bench_offline
-        log('offline simulation and solve_ivp')
+        bar.note('offline simulation and solve_ivp')
         r['offline'] = bench_offline(quick)
+        bar.advance()
     if 'dds' in sections:
         from planar_arm_sim.tools.bench.dds import bench_dds
-        r['dds'] = bench_dds(quick, logs, r['domain_id'])
+        r['dds'] = bench_dds(quick, logs, r['domain_id'], bar.note)
+        bar.advance()
     if 'loop' in sections:
         from planar_arm_sim.tools.bench.loop import bench_loop
-        r['loop'] = bench_loop(quick, logs, r['domain_id'])
+        r['loop'] = bench_loop(quick, logs, r['domain_id'], bar.note)
+        bar.advance()
     if 'batch' in sections:
         from planar_arm_sim.tools.bench.batch import bench_batch
-        log('batch')
+        bar.note('batch')
         r['batch'] = bench_batch(quick)
+        bar.advance()
     if 'equilibria' in sections:
         from planar_arm_sim.tools.bench.equilibria import bench_equilibria
-        log('equilibria')
+        bar.note('equilibria')
         r['equilibria'] = bench_equilibria(quick)
+        bar.advance()
 
 
 def main(args: argparse.Namespace) -> int:
@@ -119,7 +134,7 @@ def main(args: argparse.Namespace) -> int:
     # one plant summary per log
     logs = Path(tempfile.mkdtemp(prefix=time.strftime('run-%Y%m%d-%H%M%S-'), dir=base))
     sections = args.only.split(',') if args.only else list(SECTIONS)
-    r = run(quick, sections, logs)
+    r = run(quick, sections, logs, quiet=args.quiet)
     if write is not None:
         Path(write).write_text(report.markdown(r), encoding='utf-8')
         log(f'wrote {write}')

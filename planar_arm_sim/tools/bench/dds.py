@@ -12,7 +12,7 @@ import os
 from pathlib import Path
 import subprocess
 import time
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -76,7 +76,8 @@ def nodes_round(env: dict[str, str], monitor: PlantsMonitor, mode: str, seconds:
     return out
 
 
-def bench_dds(quick: bool, logs: Path, domain: int) -> dict[str, Any]:
+def bench_dds(quick: bool, logs: Path, domain: int,
+              note: Callable[[str], None] = log) -> dict[str, Any]:
     """Measure the executor's share of the floor (rounds interleaved), then realtime at 1 kHz."""
     env = local_ros_env(domain)
     single = dict(env, PLANAR_ARM_EXECUTOR='single')  # the executor make_executor replaces
@@ -87,12 +88,12 @@ def bench_dds(quick: bool, logs: Path, domain: int) -> dict[str, Any]:
                            'executor': os.environ.get('PLANAR_ARM_EXECUTOR', 'events')}
     try:
         for r in range(rounds):
-            log(f'DDS round {r + 1}/{rounds}: two-process ping-pong, the executor of the nodes')
+            note(f'DDS round {r + 1}/{rounds}: two-process ping-pong, the executor of the nodes')
             floor = two_process_round(env, seconds, warmup, logs)
-            log(f'DDS round {r + 1}/{rounds}: the same on the SingleThreadedExecutor')
+            note(f'DDS round {r + 1}/{rounds}: the same on the SingleThreadedExecutor')
             on_single = two_process_round(single, seconds, warmup, logs)
             out['rounds'].append({'ping_pong': floor, 'ping_pong_single_executor': on_single})
-        log('DDS: plant realtime at 1 kHz + controller')
+        note('DDS: plant realtime at 1 kHz + controller')
         out['realtime'] = nodes_round(env, monitor, 'realtime', rt_seconds, warmup, logs)
     finally:
         monitor.close()

@@ -362,7 +362,8 @@ def _profile(env: dict[str, str], steps: int) -> dict[str, float]:
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
-def bench_loop(quick: bool, logs: Path, domain: int) -> dict[str, Any]:
+def bench_loop(quick: bool, logs: Path, domain: int,
+               note: Callable[[str], None] = log) -> dict[str, Any]:
     env = local_ros_env(domain)
     dt = load_case(PRESET).dt
     rounds, seconds, warmup = (2, 1.0, 0.5) if quick else (3, 6.0, 2.0)
@@ -400,8 +401,8 @@ def bench_loop(quick: bool, logs: Path, domain: int) -> dict[str, Any]:
             os.kill(pid, signal.SIGCONT)
     try:
         for r in range(rounds):
-            log(f'loop round {r + 1}/{rounds}: one-process floor, composed, composed recording, '
-                'two-process floor, two processes')
+            note(f'loop round {r + 1}/{rounds}: one-process floor, composed, composed '
+                 'recording, two-process floor, two processes')
             out['rounds'].append({
                 'floor_one_process': one_process_round(env, seconds, warmup),
                 'composed': measure(composed_cmds()),
@@ -411,23 +412,23 @@ def bench_loop(quick: bool, logs: Path, domain: int) -> dict[str, Any]:
         out.update(_medians(out['rounds']))
         rec = out['recordings'] = {
             'composed': _recording_mode([x['composed_recording'] for x in out['rounds']])}
-        log('loop: two processes recording')
+        note('loop: two processes recording')
         rec['two_process'] = _recording_mode([record('two_process')])
-        log(f'loop: two processes recording, under {BURNERS} CPU burners')
+        note(f'loop: two processes recording, under {BURNERS} CPU burners')
         with cpu_burners(BURNERS):
             rec['two_process_burners'] = _recording_mode([record('two_process')])
-        log(f'loop: two processes recording, the recorder stopped for {RECORDER_STOP_S} s')
+        note(f'loop: two processes recording, the recorder stopped for {RECORDER_STOP_S} s')
         rec['two_process_recorder_stopped'] = _recording_mode([record(
             'two_process', RECORDER_STOP_S + seconds, stop_recorder)])
-        log('loop: realtime at 1 kHz, composed')
+        note('loop: realtime at 1 kHz, composed')
         out['realtime_composed'] = measure(composed_cmds(mode='realtime'),
                                            secs=1.5 if quick else 10.0)
-        log('loop: profile of the composed lockstep (cProfile)')
+        note('loop: profile of the composed lockstep (cProfile)')
         out['profile_composed'] = _profile(env, 500 if quick else 4000)
         out['scaling'] = {'composed': {}, 'two_process': {}}
         for arms in (1, 2) if quick else (1, 2, 4):
             for key, cmds in PAIRS:
-                log(f'loop: {arms} arm(s), {key}')
+                note(f'loop: {arms} arm(s), {key}')
                 run = measure(cmds(arms), arms)
                 out['scaling'][key][str(arms)] = {
                     'steps_per_s_total': run['steps_per_s'],

@@ -35,6 +35,7 @@ from planar_arm_sim.errors import (
     EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_MISMATCH, EXIT_OK, OutputPathError)
 from planar_arm_sim.limits import DEFAULT_DT
 from planar_arm_sim.tools.arguments import dt_refusal
+from planar_arm_sim.tools.output import Progress
 
 __all__ = ['HELP', 'add_arguments', 'main', 'reproduce', 'run_one', 'continuous_run']
 _FROM_RUNS = ('run_one', 'continuous_run', 'CaseRun')
@@ -46,10 +47,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--out', default='out/reproduce', help='output directory')
     parser.add_argument('--dt', type=real, default=DEFAULT_DT)
     parser.add_argument('--no-figures', action='store_true', help='skip the PNG figures')
+    parser.add_argument('--quiet', action='store_true',
+                        help='no progress line on stderr (there is one only on a terminal)')
 
 
 def main(args: argparse.Namespace) -> int:
-    return reproduce(args.out, dt=args.dt, figures=not args.no_figures)
+    return reproduce(args.out, dt=args.dt, figures=not args.no_figures, quiet=args.quiet)
 
 
 def _check(dt: float, cases: Sequence[str], duration: float) -> None:
@@ -64,11 +67,13 @@ def _check(dt: float, cases: Sequence[str], duration: float) -> None:
 
 def reproduce(out_dir: str | Path, dt: float = DEFAULT_DT, figures: bool = True,
               cases: Sequence[str] = PRESETS, duration: float = DURATION,
-              quiet: bool = False) -> int:
+              headlines: bool = True, quiet: bool = False) -> int:
     """Run the paper's cases, write reproduce.md / .json (and figN.png); return an exit code.
 
     0: written, every verdict agrees with the paper; 1: written, some verdict disagrees;
     2: bad input or the output directory cannot be written; 3: a run stopped (non-finite state).
+    ``headlines``: print the summary lines (stdout); ``quiet``: no progress line (stderr, only
+    on a terminal: cases done, elapsed, ETA).
     """
     from planar_arm_sim.tools.reproduce import report
     from planar_arm_sim.tools.reproduce.rows import build_rows, worst_deviations
@@ -84,25 +89,32 @@ def reproduce(out_dir: str | Path, dt: float = DEFAULT_DT, figures: bool = True,
     start, cpu_start = time.perf_counter(), time.process_time()
     plant = ArmModel()
     runs = {}
-    try:
-        for name in cases:
-            runs[name] = run_one(name, dt, duration, plant)
-    except SimulationError as err:
-        print(f'planar_arm reproduce: {name}: simulation stopped: {err}')
+    stopped = None
+    with Progress('reproduce', len(cases), 'cases', quiet=quiet) as bar:
+        try:
+            for name in cases:
+                bar.note(name)
+                runs[name] = run_one(name, dt, duration, plant)
+                bar.advance()
+        except SimulationError as err:
+            stopped = f'planar_arm reproduce: {name}: simulation stopped: {err}'
+        if stopped is None and figures:
+            from planar_arm_sim.tools.reproduce.figures import draw_figure
+            bar.note('figures')
+            for name, run in runs.items():
+                draw_figure(out / f'{name}.png', name, run, dt)
+    if stopped is not None:  # printed once the progress line is gone
+        print(stopped)
         return EXIT_DIVERGED
     rows = build_rows(runs, plant)
     worst = worst_deviations(rows, runs)
-    if figures:
-        from planar_arm_sim.tools.reproduce.figures import draw_figure
-        for name, run in runs.items():
-            draw_figure(out / f'{name}.png', name, run, dt)
     doc = report.document(runs, rows, worst, dt, duration, figures)
     doc['runtime_s'] = time.perf_counter() - start
     doc['cpu_s'] = time.process_time() - cpu_start  # wall time depends on the machine's load
     report.write_markdown(out / 'reproduce.md', doc)
     report.write_json(out / 'reproduce.json', doc)
     disagree = [r for r in rows if r['kind'] == 'verdict' and not r['agrees']]
-    if not quiet:
+    if headlines:
         report.headlines(out, doc, disagree)
     return EXIT_MISMATCH if disagree else EXIT_OK
 
