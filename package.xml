@@ -36,6 +36,8 @@
   <!-- planar_arm analyze's check of MCAP bags and planar_arm reindex read MCAP files with the
        mcap package. It has no rosdep key; the key of its ROS 2 decoder installs it (with pip) -->
   <exec_depend>mcap-ros2-support</exec_depend>
+  <!-- the progress line of planar_arm reproduce, sweep and bench -->
+  <exec_depend>python3-tqdm</exec_depend>
   <!-- launch/arm.launch.py; rviz:=true starts robot_state_publisher and rviz2 -->
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>

@@ -104,6 +104,7 @@ ROS_PACKAGES = ('rclpy', 'rcl_interfaces', 'rosgraph_msgs', 'sensor_msgs', 'std_
                 'diagnostic_msgs', 'geometry_msgs', 'ament_index_python')
 PYPI_TO_ROSDEP = {'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'yaml': 'python3-yaml',
                   'matplotlib': 'python3-matplotlib', 'rosbags': 'python3-rosbags-pip',
+                  'tqdm': 'python3-tqdm',
                   # no key of its own: the key of its ROS 2 decoder installs it with pip
                   'mcap': 'mcap-ros2-support'}
 OPTIONAL = {'distributed', 'dask'}  # planar_arm sweep --scheduler: the `distributed` extra
