@@ -184,8 +184,8 @@ def test_every_test_dependency_is_declared_for_pip_and_rosdep():
         key = PYPI_TO_ROSDEP.get(name, name)
         assert key in runtime | deps, f'package.xml lacks <test_depend>{key}</test_depend>'
     needed = [TEST_IMPORTS[name] for name in used & set(TEST_IMPORTS)] + list(TEST_TOOLS.items())
-    for pypi, key in needed:
-        assert key in deps, f'package.xml lacks <test_depend>{key}</test_depend>'
+    for pypi, key in needed:  # a test_depend, or an exec_depend the nodes need too
+        assert key in deps | runtime, f'package.xml lacks <test_depend>{key}</test_depend>'
         assert f'\n{pypi.lower()}==' in '\n' + dev, f'requirements-dev.txt lacks {pypi}'
     for path in (REPO / 'test').glob('*.py'):  # an optional module: importorskip alone
         for node in ast.walk(ast.parse(path.read_text(encoding='utf-8'))):
