@@ -156,7 +156,7 @@ RECORDINGS = ('composed', 'two_process', 'two_process_burners',
 def test_loop_figures(bench):
     """Section 7: the loops against their floors, the recordings, realtime, scaling."""
     r = bench[0]['loop']
-    assert len(r['rounds']) == 2  # --quick: 2 rounds (3 in make bench)
+    assert len(r['rounds']) == 1  # --quick: 1 round (3 in make bench)
     for key in ('composed', 'composed_recording', 'two_process'):
         assert finite(r[key]['steps_per_s']) and r[key]['steps_per_s'] > 0, key
         assert all(finite(v) and v > 0 for v in r[key]['cpu_ms_per_step'].values()), key

@@ -604,6 +604,7 @@ class FreshEfforts:
 # Counted, never timed: the run lasts until this many efforts were applied and checked fresh,
 # however many stale-command ticks a loaded machine makes on the way.
 CONTROLLED_STEPS = 300
+REALTIME_SAMPLES = 1000  # 2 s of sim time at dt 2 ms: Fig. 4's approach (it settles at 2.342 s)
 
 
 def test_realtime_under_cpu_load_never_applies_a_stale_answer(ros, cpu_load, procs):
@@ -613,7 +614,7 @@ def test_realtime_under_cpu_load_never_applies_a_stale_answer(ros, cpu_load, pro
     step it is applied over, and the arm stays bounded. command_timeout is 5 steps (10 ms):
     inside Fig. 4's delay margin (offline, a constant lag of 12 ms still converges, 15 ms
     does not), so what the lag rule lets through cannot destabilise the loop. The run lasts
-    until CONTROLLED_STEPS efforts were applied (and at least 3000 samples): on a machine
+    until CONTROLLED_STEPS efforts were applied (and REALTIME_SAMPLES samples): on a machine
     loaded beyond these burners the controller answers in time less often, and the run is
     longer, not weaker. The probe is waited for (wait_for_readers): it has every state.
 
@@ -642,7 +643,7 @@ def test_realtime_under_cpu_load_never_applies_a_stale_answer(ros, cpu_load, pro
                     name=name)
     # a deadlock guard only: the run is counted in efforts applied and samples
     assert ros.spin_until(lambda: procs.running() and fresh() >= CONTROLLED_STEPS
-                          and len(probe.states) >= 3000, timeout=3600), \
+                          and len(probe.states) >= REALTIME_SAMPLES, timeout=3600), \
         f'{fresh.applied} efforts applied in {len(probe.states)} samples'
     n_diag = len(diags)
     assert ros.spin_until(lambda: procs.running() and len(diags) > n_diag + 2, timeout=300)

@@ -207,9 +207,9 @@ PARAMS_FILES = [REPO / 'config' / 'arm.yaml', *sorted((REPO / 'config' / 'paper'
 
 
 def test_every_shipped_params_file_is_listed():
-    # config/rosbag2_qos.yaml is ros2 bag's QoS overrides, not a params file
+    # not the nodes' params files: ros2 bag's QoS overrides, the ros2_control controllers'
     assert set((REPO / 'config').glob('*.yaml')) - set(PARAMS_FILES) == {
-        REPO / 'config' / 'rosbag2_qos.yaml'}
+        REPO / 'config' / 'rosbag2_qos.yaml', REPO / 'config' / 'controllers.yaml'}
     assert len(PARAMS_FILES) == 8
 
 

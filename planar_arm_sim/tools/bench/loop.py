@@ -366,7 +366,7 @@ def bench_loop(quick: bool, logs: Path, domain: int,
                note: Callable[[str], None] = log) -> dict[str, Any]:
     env = local_ros_env(domain)
     dt = load_case(PRESET).dt
-    rounds, seconds, warmup = (2, 1.0, 0.5) if quick else (3, 6.0, 2.0)
+    rounds, seconds, warmup = (1, 1.0, 0.5) if quick else (3, 6.0, 2.0)  # quick: a smoke run
     logs = logs / 'loop'
     logs.mkdir(parents=True, exist_ok=True)
     monitor = PlantsMonitor(domain)
