@@ -55,6 +55,14 @@ MAX_MODEL_VALUE = 1.0e6
 # A model parameter that must be > 0 is at least this (rcl ranges are closed intervals).
 MIN_POSITIVE = 1e-9
 
+# --- the certified bound of k_g (controllers/gravity_bound.py) ---------------------------------
+
+# The branch and bound stops once upper / lower - 1 is at most this (5 %)...
+DEFAULT_GAP_TARGET = 0.05
+# ...or after this many evaluations of dG/dq: a budget in work, never in wall-clock time, so the
+# result is the same on a loaded machine. 2-3 link arms need a few thousand.
+DEFAULT_BOUND_EVALUATIONS = 200_000
+
 # --- the default case --------------------------------------------------------------------------
 
 # The paper case the launch file, ``planar_arm demo`` and ``make demo`` run, and whose gains
