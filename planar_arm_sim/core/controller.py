@@ -22,7 +22,7 @@ from planar_arm_sim.arm.model import ArmModel, JOINT_NAMES, joint_to_link, joint
 from planar_arm_sim.errors import ConfigError
 from planar_arm_sim.core.params import (
     angles_parameter, BOOL, by_name, DOUBLE, DOUBLE_ARRAY, MODEL_PARAMETERS, model_from,
-    ParameterSpec, STRING, table_refusal)
+    ParameterSpec, STRING, STRING_ARRAY, table_refusal)
 from planar_arm_sim.core.presets import load_case
 from planar_arm_sim.limits import (
     DEFAULT_PRESET, DEFAULT_VELOCITY_BOUND, MAX_GAIN, VELOCITY_BOUND_RANGE)
@@ -61,6 +61,11 @@ CONTROLLER_PARAMETERS: tuple[ParameterSpec, ...] = (
                   '= the model is exact', constraints='NAME=LOW:HIGH ...'),
     ParameterSpec('diagnostics_period', DOUBLE, 1.0, 'period of /diagnostics, wall-clock s',
                   read_only=True, bounds=(0.01, 3600.0)),
+    ParameterSpec('joints', STRING_ARRAY, list(JOINT_NAMES),
+                  'the joints read from joint_states by name (any order; other joints ignored) '
+                  "and commanded: [the paper's joint 1 (shoulder), joint 2 (elbow)]; data[i] of "
+                  'the commands is the effort of joints[i] (a ros2_control arm: '
+                  'docs/ros2_control.md)', read_only=True, size=2, shape='[shoulder, elbow]'),
     *MODEL_PARAMETERS,
 )
 CONTROLLER_TABLE = by_name(CONTROLLER_PARAMETERS)
@@ -77,6 +82,7 @@ class ControllerConfig:
     model: ArmModel
     # plant parameter ranges the verdict must cover (parameter model_ranges): {name: (lo, hi)}
     model_ranges: dict[str, tuple[float, float]] | None = None
+    joints: tuple[str, ...] = JOINT_NAMES  # the names of joint 1 and joint 2 on the wire
 
     @classmethod
     def from_values(cls, values: Mapping[str, Any]) -> 'ControllerConfig':
@@ -93,7 +99,7 @@ class ControllerConfig:
                    np.array(values['kv'], dtype=float).reshape(2, 2),
                    np.array(values['q_desired'], dtype=float),
                    bool(values['enforce_conditions']), float(values['velocity_bound']), model,
-                   ranges or None)
+                   ranges or None, tuple(values.get('joints', JOINT_NAMES)))
 
     def validation(self) -> ValidationResult:
         if self.model_ranges:  # every arm in the box, around the controller's model
@@ -141,18 +147,25 @@ def decide(values: Mapping[str, Any]) -> Decision:
 
 
 def read_joint_state(names: Sequence[str], positions: Sequence[float],
-                     velocities: Sequence[float]) -> tuple[float, float, float, float] | str:
-    """Map JointState arrays to (q1, q2, q1', q2') in link coordinates, by name; or say why not."""
+                     velocities: Sequence[float], joints: Sequence[str] = JOINT_NAMES
+                     ) -> tuple[float, float, float, float] | str:
+    """Map JointState arrays to (q1, q2, q1', q2') in link coordinates, by name; or say why not.
+
+    ``joints``: the names of the paper's joint 1 and joint 2 (parameter ``joints``); other
+    names in the message are ignored.
+    """
     names = list(names)
-    if names == _IN_ORDER and len(positions) == len(velocities) == 2:  # the plant's own order
+    if len(names) == len(positions) == len(velocities) == 2 and names == list(joints):
         theta, dtheta = [positions[0], positions[1]], [velocities[0], velocities[1]]
     else:
-        picked = _by_name(names, positions, velocities)
+        picked = _by_name(names, positions, velocities, list(joints))
         if isinstance(picked, str):
             return picked
         theta, dtheta = picked
     if not all(math.isfinite(v) for v in theta + dtheta):
-        return f'non-finite state: positions {theta}, velocities {dtheta}'
+        # NaN is also joint_state_broadcaster's value of a state interface the arm lacks
+        return (f'non-finite state of joints {list(joints)}: positions {theta}, velocities '
+                f'{dtheta}')
     # q2 = theta1 + theta2 (and its rate) can overflow where both are finite
     if not (math.isfinite(theta[0] + theta[1]) and math.isfinite(dtheta[0] + dtheta[1])):
         return (f'state overflows in link coordinates (q2 = theta1 + theta2): positions '
@@ -160,21 +173,22 @@ def read_joint_state(names: Sequence[str], positions: Sequence[float],
     return (*joint_to_link2(theta[0], theta[1]), *joint_to_link2(dtheta[0], dtheta[1]))
 
 
-_IN_ORDER = list(JOINT_NAMES)
-
-
-def _by_name(names: list[str], positions: Sequence[float], velocities: Sequence[float]
-             ) -> tuple[list[float], list[float]] | str:
-    """Pick the joints' positions and velocities by name, in joint order; or say why not."""
+def _by_name(names: list[str], positions: Sequence[float], velocities: Sequence[float],
+             joints: list[str]) -> tuple[list[float], list[float]] | str:
+    """Pick the joints' positions and velocities by name, in ``joints`` order; or say why not."""
+    missing = [j for j in joints if j not in names]
+    if missing:
+        unknown = [n for n in names if n not in joints]
+        return f'missing joint(s) {missing}' + (f'; unknown names {unknown}' if unknown else '')
+    dup = [j for j in joints if names.count(j) > 1]
+    if dup:
+        return f'joint(s) {dup} listed more than once'
+    for field, values in (('position', positions), ('velocity', velocities)):
+        if not len(values):  # a state without the field at all, not a malformed one
+            return (f'no {field} for joint(s) {joints}: the message has {len(names)} names and '
+                    f'no {"velocities" if field == "velocity" else "positions"}')
     if len(positions) != len(names) or len(velocities) != len(names):
         return (f'array lengths differ: {len(names)} names, {len(positions)} positions, '
                 f'{len(velocities)} velocities')
-    missing = [j for j in JOINT_NAMES if j not in names]
-    if missing:
-        unknown = [n for n in names if n not in JOINT_NAMES]
-        return f'missing joint(s) {missing}' + (f'; unknown names {unknown}' if unknown else '')
-    dup = [j for j in JOINT_NAMES if names.count(j) > 1]
-    if dup:
-        return f'joint(s) {dup} listed more than once'
-    idx = [names.index(j) for j in JOINT_NAMES]
+    idx = [names.index(j) for j in joints]
     return [positions[i] for i in idx], [velocities[i] for i in idx]

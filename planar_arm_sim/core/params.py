@@ -24,6 +24,7 @@ from planar_arm_sim.limits import MAX_ANGLE, MAX_MODEL_VALUE, MIN_POSITIVE
 
 # The parameter types, named as rcl_interfaces/ParameterType (lower case, no PARAMETER_).
 BOOL, INTEGER, DOUBLE, STRING, DOUBLE_ARRAY = 'bool', 'integer', 'double', 'string', 'double_array'
+STRING_ARRAY = 'string_array'
 NOT_SET = 'not_set'
 
 MODEL_PREFIX = 'model.'
@@ -34,11 +35,11 @@ class ParameterSpec:
     """One parameter: what ``ros2 param describe`` shows, and what a value must be."""
 
     name: str
-    type: str                                 # BOOL, INTEGER, DOUBLE, STRING, DOUBLE_ARRAY
+    type: str                                 # BOOL, ..., DOUBLE_ARRAY, STRING_ARRAY
     default: Any
     description: str
     read_only: bool = False
-    size: int | None = None                   # DOUBLE_ARRAY: exactly this many elements
+    size: int | None = None                   # arrays: exactly this many elements
     bounds: tuple[float, float] | None = None  # [from, to]: the value, or each element
     choices: tuple[str, ...] = ()             # STRING: one of these
     unit: str = ''                            # of the bounds, in reasons: 'rad', 'N m'
@@ -56,6 +57,9 @@ class ParameterSpec:
                 low, high = self.bounds
                 unit = f' {self.unit}' if self.unit else ''
                 text += f', each within [{exact(low)}, {exact(high)}]{unit}'
+        elif self.type == STRING_ARRAY:
+            text = f'{self.size} distinct non-empty names' + (f' {self.shape}' if self.shape
+                                                              else '')
         else:
             text = ''  # scalar bounds are the descriptor's floating_point_range
         return '; '.join(x for x in (text, self.constraints) if x)
@@ -99,6 +103,8 @@ def value_refusal(spec: ParameterSpec, value: Any, type_name: str | None = None)
     value = plain(value)
     if type_name == NOT_SET:
         return ''
+    if spec.type == STRING_ARRAY and isinstance(value, (list, tuple)) and not value:
+        type_name = STRING_ARRAY  # an empty list has no element type: say its size instead
     allowed = '; '.join(x for x in (spec.description, spec.additional_constraints()) if x)
     allowed = f' ({allowed})' if allowed else ''
     low, high = spec.bounds or (-math.inf, math.inf)
@@ -112,6 +118,8 @@ def value_refusal(spec: ParameterSpec, value: Any, type_name: str | None = None)
         return f'{spec.name} must be of type {spec.type}{allowed}; got {type_name} {value!r}{hint}'
     if spec.type == DOUBLE_ARRAY:
         return _array_refusal(spec, list(value))
+    if spec.type == STRING_ARRAY:
+        return _names_refusal(spec, list(value))
     if spec.choices and value not in spec.choices:
         return f'{spec.name} must be one of {", ".join(spec.choices)}; got {value!r}'
     return ''
@@ -133,6 +141,19 @@ def _array_refusal(spec: ParameterSpec, items: list) -> str:
             unit = f' {spec.unit}' if spec.unit else ''
             per = f' per {spec.per}' if spec.per and spec.per != 'entry' else ''
             return f'{subject} must lie {where}{unit}{per}; got {[float(x) for x in items]}'
+    return ''
+
+
+def _names_refusal(spec: ParameterSpec, names: list) -> str:
+    """Why a names array is not ``spec.size`` distinct non-empty names, or ''."""
+    name = spec.name
+    if spec.size is not None and len(names) != spec.size:
+        return f'{name} must have {spec.size} names; got {len(names)}: {names}'
+    for i, item in enumerate(names):
+        if not item.strip():
+            return f'{name}[{i}] must be a non-empty name; got {item!r}'
+    if len(set(names)) != len(names):
+        return f'{name} must hold {len(names)} different names; got {names}'
     return ''
 
 

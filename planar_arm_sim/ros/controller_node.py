@@ -1,7 +1,8 @@
 """``ros2 run planar_arm_sim controller``: the paper's four laws (``planar_arm_controller``).
 
-Subscribes ``joint_states`` (mapped by name), publishes ``effort_controller/commands`` once per
-state (both node-relative). Every change of the law, the gains, the velocity bound or the model
+Subscribes ``joint_states`` (the ``joints`` mapped by name, others ignored), publishes
+``effort_controller/commands`` once per state, ``data[i]`` the effort of ``joints[i]`` (both
+node-relative). Every change of the law, the gains, the velocity bound or the model
 goes through the gain validator first: with ``enforce_conditions`` (default) a change that breaks
 the law's conditions is refused with the validator's reason and nothing changes.
 ``~/validate_gains`` (SetParametersAtomically) answers the same question without applying
@@ -63,6 +64,7 @@ class ControllerNode(TableParameters, ProcessNode):
         if not decision.successful:
             raise StartupError(f'{NODE_NAME}: refusing to start: {decision.reason}')
         self._apply(decision)
+        self._joints = list(decision.config.joints)  # read-only: fixed for the node's life
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._on_parameters_set)
 
@@ -84,7 +86,7 @@ class ControllerNode(TableParameters, ProcessNode):
         self.get_logger().info(
             f'controller: law {cfg.law}, Kp {cfg.kp.ravel().tolist()}, Kv '
             f'{cfg.kv.ravel().tolist()}, q_desired {cfg.q_desired_joint.tolist()} rad (joint), '
-            f'enforce_conditions {cfg.enforce}; {decision.result.reason}')
+            f'enforce_conditions {cfg.enforce}, joints {self._joints}; {decision.result.reason}')
 
     # --- parameters ------------------------------------------------------------------------
 
@@ -140,7 +142,7 @@ class ControllerNode(TableParameters, ProcessNode):
     @quiet_on_shutdown
     def _on_state(self, msg: JointState) -> None:
         self.stats['states'] += 1
-        state = read_joint_state(msg.name, msg.position, msg.velocity)
+        state = read_joint_state(msg.name, msg.position, msg.velocity, self._joints)
         if isinstance(state, str):
             self.stats['invalid_states'] += 1
             self.get_logger().warning(f'joint state ignored: {state}',

@@ -23,7 +23,8 @@ from planar_arm_sim.ros.rclpy_internals import CheckedParameterChanges, received
 
 TYPES = {'bool': ParameterType.PARAMETER_BOOL, 'integer': ParameterType.PARAMETER_INTEGER,
          'double': ParameterType.PARAMETER_DOUBLE, 'string': ParameterType.PARAMETER_STRING,
-         'double_array': ParameterType.PARAMETER_DOUBLE_ARRAY}
+         'double_array': ParameterType.PARAMETER_DOUBLE_ARRAY,
+         'string_array': ParameterType.PARAMETER_STRING_ARRAY}
 TYPE_NAMES = {v: k for k, v in TYPES.items()}
 
 

@@ -23,7 +23,7 @@ from planar_arm_sim.core.names import (
     ACK_TOPIC, CLOCK_TOPIC, COMMANDS_TOPIC, DIAGNOSTICS_TOPIC, END_EFFECTOR_TOPIC,
     JOINT_STATES_TOPIC, PARAMETER_EVENTS_TOPIC, resolve, TOPIC_TYPES)
 from planar_arm_sim.core.params import (
-    DOUBLE, DOUBLE_ARRAY, MODEL_PREFIX, ParameterSpec)
+    DOUBLE, DOUBLE_ARRAY, MODEL_PREFIX, ParameterSpec, STRING_ARRAY)
 from planar_arm_sim.core.plant import PLANT_PARAMETERS
 from planar_arm_sim.errors import exact
 
@@ -37,8 +37,9 @@ END = '<!-- END generated: {} -->'
 TOPIC_NOTES = {
     JOINT_STATES_TOPIC: 'joint1, joint2: angles, velocities and the effort applied over the '
                         'step; stamped with sim time, once per step',
-    COMMANDS_TOPIC: '[u1, u2] in joint order, N m; `layout.dim[0].label` names the state it '
-                    'answers; all-NaN: no command',
+    COMMANDS_TOPIC: "[u1, u2]: the joint torques of the controller's `joints` in that order "
+                    '(joint1, joint2), N m; `layout.dim[0].label` names the state it answers; '
+                    'all-NaN: no command',
     CLOCK_TOPIC: 'sim time, at `clock_publish_rate` (global: one plant per graph)',
     END_EFFECTOR_TOPIC: 'the tip by forward kinematics in `frame_id`, same stamp as the state',
     DIAGNOSTICS_TOPIC: 'counters, mode, timing, duplicates on the graph (global)',
@@ -100,7 +101,8 @@ def _value(value: Any) -> str:
     if isinstance(value, str):
         return f'`{value}`' if value else "`''`"
     if isinstance(value, (list, tuple)):
-        return '[' + ', '.join(f'{x:.6g}' for x in value) + ']'
+        return '[' + ', '.join(f'`{x}`' if isinstance(x, str) else f'{x:.6g}'
+                               for x in value) + ']'
     return _number(value)
 
 
@@ -110,6 +112,8 @@ def _range(spec: ParameterSpec) -> str:
         parts.append(' | '.join(f'`{c}`' for c in spec.choices))
     if spec.type == DOUBLE_ARRAY:
         parts.append(f'{spec.size} doubles')
+    if spec.type == STRING_ARRAY:
+        parts.append(f'{spec.size} distinct non-empty names')
     if spec.bounds:
         low, high = spec.bounds
         unit = f' {spec.unit}' if spec.unit else ''
