@@ -14,8 +14,14 @@ state, then moves the arm on by ``dt`` of simulated time with the latest command
 command answers whatever state the controller took last. The physics is the paper's arm
 (``arm.model``, ``arm.integrate.rk4_step``); ``dt`` per tick (not the wall time between ticks)
 keeps the run the same on a loaded machine, up to how many ticks a command takes to arrive
-(``command_ages``, read from the label this package's controller writes: the stand-in itself
-ignores the layout, as forward_command_controller does).
+(``command_ages``, read from the label this package's controller writes: the physics ignores
+the layout, as forward_command_controller does).
+
+One liberty, so that no load can change the run beyond what the test proves offline: a tick
+whose newest command answers a state more than ``max_age`` ticks old (before the first
+command: every tick from tick ``max_age`` on) does not happen: the manager's loop waits for
+the answer (``counts['waited']``). A real controller manager would tick on with the old
+command.
 """
 
 from __future__ import annotations
@@ -46,12 +52,13 @@ TICK_PERIOD_S = 0.001                     # the controller manager's update peri
 class Ros2ControlStandIn(Node):
     """The arm, its broadcaster and its effort controller, as one node (see the module)."""
 
-    def __init__(self, dt: float, q0_joint: Sequence[float], max_ticks: int,
+    def __init__(self, dt: float, q0_joint: Sequence[float], max_ticks: int, max_age: int,
                  model: ArmModel | None = None, **kwargs) -> None:
         super().__init__('ros2_control_standin', **kwargs)
         self.model = model or ArmModel()
         self.dt = dt
         self.max_ticks = max_ticks
+        self.max_age = max_age
         q = joint_to_link(q0_joint)
         self.x = (float(q[0]), float(q[1]), 0.0, 0.0)  # link coordinates, at rest
         self.effort = {name: 0.0 for name in COMMAND_JOINTS}  # what the interfaces hold
@@ -95,6 +102,10 @@ class Ros2ControlStandIn(Node):
     def _tick(self) -> None:
         if self.ticks >= self.max_ticks:
             self._timer.cancel()
+            return
+        answered = self._tick_of.get(self._held_stamp, -1)  # no answer yet: as if to tick -1
+        if self.ticks - answered > self.max_age:
+            self.counts['waited'] += 1  # the answer is late: this tick waits for it
             return
         # read + joint_state_broadcaster: the state now, by the stand-in's own clock
         theta, dtheta = link_to_joint(self.x[:2]), link_to_joint(self.x[2:])

@@ -15,12 +15,13 @@ import numpy as np
 import pytest
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
 
 from planar_arm_sim.arm.integrate import rk4_step
 from planar_arm_sim.arm.model import ArmModel, JOINT_NAMES, joint_to_link2
 from planar_arm_sim.controllers.laws import ControlLaw
 from planar_arm_sim.core.controller import CONTROLLER_TABLE, decide, read_joint_state
+from planar_arm_sim.core.names import stamp_label
 from planar_arm_sim.core.params import value_refusal
 from planar_arm_sim.core.presets import load_case
 from planar_arm_sim.ros.controller_node import ControllerNode
@@ -171,15 +172,16 @@ def controller_overrides(case_name: str, joints: tuple[str, ...]) -> list[Parame
 def test_the_controller_drives_a_ros2_control_arm_to_q_d(ros, law):
     case_name, dt, ticks = CASES[law]
     case = load_case(case_name)
-    arm = ros.add(Ros2ControlStandIn, dt=dt, q0_joint=case.initial_positions, max_ticks=ticks)
+    arm = ros.add(Ros2ControlStandIn, dt=dt, q0_joint=case.initial_positions, max_ticks=ticks,
+                  max_age=MAX_AGE)
     ctrl = ros.add(ControllerNode, parameter_overrides=controller_overrides(case_name, JOINTS))
     assert ros.spin_until(lambda: arm.matched() and ctrl._cmd_pub.get_subscription_count() > 0
                           and ctrl._state_sub.get_publisher_count() > 0, timeout=GUARD_S)
     arm.start()
     assert ros.spin_until(lambda: arm.ticks >= ticks, timeout=GUARD_S), arm.ticks
-    # In one process a command is applied 1 to 3 ticks after its state, however loaded the
-    # machine: the stand-in's timer runs at most once per executor pass, and what one pass
-    # publishes the next one takes. Up to MAX_AGE the offline test above says where the run ends.
+    # A command is applied 1 to MAX_AGE ticks after its state (observed: 1 to 3): the stand-in
+    # waits for a later one (counts['waited']); up to MAX_AGE the offline test above says where
+    # the run ends, however loaded the machine.
     ages = dict(sorted(arm.command_ages.items()))
     assert ages and max(ages) <= MAX_AGE, f'commands applied up to {max(ages)} ticks late: {ages}'
     assert sum(ages.values()) >= ticks - MAX_AGE, ages  # a command held at every tick after that
@@ -227,7 +229,8 @@ def test_a_state_without_velocities_is_warned_about_not_answered(ros, capfd):
 
 def test_the_stand_in_ignores_a_command_of_the_wrong_size(ros):
     """As forward_command_controller: not applied, the interfaces keep the last command."""
-    arm = ros.add(Ros2ControlStandIn, dt=0.001, q0_joint=[0.0, 0.0], max_ticks=0)
+    arm = ros.add(Ros2ControlStandIn, dt=0.001, q0_joint=[0.0, 0.0], max_ticks=0,
+                  max_age=MAX_AGE)
     node = ros.node('commander')
     pub = node.create_publisher(Float64MultiArray, f'/{CONTROLLER_NAME}/commands', RECORD_QOS)
     # matched on both sides: the effort controller's reader is best-effort (SystemDefaultsQoS)
@@ -239,3 +242,25 @@ def test_the_stand_in_ignores_a_command_of_the_wrong_size(ros):
         assert ros.spin_until(lambda: sum(arm.counts.values()) == k + 1, timeout=GUARD_S)
     assert arm.counts == {'received': 1, 'wrong_size': 2, 'non_finite': 1}
     assert arm.effort == {SHOULDER: 1.0, ELBOW: 2.0}
+
+
+def test_the_stand_in_waits_for_a_late_answer_and_goes_on_with_it(ros):
+    """Past max_age ticks without an answer no tick happens; the answer lets the next one go."""
+    arm = ros.add(Ros2ControlStandIn, dt=0.001, q0_joint=[0.0, 0.0], max_ticks=100,
+                  max_age=MAX_AGE)
+    node = ros.node('late_controller')
+    pub = node.create_publisher(Float64MultiArray, f'/{CONTROLLER_NAME}/commands', RECORD_QOS)
+    assert ros.spin_until(lambda: pub.get_subscription_count() > 0 and arm.matched_commands(),
+                          timeout=GUARD_S)
+    arm.start()
+    assert ros.spin_until(lambda: arm.counts['waited'] >= 20, timeout=GUARD_S)
+    assert arm.ticks == MAX_AGE  # ticks 0 .. MAX_AGE - 1, then no answer: it waits
+    sec, nanosec = divmod(arm.stamps[-1], 1_000_000_000)  # answer the newest state
+    pub.publish(Float64MultiArray(data=[1.0, 2.0], layout=MultiArrayLayout(
+        dim=[MultiArrayDimension(label=stamp_label(sec, nanosec), size=2, stride=2)])))
+    assert ros.spin_until(lambda: arm.ticks > MAX_AGE, timeout=GUARD_S)
+    assert arm.effort == {SHOULDER: 1.0, ELBOW: 2.0}
+    assert ros.spin_until(lambda: arm.ticks == 2 * MAX_AGE, timeout=GUARD_S)
+    waited = arm.counts['waited']
+    assert ros.spin_until(lambda: arm.counts['waited'] >= waited + 20, timeout=GUARD_S)
+    assert arm.ticks == 2 * MAX_AGE  # that answer is MAX_AGE ticks old again: it waits
