@@ -2,6 +2,7 @@
 
 import json
 import os
+import re
 from pathlib import Path
 import subprocess
 import sys
@@ -133,3 +134,32 @@ def test_a_symlink_install_runs_from_the_source_tree(tmp_path):
     assert 'ACCEPTED: pd_desired_gravity' in proc.stdout
     laws = Path(proc.stdout.splitlines()[-1])
     assert laws.resolve() == (home / 'ros2_ws' / 'src' / PACKAGE / 'controllers' / 'laws.py')
+
+
+def installed_paths_named(text: str) -> set[str]:
+    """The paths under share/planar_arm_sim a page names: written out, or as $VAR/... of a
+    variable set to ``$(ros2 pkg prefix planar_arm_sim)/share/planar_arm_sim[/...]``."""
+    share = f'share/{PACKAGE}'
+    found = set(re.findall(rf'(?<!\w){share}((?:/[\w.<>-]+)*)', text))
+    for var, sub in re.findall(
+            rf'^(\w+)=\$\(ros2 pkg prefix {PACKAGE}\)/{share}((?:/[\w.-]+)*)$', text, re.M):
+        found |= {sub + rest for rest in re.findall(rf'\${var}((?:/[\w.-]+)+)', text)}
+    return {p.lstrip('/') for p in found}
+
+
+def test_installed_paths_named_are_found():
+    text = ('CFG=$(ros2 pkg prefix planar_arm_sim)/share/planar_arm_sim/config\n'
+            'x --params-file $CFG/paper/fig4.yaml; y share/planar_arm_sim/rviz/a.rviz')
+    assert installed_paths_named(text) == {'config', 'config/paper/fig4.yaml', 'rviz/a.rviz'}
+
+
+def test_every_installed_path_the_docs_name_is_installed(install_prefix):
+    """What a stock-Jazzy user pastes from the README and docs/ exists in the install."""
+    pages = [REPO / 'README.md', *sorted((REPO / 'docs').glob('*.md'))]
+    named = {(page.name, path) for page in pages
+             for path in installed_paths_named(page.read_text(encoding='utf-8'))
+             if '<' not in path}  # a placeholder (<preset>) names no one file
+    assert len(named) >= 8, named
+    missing = [(page, path) for page, path in sorted(named)
+               if not (install_prefix / 'share' / PACKAGE / path).exists()]
+    assert not missing, missing
