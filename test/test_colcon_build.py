@@ -137,8 +137,11 @@ def test_a_symlink_install_runs_from_the_source_tree(tmp_path):
 
 
 def installed_paths_named(text: str) -> set[str]:
-    """The paths under share/planar_arm_sim a page names: written out, or as $VAR/... of a
-    variable set to ``$(ros2 pkg prefix planar_arm_sim)/share/planar_arm_sim[/...]``."""
+    """Return the paths under share/planar_arm_sim that a page names.
+
+    Written out, or as $VAR/... of a variable set to
+    ``$(ros2 pkg prefix planar_arm_sim)/share/planar_arm_sim[/...]``.
+    """
     share = f'share/{PACKAGE}'
     found = set(re.findall(rf'(?<!\w){share}((?:/[\w.<>-]+)*)', text))
     for var, sub in re.findall(
