@@ -21,7 +21,8 @@ EXECUTABLES = ('planar_arm', 'plant', 'controller', 'recorder', 'arm')
 # where `ros2 run planar_arm_sim planar_arm` finds it, in the workspace the README builds
 PACKAGE_EXECUTABLE = '~/ros2_ws/install/planar_arm_sim/lib/planar_arm_sim/planar_arm'
 SHARE_FILES = ['package.xml', 'config/arm.yaml', 'config/controllers.yaml',
-               'urdf/planar_arm.urdf', 'launch/arm.launch.py', 'rviz/planar_arm.rviz',
+               'urdf/planar_arm.urdf', 'urdf/planar_3link.urdf', 'urdf/arm_6dof.urdf',
+               'launch/arm.launch.py', 'rviz/planar_arm.rviz',
                'README.md', 'docs/contract.md', 'docs/nodes.md', 'docs/urdf.md',
                'docs/node_graph.png', 'docs/reproduce/fig4.png',
                'docs/reproduce/reproduce.md'] + [
