@@ -38,6 +38,9 @@
   <exec_depend>mcap-ros2-support</exec_depend>
   <!-- the progress line of planar_arm reproduce, sweep and bench -->
   <exec_depend>python3-tqdm</exec_depend>
+  <!-- a serial arm's dynamics from its URDF (planar_arm_sim/arm/urdf_model.py); the tests
+       also check the URDF against the model with it -->
+  <exec_depend>pinocchio</exec_depend>
   <!-- launch/arm.launch.py; rviz:=true starts robot_state_publisher and rviz2 -->
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
@@ -56,8 +59,6 @@
   <test_depend>pydocstyle</test_depend>
   <test_depend>python3-colcon-common-extensions</test_depend>
   <test_depend>python3-pil</test_depend>
-  <!-- an independent rigid-body library, to check the URDF against the model -->
-  <test_depend>pinocchio</test_depend>
   <!-- The tests also read the bags with mcap-ros2-support (an exec_depend above).
        dask.distributed (the scheduler option of planar_arm sweep) has no rosdep key:
        test/test_sweep.py skips its test, with the reason, when it is absent. -->

@@ -70,11 +70,11 @@ setup(
         (f'share/{PACKAGE}/rviz', glob('rviz/*.rviz')),
     ],
     # What runs: the math, the recorder and analyze (rosbags), the check of MCAP bags and
-    # reindex (mcap), the figures (matplotlib). rclpy and the message packages come from ROS
-    # (package.xml) or the ros-jazzy-* wheels (requirements.txt); dask.distributed only for
-    # `planar_arm sweep --scheduler`.
+    # reindex (mcap), the figures (matplotlib), a URDF arm's dynamics (pin: Pinocchio). rclpy
+    # and the message packages come from ROS (package.xml) or the ros-jazzy-* wheels
+    # (requirements.txt); dask.distributed only for `planar_arm sweep --scheduler`.
     install_requires=['setuptools', 'numpy', 'scipy', 'pyyaml', 'matplotlib', 'rosbags',
-                      'mcap', 'tqdm'],
+                      'mcap', 'tqdm', 'pin'],
     extras_require={'distributed': ['dask[distributed]']},
     zip_safe=True,
     # No real maintainer address can be given here (see package.xml): a reserved .invalid

@@ -54,6 +54,9 @@ EFFORT_LIMIT_RANGE = (1e-3, 1e6)
 MAX_MODEL_VALUE = 1.0e6
 # A model parameter that must be > 0 is at least this (rcl ranges are closed intervals).
 MIN_POSITIVE = 1e-9
+# The largest condition number of a URDF arm's coordinate map T (q = T theta, arm/urdf_model.py):
+# beyond it T^-1 loses most of the digits the dynamics carry; a map that bad is a mistake.
+MAX_COORDINATE_CONDITION = 1e12
 
 # --- the default case --------------------------------------------------------------------------
 

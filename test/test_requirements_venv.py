@@ -61,10 +61,23 @@ def venv_env(venv: Path) -> dict[str, str]:
 
 def test_runtime_venv_has_no_test_tools(runtime_venv):
     # otherwise the runs below could lean on a dev-only package
-    for module in ('pytest', 'hypothesis', 'pinocchio', 'mcap_ros2'):
+    for module in ('pytest', 'hypothesis', 'mcap_ros2'):
         proc = subprocess.run([str(runtime_venv / 'bin' / 'python'), '-c', f'import {module}'],
                               capture_output=True, text=True, timeout=60)
         assert proc.returncode != 0, f'{module} is in the runtime venv'
+
+
+def test_runtime_venv_builds_the_example_arms(runtime_venv, tmp_path):
+    # Pinocchio is a runtime dependency: requirements.txt alone builds a URDF arm
+    code = ('from planar_arm_sim.arm.urdf_model import UrdfArm; '
+            'from planar_arm_sim.core.presets import share_dir; '
+            "print(*(UrdfArm(share_dir() / 'urdf' / name).n "
+            "for name in ('planar_3link.urdf', 'arm_6dof.urdf')))")
+    proc = subprocess.run([str(runtime_venv / 'bin' / 'python'), '-c', code], cwd=tmp_path,
+                          env=venv_env(runtime_venv), capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split() == ['3', '6'], proc.stdout
 
 
 def test_runtime_venv_runs_nodes_recorder_and_analyze(runtime_venv, tmp_path):
@@ -104,9 +117,11 @@ ROS_PACKAGES = ('rclpy', 'rcl_interfaces', 'rosgraph_msgs', 'sensor_msgs', 'std_
                 'diagnostic_msgs', 'geometry_msgs', 'ament_index_python')
 PYPI_TO_ROSDEP = {'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'yaml': 'python3-yaml',
                   'matplotlib': 'python3-matplotlib', 'rosbags': 'python3-rosbags-pip',
-                  'tqdm': 'python3-tqdm',
+                  'tqdm': 'python3-tqdm', 'pinocchio': 'pinocchio',
                   # no key of its own: the key of its ROS 2 decoder installs it with pip
                   'mcap': 'mcap-ros2-support'}
+# the import's name where the PyPI package has another
+PYPI_NAMES = {'yaml': 'pyyaml', 'pinocchio': 'pin'}
 OPTIONAL = {'distributed', 'dask'}  # planar_arm sweep --scheduler: the `distributed` extra
 
 
@@ -138,7 +153,7 @@ def test_every_runtime_import_is_declared_for_pip_and_rosdep():
     for module, key in PYPI_TO_ROSDEP.items():
         if module in used:
             assert key in deps, f'package.xml lacks <exec_depend>{key}</exec_depend>'
-            pypi = {'yaml': 'pyyaml'}.get(module, module)
+            pypi = PYPI_NAMES.get(module, module)
             assert f'\n{pypi}==' in '\n' + requirements, f'requirements.txt lacks {pypi}'
 
 

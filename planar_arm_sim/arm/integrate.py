@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
-from typing import Callable
+from typing import Callable, Protocol
 
 import numpy as np
 
@@ -18,6 +18,14 @@ from planar_arm_sim.limits import DEFAULT_DT, MAX_STEPS
 
 State = tuple[float, float, float, float]  # q1, q2, q1', q2' (link coordinates)
 Law = Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+
+class DynamicsModel(Protocol):
+    """What :func:`simulate` needs of a plant other than ArmModel (e.g. arm/urdf_model.py)."""
+
+    def forward_dynamics(self, q: np.ndarray, dq: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Return q'' at (q, q') under the joint torques u."""
+
 
 # The divergence rule, one for every integrator of eq. (1): the offline run (simulate), the
 # batch and the ROS plant. A link rate |q_i'| above this (rad/s; a whole turn in 6 us) is a run
@@ -73,6 +81,35 @@ def rk4_step(model: ArmModel, x: State, u1: float, u2: float, dt: float) -> Stat
     )
 
 
+def rk4_step_n(model: DynamicsModel, x: tuple[float, ...], u: np.ndarray,
+               dt: float) -> tuple[float, ...]:
+    """:func:`rk4_step` for any model with ``forward_dynamics`` on n joints, on arrays.
+
+    ``x`` is (q_1..q_n, q_1'..q_n'); the stages are :func:`rk4_step`'s, term by term.
+    """
+    n = len(x) // 2
+    q, w = np.array(x[:n]), np.array(x[n:])
+    acc = model.forward_dynamics
+    a1 = acc(q, w, u)
+    h = 0.5 * dt
+    k2q = w + h * a1
+    a2 = acc(q + h * w, k2q, u)
+    k3q = w + h * a2
+    a3 = acc(q + h * k2q, k3q, u)
+    k4q = w + dt * a3
+    a4 = acc(q + dt * k3q, k4q, u)
+    s = dt / 6.0
+    return (*(q + s * (w + 2.0 * k2q + 2.0 * k3q + k4q)).tolist(),
+            *(w + s * (a1 + 2.0 * a2 + 2.0 * a3 + a4)).tolist())
+
+
+def diverged_n(x: tuple[float, ...]) -> bool:
+    """:func:`diverged` for a state of n joints (q_1..q_n, q_1'..q_n')."""
+    n = len(x) // 2
+    return not (all(abs(v) <= DIVERGENCE_RATE for v in x[n:])
+                and all(math.isfinite(v) for v in x[:n]))
+
+
 def is_finite_state(x: State) -> bool:
     return all(math.isfinite(v) for v in x)
 
@@ -90,47 +127,60 @@ class Trajectory:
     u: np.ndarray
 
 
-def simulate(plant: ArmModel, law: Law, q0: np.ndarray, dq0: np.ndarray,
+def simulate(plant: ArmModel | DynamicsModel, law: Law, q0: np.ndarray, dq0: np.ndarray,
              duration: float, dt: float = DEFAULT_DT) -> Trajectory:
-    """Run the closed loop: U_k = law(q_k, q'_k), x_{k+1} = RK4(x_k, U_k, dt), link angles."""
+    """Run the closed loop: U_k = law(q_k, q'_k), x_{k+1} = RK4(x_k, U_k, dt), link angles.
+
+    ArmModel steps with :func:`rk4_step` (the plant node's); any other model with
+    ``forward_dynamics`` on ``len(q0)`` joints steps with :func:`rk4_step_n`.
+    """
     if not (math.isfinite(dt) and dt > 0):
         raise SimulationError(f'dt must be a positive finite number of seconds; got {dt}')
     if not (math.isfinite(duration) and duration >= 0):
         raise SimulationError(f'duration must be a finite number >= 0 s; got {duration}')
     steps = step_count(duration, dt)
+    paper = isinstance(plant, ArmModel)
+    n = 2 if paper else len(q0)
+    if len(q0) != n or len(dq0) != n:
+        raise SimulationError(f'the initial state must have {n} angles and {n} rates; got '
+                              f'{len(q0)} and {len(dq0)}')
     t = np.arange(steps + 1) * dt
-    xs = np.empty((steps + 1, 4))
-    us = np.empty((steps + 1, 2))
-    x: State = (float(q0[0]), float(q0[1]), float(dq0[0]), float(dq0[1]))
+    xs = np.empty((steps + 1, 2 * n))
+    us = np.empty((steps + 1, n))
+    x = (*(float(v) for v in q0), *(float(v) for v in dq0))
     if not is_finite_state(x):
         raise SimulationError(f'initial state is not finite: {x}')
+    stopped = diverged if paper else diverged_n
     # ControlLaw's float path (no arrays per step); any other callable gets arrays.
     evaluate = getattr(law, 'evaluate', None)
     for k in range(steps + 1):
         xs[k] = x
         if evaluate is None:
-            u = law(xs[k, :2], xs[k, 2:])
-            u1, u2 = float(u[0]), float(u[1])
+            u = tuple(float(v) for v in law(xs[k, :n], xs[k, n:]))
+            if len(u) != n:
+                raise SimulationError(f'the control law returned {len(u)} torques {list(u)} '
+                                      f'for the {n} joints at step {k}')
         else:
-            u1, u2 = evaluate(*x)
-        if not (math.isfinite(u1) and math.isfinite(u2)):
+            u = evaluate(*x)
+        if not all(map(math.isfinite, u)):
             raise SimulationError(
-                f'the control law returned a non-finite command {[u1, u2]} at t = {t[k]:.6g} s '
-                f'(step {k}), state q = {list(x[:2])} rad, dq = {list(x[2:])} rad/s')
-        us[k] = (u1, u2)
+                f'the control law returned a non-finite command {list(u)} at t = {t[k]:.6g} s '
+                f'(step {k}), state q = {list(x[:n])} rad, dq = {list(x[n:])} rad/s')
+        us[k] = u
         if k == steps:
             break
         try:
-            nxt = rk4_step(plant, x, u1, u2, dt)
+            nxt = rk4_step(plant, x, u[0], u[1], dt) if paper else rk4_step_n(
+                plant, x, np.array(u), dt)
         except (ValueError, OverflowError):  # an RK4 stage overflowed: math.cos(inf)
-            nxt = (math.nan,) * 4
-        if diverged(nxt):
+            nxt = (math.nan,) * (2 * n)
+        if stopped(nxt):
             raise SimulationError(
                 f'the state stopped being finite (or |dq| > {exact(DIVERGENCE_RATE)} rad/s) after '
                 f't = {t[k]:.6g} s '
-                f'(step {k}); last finite state q = {list(x[:2])} rad, dq = {list(x[2:])} rad/s')
+                f'(step {k}); last finite state q = {list(x[:n])} rad, dq = {list(x[n:])} rad/s')
         x = nxt
-    return Trajectory(t=t, q=xs[:, :2].copy(), dq=xs[:, 2:].copy(), u=us)
+    return Trajectory(t=t, q=xs[:, :n].copy(), dq=xs[:, n:].copy(), u=us)
 
 
 def held_rhs(model: ArmModel) -> Callable[[float, np.ndarray, float, float], list[float]]:
