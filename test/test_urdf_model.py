@@ -343,9 +343,9 @@ def test_bad_sources_and_coordinates_are_refused(kwargs, says):
     assert says in str(err.value) and '\n' not in str(err.value), str(err.value)
 
 
-def test_pinocchio_is_imported_lazily_and_by_urdf_model_only():
-    # The paper's path (model, laws, nodes) must not load Pinocchio: only this module imports
-    # it, inside a function.
+def test_pinocchio_is_imported_lazily_and_by_the_urdf_modules_only():
+    # The paper's path (model, laws, nodes) must not load Pinocchio: only the URDF arm's model
+    # and the certified bounds import it, each inside a function.
     importers = []
     for root in ('planar_arm_sim', 'controllers'):
         for path in sorted((REPO / root).rglob('*.py')):
@@ -357,4 +357,5 @@ def test_pinocchio_is_imported_lazily_and_by_urdf_model_only():
                     importers.append((path.relative_to(REPO).as_posix(), node.col_offset > 0))
                 if any(n.endswith('urdf_model') for n in names):
                     importers.append((path.relative_to(REPO).as_posix(), 'urdf_model'))
-    assert importers == [('planar_arm_sim/arm/urdf_model.py', True)], importers
+    assert sorted(set(importers)) == [('controllers/gravity_bound.py', True),
+                                      ('planar_arm_sim/arm/urdf_model.py', True)], importers
