@@ -105,3 +105,52 @@ def test_a_teardown_call_that_never_returns_ends_the_process_with_its_code(code)
     assert proc.stderr == ('plant: exit: destroy_node(planar_arm_plant) did not return within '
                            f'0.5 s; leaving with exit code {code}\n')
     assert TEARDOWN_LINE.match(proc.stderr.rstrip('\n'))
+
+
+class Stream:
+    """sys.stdout or sys.stderr, standing in: what was written, and when it was flushed."""
+
+    def __init__(self, log: list) -> None:
+        self.log = log
+
+    def write(self, text: str) -> int:
+        if text:  # print() also writes its end, '' here
+            self.log.append(('write', text))
+        return len(text)
+
+    def flush(self) -> None:
+        self.log.append(('flush', self))
+
+
+@pytest.mark.parametrize('name, leaves', [('recorder', True), ('plant', True),
+                                          ('planar_arm', False)])
+def test_a_node_process_leaves_with_its_code_once_its_teardown_returned(monkeypatch, name,
+                                                                         leaves):
+    """After run_nodes, os._exit: the interpreter's finalization (where it hung) never runs."""
+    import types
+    from planar_arm_sim.tools import entry
+    log: list = []
+    out, err = Stream(log), Stream(log)
+    command = types.ModuleType('stand_in_command')
+    command.main = lambda: (print('closed the bag', end=''), 3)[1]  # unflushed, then its code
+    monkeypatch.setitem(sys.modules, 'stand_in_command', command)
+    monkeypatch.setitem(entry.EXECUTABLES, name, ('stand_in_command', 'main'))
+    monkeypatch.setattr(sys, 'argv', [f'/opt/bin/{name}'])
+    monkeypatch.setattr(sys, 'stdout', out)
+    monkeypatch.setattr(sys, 'stderr', err)
+    monkeypatch.setattr(signal, 'signal', lambda *args: None)  # keep pytest's handlers
+    monkeypatch.setattr(signal, 'pthread_sigmask', lambda *args: None)
+
+    def os_exit(code: int):
+        log.append(('os._exit', code))
+        raise SystemExit(code)
+
+    monkeypatch.setattr(entry.os, '_exit', os_exit)
+    with pytest.raises(SystemExit) as ended:
+        entry.main()
+    assert ended.value.code == 3
+    if leaves:
+        assert log == [('write', 'closed the bag'), ('flush', out), ('flush', err),
+                       ('os._exit', 3)]
+    else:  # planar_arm: an ordinary exit, finalization and all
+        assert ('os._exit', 3) not in log

@@ -54,4 +54,28 @@ def main() -> NoReturn:
         signal.signal(sig, leave)
     signal.pthread_sigmask(signal.SIG_UNBLOCK, SIGNALS)  # a pending one is handled here
     module, function = EXECUTABLES[name]
-    sys.exit(getattr(importlib.import_module(module), function)())
+    code = getattr(importlib.import_module(module), function)()
+    if name in NODES:
+        leave_now(code)
+    sys.exit(code)
+
+
+# The executables that run ROS nodes: their teardown (run.run_nodes) has done all they owe.
+NODES = frozenset(EXECUTABLES) - {'planar_arm'}
+
+
+def leave_now(code: int) -> NoReturn:
+    """End a node process with ``code`` once its teardown has returned: stdio flushed, no more.
+
+    Everything the process owes is done by then (summaries logged, writers flushed, the bag
+    closed, the nodes destroyed, rclpy shut down, each teardown call bounded). What is left is
+    the interpreter's own finalization, where a recorder was seen to hang for minutes after its
+    bag was closed and rclpy shut down (the DDS participant's destructors at exit); os._exit
+    skips it.
+    """
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed pipe: nothing more can reach it
+            pass
+    os._exit(0 if code is None else int(code))
