@@ -23,6 +23,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import heapq
+import itertools
 import math
 from typing import Any, Callable, Sequence
 
@@ -99,31 +100,53 @@ def _path(chain: Chain, top: int, bottom: int) -> list[int] | None:
     return path[::-1]
 
 
-def lever_bounds(chain: Chain) -> np.ndarray:
-    """S[L] >= |axis_L x sum_i m_i (p_i - o_L)| over every q: i over the links joint L moves.
+def distance_bounds(chain: Chain) -> np.ndarray:
+    """R[L, i] >= |axis_L x (p_i - o_L)| over every q for each CoM i that joint L moves, else 0.
 
-    R[L, i] bounds the distance of CoM i from axis L: the first segment (joint L to the next
-    joint on the way, or to CoM L) is fixed in frame L, so its distance from the axis counts;
-    every further segment counts at full length (triangle inequality).
+    The first segment (joint L to the next joint on the way, or to CoM L) is fixed in frame L,
+    so its distance from the axis counts; every further segment counts at full length (triangle
+    inequality).
     """
     n = chain.n
     axes = np.array(chain.axes, dtype=float)
     offsets = np.array(chain.offsets, dtype=float)
     levers = np.array(chain.levers, dtype=float)
-    s = np.zeros(n)
+    r = np.zeros((n, n))
     for top in range(n):
         for i in range(top, n):
             path = _path(chain, top, i)
             if path is None:
                 continue
             if len(path) == 1:
-                r = float(np.linalg.norm(np.cross(axes[top], levers[i])))
+                r[top, i] = float(np.linalg.norm(np.cross(axes[top], levers[i])))
             else:
-                r = float(np.linalg.norm(np.cross(axes[top], offsets[path[1]])))
-                r += sum(float(np.linalg.norm(offsets[k])) for k in path[2:])
-                r += float(np.linalg.norm(levers[i]))
-            s[top] += chain.masses[i] * r
-    return s
+                r[top, i] = (float(np.linalg.norm(np.cross(axes[top], offsets[path[1]])))
+                             + sum(float(np.linalg.norm(offsets[k])) for k in path[2:])
+                             + float(np.linalg.norm(levers[i])))
+    return r
+
+
+def lever_bounds(chain: Chain) -> np.ndarray:
+    """S[L] >= |axis_L x sum_i m_i (p_i - o_L)| over every q: i over the links joint L moves."""
+    return distance_bounds(chain) @ np.array(chain.masses, dtype=float)
+
+
+def _on_one_path(chain: Chain, indices: Sequence[int]) -> bool:
+    ordered = sorted(set(indices))
+    return all(_path(chain, u, v) is not None for u, v in zip(ordered, ordered[1:]))
+
+
+def _path_amplitudes(chain: Chain, order: int) -> np.ndarray:
+    n = chain.n
+    g = np.array(chain.gravity, dtype=float)
+    a = np.array([float(np.linalg.norm(np.cross(g, axis))) if axis is not None
+                  else float(np.linalg.norm(g)) for axis in chain.root_axes])
+    s = lever_bounds(chain)
+    t = np.zeros((n,) * order)
+    for index in itertools.product(range(n), repeat=order):
+        if _on_one_path(chain, index):
+            t[index] = a[min(index)] * s[max(index)]
+    return t
 
 
 def third_derivative_bounds(chain: Chain) -> np.ndarray:
@@ -133,29 +156,38 @@ def third_derivative_bounds(chain: Chain) -> np.ndarray:
     deepest of them, d3V = -g . (w_s x (w_m x (w_L x v))), v = sum_i m_i (p_i - o_L), so
     |d3V| <= a_s S[L]: a_s = |g x w_s| for a root joint (w_s fixed), |g| otherwise.
     """
-    n = chain.n
-    g = np.array(chain.gravity, dtype=float)
-    a = np.array([float(np.linalg.norm(np.cross(g, axis))) if axis is not None
-                  else float(np.linalg.norm(g)) for axis in chain.root_axes])
-    s = lever_bounds(chain)
-    t = np.zeros((n, n, n))
-    for j in range(n):
-        for k in range(n):
-            for m in range(n):
-                ordered = sorted({j, k, m})
-                if all(_path(chain, u, v) is not None for u, v in zip(ordered, ordered[1:])):
-                    t[j, k, m] = a[ordered[0]] * s[ordered[-1]]
-    return t
+    return _path_amplitudes(chain, 3)
+
+
+def fourth_derivative_bounds(chain: Chain) -> np.ndarray:
+    """Q[j, k, l, m] >= max_q |d4V / dq_j dq_k dq_l dq_m|, (n, n, n, n).
+
+    One more cross product with a unit axis: d4V = -g . (w_s x (w_. x (w_. x (w_L x v)))),
+    so the same a_s S[L] bounds it, on one path from the root (docs/gravity_bound.md).
+    """
+    return _path_amplitudes(chain, 4)
 
 
 def change_coordinates(t: np.ndarray, to_joint: np.ndarray) -> np.ndarray:
     """Bounds T in joint angles theta -> bounds in x, where theta = to_joint @ x (constant).
 
-    d3V/dx_a dx_b dx_c = sum T-terms times to_joint[j, a] to_joint[k, b] to_joint[l, c]; the
-    triangle inequality bounds it with |to_joint|.
+    A derivative of any order d in x is the sum of the theta-derivatives times one factor
+    to_joint[j, a] per index; the triangle inequality bounds it with |to_joint| (any d).
     """
+    t = np.asarray(t, dtype=float)
     p = np.abs(np.asarray(to_joint, dtype=float))
-    return np.einsum('jkl,ja,kb,lc->abc', np.asarray(t, dtype=float), p, p, p)
+    for axis in range(t.ndim):
+        t = np.moveaxis(np.tensordot(t, p, axes=([axis], [0])), -1, axis)
+    return t
+
+
+def transform_tensor(t: np.ndarray, to_joint: np.ndarray) -> np.ndarray:
+    """Map a tensor of derivatives in theta to x, theta = to_joint @ x (every index)."""
+    t = np.asarray(t, dtype=float)
+    p = np.asarray(to_joint, dtype=float)
+    for axis in range(t.ndim):
+        t = np.moveaxis(np.tensordot(t, p, axes=([axis], [0])), -1, axis)
+    return t
 
 
 # --- the branch and bound ----------------------------------------------------------------------
@@ -173,6 +205,7 @@ class GravityBound:
     argmax: tuple[float, ...]
     target_gap: float
     reached: bool  # gap <= target_gap
+    order: int = 1  # 1: first-order box bound; 2: the second-order one as well
 
 
 def _check_number(value: Any, name: str, low: float, strict: bool = True) -> float:
@@ -185,16 +218,18 @@ def _check_number(value: Any, name: str, low: float, strict: bool = True) -> flo
     return value
 
 
-def _amplitudes(amplitudes: Any, n: int | None) -> np.ndarray:
+def _amplitudes(amplitudes: Any, n: int | None, order: int = 3) -> np.ndarray:
     t = np.asarray(amplitudes, dtype=float)
+    what = {3: 'third', 4: 'fourth'}.get(order, f'order-{order}')
+    shape = ', '.join('n' * order)
     if t.ndim == 0:
         if n is None:
-            raise ModelError('a scalar third-derivative bound needs the box (its dimension)')
-        t = np.full((n, n, n), float(t))
-    if t.ndim != 3 or len(set(t.shape)) != 1:
-        raise ModelError(f'third-derivative bounds must be (n, n, n); got shape {t.shape}')
+            raise ModelError(f'a scalar {what}-derivative bound needs the box (its dimension)')
+        t = np.full((n,) * order, float(t))
+    if t.ndim != order or len(set(t.shape)) != 1 or (n is not None and t.shape[0] != n):
+        raise ModelError(f'{what}-derivative bounds must be ({shape}); got shape {t.shape}')
     if not np.isfinite(t).all() or (t < 0).any():
-        raise ModelError('third-derivative bounds must be finite and >= 0; got '
+        raise ModelError(f'{what}-derivative bounds must be finite and >= 0; got '
                          f'{exact(float(np.nanmin(t)) if not np.isnan(t).all() else math.nan)}'
                          ' among them')
     return t
@@ -215,64 +250,60 @@ def _box(box: Any, n: int) -> tuple[np.ndarray, np.ndarray]:
     return low, high
 
 
-def gravity_jacobian_bound(gravity_jacobian: GravityJacobian, amplitudes: Any,
-                           box: Sequence[Sequence[float]] | None = None,
-                           target_gap: float = DEFAULT_GAP_TARGET,
-                           max_evaluations: int = DEFAULT_BOUND_EVALUATIONS) -> GravityBound:
-    """Bound max ||J(q)||_2 over ``box`` (default [-pi, pi] per coordinate: a full turn).
-
-    ``amplitudes``: T[j, k, l] >= |d3V/dq_j dq_k dq_l| in the coordinates ``gravity_jacobian``
-    takes (``third_derivative_bounds``, ``change_coordinates``), or one scalar for every entry.
-    """
-    n = None if np.ndim(amplitudes) else (None if box is None else len(box[0]))
-    t = _amplitudes(amplitudes, n)
-    n = t.shape[0]
-    low, high = _box(box, n)
-    target = _check_number(target_gap, 'target_gap', 0.0)
+def _check_budget(max_evaluations: Any) -> int:
     if isinstance(max_evaluations, bool) or not isinstance(max_evaluations, (int, np.integer)) \
             or max_evaluations < 1:
         raise ModelError(f'max_evaluations must be an integer >= 1; got {max_evaluations!r}')
-    # The weight of joint l in ||E||: its slice's norm, so the split shrinks E the most.
-    weights = np.array([np.linalg.norm(t[:, :, m], 2) for m in range(n)])
+    return int(max_evaluations)
+
+
+Evaluate = Callable[[np.ndarray], tuple[float, Any]]
+BoxBound = Callable[[Any, np.ndarray], float]
+Split = Callable[[Any, np.ndarray], int]
+
+
+def branch_and_bound(evaluate: Evaluate, bound: BoxBound, split: Split, low: np.ndarray,
+                     high: np.ndarray, target: float, max_evaluations: int,
+                     order: int = 1) -> GravityBound:
+    """Bracket max_{q in [low, high]} f(q) by trisecting the box whose bound is largest.
+
+    ``evaluate(c) -> (value, data)``: a value f certainly reaches (f(c) or a lower bound of
+    it) and what ``bound(data, h)`` needs: an upper bound of f on the box of centre c and
+    half-widths h. ``split(data, h)`` names the coordinate to split (deterministic); the
+    middle child reuses its parent's evaluation.
+    """
     evaluations = 0
 
-    def norm_at(centre: np.ndarray) -> float:
+    def at(centre: np.ndarray) -> tuple[float, Any]:
         nonlocal evaluations
         evaluations += 1
-        jac = np.asarray(gravity_jacobian(centre), dtype=float)
-        if jac.shape != (n, n) or not np.isfinite(jac).all():
-            raise ModelError(f'gravity_jacobian must return a finite ({n}, {n}) array; got '
-                             f'shape {jac.shape} at q = {centre.tolist()}')
-        return float(np.linalg.norm(jac, 2))
-
-    def excess(half: np.ndarray) -> float:
-        return float(np.linalg.norm(t @ half, 2))
+        return evaluate(centre)
 
     centre, half = (low + high) / 2, (high - low) / 2
-    f0 = norm_at(centre)
-    slack = ROUNDING * (f0 + excess(half))
-    lower, argmax, boxes, order = f0, centre, 1, 0
-    # (-upper bound, insertion order, f at the centre, centre, half-widths): a max-heap, ties
+    f0, data0 = at(centre)
+    slack = ROUNDING * bound(data0, half)
+    lower, argmax, boxes, count = f0, centre, 1, 0
+    # (-upper bound, insertion order, value, data, centre, half-widths): a max-heap, ties
     # broken by order, so the search is the same every time.
-    heap = [(-(f0 + excess(half) + slack), order, f0, centre, half)]
+    heap = [(-(bound(data0, half) + slack), count, f0, data0, centre, half)]
     # Each round's largest box bound is a certified upper bound: keep the least of them.
     upper = -heap[0][0]
     while upper > lower * (1 + target) and evaluations + 2 <= max_evaluations:
-        _, _, f_c, c, h = heapq.heappop(heap)
-        m = int(np.argmax(weights * h))
+        _, _, f_c, data_c, c, h = heapq.heappop(heap)
+        m = split(data_c, h)
         child = h.copy()
         child[m] = h[m] / 3
         for shift in (-2, 0, 2):
             cc = c.copy()
             cc[m] = c[m] + shift * child[m]
-            f = f_c if shift == 0 else norm_at(cc)
+            f, data = (f_c, data_c) if shift == 0 else at(cc)
             boxes += 1
             if f > lower:
                 lower, argmax = f, cc
-            bound = f + excess(child) + slack
-            if bound > lower:  # a box that cannot beat the best value found never matters
-                order += 1
-                heapq.heappush(heap, (-bound, order, f, cc, child))
+            box_bound = bound(data, child) + slack
+            if box_bound > lower:  # a box that cannot beat the best value found never matters
+                count += 1
+                heapq.heappush(heap, (-box_bound, count, f, data, cc, child))
         upper = min(upper, max(-heap[0][0], lower) if heap else lower)
     if lower > 0:
         gap = upper / lower - 1
@@ -281,7 +312,112 @@ def gravity_jacobian_bound(gravity_jacobian: GravityJacobian, amplitudes: Any,
     return GravityBound(upper=upper, lower=lower, gap=gap, evaluations=evaluations, boxes=boxes,
                         box=(tuple(low.tolist()), tuple(high.tolist())),
                         argmax=tuple(argmax.tolist()), target_gap=target,
-                        reached=gap <= target)
+                        reached=gap <= target, order=order)
+
+
+def _finite(value: Any, shape: tuple[int, ...], name: str, centre: np.ndarray) -> np.ndarray:
+    array = np.asarray(value, dtype=float)
+    if array.shape != shape or not np.isfinite(array).all():
+        raise ModelError(f'{name} must return a finite {shape} array; got shape {array.shape} '
+                         f'at q = {centre.tolist()}')
+    return array
+
+
+def gravity_jacobian_bound(gravity_jacobian: GravityJacobian, amplitudes: Any,
+                           box: Sequence[Sequence[float]] | None = None,
+                           target_gap: float = DEFAULT_GAP_TARGET,
+                           max_evaluations: int = DEFAULT_BOUND_EVALUATIONS,
+                           third_derivatives: Callable[[np.ndarray], np.ndarray] | None = None,
+                           fourth_amplitudes: Any = None) -> GravityBound:
+    """Bound max ||J(q)||_2 over ``box`` (default [-pi, pi] per coordinate: a full turn).
+
+    ``amplitudes``: T[j, k, l] >= |d3V/dq_j dq_k dq_l| in the coordinates ``gravity_jacobian``
+    takes (``third_derivative_bounds``, ``change_coordinates``), or one scalar for every entry.
+    With ``third_derivatives`` (q -> dJ_jk/dq_l, exact) and ``fourth_amplitudes``
+    (Q >= |d4V|, ``fourth_derivative_bounds``) every box also gets the second-order bound
+    and keeps the smaller of the two; an evaluation then computes J and dJ at one point.
+    """
+    if (third_derivatives is None) != (fourth_amplitudes is None):
+        raise ModelError('the second-order bound needs both third_derivatives and '
+                         'fourth_amplitudes (or neither: the first-order bound)')
+    n = None if np.ndim(amplitudes) else (None if box is None else len(box[0]))
+    t = _amplitudes(amplitudes, n)
+    n = t.shape[0]
+    low, high = _box(box, n)
+    target = _check_number(target_gap, 'target_gap', 0.0)
+    budget = _check_budget(max_evaluations)
+    # The weight of joint l in ||E||: its slice's norm, so the split shrinks E the most.
+    weights = np.array([np.linalg.norm(t[:, :, m], 2) for m in range(n)])
+    if third_derivatives is None:
+        def evaluate(centre: np.ndarray) -> tuple[float, Any]:
+            jac = _finite(gravity_jacobian(centre), (n, n), 'gravity_jacobian', centre)
+            f = float(np.linalg.norm(jac, 2))
+            return f, f
+
+        def bound(f: float, half: np.ndarray) -> float:
+            return f + float(np.linalg.norm(t @ half, 2))
+
+        return branch_and_bound(evaluate, bound, lambda _, h: int(np.argmax(weights * h)), low,
+                                high, target, budget)
+    q4 = _amplitudes(fourth_amplitudes, n, order=4)
+
+    def evaluate2(centre: np.ndarray) -> tuple[float, Any]:
+        jac = _finite(gravity_jacobian(centre), (n, n), 'gravity_jacobian', centre)
+        djac = _finite(third_derivatives(centre), (n, n, n), 'third_derivatives', centre)
+        jac = (jac + jac.T) / 2  # a Hessian: symmetric up to rounding
+        values, vectors = np.linalg.eigh(jac)
+        # What eigh leaves over counts in full (Weyl): ||J - U diag U^T||_F.
+        residual = float(np.linalg.norm(jac - (vectors * values) @ vectors.T))
+        d_norms = np.array([np.linalg.norm(djac[:, :, m], 2) for m in range(n)])
+        sides = []
+        for sign, top, second in ((1.0, n - 1, n - 2), (-1.0, 0, 1)):
+            u = vectors[:, top]
+            du = sign * np.einsum('jkm,k->jm', djac, u)  # column m: (sign dJ/dq_m) u
+            along = u @ du
+            across = np.linalg.norm(du - np.outer(u, along), axis=0)
+            sides.append((sign * values[top], sign * values[second] if n > 1 else -math.inf,
+                          np.abs(along), across))
+        f = float(np.abs(values).max())
+        return f, (f, residual, d_norms, sides)
+
+    q4_rows = q4.reshape(n ** 3, n)
+    steps = np.tril(np.ones((n + 1, n)), -1)  # row k: the k narrowest coordinates
+
+    def bound2(data: Any, half: np.ndarray) -> float:
+        # Second order in the coordinates A (row k: the k narrowest), first order in the rest
+        # B: J(q) = J(c) + sum_A dJ/dq_m(c) delta_m + R, |R| <= T h_B + 1/2 Q h_A h_A
+        # (k = 0: the first-order bound). Every k is certified; keep the least.
+        f, residual, d_norms, sides = data
+        narrow = np.zeros((n + 1, n))
+        narrow[:, np.argsort(half, kind='stable')] = steps * half[np.argsort(half,
+                                                                             kind='stable')]
+        wide = half - narrow
+        excess = np.einsum('jkm,pm->pjk', t, wide) + 0.5 * np.einsum(
+            'pjkl,pl->pjk', (q4_rows @ narrow.T).reshape(n, n, n, n + 1).transpose(3, 0, 1, 2),
+            narrow)
+        remainder = np.linalg.eigvalsh(excess)[:, -1]  # nonnegative, symmetric: ||E||_2
+        # Per side (J and -J): x = a u + b w, w orthogonal to u, gives x^T (A + B) x <= the top
+        # eigenvalue of [[l1 + u^T B u, |B u - (u^T B u) u|], [., l2 + ||B||]].
+        linear = np.full(n + 1, -math.inf)
+        for top, second, along, across in sides:
+            a_, b_ = top + narrow @ along, narrow @ across
+            if math.isfinite(second):
+                d_ = second + narrow @ d_norms
+                linear = np.maximum(linear, (a_ + d_) / 2 + np.hypot((a_ - d_) / 2, b_))
+            else:
+                linear = np.maximum(linear, a_)
+        linear[0] = f
+        residuals = np.full(n + 1, residual)
+        residuals[0] = 0.0
+        return float((linear + remainder + residuals).min())
+
+    def split2(data: Any, half: np.ndarray) -> int:
+        # What coordinate m adds to the bound: first order w_m h_m, or second order
+        # (|dJ/dq_m u| h_m + w_m h_m^2 / 2), whichever is less.
+        slope = np.max([along + across for _, _, along, across in data[3]], axis=0)
+        return int(np.argmax(np.minimum(weights * half, slope * half + 0.5 * weights * half ** 2)))
+
+    return branch_and_bound(evaluate2, bound2, split2, low, high, target, budget, order=2)
 
 
 # --- adapters: the paper's arm, a Pinocchio model ----------------------------------------------
@@ -331,21 +467,69 @@ def chain_from_pinocchio(model: Any) -> Chain:
                  tuple(levers), tuple(np.asarray(model.gravity.linear, dtype=float).tolist()))
 
 
+def configuration(model: Any, theta: np.ndarray) -> np.ndarray:
+    """Return Pinocchio's configuration vector for joint angles theta (revolute joints)."""
+    import pinocchio as pin
+
+    x = pin.neutral(model)
+    for i, angle in enumerate(theta, start=1):
+        joint = model.joints[i]
+        if joint.nq == 2:  # an unbounded (continuous) joint stores (cos, sin)
+            x[joint.idx_q:joint.idx_q + 2] = math.cos(angle), math.sin(angle)
+        else:
+            x[joint.idx_q] = angle
+    return x
+
+
 def pinocchio_gravity_jacobian(model: Any) -> GravityJacobian:
     """Return theta -> dG/dtheta (n, n) of a revolute ``pinocchio.Model`` (joint angles)."""
     import pinocchio as pin
 
     chain_from_pinocchio(model)  # the same check of the joints
     data = model.createData()
-    joints = [model.joints[i] for i in range(1, model.njoints)]
 
     def jacobian(theta: np.ndarray) -> np.ndarray:
-        x = pin.neutral(model)
-        for joint, angle in zip(joints, theta):
-            if joint.nq == 2:  # an unbounded (continuous) joint stores (cos, sin)
-                x[joint.idx_q:joint.idx_q + 2] = math.cos(angle), math.sin(angle)
-            else:
-                x[joint.idx_q] = angle
-        return np.array(pin.computeGeneralizedGravityDerivatives(model, data, x))
+        return np.array(pin.computeGeneralizedGravityDerivatives(
+            model, data, configuration(model, theta)))
 
     return jacobian
+
+
+def pinocchio_gravity_third_derivatives(model: Any) -> Callable[[np.ndarray], np.ndarray]:
+    """Return theta -> dJ_jk/dtheta_l (n, n, n), exactly: the formula of the proof.
+
+    d3V = -g . (w_s x (w_m x (w_L x v_L))) with s <= m <= L the sorted indices (on one path,
+    else 0) and v_L = sum over the links after L of m_i (p_i - o_L); the axes w, the joint
+    origins o and the CoMs p come from Pinocchio's forward kinematics.
+    """
+    import pinocchio as pin
+
+    chain = chain_from_pinocchio(model)
+    n = chain.n
+    data = model.createData()
+    g = np.array(chain.gravity, dtype=float)
+    masses = np.array(chain.masses, dtype=float)
+    local_axes = np.array(chain.axes, dtype=float)
+    levers = np.array(chain.levers, dtype=float)
+    # after[L, i]: link i moves with joint L; (s, m, L) per (j, k, l), and whether they lie
+    # on one path.
+    after = np.array([[_path(chain, top, i) is not None for i in range(n)] for top in range(n)])
+    index = np.array(list(itertools.product(range(n), repeat=3)))
+    ordered = np.sort(index, axis=1)
+    mask = np.array([_on_one_path(chain, row) for row in index])
+
+    def third(theta: np.ndarray) -> np.ndarray:
+        pin.forwardKinematics(model, data, configuration(model, theta))
+        rotations = np.array([np.asarray(data.oMi[i].rotation) for i in range(1, n + 1)])
+        origins = np.array([np.asarray(data.oMi[i].translation) for i in range(1, n + 1)])
+        axes = np.einsum('iab,ib->ia', rotations, local_axes)
+        coms = origins + np.einsum('iab,ib->ia', rotations, levers)
+        moments = (after * masses) @ coms - (after @ masses)[:, None] * origins  # v_L
+        one = np.cross(axes, moments)  # [L]
+        two = np.cross(axes[:, None, :], one[None, :, :])  # [m, L]
+        three = np.cross(axes[:, None, None, :], two[None, :, :, :])  # [s, m, L]
+        values = -three @ g
+        out = np.where(mask, values[ordered[:, 0], ordered[:, 1], ordered[:, 2]], 0.0)
+        return out.reshape(n, n, n)
+
+    return third

@@ -81,6 +81,8 @@ class Arm:
         self.chain = gb.chain_from_pinocchio(self.model)
         self.t = gb.third_derivative_bounds(self.chain)
         self.jac = gb.pinocchio_gravity_jacobian(self.model)
+        self.d3 = gb.pinocchio_gravity_third_derivatives(self.model)
+        self.q4 = gb.fourth_derivative_bounds(self.chain)
         self.n = self.chain.n
 
     def norms(self, thetas: np.ndarray) -> np.ndarray:
@@ -211,6 +213,83 @@ def test_six_dof_bound_holds_over_sampling_and_says_whether_the_target_was_reach
     axis = np.array(six_dof.chain.root_axes[0])
     assert np.linalg.norm(np.cross(six_dof.chain.gravity, axis)) == pytest.approx(
         9.81 * math.sin(0.1), rel=1e-9)
+
+
+# --- the second-order bound --------------------------------------------------------------------
+
+def central_difference(f, theta: np.ndarray, step: float) -> np.ndarray:
+    """Stack of (f(theta + h e_l) - f(theta - h e_l)) / 2h along a new last axis."""
+    return np.stack([(f(theta + step * e) - f(theta - step * e)) / (2 * step)
+                     for e in np.eye(len(theta))], axis=-1)
+
+
+@pytest.mark.parametrize('name', ['three_link', 'six_dof'])
+def test_the_exact_third_derivatives_match_differences_of_the_jacobian(name, request):
+    arm = request.getfixturevalue(name)
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        theta = rng.uniform(-math.pi, math.pi, arm.n)
+        exact_value = arm.d3(theta)
+        np.testing.assert_allclose(exact_value, central_difference(arm.jac, theta, 1e-5),
+                                   atol=1e-8)  # central differences: error ~ h^2 |d5V|
+        np.testing.assert_array_equal(exact_value, exact_value.transpose(1, 0, 2))
+        np.testing.assert_allclose(exact_value, exact_value.transpose(2, 1, 0), atol=1e-12)
+
+
+@pytest.mark.parametrize('name', ['three_link', 'six_dof'])
+def test_fourth_derivative_bounds_hold_against_differences_of_the_third(name, request):
+    arm = request.getfixturevalue(name)
+    rng = np.random.default_rng(12)
+    worst = 0.0
+    for scale in (1e-4, 1e-2, 0.3, math.pi):
+        for _ in range(150):
+            theta = rng.uniform(-math.pi, math.pi, arm.n)
+            delta = rng.uniform(-scale, scale, arm.n)
+            change = np.abs(arm.d3(theta + delta) - arm.d3(theta))
+            bound = arm.q4 @ np.abs(delta)
+            assert (change <= bound * (1 + 1e-9) + ROUND).all(), (theta, delta)
+            worst = max(worst, float((change / np.maximum(bound, 1e-300)).max()))
+    assert 0.3 < worst <= 1 + 1e-6
+
+
+def test_three_link_second_order_bound_holds_and_needs_fewer_evaluations(three_link):
+    first = gb.gravity_jacobian_bound(three_link.jac, three_link.t)
+    second = gb.gravity_jacobian_bound(three_link.jac, three_link.t,
+                                       third_derivatives=three_link.d3,
+                                       fourth_amplitudes=three_link.q4)
+    reference = sampled_max(three_link, 50_000, seed=4, grid=25)
+    assert second.order == 2 and first.order == 1
+    assert second.reached and second.upper >= reference
+    assert second.lower <= reference * (1 + 1e-9)
+    assert second.evaluations * 3 < first.evaluations
+
+
+def test_six_dof_second_order_closes_more_of_the_gap_at_equal_budget(six_dof):
+    budget = 1500
+    first = gb.gravity_jacobian_bound(six_dof.jac, six_dof.t, max_evaluations=budget)
+    second = gb.gravity_jacobian_bound(six_dof.jac, six_dof.t, max_evaluations=budget,
+                                       third_derivatives=six_dof.d3,
+                                       fourth_amplitudes=six_dof.q4)
+    reference = sampled_max(six_dof, 5_000, seed=7)
+    assert second.upper >= reference and first.upper >= reference
+    assert second.evaluations <= budget
+    # Measured at this budget: first order 0.52, second order 0.41 (docs/gravity_bound.md).
+    assert second.gap < first.gap - 0.05, (first.gap, second.gap)
+    again = gb.gravity_jacobian_bound(six_dof.jac, six_dof.t, max_evaluations=budget,
+                                      third_derivatives=six_dof.d3,
+                                      fourth_amplitudes=six_dof.q4)
+    assert again == second
+
+
+def test_the_second_order_bound_needs_both_inputs(three_link):
+    with pytest.raises(ModelError, match='needs both third_derivatives and fourth_amplitudes'):
+        gb.gravity_jacobian_bound(three_link.jac, three_link.t, third_derivatives=three_link.d3)
+    with pytest.raises(ModelError, match=r'fourth-derivative bounds must be \(n, n, n, n\)'):
+        gb.gravity_jacobian_bound(three_link.jac, three_link.t, third_derivatives=three_link.d3,
+                                  fourth_amplitudes=np.ones((3, 3, 3)))
+    with pytest.raises(ModelError, match='fourth-derivative bounds must be finite and >= 0'):
+        gb.gravity_jacobian_bound(three_link.jac, three_link.t, third_derivatives=three_link.d3,
+                                  fourth_amplitudes=-np.ones((3, 3, 3, 3)))
 
 
 # --- determinism, budget, bad input ------------------------------------------------------------
