@@ -1,13 +1,20 @@
-"""One closed loop offline, from the inputs a user gives: joint coordinates, a law, gains."""
+"""One closed loop offline, from the inputs a user gives: joint coordinates, a law, gains.
+
+``run_case`` runs the paper's arm; ``run_urdf_case`` an arm of n joints (a URDF arm).
+"""
 
 from __future__ import annotations
+
+import math
+from typing import Any
 
 import numpy as np
 
 from planar_arm_sim.arm.integrate import DEFAULT_DT, simulate
-from planar_arm_sim.arm.metrics import run_metrics
+from planar_arm_sim.arm.metrics import run_metrics, settle_time, SETTLE_BAND_DEG
 from planar_arm_sim.arm.model import ArmModel, joint_to_link
 from planar_arm_sim.controllers.laws import ControlLaw
+from planar_arm_sim.controllers.laws_n import ControlLawN
 
 
 def run_case(law: str, kp: np.ndarray, kv: np.ndarray, q0_joint: np.ndarray,
@@ -21,3 +28,40 @@ def run_case(law: str, kp: np.ndarray, kv: np.ndarray, q0_joint: np.ndarray,
     dq0 = joint_to_link(dq0_joint if dq0_joint is not None else np.zeros(2))
     traj = simulate(plant, ctrl, joint_to_link(q0_joint), dq0, duration, dt)
     return traj, run_metrics(traj.t, traj.q, traj.dq, traj.u, q_d)
+
+
+def run_urdf_case(law: str, kp: np.ndarray, kv: np.ndarray, q0: np.ndarray, q_d: np.ndarray,
+                  duration: float, dt: float, arm: Any):
+    """Run the closed loop of an n-joint arm (its own coordinates, rad); (trajectory, metrics).
+
+    The controller's model is the plant (``arm``): no mismatch.
+    """
+    ctrl = ControlLawN(law, kp, kv, q_d, arm)
+    traj = simulate(arm, ctrl, np.asarray(q0, dtype=float), np.zeros(arm.n), duration, dt)
+    return traj, joint_metrics(traj.t, traj.q, traj.dq, traj.u, ctrl.q_desired)
+
+
+def joint_metrics(t: np.ndarray, q: np.ndarray, dq: np.ndarray, u: np.ndarray,
+                  q_d: np.ndarray) -> dict[str, Any]:
+    """Return the metrics of ``run_metrics`` for n joints, in the arm's joint angles (deg)."""
+    q_final = np.degrees(q[-1])
+    dq_deg = np.degrees(dq)
+    return {
+        't_final': float(t[-1]),
+        'samples': int(len(t)),
+        'q_final_joint_deg': _list(q_final),
+        'q_desired_joint_deg': _list(np.degrees(q_d)),
+        'final_error_joint_deg': _list(q_final - np.degrees(q_d)),
+        'dq_final_joint_deg_s': _list(dq_deg[-1]),
+        'u_final': _list(u[-1]),
+        'dq_max_joint_deg_s': _list(dq_deg.max(axis=0)),
+        'dq_min_joint_deg_s': _list(dq_deg.min(axis=0)),
+        'u_max': _list(u.max(axis=0)),
+        'u_min': _list(u.min(axis=0)),
+        'settle_time_s': settle_time(t, q, q_d),
+        'settle_band_deg': SETTLE_BAND_DEG,
+    }
+
+
+def _list(values: Any) -> list[float | None]:
+    return [float(v) if math.isfinite(float(v)) else None for v in values]

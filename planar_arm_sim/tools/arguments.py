@@ -15,10 +15,11 @@ import numpy as np
 import yaml
 
 from planar_arm_sim.arm.model import ArmModel, ModelError
+from planar_arm_sim.arm.urdf_model import UrdfArm
 from planar_arm_sim.arm.paper import QD_JOINT_DEG as PAPER_QD_JOINT_DEG
 from planar_arm_sim.core.presets import load_case, PRESETS
 from planar_arm_sim.controllers.laws import LAW_NAMES
-from planar_arm_sim.controllers.numbers import parse_matrix, parse_vector, real
+from planar_arm_sim.controllers.numbers import parse_matrix, parse_numbers, parse_vector, real
 from planar_arm_sim.errors import exact, UsageError
 from planar_arm_sim.limits import (
     DEFAULT_VELOCITY_BOUND, DT_RANGE, MAX_ANGLE, MAX_DURATION, MAX_GAIN, MAX_MODEL_VALUE,
@@ -107,11 +108,63 @@ def law_and_gains(args: argparse.Namespace) -> tuple[str, np.ndarray, np.ndarray
     qd = args.qd_deg if args.qd_deg is not None else (
         np.degrees(case.q_desired_joint) if case else PAPER_QD_JOINT_DEG)
     kp, kv = parse_matrix(kp, 'kp'), parse_matrix(kv, 'kv')
+    check_gains(kp, kv)
+    return law, kp, kv, angles_deg(parse_vector(qd, '--qd-deg'), '--qd-deg')
+
+
+def check_gains(kp: np.ndarray, kv: np.ndarray) -> None:
     for name, k in (('kp', kp), ('kv', kv)):
         if not np.abs(k).max() <= MAX_GAIN:  # the nodes' limit: beyond it the numbers overflow
             raise UsageError(f'{name} entries must lie within +-{exact(MAX_GAIN)}; got '
                              f'{k.ravel().tolist()}')
-    return law, kp, kv, angles_deg(parse_vector(qd, '--qd-deg'), '--qd-deg')
+
+
+# --- an arm of n joints from a URDF (--urdf) ----------------------------------------------------
+
+URDF_OPTIONS_HELP = ('the arm of this URDF file (n revolute joints, its joint angles): --kp and '
+                     '--kv are n*n numbers row-major, --qd-deg and --q0-deg n joint angles')
+
+
+def load_urdf_arm(path: str) -> UrdfArm:
+    """Return the arm of the URDF file ``path`` in its joint angles; UsageError saying why not."""
+    try:
+        return UrdfArm(path)
+    except ModelError as err:
+        raise UsageError(f'--urdf {path}: {err}') from None
+
+
+def refuse_with_urdf(args: argparse.Namespace, options: tuple[str, ...]) -> None:
+    """Refuse the first of ``options`` (dest names) given beside --urdf, naming it."""
+    for dest in options:
+        if getattr(args, dest, None) not in (None, False):
+            flag = '--' + dest.replace('_', '-')
+            raise UsageError(f"{flag} does not apply with --urdf (it describes the paper's "
+                             'two-link arm)')
+
+
+def urdf_vector(value: str, label: str, arm: UrdfArm) -> np.ndarray:
+    """Return n joint angles in deg from ``value``, n the URDF's joints (UsageError if not)."""
+    n = arm.n
+    what = f'{n} numbers (one angle per joint of {arm.name}: {", ".join(arm.joint_names)})'
+    return angles_deg(parse_numbers(value, label, n, what=what, error=UsageError), label)
+
+
+def urdf_law_and_gains(args: argparse.Namespace,
+                       arm: UrdfArm) -> tuple[str, np.ndarray, np.ndarray, np.ndarray]:
+    """Return (law, Kp, Kv, q_d in deg) for the URDF's n joints, each size checked."""
+    if args.law is None:
+        raise UsageError('--law is required')
+    if args.law not in LAW_NAMES:
+        raise UsageError(f'unknown law {args.law!r}; allowed: {", ".join(LAW_NAMES)}')
+    for flag, value in (('--kp', args.kp), ('--kv', args.kv), ('--qd-deg', args.qd_deg)):
+        if value is None:
+            raise UsageError(f'{flag} is required with --urdf')
+    n = arm.n
+    what = f'{n * n} numbers (a {n}x{n} matrix, row-major, for the {n} joints of {arm.name})'
+    kp, kv = (parse_numbers(value, name, n * n, what=what, rows=n, error=UsageError)
+              .reshape(n, n) for name, value in (('kp', args.kp), ('kv', args.kv)))
+    check_gains(kp, kv)
+    return args.law, kp, kv, urdf_vector(args.qd_deg, '--qd-deg', arm)
 
 
 def angles_deg(values: np.ndarray, label: str) -> np.ndarray:

@@ -1,7 +1,9 @@
 """``planar_arm simulate``: the closed loop offline (RK4, zero-order hold), after the validator.
 
 Refuses gains the validator refuses unless ``--no-enforce``; prints the run's metrics (``--json``:
-the same as a dict) and writes the trajectory with ``--csv``.
+the same as a dict) and writes the trajectory with ``--csv``. With ``--urdf FILE`` it runs the
+arm of that URDF (n joints, in its joint angles, the controller's model being the plant), whose
+gain conditions the validator does not check.
 """
 
 from __future__ import annotations
@@ -13,11 +15,11 @@ from typing import Any
 import numpy as np
 
 from planar_arm_sim.arm.integrate import SimulationError, step_count
-from planar_arm_sim.arm.metrics import summary_lines
+from planar_arm_sim.arm.metrics import settle_text, summary_lines
 from planar_arm_sim.arm.model import joint_to_link, LINK_TO_JOINT
 from planar_arm_sim.core.presets import load_case
 from planar_arm_sim.arm.paper import DURATION, Q0_JOINT_DEG
-from planar_arm_sim.closed_loop.run import run_case
+from planar_arm_sim.closed_loop.run import run_case, run_urdf_case
 from planar_arm_sim.controllers.conditions import validate
 from planar_arm_sim.controllers.laws import LawError
 from planar_arm_sim.controllers.numbers import parse_vector, real
@@ -26,7 +28,8 @@ from planar_arm_sim.limits import DEFAULT_DT
 from planar_arm_sim.core.paths import output_path
 from planar_arm_sim.tools.arguments import (
     add_gain_arguments, angles_deg, check_dt, check_duration, check_velocity_bound, law_and_gains,
-    load_model)
+    load_model, load_urdf_arm, refuse_with_urdf, URDF_OPTIONS_HELP, urdf_law_and_gains,
+    urdf_vector)
 from planar_arm_sim.tools.output import dump_json
 
 HELP = 'closed loop offline (RK4, zero-order hold)'
@@ -43,6 +46,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('--no-enforce', action='store_true', help='run gains the validator refuses')
     p.add_argument('--json', action='store_true')
     p.add_argument('--csv', help='write the trajectory to this CSV file')
+    p.add_argument('--urdf', metavar='FILE', help=URDF_OPTIONS_HELP)
 
 
 def write_csv(path: str, traj) -> None:
@@ -54,6 +58,8 @@ def write_csv(path: str, traj) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    if args.urdf is not None:
+        return main_urdf(args)
     law, kp, kv, qd_deg = law_and_gains(args)
     case = load_case(args.preset) if args.preset else None
     q0_deg = angles_deg(parse_vector(args.q0_deg, '--q0-deg'), '--q0-deg') \
@@ -104,3 +110,48 @@ def main(args: argparse.Namespace) -> int:
 def print_run_summary(out: dict[str, Any]) -> None:
     print(f'{out["law"]}: {"accepted" if out["accepted"] else "REFUSED"} - {out["reason"]}')
     print('\n'.join(summary_lines(out)))
+
+
+def main_urdf(args: argparse.Namespace) -> int:
+    """Simulate the URDF's arm in its joint angles; the gain conditions are not checked."""
+    refuse_with_urdf(args, ('preset', 'model', 'controller_model', 'csv'))
+    arm = load_urdf_arm(args.urdf)
+    law, kp, kv, qd_deg = urdf_law_and_gains(args, arm)
+    q0_deg = urdf_vector(args.q0_deg, '--q0-deg', arm) if args.q0_deg is not None \
+        else np.zeros(arm.n)
+    dt = check_dt(args.dt if args.dt is not None else DEFAULT_DT)
+    check_duration(args.duration)
+    step_count(args.duration, dt, '--duration', '--dt')
+    reason = 'the gain conditions are not checked for a URDF arm'
+    try:
+        _, metrics = run_urdf_case(law, kp, kv, np.radians(q0_deg), np.radians(qd_deg),
+                                   args.duration, dt, arm)
+    except LawError as err:
+        raise UsageError(str(err)) from None
+    except SimulationError as err:
+        print(f'simulation stopped: {err}', file=sys.stderr)
+        return EXIT_DIVERGED
+    print(f'note: {reason}', file=sys.stderr)
+    out = {'accepted': None, 'reason': reason, 'law': law, 'urdf': args.urdf, 'arm': arm.name,
+           'joint_names': list(arm.joint_names), 'kp': kp.ravel().tolist(),
+           'kv': kv.ravel().tolist(), 'dt': dt, 'duration': args.duration,
+           'q0_joint_deg': list(map(float, q0_deg)), 'qd_joint_deg': list(map(float, qd_deg)),
+           **metrics}
+    if args.json:
+        print(dump_json(out))
+    else:
+        print_urdf_summary(out)
+    return EXIT_OK
+
+
+def print_urdf_summary(out: dict[str, Any]) -> None:
+    def r(v: Any) -> list[float]:
+        return np.round(v, 4).tolist()
+    print(f'{out["law"]} on {out["arm"]} ({len(out["joint_names"])} joints): {out["reason"]}')
+    print(f'  t = {out["t_final"]:.3f} s: q = {r(out["q_final_joint_deg"])} deg (joint), '
+          f'q_d = {r(out["q_desired_joint_deg"])} deg, '
+          f'error = {r(out["final_error_joint_deg"])} deg')
+    print(f'  u_final = {r(out["u_final"])} N m; peaks: dq max {r(out["dq_max_joint_deg_s"])} '
+          f'/ min {r(out["dq_min_joint_deg_s"])} deg/s; u max {r(out["u_max"])} / min '
+          f'{r(out["u_min"])} N m')
+    print(f'  settle time ({out["settle_band_deg"]:g} deg band): {settle_text(out)}')
