@@ -1,7 +1,9 @@
 """``planar_arm validate``: gains against the paper's conditions, the rest points, a suggestion.
 
 With ``--model-range`` the verdict covers every arm in the box; with ``--controller-model`` (or a
-range) the steady-state error of the mismatched loop, closed form and simulated.
+range) the steady-state error of the mismatched loop, closed form and simulated. With
+``--urdf FILE`` the gains of the URDF's n joints (its joint angles): symmetry, definiteness and,
+for pd_desired_gravity, eq. (54a) against the certified k_g of ``gravity_bound``.
 """
 
 from __future__ import annotations
@@ -22,7 +24,8 @@ from planar_arm_sim.controllers.numbers import real
 from planar_arm_sim.errors import exact, EXIT_OK, EXIT_REFUSED, UsageError
 from planar_arm_sim.limits import DEFAULT_DT
 from planar_arm_sim.tools.arguments import (
-    add_gain_arguments, check_dt, check_duration, check_velocity_bound, law_and_gains, load_model)
+    add_gain_arguments, check_dt, check_duration, check_velocity_bound, law_and_gains, load_model,
+    load_urdf_arm, refuse_with_urdf, URDF_OPTIONS_HELP, urdf_law_and_gains)
 from planar_arm_sim.tools.output import dump_json, validation_dict
 
 HELP = 'check gains against the conditions of contract §3'
@@ -45,6 +48,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('--sim-duration', type=real, default=DURATION,
                    help='s of the simulated run next to the steady-state error (%(default)g)')
     p.add_argument('--json', action='store_true')
+    p.add_argument('--urdf', metavar='FILE', help=URDF_OPTIONS_HELP)
 
 
 def print_validation(result) -> None:
@@ -86,6 +90,8 @@ def print_validation(result) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    if args.urdf is not None:
+        return main_urdf(args)
     from planar_arm_sim.controllers.suggest import nearest_passing
     from planar_arm_sim.controllers.uncertainty import parse_model_ranges, robust_validation
     law, kp, kv, qd_joint_deg = law_and_gains(args)
@@ -229,3 +235,50 @@ def print_suggestion(s) -> None:
     print(f'  nearest accepted (Frobenius distance {s.distance:.6g}; symmetric, margin '
           f'{s.margin * 100:g} % of each bound: {bounds}):')
     print(f'    {s.paste()}')
+
+
+def urdf_gravity_bound(path: str, arm: Any):
+    """Return the certified bound of k_g of the URDF's arm: a full turn per joint, joint angles."""
+    import pinocchio as pin
+
+    from planar_arm_sim.controllers.gravity_bound import (
+        chain_from_pinocchio, gravity_jacobian_bound, third_derivative_bounds)
+    model = pin.buildModelFromUrdf(path)
+    return gravity_jacobian_bound(arm.gravity_jacobian,
+                                  third_derivative_bounds(chain_from_pinocchio(model)))
+
+
+def main_urdf(args: argparse.Namespace) -> int:
+    """Validate n x n gains for the URDF's arm: exit 0 accepted, 1 refused or not proven."""
+    from planar_arm_sim.controllers.conditions_n import validate_n
+    refuse_with_urdf(args, ('preset', 'model', 'controller_model', 'model_range', 'suggest'))
+    arm = load_urdf_arm(args.urdf)
+    if args.qd_deg is None:
+        args.qd_deg = ','.join(['0'] * arm.n)  # the conditions do not depend on q_d
+    law, kp, kv, _ = urdf_law_and_gains(args, arm)
+    bound = urdf_gravity_bound(args.urdf, arm) if law == 'pd_desired_gravity' else None
+    result = validate_n(law, kp, kv, arm.n, bound)
+    out = {'urdf': args.urdf, 'arm': arm.name, 'joint_names': list(arm.joint_names),
+           **result.to_dict()}
+    if bound is not None:
+        out['k_g_evaluations'], out['k_g_reached'] = bound.evaluations, bound.reached
+    if args.json:
+        print(dump_json(out))
+    else:
+        verdict = 'ACCEPTED' if result.accepted else (
+            'REFUSED' if result.decided else 'REFUSED (not proven)')
+        print(f'{verdict}: {result.reason}')
+        print(f'  {arm.name}: {arm.n} joints ({", ".join(arm.joint_names)}), joint angles')
+        if bound is not None:
+            print(f'  k_g in [{bound.lower:.4f}, {bound.upper:.4f}] (certified upper bound; gap '
+                  f'{bound.gap:.2%}, {bound.evaluations} evaluations of dG/dq)')
+        print(f'  eig(Kp) = {np.round(result.kp_eigenvalues, 4).tolist()}, '
+              f'eig(Kv) = {np.round(result.kv_eigenvalues, 4).tolist()}')
+        for c in result.checks:
+            mark = 'ok  ' if c.holds else ('open' if c.condition in result.undecided else 'FAIL')
+            value = 'n/a' if c.value is None else f'{c.value:.4f}'
+            bound = 'n/a' if c.bound is None else f'{c.bound:.6g}'
+            print(f'  [{mark}] eq. ({c.equation}) {c.condition}: value {value}, bound {bound}')
+        for note in result.not_checked:
+            print(f'  not checked: {note}')
+    return EXIT_OK if result.accepted else EXIT_REFUSED
