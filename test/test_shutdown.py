@@ -124,8 +124,8 @@ class Stream:
 
 @pytest.mark.parametrize('name, leaves', [('recorder', True), ('plant', True),
                                           ('planar_arm', False)])
-def test_a_node_process_leaves_with_its_code_once_its_teardown_returned(monkeypatch, name,
-                                                                         leaves):
+def test_a_node_process_leaves_with_its_code_once_its_teardown_returned(
+        monkeypatch, name, leaves):
     """After run_nodes, os._exit: the interpreter's finalization (where it hung) never runs."""
     import types
     from planar_arm_sim.tools import entry
