@@ -9,6 +9,8 @@ the model does not take is refused in one line naming the joint.
 import ast
 import math
 from pathlib import Path
+import subprocess
+import sys
 
 import numpy as np
 import pinocchio as pin
@@ -343,9 +345,8 @@ def test_bad_sources_and_coordinates_are_refused(kwargs, says):
     assert says in str(err.value) and '\n' not in str(err.value), str(err.value)
 
 
-def test_pinocchio_is_imported_lazily_and_by_the_urdf_modules_only():
-    # The paper's path (model, laws, nodes) must not load Pinocchio: only the URDF arm's model
-    # and the certified bounds import it, each inside a function.
+def test_pinocchio_is_imported_lazily():
+    # Every import of Pinocchio is inside a function: the paper's path never pays for it.
     importers = []
     for root in ('planar_arm_sim', 'controllers'):
         for path in sorted((REPO / root).rglob('*.py')):
@@ -355,7 +356,23 @@ def test_pinocchio_is_imported_lazily_and_by_the_urdf_modules_only():
                     [node.module or ''] if isinstance(node, ast.ImportFrom) else [])
                 if any(n.split('.')[0] == 'pinocchio' for n in names):
                     importers.append((path.relative_to(REPO).as_posix(), node.col_offset > 0))
-                if any(n.endswith('urdf_model') for n in names):
-                    importers.append((path.relative_to(REPO).as_posix(), 'urdf_model'))
-    assert sorted(set(importers)) == [('controllers/gravity_bound.py', True),
-                                      ('planar_arm_sim/arm/urdf_model.py', True)], importers
+    assert ('planar_arm_sim/arm/urdf_model.py', True) in importers, importers
+    assert all(lazy for _, lazy in importers), importers
+
+
+@pytest.mark.process
+def test_the_papers_path_does_not_load_pinocchio():
+    """The nodes, the CLI and a validate and simulate of the paper's arm, in a process."""
+    code = ('import sys, contextlib, io\n'
+            'import planar_arm_sim.ros.plant_node, planar_arm_sim.ros.controller_node\n'
+            'import planar_arm_sim.ros.recorder, planar_arm_sim.ros.composed\n'
+            'from planar_arm_sim.tools import cli\n'
+            'with contextlib.redirect_stdout(io.StringIO()):\n'
+            '    for argv in (["validate", "--preset", "fig4"],\n'
+            '                 ["simulate", "--preset", "fig4", "--duration", "0.1"]):\n'
+            '        assert cli.main(argv) == 0, argv\n'
+            'print("pinocchio" in sys.modules)\n')
+    proc = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                          timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stdout.splitlines()[-1] == 'False', proc.stdout
