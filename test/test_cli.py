@@ -17,6 +17,7 @@ from planar_arm_sim.controllers.conditions import validate
 from planar_arm_sim.arm.model import ArmModel
 from planar_arm_sim.arm.paper import K_C, K_G, Q_INF_FIG5, QD_LINK_DEG
 from planar_arm_sim.core.presets import load_case
+from test.in_process import run_cli as run
 
 Q_D_LINK_DEG = list(QD_LINK_DEG)
 U_HOLD = 9.81 * 0.25 * math.cos(math.pi / 4)  # D^-1 G(q_d), both entries
@@ -34,16 +35,6 @@ FIG4_GAINS, FIG5_GAINS = gain_options('fig4'), gain_options('fig5')
 Q_INF_DEG = np.array(Q_INF_FIG5)  # the paper's Fig. 5 end point
 # No numpy warning may reach stderr: every warning in these tests is an error.
 pytestmark = pytest.mark.filterwarnings('error')
-
-
-def run(argv, capsys):
-    """Run main() in-process: (exit code, stdout, stderr); argparse errors exit via SystemExit."""
-    try:
-        code = main(argv)
-    except SystemExit as exc:
-        code = exc.code
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def run_json(argv, capsys, expect=0):

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from planar_arm_sim.core.presets import share_dir
-from planar_arm_sim.tools.cli import main
+from test.in_process import run_cli as run
 
 ARM3 = str(share_dir() / 'urdf' / 'planar_3link.urdf')
 KP3 = '--kp=' + ','.join(str(x) for x in (-25.0 * np.eye(3)).ravel())
@@ -22,15 +22,6 @@ QD3 = [30.0, -45.0, 60.0]
 GOOD = ['simulate', '--urdf', ARM3, '--law', 'computed_torque', KP3, KV3,
         '--qd-deg=' + ','.join(map(str, QD3))]
 pytestmark = pytest.mark.filterwarnings('error')
-
-
-def run(argv, capsys):
-    try:
-        code = main(argv)
-    except SystemExit as exc:
-        code = exc.code
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def test_three_link_computed_torque_reaches_q_d(capsys):

@@ -16,17 +16,10 @@ from planar_arm_sim.controllers.laws import ControlLaw, LAW_NAMES
 from planar_arm_sim.controllers.laws_n import ControlLawN
 from planar_arm_sim.core.presets import share_dir
 from planar_arm_sim.errors import LawError
+from test.in_process import without_tip_mass
 
 URDF = share_dir() / 'urdf'
 N_STATES = 50
-
-
-def without_tip_mass(xml: str) -> str:
-    """Set the paper URDF's negligible tip inertial to zero: eq. (101) exactly."""
-    tip = xml[xml.index('<link name="tip">'):]
-    bare = tip.replace('<mass value="1e-12"/>', '<mass value="0"/>').replace('1e-15', '0')
-    assert bare != tip
-    return xml.replace(tip, bare)
 
 
 @pytest.fixture(scope='module')

@@ -22,6 +22,7 @@ from planar_arm_sim.arm.urdf_model import link_angles_map, UrdfArm
 from planar_arm_sim.controllers.laws import ControlLaw
 from planar_arm_sim.core.presets import load_case, share_dir
 from planar_arm_sim.errors import ModelError, SimulationError
+from test.in_process import without_tip_mass
 
 REPO = Path(__file__).resolve().parent.parent
 URDF = share_dir() / 'urdf'
@@ -40,14 +41,6 @@ N_STATES = 200
 def relative(actual: np.ndarray, expected: np.ndarray) -> float:
     """Worst entry error relative to the reference's size (at least 1: an absolute floor)."""
     return float(np.max(np.abs(actual - expected)) / max(1.0, np.max(np.abs(expected))))
-
-
-def without_tip_mass(xml: str) -> str:
-    """Set the paper URDF's negligible tip inertial to zero: eq. (101) exactly."""
-    tip = xml[xml.index('<link name="tip">'):]
-    bare = tip.replace('<mass value="1e-12"/>', '<mass value="0"/>').replace('1e-15', '0')
-    assert bare != tip
-    return xml.replace(tip, bare)
 
 
 @pytest.fixture(scope='module')

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from planar_arm_sim.core.presets import share_dir
-from planar_arm_sim.tools.cli import main
+from test.in_process import run_cli as run
 
 ARM3 = str(share_dir() / 'urdf' / 'planar_3link.urdf')
 pytestmark = pytest.mark.filterwarnings('error')
@@ -19,15 +19,6 @@ pytestmark = pytest.mark.filterwarnings('error')
 
 def matrix(m) -> str:
     return ','.join(repr(float(x)) for x in np.asarray(m).ravel())
-
-
-def run(argv, capsys):
-    try:
-        code = main(argv)
-    except SystemExit as exc:
-        code = exc.code
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def validate(capsys, law, kp, kv, expect, *extra):

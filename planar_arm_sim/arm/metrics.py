@@ -30,6 +30,17 @@ def settle_time(t: np.ndarray, q: np.ndarray, q_d: np.ndarray,
 def run_metrics(t: np.ndarray, q: np.ndarray, dq: np.ndarray, u: np.ndarray,
                 q_d: np.ndarray) -> dict[str, Any]:
     """Return final state, u_inf, peaks and settle time of one run (link coordinates, SI)."""
+    m = frame_metrics(t, q, dq, u, q_d, 'link')
+    q_final = m['q_final_link_deg']
+    joint = {'q_final_joint_deg': _list([q_final[0], q_final[1] - q_final[0]])}
+    keys = list(m)
+    at = keys.index('q_final_link_deg') + 1  # the joint angles follow the link angles
+    return {**{k: m[k] for k in keys[:at]}, **joint, **{k: m[k] for k in keys[at:]}}
+
+
+def frame_metrics(t: np.ndarray, q: np.ndarray, dq: np.ndarray, u: np.ndarray,
+                  q_d: np.ndarray, frame: str) -> dict[str, Any]:
+    """Return ``run_metrics``' figures for any number of joints, named for ``frame`` (deg)."""
     t = np.asarray(t, dtype=float)
     q = np.asarray(q, dtype=float)
     dq = np.asarray(dq, dtype=float)
@@ -40,14 +51,13 @@ def run_metrics(t: np.ndarray, q: np.ndarray, dq: np.ndarray, u: np.ndarray,
     return {
         't_final': float(t[-1]),
         'samples': int(len(t)),
-        'q_final_link_deg': _list(q_final),
-        'q_final_joint_deg': _list([q_final[0], q_final[1] - q_final[0]]),
-        'q_desired_link_deg': _list(np.degrees(q_d)),
-        'final_error_link_deg': _list(q_final - np.degrees(q_d)),
-        'dq_final_link_deg_s': _list(dq_deg[-1]),
+        f'q_final_{frame}_deg': _list(q_final),
+        f'q_desired_{frame}_deg': _list(np.degrees(q_d)),
+        f'final_error_{frame}_deg': _list(q_final - np.degrees(q_d)),
+        f'dq_final_{frame}_deg_s': _list(dq_deg[-1]),
         'u_final': _list(u[-1]),
-        'dq_max_link_deg_s': _list(dq_deg.max(axis=0)),
-        'dq_min_link_deg_s': _list(dq_deg.min(axis=0)),
+        f'dq_max_{frame}_deg_s': _list(dq_deg.max(axis=0)),
+        f'dq_min_{frame}_deg_s': _list(dq_deg.min(axis=0)),
         'u_max': _list(u.max(axis=0)),
         'u_min': _list(u.min(axis=0)),
         'settle_time_s': settle_time(t, q, q_d),

@@ -5,13 +5,12 @@
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
 
 from planar_arm_sim.arm.integrate import DEFAULT_DT, simulate
-from planar_arm_sim.arm.metrics import run_metrics, settle_time, SETTLE_BAND_DEG
+from planar_arm_sim.arm.metrics import frame_metrics, run_metrics
 from planar_arm_sim.arm.model import ArmModel, joint_to_link
 from planar_arm_sim.controllers.laws import ControlLaw
 from planar_arm_sim.controllers.laws_n import ControlLawN
@@ -44,24 +43,4 @@ def run_urdf_case(law: str, kp: np.ndarray, kv: np.ndarray, q0: np.ndarray, q_d:
 def joint_metrics(t: np.ndarray, q: np.ndarray, dq: np.ndarray, u: np.ndarray,
                   q_d: np.ndarray) -> dict[str, Any]:
     """Return the metrics of ``run_metrics`` for n joints, in the arm's joint angles (deg)."""
-    q_final = np.degrees(q[-1])
-    dq_deg = np.degrees(dq)
-    return {
-        't_final': float(t[-1]),
-        'samples': int(len(t)),
-        'q_final_joint_deg': _list(q_final),
-        'q_desired_joint_deg': _list(np.degrees(q_d)),
-        'final_error_joint_deg': _list(q_final - np.degrees(q_d)),
-        'dq_final_joint_deg_s': _list(dq_deg[-1]),
-        'u_final': _list(u[-1]),
-        'dq_max_joint_deg_s': _list(dq_deg.max(axis=0)),
-        'dq_min_joint_deg_s': _list(dq_deg.min(axis=0)),
-        'u_max': _list(u.max(axis=0)),
-        'u_min': _list(u.min(axis=0)),
-        'settle_time_s': settle_time(t, q, q_d),
-        'settle_band_deg': SETTLE_BAND_DEG,
-    }
-
-
-def _list(values: Any) -> list[float | None]:
-    return [float(v) if math.isfinite(float(v)) else None for v in values]
+    return frame_metrics(t, q, dq, u, q_d, 'joint')
