@@ -1,16 +1,17 @@
 """A record that cannot lose a state: a recorder the plant waits for, stopped, loses nothing.
 
-The recorder process is stopped with SIGSTOP (a core so loaded it gets no time at all) and
-continued. Told about it (``recorders``), the lockstep plant runs at most a window ahead and
-waits: the bag holds every state and every answer, counted as distinct stamps against the
-plant's last step. Not told about it, the plant runs on; what the recorder cannot get any more
+The recorder process the plant is told about is stopped with SIGSTOP (a core so loaded it gets
+no time at all) and continued. Told about it (``recorders``), the lockstep plant runs at most a
+window ahead and waits: the bag holds every state and every answer, counted as distinct stamps
+against the plant's last step. Not told about it, the plant runs on; what the recorder cannot get any more
 is reported by the recorder and by ``planar_arm analyze``, never passed over. Everything is
 waited for in steps and events; wall-clock guards only end a hung test.
 
-The three processes talk over UDP (``FASTDDS_BUILTIN_TRANSPORTS=UDPv4``): with Fast DDS's
-shared-memory transport a reader process frozen for a while may never receive again once
-continued (the writer's samples go on into its port; the reader's graph and acknowledgements go
-on): an upstream limit (docs/recording.md), not what is tested here.
+The recorder the plant is not told about runs in this process instead, and stops taking states
+by leaving the executor: a process frozen while a writer overruns its shared-memory port may
+never receive again once continued (Fast DDS; with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+rmw_fastrtps always adds that transport): an upstream limit (docs/recording.md), not what is
+tested here.
 """
 
 from __future__ import annotations
@@ -22,7 +23,6 @@ import signal
 import subprocess
 import sys
 
-import pytest
 
 from diagnostic_msgs.msg import DiagnosticArray
 from std_msgs.msg import Header
@@ -30,18 +30,12 @@ from std_srvs.srv import Trigger
 
 from planar_arm_sim.core.names import (
     NS_PER_S, RECORD_WINDOW, RECORDER_NODE, stamp_from_label)
-from planar_arm_sim.ros.qos import ACK_QOS, STATE_QOS
+from planar_arm_sim.ros.qos import ACK_QOS, RECORD_QOS
 
 VENV_BIN = Path(sys.executable).parent
 DT = 0.004
 DT_NS = int(DT * NS_PER_S)
 GUARD_S = 600.0
-
-
-@pytest.fixture
-def ros_env(ros_env):
-    """Give the processes UDP only, which recovers a reader frozen and continued."""
-    return {**ros_env, 'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4'}
 
 
 class PlantStatus:
@@ -161,21 +155,50 @@ def test_a_recorder_the_plant_waits_for_loses_nothing_when_stopped(ros, procs, t
 
 
 def test_a_recorder_the_plant_was_not_told_about_reports_what_it_lost(ros, procs, tmp_path):
+    """A recorder that stops taking states (its executor lets go of it) loses the oldest.
+
+    The recorder node runs in this process; while it is out of the executor, DDS keeps filling
+    its reader (keep-last RECORD_QOS.depth) and, past that depth, drops the oldest states. The
+    plant, not told about it, never waits. Counted in the plant's steps, not timed.
+    """
+    from planar_arm_sim.core.bag_writer import BagWriter
+    from planar_arm_sim.ros.recorder import DEFAULT_TOPICS, RecorderNode, STORAGES
     bag = tmp_path / 'untold'
-    beyond = STATE_QOS.depth + 1500  # past the writers' repair buffer while stopped
-    # matched before the first state (wait_for_readers), but not part of the loop
-    (plant, _, rec), stopped_at, held_at, _ = run_with_stopped_recorder(
-        ros, procs, bag, ['-p', f'wait_for_readers:=/{RECORDER_NODE}'], steps_stopped=beyond)
-    assert held_at > stopped_at + beyond * DT  # the plant never waited
-    assert 'had not taken every sample' not in plant.text, plant.text[-2000:]
-    n = plant_steps(plant)
+    beyond = RECORD_QOS.depth + 1500  # past what the recorder's reader holds
+    status = PlantStatus(ros)
+    writer = BagWriter(bag, STORAGES['mcap'])
+    writer.open()
+    rec = ros.add(RecorderNode, writer=writer, topics=list(DEFAULT_TOPICS))
+    try:
+        # matched before the first state (wait_for_readers), but not part of the loop
+        plant = procs.start('plant', ros_args=['-p', f'dt:={DT}', '-p',
+                                               f'wait_for_readers:=/{RECORDER_NODE}'])
+        ctrl = procs.start('controller')
+        assert ros.spin_until(lambda: procs.running() and status.sim_time() > 0.4, GUARD_S)
+        stopped_at = paused_at(ros, status)
+        assert ros.spin_until(lambda: status.written >= stopped_at - 1e-7, GUARD_S)
+        ros.executor.remove_node(rec)  # it takes nothing from here on
+        assert ros.call(status.unpause, Trigger.Request(), timeout=GUARD_S).success
+        assert ros.spin_until(lambda: procs.running() and (
+            status.sim_time() > stopped_at + beyond * DT), GUARD_S), status.seen[-3:]
+        held_at = paused_at(ros, status)
+        assert not any('waiting for' in m for _, m in status.seen), 'the plant never waited'
+        ros.executor.add_node(rec)
+        assert ros.spin_until(lambda: status.written >= held_at - 1e-7, GUARD_S)
+        results = [plant.stop(), ctrl.stop()]
+        for result in results:
+            result.assert_clean()
+        summary = rec.records['/joint_states'].states.summary()
+    finally:
+        ros.executor.remove_node(rec)
+        rec.close()
+    n = plant_steps(results[0])
     states, _ = bag_counts(bag)
     missing = n + 1 - len(states)
-    assert missing > 0, 'the stop outlasted the repair buffer: states must be lost'
+    assert missing > 0, "the stall outlasted the reader's depth: states must be lost"
     assert states[0] == 0, 'the recorder was matched before the first state'
-    reported = re.search(r'(\d+) gaps?, (\d+) states missing', rec.text)
-    assert reported and int(reported[2]) == missing, rec.text[-2000:]
-    assert 'gap on /joint_states' in rec.text
+    reported = re.search(r'(\d+) gaps?, (\d+) states missing', summary)
+    assert reported and int(reported[2]) == missing, summary
     out = subprocess.run([str(VENV_BIN / 'planar_arm'), 'analyze', str(bag), '--json'],
                          capture_output=True, text=True, timeout=120)
     got = json.loads(out.stdout)
