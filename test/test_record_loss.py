@@ -3,9 +3,9 @@
 The recorder process the plant is told about is stopped with SIGSTOP (a core so loaded it gets
 no time at all) and continued. Told about it (``recorders``), the lockstep plant runs at most a
 window ahead and waits: the bag holds every state and every answer, counted as distinct stamps
-against the plant's last step. Not told about it, the plant runs on; what the recorder cannot get any more
-is reported by the recorder and by ``planar_arm analyze``, never passed over. Everything is
-waited for in steps and events; wall-clock guards only end a hung test.
+against the plant's last step. Not told about it, the plant runs on; what the recorder cannot
+get any more is reported by the recorder and by ``planar_arm analyze``, never passed over.
+Everything is waited for in steps and events; wall-clock guards only end a hung test.
 
 The recorder the plant is not told about runs in this process instead, and stops taking states
 by leaving the executor: a process frozen while a writer overruns its shared-memory port may
