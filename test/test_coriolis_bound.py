@@ -21,7 +21,7 @@ from planar_arm_sim.controllers.numbers import N_DOF
 from planar_arm_sim.core.presets import share_dir
 from planar_arm_sim.errors import ModelError
 from planar_arm_sim.limits import DEFAULT_VELOCITY_BOUND
-from test.test_gravity_bound import SIX_DOF, THREE_LINK
+from test.test_gravity_bound import difference_ratio, SIX_DOF, THREE_LINK
 
 
 class Arm:
@@ -136,16 +136,8 @@ def test_christoffel_amplitudes_hold_against_differences_and_below_the_geometric
     arm = request.getfixturevalue(name)
     amplitudes = cb.christoffel_amplitudes(arm.christoffel, arm.n)
     assert (amplitudes <= arm.geometric + 1e-9).all()  # two proofs, one direction
-    rng = np.random.default_rng(9)
-    worst = 0.0
-    for scale in (1e-3, 0.3, math.pi):
-        for _ in range(100):
-            theta = rng.uniform(-math.pi, math.pi, arm.n)
-            delta = rng.uniform(-scale, scale, arm.n)
-            change = np.abs(arm.christoffel(theta + delta) - arm.christoffel(theta))
-            bound = amplitudes @ np.abs(delta)
-            assert (change <= bound * (1 + 1e-9) + 1e-12).all(), (theta, delta)
-            worst = max(worst, float((change / np.maximum(bound, 1e-300)).max()))
+    worst = difference_ratio(arm.christoffel, amplitudes, arm.n, 9, (1e-3, 0.3, math.pi), 100,
+                             floor=1e-12)
     assert 0.3 < worst <= 1 + 1e-6
 
 

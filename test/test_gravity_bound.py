@@ -177,19 +177,30 @@ def test_three_link_bound_holds_over_dense_sampling_within_the_gap(three_link):
     assert result.evaluations <= 20_000
 
 
+def difference_ratio(f, amplitudes: np.ndarray, n: int, seed: int, scales, per_scale: int,
+                     floor: float = ROUND) -> float:
+    """Check |f(q + d) - f(q)| <= amplitudes @ |d| at random q, d; return the worst ratio.
+
+    The last axis of ``amplitudes`` is the one the step's direction sums over; ``floor`` absorbs
+    rounding. A ratio near 1 somewhere says the bound is not vacuous.
+    """
+    rng = np.random.default_rng(seed)
+    worst = 0.0
+    for scale in scales:
+        for _ in range(per_scale):
+            theta = rng.uniform(-math.pi, math.pi, n)
+            delta = rng.uniform(-scale, scale, n)
+            change = np.abs(f(theta + delta) - f(theta))
+            bound = amplitudes @ np.abs(delta)
+            assert (change <= bound * (1 + 1e-9) + floor).all(), (theta, delta)
+            worst = max(worst, float((change / np.maximum(bound, 1e-300)).max()))
+    return worst
+
+
 @pytest.mark.parametrize('name', ['three_link', 'six_dof'])
 def test_third_derivative_bounds_hold_against_differences_of_the_jacobian(name, request):
     arm = request.getfixturevalue(name)
-    rng = np.random.default_rng(11)
-    worst = 0.0
-    for scale in (1e-4, 1e-2, 0.3, math.pi):
-        for _ in range(300):
-            theta = rng.uniform(-math.pi, math.pi, arm.n)
-            delta = rng.uniform(-scale, scale, arm.n)
-            change = np.abs(arm.jac(theta + delta) - arm.jac(theta))
-            bound = arm.t @ np.abs(delta)
-            assert (change <= bound * (1 + 1e-9) + ROUND).all(), (theta, delta)
-            worst = max(worst, float((change / np.maximum(bound, 1e-300)).max()))
+    worst = difference_ratio(arm.jac, arm.t, arm.n, 11, (1e-4, 1e-2, 0.3, math.pi), 300)
     assert 0.3 < worst <= 1 + 1e-6  # not vacuous: some difference comes near its bound
 
 
@@ -239,16 +250,7 @@ def test_the_exact_third_derivatives_match_differences_of_the_jacobian(name, req
 @pytest.mark.parametrize('name', ['three_link', 'six_dof'])
 def test_fourth_derivative_bounds_hold_against_differences_of_the_third(name, request):
     arm = request.getfixturevalue(name)
-    rng = np.random.default_rng(12)
-    worst = 0.0
-    for scale in (1e-4, 1e-2, 0.3, math.pi):
-        for _ in range(150):
-            theta = rng.uniform(-math.pi, math.pi, arm.n)
-            delta = rng.uniform(-scale, scale, arm.n)
-            change = np.abs(arm.d3(theta + delta) - arm.d3(theta))
-            bound = arm.q4 @ np.abs(delta)
-            assert (change <= bound * (1 + 1e-9) + ROUND).all(), (theta, delta)
-            worst = max(worst, float((change / np.maximum(bound, 1e-300)).max()))
+    worst = difference_ratio(arm.d3, arm.q4, arm.n, 12, (1e-4, 1e-2, 0.3, math.pi), 150)
     assert 0.3 < worst <= 1 + 1e-6
 
 
