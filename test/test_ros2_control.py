@@ -227,15 +227,21 @@ def test_a_state_without_velocities_is_warned_about_not_answered(ros, capfd):
     assert "no velocity for joint(s) ['shoulder', 'elbow']" in capfd.readouterr().err
 
 
-def test_the_stand_in_ignores_a_command_of_the_wrong_size(ros):
-    """As forward_command_controller: not applied, the interfaces keep the last command."""
-    arm = ros.add(Ros2ControlStandIn, dt=0.001, q0_joint=[0.0, 0.0], max_ticks=0,
+def stand_in_and_commander(ros, max_ticks: int):
+    """Return a stand-in arm at rest and a commands writer matched with it on both sides."""
+    arm = ros.add(Ros2ControlStandIn, dt=0.001, q0_joint=[0.0, 0.0], max_ticks=max_ticks,
                   max_age=MAX_AGE)
     node = ros.node('commander')
     pub = node.create_publisher(Float64MultiArray, f'/{CONTROLLER_NAME}/commands', RECORD_QOS)
     # matched on both sides: the effort controller's reader is best-effort (SystemDefaultsQoS)
     assert ros.spin_until(lambda: pub.get_subscription_count() > 0 and arm.matched_commands(),
                           timeout=GUARD_S)
+    return arm, pub
+
+
+def test_the_stand_in_ignores_a_command_of_the_wrong_size(ros):
+    """As forward_command_controller: not applied, the interfaces keep the last command."""
+    arm, pub = stand_in_and_commander(ros, max_ticks=0)
     # one at a time: the reader keeps the newest command only (keep-last 1 under Fast DDS)
     for k, data in enumerate(([1.0, 2.0], [3.0, 4.0, 5.0], [6.0], [math.nan, 1.0])):
         pub.publish(Float64MultiArray(data=data))
@@ -246,12 +252,7 @@ def test_the_stand_in_ignores_a_command_of_the_wrong_size(ros):
 
 def test_the_stand_in_waits_for_a_late_answer_and_goes_on_with_it(ros):
     """Past max_age ticks without an answer no tick happens; the answer lets the next one go."""
-    arm = ros.add(Ros2ControlStandIn, dt=0.001, q0_joint=[0.0, 0.0], max_ticks=100,
-                  max_age=MAX_AGE)
-    node = ros.node('late_controller')
-    pub = node.create_publisher(Float64MultiArray, f'/{CONTROLLER_NAME}/commands', RECORD_QOS)
-    assert ros.spin_until(lambda: pub.get_subscription_count() > 0 and arm.matched_commands(),
-                          timeout=GUARD_S)
+    arm, pub = stand_in_and_commander(ros, max_ticks=100)
     arm.start()
     assert ros.spin_until(lambda: arm.counts['waited'] >= 20, timeout=GUARD_S)
     assert arm.ticks == MAX_AGE  # ticks 0 .. MAX_AGE - 1, then no answer: it waits

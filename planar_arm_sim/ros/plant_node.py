@@ -151,16 +151,16 @@ class PlantNode(TableParameters, ProcessNode):
         return SetParametersResult(successful=not reason, reason=reason)
 
     def _on_parameters_set(self, params: Sequence[Parameter]) -> None:
-        names = self.applied_changes()
+        changed = self.applied_changes()
         values = self._values()
-        model = {n: v for n, v in names.items() if n.startswith(MODEL_PREFIX)}
+        model = {n: v for n, v in changed.items() if n.startswith(MODEL_PREFIX)}
         if model:
             self.core.model = model_from(values)
             self.get_logger().info('plant model changed: ' + ', '.join(
                 f'{n[len(MODEL_PREFIX):]} = {v}' for n, v in model.items()))
-        if 'effort_limit' in names:
+        if 'effort_limit' in changed:
             self.core.effort_limit = tuple(values['effort_limit'])
-        if 'clock_publish_rate' in names:
+        if 'clock_publish_rate' in changed:
             self._clock_every = clock_every(values['clock_publish_rate'], self.core.dt)
 
     # --- commands and stepping ---------------------------------------------------------------
