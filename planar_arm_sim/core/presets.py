@@ -39,6 +39,39 @@ def share_dir() -> Path:
                             f'looked in {[str(c) for c in [source, *candidates]]}')
 
 
+PACKAGE_URI = 'package://'
+FILE_URI = 'file://'
+
+
+def urdf_path(text: str) -> Path:
+    """Return the file a ``urdf`` parameter names.
+
+    A path, ``file://PATH`` or ROS's ``package://PACKAGE/PATH`` (PATH inside the package's
+    share directory, as resource_retriever reads it); ValueError naming the text when the
+    package is not found.
+    """
+    if text.startswith(FILE_URI):
+        return Path(text[len(FILE_URI):])
+    if not text.startswith(PACKAGE_URI):
+        return Path(text)
+    package, _, inside = text[len(PACKAGE_URI):].partition('/')
+    if not package or not inside:
+        raise ValueError(f'{text!r} is not package://PACKAGE/PATH')
+    if package == PACKAGE:
+        return share_dir() / inside
+    try:
+        from ament_index_python.packages import get_package_share_directory, \
+            PackageNotFoundError
+    except ImportError:
+        raise ValueError(f'{text!r}: package {package!r} cannot be looked up without '
+                         'ament_index_python') from None
+    try:
+        return Path(get_package_share_directory(package)) / inside
+    except (PackageNotFoundError, OSError):  # OSError: no AMENT_PREFIX_PATH at all
+        raise ValueError(f'{text!r}: package {package!r} is not on the ament index '
+                         '(AMENT_PREFIX_PATH); source its workspace') from None
+
+
 def preset_path(name: str) -> Path:
     if name not in PRESETS:
         raise ValueError(f'unknown preset {name!r}; allowed: {", ".join(PRESETS)}')
