@@ -104,12 +104,13 @@ class ValidationResult:
         return asdict(self)
 
 
-def _fmt(x: float) -> str:
-    # A typographic minus, as the paper prints it.
+def fmt(x: float) -> str:
+    """Return ``x`` with 4 decimals and the paper's typographic minus."""
     return f'{x:.4f}'.replace('-', '\u2212')
 
 
-def _symmetry_check(k: np.ndarray, label: str, eq: str, law: str, tol: float) -> Check:
+def symmetry_check(k: np.ndarray, label: str, eq: str, law: str, tol: float) -> Check:
+    """Return the check |K - K^T|max <= ``tol`` of eq. ``eq`` for the matrix ``label``."""
     asym = float(np.abs(k - k.T).max())
     holds = asym <= tol
     reason = '' if holds else (
@@ -128,10 +129,11 @@ def definiteness_tolerance(*gains: np.ndarray) -> float:
     return SYMMETRY_TOL * scale
 
 
-def _upper_check(value: float, bound: float, what: str, bound_text: str, eq: str,
-                 law: str, condition: str = '') -> Check:
+def upper_check(value: float, bound: float, what: str, bound_text: str, eq: str,
+                law: str, condition: str = '') -> Check:
+    """Return the check ``value < bound`` of eq. ``eq``, its refusal naming the value."""
     holds = value < bound
-    got = _fmt(value) if value == 0 or abs(value) >= 1e-4 else \
+    got = fmt(value) if value == 0 or abs(value) >= 1e-4 else \
         f'{value:.4g}'.replace('-', '\u2212', 1)  # tiny: 4 digits, not -0.0000
     reason = '' if holds else f'{law} needs {what} < {bound_text} (eq. {eq}); got {got}'
     return Check(eq, condition or f'{what} < {bound_text}', holds, value, bound, bound - value,
@@ -167,9 +169,9 @@ def validate(law: str, kp: Any, kv: Any, model: ArmModel | None = None,
     lv = np.linalg.eigvalsh(kv_s)
     tol = definiteness_tolerance(kp_m, kv_m)
     kv_check, kv_bound = _kv_condition(law, lp, lv, kc.value, tol)
-    checks = [_symmetry_check(kp_m, 'Kp', eq_p, law, symmetry_tol),
+    checks = [symmetry_check(kp_m, 'Kp', eq_p, law, symmetry_tol),
               _kp_condition(law, lp, kg.value, tol),
-              _symmetry_check(kv_m, 'Kv', eq_v, law, symmetry_tol),
+              symmetry_check(kv_m, 'Kv', eq_v, law, symmetry_tol),
               kv_check]
     failed = [c for c in checks if not c.holds]
     if failed:
@@ -199,8 +201,8 @@ def _kp_condition(law: str, lp: np.ndarray, kg: float, tol: float) -> Check:
     """λmax(Kp) < −k_g for eq. (54a); λmax(Kp) < 0 for eq. (21a), (64a), (100a)."""
     eq_p = EQUATIONS[law][0]
     if law == 'pd_desired_gravity':
-        return _upper_check(lp[-1], -kg, 'λmax(Kp)', f'−k_g = {_fmt(-kg)}', eq_p, law)
-    return _upper_check(lp[-1], -tol, 'λmax(Kp)', _below_zero(tol), eq_p, law, 'λmax(Kp) < 0')
+        return upper_check(lp[-1], -kg, 'λmax(Kp)', f'−k_g = {fmt(-kg)}', eq_p, law)
+    return upper_check(lp[-1], -tol, 'λmax(Kp)', _below_zero(tol), eq_p, law, 'λmax(Kp) < 0')
 
 
 def _kv_condition(law: str, lp: np.ndarray, lv: np.ndarray, kc: float,
@@ -208,16 +210,16 @@ def _kv_condition(law: str, lp: np.ndarray, lv: np.ndarray, kc: float,
     """λmax(Kv) < −k_c·λmin(Kp)/λmax(Kp) for eq. (100b), < 0 for the others; and that bound."""
     eq_p, eq_v = EQUATIONS[law]
     if law != 'augmented_pd':
-        return _upper_check(lv[-1], -tol, 'λmax(Kv)', _below_zero(tol), eq_v, law,
-                            'λmax(Kv) < 0'), None
+        return upper_check(lv[-1], -tol, 'λmax(Kv)', _below_zero(tol), eq_v, law,
+                           'λmax(Kv) < 0'), None
     if not lp[-1] < 0:
         return Check(
             eq_v, 'λmax(Kv) < −k_c·λmin(Kp)/λmax(Kp)', False, float(lv[-1]), None, None,
             f'{law}: the bound of eq. {eq_v} on Kv is undefined because Kp is not negative '
-            f'definite (eq. {eq_p}); got λmax(Kp) = {_fmt(lp[-1])}'), None
+            f'definite (eq. {eq_p}); got λmax(Kp) = {fmt(lp[-1])}'), None
     kv_bound = -kc * lp[0] / lp[-1]
-    return _upper_check(lv[-1], kv_bound, 'λmax(Kv)',
-                        f'−k_c·λmin(Kp)/λmax(Kp) = {_fmt(kv_bound)}', eq_v, law), kv_bound
+    return upper_check(lv[-1], kv_bound, 'λmax(Kv)',
+                       f'−k_c·λmin(Kp)/λmax(Kp) = {fmt(kv_bound)}', eq_v, law), kv_bound
 
 
 def _add_loop_checks(result: ValidationResult, kp_m: np.ndarray, kv_m: np.ndarray,

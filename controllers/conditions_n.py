@@ -1,26 +1,77 @@
-"""The gain conditions for an arm of n joints (a URDF arm), as far as they are known for it.
+"""The gain conditions for an arm of n joints (a URDF arm), with certified k_g and k_c.
 
-The checks of :func:`planar_arm_sim.controllers.conditions.validate` on n x n gains: symmetry
-and negative definiteness of Kp and Kv (eq. 21, 54b, 64, 100a), and for pd_desired_gravity
-eq. (54a), λmax(Kp) < −k_g, against a certified bound of k_g (``gravity_bound``): it holds when
-λmax(Kp) < −upper, fails when λmax(Kp) ≥ −lower, and is not proven in between (the gap).
-Eq. (100b) needs k_c (eq. 94) of the arm, which is not computed for a URDF arm: augmented_pd is
-then not decided, never accepted on a guess.
+The checks of :func:`planar_arm_sim.controllers.conditions.validate` on n x n gains, in the
+arm's coordinates q (``UrdfArm``: the URDF's joint angles, or q = T theta): symmetry and
+negative definiteness of Kp and Kv (eq. 21, 54b, 64, 100a); for pd_desired_gravity eq. (54a),
+λmax(Kp) < −k_g, and for augmented_pd eq. (100b), λmax(Kv) < −k_c·λmin(Kp)/λmax(Kp), each
+against a certified bracket [lower, upper] of its constant (:func:`arm_bounds`): a condition
+holds when it holds for the upper bound, fails when it fails for the lower, and is not proven
+in between (the gap). k_c is eq. (94)'s constant, as the two-link validator uses it.
+
+With ``equilibria`` the rest points of the closed loop (controllers/equilibria_n.py): a second
+rest point found makes the verdict a decided refusal naming it.
 """
 
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
-from typing import Any
+import math
+from typing import Any, Sequence
 
 import numpy as np
 
 from planar_arm_sim.controllers.conditions import (
-    _fmt, _symmetry_check, _upper_check, Check, definiteness_tolerance, EQUATIONS, SYMMETRY_TOL)
-from planar_arm_sim.controllers.gravity_bound import GravityBound
+    Check, definiteness_tolerance, EQUATIONS, fmt, symmetry_check, SYMMETRY_TOL, upper_check)
+from planar_arm_sim.controllers.equilibria import EquilibriumSearch
+from planar_arm_sim.controllers.equilibria_n import EquilibriumN, search_equilibria_n
+from planar_arm_sim.controllers.gravity_bound import CertifiedBound
 from planar_arm_sim.controllers.laws import check_law_name
 from planar_arm_sim.controllers.numbers import parse_numbers
-from planar_arm_sim.errors import GainError, LawError
+from planar_arm_sim.errors import exact, GainError, LawError
+from planar_arm_sim.limits import ARM_BOUND_EVALUATIONS, DEFAULT_VELOCITY_BOUND
+
+
+@dataclass(frozen=True)
+class ArmBounds:
+    """The certified constants of one arm; they do not depend on the gains: compute them once.
+
+    ``k_g`` brackets max ||dG/dq||_2 and ``k_c`` eq. (94)'s n^2 max |H_ij(q, q')| for
+    |q'_k| <= ``velocity_bound`` (rad/s), both in the arm's coordinates q, searched over the
+    joint angles [-pi, pi]^n (every configuration).
+    """
+
+    k_g: CertifiedBound
+    k_c: CertifiedBound
+    velocity_bound: float
+
+    @property
+    def n(self) -> int:
+        """The number of joints."""
+        return len(self.k_g.box[0])
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def arm_bounds(arm: Any, velocity_bound: float = DEFAULT_VELOCITY_BOUND) -> ArmBounds:
+    """Bracket k_g and k_c (eq. 94) of a ``UrdfArm`` in its coordinates, each within a budget.
+
+    The budget is ``ARM_BOUND_EVALUATIONS`` evaluations each (work, never time); the gaps
+    they reach are part of the result (``upper``, ``lower``, ``gap``, ``reached``).
+    """
+    from planar_arm_sim.controllers.coriolis_bound import pinocchio_k_c
+    from planar_arm_sim.controllers.gravity_bound import pinocchio_k_g
+
+    if isinstance(velocity_bound, bool) or not isinstance(velocity_bound, (int, float)) \
+            or not (math.isfinite(velocity_bound) and velocity_bound > 0):
+        raise GainError(f'velocity_bound must be a positive finite number of rad/s; got '
+                        f'{velocity_bound!r}')
+    model = arm.pinocchio_model
+    p = None if arm.identity_coordinates else arm.coordinates_to_joint
+    k_g = pinocchio_k_g(model, p, max_evaluations=ARM_BOUND_EVALUATIONS)
+    k_c = pinocchio_k_c(model, p, float(velocity_bound), 'eq94',
+                        max_evaluations=ARM_BOUND_EVALUATIONS)
+    return ArmBounds(k_g, k_c, float(velocity_bound))
 
 
 @dataclass
@@ -34,11 +85,18 @@ class ValidationN:
     checks: list[Check]
     kp_eigenvalues: list[float]
     kv_eigenvalues: list[float]
-    k_g: float | None = None  # the certified upper bound, pd_desired_gravity only
-    k_g_lower: float | None = None
-    k_g_gap: float | None = None
-    not_checked: list[str] = field(default_factory=list)
+    k_g: float  # the certified upper bound
+    k_g_lower: float  # a value k_g reaches
+    k_g_gap: float
+    k_c: float  # eq. (94), for |q'| <= velocity_bound: the certified upper bound
+    k_c_lower: float
+    k_c_gap: float
+    velocity_bound: float
+    kv_bound: float | None = None  # eq. (100b) with the upper bound of k_c
     undecided: list[str] = field(default_factory=list)  # the conditions of the open checks
+    notes: list[str] = field(default_factory=list)
+    equilibria: list[EquilibriumN] | None = None
+    equilibria_search: EquilibriumSearch | None = None
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -49,55 +107,93 @@ def _square(value: Any, label: str, n: int) -> np.ndarray:
                          what=f'{n * n} numbers (a {n}x{n} matrix, row-major)').reshape(n, n)
 
 
-def _kg_check(law: str, lp_max: float, bound: GravityBound) -> tuple[Check, bool]:
-    """Eq. (54a) against [lower, upper] of k_g: (the check, whether it is decided)."""
-    eq = EQUATIONS[law][0]
-    upper, lower = bound.upper, bound.lower
-    condition = 'λmax(Kp) < −k_g'
-    if lp_max < -upper:
-        return Check(eq, condition, True, lp_max, -upper, -upper - lp_max, ''), True
-    if lp_max >= -lower:
-        reason = (f'{law} needs λmax(Kp) < −k_g (eq. {eq}), and k_g ≥ {_fmt(lower)} (reached '
-                  f'at a joint configuration); got {_fmt(lp_max)}')
-        return Check(eq, condition, False, lp_max, -lower, -lower - lp_max, reason), True
-    reason = (f'{law} needs λmax(Kp) < −k_g (eq. {eq}); got {_fmt(lp_max)}, inside the gap of '
-              f'the certified k_g in [{_fmt(lower)}, {_fmt(upper)}] (gap {bound.gap:.2%}): '
-              f'not proven (λmax(Kp) < {_fmt(-upper)} is)')
-    return Check(eq, condition, False, lp_max, -upper, -upper - lp_max, reason), False
+def _bracket_check(law: str, eq: str, condition: str, value: float, scale: float,
+                   bound: CertifiedBound, constant: str, bound_text: str) -> tuple[Check, bool]:
+    """``value < −scale·k`` against k in [lower, upper]: (the check, whether it is decided)."""
+    upper, lower = -scale * bound.upper, -scale * bound.lower
+    if value < upper:
+        return Check(eq, condition, True, value, upper, upper - value, ''), True
+    if value >= lower:
+        reason = (f'{law} needs {condition} (eq. {eq}), and {constant} ≥ {fmt(bound.lower)} '
+                  f'(reached at a joint configuration){bound_text}; got {fmt(value)}')
+        return Check(eq, condition, False, value, lower, lower - value, reason), True
+    reason = (f'{law} needs {condition} (eq. {eq}); got {fmt(value)}, inside the gap of the '
+              f'certified {constant} in [{fmt(bound.lower)}, {fmt(bound.upper)}] (gap '
+              f'{bound.gap:.2%}): not proven ({fmt(value)} < {fmt(upper)} is)')
+    return Check(eq, condition, False, value, upper, upper - value, reason), False
 
 
-def validate_n(law: str, kp: Any, kv: Any, n: int, k_g: GravityBound | None = None,
-               symmetry_tol: float = SYMMETRY_TOL) -> ValidationN:
-    """Check n x n gains for ``law``; ``k_g`` (the certified bound) is needed for eq. (54a)."""
+def _kv_check(law: str, lp: np.ndarray, lv: np.ndarray, k_c: CertifiedBound
+              ) -> tuple[Check, bool, float | None]:
+    """Eq. (100b): (the check, whether it is decided, the bound for the upper k_c)."""
+    eq_p, eq_v = EQUATIONS[law]
+    condition = 'λmax(Kv) < −k_c·λmin(Kp)/λmax(Kp)'
+    if not lp[-1] < 0:
+        return Check(eq_v, condition, False, float(lv[-1]), None, None,
+                     f'{law}: the bound of eq. {eq_v} on Kv is undefined because Kp is not '
+                     f'negative definite (eq. {eq_p}); got λmax(Kp) = {fmt(lp[-1])}'), True, None
+    ratio = float(lp[0] / lp[-1])
+    check, decided = _bracket_check(law, eq_v, condition, float(lv[-1]), ratio, k_c, 'k_c',
+                                    f', λmin(Kp)/λmax(Kp) = {fmt(ratio)}')
+    return check, decided, -k_c.upper * ratio
+
+
+def validate_n(law: str, kp: Any, kv: Any, bounds: ArmBounds, *, arm: Any = None,
+               q_desired: Sequence[float] | None = None,
+               equilibria: bool = False) -> ValidationN:
+    """Check n x n gains for ``law`` against the arm's certified ``bounds`` (``arm_bounds``).
+
+    ``equilibria`` also lists the closed loop's rest points; it needs ``arm`` and ``q_desired``
+    (n angles in the arm's coordinates, rad). Raises GainError for malformed input.
+    """
     try:
         law = check_law_name(law)
     except LawError as err:
         raise GainError(str(err)) from None
+    if not isinstance(bounds, ArmBounds):
+        raise GainError(f'bounds must be the ArmBounds of the arm (arm_bounds(arm)); got '
+                        f'{type(bounds).__name__}')
+    n = bounds.n
     kp_m, kv_m = _square(kp, 'kp', n), _square(kv, 'kv', n)
     eq_p, eq_v = EQUATIONS[law]
     lp = np.linalg.eigvalsh(0.5 * (kp_m + kp_m.T))
     lv = np.linalg.eigvalsh(0.5 * (kv_m + kv_m.T))
     tol = definiteness_tolerance(kp_m, kv_m)
     zero = f'0 − {tol:.3g} (definiteness tolerance)'
-    open_checks, not_checked = [], []  # the conditions this module cannot decide
+    open_checks = []  # the conditions the gaps leave open
+    kv_bound = None
     if law == 'pd_desired_gravity':
-        if k_g is None:
-            raise GainError('pd_desired_gravity needs the bound of k_g for eq. (54a)')
-        kp_check, kp_decided = _kg_check(law, float(lp[-1]), k_g)
-        if not kp_decided:
+        kp_check, decided = _bracket_check(law, eq_p, 'λmax(Kp) < −k_g', float(lp[-1]), 1.0,
+                                           bounds.k_g, 'k_g', '')
+        if not decided:
             open_checks.append(kp_check)
     else:
-        kp_check = _upper_check(lp[-1], -tol, 'λmax(Kp)', zero, eq_p, law, 'λmax(Kp) < 0')
+        kp_check = upper_check(lp[-1], -tol, 'λmax(Kp)', zero, eq_p, law, 'λmax(Kp) < 0')
     if law == 'augmented_pd':
-        kv_check = Check(eq_v, 'λmax(Kv) < −k_c·λmin(Kp)/λmax(Kp)', False, float(lv[-1]), None,
-                         None, f'{law}: eq. ({eq_v}) needs k_c (eq. 94) of the arm, which is '
-                         'not yet supported for URDF arms: not decided')
-        not_checked.append(f'eq. ({eq_v}): k_c (eq. 94) is not yet supported for URDF arms')
-        open_checks.append(kv_check)
+        kv_check, decided, kv_bound = _kv_check(law, lp, lv, bounds.k_c)
+        if not decided:
+            open_checks.append(kv_check)
     else:
-        kv_check = _upper_check(lv[-1], -tol, 'λmax(Kv)', zero, eq_v, law, 'λmax(Kv) < 0')
-    checks = [_symmetry_check(kp_m, 'Kp', eq_p, law, symmetry_tol), kp_check,
-              _symmetry_check(kv_m, 'Kv', eq_v, law, symmetry_tol), kv_check]
+        kv_check = upper_check(lv[-1], -tol, 'λmax(Kv)', zero, eq_v, law, 'λmax(Kv) < 0')
+    checks = [symmetry_check(kp_m, 'Kp', eq_p, law, SYMMETRY_TOL), kp_check,
+              symmetry_check(kv_m, 'Kv', eq_v, law, SYMMETRY_TOL), kv_check]
+    found, search = None, None
+    if equilibria:
+        if arm is None or q_desired is None:
+            raise GainError('the rest points (equilibria=True) need the arm and q_desired')
+        q_d = parse_numbers(q_desired, 'q_desired', n, text=False, error=GainError,
+                            what=f'{n} numbers (angles, rad)')
+        found, search = search_equilibria_n(law, kp_m, kv_m, q_d, arm, bounds.k_g.upper)
+        others = [e for e in found if not e.is_desired]
+        if others and not search.continuum:
+            first = others[0]
+            checks.append(Check(
+                eq_p, 'q_d is the only rest point', False, None, None, None,
+                f'{law}: the closed loop has {len(others)} rest point(s) besides q_d, e.g. q = '
+                f'{[round(x, 4) for x in first.q_deg]} deg (joint angles '
+                f'{[round(x, 4) for x in first.joint_deg]} deg, '
+                f'{"locally stable" if first.stable else "not stable"}): q_d is not the only '
+                f'rest point the gains are meant to make it'))
     # A condition that certainly fails decides the verdict, whatever else is open.
     failed = [c for c in checks if not c.holds and c not in open_checks]
     decided = bool(failed) or not open_checks
@@ -106,10 +202,20 @@ def validate_n(law: str, kp: Any, kv: Any, n: int, k_g: GravityBound | None = No
     else:
         eqs = ', '.join(sorted({c.equation for c in checks}, key=lambda e: (len(e), e)))
         reason = f'{law}: the gains meet every condition (eq. {eqs})'
-    result = ValidationN(accepted=not (failed or open_checks), decided=decided, law=law,
-                         reason=reason, checks=checks, kp_eigenvalues=[float(x) for x in lp],
-                         kv_eigenvalues=[float(x) for x in lv], not_checked=not_checked,
-                         undecided=[c.condition for c in open_checks])
-    if k_g is not None:
-        result.k_g, result.k_g_lower, result.k_g_gap = k_g.upper, k_g.lower, k_g.gap
-    return result
+    return ValidationN(
+        accepted=not (failed or open_checks), decided=decided, law=law, reason=reason,
+        checks=checks, kp_eigenvalues=[float(x) for x in lp],
+        kv_eigenvalues=[float(x) for x in lv], k_g=bounds.k_g.upper,
+        k_g_lower=bounds.k_g.lower, k_g_gap=bounds.k_g.gap, k_c=bounds.k_c.upper,
+        k_c_lower=bounds.k_c.lower, k_c_gap=bounds.k_c.gap,
+        velocity_bound=bounds.velocity_bound, kv_bound=kv_bound,
+        undecided=[c.condition for c in open_checks], notes=_notes(law, bounds),
+        equilibria=found, equilibria_search=search)
+
+
+def _notes(law: str, bounds: ArmBounds) -> list[str]:
+    if law == 'augmented_pd':
+        return [f"k_c is eq. (94)'s constant for |q'| <= {exact(bounds.velocity_bound)} rad/s; "
+                'at rest H(q, 0) = 0, so eq. (84) reduces to Kp phi = 0: the uniqueness '
+                'condition (100b) is sufficient but not needed']
+    return []

@@ -20,17 +20,19 @@ norm of its unfoldings (every unit y x^T is a unit vector of the unfolding).
 
 from __future__ import annotations
 
+from dataclasses import replace
 import itertools
 import math
 from typing import Any, Callable, Sequence
 
 import numpy as np
 from planar_arm_sim.controllers.gravity_bound import (
-    _box, _check_budget, _check_number, _path, branch_and_bound, Chain, chain_from_pinocchio,
-    configuration, distance_bounds, GravityBound)
+    branch_and_bound, CertifiedBound, Chain, chain_from_pinocchio, chain_path,
+    change_value_coordinates, check_box, check_budget, check_number, configuration,
+    distance_bounds, transform_tensor)
 from planar_arm_sim.errors import exact, ModelError
 from planar_arm_sim.limits import DEFAULT_BOUND_EVALUATIONS, DEFAULT_GAP_TARGET, \
-    DEFAULT_VELOCITY_BOUND
+    DEFAULT_VELOCITY_BOUND, MAX_TRIGONOMETRIC_SAMPLES
 
 NORMS = ('eq94', 'bilinear')
 # Fixed number of alternating power steps for the inner lower bound: deterministic.
@@ -54,18 +56,19 @@ def inertia_second_derivative_bounds(chain: Chain, spins: Sequence[float]) -> np
     if len(spins) != n:
         raise ModelError(f'spins: {len(spins)} entries for {n} joints')
     for b, spin in enumerate(spins):
-        _check_number(spin, f'spin of link {b}', 0.0, strict=False)
+        check_number(spin, f'spin of link {b}', 0.0, strict=False)
     r = distance_bounds(chain)
     masses = np.array(chain.masses, dtype=float)
     out = np.zeros((n, n, n, n))
     for i, j in itertools.product(range(n), repeat=2):
-        if j < i or _path(chain, i, j) is None:
+        if j < i or chain_path(chain, i, j) is None:
             continue
         for b in range(j, n):
-            path = _path(chain, j, b)
+            path = chain_path(chain, j, b)
             if path is None:
                 continue
-            movers = [k for k in _path(chain, i, b) if k != i]  # joints after i on b's path
+            # the joints after i on b's path
+            movers = [k for k in chain_path(chain, i, b) if k != i]
             for k, m in itertools.product(movers, repeat=2):
                 term = masses[b] * (r[max(k, m), b] * r[j, b] + r[k, b] * r[max(j, m), b]
                                     + r[m, b] * r[max(j, k), b] + r[i, b] * r[max(j, k, m), b])
@@ -181,7 +184,7 @@ def coriolis_bound(christoffel_at: Christoffel, amplitudes: Any,
                    box: Sequence[Sequence[float]] | None = None, norm: str = 'eq94',
                    velocity_bound: float = DEFAULT_VELOCITY_BOUND,
                    target_gap: float = DEFAULT_GAP_TARGET,
-                   max_evaluations: int = DEFAULT_BOUND_EVALUATIONS) -> GravityBound:
+                   max_evaluations: int = DEFAULT_BOUND_EVALUATIONS) -> CertifiedBound:
     """Bracket k_c over ``box`` (default [-pi, pi] per coordinate) for |q'| <= velocity_bound.
 
     ``christoffel_at(q) -> c (n, n, n)`` and ``amplitudes`` D[i, j, k, l] >= |dc_ijk/dq_l|
@@ -199,10 +202,10 @@ def coriolis_bound(christoffel_at: Christoffel, amplitudes: Any,
                          f'{exact(float(np.nanmin(d)) if not np.isnan(d).all() else math.nan)}'
                          ' among them')
     n = d.shape[0]
-    low, high = _box(box, n)
-    v = _check_number(velocity_bound, 'velocity_bound', 0.0)
-    target = _check_number(target_gap, 'target_gap', 0.0)
-    budget = _check_budget(max_evaluations)
+    low, high = check_box(box, n)
+    v = check_number(velocity_bound, 'velocity_bound', 0.0)
+    target = check_number(target_gap, 'target_gap', 0.0)
+    budget = check_budget(max_evaluations)
     scale = n * n * v if norm == 'eq94' else v
     weights = np.array([np.linalg.norm(d[..., m]) for m in range(n)])
 
@@ -221,8 +224,10 @@ def coriolis_bound(christoffel_at: Christoffel, amplitudes: Any,
         e = d @ half  # |c_ijk(q) - c_ijk(centre)| <= e_ijk on the box
         return upper + scale * (eq94_norm(e) if norm == 'eq94' else bilinear_norm_upper(e))
 
+    what = ('k_c of eq. (94): n^2 v max_q max_ij sum_k |c_ijk|' if norm == 'eq94' else
+            'k_c, bilinear: v max_q max ||C(q, x) y|| over unit x, y')
     return branch_and_bound(evaluate, bound, lambda _, h: int(np.argmax(weights * h)), low,
-                            high, target, budget)
+                            high, target, budget, method=f"{what}, |q'| <= {exact(v)} rad/s")
 
 
 # --- adapters: a Pinocchio model ---------------------------------------------------------------
@@ -257,3 +262,39 @@ def pinocchio_christoffel(model: Any) -> Christoffel:
         return christoffel(dm)
 
     return at
+
+
+def pinocchio_k_c(model: Any, to_joint: np.ndarray | None = None,
+                  velocity_bound: float = DEFAULT_VELOCITY_BOUND, norm: str = 'eq94',
+                  target_gap: float = DEFAULT_GAP_TARGET,
+                  max_evaluations: int = DEFAULT_BOUND_EVALUATIONS) -> CertifiedBound:
+    """Bracket k_c of a revolute ``pinocchio.Model`` in coordinates q, theta = to_joint @ q.
+
+    The velocity bound is on q'. The search runs over the joint angles theta in [-pi, pi]^n on
+    c_q(theta) = c(theta) with P = to_joint on each index (the Christoffel symbols in q). The
+    amplitudes come from the exact trigonometric form (5**n evaluations, up to
+    ``MAX_TRIGONOMETRIC_SAMPLES``) or else from the geometry with |P| on the three tensor
+    indices.
+    """
+    chain = chain_from_pinocchio(model)
+    n = chain.n
+    p = np.eye(n) if to_joint is None else np.asarray(to_joint, dtype=float)
+    if p.shape != (n, n) or not np.isfinite(p).all():
+        raise ModelError(f'to_joint must be a finite ({n}, {n}) matrix; got shape {p.shape}')
+    at = pinocchio_christoffel(model)
+    identity = to_joint is None or np.array_equal(p, np.eye(n))
+
+    def in_q(theta: np.ndarray) -> np.ndarray:
+        c = at(theta)
+        return c if identity else transform_tensor(c, p)
+
+    if SAMPLES_PER_JOINT ** n <= MAX_TRIGONOMETRIC_SAMPLES:
+        amplitudes = christoffel_amplitudes(in_q, n)
+        source = 'trigonometric amplitudes'
+    else:
+        b = inertia_second_derivative_bounds(chain, spins_from_pinocchio(model))
+        amplitudes = change_value_coordinates(christoffel_derivative_bounds(b), p, 3)
+        source = 'geometric amplitudes'
+    bound = coriolis_bound(in_q, amplitudes, norm=norm, velocity_bound=velocity_bound,
+                           target_gap=target_gap, max_evaluations=max_evaluations)
+    return replace(bound, method=f'{bound.method}; {source}')

@@ -90,7 +90,7 @@ class Chain:
         return len(self.parents)
 
 
-def _path(chain: Chain, top: int, bottom: int) -> list[int] | None:
+def chain_path(chain: Chain, top: int, bottom: int) -> list[int] | None:
     """Joints from ``top`` down to ``bottom`` (both included), or None if top is not above."""
     path = [bottom]
     while path[-1] != top:
@@ -114,7 +114,7 @@ def distance_bounds(chain: Chain) -> np.ndarray:
     r = np.zeros((n, n))
     for top in range(n):
         for i in range(top, n):
-            path = _path(chain, top, i)
+            path = chain_path(chain, top, i)
             if path is None:
                 continue
             if len(path) == 1:
@@ -133,7 +133,7 @@ def lever_bounds(chain: Chain) -> np.ndarray:
 
 def _on_one_path(chain: Chain, indices: Sequence[int]) -> bool:
     ordered = sorted(set(indices))
-    return all(_path(chain, u, v) is not None for u, v in zip(ordered, ordered[1:]))
+    return all(chain_path(chain, u, v) is not None for u, v in zip(ordered, ordered[1:]))
 
 
 def _path_amplitudes(chain: Chain, order: int) -> np.ndarray:
@@ -181,6 +181,19 @@ def change_coordinates(t: np.ndarray, to_joint: np.ndarray) -> np.ndarray:
     return t
 
 
+def change_value_coordinates(t: np.ndarray, to_joint: np.ndarray, axes: int) -> np.ndarray:
+    """Bounds T of a tensor in theta -> bounds of the tensor in x on its first ``axes`` indices.
+
+    For a tensor whose first ``axes`` indices transform with ``to_joint`` (theta = to_joint @ x)
+    while the rest stay derivatives in the search variable: |P| on those indices only.
+    """
+    t = np.asarray(t, dtype=float)
+    p = np.abs(np.asarray(to_joint, dtype=float))
+    for axis in range(axes):
+        t = np.moveaxis(np.tensordot(t, p, axes=([axis], [0])), -1, axis)
+    return t
+
+
 def transform_tensor(t: np.ndarray, to_joint: np.ndarray) -> np.ndarray:
     """Map a tensor of derivatives in theta to x, theta = to_joint @ x (every index)."""
     t = np.asarray(t, dtype=float)
@@ -193,8 +206,11 @@ def transform_tensor(t: np.ndarray, to_joint: np.ndarray) -> np.ndarray:
 # --- the branch and bound ----------------------------------------------------------------------
 
 @dataclass(frozen=True)
-class GravityBound:
-    """k_g over ``box``: certified ``upper``, best sampled ``lower`` (at ``argmax``)."""
+class CertifiedBound:
+    """A maximum over ``box`` (k_g or k_c): certified ``upper``, best sampled ``lower``.
+
+    ``lower`` is a value reached at ``argmax``; ``method`` says what was bounded and how.
+    """
 
     upper: float
     lower: float
@@ -206,9 +222,11 @@ class GravityBound:
     target_gap: float
     reached: bool  # gap <= target_gap
     order: int = 1  # 1: first-order box bound; 2: the second-order one as well
+    method: str = ''
 
 
-def _check_number(value: Any, name: str, low: float, strict: bool = True) -> float:
+def check_number(value: Any, name: str, low: float, strict: bool = True) -> float:
+    """Return ``value`` as a finite float > ``low`` (>= unless ``strict``), else ModelError."""
     if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
         raise ModelError(f'{name} must be a number; got {value!r}')
     value = float(value)
@@ -235,7 +253,8 @@ def _amplitudes(amplitudes: Any, n: int | None, order: int = 3) -> np.ndarray:
     return t
 
 
-def _box(box: Any, n: int) -> tuple[np.ndarray, np.ndarray]:
+def check_box(box: Any, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Return (low, high) of ``box`` (default [-pi, pi]^n), each n finite values, low <= high."""
     if box is None:
         return np.full(n, -math.pi), np.full(n, math.pi)
     low, high = (np.asarray(b, dtype=float) for b in box)
@@ -250,7 +269,8 @@ def _box(box: Any, n: int) -> tuple[np.ndarray, np.ndarray]:
     return low, high
 
 
-def _check_budget(max_evaluations: Any) -> int:
+def check_budget(max_evaluations: Any) -> int:
+    """Return the budget of evaluations, an integer >= 1, else ModelError naming the value."""
     if isinstance(max_evaluations, bool) or not isinstance(max_evaluations, (int, np.integer)) \
             or max_evaluations < 1:
         raise ModelError(f'max_evaluations must be an integer >= 1; got {max_evaluations!r}')
@@ -264,7 +284,7 @@ Split = Callable[[Any, np.ndarray], int]
 
 def branch_and_bound(evaluate: Evaluate, bound: BoxBound, split: Split, low: np.ndarray,
                      high: np.ndarray, target: float, max_evaluations: int,
-                     order: int = 1) -> GravityBound:
+                     order: int = 1, method: str = '') -> CertifiedBound:
     """Bracket max_{q in [low, high]} f(q) by trisecting the box whose bound is largest.
 
     ``evaluate(c) -> (value, data)``: a value f certainly reaches (f(c) or a lower bound of
@@ -309,10 +329,10 @@ def branch_and_bound(evaluate: Evaluate, bound: BoxBound, split: Split, low: np.
         gap = upper / lower - 1
     else:
         gap = 0.0 if upper == 0 else math.inf
-    return GravityBound(upper=upper, lower=lower, gap=gap, evaluations=evaluations, boxes=boxes,
-                        box=(tuple(low.tolist()), tuple(high.tolist())),
-                        argmax=tuple(argmax.tolist()), target_gap=target,
-                        reached=gap <= target, order=order)
+    return CertifiedBound(upper=upper, lower=lower, gap=gap, evaluations=evaluations,
+                          boxes=boxes, box=(tuple(low.tolist()), tuple(high.tolist())),
+                          argmax=tuple(argmax.tolist()), target_gap=target,
+                          reached=gap <= target, order=order, method=method)
 
 
 def _finite(value: Any, shape: tuple[int, ...], name: str, centre: np.ndarray) -> np.ndarray:
@@ -328,7 +348,7 @@ def gravity_jacobian_bound(gravity_jacobian: GravityJacobian, amplitudes: Any,
                            target_gap: float = DEFAULT_GAP_TARGET,
                            max_evaluations: int = DEFAULT_BOUND_EVALUATIONS,
                            third_derivatives: Callable[[np.ndarray], np.ndarray] | None = None,
-                           fourth_amplitudes: Any = None) -> GravityBound:
+                           fourth_amplitudes: Any = None) -> CertifiedBound:
     """Bound max ||J(q)||_2 over ``box`` (default [-pi, pi] per coordinate: a full turn).
 
     ``amplitudes``: T[j, k, l] >= |d3V/dq_j dq_k dq_l| in the coordinates ``gravity_jacobian``
@@ -343,9 +363,9 @@ def gravity_jacobian_bound(gravity_jacobian: GravityJacobian, amplitudes: Any,
     n = None if np.ndim(amplitudes) else (None if box is None else len(box[0]))
     t = _amplitudes(amplitudes, n)
     n = t.shape[0]
-    low, high = _box(box, n)
-    target = _check_number(target_gap, 'target_gap', 0.0)
-    budget = _check_budget(max_evaluations)
+    low, high = check_box(box, n)
+    target = check_number(target_gap, 'target_gap', 0.0)
+    budget = check_budget(max_evaluations)
     # The weight of joint l in ||E||: its slice's norm, so the split shrinks E the most.
     weights = np.array([np.linalg.norm(t[:, :, m], 2) for m in range(n)])
     if third_derivatives is None:
@@ -358,7 +378,8 @@ def gravity_jacobian_bound(gravity_jacobian: GravityJacobian, amplitudes: Any,
             return f + float(np.linalg.norm(t @ half, 2))
 
         return branch_and_bound(evaluate, bound, lambda _, h: int(np.argmax(weights * h)), low,
-                                high, target, budget)
+                                high, target, budget,
+                                method='k_g = max ||dG/dq||_2, first-order box bound')
     q4 = _amplitudes(fourth_amplitudes, n, order=4)
 
     def evaluate2(centre: np.ndarray) -> tuple[float, Any]:
@@ -417,7 +438,8 @@ def gravity_jacobian_bound(gravity_jacobian: GravityJacobian, amplitudes: Any,
         slope = np.max([along + across for _, _, along, across in data[3]], axis=0)
         return int(np.argmax(np.minimum(weights * half, slope * half + 0.5 * weights * half ** 2)))
 
-    return branch_and_bound(evaluate2, bound2, split2, low, high, target, budget, order=2)
+    return branch_and_bound(evaluate2, bound2, split2, low, high, target, budget, order=2,
+                            method='k_g = max ||dG/dq||_2, second-order box bound')
 
 
 # --- adapters: the paper's arm, a Pinocchio model ----------------------------------------------
@@ -513,7 +535,8 @@ def pinocchio_gravity_third_derivatives(model: Any) -> Callable[[np.ndarray], np
     levers = np.array(chain.levers, dtype=float)
     # after[L, i]: link i moves with joint L; (s, m, L) per (j, k, l), and whether they lie
     # on one path.
-    after = np.array([[_path(chain, top, i) is not None for i in range(n)] for top in range(n)])
+    after = np.array([[chain_path(chain, top, i) is not None for i in range(n)]
+                      for top in range(n)])
     index = np.array(list(itertools.product(range(n), repeat=3)))
     ordered = np.sort(index, axis=1)
     mask = np.array([_on_one_path(chain, row) for row in index])
@@ -533,3 +556,37 @@ def pinocchio_gravity_third_derivatives(model: Any) -> Callable[[np.ndarray], np
         return out.reshape(n, n, n)
 
     return third
+
+
+def pinocchio_k_g(model: Any, to_joint: np.ndarray | None = None,
+                  target_gap: float = DEFAULT_GAP_TARGET,
+                  max_evaluations: int = DEFAULT_BOUND_EVALUATIONS) -> CertifiedBound:
+    """Bracket k_g of a revolute ``pinocchio.Model`` in coordinates q, theta = to_joint @ q.
+
+    The search runs over the joint angles theta in [-pi, pi]^n (every configuration: the
+    dynamics are 2 pi periodic in each joint angle) on J_q(theta) = P^T (dG/dtheta) P,
+    P = to_joint, the Jacobian in q: its amplitudes are those in theta with |P| on the two
+    matrix indices, second order (``third_derivatives``, ``fourth_amplitudes``).
+    """
+    chain = chain_from_pinocchio(model)
+    n = chain.n
+    p = np.eye(n) if to_joint is None else np.asarray(to_joint, dtype=float)
+    if p.shape != (n, n) or not np.isfinite(p).all():
+        raise ModelError(f'to_joint must be a finite ({n}, {n}) matrix; got shape {p.shape}')
+    jacobian = pinocchio_gravity_jacobian(model)
+    third = pinocchio_gravity_third_derivatives(model)
+    t3 = change_value_coordinates(third_derivative_bounds(chain), p, 2)
+    t4 = change_value_coordinates(fourth_derivative_bounds(chain), p, 2)
+    identity = to_joint is None or np.array_equal(p, np.eye(n))
+
+    def in_q(theta: np.ndarray) -> np.ndarray:
+        j = jacobian(theta)
+        return j if identity else p.T @ j @ p
+
+    def third_in_q(theta: np.ndarray) -> np.ndarray:
+        d = third(theta)
+        return d if identity else np.einsum('ja,kb,jkl->abl', p, p, d)
+
+    return gravity_jacobian_bound(in_q, t3, target_gap=target_gap,
+                                  max_evaluations=max_evaluations, third_derivatives=third_in_q,
+                                  fourth_amplitudes=t4)

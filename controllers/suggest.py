@@ -132,6 +132,50 @@ def _nearest(law: str, kp: np.ndarray, kv: np.ndarray, k_g: float, k_c: float, m
                       targets)
 
 
+def nearest_passing_n(law: str, kp: np.ndarray, kv: np.ndarray, k_g: float, k_c: float,
+                      margin: float = DEFAULT_MARGIN, passes: bool = False) -> Suggestion:
+    """Return symmetric n x n gains meeting ``law``'s conditions with ``margin``.
+
+    ``k_g`` and ``k_c`` are the certified upper bounds, so the suggestion is decided. For n = 2
+    it is :func:`nearest_passing` (exact). For n > 2 the eigenvalues of the symmetric parts
+    move, the eigenvectors stay: a clip for (21), (54), (64), the nearest for them; for (100)
+    Kp's eigenvalues are clipped first and Kv's then clipped at the bound that Kp's ratio
+    λmin/λmax sets (it passes; it is the nearest for that Kp, not over every Kp).
+    """
+    from planar_arm_sim.controllers.conditions import definiteness_tolerance
+    kp, kv = np.asarray(kp, dtype=float), np.asarray(kv, dtype=float)
+    n = kp.shape[0]
+    if n == 2:
+        return nearest_passing(law, kp, kv, k_g, k_c, margin, passes)
+    if not (math.isfinite(margin) and 0 < margin < 1):
+        raise ValueError(f'margin must lie in (0, 1); got {margin}')
+    if passes:
+        return Suggestion(kp.ravel().tolist(), kv.ravel().tolist(), 0.0, margin, True, {})
+    floor = (1 + margin) * definiteness_tolerance(kp, kv)
+    best = _nearest_n(law, kp, kv, k_g, k_c, margin, floor)
+    again = (1 + margin) * definiteness_tolerance(np.array(best.kp).reshape(n, n),
+                                                  np.array(best.kv).reshape(n, n))
+    return _nearest_n(law, kp, kv, k_g, k_c, margin, again) if again > floor else best
+
+
+def _nearest_n(law: str, kp: np.ndarray, kv: np.ndarray, k_g: float, k_c: float,
+               margin: float, floor: float) -> Suggestion:
+    if law != 'augmented_pd':
+        return _nearest(law, kp, kv, k_g, k_c, margin, floor)
+    lp, vp = _sym_eig(kp)
+    lv, vv = _sym_eig(kv)
+    new_p = np.minimum(lp, -_zero_bound_margin(lp, margin, floor))
+    tv = -(1 + margin) * k_c * float(new_p[0] / new_p[-1])
+    if k_c == 0:
+        tv = -_zero_bound_margin(lv, margin, floor)
+    new_v = np.minimum(lv, tv)
+    kp_new = _compose(vp, new_p) if np.any(new_p != lp) else 0.5 * (kp + kp.T)
+    kv_new = _compose(vv, new_v) if np.any(new_v != lv) else 0.5 * (kv + kv.T)
+    dist = math.sqrt(float(np.sum((kp_new - kp) ** 2) + np.sum((kv_new - kv) ** 2)))
+    return Suggestion(kp_new.ravel().tolist(), kv_new.ravel().tolist(), dist, margin, False,
+                      {'lambda_max(Kp) <=': float(new_p[-1]), 'lambda_max(Kv) <=': float(tv)})
+
+
 def _kp_part(kappa: np.ndarray, p1: float, p2: float, mp: float) -> tuple[np.ndarray, np.ndarray]:
     """For each kappa: b (lambda_max of the nearest Kp' with lambda_min = kappa b) and the cost."""
     b = np.minimum((kappa * p1 + p2) / (kappa ** 2 + 1), -mp)

@@ -65,6 +65,12 @@ DEFAULT_GAP_TARGET = 0.05
 # ...or after this many evaluations of dG/dq: a budget in work, never in wall-clock time, so the
 # result is the same on a loaded machine. 2-3 link arms need a few thousand.
 DEFAULT_BOUND_EVALUATIONS = 200_000
+# The budget of ``conditions_n.arm_bounds`` (k_g and k_c of a URDF arm, each): a validation of
+# the 6-dof example arm stays within a few seconds of CPU (docs/gravity_bound.md has the gaps).
+ARM_BOUND_EVALUATIONS = 10_000
+# k_c's amplitudes from the exact trigonometric form take 5**n evaluations of the Christoffel
+# symbols: up to this many (n = 6); beyond it the geometric amplitudes (certified, looser).
+MAX_TRIGONOMETRIC_SAMPLES = 5 ** 6
 
 # --- the default case --------------------------------------------------------------------------
 

@@ -133,6 +133,11 @@ class UrdfArm:
         self.velocity_limit: np.ndarray = np.array(model.velocityLimit, dtype=float)
         self._set_coordinates(coordinates, label)
 
+    @property
+    def pinocchio_model(self) -> Any:
+        """The ``pinocchio.Model`` of the URDF (joint angles theta; read it, do not change it)."""
+        return self._model
+
     # --- construction ------------------------------------------------------------------------
 
     @staticmethod

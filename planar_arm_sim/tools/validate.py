@@ -237,48 +237,67 @@ def print_suggestion(s) -> None:
     print(f'    {s.paste()}')
 
 
-def urdf_gravity_bound(path: str, arm: Any):
-    """Return the certified bound of k_g of the URDF's arm: a full turn per joint, joint angles."""
-    import pinocchio as pin
-
-    from planar_arm_sim.controllers.gravity_bound import (
-        chain_from_pinocchio, gravity_jacobian_bound, third_derivative_bounds)
-    model = pin.buildModelFromUrdf(path)
-    return gravity_jacobian_bound(arm.gravity_jacobian,
-                                  third_derivative_bounds(chain_from_pinocchio(model)))
-
-
 def main_urdf(args: argparse.Namespace) -> int:
     """Validate n x n gains for the URDF's arm: exit 0 accepted, 1 refused or not proven."""
-    from planar_arm_sim.controllers.conditions_n import validate_n
-    refuse_with_urdf(args, ('preset', 'model', 'controller_model', 'model_range', 'suggest'))
+    from planar_arm_sim.controllers.conditions_n import arm_bounds, validate_n
+    from planar_arm_sim.controllers.suggest import nearest_passing_n
+    refuse_with_urdf(args, ('preset', 'model', 'controller_model', 'model_range'))
+    vb = check_velocity_bound(args.velocity_bound)
+    if not (math.isfinite(args.margin) and 0 < args.margin < 1):
+        raise UsageError(f'--margin must lie in (0, 1) (a fraction of each bound); got '
+                         f'{args.margin}')
     arm = load_urdf_arm(args.urdf)
     if args.qd_deg is None:
-        args.qd_deg = ','.join(['0'] * arm.n)  # the conditions do not depend on q_d
-    law, kp, kv, _ = urdf_law_and_gains(args, arm)
-    bound = urdf_gravity_bound(args.urdf, arm) if law == 'pd_desired_gravity' else None
-    result = validate_n(law, kp, kv, arm.n, bound)
+        args.qd_deg = ','.join(['0'] * arm.n)
+    law, kp, kv, qd_deg = urdf_law_and_gains(args, arm)
+    bounds = arm_bounds(arm, vb)
+    result = validate_n(law, kp, kv, bounds, arm=arm, q_desired=np.radians(qd_deg),
+                        equilibria=True)
+    suggestion = nearest_passing_n(law, kp, kv, bounds.k_g.upper, bounds.k_c.upper,
+                                   args.margin, passes=result.accepted)
     out = {'urdf': args.urdf, 'arm': arm.name, 'joint_names': list(arm.joint_names),
-           **result.to_dict()}
-    if bound is not None:
-        out['k_g_evaluations'], out['k_g_reached'] = bound.evaluations, bound.reached
+           'q_desired_deg': [float(x) for x in qd_deg], **result.to_dict()}
+    for name, bound in (('k_g', bounds.k_g), ('k_c', bounds.k_c)):
+        out.update({f'{name}_evaluations': bound.evaluations, f'{name}_reached': bound.reached,
+                    f'{name}_method': bound.method})
+    out['suggestion'] = suggestion.to_dict()
     if args.json:
         print(dump_json(out))
     else:
-        verdict = 'ACCEPTED' if result.accepted else (
-            'REFUSED' if result.decided else 'REFUSED (not proven)')
-        print(f'{verdict}: {result.reason}')
-        print(f'  {arm.name}: {arm.n} joints ({", ".join(arm.joint_names)}), joint angles')
-        if bound is not None:
-            print(f'  k_g in [{bound.lower:.4f}, {bound.upper:.4f}] (certified upper bound; gap '
-                  f'{bound.gap:.2%}, {bound.evaluations} evaluations of dG/dq)')
-        print(f'  eig(Kp) = {np.round(result.kp_eigenvalues, 4).tolist()}, '
-              f'eig(Kv) = {np.round(result.kv_eigenvalues, 4).tolist()}')
-        for c in result.checks:
-            mark = 'ok  ' if c.holds else ('open' if c.condition in result.undecided else 'FAIL')
-            value = 'n/a' if c.value is None else f'{c.value:.4f}'
-            bound = 'n/a' if c.bound is None else f'{c.bound:.6g}'
-            print(f'  [{mark}] eq. ({c.equation}) {c.condition}: value {value}, bound {bound}')
-        for note in result.not_checked:
-            print(f'  not checked: {note}')
+        print_validation_n(result, arm, bounds)
+        if args.suggest:
+            print_suggestion(suggestion)
     return EXIT_OK if result.accepted else EXIT_REFUSED
+
+
+def print_validation_n(result, arm, bounds) -> None:
+    verdict = 'ACCEPTED' if result.accepted else (
+        'REFUSED' if result.decided else 'REFUSED (not proven)')
+    print(f'{verdict}: {result.reason}')
+    print(f'  {arm.name}: {arm.n} joints ({", ".join(arm.joint_names)}), joint angles')
+    for name, bound, what in (('k_g', bounds.k_g, 'dG/dq'), ('k_c', bounds.k_c, 'c(q)')):
+        print(f'  {name} in [{bound.lower:.4f}, {bound.upper:.4f}] (certified upper bound; gap '
+              f'{bound.gap:.2%}, {bound.evaluations} evaluations of {what}) [{bound.method}]')
+    print(f'  eig(Kp) = {np.round(result.kp_eigenvalues, 4).tolist()}, '
+          f'eig(Kv) = {np.round(result.kv_eigenvalues, 4).tolist()}')
+    if result.kv_bound is not None:
+        print(f'  Kv bound (100b) with the upper k_c: λmax(Kv) < {result.kv_bound:.4f}')
+    for c in result.checks:
+        mark = 'ok  ' if c.holds else ('open' if c.condition in result.undecided else 'FAIL')
+        value = 'n/a' if c.value is None else f'{c.value:.4f}'
+        bound = 'n/a' if c.bound is None else f'{c.bound:.6g}'
+        print(f'  [{mark}] eq. ({c.equation}) {c.condition}: value {value}, bound {bound}')
+    for note in result.notes:
+        print(f'  note: {note}')
+    search = result.equilibria_search
+    if search is not None:
+        print(f"  equilibria of the closed loop (q' = 0), {len(result.equilibria)} "
+              f"{'(all of them)' if search.complete and not search.continuum else 'found'}; "
+              f'searched: {search.summary()}')
+        for note in search.notes:
+            print(f'    note: {note}')
+        for e in result.equilibria:
+            tag = ' (q_d)' if e.is_desired else ''
+            print(f'    q = {np.round(e.joint_deg, 4).tolist()} deg (joint){tag}: '
+                  f'{"locally stable" if e.stable else "NOT stable"} '
+                  f'(max Re λ = {e.max_real_eigenvalue:.4f})')
