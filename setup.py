@@ -65,6 +65,7 @@ setup(
          sorted(glob('docs/reproduce/*.png')) + ['docs/reproduce/reproduce.md']),
         (f'share/{PACKAGE}/config', glob('config/*.yaml')),
         (f'share/{PACKAGE}/config/paper', glob('config/paper/*.yaml')),
+        (f'share/{PACKAGE}/config/urdf', glob('config/urdf/*.yaml')),
         (f'share/{PACKAGE}/urdf', glob('urdf/*.urdf')),
         (f'share/{PACKAGE}/launch', glob('launch/*.launch.py')),
         (f'share/{PACKAGE}/rviz', glob('rviz/*.rviz')),

@@ -10,6 +10,7 @@ import xml.etree.ElementTree as ET
 
 import pytest
 
+from planar_arm_sim.core.presets import URDF_PRESETS
 from test.stock_jazzy import DONE, readme_block, run_block, UNDERLAY
 
 pytestmark = [pytest.mark.slow, pytest.mark.process]  # colcon builds
@@ -27,7 +28,8 @@ SHARE_FILES = ['package.xml', 'config/arm.yaml', 'config/controllers.yaml',
                'README.md', 'docs/contract.md', 'docs/nodes.md', 'docs/urdf.md',
                'docs/node_graph.png', 'docs/reproduce/fig4.png',
                'docs/reproduce/reproduce.md'] + [
-    f'config/paper/fig{n}.yaml' for n in range(2, 9)]
+    f'config/paper/fig{n}.yaml' for n in range(2, 9)] + [
+    f'config/urdf/{name}.yaml' for name in URDF_PRESETS]
 
 
 @pytest.fixture(scope='module')

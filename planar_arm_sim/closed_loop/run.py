@@ -30,13 +30,15 @@ def run_case(law: str, kp: np.ndarray, kv: np.ndarray, q0_joint: np.ndarray,
 
 
 def run_urdf_case(law: str, kp: np.ndarray, kv: np.ndarray, q0: np.ndarray, q_d: np.ndarray,
-                  duration: float, dt: float, arm: Any):
+                  duration: float, dt: float, arm: Any, dq0: np.ndarray | None = None):
     """Run the closed loop of an n-joint arm (its own coordinates, rad); (trajectory, metrics).
 
-    The controller's model is the plant (``arm``): no mismatch.
+    The controller's model is the plant (``arm``): no mismatch. ``dq0``: the initial rates
+    (default at rest).
     """
     ctrl = ControlLawN(law, kp, kv, q_d, arm)
-    traj = simulate(arm, ctrl, np.asarray(q0, dtype=float), np.zeros(arm.n), duration, dt)
+    dq0 = np.zeros(arm.n) if dq0 is None else np.asarray(dq0, dtype=float)
+    traj = simulate(arm, ctrl, np.asarray(q0, dtype=float), dq0, duration, dt)
     return traj, joint_metrics(traj.t, traj.q, traj.dq, traj.u, ctrl.q_desired)
 
 

@@ -1,4 +1,10 @@
-"""The shipped files: config/arm.yaml (Table 1) and the paper's cases config/paper/figN.yaml."""
+"""The shipped files: config/arm.yaml (Table 1), the presets and the URDFs they name.
+
+Two kinds of preset, one registry (``NAMES``): the paper's cases config/paper/figN.yaml
+(``PRESETS``, loaded by ``load_case``) and the example URDF arms' cases
+config/urdf/<arm>_<law>.yaml (``URDF_PRESETS``, loaded by ``load_urdf_case``), every one a
+params file of both nodes.
+"""
 
 from __future__ import annotations
 
@@ -12,10 +18,15 @@ import yaml
 
 from planar_arm_sim.arm.model import joint_to_link
 from planar_arm_sim.arm.paper import PRESETS
+from planar_arm_sim.controllers.laws import LAW_NAMES
 from planar_arm_sim.core.names import CONTROLLER_NODE, PLANT_NODE
 from planar_arm_sim.limits import DEFAULT_DT
 
 PACKAGE = 'planar_arm_sim'
+# The example arms, urdf/<arm>.urdf (docs/urdf_arms.md), and one preset per arm and law.
+URDF_ARMS = ('planar_3link', 'arm_6dof')
+URDF_PRESETS = tuple(f'{arm}_{law}' for arm in URDF_ARMS for law in LAW_NAMES)
+NAMES = PRESETS + URDF_PRESETS  # every name --preset takes
 
 
 def share_dir() -> Path:
@@ -73,9 +84,10 @@ def urdf_path(text: str) -> Path:
 
 
 def preset_path(name: str) -> Path:
-    if name not in PRESETS:
-        raise ValueError(f'unknown preset {name!r}; allowed: {", ".join(PRESETS)}')
-    return share_dir() / 'config' / 'paper' / f'{name}.yaml'
+    """Return the params file of a preset: config/paper/NAME.yaml or config/urdf/NAME.yaml."""
+    if name not in NAMES:
+        raise ValueError(f'unknown preset {name!r}; allowed: {", ".join(NAMES)}')
+    return share_dir() / 'config' / ('urdf' if name in URDF_PRESETS else 'paper') / f'{name}.yaml'
 
 
 @dataclass(frozen=True)
@@ -113,11 +125,19 @@ def _node_params(doc: dict, node: str) -> dict:
     raise KeyError(f'no {node} section')
 
 
-def load_case(name: str) -> Case:
+def _read(name: str) -> tuple[dict, dict]:
+    """Return the plant's and the controller's parameters of a preset's file."""
     with open(preset_path(name), encoding='utf-8') as stream:
         doc = yaml.safe_load(stream)
-    plant = _node_params(doc, PLANT_NODE)
-    ctrl = _node_params(doc, CONTROLLER_NODE)
+    return _node_params(doc, PLANT_NODE), _node_params(doc, CONTROLLER_NODE)
+
+
+def load_case(name: str) -> Case:
+    """Return a paper case (``PRESETS``); a URDF preset is ``load_urdf_case``'s."""
+    if name in URDF_PRESETS:
+        raise ValueError(f"preset {name!r} is a URDF arm's (load_urdf_case); the paper's "
+                         f'are {", ".join(PRESETS)}')
+    plant, ctrl = _read(name)
     return Case(
         name=name, law=ctrl['control_law'], kp=tuple(ctrl['kp']), kv=tuple(ctrl['kv']),
         q_desired_joint=tuple(ctrl['q_desired']),
@@ -125,3 +145,64 @@ def load_case(name: str) -> Case:
         initial_velocities=tuple(plant.get('initial_velocities', (0.0, 0.0))),
         dt=float(plant.get('dt', DEFAULT_DT)),
         enforce_conditions=bool(ctrl.get('enforce_conditions', True)))
+
+
+@dataclass(frozen=True)
+class UrdfCase:
+    """One example arm's case: n joints, every quantity in the URDF's joint angles (rad)."""
+
+    name: str
+    urdf: str  # the ``urdf`` parameter as the file gives it (package://...)
+    law: str
+    kp: np.ndarray  # (n, n), negative definite (paper sign), on the joint-angle error
+    kv: np.ndarray  # (n, n)
+    q_desired: np.ndarray  # (n,)
+    initial_positions: np.ndarray  # (n,)
+    initial_velocities: np.ndarray  # (n,)
+    dt: float
+    enforce_conditions: bool
+
+    @property
+    def n(self) -> int:
+        return len(self.q_desired)
+
+    @property
+    def urdf_file(self) -> Path:
+        return urdf_path(self.urdf)
+
+
+def is_urdf_preset(name: str | None) -> bool:
+    return name in URDF_PRESETS
+
+
+def load_urdf_case(name: str) -> UrdfCase:
+    """Return a URDF preset (``URDF_PRESETS``); ValueError naming the file and what is wrong."""
+    if name not in URDF_PRESETS:
+        raise ValueError(f"preset {name!r} is not a URDF arm's; allowed: "
+                         f'{", ".join(URDF_PRESETS)}')
+    path = preset_path(name)
+    plant, ctrl = _read(name)
+    if plant.get('urdf') != ctrl.get('urdf'):
+        raise ValueError(f'{path}: the plant\'s urdf {plant.get("urdf")!r} and the '
+                         f'controller\'s {ctrl.get("urdf")!r} must be the same arm')
+    n = len(ctrl['q_desired'])
+    sizes = {'kp': n * n, 'kv': n * n, 'initial_positions': n, 'initial_velocities': n}
+    values = {**{k: ctrl[k] for k in ('kp', 'kv')},
+              **{k: plant[k] for k in ('initial_positions', 'initial_velocities')}}
+    for key, size in sizes.items():
+        if len(values[key]) != size:
+            raise ValueError(f'{path}: {key} must have {size} numbers for the {n} joints of '
+                             f'q_desired; got {len(values[key])}')
+
+    def array(v: list) -> np.ndarray:
+        a = np.array(v, dtype=float)
+        a.setflags(write=False)
+        return a
+
+    return UrdfCase(
+        name=name, urdf=str(plant['urdf']), law=ctrl['control_law'],
+        kp=array(ctrl['kp']).reshape(n, n), kv=array(ctrl['kv']).reshape(n, n),
+        q_desired=array(ctrl['q_desired']),
+        initial_positions=array(plant['initial_positions']),
+        initial_velocities=array(plant['initial_velocities']), dt=float(plant['dt']),
+        enforce_conditions=bool(ctrl['enforce_conditions']))

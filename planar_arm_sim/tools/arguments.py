@@ -17,7 +17,8 @@ import yaml
 from planar_arm_sim.arm.model import ArmModel, ModelError
 from planar_arm_sim.arm.urdf_model import UrdfArm
 from planar_arm_sim.arm.paper import QD_JOINT_DEG as PAPER_QD_JOINT_DEG
-from planar_arm_sim.core.presets import load_case, PRESETS
+from planar_arm_sim.core.presets import (
+    is_urdf_preset, load_case, load_urdf_case, NAMES, PRESETS, urdf_path, UrdfCase)
 from planar_arm_sim.controllers.laws import LAW_NAMES
 from planar_arm_sim.controllers.numbers import parse_matrix, parse_numbers, parse_vector, real
 from planar_arm_sim.errors import exact, UsageError
@@ -27,7 +28,10 @@ from planar_arm_sim.limits import (
 
 
 def add_gain_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument('--preset', choices=PRESETS, help='load a paper case (config/paper/NAME.yaml)')
+    p.add_argument('--preset', choices=NAMES, metavar='NAME',
+                   help=f"a paper case ({', '.join(PRESETS)}: config/paper/NAME.yaml) or an "
+                   "example URDF arm's (ARM_LAW: config/urdf/NAME.yaml, its urdf, gains, q_d, "
+                   'q0 and dt)')
     p.add_argument('--law', help=f'one of {", ".join(LAW_NAMES)}')
     p.add_argument('--kp', help="Kp, 4 numbers row-major: --kp=-20,5,5,-10 or --kp='[...]'")
     p.add_argument('--kv', help='Kv, 4 numbers row-major (negative definite, paper sign)')
@@ -95,7 +99,7 @@ def check_velocity_bound(value: float) -> float:
 
 
 def law_and_gains(args: argparse.Namespace) -> tuple[str, np.ndarray, np.ndarray, np.ndarray]:
-    case = load_case(args.preset) if getattr(args, 'preset', None) else None
+    case = load_case(args.preset) if getattr(args, 'preset', None) else None  # a paper case
     law = args.law or (case.law if case else None)
     if law is None:
         raise UsageError('--law is required (or --preset)')
@@ -142,6 +146,22 @@ def refuse_with_urdf(args: argparse.Namespace, options: tuple[str, ...]) -> None
                              'two-link arm)')
 
 
+def urdf_preset(args: argparse.Namespace) -> UrdfCase | None:
+    """Return the URDF preset ``--preset`` names (None if none); set ``args.urdf`` to its file.
+
+    ``--urdf`` beside it must name the same file.
+    """
+    if not is_urdf_preset(getattr(args, 'preset', None)):
+        return None
+    case = load_urdf_case(args.preset)
+    given = args.urdf
+    args.urdf = str(case.urdf_file)
+    if given is not None and urdf_path(given).resolve() != case.urdf_file.resolve():
+        raise UsageError(f'--urdf {given} is not the arm of --preset {case.name} ({case.urdf}); '
+                         'leave --urdf out with a URDF preset')
+    return case
+
+
 def urdf_vector(value: str, label: str, arm: UrdfArm) -> np.ndarray:
     """Return n joint angles in deg from ``value``, n the URDF's joints (UsageError if not)."""
     n = arm.n
@@ -149,22 +169,31 @@ def urdf_vector(value: str, label: str, arm: UrdfArm) -> np.ndarray:
     return angles_deg(parse_numbers(value, label, n, what=what, error=UsageError), label)
 
 
-def urdf_law_and_gains(args: argparse.Namespace,
-                       arm: UrdfArm) -> tuple[str, np.ndarray, np.ndarray, np.ndarray]:
-    """Return (law, Kp, Kv, q_d in deg) for the URDF's n joints, each size checked."""
-    if args.law is None:
+def urdf_law_and_gains(args: argparse.Namespace, arm: UrdfArm, case: UrdfCase | None = None
+                       ) -> tuple[str, np.ndarray, np.ndarray, np.ndarray]:
+    """Return (law, Kp, Kv, q_d in deg) for the URDF's n joints, each size checked.
+
+    An option not given comes from ``case`` (a URDF preset), if any.
+    """
+    law, kp_text, kv_text, qd_text = args.law, args.kp, args.kv, args.qd_deg
+    if case is not None:
+        law = law if law is not None else case.law
+        kp_text = kp_text if kp_text is not None else case.kp.ravel().tolist()
+        kv_text = kv_text if kv_text is not None else case.kv.ravel().tolist()
+        qd_text = qd_text if qd_text is not None else np.degrees(case.q_desired).tolist()
+    if law is None:
         raise UsageError('--law is required')
-    if args.law not in LAW_NAMES:
-        raise UsageError(f'unknown law {args.law!r}; allowed: {", ".join(LAW_NAMES)}')
-    for flag, value in (('--kp', args.kp), ('--kv', args.kv), ('--qd-deg', args.qd_deg)):
+    if law not in LAW_NAMES:
+        raise UsageError(f'unknown law {law!r}; allowed: {", ".join(LAW_NAMES)}')
+    for flag, value in (('--kp', kp_text), ('--kv', kv_text), ('--qd-deg', qd_text)):
         if value is None:
             raise UsageError(f'{flag} is required with --urdf')
     n = arm.n
     what = f'{n * n} numbers (a {n}x{n} matrix, row-major, for the {n} joints of {arm.name})'
     kp, kv = (parse_numbers(value, name, n * n, what=what, rows=n, error=UsageError)
-              .reshape(n, n) for name, value in (('kp', args.kp), ('kv', args.kv)))
+              .reshape(n, n) for name, value in (('kp', kp_text), ('kv', kv_text)))
     check_gains(kp, kv)
-    return args.law, kp, kv, urdf_vector(args.qd_deg, '--qd-deg', arm)
+    return law, kp, kv, urdf_vector(qd_text, '--qd-deg', arm)
 
 
 def angles_deg(values: np.ndarray, label: str) -> np.ndarray:

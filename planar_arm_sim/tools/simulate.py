@@ -3,7 +3,8 @@
 Refuses gains the validator refuses unless ``--no-enforce``; prints the run's metrics (``--json``:
 the same as a dict) and writes the trajectory with ``--csv``. With ``--urdf FILE`` it runs the
 arm of that URDF (n joints, in its joint angles, the controller's model being the plant), whose
-gain conditions the validator does not check.
+gain conditions the validator does not check; ``--preset ARM_LAW`` (config/urdf/) gives the
+URDF, the gains, q_d, q0 and dt of one example arm's case, each overridden by its option.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import numpy as np
 from planar_arm_sim.arm.integrate import SimulationError, step_count
 from planar_arm_sim.arm.metrics import settle_text, summary_lines
 from planar_arm_sim.arm.model import joint_to_link, LINK_TO_JOINT
-from planar_arm_sim.core.presets import load_case
+from planar_arm_sim.core.presets import is_urdf_preset, load_case
 from planar_arm_sim.arm.paper import DURATION, Q0_JOINT_DEG
 from planar_arm_sim.closed_loop.run import run_case, run_urdf_case
 from planar_arm_sim.controllers.conditions import validate
@@ -29,7 +30,7 @@ from planar_arm_sim.core.paths import output_path
 from planar_arm_sim.tools.arguments import (
     add_gain_arguments, angles_deg, check_dt, check_duration, check_velocity_bound, law_and_gains,
     load_model, load_urdf_arm, refuse_with_urdf, URDF_OPTIONS_HELP, urdf_law_and_gains,
-    urdf_vector)
+    urdf_preset, urdf_vector)
 from planar_arm_sim.tools.output import dump_json
 
 HELP = 'closed loop offline (RK4, zero-order hold)'
@@ -58,7 +59,7 @@ def write_csv(path: str, traj) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    if args.urdf is not None:
+    if args.urdf is not None or is_urdf_preset(args.preset):
         return main_urdf(args)
     law, kp, kv, qd_deg = law_and_gains(args)
     case = load_case(args.preset) if args.preset else None
@@ -114,18 +115,21 @@ def print_run_summary(out: dict[str, Any]) -> None:
 
 def main_urdf(args: argparse.Namespace) -> int:
     """Simulate the URDF's arm in its joint angles; the gain conditions are not checked."""
-    refuse_with_urdf(args, ('preset', 'model', 'controller_model', 'csv'))
+    case = urdf_preset(args)
+    refuse_with_urdf(args, ('model', 'controller_model', 'csv') if case else
+                     ('preset', 'model', 'controller_model', 'csv'))
     arm = load_urdf_arm(args.urdf)
-    law, kp, kv, qd_deg = urdf_law_and_gains(args, arm)
+    law, kp, kv, qd_deg = urdf_law_and_gains(args, arm, case)
     q0_deg = urdf_vector(args.q0_deg, '--q0-deg', arm) if args.q0_deg is not None \
-        else np.zeros(arm.n)
-    dt = check_dt(args.dt if args.dt is not None else DEFAULT_DT)
+        else (np.degrees(case.initial_positions) if case else np.zeros(arm.n))
+    dq0 = case.initial_velocities if case else None
+    dt = check_dt(args.dt if args.dt is not None else (case.dt if case else DEFAULT_DT))
     check_duration(args.duration)
     step_count(args.duration, dt, '--duration', '--dt')
     reason = 'the gain conditions are not checked for a URDF arm'
     try:
         _, metrics = run_urdf_case(law, kp, kv, np.radians(q0_deg), np.radians(qd_deg),
-                                   args.duration, dt, arm)
+                                   args.duration, dt, arm, dq0)
     except LawError as err:
         raise UsageError(str(err)) from None
     except SimulationError as err:

@@ -3,7 +3,8 @@
 With ``--model-range`` the verdict covers every arm in the box; with ``--controller-model`` (or a
 range) the steady-state error of the mismatched loop, closed form and simulated. With
 ``--urdf FILE`` the gains of the URDF's n joints (its joint angles): symmetry, definiteness and,
-for pd_desired_gravity, eq. (54a) against the certified k_g of ``gravity_bound``.
+for pd_desired_gravity, eq. (54a) against the certified k_g of ``gravity_bound``; ``--preset
+ARM_LAW`` checks one example arm's case (config/urdf/), each option overriding it.
 """
 
 from __future__ import annotations
@@ -21,11 +22,12 @@ from planar_arm_sim.closed_loop.run import run_case
 from planar_arm_sim.controllers.conditions import validate
 from planar_arm_sim.controllers.laws import ControlLaw, LawError
 from planar_arm_sim.controllers.numbers import real
+from planar_arm_sim.core.presets import is_urdf_preset
 from planar_arm_sim.errors import exact, EXIT_OK, EXIT_REFUSED, UsageError
 from planar_arm_sim.limits import DEFAULT_DT
 from planar_arm_sim.tools.arguments import (
     add_gain_arguments, check_dt, check_duration, check_velocity_bound, law_and_gains, load_model,
-    load_urdf_arm, refuse_with_urdf, URDF_OPTIONS_HELP, urdf_law_and_gains)
+    load_urdf_arm, refuse_with_urdf, URDF_OPTIONS_HELP, urdf_law_and_gains, urdf_preset)
 from planar_arm_sim.tools.output import dump_json, validation_dict
 
 HELP = 'check gains against the conditions of contract §3'
@@ -90,7 +92,7 @@ def print_validation(result) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    if args.urdf is not None:
+    if args.urdf is not None or is_urdf_preset(args.preset):
         return main_urdf(args)
     from planar_arm_sim.controllers.suggest import nearest_passing
     from planar_arm_sim.controllers.uncertainty import parse_model_ranges, robust_validation
@@ -251,11 +253,13 @@ def urdf_gravity_bound(path: str, arm: Any):
 def main_urdf(args: argparse.Namespace) -> int:
     """Validate n x n gains for the URDF's arm: exit 0 accepted, 1 refused or not proven."""
     from planar_arm_sim.controllers.conditions_n import validate_n
-    refuse_with_urdf(args, ('preset', 'model', 'controller_model', 'model_range', 'suggest'))
+    case = urdf_preset(args)
+    refuse_with_urdf(args, ('model', 'controller_model', 'model_range', 'suggest') if case
+                     else ('preset', 'model', 'controller_model', 'model_range', 'suggest'))
     arm = load_urdf_arm(args.urdf)
-    if args.qd_deg is None:
+    if args.qd_deg is None and case is None:
         args.qd_deg = ','.join(['0'] * arm.n)  # the conditions do not depend on q_d
-    law, kp, kv, _ = urdf_law_and_gains(args, arm)
+    law, kp, kv, _ = urdf_law_and_gains(args, arm, case)
     bound = urdf_gravity_bound(args.urdf, arm) if law == 'pd_desired_gravity' else None
     result = validate_n(law, kp, kv, arm.n, bound)
     out = {'urdf': args.urdf, 'arm': arm.name, 'joint_names': list(arm.joint_names),
