@@ -66,8 +66,28 @@ def _kg_check(law: str, lp_max: float, bound: GravityBound) -> tuple[Check, bool
     return Check(eq, condition, False, lp_max, -upper, -upper - lp_max, reason), False
 
 
-def validate_n(law: str, kp: Any, kv: Any, n: int, k_g: GravityBound | None = None,
-               symmetry_tol: float = SYMMETRY_TOL) -> ValidationN:
+@dataclass(frozen=True)
+class ArmBounds:  # TEMPORARY SHIM (replaced by the validator branch)
+    k_g: Any
+    k_c: Any
+    velocity_bound: float
+
+
+def arm_bounds(arm: Any, velocity_bound: float = 1.0) -> ArmBounds:
+    from planar_arm_sim.controllers.gravity_bound import (
+        chain_from_pinocchio, gravity_jacobian_bound, third_derivative_bounds)
+    return ArmBounds(gravity_jacobian_bound(arm.gravity_jacobian, third_derivative_bounds(
+        chain_from_pinocchio(arm._model))), None, velocity_bound)
+
+
+def validate_n(law: str, kp: Any, kv: Any, bounds: Any, *, arm: Any = None, q_desired: Any = None,
+               equilibria: bool = False) -> ValidationN:
+    n = arm.n
+    return _validate_n(law, kp, kv, n, bounds.k_g)
+
+
+def _validate_n(law: str, kp: Any, kv: Any, n: int, k_g: GravityBound | None = None,
+                symmetry_tol: float = SYMMETRY_TOL) -> ValidationN:
     """Check n x n gains for ``law``; ``k_g`` (the certified bound) is needed for eq. (54a)."""
     try:
         law = check_law_name(law)

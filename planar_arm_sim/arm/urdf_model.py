@@ -132,6 +132,7 @@ class UrdfArm:
         self.effort_limit: np.ndarray = np.array(model.effortLimit, dtype=float)
         self.velocity_limit: np.ndarray = np.array(model.velocityLimit, dtype=float)
         self._set_coordinates(coordinates, label)
+        self._tip_frame = self._deepest_frame(model)
 
     # --- construction ------------------------------------------------------------------------
 
@@ -146,6 +147,20 @@ class UrdfArm:
                 raise ModelError(
                     f'{label} is not a serial chain: joints {", ".join(map(repr, children))} '
                     f'all move from {where}; a URDF arm takes one chain of joints')
+
+    @staticmethod
+    def _deepest_frame(model: Any) -> int:
+        """Return the frame of the link with the most frames above it: the chain's tip.
+
+        The first of a tie, so a sensor frame beside the tool does not win.
+        """
+        def depth(i: int) -> int:
+            d = 0
+            while i != 0:  # frame 0 is the universe, its own parent
+                i, d = model.frames[i].parentFrame, d + 1
+            return d
+        bodies = [i for i, f in enumerate(model.frames) if str(f.type).endswith('BODY')]
+        return max(bodies, key=lambda i: (depth(i), -i))
 
     def _set_coordinates(self, coordinates: np.ndarray | None, label: str) -> None:
         n = self.n
@@ -255,3 +270,14 @@ class UrdfArm:
         """Return the kinetic plus potential energy in J (potential 0: every CoM at z = 0)."""
         return float(self._pin.computeMechanicalEnergy(
             self._model, self._data, self._configuration(q), self.to_joint(dq, 'dq')))
+
+    def tip_position(self, q: np.ndarray) -> tuple[float, float, float]:
+        """Return the tip's (x, y, z) in the base frame, m.
+
+        The tip is the origin of the link deepest in the chain (a fixed tool or tip frame
+        included).
+        """
+        pin, x = self._pin, self._configuration(q)
+        pin.forwardKinematics(self._model, self._data, x)
+        placement = pin.updateFramePlacement(self._model, self._data, self._tip_frame)
+        return tuple(float(v) for v in placement.translation)

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import math
 from typing import Any, Iterable, Mapping
 
-from planar_arm_sim.arm.model import ArmModel, PARAMETER_DOC
+from planar_arm_sim.arm.model import ArmModel, ModelError, PARAMETER_DOC
 from planar_arm_sim.controllers.numbers import parse_numbers
 from planar_arm_sim.errors import ConfigError, exact
 from planar_arm_sim.limits import MAX_ANGLE, MAX_MODEL_VALUE, MIN_POSITIVE
@@ -211,7 +211,65 @@ def model_from(values: Mapping[str, Any]) -> ArmModel:
 
 
 def angles_parameter(name: str, default: list[float], description: str,
-                     read_only: bool = False) -> ParameterSpec:
-    """Two joint angles [theta1, theta2], each within +-MAX_ANGLE rad."""
-    return ParameterSpec(name, DOUBLE_ARRAY, default, description, read_only=read_only, size=2,
-                         bounds=(-MAX_ANGLE, MAX_ANGLE), unit='rad', per='joint')
+                     read_only: bool = False, size: int = 2) -> ParameterSpec:
+    """``size`` joint angles [theta1, theta2, ...], each within +-MAX_ANGLE rad."""
+    return ParameterSpec(name, DOUBLE_ARRAY, default, description, read_only=read_only,
+                         size=size, bounds=(-MAX_ANGLE, MAX_ANGLE), unit='rad', per='joint')
+
+
+# --- the arm: the paper's (closed form), or any serial arm from a URDF ---------------------------
+
+URDF = 'urdf'
+ROBOT_DESCRIPTION = 'robot_description'
+
+# Declared first: the other parameters' sizes and defaults follow the arm they describe.
+ARM_PARAMETERS: tuple[ParameterSpec, ...] = (
+    ParameterSpec(URDF, STRING, '',
+                  "the arm's URDF file: a path, file://PATH or package://PACKAGE/PATH; '' and no "
+                  "robot_description: the paper's two-link arm (closed form, model.*)",
+                  read_only=True, constraints='revolute and continuous joints, one chain '
+                  '(docs/urdf_arms.md)'),
+    ParameterSpec(ROBOT_DESCRIPTION, STRING, '',
+                  "the arm's URDF as XML text, as robot_state_publisher takes it (instead of "
+                  'urdf)', read_only=True, constraints='as urdf'),
+)
+
+
+def arm_source(values: Mapping[str, Any]) -> tuple[str, str] | None:
+    """Return (parameter, its value) of the arm's URDF, or None for the paper's arm.
+
+    ConfigError when both are set: one arm per node.
+    """
+    given = [(name, str(values.get(name, ''))) for name in (URDF, ROBOT_DESCRIPTION)
+             if str(values.get(name, '')).strip()]
+    if len(given) > 1:
+        raise ConfigError(f'set one of {URDF} and {ROBOT_DESCRIPTION}, not both (one arm per '
+                          f'node); got {URDF} = {given[0][1]!r} and a {ROBOT_DESCRIPTION} of '
+                          f'{len(given[1][1])} characters')
+    return given[0] if given else None
+
+
+def urdf_arm_from(values: Mapping[str, Any], coordinates: Any = None) -> Any:
+    """Build the URDF arm the values name (``UrdfArm``), or None for the paper's arm.
+
+    ``coordinates``: the constant T of q = T theta (default: the joint angles). ConfigError
+    names the parameter and what is wrong with it (a file not found, a joint type, ...).
+    """
+    source = arm_source(values)
+    if source is None:
+        return None
+    from planar_arm_sim.arm.urdf_model import UrdfArm
+    from planar_arm_sim.core.presets import urdf_path
+    name, text = source
+    try:
+        where = text if name == ROBOT_DESCRIPTION else str(urdf_path(text))
+        return UrdfArm(where, coordinates)
+    except (ValueError, ModelError) as err:
+        raise ConfigError(f'{name}: {err}') from None
+
+
+def arm_summary(arm: Any) -> str:
+    """Return the arm in a few words, for a node's start-up line."""
+    if arm is None:
+        return "the paper's two-link arm (closed form, model.*)"
+    return f'URDF arm {arm.name} ({arm.n} joints: {", ".join(arm.joint_names)})'

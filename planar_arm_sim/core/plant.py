@@ -9,96 +9,131 @@ from collections import OrderedDict
 import math
 from typing import Any, Callable, Mapping, NamedTuple, Sequence
 
-from planar_arm_sim.arm.integrate import DIVERGENCE_RATE, diverged, rk4_step, State
+import numpy as np
+
+from planar_arm_sim.arm.integrate import (
+    DIVERGENCE_RATE, diverged, diverged_n, rk4_step, rk4_step_n, State)
 from planar_arm_sim.arm.model import ArmModel, joint_to_link, link_to_joint2, ModelError
 from planar_arm_sim.errors import exact
 from planar_arm_sim.limits import DEFAULT_DT, DEFAULT_EFFORT_LIMIT, DT_RANGE, EFFORT_LIMIT_RANGE
 from planar_arm_sim.core.names import (
     BASE_FRAME, namespace_parts, RECORD_WINDOW, resolve, stamp_from_label, state_from_label)
 from planar_arm_sim.core.params import (
-    angles_parameter, BOOL, by_name, DOUBLE, DOUBLE_ARRAY, MODEL_PARAMETERS, model_from,
-    ParameterSpec, STRING, table_refusal)
+    angles_parameter, ARM_PARAMETERS, BOOL, by_name, DOUBLE, DOUBLE_ARRAY, MODEL_PARAMETERS,
+    model_from, ParameterSpec, STRING, table_refusal)
 
 MODES = ('lockstep', 'realtime')
 
-# The plant's parameters, in declaration order (README "Plant parameters").
-PLANT_PARAMETERS: tuple[ParameterSpec, ...] = (
-    *MODEL_PARAMETERS,
-    angles_parameter('initial_positions', [0.0, 0.0],
-                     'initial joint positions [theta1, theta2], rad (URDF convention); used at '
-                     'start and on ~/reset'),
-    ParameterSpec('initial_velocities', DOUBLE_ARRAY, [0.0, 0.0],
-                  'initial joint velocities, rad/s', size=2,
-                  constraints=f'link rates |dq1| = |dtheta1|, |dq2| = |dtheta1 + dtheta2| <= '
-                              f'{exact(DIVERGENCE_RATE)} rad/s'),
-    ParameterSpec('dt', DOUBLE, DEFAULT_DT,
-                  'integration step, s (RK4, command held over the step)', read_only=True,
-                  bounds=DT_RANGE),
-    ParameterSpec('mode', STRING, 'lockstep',
-                  'lockstep: one step per command (deterministic); realtime: wall-clock timer at '
-                  '1/dt', read_only=True, choices=MODES),
-    ParameterSpec('command_timeout', DOUBLE, 0.1,
-                  'realtime: a command answering a state more than this much sim time (s) '
-                  'before the current one is stale (zero effort instead); unlabelled commands: '
-                  'received more than this wall-clock time ago', bounds=(1e-4, 60.0)),
-    ParameterSpec('lockstep_timeout', DOUBLE, 0.5,
-                  'lockstep: with no commands publisher matched, one zero-effort step per this '
-                  'wall-clock time (s); with a controller matched but silent for longer, a '
-                  'warning (the plant keeps waiting for its answer)', bounds=(1e-3, 60.0)),
-    ParameterSpec('effort_limit', DOUBLE_ARRAY, [DEFAULT_EFFORT_LIMIT] * 2,
-                  'per-joint effort saturation |u_i| <= limit_i, N m', size=2,
-                  bounds=EFFORT_LIMIT_RANGE, unit='N m', per='joint'),
-    ParameterSpec('publish_clock', BOOL, True,
-                  'publish /clock (sim time). /clock is global: with several plants in one graph '
-                  '(namespaces), at most one may publish it; a second is reported as an ERROR',
-                  read_only=True),
-    ParameterSpec('clock_publish_rate', DOUBLE, 100.0,
-                  '/clock messages per second of sim time (every round(1/(rate dt)) steps; at '
-                  'least 1/dt: every step)', bounds=(1e-3, 1e6), unit='Hz'),
-    ParameterSpec('start_paused', BOOL, False,
-                  'start paused: no state goes out and no sim time passes until ~/unpause',
-                  read_only=True),
-    ParameterSpec('wait_for_readers', STRING, '',
-                  'nodes whose joint_states reader must be matched before the first state goes '
-                  'out (names separated by spaces or commas; relative names resolve in the '
-                  "plant's namespace), e.g. a probe or `ros2 bag record`'s node",
-                  read_only=True, constraints='node names'),
-    ParameterSpec('recorders', STRING, '',
-                  'recorder nodes (planar_arm_sim recorder) that are part of the loop: the plant '
-                  'starts on their first acknowledgement and, in lockstep, never runs more than '
-                  f'{RECORD_WINDOW} steps past the newest state (and answer) each has written, '
-                  'nor steps on an answer before each has written one',
-                  read_only=True, constraints='node names'),
-    ParameterSpec('frame_id', STRING, BASE_FRAME,
-                  f'frame of the end-effector point (the URDF base; with a TF frame_prefix, '
-                  f'<prefix>{BASE_FRAME})', read_only=True),
-)
+
+def plant_parameters(arm: Any = None) -> tuple[ParameterSpec, ...]:
+    """Return the plant's parameters in declaration order: the paper's arm or a URDF ``arm``.
+
+    A URDF arm (``UrdfArm``) sizes the joint arrays to its n joints, gives the URDF's
+    ``<limit effort>`` as the default effort limits, and has no model.* (the URDF is its model).
+    """
+    n = 2 if arm is None else arm.n
+    joints = '[theta1, theta2]' if arm is None else '[' + ', '.join(arm.joint_names) + ']'
+    rates = (f'link rates |dq1| = |dtheta1|, |dq2| = |dtheta1 + dtheta2| <= '
+             f'{exact(DIVERGENCE_RATE)} rad/s' if arm is None
+             else f'each |dtheta_i| <= {exact(DIVERGENCE_RATE)} rad/s')
+    efforts = ([DEFAULT_EFFORT_LIMIT] * 2 if arm is None else
+               [min(float(x), EFFORT_LIMIT_RANGE[1]) if x > 0 else DEFAULT_EFFORT_LIMIT
+                for x in arm.effort_limit])  # no <limit>: inf; effort 0: none given
+    return (
+        *ARM_PARAMETERS,
+        *(MODEL_PARAMETERS if arm is None else ()),
+        angles_parameter('initial_positions', [0.0] * n,
+                         f'initial joint positions {joints}, rad (URDF convention); used at '
+                         'start and on ~/reset', size=n),
+        ParameterSpec('initial_velocities', DOUBLE_ARRAY, [0.0] * n,
+                      'initial joint velocities, rad/s', size=n, constraints=rates),
+        ParameterSpec('dt', DOUBLE, DEFAULT_DT,
+                      'integration step, s (RK4, command held over the step)', read_only=True,
+                      bounds=DT_RANGE),
+        ParameterSpec('mode', STRING, 'lockstep',
+                      'lockstep: one step per command (deterministic); realtime: wall-clock '
+                      'timer at 1/dt', read_only=True, choices=MODES),
+        ParameterSpec('command_timeout', DOUBLE, 0.1,
+                      'realtime: a command answering a state more than this much sim time (s) '
+                      'before the current one is stale (zero effort instead); unlabelled '
+                      'commands: received more than this wall-clock time ago',
+                      bounds=(1e-4, 60.0)),
+        ParameterSpec('lockstep_timeout', DOUBLE, 0.5,
+                      'lockstep: with no commands publisher matched, one zero-effort step per '
+                      'this wall-clock time (s); with a controller matched but silent for '
+                      'longer, a warning (the plant keeps waiting for its answer)',
+                      bounds=(1e-3, 60.0)),
+        ParameterSpec('effort_limit', DOUBLE_ARRAY, efforts,
+                      'per-joint effort saturation |u_i| <= limit_i, N m' + (
+                          '' if arm is None else " (default: the URDF's <limit effort>)"),
+                      size=n,
+                      bounds=EFFORT_LIMIT_RANGE, unit='N m', per='joint'),
+        ParameterSpec('publish_clock', BOOL, True,
+                      'publish /clock (sim time). /clock is global: with several plants in one '
+                      'graph (namespaces), at most one may publish it; a second is reported as '
+                      'an ERROR',
+                      read_only=True),
+        ParameterSpec('clock_publish_rate', DOUBLE, 100.0,
+                      '/clock messages per second of sim time (every round(1/(rate dt)) steps; at '
+                      'least 1/dt: every step)', bounds=(1e-3, 1e6), unit='Hz'),
+        ParameterSpec('start_paused', BOOL, False,
+                      'start paused: no state goes out and no sim time passes until ~/unpause',
+                      read_only=True),
+        ParameterSpec('wait_for_readers', STRING, '',
+                      'nodes whose joint_states reader must be matched before the first state '
+                      'goes out (names separated by spaces or commas; relative names resolve in '
+                      "the plant's namespace), e.g. a probe or `ros2 bag record`'s node",
+                      read_only=True, constraints='node names'),
+        ParameterSpec('recorders', STRING, '',
+                      'recorder nodes (planar_arm_sim recorder) that are part of the loop: the '
+                      'plant starts on their first acknowledgement and, in lockstep, never runs '
+                      f'more than {RECORD_WINDOW} steps past the newest state (and answer) each '
+                      'has written, nor steps on an answer before each has written one',
+                      read_only=True, constraints='node names'),
+        ParameterSpec('frame_id', STRING, BASE_FRAME,
+                      f'frame of the end-effector point (the URDF base; with a TF frame_prefix, '
+                      f'<prefix>{BASE_FRAME})', read_only=True),
+    )
+
+
+# The paper's arm: README "Plant parameters".
+PLANT_PARAMETERS = plant_parameters()
 PLANT_TABLE = by_name(PLANT_PARAMETERS)
 
 
-def plant_refusal(values: Mapping[str, Any]) -> str:
+def plant_refusal(values: Mapping[str, Any], arm: Any = None) -> str:
     """Why the plant cannot run with these parameter values, or ''.
 
-    The table's bounds, then what no single entry can say: the initial rates in link
-    coordinates (q2' = theta1' + theta2') within the divergence bound, or the plant would stop
-    at once; the model as a whole.
+    The table's bounds (``arm``'s: the URDF arm the plant simulates, None for the paper's), then
+    what no single entry can say: the initial rates in link coordinates (q2' = theta1' +
+    theta2') within the divergence bound, or the plant would stop at once; the model as a whole.
     """
-    reason = table_refusal(PLANT_TABLE, values)
+    reason = table_refusal(PLANT_TABLE if arm is None else by_name(plant_parameters(arm)),
+                           values)
     if reason:
         return reason
     dq0 = list(values['initial_velocities'])
+    if arm is not None:
+        return _node_names_refusal(values)
     if not max(abs(dq0[0]), abs(dq0[0] + dq0[1])) <= DIVERGENCE_RATE:
         return (f'initial_velocities must keep |dq| <= {exact(DIVERGENCE_RATE)} rad/s (link '
                 f'coordinates); got {dq0}')
+    reason = _node_names_refusal(values)
+    if reason:
+        return reason
+    try:
+        model_from(values)
+    except ModelError as err:
+        return str(err)
+    return ''
+
+
+def _node_names_refusal(values: Mapping[str, Any]) -> str:
     for name in ('wait_for_readers', 'recorders'):
         try:
             node_names(values[name], '/')
         except ValueError as err:
             return f'{name}: {err}'
-    try:
-        model_from(values)
-    except ModelError as err:
-        return str(err)
     return ''
 
 
@@ -160,7 +195,7 @@ class StateLedger:
 class Command(NamedTuple):
     """A parsed effort command: ``efforts`` set, or ``reason`` why it was refused."""
 
-    efforts: tuple[float, float] | None
+    efforts: tuple[float, ...] | None
     reason: str = ''
     no_command: bool = False  # all-NaN: "no command" (JointGroupEffortController semantics)
 
@@ -179,10 +214,11 @@ def parse_command(data: Sequence[float], n_joints: int = 2, dims: Sequence[int] 
                              f'{data_offset}')
     values = list(data)
     if len(values) != n_joints:
-        return Command(None, f'expected {n_joints} efforts [u1, u2], got {len(values)}: '
+        names = ', '.join(f'u{i + 1}' for i in range(n_joints))
+        return Command(None, f'expected {n_joints} efforts [{names}], got {len(values)}: '
                              f'{values[:8]}')
     if all(map(math.isfinite, values)):  # the usual case first: it is on every step
-        return Command((float(values[0]), float(values[1])))
+        return Command(tuple(map(float, values)))
     if all(isinstance(v, float) and math.isnan(v) for v in values):
         return Command(None, 'all-NaN command: no command', no_command=True)
     bad = [i for i, v in enumerate(values) if not math.isfinite(v)]
@@ -205,7 +241,9 @@ class PlantCore:
         self.dt_ns = int(round(self.dt * 1e9))
         self.effort_limit = tuple(float(x) for x in effort_limit)
         self.k = 0  # steps taken since start; sim time never goes back, not even on reset
-        self.applied: tuple[float, float] = (0.0, 0.0)
+        self.n = 2
+        self.zero = ZERO
+        self.applied: tuple[float, float] = ZERO
         self.diverged = ''
         self.reset(q0_joint, dq0_joint)
 
@@ -224,6 +262,11 @@ class PlantCore:
         """(positions, velocities) in joint coordinates."""
         q1, q2, dq1, dq2 = self.x
         return list(link_to_joint2(q1, q2)), list(link_to_joint2(dq1, dq2))
+
+    def tip(self) -> tuple[float, float, float]:
+        """Return the tip's (x, y, z) in the URDF's base frame, m (the arm moves in x-z)."""
+        x, z = self.model.tip2(self.x[0], self.x[1])
+        return (x, 0.0, z)
 
     def hold(self) -> None:
         """Let one step of sim time pass with the state held (after a reset), nothing applied."""
@@ -246,6 +289,69 @@ class PlantCore:
                              f'finite state q = {list(self.x[:2])} (link, rad); call ~/reset')
             return (0.0, 0.0)
         self.x = nxt
+        self.applied = applied
+        return applied
+
+
+class UrdfPlantCore:
+    """:class:`PlantCore` for a URDF arm of n joints (``UrdfArm`` in its joint angles).
+
+    The state is the URDF's joint angles and rates, as on the wire; U the joint torques in
+    the URDF's joint order. The same RK4 with the command held over the step, the same
+    divergence rule, the same sim time.
+    """
+
+    def __init__(self, model: Any, dt: float, q0_joint: Sequence[float],
+                 dq0_joint: Sequence[float], effort_limit: Sequence[float]):
+        self.model = model
+        self.n = int(model.n)
+        self.dt = float(dt)
+        self.dt_ns = int(round(self.dt * 1e9))
+        self.effort_limit = tuple(float(x) for x in effort_limit)
+        self.k = 0
+        self.zero: tuple[float, ...] = (0.0,) * self.n
+        self.applied: tuple[float, ...] = self.zero
+        self.diverged = ''
+        self.reset(q0_joint, dq0_joint)
+
+    def reset(self, q0_joint: Sequence[float], dq0_joint: Sequence[float]) -> None:
+        self.x: tuple[float, ...] = tuple(float(v) for v in (*q0_joint, *dq0_joint))
+        self.applied = self.zero
+        self.diverged = ''
+
+    @property
+    def sim_time_ns(self) -> int:
+        return self.k * self.dt_ns
+
+    def joint_state(self) -> tuple[list[float], list[float]]:
+        """(positions, velocities): the joint angles and rates, URDF joint order."""
+        return list(self.x[:self.n]), list(self.x[self.n:])
+
+    def tip(self) -> tuple[float, float, float]:
+        """Return the tip's (x, y, z) in the URDF's base frame, m."""
+        return self.model.tip_position(np.array(self.x[:self.n]))
+
+    def hold(self) -> None:
+        self.k += 1
+        self.applied = self.zero
+
+    def step(self, u: Sequence[float]) -> tuple[float, ...]:
+        """Apply ``u`` (saturated) over one step; returns what was applied. No-op once diverged."""
+        if self.diverged:
+            return self.zero
+        applied = tuple(min(max(float(v), -lim), lim) for v, lim in zip(u, self.effort_limit))
+        try:
+            nxt = rk4_step_n(self.model, self.x, np.array(applied), self.dt)
+        except (ArithmeticError, ValueError):  # a stage that left the finite numbers
+            nxt = (math.nan,) * (2 * self.n)
+        self.k += 1
+        if diverged_n(nxt):
+            self.diverged = (f'state stopped being finite or |dq| > {exact(DIVERGENCE_RATE)} '
+                             f'rad/s at t = {self.sim_time_ns * 1e-9:.6f} s; holding the last '
+                             f'finite state q = {list(self.x[:self.n])} (joint, rad); call '
+                             '~/reset')
+            return self.zero
+        self.x = tuple(float(v) for v in nxt)
         self.applied = applied
         return applied
 

@@ -22,11 +22,13 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
 
 from planar_arm_sim.core.controller import (
-    CONTROLLER_PARAMETERS, decide, Decision, read_joint_state)
+    controller_parameters, decide, Decision, GAIN_COORDINATES_PARAMETER, read_joint_angles,
+    read_joint_state, UrdfContext)
 from planar_arm_sim.core.names import (
     COMMANDS_TOPIC, CONTROLLER_NODE as NODE_NAME, DIAGNOSTICS_TOPIC, JOINT_STATES_TOPIC,
     stamp_label, state_id)
-from planar_arm_sim.errors import StartupError
+from planar_arm_sim.core.params import ARM_PARAMETERS, arm_summary
+from planar_arm_sim.errors import ConfigError, StartupError
 from planar_arm_sim.ros.clocks import follow_stamps, steady_clock
 from planar_arm_sim.ros.diagnostics import diagnostics
 from planar_arm_sim.ros.duplicates import DuplicateWatch
@@ -54,23 +56,30 @@ class ControllerNode(TableParameters, ProcessNode):
         super().__init__(NODE_NAME, **kwargs)
         self.stats = {'states': 0, 'commands': 0, 'invalid_states': 0, 'nonfinite_commands': 0,
                       'refused_changes': 0}
-        self.declare_parameter_table(CONTROLLER_PARAMETERS)
+        # the arm first: it sizes the gains, q_desired and joints
+        self.declare_parameter_table((*ARM_PARAMETERS, GAIN_COORDINATES_PARAMETER))
+        try:
+            self.urdf = UrdfContext.from_values(self._values())  # None: the paper's arm
+        except ConfigError as err:
+            raise StartupError(f'{NODE_NAME}: refusing to start: {err}') from None
+        self.declare_parameter_table(controller_parameters(self.urdf and self.urdf.arm))
         # The node's clock is the sim time of the state it answered last, without /clock
         self._answered = (0, 0)  # the stamp (sec, nanosec) of that state
         self._follow = follow_stamps(self.get_clock())
 
-        decision = decide(self._values())
+        decision = decide(self._values(), self.urdf)
         if not decision.successful:
             raise StartupError(f'{NODE_NAME}: refusing to start: {decision.reason}')
         self._apply(decision)
         self._joints = list(decision.config.joints)  # read-only: fixed for the node's life
+        n = len(self._joints)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._on_parameters_set)
 
         self._cmd_pub = self.create_publisher(Float64MultiArray, COMMANDS_TOPIC, COMMAND_QOS)
         self._command = Float64MultiArray(
-            layout=MultiArrayLayout(dim=[MultiArrayDimension(size=2, stride=2)]),
-            data=[0.0, 0.0])
+            layout=MultiArrayLayout(dim=[MultiArrayDimension(size=n, stride=n)]),
+            data=[0.0] * n)
         self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
         self._state_sub = self.create_subscription(JointState, JOINT_STATES_TOPIC,
                                                    self._on_state, NEWEST_STATE_QOS)
@@ -85,7 +94,8 @@ class ControllerNode(TableParameters, ProcessNode):
         self.get_logger().info(
             f'controller: law {cfg.law}, Kp {cfg.kp.ravel().tolist()}, Kv '
             f'{cfg.kv.ravel().tolist()}, q_desired {cfg.q_desired_joint.tolist()} rad (joint), '
-            f'enforce_conditions {cfg.enforce}, joints {self._joints}; {decision.result.reason}')
+            f'enforce_conditions {cfg.enforce}, joints {self._joints}, '
+            f'{arm_summary(self.urdf and self.urdf.arm)}; {decision.result.reason}')
 
     # --- parameters ------------------------------------------------------------------------
 
@@ -104,7 +114,7 @@ class ControllerNode(TableParameters, ProcessNode):
         # Validate only: no side effects here (the change may still be refused by another check)
         # but the clock: the ParameterEvent rclpy publishes next is stamped with it.
         self._follow(*self._answered)
-        decision = decide(self._values(params))
+        decision = decide(self._values(params), self.urdf)
         return SetParametersResult(successful=decision.successful,
                                    reason=refusal_reason(params, decision))
 
@@ -112,7 +122,7 @@ class ControllerNode(TableParameters, ProcessNode):
         changed = self.applied_changes()
         if not changed:
             return  # set to the values it has: nothing to apply or to log
-        decision = decide(self._values())
+        decision = decide(self._values(), self.urdf)
         self._apply(decision)
         applied = ', '.join(f'{name}={value}' for name, value in changed.items())
         self.get_logger().info(f'applied {applied}; {decision.result.reason}')
@@ -132,7 +142,7 @@ class ControllerNode(TableParameters, ProcessNode):
         if reason:
             response.result = SetParametersResult(successful=False, reason=reason)
             return response
-        decision = decide(self._values(changes))
+        decision = decide(self._values(changes), self.urdf)
         response.result = SetParametersResult(
             successful=decision.successful,
             reason=refusal_reason(changes, decision) or (
@@ -144,7 +154,8 @@ class ControllerNode(TableParameters, ProcessNode):
     @quiet_on_shutdown
     def _on_state(self, msg: JointState) -> None:
         self.stats['states'] += 1
-        state = read_joint_state(msg.name, msg.position, msg.velocity, self._joints)
+        state = (read_joint_state if self.urdf is None else read_joint_angles)(
+            msg.name, msg.position, msg.velocity, self._joints)
         if isinstance(state, str):
             self.stats['invalid_states'] += 1
             self.get_logger().warning(f'joint state ignored: {state}',
@@ -152,7 +163,7 @@ class ControllerNode(TableParameters, ProcessNode):
             return
         try:
             u = self.decision.law.evaluate(*state)
-            finite = math.isfinite(u[0]) and math.isfinite(u[1])
+            finite = all(map(math.isfinite, u))
         except (ArithmeticError, ValueError) as err:  # math.cos of an overflowing angle
             u, finite = err, False
         if not finite:
@@ -168,7 +179,9 @@ class ControllerNode(TableParameters, ProcessNode):
         out = self._command  # one message, refilled: rclpy serializes it inside publish()
         out.layout.dim[0].label = stamp_label(stamp.sec, stamp.nanosec,
                                               state_id(msg.position, msg.velocity))
-        out.data[0], out.data[1] = float(u[0]), float(u[1])
+        data = out.data
+        for i, v in enumerate(u):
+            data[i] = float(v)
         self._cmd_pub.publish(out)
         self.stats['commands'] += 1
 

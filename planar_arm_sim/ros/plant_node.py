@@ -32,16 +32,17 @@ from std_msgs.msg import Float64MultiArray, Header
 from std_srvs.srv import Trigger
 
 from planar_arm_sim.arm.model import JOINT_NAMES
-from planar_arm_sim.errors import exact, StartupError
+from planar_arm_sim.errors import ConfigError, exact, StartupError
 from planar_arm_sim.core.names import (
     ACK_TOPIC, CLOCK_TOPIC, COMMANDS_TOPIC, DIAGNOSTICS_TOPIC, END_EFFECTOR_TOPIC,
     JOINT_STATES_TOPIC, NS_PER_S, PLANT_NODE as NODE_NAME, RECORD_WINDOW, resolve,
     stamp_from_label, stamp_label, stamp_ns, state_id)
-from planar_arm_sim.core.params import MODEL_PREFIX, model_from, plain
+from planar_arm_sim.core.params import (
+    ARM_PARAMETERS, arm_summary, MODEL_PREFIX, model_from, plain, urdf_arm_from)
 from planar_arm_sim.core.plant import (
     ADVANCE, clock_every, command_lag_ns, HOLD, LockstepProtocol, node_names, parse_command,
-    PLANT_PARAMETERS, plant_refusal, PlantCore, PUBLISH, realtime_stale, RESEND, StateLedger,
-    UNANSWERED, ZERO)
+    plant_parameters, plant_refusal, PlantCore, PUBLISH, realtime_stale, RESEND, StateLedger,
+    UNANSWERED, UrdfPlantCore, ZERO)
 from planar_arm_sim.ros.clocks import steady_clock
 from planar_arm_sim.ros.diagnostics import diagnostics
 from planar_arm_sim.ros.duplicates import DuplicateWatch
@@ -63,14 +64,24 @@ class PlantNode(TableParameters, ProcessNode):
 
     def __init__(self, **kwargs) -> None:
         super().__init__(NODE_NAME, **kwargs)
-        self.declare_parameter_table(PLANT_PARAMETERS)
-        reason = plant_refusal(self._values())
+        self.declare_parameter_table(ARM_PARAMETERS)  # the arm first: it sizes the others
+        try:
+            self.arm = urdf_arm_from(self._values())  # None: the paper's arm
+        except ConfigError as err:
+            raise StartupError(f'{NODE_NAME}: {err}') from None
+        self.declare_parameter_table(plant_parameters(self.arm))
+        reason = plant_refusal(self._values(), self.arm)
         if reason:
             raise StartupError(f'{NODE_NAME}: {reason}')
         p = self._values()
         self.mode = p['mode']
-        self.core = PlantCore(model_from(p), p['dt'], p['initial_positions'],
-                              p['initial_velocities'], p['effort_limit'])
+        if self.arm is None:
+            self.core = PlantCore(model_from(p), p['dt'], p['initial_positions'],
+                                  p['initial_velocities'], p['effort_limit'])
+        else:
+            self.core = UrdfPlantCore(self.arm, p['dt'], p['initial_positions'],
+                                      p['initial_velocities'], p['effort_limit'])
+        self.joint_names = list(JOINT_NAMES if self.arm is None else self.arm.joint_names)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._on_parameters_set)
 
@@ -80,7 +91,7 @@ class PlantNode(TableParameters, ProcessNode):
         self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
         # The task is position control: the tip's position (forward kinematics), to plot.
         self._tip_pub = self.create_publisher(PointStamped, END_EFFECTOR_TOPIC, STATE_QOS)
-        self._state_msg = JointState(name=list(JOINT_NAMES))
+        self._state_msg = JointState(name=self.joint_names)
         self._clock_msg = ClockMsg()
         self._tip_msg = PointStamped()
         self._tip_msg.header.frame_id = p['frame_id']
@@ -133,8 +144,9 @@ class PlantNode(TableParameters, ProcessNode):
         else:
             self._timer = self.create_timer(p['dt'], self._realtime_tick, clock=clock)
         self.get_logger().info(
-            f'plant: mode {self.mode}, dt {self.core.dt:g} s, initial joint positions '
-            f'{p["initial_positions"]} rad, command timeout {p["command_timeout"]:g} s, '
+            f'plant: mode {self.mode}, dt {self.core.dt:g} s, {arm_summary(self.arm)}, '
+            f'initial joint positions {p["initial_positions"]} rad, command timeout '
+            f'{p["command_timeout"]:g} s, '
             f'lockstep timeout {p["lockstep_timeout"]:g} s, effort limit '
             f'{plain(p["effort_limit"])} N m, publish_clock {p["publish_clock"]}'
             + (f', waiting for {", ".join(self.wait_for)}' if self.wait_for else '')
@@ -147,7 +159,7 @@ class PlantNode(TableParameters, ProcessNode):
 
     def _on_set_parameters(self, params: Sequence[Parameter]) -> SetParametersResult:
         # Validate only: no side effects here (the change may still be refused by another check).
-        reason = plant_refusal(self.parameter_values(params))
+        reason = plant_refusal(self.parameter_values(params), self.arm)
         return SetParametersResult(successful=not reason, reason=reason)
 
     def _on_parameters_set(self, params: Sequence[Parameter]) -> None:
@@ -185,7 +197,7 @@ class PlantNode(TableParameters, ProcessNode):
             return
         else:
             answers = stamp_from_label(label) if layout.dim else None
-        cmd = parse_command(msg.data, dims=[d.size for d in layout.dim],
+        cmd = parse_command(msg.data, self.core.n, dims=[d.size for d in layout.dim],
                             data_offset=layout.data_offset)
         if cmd.efforts is None:
             if cmd.no_command:
@@ -322,7 +334,7 @@ class PlantNode(TableParameters, ProcessNode):
         if action.kind == HOLD:
             self.core.hold()  # the answer was for the state before a reset
         elif action.kind in (ADVANCE, UNANSWERED):
-            if not self._advance(action.effort):
+            if not self._advance(self.core.zero if action.effort is ZERO else action.effort):
                 self.lockstep.halt()
                 return
         else:
@@ -362,8 +374,7 @@ class PlantNode(TableParameters, ProcessNode):
         if self._tip_pub.get_subscription_count():  # a plot's topic: only while it is read
             tip = self._tip_msg
             tip.header.stamp.sec, tip.header.stamp.nanosec = sec, nanosec
-            # the arm moves in the URDF's x-z plane; model.tip gives (x, z)
-            tip.point.x, tip.point.z = self.core.model.tip2(self.core.x[0], self.core.x[1])
+            tip.point.x, tip.point.y, tip.point.z = self.core.tip()
             self._tip_pub.publish(tip)
 
     def _lockstep_watchdog(self) -> None:
@@ -444,7 +455,7 @@ class PlantNode(TableParameters, ProcessNode):
     def _realtime_command(self, now: float) -> tuple[float, float]:
         """Return the latest command, unless it is stale: then zero effort (counted, warned)."""
         if self._last_cmd is None:
-            return ZERO
+            return self.core.zero
         efforts, received, answers = self._last_cmd
         timeout = self.get_parameter('command_timeout').value
         lag = command_lag_ns(self.core.sim_time_ns, answers)
@@ -463,7 +474,7 @@ class PlantNode(TableParameters, ProcessNode):
             f'stale command at t = {self.core.sim_time_ns * 1e-9:.3f} s: it {why}, more than '
             f'command_timeout {exact(timeout)} s: zero effort, never applied '
             f'({self.stats["stale_commands"]} so far)', throttle_duration_sec=WARN_PERIOD_S)
-        return ZERO
+        return self.core.zero
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         p = self._values()

@@ -82,10 +82,16 @@ class TableParameters(CheckedParameterChanges):
     """
 
     def declare_parameter_table(self: Any, table: Sequence[ParameterSpec]) -> None:
-        """Declare ``table``; remember it (rclpy's own parameters: by their descriptors)."""
+        """Declare ``table``; remember it (rclpy's own parameters: by their descriptors).
+
+        A second call declares the rest of the node's table: the entries already declared (the
+        arm's source, read first: it sizes the others) are skipped.
+        """
+        known = getattr(self, 'parameter_table', {})
+        table = [s for s in table if s.name not in known]
         declare_table(self, table)
-        self.parameter_table = {s.name: s for s in table}
-        self.parameter_names = [s.name for s in table]
+        self.parameter_table = {**known, **{s.name: s for s in table}}
+        self.parameter_names = list(self.parameter_table)
         self._applied = self.parameter_values()
 
     def applied_changes(self: Any) -> dict[str, Any]:
