@@ -26,9 +26,11 @@ from planar_arm_sim.core.launch_support import (
     DEFAULT_PRESET, frame_prefix, LaunchArgumentError, namespace, pair_parameters, recorder_topics,
     rviz_config)
 from planar_arm_sim.core.names import CONTROLLER_NODE, PLANT_NODE, RECORDER_NODE
+from planar_arm_sim.core.params import arm_description
 from planar_arm_sim.core.paths import output_path
 from planar_arm_sim.core.plant import MODES
 from planar_arm_sim.core.presets import PRESETS
+from planar_arm_sim.errors import ConfigError
 
 PACKAGE = 'planar_arm_sim'
 # The recorder closes its bag on SIGINT (MCAP summary, metadata.yaml): give it time before
@@ -70,7 +72,13 @@ def _pair(context):
         return Path(PathJoinSubstitution([FindPackageShare(PACKAGE), *parts]).perform(context))
 
     rviz = IfCondition(LaunchConfiguration('rviz'))
-    urdf = shared('urdf', 'planar_arm.urdf').read_text(encoding='utf-8')
+    # the arm the plant simulates: a URDF preset's (or params file's), else the paper's
+    try:
+        urdf = arm_description(params[PLANT_NODE])
+    except ConfigError as err:
+        raise LaunchArgumentError(str(err)) from None
+    if urdf is None:
+        urdf = shared('urdf', 'planar_arm.urdf').read_text(encoding='utf-8')
     actions.append(Node(
         package='robot_state_publisher', executable='robot_state_publisher', namespace=node_ns,
         parameters=[{'robot_description': urdf, 'use_sim_time': True,

@@ -31,7 +31,8 @@ import xml.etree.ElementTree as ET
 import numpy as np
 
 from planar_arm_sim.errors import exact, ModelError
-from planar_arm_sim.limits import MAX_COORDINATE_CONDITION
+from planar_arm_sim.limits import DEFAULT_EFFORT_LIMIT, EFFORT_LIMIT_RANGE, \
+    MAX_COORDINATE_CONDITION
 
 # URDF joint types the model takes: the moving ones have one rotational degree of freedom.
 MOVING_TYPES = ('revolute', 'continuous')
@@ -281,3 +282,13 @@ class UrdfArm:
         pin.forwardKinematics(self._model, self._data, x)
         placement = pin.updateFramePlacement(self._model, self._data, self._tip_frame)
         return tuple(float(v) for v in placement.translation)
+
+    def effort_saturation(self) -> np.ndarray:
+        """Return |U_i| <= limit_i of the plant, N m per joint: the URDF's ``<limit effort>``.
+
+        A joint without one (or with effort 0, which URDF readers take as "not given") gets
+        ``DEFAULT_EFFORT_LIMIT``; none exceeds the plant's range.
+        """
+        given = np.isfinite(self.effort_limit) & (self.effort_limit > 0)
+        limits = np.where(given, self.effort_limit, DEFAULT_EFFORT_LIMIT)
+        return np.minimum(limits, EFFORT_LIMIT_RANGE[1])

@@ -33,10 +33,17 @@ def run_urdf_case(law: str, kp: np.ndarray, kv: np.ndarray, q0: np.ndarray, q_d:
                   duration: float, dt: float, arm: Any):
     """Run the closed loop of an n-joint arm (its own coordinates, rad); (trajectory, metrics).
 
-    The controller's model is the plant (``arm``): no mismatch.
+    The controller's model is the plant (``arm``): no mismatch. The plant applies U clipped to
+    the URDF's effort limits (``effort_saturation``), as the plant node does; the trajectory's
+    ``u`` is what was applied.
     """
     ctrl = ControlLawN(law, kp, kv, q_d, arm)
-    traj = simulate(arm, ctrl, np.asarray(q0, dtype=float), np.zeros(arm.n), duration, dt)
+    limit = arm.effort_saturation()
+
+    def applied(q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        return np.clip(ctrl(q, dq), -limit, limit)
+
+    traj = simulate(arm, applied, np.asarray(q0, dtype=float), np.zeros(arm.n), duration, dt)
     return traj, joint_metrics(traj.t, traj.q, traj.dq, traj.u, ctrl.q_desired)
 
 

@@ -249,6 +249,25 @@ def arm_source(values: Mapping[str, Any]) -> tuple[str, str] | None:
     return given[0] if given else None
 
 
+def arm_description(values: Mapping[str, Any]) -> str | None:
+    """Return the URDF text of the arm the values name (for robot_state_publisher), or None.
+
+    None: the paper's arm (urdf/planar_arm.urdf describes it). ConfigError as ``arm_source``,
+    or naming the file that cannot be read.
+    """
+    source = arm_source(values)
+    if source is None:
+        return None
+    name, text = source
+    if name == ROBOT_DESCRIPTION:
+        return text
+    from planar_arm_sim.core.presets import urdf_path
+    try:
+        return urdf_path(text).read_text(encoding='utf-8')
+    except (ValueError, OSError, UnicodeDecodeError) as err:
+        raise ConfigError(f'{URDF}: cannot read {text!r}: {err}') from None
+
+
 def urdf_arm_from(values: Mapping[str, Any], coordinates: Any = None) -> Any:
     """Build the URDF arm the values name (``UrdfArm``), or None for the paper's arm.
 

@@ -37,8 +37,7 @@ def plant_parameters(arm: Any = None) -> tuple[ParameterSpec, ...]:
              f'{exact(DIVERGENCE_RATE)} rad/s' if arm is None
              else f'each |dtheta_i| <= {exact(DIVERGENCE_RATE)} rad/s')
     efforts = ([DEFAULT_EFFORT_LIMIT] * 2 if arm is None else
-               [min(float(x), EFFORT_LIMIT_RANGE[1]) if x > 0 else DEFAULT_EFFORT_LIMIT
-                for x in arm.effort_limit])  # no <limit>: inf; effort 0: none given
+               [float(x) for x in arm.effort_saturation()])
     return (
         *ARM_PARAMETERS,
         *(MODEL_PARAMETERS if arm is None else ()),
