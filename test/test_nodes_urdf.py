@@ -34,7 +34,7 @@ URDF_3 = 'package://planar_arm_sim/urdf/planar_3link.urdf'
 
 
 def sections(preset: str) -> tuple[dict, dict]:
-    """The plant's and the controller's parameters of a preset file (its /** sections)."""
+    """Return the plant's and the controller's parameters of a preset file (its /** sections)."""
     doc = yaml.safe_load((REPO / 'config' / 'urdf' / f'{preset}.yaml').read_text())
     return (doc[f'/**/{PLANT_NODE}']['ros__parameters'],
             doc[f'/**/{CONTROLLER_NODE}']['ros__parameters'])
@@ -45,7 +45,7 @@ def overrides(values: dict) -> list[Parameter]:
 
 
 def offline(plant: dict, ctrl: dict, steps: int):
-    """The offline run of a preset (joint angles): ``steps`` steps of the plant's dt."""
+    """Return the offline run of a preset (joint angles): ``steps`` steps of the plant's dt."""
     arm = urdf_arm_from(ctrl)
     n = arm.n
     traj, _ = run_urdf_case(ctrl['control_law'], np.reshape(ctrl['kp'], (n, n)),
