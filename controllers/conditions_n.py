@@ -83,7 +83,9 @@ def arm_bounds(arm: Any, velocity_bound: float = 1.0) -> ArmBounds:
 def validate_n(law: str, kp: Any, kv: Any, bounds: Any, *, arm: Any = None, q_desired: Any = None,
                equilibria: bool = False) -> ValidationN:
     n = arm.n
-    return _validate_n(law, kp, kv, n, bounds.k_g)
+    r = _validate_n(law, kp, kv, n, bounds.k_g)
+    r.k_c = None
+    return r
 
 
 def _validate_n(law: str, kp: Any, kv: Any, n: int, k_g: GravityBound | None = None,

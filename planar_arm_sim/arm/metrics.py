@@ -76,8 +76,9 @@ def settle_verdict(m: dict[str, Any]) -> str:
     if settle is not None:
         return (f'settled: inside the {band:g} deg band around q_d from t = {settle:.3f} s to '
                 f'the end of the run (t = {t_end:.3f} s)')
-    error = max(abs(e) for e in m['final_error_link_deg'])
-    speed = max(abs(v) for v in m['dq_final_link_deg_s'])
+    frame = 'link' if 'final_error_link_deg' in m else 'joint'
+    error = max(abs(e) for e in m[f'final_error_{frame}_deg'])
+    speed = max(abs(v) for v in m[f'dq_final_{frame}_deg_s'])
     return (f'not settled when the run ended (t = {t_end:.3f} s): {error:.4g} deg from q_d '
             f'(band {band:g} deg), moving at {speed:.4g} deg/s')
 

@@ -27,16 +27,17 @@ import numpy as np
 
 from planar_arm_sim.arm.integrate import step_count
 from planar_arm_sim.controllers.numbers import integer, real
-from planar_arm_sim.errors import EXIT_BAD_INPUT, EXIT_SIGNAL_BASE
+from planar_arm_sim.errors import ConfigError, EXIT_BAD_INPUT, EXIT_SIGNAL_BASE
 from planar_arm_sim.core.launch_support import (
     DEFAULT_PRESET, LaunchArgumentError, namespace, pair_parameters, params_file_text)
 from planar_arm_sim.core.names import (
     COMMANDS_TOPIC, CONTROLLER_NODE, JOINT_STATES_TOPIC, PLANT_NODE, RECORDER_NODE, resolve,
     stamp_seconds)
+from planar_arm_sim.core.params import urdf_arm_from
 from planar_arm_sim.core.paths import output_path
 from planar_arm_sim.tools.localhost import claim_domain_id, local_ros_env
 from planar_arm_sim.tools.processes import start, stop
-from planar_arm_sim.arm.metrics import metrics_from_joint_states, settle_verdict
+from planar_arm_sim.arm.metrics import frame_metrics, metrics_from_joint_states, settle_verdict
 from planar_arm_sim.arm.model import JOINT_NAMES
 from planar_arm_sim.core.presets import load_case, PRESETS
 
@@ -69,13 +70,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 class Monitor:
     """Collects /joint_states and the last command in the demo's own process."""
 
-    def __init__(self, domain: int, ns: str = '') -> None:
+    def __init__(self, domain: int, ns: str = '', joints: tuple[str, ...] = JOINT_NAMES) -> None:
         from sensor_msgs.msg import JointState
         from std_msgs.msg import Float64MultiArray
         from planar_arm_sim.ros.local_node import LocalNode
         from planar_arm_sim.ros.qos import RECORD_QOS
         self.local = LocalNode(MONITOR_NODE, domain, ns)
         self.node = self.local.node
+        self.joints = list(joints)
         self.samples: list[tuple[float, list, list, list]] = []
         self.last_command = None
         self.state_topic = resolve(ns, JOINT_STATES_TOPIC)
@@ -86,7 +88,7 @@ class Monitor:
                                       self._on_command, RECORD_QOS)
 
     def _on_state(self, msg) -> None:
-        idx = [list(msg.name).index(j) for j in JOINT_NAMES]
+        idx = [list(msg.name).index(j) for j in self.joints]
         t = stamp_seconds(msg.header.stamp)
         self.samples.append((t, [msg.position[i] for i in idx], [msg.velocity[i] for i in idx],
                              [msg.effort[i] for i in idx]))
@@ -121,6 +123,8 @@ class Pair:
     dt: float
     mode: str
     enforce: bool
+    joints: tuple[str, ...] = JOINT_NAMES  # the plant's joints, as on the wire
+    urdf: str = ''  # the arm's name when it is a URDF arm ('' : the paper's)
 
     @classmethod
     def from_args(cls, args: argparse.Namespace) -> 'Pair':
@@ -130,11 +134,17 @@ class Pair:
         plant_p, ctrl_p = params[PLANT_NODE], params[CONTROLLER_NODE]
         # the controller's defaults, for what a params file leaves out
         paper = load_case(DEFAULT_PRESET)
+        try:
+            arm = urdf_arm_from(plant_p)
+        except ConfigError as err:
+            raise LaunchArgumentError(f"the plant's {err}") from None
+        joints = JOINT_NAMES if arm is None else arm.joint_names
+        q_d = ctrl_p.get('q_desired', paper.q_desired_joint if arm is None else [0.0] * arm.n)
         return cls(ns, params, args.params_file or f'preset {args.preset}',
-                   ctrl_p.get('control_law', paper.law),
-                   np.array(ctrl_p.get('q_desired', paper.q_desired_joint), dtype=float),
+                   ctrl_p.get('control_law', paper.law), np.array(q_d, dtype=float),
                    float(plant_p.get('dt', paper.dt)), plant_p.get('mode', 'lockstep'),
-                   bool(ctrl_p.get('enforce_conditions', True)))
+                   bool(ctrl_p.get('enforce_conditions', True)), tuple(joints),
+                   '' if arm is None else arm.name)
 
 
 def ros_arguments(pair: Pair, folder: str, no_clock: bool,
@@ -210,10 +220,21 @@ def watch(duration: float, monitor: Monitor, procs: dict[str, subprocess.Popen],
     return 0, first_wall
 
 
-def report(pair: Pair, monitor: Monitor, wall: float, codes: dict[str, int | None]) -> None:
-    """Print the run's rate, its final state against q_d, the settle time and the exit codes."""
-    t, pos, vel, eff = (np.array(x) for x in zip(*monitor.samples))
-    m = metrics_from_joint_states(t, pos, vel, eff, pair.q_desired, monitor.last_command)
+def report(pair: Pair, monitor: Monitor, wall: float, codes: dict[str, int | None],
+           duration: float) -> None:
+    """Print the run's rate, its final state against q_d, the settle time and the exit codes.
+
+    The run is ``duration`` s of sim time: states the monitor took after it (before the stop
+    reached the plant) are not part of it; the command of its last state is then the effort
+    the next state carries (what was applied over that step).
+    """
+    samples, last_command = run_samples(monitor.samples, duration, monitor.last_command)
+    t, pos, vel, eff = (np.array(x) for x in zip(*samples))
+    if pair.urdf:
+        tail = eff[-1:] if last_command is None else np.asarray(last_command)[None, :]
+        m = frame_metrics(t, pos, vel, np.vstack([eff[1:], tail]), pair.q_desired, 'joint')
+    else:
+        m = metrics_from_joint_states(t, pos, vel, eff, pair.q_desired, last_command)
     r = lambda v: np.round(v, 4).tolist()  # noqa: E731
     # the rate over what this monitor saw: from its first state (t = 0 unless it matched late)
     steps = int(round((t[-1] - t[0]) / pair.dt))
@@ -223,11 +244,31 @@ def report(pair: Pair, monitor: Monitor, wall: float, codes: dict[str, int | Non
           'real time)'
           + (f'; the monitor matched late, at t = {t[0]:.3f} s' if t[0] > 0 else '')
           + (f'; the monitor missed {missed} states' if missed else ''))
-    print(f'  final t = {t[-1]:.3f} s: q = {r(m["q_final_link_deg"])} deg (link), '
-          f'q_d = {r(m["q_desired_link_deg"])} deg, error = {r(m["final_error_link_deg"])} deg')
-    print(f'  joint angles {r(m["q_final_joint_deg"])} deg; u = {r(m["u_final"])} N m')
+    if pair.urdf:
+        print(f'  final t = {t[-1]:.3f} s: {pair.urdf} joints {", ".join(pair.joints)}: q = '
+              f'{r(m["q_final_joint_deg"])} deg (joint), q_d = {r(m["q_desired_joint_deg"])} '
+              f'deg, error = {r(m["final_error_joint_deg"])} deg')
+        print(f'  u = {r(m["u_final"])} N m')
+    else:
+        print(f'  final t = {t[-1]:.3f} s: q = {r(m["q_final_link_deg"])} deg (link), q_d = '
+              f'{r(m["q_desired_link_deg"])} deg, error = {r(m["final_error_link_deg"])} deg')
+        print(f'  joint angles {r(m["q_final_joint_deg"])} deg; u = {r(m["u_final"])} N m')
     print(f'  {verdict(m, pair.enforce)}')
     print(f'  exit codes: {codes}')
+
+
+def run_samples(samples: list, duration: float, last_command: list | None
+                ) -> tuple[list, list | None]:
+    """Return the samples up to ``duration`` s of sim time, and the command of the last one.
+
+    A state after it carries, as its effort, the command applied over the step from the last
+    kept state; without one the command is ``last_command`` (the newest the monitor saw).
+    """
+    kept = [s for s in samples if s[0] <= duration + 1e-9]
+    if not kept:  # the monitor matched after the run's end: report what it saw
+        return samples, last_command
+    later = samples[len(kept):]
+    return kept, (list(later[0][3]) if later else last_command)
 
 
 def verdict(m: dict[str, Any], enforce: bool = True) -> str:
@@ -274,7 +315,7 @@ def _demo(args: argparse.Namespace, pair: Pair, stopped: list[int]) -> int:
     print(f'demo: {pair.source} ({pair.law}), {args.duration:g} s of sim time, {pair.mode}'
           + (f', namespace {pair.ns}' if pair.ns else '')
           + f', ROS_DOMAIN_ID={domain}, discovery LOCALHOST', flush=True)
-    monitor = Monitor(domain, pair.ns)
+    monitor = Monitor(domain, pair.ns, pair.joints)
     files = tempfile.TemporaryDirectory(prefix='planar_arm_demo_')
     ros_args = ros_arguments(pair, files.name, args.no_clock,
                              args.record is not None and not getattr(args, 'composed', False))
@@ -301,5 +342,5 @@ def _demo(args: argparse.Namespace, pair: Pair, stopped: list[int]) -> int:
         files.cleanup()
     if not monitor.samples:
         return code or 1
-    report(pair, monitor, wall, codes)
+    report(pair, monitor, wall, codes, args.duration)
     return code or (1 if any(c != 0 for c in codes.values()) else 0)
