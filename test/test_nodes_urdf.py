@@ -7,8 +7,9 @@ sample by sample, with the URDF's joint names on the wire.
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -25,6 +26,7 @@ from planar_arm_sim.errors import StartupError
 from planar_arm_sim.ros.controller_node import ControllerNode
 from planar_arm_sim.ros.plant_node import PlantNode
 from planar_arm_sim.ros.qos import RECORD_QOS
+from planar_arm_sim.tools.demo import run_samples
 from test.samples import DistinctCount, distinct_states, TOLERANCE
 
 REPO = Path(__file__).resolve().parent.parent
@@ -180,4 +182,23 @@ def test_link_coordinates_give_the_papers_convention_on_a_urdf_arm(ros):
     assert np.allclose(got, want, rtol=0, atol=1e-9)
 
 
-assert os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST') == 'LOCALHOST'
+def test_demo_runs_a_urdf_preset_and_reports_its_joints(ros_env):
+    proc = subprocess.run(
+        [str(Path(sys.executable).parent / 'planar_arm'), 'demo', '--preset',
+         'planar_3link_computed_torque', '--duration', '0.3'],
+        env=ros_env, capture_output=True, text=True, timeout=240)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert 'demo: 300 lockstep steps' in proc.stdout, proc.stdout
+    assert 'final t = 0.300 s: planar_3link joints joint1, joint2, joint3: q = ' in proc.stdout
+    assert "exit codes: {'plant': 0, 'controller': 0}" in proc.stdout
+
+
+def test_the_demo_reports_the_requested_sim_time_only():
+    # states the monitor took after the run's end (before the stop reached the plant) are not
+    # part of it: the last kept state's command is the effort the next state carries
+    samples = [(k * 0.001, [0.0], [0.0], [float(k)]) for k in range(13)]
+    kept, command = run_samples(samples, 0.010, [99.0])
+    assert [s[0] for s in kept] == [k * 0.001 for k in range(11)]
+    assert command == [11.0]
+    kept, command = run_samples(samples[:11], 0.010, [99.0])
+    assert len(kept) == 11 and command == [99.0]
