@@ -30,7 +30,7 @@ from planar_arm_sim.core.launch_support import (
     DEMO_SPELLING, LaunchArgumentError, namespace as launch_namespace, node_parameters,
     pair_parameters, params_file_text, rviz_config, RVIZ_FIXED_FRAME, RVIZ_TF_PREFIX, RVIZ_TOPICS,
     SHARED_ARGUMENTS)
-from planar_arm_sim.core.presets import PRESETS
+from planar_arm_sim.core.presets import NAMES, URDF_PRESETS, urdf_path
 from planar_arm_sim.core.names import (
     CONTROLLER_NODE, namespace_arg, PLANT_NODE, RECORDER_NODE, resolve)
 from test.samples import assert_equals_offline, DistinctCount, distinct_states, offline
@@ -203,7 +203,7 @@ def test_every_argument_is_declared_documented_and_used(monkeypatch):
     for d in declared.values():
         assert d.description and len(d.description) > 30, d.name
         assert d.default_value is not None, d.name
-    assert declared['preset'].choices == list(PRESETS)
+    assert declared['preset'].choices == list(NAMES)
     assert declared['preset'].default_value == 'fig4'
     assert declared['rviz'].choices == ['true', 'false']
     assert declared['rviz'].default_value == 'false'
@@ -219,7 +219,7 @@ def test_arguments_match_the_demo():
     options = {a.dest: a for a in demo._actions}
     for name in SHARED_ARGUMENTS:
         assert name in options, f'planar_arm demo has no --{name.replace("_", "-")}'
-    assert options['preset'].default == 'fig4' and list(options['preset'].choices) == list(PRESETS)
+    assert options['preset'].default == 'fig4' and list(options['preset'].choices) == list(NAMES)
     assert tuple(options['mode'].choices) == ('lockstep', 'realtime')
     for spelt in DEMO_SPELLING.values():  # publish_clock:=false is --no-clock
         assert spelt in options, spelt
@@ -249,13 +249,19 @@ def test_default_launch_is_the_fig4_pair(monkeypatch):
     assert config == REPO / 'rviz' / 'planar_arm.rviz'
 
 
-@pytest.mark.parametrize('preset', PRESETS)
+@pytest.mark.parametrize('preset', NAMES)
 def test_each_preset_gives_its_file(monkeypatch, preset):
     _, actions, _ = run_launch(LAUNCH_FILE, monkeypatch, REPO, preset=preset)
-    doc = yaml.safe_load((REPO / 'config' / 'paper' / f'{preset}.yaml').read_text())
+    folder = 'urdf' if preset in URDF_PRESETS else 'paper'
+    doc = yaml.safe_load((REPO / 'config' / folder / f'{preset}.yaml').read_text())
     nodes = by_executable(actions)
     assert nodes['controller'].parameters == [doc[f'/**/{CONTROLLER_NODE}']['ros__parameters']]
     assert nodes['plant'].parameters == [doc[f'/**/{PLANT_NODE}']['ros__parameters']]
+    # RViz shows the arm the plant simulates
+    plant = doc[f'/**/{PLANT_NODE}']['ros__parameters']
+    urdf = urdf_path(plant['urdf']) if 'urdf' in plant else REPO / 'urdf' / 'planar_arm.urdf'
+    assert nodes['robot_state_publisher'].parameters[0]['robot_description'] == \
+        urdf.read_text()
 
 
 def test_namespace_mode_record_and_params_file(monkeypatch, tmp_path):
@@ -442,7 +448,7 @@ def test_installed_launch_file_names_only_installed_files(monkeypatch, colcon_in
     share = colcon_install.prefix / 'share' / PACKAGE
     installed = share / 'launch' / 'arm.launch.py'
     assert installed.is_file() and (share / 'rviz' / 'planar_arm.rviz').is_file()
-    for preset in PRESETS:
+    for preset in NAMES:
         _, actions, _ = run_launch(installed, monkeypatch, share, preset=preset, rviz='true',
                                    record=str(tmp_path / 'bag'))
         for node in actions:

@@ -31,7 +31,8 @@ import xml.etree.ElementTree as ET
 import numpy as np
 
 from planar_arm_sim.errors import exact, ModelError
-from planar_arm_sim.limits import MAX_COORDINATE_CONDITION
+from planar_arm_sim.limits import DEFAULT_EFFORT_LIMIT, EFFORT_LIMIT_RANGE, \
+    MAX_COORDINATE_CONDITION
 
 # URDF joint types the model takes: the moving ones have one rotational degree of freedom.
 MOVING_TYPES = ('revolute', 'continuous')
@@ -132,6 +133,7 @@ class UrdfArm:
         self.effort_limit: np.ndarray = np.array(model.effortLimit, dtype=float)
         self.velocity_limit: np.ndarray = np.array(model.velocityLimit, dtype=float)
         self._set_coordinates(coordinates, label)
+        self._tip_frame = self._deepest_frame(model)
 
     @property
     def pinocchio_model(self) -> Any:
@@ -151,6 +153,20 @@ class UrdfArm:
                 raise ModelError(
                     f'{label} is not a serial chain: joints {", ".join(map(repr, children))} '
                     f'all move from {where}; a URDF arm takes one chain of joints')
+
+    @staticmethod
+    def _deepest_frame(model: Any) -> int:
+        """Return the frame of the link with the most frames above it: the chain's tip.
+
+        The first of a tie, so a sensor frame beside the tool does not win.
+        """
+        def depth(i: int) -> int:
+            d = 0
+            while i != 0:  # frame 0 is the universe, its own parent
+                i, d = model.frames[i].parentFrame, d + 1
+            return d
+        bodies = [i for i, f in enumerate(model.frames) if str(f.type).endswith('BODY')]
+        return max(bodies, key=lambda i: (depth(i), -i))
 
     def _set_coordinates(self, coordinates: np.ndarray | None, label: str) -> None:
         n = self.n
@@ -260,3 +276,24 @@ class UrdfArm:
         """Return the kinetic plus potential energy in J (potential 0: every CoM at z = 0)."""
         return float(self._pin.computeMechanicalEnergy(
             self._model, self._data, self._configuration(q), self.to_joint(dq, 'dq')))
+
+    def tip_position(self, q: np.ndarray) -> tuple[float, float, float]:
+        """Return the tip's (x, y, z) in the base frame, m.
+
+        The tip is the origin of the link deepest in the chain (a fixed tool or tip frame
+        included).
+        """
+        pin, x = self._pin, self._configuration(q)
+        pin.forwardKinematics(self._model, self._data, x)
+        placement = pin.updateFramePlacement(self._model, self._data, self._tip_frame)
+        return tuple(float(v) for v in placement.translation)
+
+    def effort_saturation(self) -> np.ndarray:
+        """Return |U_i| <= limit_i of the plant, N m per joint: the URDF's ``<limit effort>``.
+
+        A joint without one (or with effort 0, which URDF readers take as "not given") gets
+        ``DEFAULT_EFFORT_LIMIT``; none exceeds the plant's range.
+        """
+        given = np.isfinite(self.effort_limit) & (self.effort_limit > 0)
+        limits = np.where(given, self.effort_limit, DEFAULT_EFFORT_LIMIT)
+        return np.minimum(limits, EFFORT_LIMIT_RANGE[1])

@@ -34,11 +34,17 @@ def run_urdf_case(law: str, kp: np.ndarray, kv: np.ndarray, q0: np.ndarray, q_d:
     """Run the closed loop of an n-joint arm (its own coordinates, rad); (trajectory, metrics).
 
     The controller's model is the plant (``arm``): no mismatch. ``dq0``: the initial rates
-    (default at rest).
+    (default at rest). The plant applies U clipped to the URDF's effort limits
+    (``effort_saturation``), as the plant node does; the trajectory's ``u`` is what was applied.
     """
     ctrl = ControlLawN(law, kp, kv, q_d, arm)
+    limit = arm.effort_saturation()
+
+    def applied(q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        return np.clip(ctrl(q, dq), -limit, limit)
+
     dq0 = np.zeros(arm.n) if dq0 is None else np.asarray(dq0, dtype=float)
-    traj = simulate(arm, ctrl, np.asarray(q0, dtype=float), dq0, duration, dt)
+    traj = simulate(arm, applied, np.asarray(q0, dtype=float), dq0, duration, dt)
     return traj, joint_metrics(traj.t, traj.q, traj.dq, traj.u, ctrl.q_desired)
 
 

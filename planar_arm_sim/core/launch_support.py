@@ -12,7 +12,7 @@ from typing import Any
 
 import yaml
 
-from planar_arm_sim.core.presets import preset_path, PRESETS
+from planar_arm_sim.core.presets import NAMES, preset_path
 from planar_arm_sim.errors import LaunchArgumentError
 from planar_arm_sim.core.names import (
     BASE_FRAME, CLOCK_TOPIC, CONTROLLER_NODE, END_EFFECTOR_TOPIC, namespace_parts, PLANT_NODE,
@@ -44,14 +44,14 @@ def frame_prefix(ns: str) -> str:
 
 
 def params_path(preset: str, params_file: str) -> Path:
-    """``params_file`` if given, else the preset's ``config/paper/<preset>.yaml``."""
+    """``params_file`` if given, else the preset's file (config/paper/ or config/urdf/)."""
     if params_file:
         path = Path(params_file).expanduser()
         if not path.is_file():
             raise LaunchArgumentError(f'params_file {params_file!r} is not a file')
         return path
-    if preset not in PRESETS:
-        raise LaunchArgumentError(f'preset must be one of {", ".join(PRESETS)}; got {preset!r}')
+    if preset not in NAMES:
+        raise LaunchArgumentError(f'preset must be one of {", ".join(NAMES)}; got {preset!r}')
     return preset_path(preset)
 
 
