@@ -31,13 +31,19 @@ def generated(ros):
 
 
 def test_the_committed_interface_tables_are_current(generated):
-    diff = interface_tables.stale(README.read_text(encoding='utf-8'), generated)
-    assert not diff, f'README.md is not what `{interface_tables.COMMAND}` writes; run it:\n{diff}'
+    pages = {README, *interface_tables.ELSEWHERE.values()}
+    assert len(pages) > 1
+    for page in pages:
+        diff = interface_tables.stale(page.read_text(encoding='utf-8'),
+                                      interface_tables.for_page(generated, page))
+        assert not diff, (f'{page.name} is not what `{interface_tables.COMMAND}` writes; run '
+                          f'it:\n{diff}')
 
 
 def test_the_currency_check_fails_on_an_edited_or_missing_table(generated):
     text = README.read_text(encoding='utf-8')
     row = next(line for line in text.splitlines() if line.startswith('| `dt` |'))
+    generated = interface_tables.for_page(generated)
     diff = interface_tables.stale(text.replace(row, row.replace('0.001', '0.002')), generated)
     assert f'\n-{row.replace("0.001", "0.002")}\n' in diff and f'\n+{row}\n' in diff, diff
     topics = text.replace('keep-last 5000', 'keep-last 100', 1)

@@ -227,11 +227,11 @@ ARM_PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec(URDF, STRING, '',
                   "the arm's URDF file: a path, file://PATH or package://PACKAGE/PATH; '' and no "
                   "robot_description: the paper's two-link arm (closed form, model.*)",
-                  read_only=True, constraints='revolute and continuous joints, one chain '
-                  '(docs/urdf_arms.md)'),
+                  read_only=True, constraints='one of them; revolute and continuous joints, one '
+                  'chain (docs/urdf_arms.md)'),
     ParameterSpec(ROBOT_DESCRIPTION, STRING, '',
-                  "the arm's URDF as XML text, as robot_state_publisher takes it (instead of "
-                  'urdf)', read_only=True, constraints='as urdf'),
+                  "the arm's URDF as XML text, as robot_state_publisher takes it",
+                  read_only=True, constraints='one of urdf and robot_description'),
 )
 
 

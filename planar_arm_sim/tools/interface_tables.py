@@ -23,7 +23,7 @@ from planar_arm_sim.core.names import (
     ACK_TOPIC, CLOCK_TOPIC, COMMANDS_TOPIC, DIAGNOSTICS_TOPIC, END_EFFECTOR_TOPIC,
     JOINT_STATES_TOPIC, PARAMETER_EVENTS_TOPIC, resolve, TOPIC_TYPES)
 from planar_arm_sim.core.params import (
-    DOUBLE, DOUBLE_ARRAY, MODEL_PREFIX, ParameterSpec, STRING_ARRAY)
+    DOUBLE, DOUBLE_ARRAY, MODEL_PREFIX, ParameterSpec, ROBOT_DESCRIPTION, STRING_ARRAY, URDF)
 from planar_arm_sim.core.plant import PLANT_PARAMETERS
 from planar_arm_sim.errors import exact
 
@@ -139,13 +139,24 @@ def _table(header: Sequence[str], rows: Iterable[Sequence[str]]) -> list[str]:
 
 def parameter_table(specs: Sequence[ParameterSpec]) -> list[str]:
     """Return a node's parameters as a Markdown table; its model.* collapse into one row."""
-    rows = [[f'`{s.name}`', s.type, _value(s.default), _cell(_range(s)),
-             'yes' if s.read_only else 'no', _cell(s.description)]
-            for s in specs if not s.name.startswith(MODEL_PREFIX)]
+    arm = [s for s in specs if s.name in (URDF, ROBOT_DESCRIPTION)]
+    rows = [_arm_row(arm)] if arm else []
+    rows += [[f'`{s.name}`', s.type, _value(s.default), _cell(_range(s)),
+              'yes' if s.read_only else 'no', _cell(s.description)]
+             for s in specs if not s.name.startswith(MODEL_PREFIX) and s not in arm]
     model = [s for s in specs if s.name.startswith(MODEL_PREFIX)]
     if model:
         rows.append(_model_row(model))
     return _table(('parameter', 'type', 'default', 'range', 'read-only', 'description'), rows)
+
+
+def _arm_row(arm: Sequence[ParameterSpec]) -> list[str]:
+    """Return urdf and robot_description as one row: two spellings of the one arm."""
+    urdf, text = arm
+    assert urdf.read_only and text.read_only and urdf.default == text.default == ''
+    return [f'`{urdf.name}`, `{text.name}`', urdf.type, _value(urdf.default),
+            _cell(urdf.constraints), 'yes',
+            _cell(f'{urdf.name}: {urdf.description}; {text.name}: {text.description}')]
 
 
 def _model_row(model: Sequence[ParameterSpec]) -> list[str]:
@@ -345,6 +356,15 @@ def sections(endpoints: Sequence[Endpoint], services: Mapping) -> dict[str, list
 
 # --- the README between its markers --------------------------------------------------------
 
+# The sections that live on another page than the README.
+ELSEWHERE = {'exit-codes': REPO / 'docs' / 'cli.md'}
+
+
+def for_page(generated: Mapping[str, list[str]], page: Path = README) -> dict[str, list[str]]:
+    """Return the generated sections whose markers are on ``page``."""
+    return {k: v for k, v in generated.items() if ELSEWHERE.get(k, README) == page}
+
+
 def rewrite(text: str, generated: Mapping[str, list[str]]) -> str:
     """Return ``text`` with each marked section replaced by its generated lines."""
     for name, lines in generated.items():
@@ -372,16 +392,21 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument('--check', action='store_true',
                    help='rewrite nothing; exit 1 with a diff if the tables are not current')
     args = p.parse_args(argv)
-    path = Path(args.readme)
-    text = path.read_text(encoding='utf-8')
     generated = sections(*collect())
-    if args.check:
-        diff = stale(text, generated, path.name)
-        print(diff or f'{path}: the interface tables are current', end='\n' if not diff else '')
-        return 1 if diff else 0
-    path.write_text(rewrite(text, generated), encoding='utf-8')
-    print(f'wrote the interface tables of {path}')
-    return 0
+    pages = {Path(args.readme): for_page(generated)}
+    pages.update({page: for_page(generated, page) for page in set(ELSEWHERE.values())})
+    code = 0
+    for path, part in pages.items():
+        text = path.read_text(encoding='utf-8')
+        if args.check:
+            diff = stale(text, part, path.name)
+            print(diff or f'{path}: the interface tables are current',
+                  end='\n' if not diff else '')
+            code = code or (1 if diff else 0)
+            continue
+        path.write_text(rewrite(text, part), encoding='utf-8')
+        print(f'wrote the interface tables of {path}')
+    return code
 
 
 if __name__ == '__main__':
