@@ -90,6 +90,12 @@ class ControlLawN:
 
     ``model.n`` is the number of joints; q, q' and q_d are in the model's coordinates.
     Calling it at (q, q') returns the n joint torques U.
+
+    A model with ``checked`` and ``unchecked`` (a UrdfArm) has (q, q') checked once per call
+    and its dynamics evaluated without further checks; computed torque is then one inverse
+    dynamics, U = D^-1 (M v + C q' + G) = ``inverse_dynamics(q, q', v)`` (Pinocchio's RNEA),
+    equal to the textbook form to round-off. The constant G(q_d) of pd_desired_gravity is
+    evaluated once.
     """
 
     def __init__(self, name: str, kp: Any, kv: Any, q_desired: Any, model: Any) -> None:
@@ -105,9 +111,27 @@ class ControlLawN:
         self._extra = {} if self.omega is None else {'omega': self.omega}
         self._fn = _LAWS[name]
         self.d_inv = input_inverse(model, n)
+        # D^-1 = I (joint coordinates): the product is the bracket itself, exactly
+        self._d_inv_identity = bool(np.array_equal(self.d_inv, np.eye(n)))
+        fast = getattr(model, 'unchecked', None)
+        self._check = getattr(model, 'checked', None) if fast is not None else None
+        self._dynamics = fast if self._check is not None else model
+        self._inverse_dynamics = getattr(self._dynamics, 'inverse_dynamics', None) \
+            if name == 'computed_torque' and self._check is not None else None
+        self._gravity_desired = model.gravity(self.q_desired) \
+            if name == 'pd_desired_gravity' else None
 
     def __call__(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         """U at (q, q'), n joint torques (N m)."""
-        q, dq = np.asarray(q, dtype=float), np.asarray(dq, dtype=float)
-        return self.d_inv @ self._fn(self.model, self.kp, self.kv, self.q_desired, q, dq,
-                                     **self._extra)
+        if self._check is not None:
+            q, dq = self._check(q, 'q'), self._check(dq, 'dq')
+        else:
+            q, dq = np.asarray(q, dtype=float), np.asarray(dq, dtype=float)
+        if self._inverse_dynamics is not None:
+            return self._inverse_dynamics(q, dq, _pd(self.kp, self.kv, self.q_desired, q, dq))
+        if self._gravity_desired is not None:
+            bracket = self._gravity_desired + _pd(self.kp, self.kv, self.q_desired, q, dq)
+        else:
+            bracket = self._fn(self._dynamics, self.kp, self.kv, self.q_desired, q, dq,
+                               **self._extra)
+        return bracket if self._d_inv_identity else self.d_inv @ bracket

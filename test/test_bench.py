@@ -20,7 +20,7 @@ import pytest
 
 from planar_arm_sim.controllers.laws import LAW_NAMES
 from planar_arm_sim.errors import UsageError
-from planar_arm_sim.tools.bench import report
+from planar_arm_sim.tools.bench import report, urdf as urdf_bench
 from planar_arm_sim.tools.bench.common import ros_domain
 from planar_arm_sim.tools.bench.loop import (
     LossAccountingError, loss_figures, plant_steps, recording_loss)
@@ -304,13 +304,59 @@ def test_equilibria_figures(bench):
         assert finite(r[key]['wall_s']) and finite(r[key]['process_cpu_s'])
 
 
+def test_urdf_figures(bench):
+    """Section 8: every law's simulate of the 6-DoF arm ran and converged, every validate ran."""
+    r = bench[0]['urdf']
+    assert r['arm'] == urdf_bench.ARM_FILE and r['duration_s'] == urdf_bench.DURATION_S
+    assert set(r['laws']) == set(LAW_NAMES)
+    for law, v in r['laws'].items():
+        sim, val = v['simulate'], v['validate']
+        assert sim['exit_code'] == 0, law
+        assert finite(sim['cpu_s']) and sim['cpu_s'] > 0, law
+        assert sim['real_time_factor'] == pytest.approx(r['duration_s'] / sim['cpu_s']), law
+        # the gains converge at this step: the loop ends at q_d, settled within the run
+        assert sim['final_error_deg'] < 1e-6 and 0 < sim['settle_time_s'] < r['duration_s'], law
+        assert val['exit_code'] in (0, 1) and val['accepted'] == (val['exit_code'] == 0), law
+        assert finite(val['cpu_s']) and val['cpu_s'] > 0, law
+        assert (v['kp_diagonal'], v['kv_diagonal']) == tuple(
+            list(g) for g in urdf_bench.law_gains(law))
+    parts = r['step_parts']
+    assert finite(parts['forward_dynamics_us']) and finite(parts['forward_dynamics_checked_us'])
+    assert set(parts['law_us']) == set(LAW_NAMES)
+
+
+def test_the_urdf_commands_are_the_clis():
+    """The section's argument lists parse with planar_arm's own parser, every gain in place."""
+    from planar_arm_sim.tools.cli import build_parser
+    for law in LAW_NAMES:
+        kp, kv = urdf_bench.law_gains(law)
+        for command in ('simulate', 'validate'):
+            args = build_parser().parse_args(urdf_bench.command_argv(command, law))
+            assert args.command == command and args.law == law and args.json
+            assert np.array_equal(np.array(args.kp.split(','), dtype=float).reshape(6, 6),
+                                  np.diag(kp))
+            assert np.array_equal(np.array(args.kv.split(','), dtype=float).reshape(6, 6),
+                                  np.diag(kv))
+        sim = build_parser().parse_args(urdf_bench.command_argv('simulate', law))
+        assert (sim.duration, sim.dt) == (urdf_bench.DURATION_S, urdf_bench.DT_S)
+
+
+def test_the_docs_name_the_urdf_gains():
+    text = (Path(__file__).resolve().parent.parent / 'docs' / 'performance.md').read_text(
+        encoding='utf-8')
+    text = ' '.join(text.split())  # the lines wrap anywhere
+    for gains in urdf_bench.GAINS.values():
+        for diagonal in gains:
+            assert report._diagonal(list(diagonal)) in text, diagonal
+
+
 def test_goals_and_report(bench):
     r, text = bench[:2]
     goals = r['goals']
     # law, offline x2, the loop's 11 (composed rate and ratio, two-process ratio, recording
     # slow-down, 4 recordings' loss, realtime rate and jitter, rounds' spread), batch,
-    # equilibria, CLI import
-    assert len(goals) == 17
+    # equilibria, CLI import, the URDF arm's simulate and validate
+    assert len(goals) == 19
     for g in goals:
         assert finite(g['value']), g
         assert isinstance(g['met'], bool), g
@@ -319,7 +365,7 @@ def test_goals_and_report(bench):
     for heading in ('## Goals', '## 1. Law cost', '## 2. Offline simulation',
                     '## 3. The executor', '## 4. Realtime mode at 1 kHz', '## 5. Batch',
                     '## 6. Equilibria', '## 7. The ROS loop', '### What each recording lost',
-                    '### Realtime at 1 kHz, composed', '### Scaling'):
+                    '### Realtime at 1 kHz, composed', '### Scaling', '## 8. The URDF arm path'):
         assert heading in text
     assert r['date'][:4] in text and r['machine']['cpu'] in text
     assert (f'at the start {r["machine"]["load_average"]}, at the end '
@@ -409,7 +455,7 @@ def test_the_prose_is_generated_from_the_run(bench):
     r = copy.deepcopy(bench[0])
     r['goals'] = [dict(g, met=False) for g in r['goals']]
     notes = report.notes(r)
-    assert len(notes) == 8  # the loop's six, batch, equilibria
+    assert len(notes) == 9  # the loop's six, batch, equilibria, the URDF arm
     allowed = _named(r) | {str(BLANK_INT), '1', '10', '000'}
     for note, blank in zip(notes, report.notes(_blank(r))):
         assert note != blank, note  # it shows at least one figure of the run

@@ -15,7 +15,7 @@ from planar_arm_sim.arm.urdf_model import link_angles_map, UrdfArm
 from planar_arm_sim.controllers.laws import ControlLaw, LAW_NAMES
 from planar_arm_sim.controllers.laws_n import ControlLawN
 from planar_arm_sim.core.presets import share_dir
-from planar_arm_sim.errors import LawError
+from planar_arm_sim.errors import LawError, ModelError
 from test.in_process import without_tip_mass
 
 URDF = share_dir() / 'urdf'
@@ -108,6 +108,34 @@ def test_absolute_coordinates_apply_d_inverse():
 def test_wrong_sizes_name_the_value(arm3, kp, kv, q_d, message):
     with pytest.raises(LawError, match=re.escape(message)):
         ControlLawN('pd_gravity', kp, kv, q_d, arm3)
+
+
+def test_computed_torque_is_the_textbook_form_to_round_off():
+    """One RNEA (U = inverse_dynamics(q, q', v)) against D^-1 (M v + C q' + G), both arms."""
+    rng = np.random.default_rng(10)
+    for name, coordinates in (('arm_6dof.urdf', None), ('planar_3link.urdf', 'absolute')):
+        arm = UrdfArm(URDF / name, None if coordinates is None else link_angles_map(3))
+        n = arm.n
+        law = ControlLawN('computed_torque', random_gains(rng, n), random_gains(rng, n),
+                          rng.uniform(-3, 3, n), arm)
+        for q, dq in states(rng, n):
+            v = law.kp @ (q - law.q_desired) + law.kv @ dq
+            textbook = law.d_inv @ (arm.inertia(q) @ v + arm.coriolis(q, dq) @ dq
+                                    + arm.gravity(q))
+            scale = max(1.0, float(np.abs(textbook).max()))
+            assert np.abs(law(q, dq) - textbook).max() <= 1e-12 * scale
+
+
+@pytest.mark.parametrize('name', LAW_NAMES)
+@pytest.mark.parametrize('q, dq, says', [
+    (np.zeros(2), np.zeros(3), 'q must be 3 numbers (the joints of planar_3link); got shape'),
+    (np.zeros(3), [0.0, math.inf, 0.0], 'dq must be finite; got [0.0, inf, 0.0]'),
+])
+def test_a_bad_state_is_refused_naming_it(arm3, name, q, dq, says):
+    law = ControlLawN(name, -np.eye(3), -np.eye(3), np.zeros(3), arm3)
+    with pytest.raises(ModelError) as err:
+        law(q, dq)
+    assert str(err.value).startswith(says) and '\n' not in str(err.value), str(err.value)
 
 
 def test_augmented_pd_needs_invertible_kv(arm3):

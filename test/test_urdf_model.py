@@ -11,6 +11,7 @@ import math
 from pathlib import Path
 import subprocess
 import sys
+import warnings
 
 import numpy as np
 import pinocchio as pin
@@ -20,6 +21,7 @@ from planar_arm_sim.arm.integrate import rk4_step, rk4_step_n, simulate
 from planar_arm_sim.arm.model import ArmModel, D, JOINT_TO_LINK
 from planar_arm_sim.arm.urdf_model import link_angles_map, UrdfArm
 from planar_arm_sim.controllers.laws import ControlLaw
+from planar_arm_sim.controllers.laws_n import ControlLawN
 from planar_arm_sim.core.presets import load_case, share_dir
 from planar_arm_sim.errors import ModelError, SimulationError
 from test.in_process import without_tip_mass
@@ -223,6 +225,76 @@ def test_forward_dynamics_inverts_inverse_dynamics(name, coordinates):
         # and the textbook terms agree with ABA: M q'' + C q' + G = D U, in the coordinates q
         lhs = arm.inertia(q) @ ddq + arm.coriolis(q, dq) @ dq + arm.gravity(q)
         assert relative(lhs, arm.input_matrix @ u) < 1e-10
+
+
+@pytest.mark.parametrize('name, coordinates', [
+    ('planar_3link.urdf', None), ('planar_3link.urdf', 'absolute'), ('arm_6dof.urdf', None)])
+def test_the_unchecked_dynamics_are_the_checked_ones(name, coordinates):
+    """UrdfArm.unchecked gives every quantity of the checked API.
+
+    Bit for bit in joint coordinates; with a map T to round-off, since numpy's matrix products
+    of the transform may round one call differently from the next (memory alignment).
+    """
+    arm = UrdfArm(URDF / name, link_angles_map(3) if coordinates else None)
+    fast = arm.unchecked
+    rng = np.random.default_rng(8)
+    for q, dq in random_poses(arm, 20, 9):
+        u = rng.uniform(-1.0, 1.0, arm.n) * arm.effort_limit
+        for key, args in (('inertia', (q,)), ('coriolis', (q, dq)), ('gravity', (q,)),
+                          ('gravity_jacobian', (q,)), ('inverse_dynamics', (q, dq, u)),
+                          ('forward_dynamics', (q, dq, u)), ('energy', (q, dq)),
+                          ('to_joint', (q,))):
+            fast_value, value = getattr(fast, key)(*args), getattr(arm, key)(*args)
+            if coordinates is None:
+                np.testing.assert_array_equal(fast_value, value, err_msg=key)
+            else:
+                assert relative(fast_value, value) <= 1e-15, key
+        if coordinates is None:
+            m = fast.inertia(q)
+            np.testing.assert_array_equal(m, m.T)
+
+
+def test_simulate_checks_the_state_once_and_steps_unchecked():
+    """The RK4 stages of a URDF arm's loop skip the argument checks; the state is still checked.
+
+    The law checks (q, q') once per call, and nothing else does: no check per RK4 stage. The
+    trajectory is the checked API's step, term by term (rk4_step_n through forward_dynamics).
+    """
+    arm = UrdfArm(URDF / 'arm_6dof.urdf')
+    n, steps = arm.n, 20
+    law = ControlLawN('computed_torque', -100.0 * np.eye(n), -20.0 * np.eye(n),
+                      np.linspace(0.5, -0.5, n), arm)
+    labels = []
+    checked = arm.checked
+
+    def counting(value, label):
+        labels.append(label)
+        return checked(value, label)
+    arm.checked = counting
+    law = ControlLawN(law.name, law.kp, law.kv, law.q_desired, arm)
+    traj = simulate(arm, law, np.zeros(n), np.zeros(n), steps * 1e-3, 1e-3)
+    assert labels == ['q', 'dq'] * (steps + 1)
+    arm.checked = checked
+
+    class Checked:  # forward_dynamics only: the checked API, as any other model offers it
+        n = arm.n
+        forward_dynamics = arm.forward_dynamics
+    x = (0.0,) * (2 * n)
+    for k in range(steps):
+        np.testing.assert_array_equal(traj.q[k], x[:n])
+        x = rk4_step_n(Checked(), x, traj.u[k], 1e-3)
+    np.testing.assert_array_equal(traj.dq[steps], x[n:])
+
+
+def test_a_diverging_urdf_run_stops_in_one_error_without_a_warning():
+    """Big-joint gains on the wrist diverge within steps: the divergence rule stops the run."""
+    arm = UrdfArm(URDF / 'arm_6dof.urdf')
+    law = ControlLawN('pd_gravity', -100.0 * np.eye(6), -20.0 * np.eye(6), np.full(6, 0.5), arm)
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')
+        with pytest.raises(SimulationError, match=r'the state stopped being finite .* after '
+                                                  r't = \S+ s \(step \d+\); last finite state'):
+            simulate(arm, law, np.zeros(6), np.zeros(6), 1.0, 1e-3)
 
 
 def unforced_energy_drift(arm: UrdfArm, dt: float) -> float:

@@ -21,7 +21,12 @@ Law = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 
 class DynamicsModel(Protocol):
-    """What :func:`simulate` needs of a plant other than ArmModel (e.g. arm/urdf_model.py)."""
+    """What :func:`simulate` needs of a plant other than ArmModel (e.g. arm/urdf_model.py).
+
+    A model may also offer ``unchecked``, an object whose ``forward_dynamics`` is the same
+    without the argument checks (UrdfArm's :class:`~planar_arm_sim.arm.urdf_model.UrdfDynamics`):
+    the RK4 stages call that one, their arrays being the integrator's own.
+    """
 
     def forward_dynamics(self, q: np.ndarray, dq: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Return q'' at (q, q') under the joint torques u."""
@@ -81,26 +86,44 @@ def rk4_step(model: ArmModel, x: State, u1: float, u2: float, dt: float) -> Stat
     )
 
 
+def _accelerations(model: DynamicsModel) -> Callable[..., np.ndarray]:
+    """Return the model's forward_dynamics, without its argument checks when it has them."""
+    return getattr(getattr(model, 'unchecked', None), 'forward_dynamics', None) \
+        or model.forward_dynamics
+
+
+def _rk4_n(acc: Callable[..., np.ndarray], y: np.ndarray, u: np.ndarray, dt: float,
+           n: int) -> np.ndarray:
+    """One RK4 step of the stacked state y = (q, q') with q'' = acc(q, q', u), as a new array.
+
+    :func:`rk4_step`'s stages, element by element in the same order: stage i's rate k_i is
+    (its q', its q''), and y + h k_i is (q + h q'_i, q' + h q''_i), so the q rows of each
+    stage and of the update are rk4_step's expressions and the q' rows too.
+    """
+    h = 0.5 * dt
+    k1 = np.empty(2 * n)
+    k1[:n], k1[n:] = y[n:], acc(y[:n], y[n:], u)
+    y2 = y + h * k1
+    k2 = np.empty(2 * n)
+    k2[:n], k2[n:] = y2[n:], acc(y2[:n], y2[n:], u)
+    y3 = y + h * k2
+    k3 = np.empty(2 * n)
+    k3[:n], k3[n:] = y3[n:], acc(y3[:n], y3[n:], u)
+    y4 = y + dt * k3
+    k4 = np.empty(2 * n)
+    k4[:n], k4[n:] = y4[n:], acc(y4[:n], y4[n:], u)
+    return y + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
 def rk4_step_n(model: DynamicsModel, x: tuple[float, ...], u: np.ndarray,
                dt: float) -> tuple[float, ...]:
     """:func:`rk4_step` for any model with ``forward_dynamics`` on n joints, on arrays.
 
     ``x`` is (q_1..q_n, q_1'..q_n'); the stages are :func:`rk4_step`'s, term by term.
     """
-    n = len(x) // 2
-    q, w = np.array(x[:n]), np.array(x[n:])
-    acc = model.forward_dynamics
-    a1 = acc(q, w, u)
-    h = 0.5 * dt
-    k2q = w + h * a1
-    a2 = acc(q + h * w, k2q, u)
-    k3q = w + h * a2
-    a3 = acc(q + h * k2q, k3q, u)
-    k4q = w + dt * a3
-    a4 = acc(q + dt * k3q, k4q, u)
-    s = dt / 6.0
-    return (*(q + s * (w + 2.0 * k2q + 2.0 * k3q + k4q)).tolist(),
-            *(w + s * (a1 + 2.0 * a2 + 2.0 * a3 + a4)).tolist())
+    y = np.array(x, dtype=float)
+    return tuple(_rk4_n(_accelerations(model), y, np.asarray(u, dtype=float), dt,
+                        len(x) // 2).tolist())
 
 
 def diverged_n(x: tuple[float, ...]) -> bool:
@@ -108,6 +131,14 @@ def diverged_n(x: tuple[float, ...]) -> bool:
     n = len(x) // 2
     return not (all(abs(v) <= DIVERGENCE_RATE for v in x[n:])
                 and all(math.isfinite(v) for v in x[:n]))
+
+
+def _state_bounds(n: int) -> np.ndarray:
+    """|y| <= this, element by element, is :func:`diverged_n`'s rule on the array y = (q, q').
+
+    An angle is finite when its size is at most the largest float; NaN fails every comparison.
+    """
+    return np.concatenate([np.full(n, np.finfo(float).max), np.full(n, DIVERGENCE_RATE)])
 
 
 def is_finite_state(x: State) -> bool:
@@ -132,7 +163,9 @@ def simulate(plant: ArmModel | DynamicsModel, law: Law, q0: np.ndarray, dq0: np.
     """Run the closed loop: U_k = law(q_k, q'_k), x_{k+1} = RK4(x_k, U_k, dt), link angles.
 
     ArmModel steps with :func:`rk4_step` (the plant node's); any other model with
-    ``forward_dynamics`` on ``len(q0)`` joints steps with :func:`rk4_step_n`.
+    ``forward_dynamics`` on ``len(q0)`` joints steps with :func:`rk4_step_n`'s stages, through
+    the model's ``unchecked`` dynamics when it has them (the state is checked here, once, and
+    after every step by the divergence rule).
     """
     if not (math.isfinite(dt) and dt > 0):
         raise SimulationError(f'dt must be a positive finite number of seconds; got {dt}')
@@ -150,36 +183,10 @@ def simulate(plant: ArmModel | DynamicsModel, law: Law, q0: np.ndarray, dq0: np.
     x = (*(float(v) for v in q0), *(float(v) for v in dq0))
     if not is_finite_state(x):
         raise SimulationError(f'initial state is not finite: {x}')
-    stopped = diverged if paper else diverged_n
-    # ControlLaw's float path (no arrays per step); any other callable gets arrays.
-    evaluate = getattr(law, 'evaluate', None)
-    for k in range(steps + 1):
-        xs[k] = x
-        if evaluate is None:
-            u = tuple(float(v) for v in law(xs[k, :n], xs[k, n:]))
-            if len(u) != n:
-                raise SimulationError(f'the control law returned {len(u)} torques {list(u)} '
-                                      f'for the {n} joints at step {k}')
-        else:
-            u = evaluate(*x)
-        if not all(map(math.isfinite, u)):
-            raise SimulationError(
-                f'the control law returned a non-finite command {list(u)} at t = {t[k]:.6g} s '
-                f'(step {k}), state q = {list(x[:n])} rad, dq = {list(x[n:])} rad/s')
-        us[k] = u
-        if k == steps:
-            break
-        try:
-            nxt = rk4_step(plant, x, u[0], u[1], dt) if paper else rk4_step_n(
-                plant, x, np.array(u), dt)
-        except (ValueError, OverflowError):  # an RK4 stage overflowed: math.cos(inf)
-            nxt = (math.nan,) * (2 * n)
-        if stopped(nxt):
-            raise SimulationError(
-                f'the state stopped being finite (or |dq| > {exact(DIVERGENCE_RATE)} rad/s) after '
-                f't = {t[k]:.6g} s '
-                f'(step {k}); last finite state q = {list(x[:n])} rad, dq = {list(x[n:])} rad/s')
-        x = nxt
+    if paper:
+        _loop_paper(plant, law, x, dt, t, xs, us)
+    else:
+        _loop_n(plant, law, x, dt, t, xs, us, n)
     return Trajectory(t=t, q=xs[:, :n].copy(), dq=xs[:, n:].copy(), u=us)
 
 
@@ -213,3 +220,85 @@ def reference_solution(model: ArmModel, law: Law, x0: np.ndarray, steps: int,
                                   f' return code {solver.get_return_code()})')
         xs[k + 1] = x
     return xs
+
+
+def _refuse_command(u: object, x: tuple[float, ...] | np.ndarray, k: int, t: float,
+                    n: int) -> SimulationError:
+    return SimulationError(
+        f'the control law returned a non-finite command {list(u)} at t = {t:.6g} s '
+        f'(step {k}), state q = {list(x[:n])} rad, dq = {list(x[n:])} rad/s')
+
+
+def _diverged_error(x: tuple[float, ...] | list[float], k: int, t: float,
+                    n: int) -> SimulationError:
+    return SimulationError(
+        f'the state stopped being finite (or |dq| > {exact(DIVERGENCE_RATE)} rad/s) after '
+        f't = {t:.6g} s '
+        f'(step {k}); last finite state q = {list(x[:n])} rad, dq = {list(x[n:])} rad/s')
+
+
+def _loop_paper(plant: ArmModel, law: Law, x: State, dt: float, t: np.ndarray, xs: np.ndarray,
+                us: np.ndarray) -> None:
+    """Run :func:`simulate`'s loop for ArmModel (floats, :func:`rk4_step`): fill xs and us."""
+    steps = len(t) - 1
+    # ControlLaw's float path (no arrays per step); any other callable gets arrays.
+    evaluate = getattr(law, 'evaluate', None)
+    for k in range(steps + 1):
+        xs[k] = x
+        if evaluate is None:
+            u = tuple(float(v) for v in law(xs[k, :2], xs[k, 2:]))
+            if len(u) != 2:
+                raise SimulationError(f'the control law returned {len(u)} torques {list(u)} '
+                                      f'for the 2 joints at step {k}')
+        else:
+            u = evaluate(*x)
+        if not all(map(math.isfinite, u)):
+            raise _refuse_command(u, x, k, t[k], 2)
+        us[k] = u
+        if k == steps:
+            break
+        try:
+            nxt = rk4_step(plant, x, u[0], u[1], dt)
+        except (ValueError, OverflowError):  # an RK4 stage overflowed: math.cos(inf)
+            nxt = (math.nan,) * 4
+        if diverged(nxt):
+            raise _diverged_error(x, k, t[k], 2)
+        x = nxt
+
+
+def _loop_n(plant: DynamicsModel, law: Law, x: tuple[float, ...], dt: float, t: np.ndarray,
+            xs: np.ndarray, us: np.ndarray, n: int) -> None:
+    """Run :func:`simulate`'s loop for a model of n joints (arrays, :func:`_rk4_n`): fill xs, us.
+
+    The state was checked at the entry and is checked after every step (the divergence rule),
+    so the RK4 stages call the model's dynamics without argument checks when it has them.
+    """
+    steps = len(t) - 1
+    acc = _accelerations(plant)
+    bounds = _state_bounds(n)
+    evaluate = getattr(law, 'evaluate', None)  # a ControlLaw (floats) on an n = 2 arm
+    xs[0] = x
+    # a stage past the divergence rule can overflow: the rule stops the run, not a warning
+    with np.errstate(over='ignore', invalid='ignore'):
+        for k in range(steps + 1):
+            y = xs[k]
+            if evaluate is None:
+                u = np.asarray(law(y[:n], y[n:]), dtype=float)
+                if u.shape != (n,):
+                    torques = u.ravel().tolist()
+                    raise SimulationError(f'the control law returned {len(torques)} torques '
+                                          f'{torques} for the {n} joints at step {k}')
+            else:
+                u = np.array(evaluate(*y.tolist()), dtype=float)
+            if not np.isfinite(u).all():
+                raise _refuse_command(u.tolist(), y.tolist(), k, t[k], n)
+            us[k] = u
+            if k == steps:
+                break
+            try:
+                nxt = _rk4_n(acc, y, u, dt, n)
+            except (ValueError, OverflowError):  # a model that refuses a non-finite stage
+                nxt = np.full(2 * n, math.nan)
+            if not (np.abs(nxt) <= bounds).all():
+                raise _diverged_error(y.tolist(), k, t[k], n)
+            xs[k + 1] = nxt

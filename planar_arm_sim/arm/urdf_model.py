@@ -168,10 +168,13 @@ class UrdfArm:
         self.coordinates_to_joint: np.ndarray = np.linalg.solve(t, np.eye(n))  # T^-1
         # D = T^-T: joint torques -> generalized forces on q
         self.input_matrix: np.ndarray = self.coordinates_to_joint.T.copy()
+        # the same dynamics without the argument checks (UrdfDynamics)
+        self.unchecked: UrdfDynamics = UrdfDynamics(self)
 
     # --- coordinates -------------------------------------------------------------------------
 
-    def _vector(self, value: Any, label: str) -> np.ndarray:
+    def checked(self, value: Any, label: str) -> np.ndarray:
+        """Return ``value`` as n finite floats (a float array); ModelError naming ``label``."""
         try:
             v = np.asarray(value, dtype=float)
         except (TypeError, ValueError):
@@ -179,23 +182,91 @@ class UrdfArm:
         if v.shape != (self.n,):
             raise ModelError(f'{label} must be {self.n} numbers (the joints of {self.name}); '
                              f'got shape {v.shape}')
-        if not np.all(np.isfinite(v)):
+        if not np.isfinite(v).all():
             raise ModelError(f'{label} must be finite; got {v.tolist()}')
         return v
 
     def to_joint(self, q: Any, label: str = 'q') -> np.ndarray:
         """Map coordinates (angles, rates or accelerations) to joint ones: theta = T^-1 q."""
-        v = self._vector(q, label)
-        return v if self.identity_coordinates else self.coordinates_to_joint @ v
+        return self.unchecked.to_joint(self.checked(q, label))
 
     def from_joint(self, theta: Any, label: str = 'theta') -> np.ndarray:
         """Map joint angles, rates or accelerations to the coordinates: q = T theta."""
-        v = self._vector(theta, label)
+        v = self.checked(theta, label)
         return v if self.identity_coordinates else self.joint_to_coordinates @ v
 
-    def _configuration(self, q: Any) -> np.ndarray:
+    # --- dynamics ----------------------------------------------------------------------------
+
+    def inertia(self, q: np.ndarray) -> np.ndarray:
+        """M(q), symmetric positive definite (Pinocchio's CRBA)."""
+        return self.unchecked.inertia(self.checked(q, 'q'))
+
+    def coriolis(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """C(q, q'): C q' is the centrifugal/Coriolis vector and M' - 2C is skew-symmetric."""
+        return self.unchecked.coriolis(self.checked(q, 'q'), self.checked(dq, 'dq'))
+
+    def gravity(self, q: np.ndarray) -> np.ndarray:
+        """G(q) = dV/dq, the generalized gravity forces on q."""
+        return self.unchecked.gravity(self.checked(q, 'q'))
+
+    def gravity_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """dG/dq (Property 3's Lipschitz constant is the max of its spectral norm)."""
+        return self.unchecked.gravity_jacobian(self.checked(q, 'q'))
+
+    def inverse_dynamics(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
+        """U, the joint torques that give q'' at (q, q') (Pinocchio's RNEA)."""
+        return self.unchecked.inverse_dynamics(self.checked(q, 'q'), self.checked(dq, 'dq'),
+                                               self.checked(ddq, 'ddq'))
+
+    def forward_dynamics(self, q: np.ndarray, dq: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Return q'' from M q'' = D U - C q' - G, U the joint torques (Pinocchio's ABA)."""
+        return self.unchecked.forward_dynamics(self.checked(q, 'q'), self.checked(dq, 'dq'),
+                                               self.checked(u, 'u'))
+
+    def energy(self, q: np.ndarray, dq: np.ndarray) -> float:
+        """Return the kinetic plus potential energy in J (potential 0: every CoM at z = 0)."""
+        return self.unchecked.energy(self.checked(q, 'q'), self.checked(dq, 'dq'))
+
+
+class UrdfDynamics:
+    """:class:`UrdfArm`'s dynamics without the argument checks, for loops that check once.
+
+    The same methods and results as the arm's, for callers that have checked their arrays
+    already (the integrator checks the initial state and every step's, the n-joint laws their
+    (q, q')): each argument must be a float array of the arm's n finite numbers, and nothing
+    is checked again (a NaN comes out as NaN). It shares the arm's ``pinocchio.Data``. In the
+    default coordinates (T = I) of an arm of revolute joints, the arrays go to Pinocchio as
+    they are: no transform, no configuration vector to fill.
+    """
+
+    def __init__(self, arm: UrdfArm) -> None:
+        pin, model, data = arm._pin, arm._model, arm._data
+        self._model, self._data = model, data
+        self._crba, self._coriolis, self._gravity = (
+            pin.crba, pin.computeCoriolisMatrix, pin.computeGeneralizedGravity)
+        self._gravity_derivatives = pin.computeGeneralizedGravityDerivatives
+        self._rnea, self._aba, self._energy = pin.rnea, pin.aba, pin.computeMechanicalEnergy
+        self._identity = arm.identity_coordinates
+        self._t, self._t_inv = arm.joint_to_coordinates, arm.coordinates_to_joint
+        self._d = arm.input_matrix
+        n = arm.n
+        self._angle_slots, self._angle_joints = arm._angle_slots, arm._angle_joints
+        self._circle_slots, self._circle_joints = arm._circle_slots, arm._circle_joints
+        self._x = arm._x
+        # revolute joints in order: Pinocchio's configuration vector is theta itself
+        self._theta_is_configuration = (model.nq == n and np.array_equal(
+            self._angle_slots, np.arange(n)) and np.array_equal(self._angle_joints, np.arange(n)))
+        self._lower = np.tril_indices(n, -1)
+
+    def to_joint(self, q: np.ndarray) -> np.ndarray:
+        """Return theta = T^-1 q (q itself when T = I)."""
+        return q if self._identity else self._t_inv @ q
+
+    def _configuration(self, q: np.ndarray) -> np.ndarray:
         """Pinocchio's configuration vector for coordinates q."""
-        theta = self.to_joint(q)
+        theta = q if self._identity else self._t_inv @ q
+        if self._theta_is_configuration:
+            return theta
         x = self._x
         x[self._angle_slots] = theta[self._angle_joints]
         angles = theta[self._circle_joints]
@@ -205,53 +276,45 @@ class UrdfArm:
 
     def _congruent(self, a: np.ndarray) -> np.ndarray:
         """T^-T A T^-1: a joint-space matrix (inertia, Coriolis, gravity Jacobian) on q."""
-        if self.identity_coordinates:
+        if self._identity:
             return a
-        t_inv = self.coordinates_to_joint
+        t_inv = self._t_inv
         return t_inv.T @ a @ t_inv
 
-    def _force(self, f: np.ndarray) -> np.ndarray:
-        """T^-T f: joint torques -> generalized forces on q."""
-        return f if self.identity_coordinates else self.input_matrix @ f
-
-    # --- dynamics ----------------------------------------------------------------------------
-
     def inertia(self, q: np.ndarray) -> np.ndarray:
-        """M(q), symmetric positive definite (Pinocchio's CRBA)."""
-        m = self._pin.crba(self._model, self._data, self._configuration(q))
-        m = np.triu(m) + np.triu(m, 1).T  # crba's documented result is the upper triangle
+        """Return M(q) (Pinocchio's CRBA)."""
+        m = np.array(self._crba(self._model, self._data, self._configuration(q)))
+        # crba's documented result is the upper triangle: mirror it into the lower one
+        m[self._lower] = m.T[self._lower]
         return self._congruent(m)
 
     def coriolis(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        """C(q, q'): C q' is the centrifugal/Coriolis vector and M' - 2C is skew-symmetric."""
-        c = self._pin.computeCoriolisMatrix(self._model, self._data, self._configuration(q),
-                                            self.to_joint(dq, 'dq'))
+        """Return C(q, q')."""
+        c = self._coriolis(self._model, self._data, self._configuration(q), self.to_joint(dq))
         return self._congruent(np.array(c))
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
-        """G(q) = dV/dq, the generalized gravity forces on q."""
-        g = self._pin.computeGeneralizedGravity(self._model, self._data, self._configuration(q))
-        return self._force(np.array(g))
+        """Return G(q) = dV/dq."""
+        g = np.array(self._gravity(self._model, self._data, self._configuration(q)))
+        return g if self._identity else self._d @ g
 
     def gravity_jacobian(self, q: np.ndarray) -> np.ndarray:
-        """dG/dq (Property 3's Lipschitz constant is the max of its spectral norm)."""
-        j = self._pin.computeGeneralizedGravityDerivatives(self._model, self._data,
-                                                           self._configuration(q))
+        """Return dG/dq."""
+        j = self._gravity_derivatives(self._model, self._data, self._configuration(q))
         return self._congruent(np.array(j))
 
     def inverse_dynamics(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
-        """U, the joint torques that give q'' at (q, q') (Pinocchio's RNEA)."""
-        tau = self._pin.rnea(self._model, self._data, self._configuration(q),
-                             self.to_joint(dq, 'dq'), self.to_joint(ddq, 'ddq'))
-        return np.array(tau)
+        """Return U, the joint torques giving q'' at (q, q') (RNEA): D^-1 (M q'' + C q' + G)."""
+        return np.array(self._rnea(self._model, self._data, self._configuration(q),
+                                   self.to_joint(dq), self.to_joint(ddq)))
 
     def forward_dynamics(self, q: np.ndarray, dq: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """Return q'' from M q'' = D U - C q' - G, U the joint torques (Pinocchio's ABA)."""
-        ddtheta = self._pin.aba(self._model, self._data, self._configuration(q),
-                                self.to_joint(dq, 'dq'), self._vector(u, 'u'))
-        return self.from_joint(np.array(ddtheta), 'ddq')
+        """Return q'' under the joint torques u (ABA)."""
+        ddtheta = np.array(self._aba(self._model, self._data, self._configuration(q),
+                                     self.to_joint(dq), u))
+        return ddtheta if self._identity else self._t @ ddtheta
 
     def energy(self, q: np.ndarray, dq: np.ndarray) -> float:
-        """Return the kinetic plus potential energy in J (potential 0: every CoM at z = 0)."""
-        return float(self._pin.computeMechanicalEnergy(
-            self._model, self._data, self._configuration(q), self.to_joint(dq, 'dq')))
+        """Return the kinetic plus potential energy, J."""
+        return float(self._energy(self._model, self._data, self._configuration(q),
+                                  self.to_joint(dq)))

@@ -15,7 +15,9 @@ One module per thing measured, and one that renders:
 6. ``equilibria``: the equilibria search of one gain set, and the CLI's import;
 7. ``loop``: the lockstep loop, composed and as two processes, against its two-message floors;
    the recording's slow-down and what every recording lost; realtime composed; the spread of
-   rounds; scaling; a cProfile split of a composed step.
+   rounds; scaling; a cProfile split of a composed step;
+8. ``urdf``: ``simulate --urdf`` of the 6-DoF example arm against real time and ``validate
+   --urdf`` of it in CPU s, each law, and what a step of that loop is made of.
 
 The ROS sections run on ``ROS_DOMAIN_ID`` when it is set, else on a free domain the bench
 claims (``planar_arm_sim.tools.localhost``); discovery stays on this machine either way.
@@ -35,7 +37,7 @@ import time
 from typing import Any
 
 HELP = 'every hot path against its floor; writes BENCHMARKS.md'
-SECTIONS = ('laws', 'offline', 'dds', 'loop', 'batch', 'equilibria')
+SECTIONS = ('laws', 'offline', 'dds', 'loop', 'batch', 'equilibria', 'urdf')
 ROS_SECTIONS = ('dds', 'loop')
 
 
@@ -46,7 +48,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--write', metavar='FILE.md', help='the Markdown report (default: '
                         'BENCHMARKS.md, none with --quick)')
     parser.add_argument('--only', help='comma-separated sections: laws,offline,dds,loop,batch,'
-                        'equilibria')
+                        'equilibria,urdf')
     parser.add_argument('--logs', help='directory for the output of the node processes (each '
                         'run in a new folder in it)')
     parser.add_argument('--quiet', action='store_true', help='no progress line on stderr (there '
@@ -114,6 +116,11 @@ def _measure(r: dict[str, Any], quick: bool, sections: list[str], logs: Path, ba
         from planar_arm_sim.tools.bench.equilibria import bench_equilibria
         bar.note('equilibria')
         r['equilibria'] = bench_equilibria(quick)
+        bar.advance()
+    if 'urdf' in sections:
+        from planar_arm_sim.tools.bench.urdf import bench_urdf
+        bar.note('URDF arm simulate and validate')
+        r['urdf'] = bench_urdf(quick)
         bar.advance()
 
 

@@ -54,6 +54,9 @@ REALTIME_HZ = 1000.0
 REALTIME_MAX_RATE_ERROR_PCT = 0.5
 REALTIME_MAX_JITTER_P99_MS = 0.3
 ROUNDS_MAX_SPREAD = 1.2  # max / min of the two-process rounds' steps/s: within 20 %
+# The URDF arm path (section 8): the 6-DoF arm's simulate and validate, slowest law.
+URDF_SIMULATE_MIN_REAL_TIME = 10.0
+URDF_VALIDATE_MAX_CPU_S = 10.0
 
 
 def recording_label(mode: str, loop: dict[str, Any]) -> str:
@@ -101,6 +104,17 @@ def _loop_goals(loop: dict[str, Any]) -> list[tuple[str, float, str, bool]]:
     return out
 
 
+def _urdf_goals(ur: dict[str, Any]) -> list[tuple[str, float, str, bool]]:
+    """(goal, value, target, met) of the URDF arm's simulate and validate, from one run."""
+    rate = min(v['simulate']['real_time_factor'] for v in ur['laws'].values())
+    cpu = max(v['validate']['cpu_s'] for v in ur['laws'].values())
+    return [
+        (f'URDF {ur["arm"]} simulate, x real time (slowest law)', rate,
+         f'>= {URDF_SIMULATE_MIN_REAL_TIME:g}', rate >= URDF_SIMULATE_MIN_REAL_TIME),
+        (f'URDF {ur["arm"]} validate, CPU s (slowest law)', cpu,
+         f'<= {URDF_VALIDATE_MAX_CPU_S:g}', cpu <= URDF_VALIDATE_MAX_CPU_S)]
+
+
 def goals(r: dict[str, Any]) -> list[dict[str, Any]]:
     """Each goal of the sections that ran: its value in this run, its target, met or not."""
     laws, off = r.get('laws'), r.get('offline')
@@ -132,6 +146,10 @@ def goals(r: dict[str, Any]) -> list[dict[str, Any]]:
              eq['max_cpu_s'] <= 0.3)
         v = eq['import_cli']['process_cpu_s']
         goal('importing the CLI, CPU s of a fresh process', v, '<= 0.5', v <= 0.5)
+    ur = r.get('urdf')
+    if ur:
+        for g in _urdf_goals(ur):
+            goal(*g)
     return out
 
 
@@ -383,6 +401,37 @@ def _scaling(sc: dict[str, Any], cores: int) -> Lines:
     return lines
 
 
+def _diagonal(values: list[float]) -> str:
+    return 'diag(' + ', '.join(f'{x:g}' for x in values) + ')'
+
+
+def _urdf(ur: dict[str, Any]) -> Lines:
+    parts = ur['step_parts']
+    lines = ['', f'## 8. The URDF arm path ({ur["arm"]}, {len(ur["qd_joint_deg"])} joints)', '',
+             f'`planar_arm simulate --urdf` over {fmt(ur["duration_s"])} s of sim time at '
+             f'dt = {1e3 * ur["dt"]:g} ms from q = 0 to q_d = {ur["qd_joint_deg"]} deg, and '
+             "`planar_arm validate --urdf`, each run in the bench's process through its "
+             f'command (CPU s of the command, best of {ur["repeats"]}).', '',
+             '| law | Kp | Kv | simulate CPU, s | × real time | µs per step | final error, deg '
+             '| settle, s | validate CPU, s | validator |',
+             '|---|---|---|---|---|---|---|---|---|---|']
+    for law, v in ur['laws'].items():
+        sim, val = v['simulate'], v['validate']
+        lines.append(f'| {law} | {_diagonal(v["kp_diagonal"])} | {_diagonal(v["kv_diagonal"])} '
+                     f'| {fmt(sim["cpu_s"])} | {fmt(sim["real_time_factor"])} | '
+                     f'{fmt(sim["us_per_step"])} | {fmt(sim["final_error_deg"])} | '
+                     f'{fmt(sim["settle_time_s"])} | {fmt(val["cpu_s"])} | '
+                     f'{"accepted" if val["accepted"] else "not accepted"} '
+                     f'(exit {val["exit_code"]}) |')
+    lines += ['', f"A step is four forward dynamics (Pinocchio's ABA without the argument "
+                  f'checks, {fmt(parts["forward_dynamics_us"])} µs each; '
+                  f'{fmt(parts["forward_dynamics_checked_us"])} µs through the checked API) '
+                  'and one law call (' + ', '.join(
+                      f'{law} {fmt(us)} µs' for law, us in parts['law_us'].items())
+              + "); the rest is the RK4 stages' array arithmetic and the loop."]
+    return lines
+
+
 def markdown(r: dict[str, Any]) -> str:
     """BENCHMARKS.md of the run ``r``: the goals, each section that ran, the notes."""
     lines = _header(r)
@@ -396,6 +445,8 @@ def markdown(r: dict[str, Any]) -> str:
             lines += render(r[key])
     if r.get('loop'):
         lines += _loop(r['loop'], r['machine']['cores'])
+    if r.get('urdf'):
+        lines += _urdf(r['urdf'])
     if r.get('notes'):
         lines += ['', '## What bounds the missed goals', ''] + [f'- {n}' for n in r['notes']]
     return '\n'.join(lines) + '\n'
@@ -499,6 +550,20 @@ def _note_equilibria(eq: dict[str, Any]) -> str:
         f'({fmt(eq["import_cli"]["wall_s"])} s here).')
 
 
+def _note_urdf(ur: dict[str, Any]) -> str:
+    law, v = min(ur['laws'].items(), key=lambda kv: kv[1]['simulate']['real_time_factor'])
+    vlaw, vv = max(ur['laws'].items(), key=lambda kv: kv[1]['validate']['cpu_s'])
+    parts = ur['step_parts']
+    sim = v['simulate']
+    dynamics = 4 * parts['forward_dynamics_us']
+    return (
+        f'URDF arm: {law} simulates {fmt(sim["real_time_factor"])}x real time, '
+        f'{fmt(sim["us_per_step"])} µs of CPU per step, of which the forward dynamics of the '
+        f'RK4 stages take {fmt(dynamics)} µs and the law {fmt(parts["law_us"][law])} µs; the '
+        'rest is the numpy arithmetic of the stages and the loop. The slowest validate, '
+        f'{vlaw}, took {fmt(vv["validate"]["cpu_s"])} s of CPU.')
+
+
 NoteRule = tuple[str, tuple[str, ...], Callable[[dict[str, Any]], str]]
 
 
@@ -515,6 +580,7 @@ def notes(r: dict[str, Any]) -> list[str]:
         ('loop', ('two-process rounds',), lambda r: _note_spread(loop, r)),
         ('batch', ('batch',), lambda r: _note_batch(r['batch'])),
         ('equilibria', ('equilibria', 'importing'), lambda r: _note_equilibria(r['equilibria'])),
+        ('urdf', ('URDF',), lambda r: _note_urdf(r['urdf'])),
     ]
     return [note(r) for section, prefixes, note in rules
             if r.get(section) and any(g.startswith(prefixes) for g in missed)]
