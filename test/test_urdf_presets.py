@@ -18,12 +18,13 @@ import pinocchio as pin
 import pytest
 import yaml
 
-from planar_arm_sim.arm.integrate import SimulationError
+from planar_arm_sim.arm.integrate import simulate, SimulationError
 from planar_arm_sim.arm.urdf_model import UrdfArm
 from planar_arm_sim.closed_loop.run import run_urdf_case
 from planar_arm_sim.controllers import gravity_bound as gb
 from planar_arm_sim.controllers.conditions_n import arm_bounds, validate_n
 from planar_arm_sim.controllers.laws import LAW_NAMES
+from planar_arm_sim.controllers.laws_n import ControlLawN
 from planar_arm_sim.core.names import CONTROLLER_NODE, PLANT_NODE
 from planar_arm_sim.core.presets import (
     load_case, load_urdf_case, NAMES, preset_path, PRESETS, share_dir, URDF_ARMS, URDF_PRESETS,
@@ -167,9 +168,9 @@ def test_the_6dof_arm_cannot_meet_eq100b_at_any_step_the_plant_takes(arms, bound
     kv = -1.01 * k_c * np.eye(arm.n)
     dt = DT_RANGE[0]
     assert dt * k_c / arm.inertia(case.q_desired)[5, 5] > 2
+    law = ControlLawN('augmented_pd', 3 * kv, kv, case.q_desired, arm)  # unsaturated
     with pytest.raises(SimulationError, match='stopped being finite'):
-        run_urdf_case('augmented_pd', 3 * kv, kv, case.initial_positions, case.q_desired,
-                      2000 * dt, dt, arm)
+        simulate(arm, law, case.initial_positions, np.zeros(arm.n), 2000 * dt, dt)
 
 
 # --- the closed loop ---------------------------------------------------------------------------
