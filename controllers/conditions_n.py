@@ -40,24 +40,33 @@ class ArmBounds:
     joint angles [-pi, pi]^n (every configuration).
     """
 
-    k_g: CertifiedBound
-    k_c: CertifiedBound
+    k_g: CertifiedBound | None  # None: not computed (the law in ``needs`` does not use it)
+    k_c: CertifiedBound | None
     velocity_bound: float
+    size: int = 0  # the number of joints
 
     @property
     def n(self) -> int:
         """The number of joints."""
-        return len(self.k_g.box[0])
+        bound = self.k_g or self.k_c
+        return len(bound.box[0]) if bound is not None else self.size
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
 
 
-def arm_bounds(arm: Any, velocity_bound: float = DEFAULT_VELOCITY_BOUND) -> ArmBounds:
+# The constants each law's conditions use (eq. 54a: k_g; eq. 100b: k_c).
+NEEDS = {'pd_gravity': (), 'pd_desired_gravity': ('k_g',), 'computed_torque': (),
+         'augmented_pd': ('k_c',)}
+
+
+def arm_bounds(arm: Any, velocity_bound: float = DEFAULT_VELOCITY_BOUND,
+               needs: Sequence[str] = ('k_g', 'k_c')) -> ArmBounds:
     """Bracket k_g and k_c (eq. 94) of a ``UrdfArm`` in its coordinates, each within a budget.
 
     The budget is ``ARM_BOUND_EVALUATIONS`` evaluations each (work, never time); the gaps
-    they reach are part of the result (``upper``, ``lower``, ``gap``, ``reached``).
+    they reach are part of the result (``upper``, ``lower``, ``gap``, ``reached``). ``needs``:
+    the constants to compute (``NEEDS[law]`` for one law); the others are None.
     """
     from planar_arm_sim.controllers.coriolis_bound import pinocchio_k_c
     from planar_arm_sim.controllers.gravity_bound import pinocchio_k_g
@@ -68,10 +77,14 @@ def arm_bounds(arm: Any, velocity_bound: float = DEFAULT_VELOCITY_BOUND) -> ArmB
                         f'{velocity_bound!r}')
     model = arm.pinocchio_model
     p = None if arm.identity_coordinates else arm.coordinates_to_joint
-    k_g = pinocchio_k_g(model, p, max_evaluations=ARM_BOUND_EVALUATIONS)
+    unknown = sorted(set(needs) - {'k_g', 'k_c'})
+    if unknown:
+        raise GainError(f'needs names k_g and k_c only; got {unknown}')
+    k_g = pinocchio_k_g(model, p, max_evaluations=ARM_BOUND_EVALUATIONS) \
+        if 'k_g' in needs else None
     k_c = pinocchio_k_c(model, p, float(velocity_bound), 'eq94',
-                        max_evaluations=ARM_BOUND_EVALUATIONS)
-    return ArmBounds(k_g, k_c, float(velocity_bound))
+                        max_evaluations=ARM_BOUND_EVALUATIONS) if 'k_c' in needs else None
+    return ArmBounds(k_g, k_c, float(velocity_bound), int(arm.n))
 
 
 @dataclass
@@ -153,6 +166,10 @@ def validate_n(law: str, kp: Any, kv: Any, bounds: ArmBounds, *, arm: Any = None
     if not isinstance(bounds, ArmBounds):
         raise GainError(f'bounds must be the ArmBounds of the arm (arm_bounds(arm)); got '
                         f'{type(bounds).__name__}')
+    missing = [name for name in NEEDS[law] if getattr(bounds, name) is None]
+    if missing:
+        raise GainError(f'{law} needs the bound of {", ".join(missing)} (arm_bounds(arm, '
+                        f'needs=NEEDS[{law!r}]))')
     n = bounds.n
     kp_m, kv_m = _square(kp, 'kp', n), _square(kv, 'kv', n)
     eq_p, eq_v = EQUATIONS[law]
@@ -183,7 +200,7 @@ def validate_n(law: str, kp: Any, kv: Any, bounds: ArmBounds, *, arm: Any = None
             raise GainError('the rest points (equilibria=True) need the arm and q_desired')
         q_d = parse_numbers(q_desired, 'q_desired', n, text=False, error=GainError,
                             what=f'{n} numbers (angles, rad)')
-        found, search = search_equilibria_n(law, kp_m, kv_m, q_d, arm, bounds.k_g.upper)
+        found, search = search_equilibria_n(law, kp_m, kv_m, q_d, arm, _upper(bounds.k_g))
         others = [e for e in found if not e.is_desired]
         if others and not search.continuum:
             first = others[0]
@@ -205,12 +222,21 @@ def validate_n(law: str, kp: Any, kv: Any, bounds: ArmBounds, *, arm: Any = None
     return ValidationN(
         accepted=not (failed or open_checks), decided=decided, law=law, reason=reason,
         checks=checks, kp_eigenvalues=[float(x) for x in lp],
-        kv_eigenvalues=[float(x) for x in lv], k_g=bounds.k_g.upper,
-        k_g_lower=bounds.k_g.lower, k_g_gap=bounds.k_g.gap, k_c=bounds.k_c.upper,
-        k_c_lower=bounds.k_c.lower, k_c_gap=bounds.k_c.gap,
+        kv_eigenvalues=[float(x) for x in lv], k_g=_upper(bounds.k_g),
+        k_g_lower=_field(bounds.k_g, 'lower'), k_g_gap=_field(bounds.k_g, 'gap'),
+        k_c=_upper(bounds.k_c), k_c_lower=_field(bounds.k_c, 'lower'),
+        k_c_gap=_field(bounds.k_c, 'gap'),
         velocity_bound=bounds.velocity_bound, kv_bound=kv_bound,
         undecided=[c.condition for c in open_checks], notes=_notes(law, bounds),
         equilibria=found, equilibria_search=search)
+
+
+def _field(bound: CertifiedBound | None, name: str) -> float | None:
+    return None if bound is None else getattr(bound, name)
+
+
+def _upper(bound: CertifiedBound | None) -> float | None:
+    return _field(bound, 'upper')
 
 
 def _notes(law: str, bounds: ArmBounds) -> list[str]:

@@ -29,7 +29,7 @@ def test_three_link_computed_torque_reaches_q_d(capsys):
     assert code == 0, err
     res = json.loads(out)
     assert res['law'] == 'computed_torque' and res['arm'] == 'planar_3link'
-    assert len(res['joint_names']) == 3 and res['accepted'] is None
+    assert len(res['joint_names']) == 3 and res['accepted'] is True
     assert res['samples'] == 5001 and res['t_final'] == pytest.approx(5.0)
     assert res['q_desired_joint_deg'] == pytest.approx(QD3)
     assert np.abs(res['final_error_joint_deg']).max() < 1e-4
@@ -40,9 +40,10 @@ def test_three_link_computed_torque_reaches_q_d(capsys):
 
 def test_three_link_zero_gains_do_not_reach_q_d(capsys):
     # The same run with Kp = 0 holds the start: the convergence above is the gains' doing.
-    code, out, err = run(GOOD + ['--kp=' + ','.join(['0'] * 9), '--duration=1', '--json'],
-                         capsys)
+    code, out, err = run(GOOD + ['--kp=' + ','.join(['0'] * 9), '--duration=1', '--json',
+                                 '--no-enforce'], capsys)
     assert code == 0, err
+    assert err.strip() == 'note: the gains are not checked (--no-enforce)'
     res = json.loads(out)
     assert np.abs(np.array(res['final_error_joint_deg']) + QD3).max() < 1e-6
     assert res['settle_time_s'] is None
@@ -51,9 +52,23 @@ def test_three_link_zero_gains_do_not_reach_q_d(capsys):
 def test_text_summary(capsys):
     code, out, err = run(GOOD + ['--duration=0.5'], capsys)
     assert code == 0, err
-    assert out.startswith('computed_torque on planar_3link (3 joints)')
+    assert out.startswith('computed_torque on planar_3link (3 joints): accepted - '
+                          'computed_torque: the gains meet every condition')
     assert 'settle time' in out
-    assert 'not checked' in err
+    assert err == ''
+
+
+def test_gains_the_validator_refuses_are_not_run_unless_told(capsys):
+    # pd_desired_gravity with Kp weaker than the certified k_g: refused (exit 1), the reason
+    # naming eq. (54a); --no-enforce runs it with a warning
+    weak = [('pd_desired_gravity' if a == 'computed_torque' else a) for a in GOOD]
+    code, out, err = run(weak + ['--duration=0.2'], capsys)
+    assert code == 1 and out == ''
+    assert err.startswith('refused: pd_desired_gravity needs λmax(Kp) < −k_g (eq. 54a)'), err
+    assert err.rstrip().endswith('(pass --no-enforce to run it anyway)')
+    code, out, err = run(weak + ['--duration=0.2', '--no-enforce', '--json'], capsys)
+    assert code == 0 and json.loads(out)['accepted'] is None
+    assert 'not checked (--no-enforce)' in err
 
 
 def one_line_error(err):
@@ -79,7 +94,7 @@ def one_line_error(err):
     (['--model', 'x.yaml'], '--model does not apply with --urdf'),
     (['--urdf', '/nonexistent/arm.urdf'], '--urdf /nonexistent/arm.urdf: cannot read'),
     (['--kv=' + ','.join(['-1', '0', '0', '0', '-1', '0', '0', '0', '0']), '--law',
-      'augmented_pd'], 'augmented_pd needs an invertible Kv'),
+      'augmented_pd', '--no-enforce'], 'augmented_pd needs an invertible Kv'),
     (['--dt=0'], '--dt must lie in'),
 ])
 def test_bad_input_is_one_line_exit_2(capsys, change, message):

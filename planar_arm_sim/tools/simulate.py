@@ -114,7 +114,7 @@ def print_run_summary(out: dict[str, Any]) -> None:
 
 
 def main_urdf(args: argparse.Namespace) -> int:
-    """Simulate the URDF's arm in its joint angles; the gain conditions are not checked."""
+    """Simulate the URDF's arm in its joint angles, the gains checked first (``validate_n``)."""
     case = urdf_preset(args)
     refuse_with_urdf(args, ('model', 'controller_model', 'csv') if case else
                      ('preset', 'model', 'controller_model', 'csv'))
@@ -126,7 +126,20 @@ def main_urdf(args: argparse.Namespace) -> int:
     dt = check_dt(args.dt if args.dt is not None else (case.dt if case else DEFAULT_DT))
     check_duration(args.duration)
     step_count(args.duration, dt, '--duration', '--dt')
-    reason = 'the gain conditions are not checked for a URDF arm'
+    from planar_arm_sim.controllers.conditions_n import arm_bounds, NEEDS, validate_n
+    vb = check_velocity_bound(args.velocity_bound)
+    if args.no_enforce:  # certifying k_g or k_c takes seconds: not for a run told to skip it
+        accepted, reason = None, 'the gains are not checked (--no-enforce)'
+        print(f'note: {reason}', file=sys.stderr)
+    else:
+        result = validate_n(law, kp, kv, arm_bounds(arm, vb, NEEDS[law]))
+        accepted, reason = result.accepted, result.reason
+        enforce = case.enforce_conditions if case else True
+        if not accepted and enforce:
+            print(f'refused: {reason} (pass --no-enforce to run it anyway)', file=sys.stderr)
+            return EXIT_REFUSED
+        if not accepted:
+            print(f'warning: conditions broken, running anyway: {reason}', file=sys.stderr)
     try:
         _, metrics = run_urdf_case(law, kp, kv, np.radians(q0_deg), np.radians(qd_deg),
                                    args.duration, dt, arm, dq0)
@@ -135,8 +148,7 @@ def main_urdf(args: argparse.Namespace) -> int:
     except SimulationError as err:
         print(f'simulation stopped: {err}', file=sys.stderr)
         return EXIT_DIVERGED
-    print(f'note: {reason}', file=sys.stderr)
-    out = {'accepted': None, 'reason': reason, 'law': law, 'urdf': args.urdf, 'arm': arm.name,
+    out = {'accepted': accepted, 'reason': reason, 'law': law, 'urdf': args.urdf, 'arm': arm.name,
            'joint_names': list(arm.joint_names), 'kp': kp.ravel().tolist(),
            'kv': kv.ravel().tolist(), 'dt': dt, 'duration': args.duration,
            'q0_joint_deg': list(map(float, q0_deg)), 'qd_joint_deg': list(map(float, qd_deg)),
@@ -151,7 +163,9 @@ def main_urdf(args: argparse.Namespace) -> int:
 def print_urdf_summary(out: dict[str, Any]) -> None:
     def r(v: Any) -> list[float]:
         return np.round(v, 4).tolist()
-    print(f'{out["law"]} on {out["arm"]} ({len(out["joint_names"])} joints): {out["reason"]}')
+    print(f'{out["law"]} on {out["arm"]} ({len(out["joint_names"])} joints): '
+          + ({True: 'accepted - ', False: 'REFUSED - '}.get(out['accepted'], '')
+             + out['reason']))
     print(f'  t = {out["t_final"]:.3f} s: q = {r(out["q_final_joint_deg"])} deg (joint), '
           f'q_d = {r(out["q_desired_joint_deg"])} deg, '
           f'error = {r(out["final_error_joint_deg"])} deg')

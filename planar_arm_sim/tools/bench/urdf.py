@@ -60,8 +60,8 @@ def command_argv(command: str, law: str) -> list[str]:
     argv = [command, '--urdf', arm_path(), '--law', law, _matrix_option('--kp', kp),
             _matrix_option('--kv', kv), '--qd-deg=' + ','.join(repr(x) for x in Q_D_DEG),
             '--json']
-    if command == 'simulate':
-        argv += ['--duration', repr(DURATION_S), '--dt', repr(DT_S)]
+    if command == 'simulate':  # the loop: the gains' check is the validate figure
+        argv += ['--duration', repr(DURATION_S), '--dt', repr(DT_S), '--no-enforce']
     return argv
 
 
