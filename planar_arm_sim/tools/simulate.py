@@ -130,7 +130,6 @@ def main_urdf(args: argparse.Namespace) -> int:
     vb = check_velocity_bound(args.velocity_bound)
     if args.no_enforce:  # certifying k_g or k_c takes seconds: not for a run told to skip it
         accepted, reason = None, 'the gains are not checked (--no-enforce)'
-        print(f'note: {reason}', file=sys.stderr)
     else:
         result = validate_n(law, kp, kv, arm_bounds(arm, vb, NEEDS[law]))
         accepted, reason = result.accepted, result.reason
@@ -148,6 +147,8 @@ def main_urdf(args: argparse.Namespace) -> int:
     except SimulationError as err:
         print(f'simulation stopped: {err}', file=sys.stderr)
         return EXIT_DIVERGED
+    if accepted is None:
+        print(f'note: {reason}', file=sys.stderr)
     out = {'accepted': accepted, 'reason': reason, 'law': law, 'urdf': args.urdf, 'arm': arm.name,
            'joint_names': list(arm.joint_names), 'kp': kp.ravel().tolist(),
            'kv': kv.ravel().tolist(), 'dt': dt, 'duration': args.duration,
