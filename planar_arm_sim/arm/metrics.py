@@ -105,6 +105,23 @@ def summary_lines(m: dict[str, Any]) -> list[str]:
     ]
 
 
+def joint_summary_lines(m: dict[str, Any]) -> list[str]:
+    """Format the metrics of a run in joint angles (a URDF arm) as lines.
+
+    ``planar_arm simulate --urdf`` and ``planar_arm analyze`` print the same.
+    """
+    def r(v: Any) -> list[float]:
+        return np.round(v, 4).tolist()
+    return [
+        f'  t = {m["t_final"]:.3f} s: q = {r(m["q_final_joint_deg"])} deg (joint), '
+        f'q_d = {r(m["q_desired_joint_deg"])} deg, error = {r(m["final_error_joint_deg"])} deg',
+        f'  u_final = {r(m["u_final"])} N m; peaks: dq max {r(m["dq_max_joint_deg_s"])} '
+        f'/ min {r(m["dq_min_joint_deg_s"])} deg/s; u max {r(m["u_max"])} / min '
+        f'{r(m["u_min"])} N m',
+        f'  settle time ({m["settle_band_deg"]:g} deg band): {settle_text(m)}',
+    ]
+
+
 def _list(values: Any) -> list[float]:
     return [float(v) if math.isfinite(float(v)) else None for v in values]
 

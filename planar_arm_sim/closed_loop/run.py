@@ -30,20 +30,24 @@ def run_case(law: str, kp: np.ndarray, kv: np.ndarray, q0_joint: np.ndarray,
 
 
 def run_urdf_case(law: str, kp: np.ndarray, kv: np.ndarray, q0: np.ndarray, q_d: np.ndarray,
-                  duration: float, dt: float, arm: Any):
+                  duration: float, dt: float, arm: Any, dq0: np.ndarray | None = None,
+                  effort_limit: np.ndarray | None = None):
     """Run the closed loop of an n-joint arm (its own coordinates, rad); (trajectory, metrics).
 
     The controller's model is the plant (``arm``): no mismatch. The plant applies U clipped to
-    the URDF's effort limits (``effort_saturation``), as the plant node does; the trajectory's
-    ``u`` is what was applied.
+    ``effort_limit`` (N m per joint; default the URDF's, ``effort_saturation``), as the plant
+    node does; the trajectory's ``u`` is what was applied. ``dq0``: the initial rates (default
+    zero), in the arm's coordinates.
     """
     ctrl = ControlLawN(law, kp, kv, q_d, arm)
-    limit = arm.effort_saturation()
+    limit = arm.effort_saturation() if effort_limit is None else np.asarray(effort_limit,
+                                                                            dtype=float)
 
     def applied(q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         return np.clip(ctrl(q, dq), -limit, limit)
 
-    traj = simulate(arm, applied, np.asarray(q0, dtype=float), np.zeros(arm.n), duration, dt)
+    rates = np.zeros(arm.n) if dq0 is None else np.asarray(dq0, dtype=float)
+    traj = simulate(arm, applied, np.asarray(q0, dtype=float), rates, duration, dt)
     return traj, joint_metrics(traj.t, traj.q, traj.dq, traj.u, ctrl.q_desired)
 
 

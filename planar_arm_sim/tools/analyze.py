@@ -1,13 +1,22 @@
 """``planar_arm analyze BAG``: a recorded run's metrics, parameter changes and figure.
 
 Reads any rosbag2 bag (this package's recorder or ``ros2 bag record``; MCAP or sqlite3; also a
-single ``.mcap`` / ``.db3`` file) with ``rosbags``, rebuilds the run in the paper's link
-coordinates from ``/joint_states`` and prints the fields ``planar_arm simulate --json`` prints
-(computed by the same code,
-:func:`planar_arm_sim.arm.metrics.metrics_from_joint_states`), plus every parameter change seen
-on ``/parameter_events`` with its sim time. A copy of a state (same stamp, same values: the
-lockstep plant sent it again) is one sample; an increment of the stamps of more than 1.5 steps is
-a gap, listed with the states it lacks (``gaps``; a warning line each).
+single ``.mcap`` / ``.db3`` file) with ``rosbags``, rebuilds the run from ``/joint_states`` and
+prints the fields ``planar_arm simulate --json`` prints (computed by the same code), plus every
+parameter change seen on ``/parameter_events`` with its sim time.
+
+The arm of the run: a URDF's (``--urdf FILE``, else the plant's, else the controller's ``urdf``
+or ``robot_description`` on ``/parameter_events``), whose joints are read by name and whose
+metrics are in joint angles, as ``simulate --urdf`` prints them
+(:func:`planar_arm_sim.arm.metrics.frame_metrics`); else, when the states name only the
+paper's ``joint1`` and ``joint2``, the paper's arm in its link coordinates
+(:func:`planar_arm_sim.arm.metrics.metrics_from_joint_states`); else joints no URDF names,
+whose metrics (joint angles) need q_d from ``--qd-deg`` or the controller. The paper's
+defaults never apply to another arm: what is missing is a one-line BagError.
+
+A copy of a state (same stamp, same values: the lockstep plant sent it again) is one sample;
+an increment of the stamps of more than 1.5 steps is a gap, listed with the states it lacks
+(``gaps``; a warning line each).
 
 Sim time of a parameter change: rclpy stamps a ParameterEvent with the changing node's clock. For
 a node on sim time (the controller, whose clock follows the stamps of the states it answers) that
@@ -31,20 +40,22 @@ from dataclasses import dataclass, field
 import math
 from pathlib import Path, PurePath
 import sys
-from typing import Any, Callable, Iterable
+from typing import Any, Callable, Iterable, NamedTuple, Sequence
 
 import numpy as np
 
-from planar_arm_sim.arm.metrics import metrics_from_joint_states, summary_lines
+from planar_arm_sim.arm.metrics import (
+    frame_metrics, joint_summary_lines, metrics_from_joint_states, summary_lines)
 from planar_arm_sim.arm.model import JOINT_NAMES, JOINT_TO_LINK
 from planar_arm_sim.arm.paper import QD_JOINT_DEG
-from planar_arm_sim.errors import BagError
+from planar_arm_sim.errors import BagError, ConfigError, UsageError
 from planar_arm_sim.limits import DEFAULT_DT
 from planar_arm_sim.core.names import (
     CLOCK_TOPIC, COMMANDS_TOPIC, CONTROLLER_NODE, JOINT_STATES_TOPIC, namespace_arg,
     PARAMETER_EVENTS_TOPIC, PLANT_NODE, resolve as _resolve, stamp_seconds as _stamp,
     TOPIC_TYPES as TYPES)
-from planar_arm_sim.core.params import MODEL_PREFIX
+from planar_arm_sim.core.params import (
+    arm_description, arm_source, MODEL_PREFIX, ROBOT_DESCRIPTION, URDF, urdf_arm_from)
 from planar_arm_sim.tools import figures
 
 # Parameters that change the closed loop: an offline run with the bag's start values is
@@ -80,7 +91,7 @@ class BagRun:
     topics: dict[str, dict[str, Any]]
     t: np.ndarray  # /joint_states header stamps, s
     order: np.ndarray  # their positions in the bag's message order
-    position: np.ndarray  # (n, 2) joint angles, rad
+    position: np.ndarray  # (samples, joints) joint angles, rad (joints: below)
     velocity: np.ndarray
     effort: np.ndarray
     last_command: np.ndarray | None  # the command that answers the last state, if recorded
@@ -94,6 +105,16 @@ class BagRun:
     partial: dict[str, Any] | None = None  # what part of the bag was readable, if not all
     readable: dict[str, int] = field(default_factory=dict)  # messages read per topic
     problems: list[str] = field(default_factory=list)  # messages that did not deserialize
+    # the arm: its joints in the order of position etc. (the paper's: joint1, joint2)
+    joints: tuple[str, ...] = JOINT_NAMES
+    arm: Any = None  # a URDF arm (UrdfArm, joint angles), None if no URDF names it
+    arm_values: dict[str, str] | None = None  # {urdf or robot_description: value} of the arm
+    arm_origin: str | None = None  # where the arm came from: '--urdf' or '<node> <parameter>'
+
+    @property
+    def paper(self) -> bool:
+        """Whether this is the paper's arm: no URDF, and the states name joint1, joint2 only."""
+        return self.arm is None and self.joints == JOINT_NAMES
 
 
 @dataclass
@@ -187,11 +208,13 @@ def _open_error(path: Path, err: Exception) -> BagError:
 
 
 def read_bag(path: str | Path, progress: Callable[[int, int], None] | None = None,
-             namespace: str = '/', allow_partial: bool = False) -> BagRun:
+             namespace: str = '/', allow_partial: bool = False,
+             urdf: str | None = None) -> BagRun:
     """Read the run from a bag; BagError with a one-line reason if that is not possible.
 
     A bag that is not whole (see the module docstring) is a BagError too, unless
     ``allow_partial``: then its readable messages are read and ``partial`` says how many.
+    ``urdf``: the arm's URDF file (``--urdf``), instead of the one the bag names.
     """
     from rosbags.highlevel import AnyReader
 
@@ -207,13 +230,14 @@ def read_bag(path: str | Path, progress: Callable[[int, int], None] | None = Non
         raise BagError(f'not a rosbag2 bag: {path} is neither a bag directory nor a .mcap or '
                        '.db3 file')
     states_topic = _resolve(namespace, JOINT_STATES_TOPIC)
+    urdf_arm = _option_arm(urdf)  # before the bag is read: a long read, then this error
     checked = _check_mcap(path)
     if checked is not None and not checked[0].whole:
         coverage, files = checked
         if not allow_partial:
             raise coverage.error(path, states_topic)
         source = _intact_source(files, coverage)
-        run = _read(path, _storage(path), source, progress, namespace)
+        run = _read(path, _storage(path), source, progress, namespace, urdf_arm)
         # a message the check passed may still not deserialize (no checksum to tell)
         coverage.readable.update(run.readable)
         coverage.problems += run.problems
@@ -230,7 +254,7 @@ def read_bag(path: str | Path, progress: Callable[[int, int], None] | None = Non
             pairs[c.topic, c.msgtype] = pairs.get((c.topic, c.msgtype), 0) + c.msgcount
         messages = ((c.topic, c.msgtype, bag_ns, raw) for c, bag_ns, raw in reader.messages())
         source = _Source(_topic_counts(reader), pairs, messages, reader.deserialize)
-        run = _read(path, _storage(path), source, progress, namespace)
+        run = _read(path, _storage(path), source, progress, namespace, urdf_arm)
     except BagError:
         raise
     except Exception as err:  # a corrupt chunk or message deep inside the file
@@ -376,11 +400,13 @@ def _parameter_records(msg: Any, index: int, bag_ns: int) -> list[ParameterRecor
 
 
 def _read(path: Path, storage: str, source: _Source,
-          progress: Callable[[int, int], None] | None, namespace: str = '/') -> BagRun:
+          progress: Callable[[int, int], None] | None, namespace: str = '/',
+          urdf_arm: tuple[Any, dict[str, str]] | None = None) -> BagRun:
     """Read the pair's states, commands, sim time and parameter events from ``source``.
 
     Every message is counted (``readable``); one that does not deserialize is not, and a line
-    in ``problems`` says how many of a topic did not.
+    in ``problems`` says how many of a topic did not. The states are taken by the names of the
+    run's arm (:func:`_find_arm`, :func:`_run_joints`), known once every message is read.
     """
     states_topic = _resolve(namespace, JOINT_STATES_TOPIC)
     commands_topic = _resolve(namespace, COMMANDS_TOPIC)
@@ -392,11 +418,11 @@ def _read(path: Path, storage: str, source: _Source,
                 if types.get(topic) == msgtype)
     every = max(1, math.ceil(total / PROGRESS_STEPS)) if total >= PROGRESS_MIN_MESSAGES else 0
 
-    t, order, pos, vel, eff = [], [], [], [], []
-    time_order, time_sim = [], []
+    states: list[_RawState] = []
+    clocks: list[tuple[int, float]] = []
     commands: list[tuple[int, np.ndarray]] = []
     params: list[ParameterRecord] = []
-    skipped = resent = 0
+    names_seen: dict[tuple[str, ...], tuple[str, ...]] = {}  # each list of names, in order
     readable: dict[str, int] = {}
     broken: dict[tuple[str, str], int] = {}
     i = -1
@@ -414,55 +440,87 @@ def _read(path: Path, storage: str, source: _Source,
             continue
         readable[topic] = readable.get(topic, 0) + 1
         if topic == states_topic:
-            sample = _joint_sample(msg)
-            if sample is None:
-                skipped += 1
-                continue
-            stamp = _stamp(msg.header.stamp)
-            if t and stamp == t[-1] and sample == (pos[-1], vel[-1], eff[-1]):
-                resent += 1  # the lockstep plant sent this state again: one sample
-                continue
-            t.append(stamp)
-            order.append(i)
-            pos.append(sample[0])
-            vel.append(sample[1])
-            eff.append(sample[2])
-            time_order.append(i)
-            time_sim.append(stamp)
+            names = names_seen.setdefault(tuple(msg.name), tuple(msg.name))  # one per list
+            states.append(_RawState(i, _stamp(msg.header.stamp), names,
+                                    *(_values(a) for a in (msg.position, msg.velocity,
+                                                           msg.effort))))
         elif topic == commands_topic:
-            data = np.asarray(msg.data, dtype=float)
-            if data.shape == (2,):
-                commands.append((i, data))
+            commands.append((i, np.asarray(msg.data, dtype=float)))
         elif topic == CLOCK_TOPIC:
             if topic == clock_topic:
-                time_order.append(i)
-                time_sim.append(_stamp(msg.clock))
+                clocks.append((i, _stamp(msg.clock)))
         else:
             params.extend(_parameter_records(msg, i, bag_ns))
     if progress and every:
         progress(total, total)
+
+    arm, arm_values, origin = _find_arm(path, params, namespace, urdf_arm)
+    joints = _run_joints(arm, list(names_seen))
+    t, order, pos, vel, eff = [], [], [], [], []
+    skipped = resent = 0
+    for state in states:
+        sample = _joint_sample(state, joints)
+        if sample is None:
+            skipped += 1
+            continue
+        if t and state.stamp == t[-1] and sample == (pos[-1], vel[-1], eff[-1]):
+            resent += 1  # the lockstep plant sent this state again: one sample
+            continue
+        t.append(state.stamp)
+        order.append(state.order)
+        pos.append(sample[0])
+        vel.append(sample[1])
+        eff.append(sample[2])
     if not t:
-        raise BagError(f'{path}: {states_topic} holds no usable sample (need joint1 and '
-                       f'joint2 with position, velocity and effort; {skipped} skipped)')
+        need = ', '.join(joints[:-1]) + ' and ' + joints[-1] if len(joints) > 1 else joints[0]
+        named = ''
+        if arm is not None:
+            named = (f': the joints of {arm.name} from {_origin_text(arm_values, origin)}; the '
+                     'states name ' + (', '.join(next(iter(names_seen))) if names_seen
+                                       else 'no joints'))
+        raise BagError(f'{path}: {states_topic} holds no usable sample (need {need} with '
+                       f'position, velocity and effort; {skipped} skipped){named}')
+    # every sim-time sample in bag order: the states taken and /clock
+    timed = sorted([(k, stamp) for k, stamp in zip(order, t)] + clocks)
 
     t_arr = np.asarray(t)
     # The plant restarted (sim time went back to 0): analyse the last run, say so.
     restarts = np.flatnonzero(np.diff(t_arr) < 0)
     start = int(restarts[-1]) + 1 if restarts.size else 0
     order_arr = np.asarray(order)[start:]
+    answers = [(k, data) for k, data in commands if data.shape == (len(joints),)]
     last_command = None
-    if commands and commands[-1][0] > order_arr[-1]:
-        last_command = commands[-1][1]  # received after the last state: its answer
+    if answers and answers[-1][0] > order_arr[-1]:
+        last_command = answers[-1][1]  # received after the last state: its answer
+        if arm is not None:
+            last_command = _in_joint_order(last_command, joints, params, namespace)
     return BagRun(path=path, storage=storage, topics=source.topics, t=t_arr[start:],
                   order=order_arr,
                   position=np.asarray(pos)[start:], velocity=np.asarray(vel)[start:],
                   effort=np.asarray(eff)[start:], last_command=last_command,
-                  time_order=np.asarray(time_order), time_sim=np.asarray(time_sim),
+                  time_order=np.asarray([k for k, _ in timed]),
+                  time_sim=np.asarray([stamp for _, stamp in timed]),
                   parameters=params, skipped=skipped, resent=resent,
                   runs_in_bag=int(restarts.size) + 1, namespace=namespace,
                   readable=readable,
                   problems=[f'{n} {topic} message{"s" if n > 1 else ""} not a valid {msgtype}'
-                            for (topic, msgtype), n in broken.items()])
+                            for (topic, msgtype), n in broken.items()],
+                  joints=tuple(joints), arm=arm, arm_values=arm_values, arm_origin=origin)
+
+
+class _RawState(NamedTuple):
+    """One /joint_states message as read: its place in the bag, stamp, names and arrays."""
+
+    order: int
+    stamp: float
+    names: tuple[str, ...]
+    position: list[float]
+    velocity: list[float]
+    effort: list[float]
+
+
+def _values(array: Any) -> list[float]:
+    return array.tolist() if hasattr(array, 'tolist') else [float(v) for v in array]
 
 
 def _storage(path: Path) -> str:
@@ -473,19 +531,94 @@ def _storage(path: Path) -> str:
     return {'.mcap': 'mcap', '.db3': 'sqlite3'}.get(path.suffix, path.suffix.lstrip('.'))
 
 
-def _joint_sample(msg: Any) -> tuple[list[float], list[float], list[float]] | None:
-    names = list(msg.name)
+def _joint_sample(state: _RawState, joints: Sequence[str]
+                  ) -> tuple[list[float], list[float], list[float]] | None:
+    """Return (positions, velocities, efforts) of ``joints``, by name; None if not all there."""
+    names = list(state.names)
     try:
-        idx = [names.index(j) for j in JOINT_NAMES]
+        idx = [names.index(j) for j in joints]
     except ValueError:
         return None
-    arrays = (msg.position, msg.velocity, msg.effort)
+    arrays = (state.position, state.velocity, state.effort)
     if any(len(a) != len(names) for a in arrays):
         return None
     sample = tuple([float(a[k]) for k in idx] for a in arrays)
     if not all(math.isfinite(v) for a in sample for v in a):
         return None
     return sample
+
+
+# --- the arm of the run ------------------------------------------------------------------------
+
+def _first_values(params: list[ParameterRecord], namespace: str, node: str) -> dict[str, Any]:
+    """Each parameter's first value in the bag (its declaration, if the recorder saw it)."""
+    values: dict[str, Any] = {}
+    for p in params:
+        if (_node_name(p.node) == _resolve(namespace, node) and p.kind != 'deleted'
+                and p.name not in values):
+            values[p.name] = p.value
+    return values
+
+
+def _option_arm(urdf: str | None) -> tuple[Any, dict[str, str]] | None:
+    """Return (the arm of ``--urdf FILE``, {'urdf': FILE}), None without it; UsageError."""
+    if urdf is None:
+        return None
+    from planar_arm_sim.core.presets import urdf_path
+    from planar_arm_sim.tools.arguments import load_urdf_arm
+    try:
+        where = str(urdf_path(urdf))
+    except ValueError as err:
+        raise UsageError(f'--urdf {urdf}: {err}') from None
+    return load_urdf_arm(where), {URDF: urdf}
+
+
+def _find_arm(path: Path, params: list[ParameterRecord], namespace: str,
+              urdf_arm: tuple[Any, dict[str, str]] | None
+              ) -> tuple[Any, dict[str, str] | None, str | None]:
+    """Return (the run's URDF arm, {parameter: value} naming it, where it came from).
+
+    ``urdf_arm`` (the option ``--urdf``) first, else the plant's ``urdf`` /
+    ``robot_description``, else the controller's; (None, None, None) when none names one.
+    """
+    if urdf_arm is not None:
+        return urdf_arm[0], urdf_arm[1], '--urdf'
+    for node in (PLANT_NODE, CONTROLLER_NODE):
+        name = _resolve(namespace, node)
+        values = _first_values(params, namespace, node)
+        try:
+            source = arm_source(values)
+            if source is None:
+                continue
+            values = {source[0]: source[1]}
+            return urdf_arm_from(values), values, f'{name} {source[0]}'
+        except ConfigError as err:
+            raise BagError(f'{path}: the arm {name} names on /parameter_events: {err} (pass '
+                           '--urdf FILE for it)') from None
+    return None, None, None
+
+
+def _run_joints(arm: Any, names_seen: list[tuple[str, ...]]) -> list[str]:
+    """Return the joints of the run: the URDF's, else the paper's, else those the states name.
+
+    The paper's when no state names another joint; else the first list of names with another
+    (an arm no URDF names).
+    """
+    if arm is not None:
+        return list(arm.joint_names)
+    other = [n for n in names_seen if not set(n) <= set(JOINT_NAMES)]
+    if not other:
+        return list(JOINT_NAMES)
+    return list(dict.fromkeys(other[0]))
+
+
+def _in_joint_order(data: np.ndarray, joints: Sequence[str], params: list[ParameterRecord],
+                    namespace: str) -> np.ndarray:
+    """Return a command's efforts in ``joints`` order: data[i] is the controller's joints[i]."""
+    ctrl_joints = list(_first_values(params, namespace, CONTROLLER_NODE).get('joints') or [])
+    if sorted(ctrl_joints) != sorted(joints):
+        return data  # the controller's default: the URDF's order
+    return np.array([data[ctrl_joints.index(j)] for j in joints])
 
 
 # --- analysis ----------------------------------------------------------------------------------
@@ -528,17 +661,35 @@ def state_gaps(t: np.ndarray) -> tuple[float | None, list[dict[str, Any]]]:
 
 def analyze_run(run: BagRun, qd_joint_deg: np.ndarray | None = None,
                 controller_node: str = CONTROLLER_NODE) -> dict[str, Any]:
-    """Return the simulate --json fields for the run, plus its parameter changes."""
+    """Return the simulate --json fields for the run, plus its parameter changes.
+
+    The paper's arm: in its link coordinates, q_d by default the paper's. Any other arm: in
+    its joint angles (simulate --urdf's fields), q_d from ``qd_joint_deg`` or the controller's
+    ``q_desired`` in the bag, else a BagError saying what to pass.
+    """
     qd_times = _timeline(run, controller_node, 'q_desired')
-    if qd_joint_deg is not None:
-        qd_joint, qd_source = np.radians(np.asarray(qd_joint_deg, dtype=float)), '--qd-deg'
-    elif qd_times:
-        # q_desired may change mid-run: the metrics are against the final set-point.
-        qd_joint, qd_source = np.asarray(qd_times[-1][1], dtype=float), 'parameter_events'
+    arm: dict[str, Any] = {}
+    if run.paper:
+        if qd_joint_deg is not None:
+            qd_joint = np.radians(np.asarray(qd_joint_deg, dtype=float))
+            qd_source = '--qd-deg'
+        elif qd_times:
+            # q_desired may change mid-run: the metrics are against the final set-point.
+            qd_joint, qd_source = np.asarray(qd_times[-1][1], dtype=float), 'parameter_events'
+        else:
+            qd_joint, qd_source = np.radians(QD_JOINT_DEG), 'default'
+        metrics = metrics_from_joint_states(run.t, run.position, run.velocity, run.effort,
+                                            qd_joint, run.last_command)
     else:
-        qd_joint, qd_source = np.radians(QD_JOINT_DEG), 'default'
-    metrics = metrics_from_joint_states(run.t, run.position, run.velocity, run.effort,
-                                        qd_joint, run.last_command)
+        from planar_arm_sim.core.controller import GAIN_COORDINATES
+        qd_joint, qd_source = _joint_setpoint(run, qd_joint_deg, qd_times, controller_node)
+        metrics = frame_metrics(run.t, run.position, run.velocity, _commands(run), qd_joint,
+                                'joint')
+        ctrl = _first_values(run.parameters, run.namespace, controller_node)
+        arm = {'urdf': (run.arm_values or {}).get(URDF),
+               'arm': None if run.arm is None else run.arm.name, 'arm_from': run.arm_origin,
+               'joint_names': list(run.joints),
+               'gain_coordinates': ctrl.get(GAIN_COORDINATES)}
     dt, gaps = state_gaps(run.t)
     missing = sum(g['missing'] for g in gaps)
 
@@ -562,7 +713,7 @@ def analyze_run(run: BagRun, qd_joint_deg: np.ndarray | None = None,
             node[p.name] = p.value
     return {
         'bag': str(run.path), 'storage': run.storage,
-        'law': last('control_law'), 'kp': last('kp'), 'kv': last('kv'), 'dt': dt,
+        'law': last('control_law'), **arm, 'kp': last('kp'), 'kv': last('kv'), 'dt': dt,
         'duration': float(run.t[-1] - run.t[0]),
         'q0_joint_deg': np.degrees(run.position[0]).tolist(),
         'qd_joint_deg': np.degrees(qd_joint).tolist(), 'qd_source': qd_source,
@@ -578,16 +729,73 @@ def analyze_run(run: BagRun, qd_joint_deg: np.ndarray | None = None,
     }
 
 
+def _commands(run: BagRun) -> np.ndarray:
+    """Return the command of each state: the next one's effort (metrics_from_joint_states)."""
+    tail = run.effort[-1:] if run.last_command is None else run.last_command[None, :]
+    return np.vstack([run.effort[1:], tail])
+
+
+def arm_text(run: BagRun) -> str:
+    """Return the arm of a run that is not the paper's, in a few words."""
+    joints = f'{len(run.joints)} joints: {", ".join(run.joints)}'
+    if run.arm is None:
+        return f'arm unknown ({joints}): no URDF in the bag (--urdf FILE names it)'
+    return f'arm {run.arm.name} ({joints}) from {_origin_text(run.arm_values, run.arm_origin)}'
+
+
+def _origin_text(values: dict[str, str] | None, origin: str | None) -> str:
+    """Where the arm came from: '--urdf FILE', 'urdf FILE (NODE)' or NODE's robot_description."""
+    values = values or {}
+    if origin == '--urdf':
+        return f'--urdf {values[URDF]}'
+    node = str(origin).split()[0]
+    if URDF in values:
+        return f'urdf {values[URDF]} ({node})'
+    return f'the robot_description of {node}'
+
+
+def _joint_setpoint(run: BagRun, qd_joint_deg: np.ndarray | None,
+                    qd_times: list[tuple[float, Any]], controller_node: str
+                    ) -> tuple[np.ndarray, str]:
+    """(q_d in joint angles, rad; its source) of an arm that is not the paper's; or BagError."""
+    n = len(run.joints)
+    if qd_joint_deg is not None:
+        return np.radians(np.asarray(qd_joint_deg, dtype=float)), '--qd-deg'
+    sized = [v for _, v in qd_times if len(v) == n]
+    if sized:
+        return np.asarray(sized[-1], dtype=float), 'parameter_events'
+    joints = f'{n} joints ({", ".join(run.joints)})'
+    topic = _resolve(run.namespace, JOINT_STATES_TOPIC)
+    if run.arm is None:
+        raise BagError(f"{run.path}: {topic} names {joints}, not the paper's "
+                       f'{", ".join(JOINT_NAMES)}, and nothing names their arm (no {URDF} or '
+                       f'{ROBOT_DESCRIPTION} on /parameter_events): pass --qd-deg with {n} '
+                       'joint angles (deg) for their metrics in joint angles, and --urdf FILE '
+                       'for the arm')
+    sizes = sorted({len(v) for _, v in qd_times})
+    found = f' (its q_desired has {" or ".join(map(str, sizes))} values)' if sizes else ''
+    raise BagError(f'{run.path}: q_d of the {arm_text(run)} is not in the bag: no q_desired of '
+                   f'{_resolve(run.namespace, controller_node)} on /parameter_events{found}; '
+                   f'pass --qd-deg with {n} joint angles (deg)')
+
+
+def parse_setpoint(text: str | None, run: BagRun) -> np.ndarray | None:
+    """``--qd-deg`` for the run's joints (the paper's: 2 numbers), deg; None if not given."""
+    from planar_arm_sim.controllers.numbers import parse_numbers, parse_vector
+    if text is None:
+        return None
+    if run.paper:
+        return parse_vector(text, '--qd-deg')
+    n = len(run.joints)
+    return parse_numbers(text, '--qd-deg', n,
+                         what=f'{n} numbers (one angle per joint: {", ".join(run.joints)})')
+
+
 # --- the same run offline ----------------------------------------------------------------------
 
 def _start_values(run: BagRun, node: str) -> dict[str, Any]:
     """Each parameter's first value in the bag (its declaration, if the recorder saw it)."""
-    values: dict[str, Any] = {}
-    for p in run.parameters:
-        if (_node_name(p.node) == _resolve(run.namespace, node) and p.kind != 'deleted'
-                and p.name not in values):
-            values[p.name] = p.value
-    return values
+    return _first_values(run.parameters, run.namespace, node)
 
 
 def _model(values: dict[str, Any]) -> Any:
@@ -605,6 +813,8 @@ def offline_run(run: BagRun, result: dict[str, Any]) -> dict[str, Any]:
     The law, gains, set-point and both models are the values at the start of the bag; the run
     is compared with the bag up to the first change of one of LOOP_PARAMETERS or the model.
     """
+    if not run.paper:
+        return _offline_joints(run, result)
     from planar_arm_sim.closed_loop.run import run_case
     ctrl = _start_values(run, CONTROLLER_NODE)
     plant = _start_values(run, PLANT_NODE)
@@ -624,14 +834,7 @@ def offline_run(run: BagRun, result: dict[str, Any]) -> dict[str, Any]:
     except (SimulationError, ValueError) as err:
         raise BagError(f'--compare-offline: the offline run stopped: {err}') from None
     t = traj.t + run.t[0]
-    pair = {_resolve(run.namespace, CONTROLLER_NODE), _resolve(run.namespace, PLANT_NODE)}
-    changes = [c['time_s'] for c in result['parameter_changes']
-               if _node_name(c['node']) in pair
-               and (c['name'] in LOOP_PARAMETERS or c['name'].startswith(MODEL_PREFIX))
-               and c['time_s'] > run.t[0]]
-    until = min(changes) if changes else float(run.t[-1])
-    k = np.rint((run.t - run.t[0]) / dt).astype(int)
-    use = (run.t <= until + 1e-12) & (k < len(traj.t))
+    until, k, use = _compared(run, result, dt, len(traj.t))
     q_bag = run.position[use] @ JOINT_TO_LINK.T
     err = np.degrees(np.abs(q_bag - traj.q[k[use]]))
     return {
@@ -644,6 +847,95 @@ def offline_run(run: BagRun, result: dict[str, Any]) -> dict[str, Any]:
     }
 
 
+def _compared(run: BagRun, result: dict[str, Any], dt: float, steps: int
+              ) -> tuple[float, np.ndarray, np.ndarray]:
+    """(until, k, use): the offline sample k of each state, which are compared, up to when.
+
+    Up to the first change of a loop parameter (or the model) of the pair.
+    """
+    pair = {_resolve(run.namespace, CONTROLLER_NODE), _resolve(run.namespace, PLANT_NODE)}
+    changes = [c['time_s'] for c in result['parameter_changes']
+               if _node_name(c['node']) in pair
+               and (c['name'] in LOOP_PARAMETERS or c['name'].startswith(MODEL_PREFIX))
+               and c['time_s'] > run.t[0]]
+    until = min(changes) if changes else float(run.t[-1])
+    k = np.rint((run.t - run.t[0]) / dt).astype(int)
+    use = (run.t <= until + 1e-12) & (k < steps)
+    return until, k, use
+
+
+def _offline_joints(run: BagRun, result: dict[str, Any]) -> dict[str, Any]:
+    """:func:`offline_run` for a URDF arm: ``run_urdf_case`` (``simulate --urdf``'s loop).
+
+    The arm in the controller's gain coordinates (``link``: ``link_angles_map``), its law,
+    gains and q_d at the start of the bag (q_d: else ``--qd-deg``), the plant's effort limits;
+    from the bag's first state. A one-line BagError names what the bag lacks.
+    """
+    from planar_arm_sim.arm.integrate import SimulationError
+    from planar_arm_sim.arm.urdf_model import link_angles_map
+    from planar_arm_sim.closed_loop.run import run_urdf_case
+    from planar_arm_sim.core.controller import GAIN_COORDINATES
+    if run.arm is None:
+        raise BagError(f'--compare-offline needs the arm of the run: nothing names the URDF of '
+                       f'its joints {", ".join(run.joints)} (no {URDF} or {ROBOT_DESCRIPTION} of '
+                       'the plant or the controller on /parameter_events); pass --urdf FILE')
+    ctrl = _start_values(run, CONTROLLER_NODE)
+    plant = _start_values(run, PLANT_NODE)
+    n, name = run.arm.n, run.arm.name
+    missing = [p for p in ('control_law', 'kp', 'kv', GAIN_COORDINATES) if p not in ctrl]
+    if missing:
+        raise BagError(f'--compare-offline needs the controller\'s {", ".join(missing)} in the '
+                       'bag (/parameter_events): start the recorder before the controller')
+    if 'q_desired' in ctrl:
+        qd_joint = np.asarray(ctrl['q_desired'], dtype=float)
+    elif result['qd_source'] == '--qd-deg':
+        qd_joint = np.radians(result['qd_joint_deg'])
+    else:
+        raise BagError("--compare-offline needs the controller's q_desired in the bag "
+                       f'(/parameter_events), or --qd-deg with {n} joint angles')
+    for p, value, size in (('kp', ctrl['kp'], n * n), ('kv', ctrl['kv'], n * n),
+                           ('q_desired', qd_joint, n)):
+        if len(value) != size:
+            raise BagError(f"--compare-offline: the controller's {p} in the bag has "
+                           f'{len(value)} values, not the {size} of the {n} joints of {name}')
+    if ctrl.get(URDF) or ctrl.get(ROBOT_DESCRIPTION):
+        try:
+            same = arm_description(ctrl) == arm_description(run.arm_values)
+        except ConfigError as err:
+            raise BagError(f"--compare-offline: the controller's {err}") from None
+        if not same:
+            raise BagError(f"--compare-offline: the controller's URDF is not the arm's "
+                           f'({arm_text(run)}): the offline loop runs one arm as plant and '
+                           'model')
+    coordinates = ctrl[GAIN_COORDINATES] or 'joint'
+    arm = run.arm if coordinates == 'joint' else urdf_arm_from(run.arm_values,
+                                                               link_angles_map(n))
+    limits = plant.get('effort_limit')
+    limits = None if limits is None or len(limits) != n else np.asarray(limits, dtype=float)
+    dt = result['dt'] or float(plant.get('dt', DEFAULT_DT))
+    duration = float(run.t[-1] - run.t[0])
+    try:
+        traj, _ = run_urdf_case(ctrl['control_law'], np.reshape(ctrl['kp'], (n, n)),
+                                np.reshape(ctrl['kv'], (n, n)), arm.from_joint(run.position[0]),
+                                arm.from_joint(qd_joint, 'q_desired'), duration, dt, arm,
+                                dq0=arm.from_joint(run.velocity[0]), effort_limit=limits)
+    except (SimulationError, ValueError) as err:  # LawError, ModelError are ValueErrors
+        raise BagError(f'--compare-offline: the offline run stopped: {err}') from None
+    to_joint = arm.coordinates_to_joint.T  # rows: theta = T^-1 q
+    theta, dtheta = traj.q @ to_joint, traj.dq @ to_joint
+    until, k, use = _compared(run, result, dt, len(traj.t))
+    err = np.degrees(np.abs(run.position[use] - theta[k[use]]))
+    return {
+        't': traj.t + run.t[0], 'q_joint_deg': np.degrees(theta),
+        'dq_joint_deg': np.degrees(dtheta), 'u': traj.u,
+        'summary': {'law': ctrl['control_law'], 'kp': list(ctrl['kp']), 'kv': list(ctrl['kv']),
+                    'gain_coordinates': ctrl[GAIN_COORDINATES],
+                    'qd_joint_deg': np.degrees(qd_joint).tolist(), 'dt': dt,
+                    'compared_samples': int(use.sum()), 'compared_until_s': until,
+                    'max_abs_error_joint_deg': float(err.max()) if err.size else None},
+    }
+
+
 # --- figure ------------------------------------------------------------------------------------
 
 def plot_run(run: BagRun, result: dict[str, Any], path: str | Path,
@@ -651,20 +943,25 @@ def plot_run(run: BagRun, result: dict[str, Any], path: str | Path,
     """q, q' (deg, deg/s) and U (N m) against t as in the paper's Figs. 2-8.
 
     q_d (dashed), the settle band around it and the settle time, the parameter changes
-    (dash-dot), and the offline run with the bag's parameters (dotted) when given.
+    (dash-dot), and the offline run with the bag's parameters (dotted) when given. The paper's
+    arm in its link angles, any other arm in its joint angles (every joint, named).
     """
-    q = np.degrees(run.position @ JOINT_TO_LINK.T)
-    dq = np.degrees(run.velocity @ JOINT_TO_LINK.T)
+    if run.paper:
+        q = np.degrees(run.position @ JOINT_TO_LINK.T)
+        dq = np.degrees(run.velocity @ JOINT_TO_LINK.T)
+        names, frame = None, 'link'
+    else:
+        q, dq = np.degrees(run.position), np.degrees(run.velocity)
+        names, frame = list(run.joints), 'joint'
     # Command of sample k = effort of sample k + 1 (see metrics_from_joint_states).
-    tail = run.effort[-1:] if run.last_command is None else run.last_command[None, :]
-    u = np.vstack([run.effort[1:], tail])
+    u = _commands(run)
     fig, axes = figures.three_panels()
-    figures.plot_states(axes, run.t, q, dq, u)
+    figures.plot_states(axes, run.t, q, dq, u, names=names)
     _plot_setpoint(axes[0], run, result, _timeline(run, CONTROLLER_NODE, 'q_desired'))
     if offline is not None:
-        series = (offline['q_link_deg'], offline['dq_link_deg'], offline['u'])
+        series = (offline[f'q_{frame}_deg'], offline[f'dq_{frame}_deg'], offline['u'])
         for ax, values in zip(axes, series):
-            for i in range(2):
+            for i in range(values.shape[1]):
                 ax.plot(offline['t'], values[:, i], color='black', ls=':', lw=1.3,
                         label='offline (simulate)' if i == 0 else None)
     changes = [c for c in result['parameter_changes']
@@ -678,10 +975,14 @@ def plot_run(run: BagRun, result: dict[str, Any], path: str | Path,
                              textcoords='offset points', fontsize='x-small', va='top')
     figures.finish(axes, run.t, 'sim time [s]')
     law = result['law'] or 'law unknown (no /parameter_events)'
+    if not run.paper:
+        law += f' on {run.arm.name if run.arm is not None else "an arm no URDF names"}'
     gains = '' if result['kp'] is None else f'\n$K_p$ {result["kp"]}, $K_v$ {result["kv"]}'
+    if result['kp'] is not None and not run.paper:  # n x n each: a line each
+        gains = f'\n$K_p$ {result["kp"]}\n$K_v$ {result["kv"]}'
     offline_text = ''
     if offline is not None:
-        worst = offline['summary']['max_abs_error_link_deg']
+        worst = offline['summary'][f'max_abs_error_{frame}_deg']
         offline_text = '\noffline run: dotted'
         if worst is not None:
             offline_text += f', max |q - q_offline| = {worst:.2g}°'
@@ -695,23 +996,29 @@ def plot_run(run: BagRun, result: dict[str, Any], path: str | Path,
 def _plot_setpoint(ax: Any, run: BagRun, result: dict[str, Any],
                    qd_times: list[tuple[float, Any]]) -> None:
     """q_d (dashed), the settle band around it (shaded) and the settle time."""
-    colors = figures.COLORS
     band = result['settle_band_deg']
+    n = len(run.joints)
+    frame = 'link' if run.paper else 'joint'
+    names = [None] * n if run.paper else list(run.joints)
+    qd_times = [(tq, v) for tq, v in qd_times if len(v) == n]
     if result['qd_source'] == 'parameter_events' and len(qd_times) > 1:
         times = [max(run.t[0], tq) for tq, _ in qd_times] + [run.t[-1]]
-        link = [np.degrees(JOINT_TO_LINK @ np.asarray(v, dtype=float)) for _, v in qd_times]
-        for i in range(2):
-            values = np.array([v[i] for v in link] + [link[-1][i]])
-            ax.step(times, values, where='post', color=colors[i], ls='--', lw=1.0,
-                    label=f'$q_{{d{i + 1}}}$')
-            ax.fill_between(times, values - band, values + band, step='post', color=colors[i],
-                            alpha=0.12, lw=0, label=f'±{band:g}° settle band' if i else None)
+        to_frame = JOINT_TO_LINK if run.paper else np.eye(n)
+        values_deg = [np.degrees(to_frame @ np.asarray(v, dtype=float)) for _, v in qd_times]
+        for i in range(n):
+            values = np.array([v[i] for v in values_deg] + [values_deg[-1][i]])
+            label = f'$q_{{d{i + 1}}}$' if names[i] is None else f'{names[i]} $q_d$'
+            ax.step(times, values, where='post', color=figures.color(i), ls='--', lw=1.0,
+                    label=label)
+            ax.fill_between(times, values - band, values + band, step='post',
+                            color=figures.color(i), alpha=0.12, lw=0,
+                            label=f'±{band:g}° settle band' if i == n - 1 else None)
     else:
-        q_d = result['q_desired_link_deg']
-        for i in range(2):
-            figures.setpoint_line(ax, i, q_d[i])
-            ax.axhspan(q_d[i] - band, q_d[i] + band, color=colors[i], alpha=0.12, lw=0,
-                       label=f'±{band:g}° settle band' if i else None)
+        q_d = result[f'q_desired_{frame}_deg']
+        for i in range(n):
+            figures.setpoint_line(ax, i, q_d[i], names[i])
+            ax.axhspan(q_d[i] - band, q_d[i] + band, color=figures.color(i), alpha=0.12, lw=0,
+                       label=f'±{band:g}° settle band' if i == n - 1 else None)
     settle = result['settle_time_s']
     if settle is not None:
         ax.axvline(settle, color='tab:green', ls='--', lw=1.0,
@@ -746,16 +1053,19 @@ def partial_lines(partial: dict[str, Any]) -> list[str]:
     return lines
 
 
-def print_summary(out: dict[str, Any]) -> None:
+def print_summary(out: dict[str, Any], arm: str | None = None) -> None:
+    """Print the analysis; ``arm``: the arm in a few words (an arm that is not the paper's)."""
     r = lambda v: np.round(v, 4).tolist()  # noqa: E731
     if out['partial'] is not None:
         print('\n'.join(partial_lines(out['partial'])))
     print(f'{out["bag"]} ({out["storage"]}): {out["samples"]} states, t = {out["t_start"]:.3f} '
           f'.. {out["t_final"]:.3f} s, dt = {out["dt"]} s, law {out["law"] or "unknown"}')
+    if arm is not None:
+        print(f'  {arm}')
     if out['kp'] is not None:
         print(f'  Kp {out["kp"]}, Kv {out["kv"]}')
     print(f'  q_d = {r(out["qd_joint_deg"])} deg (joint) from {out["qd_source"]}')
-    print('\n'.join(summary_lines(out)))
+    print('\n'.join(summary_lines(out) if arm is None else joint_summary_lines(out)))
     for g in out['gaps'][:MAX_GAP_LINES]:
         states = 'states' if g['missing'] > 1 else 'state'
         print(f'  warning: {g["missing"]} {states} missing from the bag between '
@@ -781,9 +1091,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--compare-offline', action='store_true',
                         help='also run simulate with the parameters found in the bag, from its '
                         'first state: the largest difference (and a dotted overlay with --plot)')
-    parser.add_argument('--qd-deg', help="set-point, joint deg (default: the controller's "
-                        'q_desired from /parameter_events, else '
-                        f'{QD_JOINT_DEG[0]:g},{QD_JOINT_DEG[1]:g})')
+    parser.add_argument('--qd-deg', help='set-point, joint deg, one per joint (default: the '
+                        "controller's q_desired from /parameter_events, else for the paper's "
+                        f'arm {QD_JOINT_DEG[0]:g},{QD_JOINT_DEG[1]:g})')
+    parser.add_argument('--urdf', metavar='FILE', help="the arm's URDF (a path or package://; "
+                        "default: the plant's or the controller's urdf or robot_description "
+                        'from /parameter_events): its joints, in joint angles')
     parser.add_argument('--namespace', type=namespace_arg, default='/',
                         help='the pair to analyse: <ns>/joint_states, <ns>/effort_controller/'
                         'commands and the parameters of <ns>/planar_arm_controller (default /)')
@@ -797,18 +1110,17 @@ def main(args: argparse.Namespace) -> int:
     """``planar_arm analyze``; BagError / ValueError reach cli.main as exit code 2."""
     from planar_arm_sim.errors import EXIT_OK
     from planar_arm_sim.tools.output import dump_json
-    from planar_arm_sim.controllers.conditions import parse_vector
     from planar_arm_sim.core.paths import output_path
 
-    qd = parse_vector(args.qd_deg, '--qd-deg') if args.qd_deg is not None else None
     if args.plot is not None:  # before the bag is read: a long read, then no figure
         output_path(args.plot, '--plot')
     run = read_bag(args.bag, progress=_progress, namespace=getattr(args, 'namespace', '/'),
-                   allow_partial=getattr(args, 'allow_partial', False))
+                   allow_partial=getattr(args, 'allow_partial', False),
+                   urdf=getattr(args, 'urdf', None))
     if run.runs_in_bag > 1:
         print(f'analyze: warning: sim time restarts {run.runs_in_bag - 1} time(s) in this bag; '
               'analysing the last run', file=sys.stderr)
-    out = analyze_run(run, qd)
+    out = analyze_run(run, parse_setpoint(args.qd_deg, run))
     offline = offline_run(run, out) if args.compare_offline else None
     if offline is not None:
         out['offline'] = offline['summary']
@@ -817,12 +1129,15 @@ def main(args: argparse.Namespace) -> int:
     if args.json:
         print(dump_json(out))
     else:
-        print_summary(out)
+        print_summary(out, None if run.paper else arm_text(run))
         if offline is not None:
             o = offline['summary']
-            worst = o['max_abs_error_link_deg']
-            print('  offline run (simulate, the start parameters in the bag): max |q - q_offline| '
-                  f'= {"n/a" if worst is None else f"{worst:.3g}"} deg over '
+            if run.paper:
+                worst, what = o['max_abs_error_link_deg'], 'simulate'
+            else:
+                worst, what = o['max_abs_error_joint_deg'], 'simulate --urdf'
+            print(f'  offline run ({what}, the start parameters in the bag): max |q - '
+                  f'q_offline| = {"n/a" if worst is None else f"{worst:.3g}"} deg over '
                   f'{o["compared_samples"]} states up to t = {o["compared_until_s"]:.3f} s')
         if args.plot is not None:
             print(f'  figure: {args.plot}')

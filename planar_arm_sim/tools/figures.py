@@ -13,6 +13,9 @@ from typing import Any, Sequence
 import numpy as np
 
 COLORS = ('tab:blue', 'tab:red')  # link 1, link 2
+# joints 3, 4, ... of a longer arm (tab:green marks the settle time)
+MORE_COLORS = ('tab:purple', 'tab:orange', 'tab:brown', 'tab:pink', 'tab:olive', 'tab:cyan',
+               'tab:gray')
 PANELS = (('(a)', 'deg'), ('(b)', 'deg/s'), ('(c)', 'N m'))
 FIGSIZE, DPI = (7.0, 9.0), 100
 # The strip kept free at the bottom for a footnote (constrained layout ignores fig.text).
@@ -31,20 +34,39 @@ def three_panels(footnote: bool = False) -> tuple[Any, Sequence[Any]]:
     return fig, fig.subplots(3, 1, sharex=True)
 
 
-def setpoint_line(ax: Any, i: int, value: float) -> None:
-    """Link ``i``'s constant set-point (deg) as a dashed line in its colour."""
-    ax.axhline(value, color=COLORS[i], ls='--', lw=1.0, label=f'$q_{{d{i + 1}}}$ = {value:g}°')
+def color(i: int) -> str:
+    """Return the colour of link or joint ``i`` (from 0)."""
+    palette = COLORS + MORE_COLORS
+    return palette[i % len(palette)]
+
+
+def setpoint_line(ax: Any, i: int, value: float, name: str | None = None) -> None:
+    """Link ``i``'s constant set-point (deg) as a dashed line in its colour.
+
+    ``name``: a joint's name for the label (default the paper's q_d1, q_d2).
+    """
+    label = f'$q_{{d{i + 1}}}$' if name is None else f'{name} $q_d$'
+    ax.axhline(value, color=color(i), ls='--', lw=1.0, label=f'{label} = {value:g}°')
 
 
 def plot_states(axes: Sequence[Any], t: np.ndarray, q_deg: np.ndarray, dq_deg: np.ndarray,
-                u: np.ndarray, q_d_deg: Sequence[float] | None = None) -> None:
-    """Draw both links' q, q' and u (one colour per link); with ``q_d_deg``, q_d dashed."""
-    for i in range(2):
-        axes[0].plot(t, q_deg[:, i], color=COLORS[i], label=f'$q_{i + 1}$')
+                u: np.ndarray, q_d_deg: Sequence[float] | None = None,
+                names: Sequence[str] | None = None) -> None:
+    """Draw every link's q, q' and u (one colour per link); with ``q_d_deg``, q_d dashed.
+
+    ``names``: the joints' names for the labels (an arm in joint angles; default the paper's
+    links q_1, q_2).
+    """
+    for i in range(q_deg.shape[1]):
+        if names is None:
+            labels = (f'$q_{i + 1}$', f'$\\dot q_{i + 1}$', f'$u_{i + 1}$')
+        else:
+            labels = (names[i], f"{names[i]}'", f'{names[i]} u')
+        axes[0].plot(t, q_deg[:, i], color=color(i), label=labels[0])
         if q_d_deg is not None:
-            setpoint_line(axes[0], i, q_d_deg[i])
-        axes[1].plot(t, dq_deg[:, i], color=COLORS[i], label=f'$\\dot q_{i + 1}$')
-        axes[2].plot(t, u[:, i], color=COLORS[i], label=f'$u_{i + 1}$')
+            setpoint_line(axes[0], i, q_d_deg[i], None if names is None else names[i])
+        axes[1].plot(t, dq_deg[:, i], color=color(i), label=labels[1])
+        axes[2].plot(t, u[:, i], color=color(i), label=labels[2])
 
 
 def finish(axes: Sequence[Any], t: np.ndarray, xlabel: str) -> None:

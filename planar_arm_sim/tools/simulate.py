@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from planar_arm_sim.arm.integrate import SimulationError, step_count
-from planar_arm_sim.arm.metrics import settle_text, summary_lines
+from planar_arm_sim.arm.metrics import joint_summary_lines, summary_lines
 from planar_arm_sim.arm.model import joint_to_link, LINK_TO_JOINT
 from planar_arm_sim.core.presets import load_case
 from planar_arm_sim.arm.paper import DURATION, Q0_JOINT_DEG
@@ -145,13 +145,5 @@ def main_urdf(args: argparse.Namespace) -> int:
 
 
 def print_urdf_summary(out: dict[str, Any]) -> None:
-    def r(v: Any) -> list[float]:
-        return np.round(v, 4).tolist()
     print(f'{out["law"]} on {out["arm"]} ({len(out["joint_names"])} joints): {out["reason"]}')
-    print(f'  t = {out["t_final"]:.3f} s: q = {r(out["q_final_joint_deg"])} deg (joint), '
-          f'q_d = {r(out["q_desired_joint_deg"])} deg, '
-          f'error = {r(out["final_error_joint_deg"])} deg')
-    print(f'  u_final = {r(out["u_final"])} N m; peaks: dq max {r(out["dq_max_joint_deg_s"])} '
-          f'/ min {r(out["dq_min_joint_deg_s"])} deg/s; u max {r(out["u_max"])} / min '
-          f'{r(out["u_min"])} N m')
-    print(f'  settle time ({out["settle_band_deg"]:g} deg band): {settle_text(out)}')
+    print('\n'.join(joint_summary_lines(out)))
