@@ -16,9 +16,9 @@ import re
 import numpy as np
 import pinocchio as pin
 import pytest
+import scipy.linalg
 import yaml
 
-from planar_arm_sim.arm.integrate import SimulationError
 from planar_arm_sim.arm.urdf_model import UrdfArm
 from planar_arm_sim.closed_loop.run import run_urdf_case
 from planar_arm_sim.controllers import gravity_bound as gb
@@ -35,9 +35,9 @@ REPO = Path(__file__).resolve().parent.parent
 TOLERANCE_DEG = 0.5  # the final error, and the band it must stay in
 RUN_S = 2.5  # sim time of each convergence run (its step count is this over the preset's dt)
 HOLD_S = 0.5  # the run's last part, in which the error must stay in the band
-# The one arm and law that cannot meet its sufficient condition at any step the plant
-# accepts; its preset runs with enforcement off (and says why).
-NOT_ENFORCED = {'arm_6dof_augmented_pd'}
+# Presets that run with enforce_conditions off (each would say why in its comments): none, every
+# preset meets its law's conditions with the certified bounds.
+NOT_ENFORCED: frozenset[str] = frozenset()
 pytestmark = pytest.mark.filterwarnings('error')
 
 
@@ -150,26 +150,22 @@ def test_the_gains_meet_every_condition_of_the_law(name, arms, bounds):
         assert np.linalg.eigvalsh(case.kv)[-1] < eq100b_bound(case.kp, bound.k_c.upper)
     if name in NOT_ENFORCED:
         assert not result.accepted and not case.enforce_conditions, result.reason
-        return  # the next test
+        return  # its preset says why
     assert result.accepted and result.decided, result.reason
     assert case.enforce_conditions
 
 
-def test_the_6dof_arm_cannot_meet_eq100b_at_any_step_the_plant_takes(arms, bounds):
-    # The found value of k_c is reached at a configuration: a lower bound, whatever the budget.
-    k_c = bounds['arm_6dof'].k_c.lower
-    case = load_urdf_case('arm_6dof_augmented_pd')
-    assert np.linalg.eigvalsh(case.kv)[-1] > eq100b_bound(case.kp, k_c)  # breaks (100b)
-    assert not case.enforce_conditions
-    # Gains just inside (100b) at that lower bound diverge at the smallest dt the plant accepts:
-    # the light wrist (M66) cannot hold a Kv that stiff under a held command.
-    arm = arms['arm_6dof']
-    kv = -1.01 * k_c * np.eye(arm.n)
-    dt = DT_RANGE[0]
-    assert dt * k_c / arm.inertia(case.q_desired)[5, 5] > 2
-    with pytest.raises(SimulationError, match='stopped being finite'):
-        run_urdf_case('augmented_pd', 3 * kv, kv, case.initial_positions, case.q_desired,
-                      2000 * dt, dt, arm)
+@pytest.mark.parametrize('name', [n for n in URDF_PRESETS if n.endswith('_augmented_pd')])
+def test_the_fast_mode_of_eq100b_is_stable_at_the_presets_step_in_every_pose(name, arms):
+    # (100b) puts Kv beyond k_c; the error's fast part s = phi' + Omega phi then obeys
+    # M s' = Kv s, which a command held over dt keeps stable only while dt lmax(M^-1 |Kv|) < 2.
+    # The lightest pose of M (a joint's own inertia and its rotor's) sets it, not q_d alone.
+    arm = arms[arm_and_law(name)[0]]
+    case = load_urdf_case(name)
+    rng = np.random.default_rng(100)
+    rates = [scipy.linalg.eigh(-case.kv, arm.inertia(theta), eigvals_only=True)[-1]
+             for theta in rng.uniform(-np.pi, np.pi, (300, arm.n))]
+    assert max(rates) * case.dt < 2, (max(rates), case.dt)
 
 
 # --- the closed loop ---------------------------------------------------------------------------
@@ -191,6 +187,20 @@ def test_each_preset_converges_and_stays_settled_within_the_effort_limits(name, 
     assert np.degrees(np.abs(traj.dq[-1])).max() < 5.0  # at rest there, not passing through
     assert metrics['settle_time_s'] is not None
     assert (np.abs(traj.u).max(axis=0) <= arm.effort_limit).all(), np.abs(traj.u).max(axis=0)
+
+
+def test_stiff_computed_torque_gains_converge_at_1ms_on_the_6dof_arm(arms):
+    # Kp = -100 I, Kv = -20 I (w = 10 rad/s), the gains `simulate` of this arm is timed with:
+    # the start saturates the large joints (the plant clips at <limit effort>), then it settles.
+    arm = arms['arm_6dof']
+    case = load_urdf_case('arm_6dof_computed_torque')
+    dt = 1e-3
+    steps = round(RUN_S / dt)
+    traj, _ = run_urdf_case('computed_torque', -100 * np.eye(arm.n), -20 * np.eye(arm.n),
+                            case.initial_positions, case.q_desired, steps * dt, dt, arm)
+    error = np.degrees(np.abs(traj.q - case.q_desired)).max(axis=1)
+    assert error[-round(HOLD_S / dt):].max() < TOLERANCE_DEG, error[-1]
+    assert np.degrees(np.abs(traj.dq[-1])).max() < 5.0
 
 
 # --- the CLI -----------------------------------------------------------------------------------

@@ -16,6 +16,20 @@
       link3: m = 2.5, r = 0.04,  l = 0.39 (axis z), CoM 0.195 m up the forearm
       link4: m = 1.2, r = 0.04,  l = 0.12 (axis y); link5: the same, axis z
       link6: m = 0.3, r = 0.035, l = 0.04 (axis y)
+  - Each joint's motor rotor, reflected through its gear (N^2 I_rotor), is part of the link the
+    joint moves, since URDF has no armature tag: a = 0.3 kg m^2 for joint1-3 (the large drives)
+    and 0.15 kg m^2 for joint4-6 (the wrist), the range of a UR-size arm (MuJoCo Menagerie's
+    UR5e gives every joint an armature of 0.1). It is added as a I (the same about all three
+    axes, joint axis included): unchanged by any rotation, so the tensor stays valid, and it
+    puts the least configuration dependence into M (the k_c of eq. 94 measures it; a thin
+    disk, a about the axis and a/2 about the others, gives a larger certified k_c). Every
+    joint that moves the link sees a too: an overestimate of the base joints' inertia that URDF
+    cannot avoid. Masses and CoMs are the cylinders': G(q) does not depend on the rotors.
+      link1: ixx = iyy = 0.00735 + 0.3, izz = 0.0063 + 0.3
+      link2: ixx = iyy = 0.11592 + 0.3, izz = 0.011344 + 0.3
+      link3: ixx = iyy = 0.032688 + 0.3, izz = 0.002 + 0.3
+      link4: ixx = izz = 0.00192 + 0.15, iyy = 0.00096 + 0.15; link5: the same, axes y and z
+      swapped; link6: ixx = izz = 0.000131875 + 0.15, iyy = 0.00018375 + 0.15
   - Joints are revolute with a two-turn range (-2 pi .. 2 pi); <limit> effort 150 N m for the
     three large joints (about 3 times the shoulder's holding torque with the arm stretched out
     horizontally, 53 N m) and 28 N m for the wrist; velocity 3 and 6 rad/s. <dynamics> damping
@@ -50,7 +64,7 @@
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <mass value="3.5"/>
-      <inertia ixx="0.00735" ixy="0" ixz="0" iyy="0.00735" iyz="0" izz="0.0063"/>
+      <inertia ixx="0.30735" ixy="0" ixz="0" iyy="0.30735" iyz="0" izz="0.3063"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -80,7 +94,7 @@
     <inertial>
       <origin xyz="0 0 0.21" rpy="0 0 0"/>
       <mass value="7.5"/>
-      <inertia ixx="0.11592" ixy="0" ixz="0" iyy="0.11592" iyz="0" izz="0.011344"/>
+      <inertia ixx="0.41592" ixy="0" ixz="0" iyy="0.41592" iyz="0" izz="0.311344"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0.21" rpy="0 0 0"/>
@@ -110,7 +124,7 @@
     <inertial>
       <origin xyz="0 0 0.195" rpy="0 0 0"/>
       <mass value="2.5"/>
-      <inertia ixx="0.032688" ixy="0" ixz="0" iyy="0.032688" iyz="0" izz="0.002"/>
+      <inertia ixx="0.332688" ixy="0" ixz="0" iyy="0.332688" iyz="0" izz="0.302"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0.195" rpy="0 0 0"/>
@@ -140,7 +154,7 @@
     <inertial>
       <origin xyz="0 0.05 0" rpy="0 0 0"/>
       <mass value="1.2"/>
-      <inertia ixx="0.00192" ixy="0" ixz="0" iyy="0.00096" iyz="0" izz="0.00192"/>
+      <inertia ixx="0.15192" ixy="0" ixz="0" iyy="0.15096" iyz="0" izz="0.15192"/>
     </inertial>
     <visual>
       <origin xyz="0 0.05 0" rpy="1.5707963267948966 0 0"/>
@@ -170,7 +184,7 @@
     <inertial>
       <origin xyz="0 0 0.05" rpy="0 0 0"/>
       <mass value="1.2"/>
-      <inertia ixx="0.00192" ixy="0" ixz="0" iyy="0.00192" iyz="0" izz="0.00096"/>
+      <inertia ixx="0.15192" ixy="0" ixz="0" iyy="0.15192" iyz="0" izz="0.15096"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0.05" rpy="0 0 0"/>
@@ -200,7 +214,7 @@
     <inertial>
       <origin xyz="0 0.02 0" rpy="0 0 0"/>
       <mass value="0.3"/>
-      <inertia ixx="0.000131875" ixy="0" ixz="0" iyy="0.00018375" iyz="0" izz="0.000131875"/>
+      <inertia ixx="0.150131875" ixy="0" ixz="0" iyy="0.15018375" iyz="0" izz="0.150131875"/>
     </inertial>
     <visual>
       <origin xyz="0 0.02 0" rpy="1.5707963267948966 0 0"/>

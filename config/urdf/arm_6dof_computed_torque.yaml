@@ -1,6 +1,6 @@
 # arm_6dof_computed_torque: computed torque, eqs. (55)-(56),
 # on the 6-DoF arm (urdf/arm_6dof.urdf, 6 revolute joints).
-# q0 = [0, 20, 40, 0, 30, 0] deg, q_d = [45, 50, 70, 20, 50, 0] deg (joint angles, URDF order).
+# q0 = [0, 20, 40, 0, 30, 0] deg, q_d = [25, 45, 65, -4, 34, 0] deg (joint angles, URDF order).
 # Kp = -16 I, Kv = -8 I.
 # Conditions: Kp = Kp^T < 0, Kv = Kv^T < 0 (64).
 # The pole design (70) with w = 4 rad/s: every joint error obeys e'' + 8 e' + 16 e = 0.
@@ -35,6 +35,6 @@
          0.0, 0.0, 0.0, 0.0, -8.0, 0.0,
          0.0, 0.0, 0.0, 0.0, 0.0, -8.0]
     # joint angles, rad
-    q_desired: [0.7853981633974483, 0.8726646259971648, 1.2217304763960306,
-                0.3490658503988659, 0.8726646259971648, 0.0]
+    q_desired: [0.4363323129985824, 0.7853981633974483, 1.1344640137963142,
+                -0.06981317007977318, 0.5934119456780721, 0.0]
     enforce_conditions: true
