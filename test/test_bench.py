@@ -326,28 +326,26 @@ def test_urdf_figures(bench):
 
 
 def test_the_urdf_commands_are_the_clis():
-    """The section's argument lists parse with planar_arm's own parser, every gain in place."""
+    """The section's argument lists parse with planar_arm's own parser: each law's preset."""
     from planar_arm_sim.tools.cli import build_parser
     for law in LAW_NAMES:
+        case = urdf_bench.law_case(law)
+        assert case.law == law and case.dt == urdf_bench.DT_S
         kp, kv = urdf_bench.law_gains(law)
+        assert np.array_equal(np.diag(kp), case.kp) and np.array_equal(np.diag(kv), case.kv)
         for command in ('simulate', 'validate'):
             args = build_parser().parse_args(urdf_bench.command_argv(command, law))
-            assert args.command == command and args.law == law and args.json
-            assert np.array_equal(np.array(args.kp.split(','), dtype=float).reshape(6, 6),
-                                  np.diag(kp))
-            assert np.array_equal(np.array(args.kv.split(','), dtype=float).reshape(6, 6),
-                                  np.diag(kv))
+            assert args.command == command and args.preset == f'arm_6dof_{law}' and args.json
         sim = build_parser().parse_args(urdf_bench.command_argv('simulate', law))
-        assert (sim.duration, sim.dt) == (urdf_bench.DURATION_S, urdf_bench.DT_S)
+        assert (sim.duration, sim.dt, sim.no_enforce) == (urdf_bench.DURATION_S,
+                                                          urdf_bench.DT_S, True)
 
 
-def test_the_docs_name_the_urdf_gains():
+def test_the_docs_name_the_urdf_presets():
     text = (Path(__file__).resolve().parent.parent / 'docs' / 'performance.md').read_text(
         encoding='utf-8')
-    text = ' '.join(text.split())  # the lines wrap anywhere
-    for gains in urdf_bench.GAINS.values():
-        for diagonal in gains:
-            assert report._diagonal(list(diagonal)) in text, diagonal
+    for law in LAW_NAMES:
+        assert f'arm_6dof_{law}' in text, law
 
 
 def test_goals_and_report(bench):

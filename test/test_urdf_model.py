@@ -287,9 +287,10 @@ def test_simulate_checks_the_state_once_and_steps_unchecked():
 
 
 def test_a_diverging_urdf_run_stops_in_one_error_without_a_warning():
-    """Big-joint gains on the wrist diverge within steps: the divergence rule stops the run."""
+    """A Kv far past what a 1 ms held command holds diverges: the divergence rule stops it."""
     arm = UrdfArm(URDF / 'arm_6dof.urdf')
-    law = ControlLawN('pd_gravity', -100.0 * np.eye(6), -20.0 * np.eye(6), np.full(6, 0.5), arm)
+    # Kv / M near 1e6 / s against the 2 / dt = 2e3 / s a held command keeps stable
+    law = ControlLawN('pd_gravity', -1e4 * np.eye(6), -1e5 * np.eye(6), np.full(6, 0.5), arm)
     with warnings.catch_warnings():
         warnings.simplefilter('error')
         with pytest.raises(SimulationError, match=r'the state stopped being finite .* after '

@@ -408,9 +408,10 @@ def _diagonal(values: list[float]) -> str:
 def _urdf(ur: dict[str, Any]) -> Lines:
     parts = ur['step_parts']
     lines = ['', f'## 8. The URDF arm path ({ur["arm"]}, {len(ur["qd_joint_deg"])} joints)', '',
-             f'`planar_arm simulate --urdf` over {fmt(ur["duration_s"])} s of sim time at '
-             f'dt = {1e3 * ur["dt"]:g} ms from q = 0 to q_d = {ur["qd_joint_deg"]} deg, and '
-             "`planar_arm validate --urdf`, each run in the bench's process through its "
+             f'`planar_arm simulate --preset {ur["arm"].split(".")[0]}_<law> --no-enforce` '
+             f'over {fmt(ur["duration_s"])} s of sim time at dt = {1e3 * ur["dt"]:g} ms from '
+             f'q0 = {ur["q0_joint_deg"]} to q_d = {ur["qd_joint_deg"]} deg (joint), and '
+             "`planar_arm validate --preset`, each run in the bench's process through its "
              f'command (CPU s of the command, best of {ur["repeats"]}).', '',
              '| law | Kp | Kv | simulate CPU, s | × real time | µs per step | final error, deg '
              '| settle, s | validate CPU, s | validator |',

@@ -1,8 +1,9 @@
 """Section 8: the URDF arm path, ``planar_arm simulate --urdf`` and ``validate --urdf``.
 
-The 6-DoF example arm (urdf/arm_6dof.urdf), each law: the simulate command over DURATION_S of
-sim time at DT_S (the real-time factor is sim s per CPU s of the command: the URDF read, the
-loop, the metrics), and the validate command (CPU s). Both run in this process, each through
+The 6-DoF example arm (urdf/arm_6dof.urdf), each law's preset (config/urdf/arm_6dof_<law>.yaml):
+the simulate command over DURATION_S of sim time at DT_S with --no-enforce (the real-time factor
+is sim s per CPU s of the command: the URDF read, the loop, the metrics; the gains' check is the
+validate figure), and the validate command (CPU s). Both run in this process, each through
 its command module's own options and ``main``, as ``planar_arm`` runs them; CPU is this
 process's (``time.process_time``), so other processes on the machine inflate it less than
 the wall time. Beside them, what one step is made of: the forward dynamics an RK4 stage calls
@@ -25,41 +26,37 @@ from planar_arm_sim.core.presets import share_dir
 from planar_arm_sim.limits import DEFAULT_DT
 from planar_arm_sim.tools.bench.common import best_time
 
-ARM_FILE = 'arm_6dof.urdf'
+ARM = 'arm_6dof'
+ARM_FILE = f'{ARM}.urdf'
 DURATION_S = 10.0
 DT_S = DEFAULT_DT
-Q_D_DEG = (30.0, -45.0, 60.0, 20.0, -30.0, 45.0)
-# Diagonal gains (paper sign) whose sampled loops converge at DT_S on this arm, from q = 0.
-# Computed torque cancels the dynamics: phi'' = Kp phi + Kv phi' on every joint, (s + 10)^2.
-# The PD laws act on the arm itself, whose wrist inertias are 1e-2 to 2e-4 kg m^2 (the big
-# joints' 0.2 to 3.5): gains of the big joints on the wrist would put Kv / M near 1e5 / s, far
-# past what a 1 ms step holds, so each joint's gains follow its inertia.
-GAINS: dict[str, tuple[tuple[float, ...], tuple[float, ...]]] = {
-    'computed_torque': ((-100.0,) * 6, (-20.0,) * 6),
-    'pd': ((-100.0, -100.0, -100.0, -5.0, -2.0, -0.5),
-           (-20.0, -20.0, -10.0, -0.3, -0.07, -0.013)),
-}
+
+
+def preset(law: str) -> str:
+    """Return the arm's preset of ``law`` (config/urdf/): its gains converge at DT_S."""
+    return f'{ARM}_{law}'
+
+
+def law_case(law: str) -> Any:
+    from planar_arm_sim.core.presets import load_urdf_case
+    return load_urdf_case(preset(law))
 
 
 def law_gains(law: str) -> tuple[tuple[float, ...], tuple[float, ...]]:
-    """Return the diagonals of (Kp, Kv) the section runs ``law`` with."""
-    return GAINS['computed_torque' if law == 'computed_torque' else 'pd']
+    """Return the diagonals of the preset's (Kp, Kv): the presets' gains are diagonal."""
+    case = law_case(law)
+    for k in (case.kp, case.kv):
+        assert np.array_equal(k, np.diag(np.diag(k))), f'{preset(law)}: gains not diagonal'
+    return tuple(map(float, np.diag(case.kp))), tuple(map(float, np.diag(case.kv)))
 
 
 def arm_path() -> str:
     return str(share_dir() / 'urdf' / ARM_FILE)
 
 
-def _matrix_option(flag: str, diagonal: tuple[float, ...]) -> str:
-    return f'{flag}=' + ','.join(repr(float(x)) for x in np.diag(diagonal).ravel())
-
-
 def command_argv(command: str, law: str) -> list[str]:
     """Return the ``planar_arm`` arguments of ``command`` (simulate, validate) for ``law``."""
-    kp, kv = law_gains(law)
-    argv = [command, '--urdf', arm_path(), '--law', law, _matrix_option('--kp', kp),
-            _matrix_option('--kv', kv), '--qd-deg=' + ','.join(repr(x) for x in Q_D_DEG),
-            '--json']
+    argv = [command, '--preset', preset(law), '--json']
     if command == 'simulate':  # the loop: the gains' check is the validate figure
         argv += ['--duration', repr(DURATION_S), '--dt', repr(DT_S), '--no-enforce']
     return argv
@@ -104,8 +101,8 @@ def _step_parts(quick: bool) -> dict[str, Any]:
             lambda: arm.forward_dynamics(q, dq, u), number, repeat),
         'law_us': {}}
     for law in LAW_NAMES:
-        kp, kv = law_gains(law)
-        ctrl = ControlLawN(law, np.diag(kp), np.diag(kv), np.radians(Q_D_DEG), arm)
+        case = law_case(law)
+        ctrl = ControlLawN(law, case.kp, case.kv, case.q_desired, arm)
         parts['law_us'][law] = 1e6 * best_time(lambda: ctrl(q, dq), number, repeat)
     return parts
 
@@ -113,15 +110,18 @@ def _step_parts(quick: bool) -> dict[str, Any]:
 def bench_urdf(quick: bool) -> dict[str, Any]:
     repeat = 1 if quick else 3
     run_command(command_argv('validate', 'pd_gravity'))  # imports (Pinocchio, scipy) paid here
+    case = law_case('computed_torque')  # one move for every law's preset
     out: dict[str, Any] = {'arm': ARM_FILE, 'duration_s': DURATION_S, 'dt': DT_S,
-                           'qd_joint_deg': list(Q_D_DEG), 'repeats': repeat, 'laws': {}}
+                           'q0_joint_deg': np.degrees(case.initial_positions).round(9).tolist(),
+                           'qd_joint_deg': np.degrees(case.q_desired).round(9).tolist(),
+                           'repeats': repeat, 'laws': {}}
     for law in LAW_NAMES:
         kp, kv = law_gains(law)
         code, sim, cpu = _best_run(command_argv('simulate', law), repeat)
         v_code, _, v_cpu = _best_run(command_argv('validate', law), repeat)
         steps = int(round(DURATION_S / DT_S))
         out['laws'][law] = {
-            'kp_diagonal': list(kp), 'kv_diagonal': list(kv),
+            'preset': preset(law), 'kp_diagonal': list(kp), 'kv_diagonal': list(kv),
             'simulate': {'exit_code': code, 'cpu_s': cpu, 'real_time_factor': DURATION_S / cpu,
                          'us_per_step': 1e6 * cpu / steps,
                          'final_error_deg': float(np.abs(sim['final_error_joint_deg']).max()),
