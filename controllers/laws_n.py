@@ -94,8 +94,8 @@ class ControlLawN:
     A model with ``checked`` and ``unchecked`` (a UrdfArm) has (q, q') checked once per call
     and its dynamics evaluated without further checks; computed torque is then one inverse
     dynamics, U = D^-1 (M v + C q' + G) = ``inverse_dynamics(q, q', v)`` (Pinocchio's RNEA),
-    equal to the textbook form to round-off. The constant G(q_d) of pd_desired_gravity is
-    evaluated once.
+    equal to the textbook form to round-off, and augmented_pd three (``_augmented_by_rnea``).
+    The constant G(q_d) of pd_desired_gravity is evaluated once.
     """
 
     def __init__(self, name: str, kp: Any, kv: Any, q_desired: Any, model: Any) -> None:
@@ -117,7 +117,8 @@ class ControlLawN:
         self._check = getattr(model, 'checked', None) if fast is not None else None
         self._dynamics = fast if self._check is not None else model
         self._inverse_dynamics = getattr(self._dynamics, 'inverse_dynamics', None) \
-            if name == 'computed_torque' and self._check is not None else None
+            if name in ('computed_torque', 'augmented_pd') and self._check is not None else None
+        self._zero = np.zeros(n)
         self._gravity_desired = model.gravity(self.q_desired) \
             if name == 'pd_desired_gravity' else None
 
@@ -128,10 +129,30 @@ class ControlLawN:
         else:
             q, dq = np.asarray(q, dtype=float), np.asarray(dq, dtype=float)
         if self._inverse_dynamics is not None:
-            return self._inverse_dynamics(q, dq, _pd(self.kp, self.kv, self.q_desired, q, dq))
+            if self.omega is None:
+                return self._inverse_dynamics(q, dq, _pd(self.kp, self.kv, self.q_desired, q,
+                                                         dq))
+            return self._augmented_by_rnea(q, dq)
         if self._gravity_desired is not None:
             bracket = self._gravity_desired + _pd(self.kp, self.kv, self.q_desired, q, dq)
         else:
             bracket = self._fn(self._dynamics, self.kp, self.kv, self.q_desired, q, dq,
                                **self._extra)
         return bracket if self._d_inv_identity else self.d_inv @ bracket
+
+    def _augmented_by_rnea(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """Return eq. (71)'s U from three inverse dynamics instead of M and C.
+
+        ID(q, v, a) = D^-1 (M a + C(q, v) v + G). C(q, x) y is symmetric in x and y (its
+        entries are Christoffel symbols, sum c_ijk y_j x_k with c_ijk = c_ikj), so with
+        Q(v) = C(q, v) v: C(q, q') w = (Q(q' + w) - Q(q' - w)) / 4, G cancelling in the
+        difference. Then D^-1 (G - M Omega q') = ID(q, 0, -Omega q') and the bracket's
+        C(q, q') Omega phi is that difference for w = Omega phi.
+        """
+        phi = q - self.q_desired
+        w = self.omega @ phi
+        inverse, zero = self._inverse_dynamics, self._zero
+        pd = self.kp @ phi + self.kv @ dq
+        return ((pd if self._d_inv_identity else self.d_inv @ pd)
+                + inverse(q, zero, -(self.omega @ dq))
+                - 0.25 * (inverse(q, dq + w, zero) - inverse(q, dq - w, zero)))

@@ -110,6 +110,26 @@ def test_wrong_sizes_name_the_value(arm3, kp, kv, q_d, message):
         ControlLawN('pd_gravity', kp, kv, q_d, arm3)
 
 
+def test_augmented_pd_by_three_inverse_dynamics_is_the_textbook_form_to_round_off():
+    """Eq. (71) by RNEA and the polarization of C against G + Kp phi + Kv phi' - M Omega phi'
+    - C(q, q') Omega phi with Pinocchio's M and C, both arms, both coordinates.
+    """
+    rng = np.random.default_rng(11)
+    for name, coordinates in (('arm_6dof.urdf', None), ('planar_3link.urdf', 'absolute'),
+                              ('planar_3link.urdf', None)):
+        arm = UrdfArm(URDF / name, None if coordinates is None else link_angles_map(3))
+        n = arm.n
+        law = ControlLawN('augmented_pd', random_gains(rng, n), random_gains(rng, n),
+                          rng.uniform(-3, 3, n), arm)
+        for q, dq in states(rng, n):
+            phi = q - law.q_desired
+            textbook = law.d_inv @ (arm.gravity(q) + law.kp @ phi + law.kv @ dq
+                                    - arm.inertia(q) @ (law.omega @ dq)
+                                    - arm.coriolis(q, dq) @ (law.omega @ phi))
+            scale = max(1.0, float(np.abs(textbook).max()))
+            assert np.abs(law(q, dq) - textbook).max() <= 1e-12 * scale
+
+
 def test_computed_torque_is_the_textbook_form_to_round_off():
     """One RNEA (U = inverse_dynamics(q, q', v)) against D^-1 (M v + C q' + G), both arms."""
     rng = np.random.default_rng(10)
