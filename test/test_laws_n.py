@@ -111,9 +111,7 @@ def test_wrong_sizes_name_the_value(arm3, kp, kv, q_d, message):
 
 
 def test_augmented_pd_by_three_inverse_dynamics_is_the_textbook_form_to_round_off():
-    """Eq. (71) by RNEA and the polarization of C against G + Kp phi + Kv phi' - M Omega phi'
-    - C(q, q') Omega phi with Pinocchio's M and C, both arms, both coordinates.
-    """
+    """Eq. (71) by RNEA and C's polarization against the textbook form, with M and C."""
     rng = np.random.default_rng(11)
     for name, coordinates in (('arm_6dof.urdf', None), ('planar_3link.urdf', 'absolute'),
                               ('planar_3link.urdf', None)):
