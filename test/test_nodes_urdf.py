@@ -69,31 +69,48 @@ def test_every_arm_has_a_preset_for_every_law():
     assert set(PRESETS) == {f'{arm}_{law}' for arm in arms for law in LAW_NAMES}
 
 
-@pytest.mark.parametrize('preset', PRESETS)
-def test_lockstep_on_a_urdf_arm_equals_the_offline_run(ros, preset):
+def run_preset_over_dds(ros, preset: str, steps: int) -> tuple[np.ndarray, dict]:
+    """Run a preset's pair in lockstep for ``steps`` steps; assert it is the offline run.
+
+    Returns the states' positions and the controller's parameters.
+    """
     plant_values, ctrl_values = sections(preset)
     assert plant_values['urdf'] == ctrl_values['urdf']
     probe = Probe(ros)
     plant = ros.add(PlantNode, parameter_overrides=overrides(plant_values))
     ros.add(ControllerNode, parameter_overrides=overrides(ctrl_values))
     distinct = DistinctCount(probe.states)
-    assert ros.spin_until(lambda: distinct() > STEPS, timeout=max(120.0, STEPS / 4.0))
+    assert ros.spin_until(lambda: distinct() > steps, timeout=max(120.0, steps / 4.0))
     counts = plant.lockstep.counts
     assert counts['unanswered_steps'] == 0 and counts['held_steps'] == 0, counts
     assert plant.stats['invalid_commands'] == 0
-    arm, traj = offline(plant_values, ctrl_values, STEPS)
-    got = distinct_states(probe.states)[:STEPS + 1]
+    arm, traj = offline(plant_values, ctrl_values, steps)
+    got = distinct_states(probe.states)[:steps + 1]
     dt_ns = int(round(plant_values['dt'] * 1e9))
-    assert [stamp_ns(m) for m in got] == [k * dt_ns for k in range(STEPS + 1)]
+    assert [stamp_ns(m) for m in got] == [k * dt_ns for k in range(steps + 1)]
     assert all(list(m.name) == list(arm.joint_names) for m in got)
     q = np.array([m.position for m in got])
     dq = np.array([m.velocity for m in got])
     eff = np.array([m.effort for m in got])
-    assert np.abs(q - traj.q[:STEPS + 1]).max() <= TOLERANCE, preset
-    assert np.abs(dq - traj.dq[:STEPS + 1]).max() <= TOLERANCE, preset
+    assert np.abs(q - traj.q[:steps + 1]).max() <= TOLERANCE, preset
+    assert np.abs(dq - traj.dq[:steps + 1]).max() <= TOLERANCE, preset
     assert np.all(eff[0] == 0.0)
-    assert np.abs(eff[1:] - traj.u[:STEPS]).max() <= TOLERANCE, preset
-    assert np.abs(traj.q[STEPS] - traj.q[0]).max() > 1e-3  # the arm moved
+    assert np.abs(eff[1:] - traj.u[:steps]).max() <= TOLERANCE, preset
+    assert np.abs(traj.q[steps] - traj.q[0]).max() > 1e-3  # the arm moved
+    return q, ctrl_values
+
+
+@pytest.mark.parametrize('preset', PRESETS)
+def test_lockstep_on_a_urdf_arm_equals_the_offline_run(ros, preset):
+    run_preset_over_dds(ros, preset, STEPS)
+
+
+@pytest.mark.parametrize('preset', ['planar_3link_augmented_pd', 'arm_6dof_pd_desired_gravity'])
+def test_a_urdf_preset_converges_over_dds(ros, preset):
+    # run until the preset's run has settled (docs/urdf_arms.md: 0.5 deg within 1.8 s)
+    q, ctrl = run_preset_over_dds(ros, preset, 2000)
+    error = np.degrees(np.abs(q - np.array(ctrl['q_desired']))).max(axis=1)
+    assert error[0] > 10 and error[-200:].max() < 0.5, (error[0], error[-200:].max())
 
 
 def test_robot_description_text_is_the_same_arm_as_its_file(ros):

@@ -178,11 +178,13 @@ def test_a_recorder_the_plant_was_not_told_about_reports_what_it_lost(ros, procs
         stopped_at = paused_at(ros, status)
         assert ros.spin_until(lambda: status.written >= stopped_at - 1e-7, GUARD_S)
         ros.executor.remove_node(rec)  # it takes nothing from here on
+        stalled = len(status.seen)  # the start's "waiting for" its peers came before this
         assert ros.call(status.unpause, Trigger.Request(), timeout=GUARD_S).success
         assert ros.spin_until(lambda: procs.running() and (
             status.sim_time() > stopped_at + beyond * DT), GUARD_S), status.seen[-3:]
         held_at = paused_at(ros, status)
-        assert not any('waiting for' in m for _, m in status.seen), 'the plant never waited'
+        waited = [m for _, m in status.seen[stalled:] if 'waiting for' in m]
+        assert not waited, f'the plant waited for a recorder it was not told about: {waited}'
         ros.executor.add_node(rec)
         assert ros.spin_until(lambda: status.written >= held_at - 1e-7, GUARD_S)
         results = [plant.stop(), ctrl.stop()]
