@@ -66,25 +66,56 @@ def arm_bounds(arm: Any, velocity_bound: float = DEFAULT_VELOCITY_BOUND,
 
     The budget is ``ARM_BOUND_EVALUATIONS`` evaluations each (work, never time); the gaps
     they reach are part of the result (``upper``, ``lower``, ``gap``, ``reached``). ``needs``:
-    the constants to compute (``NEEDS[law]`` for one law); the others are None.
+    the constants to compute (``NEEDS[law]`` for one law); the others are None. Each bracket
+    is computed once per arm (its URDF text and coordinates) and velocity bound in a process.
     """
-    from planar_arm_sim.controllers.coriolis_bound import pinocchio_k_c
-    from planar_arm_sim.controllers.gravity_bound import pinocchio_k_g
-
     if isinstance(velocity_bound, bool) or not isinstance(velocity_bound, (int, float)) \
             or not (math.isfinite(velocity_bound) and velocity_bound > 0):
         raise GainError(f'velocity_bound must be a positive finite number of rad/s; got '
                         f'{velocity_bound!r}')
-    model = arm.pinocchio_model
-    p = None if arm.identity_coordinates else arm.coordinates_to_joint
     unknown = sorted(set(needs) - {'k_g', 'k_c'})
     if unknown:
         raise GainError(f'needs names k_g and k_c only; got {unknown}')
-    k_g = pinocchio_k_g(model, p, max_evaluations=ARM_BOUND_EVALUATIONS) \
-        if 'k_g' in needs else None
-    k_c = pinocchio_k_c(model, p, float(velocity_bound), 'eq94',
-                        max_evaluations=ARM_BOUND_EVALUATIONS) if 'k_c' in needs else None
+    p = None if arm.identity_coordinates else arm.coordinates_to_joint
+    # the arm (its URDF text and coordinates) and the velocity bound decide the brackets
+    key = (getattr(arm, 'source_digest', None) or id(arm),
+           None if p is None else p.tobytes(), int(arm.n))
+    k_g = _k_g(key, arm) if 'k_g' in needs else None
+    k_c = _k_c(key, float(velocity_bound), arm) if 'k_c' in needs else None
     return ArmBounds(k_g, k_c, float(velocity_bound), int(arm.n))
+
+
+# The brackets are a pure function of the arm and the velocity bound: one branch and bound per
+# arm and process (the nodes re-check gains on every change, a CLI run validates once).
+_BOUNDS: dict[tuple, CertifiedBound] = {}
+_KEEP_BOUNDS = 16
+
+
+def _remembered(key: tuple, compute: Any) -> CertifiedBound:
+    if key not in _BOUNDS:
+        while len(_BOUNDS) >= _KEEP_BOUNDS:
+            _BOUNDS.pop(next(iter(_BOUNDS)))
+        _BOUNDS[key] = compute()
+    return _BOUNDS[key]
+
+
+def _k_g(key: tuple, arm: Any) -> CertifiedBound:
+    from planar_arm_sim.controllers.gravity_bound import pinocchio_k_g
+    p = None if arm.identity_coordinates else arm.coordinates_to_joint
+    return _remembered(('k_g', *key), lambda: pinocchio_k_g(
+        arm.pinocchio_model, p, max_evaluations=ARM_BOUND_EVALUATIONS))
+
+
+def _k_c(key: tuple, velocity_bound: float, arm: Any) -> CertifiedBound:
+    from planar_arm_sim.controllers.coriolis_bound import pinocchio_k_c
+    p = None if arm.identity_coordinates else arm.coordinates_to_joint
+    return _remembered(('k_c', velocity_bound, *key), lambda: pinocchio_k_c(
+        arm.pinocchio_model, p, velocity_bound, 'eq94', max_evaluations=ARM_BOUND_EVALUATIONS))
+
+
+def forget_bounds() -> None:
+    """Forget the remembered brackets (the bench times their computation)."""
+    _BOUNDS.clear()
 
 
 @dataclass

@@ -246,3 +246,31 @@ def test_bad_input_is_a_gain_error_naming_it(arm3):
     with pytest.raises(GainError, match='velocity_bound must be a positive finite number'):
         arm_bounds(arm, -1.0)
     assert isinstance(bounds, ArmBounds)
+
+
+def test_the_brackets_are_computed_once_per_arm_and_velocity_bound(monkeypatch):
+    import planar_arm_sim.controllers.conditions_n as cn
+    cn.forget_bounds()
+    calls = []
+    real = cn._remembered
+
+    def counting(key, compute):
+        return real(key, lambda: calls.append(key[0]) or compute())
+    monkeypatch.setattr(cn, '_remembered', counting)
+    text = (URDF / 'planar_3link.urdf').read_text()
+    first = arm_bounds(UrdfArm(text), 1.0)
+    again = arm_bounds(UrdfArm(URDF / 'planar_3link.urdf'), 1.0)  # the same URDF text
+    assert again == first and calls == ['k_g', 'k_c']
+    slower = arm_bounds(UrdfArm(text), 0.5)  # k_c depends on the velocity bound, k_g not
+    assert calls == ['k_g', 'k_c', 'k_c'] and slower.k_g == first.k_g
+    assert slower.k_c.upper == pytest.approx(0.5 * first.k_c.upper, rel=0.06)
+    heavier = text.replace('<mass value="1.0"/>', '<mass value="1.5"/>', 1)
+    assert heavier != text
+    other = arm_bounds(UrdfArm(heavier), 1.0)  # another arm: its own brackets
+    assert calls[-2:] == ['k_g', 'k_c'] and other.k_g.upper > first.k_g.upper
+    linked = arm_bounds(UrdfArm(text, link_angles_map(3)), 1.0)  # other coordinates
+    assert calls[-2:] == ['k_g', 'k_c'] and len(calls) == 7
+    assert linked.k_g.upper != first.k_g.upper
+    cn.forget_bounds()
+    arm_bounds(UrdfArm(text), 1.0)
+    assert len(calls) == 9

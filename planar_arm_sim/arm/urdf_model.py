@@ -23,6 +23,7 @@ One instance keeps one ``pinocchio.Data``: use it from one thread at a time.
 
 from __future__ import annotations
 
+import hashlib
 import os
 from pathlib import Path
 from typing import Any
@@ -116,6 +117,8 @@ class UrdfArm:
         self._model = model
         self._data = model.createData()
         self.name: str = model.name
+        # what the model is built from: equal digests, equal dynamics (a cache key)
+        self.source_digest: str = hashlib.sha256(xml.encode('utf-8')).hexdigest()
         names = list(model.names)[1:]  # 0 is the universe
         if not names:
             raise ModelError(f'{label}: the URDF has no revolute or continuous joint')

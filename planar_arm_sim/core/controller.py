@@ -110,15 +110,13 @@ class UrdfContext:
     """The controller's URDF arm in its gain coordinates, and the certified bounds of its gains.
 
     Fixed for the node's life (urdf, robot_description and gain_coordinates are read-only); the
-    bounds (k_g, k_c: a branch and bound each) are computed once per velocity bound.
+    bounds (k_g, k_c: a branch and bound each) are computed once per velocity bound
+    (``arm_bounds`` remembers them).
     """
-
-    KEEP = 4  # velocity bounds whose bounds are kept
 
     def __init__(self, arm: Any, coordinates: str) -> None:
         self.arm = arm
         self.coordinates = coordinates
-        self._bounds: dict[float, Any] = {}
 
     @classmethod
     def from_values(cls, values: Mapping[str, Any]) -> 'UrdfContext | None':
@@ -138,14 +136,9 @@ class UrdfContext:
         return cls(arm, coordinates)
 
     def bounds(self, velocity_bound: float) -> Any:
-        """k_g and k_c of the arm (``conditions_n.arm_bounds``) for ``velocity_bound``."""
+        """Return k_g and k_c of the arm for ``velocity_bound`` (computed once each)."""
         from planar_arm_sim.controllers.conditions_n import arm_bounds
-        key = float(velocity_bound)
-        if key not in self._bounds:
-            while len(self._bounds) >= self.KEEP:
-                self._bounds.pop(next(iter(self._bounds)))
-            self._bounds[key] = arm_bounds(self.arm, key)
-        return self._bounds[key]
+        return arm_bounds(self.arm, float(velocity_bound))
 
 
 class UrdfLaw:

@@ -68,7 +68,9 @@ def run_command(argv: list[str]) -> tuple[int, dict[str, Any], float]:
     ``argv[0]`` names the command; its module parses the rest with its own options and runs
     its ``main``, as ``planar_arm`` does (without the CLI's signal handlers: the bench's stay).
     """
+    from planar_arm_sim.controllers.conditions_n import forget_bounds
     from planar_arm_sim.tools import simulate, validate
+    forget_bounds()  # each run computes its brackets, as a planar_arm process does
     command = {'simulate': simulate, 'validate': validate}[argv[0]]
     parser = argparse.ArgumentParser(prog=f'planar_arm {argv[0]}')
     command.add_arguments(parser)
