@@ -257,9 +257,9 @@ def test_the_brackets_are_computed_once_per_arm_and_velocity_bound(monkeypatch):
     def counting(key, compute):
         return real(key, lambda: calls.append(key[0]) or compute())
     monkeypatch.setattr(cn, '_remembered', counting)
-    text = (URDF / 'planar_3link.urdf').read_text()
+    text = (URDF / 'planar_arm.urdf').read_text()
     first = arm_bounds(UrdfArm(text), 1.0)
-    again = arm_bounds(UrdfArm(URDF / 'planar_3link.urdf'), 1.0)  # the same URDF text
+    again = arm_bounds(UrdfArm(URDF / 'planar_arm.urdf'), 1.0)  # the same URDF text
     assert again == first and calls == ['k_g', 'k_c']
     slower = arm_bounds(UrdfArm(text), 0.5)  # k_c depends on the velocity bound, k_g not
     assert calls == ['k_g', 'k_c', 'k_c'] and slower.k_g == first.k_g
@@ -268,7 +268,7 @@ def test_the_brackets_are_computed_once_per_arm_and_velocity_bound(monkeypatch):
     assert heavier != text
     other = arm_bounds(UrdfArm(heavier), 1.0)  # another arm: its own brackets
     assert calls[-2:] == ['k_g', 'k_c'] and other.k_g.upper > first.k_g.upper
-    linked = arm_bounds(UrdfArm(text, link_angles_map(3)), 1.0)  # other coordinates
+    linked = arm_bounds(UrdfArm(text, link_angles_map(2)), 1.0)  # other coordinates
     assert calls[-2:] == ['k_g', 'k_c'] and len(calls) == 7
     assert linked.k_g.upper != first.k_g.upper
     cn.forget_bounds()

@@ -512,15 +512,16 @@ ENERGY_BOUND_STRETCH = 50
 
 
 def longest_zero_effort_stretch(efforts: list[list[float]]) -> int:
-    """Return the longest run of zero-effort samples after the first non-zero one."""
+    """Return the longest run of zero-effort samples after the first one (t = 0, no effort).
+
+    The run before the first answer counts too: a realtime plant steps on its clock, so a
+    controller that starts late leaves the arm falling from rest, and the law then meets a
+    moving arm, which the offline premise (the law from the first step) does not cover.
+    """
     longest = run = 0
-    started = False
-    for effort in efforts:
-        if effort != [0.0, 0.0]:
-            started, run = True, 0
-        elif started:
-            run += 1
-            longest = max(longest, run)
+    for effort in efforts[1:]:
+        run = run + 1 if effort == [0.0, 0.0] else 0
+        longest = max(longest, run)
     return longest
 
 
@@ -561,6 +562,8 @@ def test_the_energy_bound_needs_short_zero_effort_stretches():
     assert max(long) > e_bound, long
     assert longest_zero_effort_stretch([[0.0, 0.0], [1.0, 2.0], [0.0, 0.0], [0.0, 0.0],
                                         [3.0, 1.0], [0.0, 0.0]]) == 2
+    # a controller that starts late: the arm fell for 3 steps before the first answer
+    assert longest_zero_effort_stretch([[0.0, 0.0]] * 4 + [[1.0, 2.0], [0.0, 0.0]]) == 3
 
 
 class FreshEfforts:
@@ -674,5 +677,5 @@ def test_realtime_under_cpu_load_never_applies_a_stale_answer(ros, cpu_load, pro
           f'fresh), {report["stale_commands"]} stale-command ticks (zero effort), '
           f'{report["overruns"]} overruns, {report.get("tick_rate_hz")} Hz, lag p50/p99/max '
           f'{lag} steps, energy max {max(energy.values()):.2f} J (bound {e_bound:.2f} J, '
-          f'{"checked" if bounded else "not applicable"}: longest zero-effort stretch after '
-          f'the first answer {stretch} steps)')
+          f'{"checked" if bounded else "not applicable"}: longest zero-effort stretch '
+          f'{stretch} steps)')

@@ -62,7 +62,7 @@ def command_argv(command: str, law: str) -> list[str]:
     return argv
 
 
-def run_command(argv: list[str]) -> tuple[int, dict[str, Any], float]:
+def run_command(argv: list[str], fresh: bool = True) -> tuple[int, dict[str, Any], float]:
     """Run a planar_arm command in this process: (exit code, its JSON, CPU s of the call).
 
     ``argv[0]`` names the command; its module parses the rest with its own options and runs
@@ -70,7 +70,8 @@ def run_command(argv: list[str]) -> tuple[int, dict[str, Any], float]:
     """
     from planar_arm_sim.controllers.conditions_n import forget_bounds
     from planar_arm_sim.tools import simulate, validate
-    forget_bounds()  # each run computes its brackets, as a planar_arm process does
+    if fresh:
+        forget_bounds()  # each run computes its brackets, as a planar_arm process does
     command = {'simulate': simulate, 'validate': validate}[argv[0]]
     parser = argparse.ArgumentParser(prog=f'planar_arm {argv[0]}')
     command.add_arguments(parser)
@@ -83,9 +84,10 @@ def run_command(argv: list[str]) -> tuple[int, dict[str, Any], float]:
     return code, json.loads(out.getvalue()), cpu
 
 
-def _best_run(argv: list[str], repeat: int) -> tuple[int, dict[str, Any], float]:
+def _best_run(argv: list[str], repeat: int, fresh: bool = True
+              ) -> tuple[int, dict[str, Any], float]:
     """Return the run of least CPU of ``repeat`` (other processes only ever add time)."""
-    return min((run_command(argv) for _ in range(repeat)), key=lambda run: run[2])
+    return min((run_command(argv, fresh) for _ in range(repeat)), key=lambda run: run[2])
 
 
 def _step_parts(quick: bool) -> dict[str, Any]:
@@ -120,7 +122,8 @@ def bench_urdf(quick: bool) -> dict[str, Any]:
     for law in LAW_NAMES:
         kp, kv = law_gains(law)
         code, sim, cpu = _best_run(command_argv('simulate', law), repeat)
-        v_code, _, v_cpu = _best_run(command_argv('validate', law), repeat)
+        # --quick (the tests: the figures' structure) computes the brackets once for the laws
+        v_code, _, v_cpu = _best_run(command_argv('validate', law), repeat, fresh=not quick)
         steps = int(round(DURATION_S / DT_S))
         out['laws'][law] = {
             'preset': preset(law), 'kp_diagonal': list(kp), 'kv_diagonal': list(kv),
