@@ -29,7 +29,7 @@ import numpy as np
 from planar_arm_sim.controllers.gravity_bound import (
     branch_and_bound, CertifiedBound, Chain, chain_from_pinocchio, chain_path,
     change_value_coordinates, check_box, check_budget, check_number, configuration,
-    distance_bounds, transform_tensor)
+    coordinate_map, distance_bounds, transform_tensor)
 from planar_arm_sim.errors import exact, ModelError
 from planar_arm_sim.limits import DEFAULT_BOUND_EVALUATIONS, DEFAULT_GAP_TARGET, \
     DEFAULT_VELOCITY_BOUND, MAX_TRIGONOMETRIC_SAMPLES
@@ -278,11 +278,8 @@ def pinocchio_k_c(model: Any, to_joint: np.ndarray | None = None,
     """
     chain = chain_from_pinocchio(model)
     n = chain.n
-    p = np.eye(n) if to_joint is None else np.asarray(to_joint, dtype=float)
-    if p.shape != (n, n) or not np.isfinite(p).all():
-        raise ModelError(f'to_joint must be a finite ({n}, {n}) matrix; got shape {p.shape}')
+    p, identity = coordinate_map(to_joint, n)
     at = pinocchio_christoffel(model)
-    identity = to_joint is None or np.array_equal(p, np.eye(n))
 
     def in_q(theta: np.ndarray) -> np.ndarray:
         c = at(theta)

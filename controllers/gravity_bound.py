@@ -558,6 +558,14 @@ def pinocchio_gravity_third_derivatives(model: Any) -> Callable[[np.ndarray], np
     return third
 
 
+def coordinate_map(to_joint: np.ndarray | None, n: int) -> tuple[np.ndarray, bool]:
+    """Return (P, whether P = I) of theta = P q for n joints; ModelError if it is no such map."""
+    p = np.eye(n) if to_joint is None else np.asarray(to_joint, dtype=float)
+    if p.shape != (n, n) or not np.isfinite(p).all():
+        raise ModelError(f'to_joint must be a finite ({n}, {n}) matrix; got shape {p.shape}')
+    return p, to_joint is None or bool(np.array_equal(p, np.eye(n)))
+
+
 def pinocchio_k_g(model: Any, to_joint: np.ndarray | None = None,
                   target_gap: float = DEFAULT_GAP_TARGET,
                   max_evaluations: int = DEFAULT_BOUND_EVALUATIONS) -> CertifiedBound:
@@ -570,14 +578,11 @@ def pinocchio_k_g(model: Any, to_joint: np.ndarray | None = None,
     """
     chain = chain_from_pinocchio(model)
     n = chain.n
-    p = np.eye(n) if to_joint is None else np.asarray(to_joint, dtype=float)
-    if p.shape != (n, n) or not np.isfinite(p).all():
-        raise ModelError(f'to_joint must be a finite ({n}, {n}) matrix; got shape {p.shape}')
+    p, identity = coordinate_map(to_joint, n)
     jacobian = pinocchio_gravity_jacobian(model)
     third = pinocchio_gravity_third_derivatives(model)
     t3 = change_value_coordinates(third_derivative_bounds(chain), p, 2)
     t4 = change_value_coordinates(fourth_derivative_bounds(chain), p, 2)
-    identity = to_joint is None or np.array_equal(p, np.eye(n))
 
     def in_q(theta: np.ndarray) -> np.ndarray:
         j = jacobian(theta)

@@ -310,6 +310,7 @@ def read_joint_angles(names: Sequence[str], positions: Sequence[float],
             return picked
         theta, dtheta = picked
     if not all(math.isfinite(v) for v in theta + dtheta):
+        # NaN is also joint_state_broadcaster's value of a state interface the arm lacks
         return (f'non-finite state of joints {joints}: positions {theta}, velocities '
                 f'{dtheta}')
     return theta, dtheta
@@ -323,18 +324,10 @@ def read_joint_state(names: Sequence[str], positions: Sequence[float],
     ``joints``: the names of the paper's joint 1 and joint 2 (parameter ``joints``); other
     names in the message are ignored.
     """
-    names = list(names)
-    if len(names) == len(positions) == len(velocities) == 2 and names == list(joints):
-        theta, dtheta = [positions[0], positions[1]], [velocities[0], velocities[1]]
-    else:
-        picked = _by_name(names, positions, velocities, list(joints))
-        if isinstance(picked, str):
-            return picked
-        theta, dtheta = picked
-    if not all(math.isfinite(v) for v in theta + dtheta):
-        # NaN is also joint_state_broadcaster's value of a state interface the arm lacks
-        return (f'non-finite state of joints {list(joints)}: positions {theta}, velocities '
-                f'{dtheta}')
+    picked = read_joint_angles(names, positions, velocities, joints)
+    if isinstance(picked, str):
+        return picked
+    theta, dtheta = picked
     # q2 = theta1 + theta2 (and its rate) can overflow where both are finite
     if not (math.isfinite(theta[0] + theta[1]) and math.isfinite(dtheta[0] + dtheta[1])):
         return (f'state overflows in link coordinates (q2 = theta1 + theta2): positions '

@@ -76,19 +76,28 @@ def print_validation(result) -> None:
         print(f'  {"" if result.sampling.holds else "WARNING: "}{result.sampling.reason} '
               '(beyond the paper; not a reason to refuse)')
     if result.equilibria_search is not None:
-        search = result.equilibria_search
-        print(f"  equilibria of the closed loop (q' = 0), {len(result.equilibria)} "
-              f"{'(all of them)' if search.complete and not search.continuum else 'found'}; "
-              f'searched: {search.summary()}')
-        for note in search.notes:
-            print(f'    note: {note}')
+        print_search(result.equilibria_search, len(result.equilibria))
     elif result.equilibria is not None:
         print(f"  equilibria of the closed loop (q' = 0), {len(result.equilibria)} found:")
-        for e in result.equilibria:
-            tag = ' (q_d)' if e.is_desired else ''
-            print(f'    q = {np.round(e.q_link_deg, 4).tolist()} deg (link){tag}: '
-                  f'{"locally stable" if e.stable else "NOT stable"} '
-                  f'(max Re λ = {e.max_real_eigenvalue:.4f})')
+        print_rest_points(result.equilibria, lambda e: e.q_link_deg, 'link')
+
+
+def print_search(search: Any, found: int) -> None:
+    """Print how many rest points the search found, what it searched, and its notes."""
+    print(f"  equilibria of the closed loop (q' = 0), {found} "
+          f"{'(all of them)' if search.complete and not search.continuum else 'found'}; "
+          f'searched: {search.summary()}')
+    for note in search.notes:
+        print(f'    note: {note}')
+
+
+def print_rest_points(equilibria: Any, degrees: Any, frame: str) -> None:
+    """Print each rest point in ``frame``'s angles (``degrees(e)``), q_d marked, its stability."""
+    for e in equilibria:
+        tag = ' (q_d)' if e.is_desired else ''
+        print(f'    q = {np.round(degrees(e), 4).tolist()} deg ({frame}){tag}: '
+              f'{"locally stable" if e.stable else "NOT stable"} '
+              f'(max Re λ = {e.max_real_eigenvalue:.4f})')
 
 
 def main(args: argparse.Namespace) -> int:
@@ -293,15 +302,6 @@ def print_validation_n(result, arm, bounds) -> None:
         print(f'  [{mark}] eq. ({c.equation}) {c.condition}: value {value}, bound {bound}')
     for note in result.notes:
         print(f'  note: {note}')
-    search = result.equilibria_search
-    if search is not None:
-        print(f"  equilibria of the closed loop (q' = 0), {len(result.equilibria)} "
-              f"{'(all of them)' if search.complete and not search.continuum else 'found'}; "
-              f'searched: {search.summary()}')
-        for note in search.notes:
-            print(f'    note: {note}')
-        for e in result.equilibria:
-            tag = ' (q_d)' if e.is_desired else ''
-            print(f'    q = {np.round(e.joint_deg, 4).tolist()} deg (joint){tag}: '
-                  f'{"locally stable" if e.stable else "NOT stable"} '
-                  f'(max Re λ = {e.max_real_eigenvalue:.4f})')
+    if result.equilibria_search is not None:
+        print_search(result.equilibria_search, len(result.equilibria))
+        print_rest_points(result.equilibria, lambda e: e.joint_deg, 'joint')
