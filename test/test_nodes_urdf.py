@@ -141,6 +141,8 @@ def gains(n: int, p: float, v: float) -> dict:
      "package 'no_such_package' is not on the ament index"),
     (PlantNode, {'urdf': URDF_3, 'initial_positions': [0.0, 0.0]},
      'initial_positions must have 3 elements'),
+    (PlantNode, {'urdf': URDF_3, 'initial_velocities': [0.0, 2e6, 0.0]},
+     'initial_velocities must keep |dq| <= 1e+06 rad/s (joint coordinates); got [0.0, 2000000.0'),
     (ControllerNode, {'robot_description': '<robot name="x"><joint name="j" type="prismatic"/>'
                       '</robot>'}, "joint 'j' is of type 'prismatic'"),
     (ControllerNode, {'urdf': URDF_3}, 'kp and kv are the gains of the URDF arm planar_3link: '

@@ -6,6 +6,7 @@ State is kept in the paper's link coordinates; the wire sees joint coordinates (
 from __future__ import annotations
 
 from collections import OrderedDict
+import functools
 import math
 from typing import Any, Callable, Mapping, NamedTuple, Sequence
 
@@ -105,35 +106,35 @@ def plant_refusal(values: Mapping[str, Any], arm: Any = None) -> str:
 
     The table's bounds (``arm``'s: the URDF arm the plant simulates, None for the paper's), then
     what no single entry can say: the initial rates in link coordinates (q2' = theta1' +
-    theta2') within the divergence bound, or the plant would stop at once; the model as a whole.
+    theta2', or the URDF arm's joint rates) within the divergence bound, or the plant would stop
+    at once; the model as a whole.
     """
-    reason = table_refusal(PLANT_TABLE if arm is None else by_name(plant_parameters(arm)),
-                           values)
+    reason = table_refusal(plant_table(arm), values)
     if reason:
         return reason
     dq0 = list(values['initial_velocities'])
-    if arm is not None:
-        return _node_names_refusal(values)
-    if not max(abs(dq0[0]), abs(dq0[0] + dq0[1])) <= DIVERGENCE_RATE:
-        return (f'initial_velocities must keep |dq| <= {exact(DIVERGENCE_RATE)} rad/s (link '
-                f'coordinates); got {dq0}')
-    reason = _node_names_refusal(values)
-    if reason:
-        return reason
-    try:
-        model_from(values)
-    except ModelError as err:
-        return str(err)
-    return ''
-
-
-def _node_names_refusal(values: Mapping[str, Any]) -> str:
+    # the rates the divergence rule reads: link rates for the paper's arm, joint rates else
+    rates = [dq0[0], dq0[0] + dq0[1]] if arm is None else dq0
+    if not max(map(abs, rates)) <= DIVERGENCE_RATE:
+        return (f'initial_velocities must keep |dq| <= {exact(DIVERGENCE_RATE)} rad/s ('
+                f'{"link" if arm is None else "joint"} coordinates); got {dq0}')
     for name in ('wait_for_readers', 'recorders'):
         try:
             node_names(values[name], '/')
         except ValueError as err:
             return f'{name}: {err}'
+    if arm is None:
+        try:
+            model_from(values)
+        except ModelError as err:
+            return str(err)
     return ''
+
+
+@functools.lru_cache(maxsize=8)
+def plant_table(arm: Any = None) -> dict[str, ParameterSpec]:
+    """Return the plant's table by name for ``arm`` (built once per arm: it is read-only)."""
+    return PLANT_TABLE if arm is None else by_name(plant_parameters(arm))
 
 
 def node_names(text: str, namespace: str) -> list[str]:
@@ -234,15 +235,16 @@ class PlantCore:
 
     def __init__(self, model: ArmModel, dt: float, q0_joint: Sequence[float],
                  dq0_joint: Sequence[float],
-                 effort_limit: Sequence[float] = (DEFAULT_EFFORT_LIMIT, DEFAULT_EFFORT_LIMIT)):
+                 effort_limit: Sequence[float] = (DEFAULT_EFFORT_LIMIT, DEFAULT_EFFORT_LIMIT),
+                 n: int = 2):
         self.model = model
+        self.n = n
         self.dt = float(dt)
         self.dt_ns = int(round(self.dt * 1e9))
         self.effort_limit = tuple(float(x) for x in effort_limit)
         self.k = 0  # steps taken since start; sim time never goes back, not even on reset
-        self.n = 2
-        self.zero = ZERO
-        self.applied: tuple[float, float] = ZERO
+        self.zero: tuple[float, ...] = (0.0,) * n
+        self.applied: tuple[float, ...] = self.zero
         self.diverged = ''
         self.reset(q0_joint, dq0_joint)
 
@@ -250,7 +252,7 @@ class PlantCore:
         q = joint_to_link(q0_joint)
         dq = joint_to_link(dq0_joint)
         self.x: State = (float(q[0]), float(q[1]), float(dq[0]), float(dq[1]))
-        self.applied = (0.0, 0.0)
+        self.applied = self.zero
         self.diverged = ''
 
     @property
@@ -270,12 +272,19 @@ class PlantCore:
     def hold(self) -> None:
         """Let one step of sim time pass with the state held (after a reset), nothing applied."""
         self.k += 1
-        self.applied = (0.0, 0.0)
+        self.applied = self.zero
+
+    def _stopped(self, frame: str) -> tuple[float, ...]:
+        """Record that the state left the divergence rule; nothing is applied."""
+        self.diverged = (f'state stopped being finite or |dq| > {exact(DIVERGENCE_RATE)} rad/s '
+                         f'at t = {self.sim_time_ns * 1e-9:.6f} s; holding the last finite state '
+                         f'q = {list(self.x[:self.n])} ({frame}, rad); call ~/reset')
+        return self.zero
 
     def step(self, u: tuple[float, float]) -> tuple[float, float]:
         """Apply ``u`` (saturated) over one step; returns what was applied. No-op once diverged."""
         if self.diverged:
-            return (0.0, 0.0)
+            return self.zero
         applied = saturate(u, self.effort_limit)
         try:
             nxt = rk4_step(self.model, self.x, applied[0], applied[1], self.dt)
@@ -283,16 +292,13 @@ class PlantCore:
             nxt = (math.nan,) * 4
         self.k += 1
         if diverged(nxt):  # the divergence rule of the offline run: lockstep stops with it
-            self.diverged = (f'state stopped being finite or |dq| > {exact(DIVERGENCE_RATE)} '
-                             f'rad/s at t = {self.sim_time_ns * 1e-9:.6f} s; holding the last '
-                             f'finite state q = {list(self.x[:2])} (link, rad); call ~/reset')
-            return (0.0, 0.0)
+            return self._stopped('link')
         self.x = nxt
         self.applied = applied
         return applied
 
 
-class UrdfPlantCore:
+class UrdfPlantCore(PlantCore):
     """:class:`PlantCore` for a URDF arm of n joints (``UrdfArm`` in its joint angles).
 
     The state is the URDF's joint angles and rates, as on the wire; U the joint torques in
@@ -302,25 +308,12 @@ class UrdfPlantCore:
 
     def __init__(self, model: Any, dt: float, q0_joint: Sequence[float],
                  dq0_joint: Sequence[float], effort_limit: Sequence[float]):
-        self.model = model
-        self.n = int(model.n)
-        self.dt = float(dt)
-        self.dt_ns = int(round(self.dt * 1e9))
-        self.effort_limit = tuple(float(x) for x in effort_limit)
-        self.k = 0
-        self.zero: tuple[float, ...] = (0.0,) * self.n
-        self.applied: tuple[float, ...] = self.zero
-        self.diverged = ''
-        self.reset(q0_joint, dq0_joint)
+        super().__init__(model, dt, q0_joint, dq0_joint, effort_limit, int(model.n))
 
     def reset(self, q0_joint: Sequence[float], dq0_joint: Sequence[float]) -> None:
         self.x: tuple[float, ...] = tuple(float(v) for v in (*q0_joint, *dq0_joint))
         self.applied = self.zero
         self.diverged = ''
-
-    @property
-    def sim_time_ns(self) -> int:
-        return self.k * self.dt_ns
 
     def joint_state(self) -> tuple[list[float], list[float]]:
         """(positions, velocities): the joint angles and rates, URDF joint order."""
@@ -329,10 +322,6 @@ class UrdfPlantCore:
     def tip(self) -> tuple[float, float, float]:
         """Return the tip's (x, y, z) in the URDF's base frame, m."""
         return self.model.tip_position(np.array(self.x[:self.n]))
-
-    def hold(self) -> None:
-        self.k += 1
-        self.applied = self.zero
 
     def step(self, u: Sequence[float]) -> tuple[float, ...]:
         """Apply ``u`` (saturated) over one step; returns what was applied. No-op once diverged."""
@@ -345,11 +334,7 @@ class UrdfPlantCore:
             nxt = (math.nan,) * (2 * self.n)
         self.k += 1
         if diverged_n(nxt):
-            self.diverged = (f'state stopped being finite or |dq| > {exact(DIVERGENCE_RATE)} '
-                             f'rad/s at t = {self.sim_time_ns * 1e-9:.6f} s; holding the last '
-                             f'finite state q = {list(self.x[:self.n])} (joint, rad); call '
-                             '~/reset')
-            return self.zero
+            return self._stopped('joint')
         self.x = tuple(float(v) for v in nxt)
         self.applied = applied
         return applied
@@ -399,7 +384,9 @@ class LockstepProtocol:
     paused) gates the start.
     """
 
-    def __init__(self, settle_s: float = 0.3, resend_s: float = 0.1) -> None:
+    def __init__(self, settle_s: float = 0.3, resend_s: float = 0.1,
+                 zero: tuple[float, ...] = ZERO) -> None:
+        self.zero = zero                # the effort of a step without an answer (n joints)
         self.settle_s = settle_s        # after the peers match, let discovery finish their side
         self.resend_s = resend_s        # a copy for a reader just matched: this after the last
         self.started = False
@@ -448,7 +435,7 @@ class LockstepProtocol:
             # The controller is gone (the graph says so, not a timer): step on without it.
             self._matched_since = None
             if now - self.sent_at >= timeout and not blocked:
-                return self._step(now, UNANSWERED, ZERO, delivered=False)
+                return self._step(now, UNANSWERED, self.zero, delivered=False)
             return LockstepAction(WAIT)
         if self._matched_since is None:
             self._matched_since = now  # a controller (back): let its discovery settle
@@ -552,7 +539,7 @@ class LockstepProtocol:
               delivered: bool) -> LockstepAction:
         if self.reset_pending:
             self.reset_pending = False
-            kind, effort = HOLD, ZERO
+            kind, effort = HOLD, self.zero
         self.counts[{ADVANCE: 'answered_steps', UNANSWERED: 'unanswered_steps',
                      HOLD: 'held_steps'}[kind]] += 1
         self._publish(now, first=True, delivered=delivered)

@@ -42,7 +42,7 @@ from planar_arm_sim.core.params import (
 from planar_arm_sim.core.plant import (
     ADVANCE, clock_every, command_lag_ns, HOLD, LockstepProtocol, node_names, parse_command,
     plant_parameters, plant_refusal, PlantCore, PUBLISH, realtime_stale, RESEND, StateLedger,
-    UNANSWERED, UrdfPlantCore, ZERO)
+    UNANSWERED, UrdfPlantCore)
 from planar_arm_sim.ros.clocks import steady_clock
 from planar_arm_sim.ros.diagnostics import diagnostics
 from planar_arm_sim.ros.duplicates import DuplicateWatch
@@ -132,7 +132,7 @@ class PlantNode(TableParameters, ProcessNode):
         self._last_readers: dict[str, int] = {}  # as last reported on /diagnostics
         # realtime: the latest valid command (efforts, wall receipt time, stamp it answers)
         self._last_cmd: tuple[tuple[float, float], float, int | None] | None = None
-        self.lockstep = LockstepProtocol(START_SETTLE_S, START_RESEND_S)
+        self.lockstep = LockstepProtocol(START_SETTLE_S, START_RESEND_S, self.core.zero)
         self._last_tick: float | None = None
         self.timing = LoopTiming(self.core.dt)  # wall-clock loop timing, on /diagnostics
         clock = steady_clock()
@@ -334,7 +334,7 @@ class PlantNode(TableParameters, ProcessNode):
         if action.kind == HOLD:
             self.core.hold()  # the answer was for the state before a reset
         elif action.kind in (ADVANCE, UNANSWERED):
-            if not self._advance(self.core.zero if action.effort is ZERO else action.effort):
+            if not self._advance(action.effort):
                 self.lockstep.halt()
                 return
         else:
