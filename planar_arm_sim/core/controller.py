@@ -117,6 +117,7 @@ class UrdfContext:
     def __init__(self, arm: Any, coordinates: str) -> None:
         self.arm = arm
         self.coordinates = coordinates
+        self.table = by_name(controller_parameters(arm))  # the node's table for this arm
 
     @classmethod
     def from_values(cls, values: Mapping[str, Any]) -> 'UrdfContext | None':
@@ -261,8 +262,7 @@ def decide(values: Mapping[str, Any], urdf: UrdfContext | None = None) -> Decisi
 
     ``urdf``: the controller's URDF arm (None: the paper's arm).
     """
-    table = CONTROLLER_TABLE if urdf is None else by_name(controller_parameters(urdf.arm))
-    reason = table_refusal(table, values)
+    reason = table_refusal(CONTROLLER_TABLE if urdf is None else urdf.table, values)
     if reason:
         return Decision(False, reason)
     try:
@@ -289,8 +289,8 @@ def nearest_text(cfg: ControllerConfig, result: Any) -> str:
     if cfg.urdf is not None:
         bounds = cfg.urdf.bounds(cfg.velocity_bound)
         nearest = nearest_passing_n(cfg.law, cfg.kp, cfg.kv, bounds.k_g.upper, bounds.k_c.upper)
-        return f'; nearest accepted: {nearest.paste()}'
-    nearest = nearest_passing(cfg.law, cfg.kp, cfg.kv, result.k_g, result.k_c)
+    else:
+        nearest = nearest_passing(cfg.law, cfg.kp, cfg.kv, result.k_g, result.k_c)
     return f'; nearest accepted: {nearest.paste()}'
 
 
